@@ -1,0 +1,44 @@
+//! Domain types shared by every actor of the self-adjusting hand cell.
+//!
+//! Units everywhere: millimetres and degrees. Digit 0 is the thumb (fixed at
+//! `theta = 0`), fingers `1..n-1` sit counter-clockwise from it (top view).
+//!
+//! * [`HandSpec`]: the hand's digits, extension limits and minimum angular gap
+//!   (report §II), loaded from `config/hand.toml` or from a planner problem.
+//! * [`HandConfig`]: one configuration `(theta_deg, d_mm)` (report eq. 8).
+//! * [`Instruction`]: one step of an adjustment procedure
+//!   (`press`, `rotate`, `turn`, `release`), the vocabulary that the planner
+//!   writes and the arm and hand actors execute.
+//! * [`simulate`]: the independent validator that replays a procedure on the
+//!   hand model and rejects anything physically impossible.
+//! * [`TimeModel`]: modelled duration of a procedure.
+//!
+//! ```
+//! use shared::{HandSpec, HandConfig, Instruction, simulate};
+//! let hand = HandSpec::uniform(2, [0.0, 200.0], [20.0, 180.0], 45.0).unwrap();
+//! let start = HandConfig::new(vec![0.0, 180.0], vec![50.0, 150.0]);
+//! let target = HandConfig::new(vec![0.0, 180.0], vec![80.0, 60.0]);
+//! let steps = [
+//!     Instruction::Press { finger: 1 },
+//!     Instruction::Turn { delta_mm: 120.0 },
+//!     Instruction::Release { finger: 1 },
+//!     Instruction::Turn { delta_mm: -90.0 },
+//! ];
+//! let trace = simulate(&hand, &start, &steps, Some(&target)).unwrap();
+//! assert_eq!(trace.len(), 4);
+//! ```
+#![deny(missing_docs)]
+
+mod config;
+mod geometry;
+mod hand;
+mod instruction;
+mod time_model;
+mod validate;
+
+pub use config::{ConfigError, HandConfig};
+pub use geometry::{ANGLE_TOL_DEG, DIST_TOL_MM, sweep_is_clear};
+pub use hand::{HandError, HandFile, HandSpec, Limits};
+pub use instruction::Instruction;
+pub use time_model::{TimeModel, TimeModelError};
+pub use validate::{ProcedureError, ProcedureErrorKind, simulate};
