@@ -1,0 +1,33 @@
+//! `cellctl`: the operator's command line. Each subcommand lives in `cmd/<name>.rs`;
+//! this file only parses arguments, dispatches, and maps errors to exit codes.
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+
+/// The self-adjusting hand cell: plan, grasp, see, run and inspect.
+///
+/// Units: millimetres and degrees everywhere. Digit 0 is the thumb; fingers 1..n-1
+/// sit counter-clockwise from it.
+#[derive(Parser)]
+#[command(name = "cellctl", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {}
+
+fn main() -> std::process::ExitCode {
+    #[allow(unused_variables)] // until the first subcommand lands
+    let cli = Cli::parse();
+    let result: anyhow::Result<()> = match cli.command {};
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("cellctl: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
