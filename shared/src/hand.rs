@@ -186,10 +186,10 @@ fn default_gamma() -> f64 {
 impl HandFile {
     /// Validate into a [`HandSpec`].
     pub fn to_spec(&self) -> Result<HandSpec, HandError> {
-        if let Some(r) = self.fingertip_radius_mm {
-            if !(r.is_finite() && r > 0.0) {
-                return Err(HandError::FingertipRadius(r));
-            }
+        if let Some(r) = self.fingertip_radius_mm
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(HandError::FingertipRadius(r));
         }
         match &self.limits_mm {
             Some(list) => {
