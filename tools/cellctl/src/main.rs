@@ -17,12 +17,16 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Plan an adjustment procedure (report §IV) for a PROBLEM.json.
+    Plan(cmd::plan::Args),
+}
 
 fn main() -> std::process::ExitCode {
-    #[allow(unused_variables)] // until the first subcommand lands
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result = match cli.command {
+        Command::Plan(args) => cmd::plan::run(args),
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

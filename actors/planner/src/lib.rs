@@ -1,0 +1,276 @@
+//! Adjustment planner of the self-adjusting hand (report §IV).
+//!
+//! Given a hand, its current configuration and a target, [`plan`] returns an adjustment
+//! procedure: a list of [`shared::Instruction`]s (press, rotate, turn, release) that the
+//! arm and hand execute, already replayed by the independent validator
+//! [`shared::simulate`]. Three methods:
+//!
+//! * [`Method::Paper`]: the report as written: Algorithm 1 for the extensions
+//!   ([`paper`]) and the report's integration policy for the angles ([`integrate`]).
+//! * [`Method::Exact`]: the proven minimum number of distance moves, least motor travel
+//!   among them ([`exact`]), integrated by the report's policy.
+//! * [`Method::Time`]: the least modelled reconfiguration time ([`time`]).
+//!
+//! ```
+//! use planner::{Method, PlanOptions, Problem, plan};
+//! use shared::{HandConfig, HandSpec};
+//! let problem = Problem {
+//!     hand: HandSpec::uniform(2, [0.0, 200.0], [20.0, 180.0], 45.0).unwrap(),
+//!     start: HandConfig::new(vec![0.0, 180.0], vec![50.0, 150.0]),
+//!     target: HandConfig::new(vec![0.0, 180.0], vec![80.0, 60.0]),
+//! };
+//! let p = plan(&problem, Method::Exact, &PlanOptions::default()).unwrap();
+//! assert_eq!(p.moves, 2);
+//! assert!(p.proven_minimal);
+//! ```
+#![deny(missing_docs)]
+
+pub mod exact;
+pub mod integrate;
+pub mod moves;
+pub mod orientation;
+pub mod paper;
+mod problem;
+pub mod sequence;
+pub mod time;
+
+pub use problem::{ProblemFile, ProblemFileError};
+
+use serde::{Deserialize, Serialize};
+use shared::{ConfigError, HandConfig, HandSpec, Instruction, TimeModel};
+use std::time::{Duration, Instant};
+
+/// Planning method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The report's Algorithm 1 and integration policy.
+    Paper,
+    /// Proven minimum number of moves.
+    Exact,
+    /// Least modelled time.
+    Time,
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "paper" => Ok(Method::Paper),
+            "exact" => Ok(Method::Exact),
+            "time" => Ok(Method::Time),
+            _ => Err(format!("unknown method {s:?} (paper, exact or time)")),
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Method::Paper => "paper",
+            Method::Exact => "exact",
+            Method::Time => "time",
+        })
+    }
+}
+
+/// A planning problem: hand, current and desired configurations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// The hand.
+    pub hand: HandSpec,
+    /// Current configuration.
+    pub start: HandConfig,
+    /// Desired configuration (finger entries are matched counter-clockwise).
+    pub target: HandConfig,
+}
+
+/// Planner settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanOptions {
+    /// Time model for `time_s` and for [`Method::Time`].
+    pub time_model: TimeModel,
+    /// Budget of [`Method::Exact`] and [`Method::Time`].
+    pub budget: Duration,
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        Self {
+            time_model: TimeModel::default(),
+            budget: Duration::from_millis(200),
+        }
+    }
+}
+
+/// An adjustment procedure and its figures (the `--json` output of `cellctl plan`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    /// The method that made it.
+    pub method: Method,
+    /// The procedure.
+    pub instructions: Vec<Instruction>,
+    /// The configuration after each instruction.
+    pub configs: Vec<HandConfig>,
+    /// Number of distance moves (motor turns).
+    pub moves: usize,
+    /// Number of presses.
+    pub presses: usize,
+    /// Modelled duration, s.
+    pub time_s: f64,
+    /// `exact`: no plan with fewer moves exists; `time`: its whole search space was
+    /// covered; `paper`: always false (Algorithm 1 proves nothing).
+    pub proven_minimal: bool,
+}
+
+/// Why no plan is returned.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// The start configuration is not valid for the hand.
+    #[error("start: {0}")]
+    Start(ConfigError),
+    /// The target configuration is not valid for the hand.
+    #[error("target: {0}")]
+    Target(ConfigError),
+    /// No move at all is legal from the start or into the target.
+    #[error(
+        "no plan exists: no move is legal at the {which} configuration d_mm = {d_mm:?} (every move would take a digit past a limit)"
+    )]
+    Stuck {
+        /// `start` or `target`.
+        which: &'static str,
+        /// Its extensions.
+        d_mm: Vec<f64>,
+    },
+    /// The search gave up.
+    #[error("{method}: no plan found: {reason}")]
+    NotFound {
+        /// The method.
+        method: Method,
+        /// Why.
+        reason: String,
+    },
+    /// A planner produced a procedure the validator rejects (a bug; never returned silently).
+    #[error("{method}: internal error, the validator rejects the plan: {error}")]
+    Invalid {
+        /// The method.
+        method: Method,
+        /// The validator's verdict.
+        error: shared::ProcedureError,
+    },
+}
+
+/// Plan the adjustment procedure of `problem` with `method`.
+pub fn plan(problem: &Problem, method: Method, options: &PlanOptions) -> Result<Plan, PlanError> {
+    let hand = &problem.hand;
+    let start = &problem.start;
+    problem.start.validate(hand).map_err(PlanError::Start)?;
+    let target = orientation::order_target(&problem.target);
+    target.validate(hand).map_err(PlanError::Target)?;
+    let deadline = Instant::now() + options.budget;
+    let gamma = hand.gamma_deg();
+    let same_d = start.max_difference(&target).0 <= moves::ZERO_MOVE_MM;
+    if !same_d {
+        for (which, d) in [("start", &start.d_mm), ("target", &target.d_mm)] {
+            if moves::is_stuck(hand, d) {
+                return Err(PlanError::Stuck { which, d_mm: d.clone() });
+            }
+        }
+    }
+    let paper_moves = || paper::plan_distance(hand, &start.d_mm, &target.d_mm, paper::PaperLimits::default());
+    let report = |m: &[moves::Move]| {
+        integrate::report_policy(&start.theta_deg, &target.theta_deg, gamma, m).map_err(|e| PlanError::NotFound {
+            method,
+            reason: e.to_string(),
+        })
+    };
+    let (instructions, proven_minimal) = match method {
+        Method::Paper => {
+            let m = paper_moves().map_err(|e| PlanError::NotFound {
+                method,
+                reason: e.to_string(),
+            })?;
+            (report(&m)?, false)
+        }
+        Method::Exact => {
+            // The report's plan bounds the search and stands in if the budget runs out.
+            let fallback = paper_moves().ok();
+            let out = exact::plan_distance(hand, &start.d_mm, &target.d_mm, deadline, fallback.as_deref()).ok_or_else(
+                || PlanError::NotFound {
+                    method,
+                    reason: format!(
+                        "no plan of at most {} moves was found within the budget of {} ms, and Algorithm 1 found none",
+                        exact::max_moves(hand.digits()),
+                        options.budget.as_millis()
+                    ),
+                },
+            )?;
+            (report(&out.moves)?, out.proven_minimal)
+        }
+        Method::Time => {
+            let mut seeds: Vec<Vec<moves::Move>> = paper_moves().ok().into_iter().collect();
+            if let Some(e) = exact::plan_distance(
+                hand,
+                &start.d_mm,
+                &target.d_mm,
+                deadline,
+                seeds.first().map(Vec::as_slice),
+            ) {
+                seeds.push(e.moves);
+            }
+            let out = time::plan_time(hand, &options.time_model, start, &target, &seeds, deadline)
+                .map_err(|e| PlanError::NotFound {
+                    method,
+                    reason: e.to_string(),
+                })?
+                .ok_or_else(|| PlanError::NotFound {
+                    method,
+                    reason: format!(
+                        "the budget of {} ms ran out before any plan was found",
+                        options.budget.as_millis()
+                    ),
+                })?;
+            (out.instructions, out.complete)
+        }
+    };
+    finish(
+        problem,
+        &target,
+        method,
+        instructions,
+        proven_minimal,
+        &options.time_model,
+    )
+}
+
+/// Validate a procedure and compute its figures.
+fn finish(
+    problem: &Problem,
+    target: &HandConfig,
+    method: Method,
+    instructions: Vec<Instruction>,
+    proven_minimal: bool,
+    model: &TimeModel,
+) -> Result<Plan, PlanError> {
+    let configs = shared::simulate(&problem.hand, &problem.start, &instructions, Some(target))
+        .map_err(|error| PlanError::Invalid { method, error })?;
+    let moves = instructions
+        .iter()
+        .filter(|i| matches!(i, Instruction::Turn { .. }))
+        .count();
+    let presses = instructions
+        .iter()
+        .filter(|i| matches!(i, Instruction::Press { .. }))
+        .count();
+    let time_s = model.duration(&problem.start.theta_deg, &instructions);
+    Ok(Plan {
+        method,
+        instructions,
+        configs,
+        moves,
+        presses,
+        time_s,
+        proven_minimal,
+    })
+}

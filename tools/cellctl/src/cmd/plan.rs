@@ -1,0 +1,68 @@
+//! `cellctl plan`: an adjustment procedure for one problem file.
+
+use anyhow::{Context, Result};
+use clap::Args as ClapArgs;
+use planner::{Method, PlanOptions, Problem, ProblemFile};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Plan the adjustment procedure from `start` to `target` of a PROBLEM.json.
+///
+/// Example: cellctl plan config/examples/problem-3d.json --method time --json
+#[derive(ClapArgs)]
+pub struct Args {
+    /// PROBLEM.json: {"hand": {...}, "start": {"theta_deg": [...], "d_mm": [...]}, "target": {...}}.
+    problem: PathBuf,
+    /// paper (the report's Algorithm 1 and policy), exact (fewest moves), time (least modelled time).
+    #[arg(long, default_value = "exact")]
+    method: Method,
+    /// Cell configuration (time model, exact_budget_ms); embedded defaults when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Run the subcommand.
+pub fn run(args: Args) -> Result<()> {
+    let cell = super::load_cell_config(args.config.as_deref())?;
+    let file = ProblemFile::load(&args.problem)?;
+    let options = PlanOptions {
+        time_model: file.time_model.unwrap_or(cell.time_model),
+        budget: Duration::from_millis(cell.planner.exact_budget_ms),
+    };
+    let problem = Problem {
+        hand: file.spec(),
+        start: file.start.clone(),
+        target: file.target.clone(),
+    };
+    let plan = planner::plan(&problem, args.method, &options).with_context(|| format!("{}", args.problem.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&plan)?);
+        return Ok(());
+    }
+    println!(
+        "method {}: {} moves, {} presses, {:.1} s modelled{}",
+        plan.method,
+        plan.moves,
+        plan.presses,
+        plan.time_s,
+        if plan.proven_minimal { ", proven minimal" } else { "" }
+    );
+    println!(
+        "{:>4}  {:<28} configuration after it (theta_deg | d_mm)",
+        "step", "instruction"
+    );
+    println!("{:>4}  {:<28} {}", 0, "(start)", super::format_config(&problem.start));
+    for (k, (ins, q)) in plan.instructions.iter().zip(&plan.configs).enumerate() {
+        let text = match ins {
+            shared::Instruction::Press { finger } => format!("press finger {finger}"),
+            shared::Instruction::Release { finger } => format!("release finger {finger}"),
+            shared::Instruction::Turn { delta_mm } => format!("turn motor {delta_mm:+.3} mm"),
+            shared::Instruction::Rotate { finger, to_deg } => format!("rotate finger {finger} to {to_deg:.3}°"),
+        };
+        println!("{:>4}  {:<28} {}", k + 1, text, super::format_config(q));
+    }
+    Ok(())
+}
