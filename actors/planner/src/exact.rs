@@ -48,7 +48,7 @@ pub fn plan_distance(
     let n = hand.digits();
     let c = coefficients(start, target);
     let needed: Vec<bool> = c.iter().map(|x| x.abs() > ZERO_MOVE_MM).collect();
-    let lower = needed.iter().filter(|&&b| b).count();
+    let mut lower = needed.iter().filter(|&&b| b).count();
     if lower == 0 {
         return Some(ExactOutcome {
             moves: Vec::new(),
@@ -56,7 +56,23 @@ pub fn plan_distance(
             proven_minimal: true,
         });
     }
-    let upper = fallback.map_or(max_moves(n), |f| f.len());
+    let mut upper = fallback.map_or(max_moves(n), |f| f.len());
+    // The fewest feasible rounds bound the length from below, and their plan from above.
+    let max_rounds = upper.min(crate::rounds::default_rounds(n));
+    let rounds = crate::rounds::fewest_rounds(hand, start, target, max_rounds);
+    let mut fallback: Option<Vec<Move>> = fallback.map(<[Move]>::to_vec);
+    match rounds {
+        Some((r, plan)) => {
+            lower = lower.max(r);
+            if plan.len() < upper {
+                upper = plan.len();
+                fallback = Some(plan);
+            }
+        }
+        // Not even `max_rounds` rounds are feasible: no plan of that many moves or fewer.
+        None if fallback.is_none() && max_rounds == upper => return None,
+        None => lower = lower.max(max_rounds + 1),
+    }
     let mut search = Search {
         hand,
         start,
@@ -87,7 +103,7 @@ pub fn plan_distance(
     let travel_mm = fallback.iter().map(|m| m.delta_mm.abs()).sum();
     // Reaching the fallback's length with nothing shorter proves it minimal.
     Some(ExactOutcome {
-        moves: fallback.to_vec(),
+        moves: fallback,
         travel_mm,
         proven_minimal: !search.timed_out,
     })

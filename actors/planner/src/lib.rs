@@ -31,7 +31,9 @@ pub mod moves;
 pub mod orientation;
 pub mod paper;
 mod problem;
+pub mod rounds;
 pub mod sequence;
+pub mod suite;
 pub mod time;
 
 pub use problem::{ProblemFile, ProblemFileError};
@@ -178,7 +180,17 @@ pub fn plan(problem: &Problem, method: Method, options: &PlanOptions) -> Result<
             }
         }
     }
-    let paper_moves = || paper::plan_distance(hand, &start.d_mm, &target.d_mm, paper::PaperLimits::default());
+    let paper_moves = |deadline: Option<Instant>| {
+        let limits = paper::PaperLimits {
+            deadline,
+            ..paper::PaperLimits::default()
+        };
+        paper::plan_distance(hand, &start.d_mm, &target.d_mm, limits)
+    };
+    // The searches' seed, upper bound and stand-in: the report's plan, always computed in
+    // full so that `exact` and `time` are never worse than `paper` (`exact` adds the
+    // one-LP plan over rounds of every kind, [`rounds`]).
+    let fallbacks = || -> Vec<Vec<moves::Move>> { paper_moves(None).ok().into_iter().collect() };
     let report = |m: &[moves::Move]| {
         integrate::report_policy(&start.theta_deg, &target.theta_deg, gamma, m).map_err(|e| PlanError::NotFound {
             method,
@@ -187,21 +199,21 @@ pub fn plan(problem: &Problem, method: Method, options: &PlanOptions) -> Result<
     };
     let (instructions, proven_minimal) = match method {
         Method::Paper => {
-            let m = paper_moves().map_err(|e| PlanError::NotFound {
+            let m = paper_moves(None).map_err(|e| PlanError::NotFound {
                 method,
                 reason: e.to_string(),
             })?;
             (report(&m)?, false)
         }
         Method::Exact => {
-            // The report's plan bounds the search and stands in if the budget runs out.
-            let fallback = paper_moves().ok();
+            let fallback = fallbacks().into_iter().min_by_key(Vec::len);
             let out = exact::plan_distance(hand, &start.d_mm, &target.d_mm, deadline, fallback.as_deref()).ok_or_else(
                 || PlanError::NotFound {
                     method,
                     reason: format!(
-                        "no plan of at most {} moves was found within the budget of {} ms, and Algorithm 1 found none",
-                        exact::max_moves(hand.digits()),
+                        "no plan of at most {} moves exists (the linear program over {} rounds of every move kind is infeasible) and none was found within the budget of {} ms",
+                        rounds::default_rounds(hand.digits()),
+                        rounds::default_rounds(hand.digits()),
                         options.budget.as_millis()
                     ),
                 },
@@ -209,14 +221,13 @@ pub fn plan(problem: &Problem, method: Method, options: &PlanOptions) -> Result<
             (report(&out.moves)?, out.proven_minimal)
         }
         Method::Time => {
-            let mut seeds: Vec<Vec<moves::Move>> = paper_moves().ok().into_iter().collect();
-            if let Some(e) = exact::plan_distance(
-                hand,
-                &start.d_mm,
-                &target.d_mm,
-                deadline,
-                seeds.first().map(Vec::as_slice),
-            ) {
+            let mut seeds = fallbacks();
+            // The fewest-move plan is a good seed; it gets half of what is left.
+            let now = Instant::now();
+            let exact_deadline = now + deadline.saturating_duration_since(now) / 2;
+            let shortest = seeds.iter().min_by_key(|s| s.len()).cloned();
+            if let Some(e) = exact::plan_distance(hand, &start.d_mm, &target.d_mm, exact_deadline, shortest.as_deref())
+            {
                 seeds.push(e.moves);
             }
             let out = time::plan_time(hand, &options.time_model, start, &target, &seeds, deadline)

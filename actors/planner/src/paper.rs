@@ -34,6 +34,8 @@ pub struct PaperLimits {
     pub max_depth: usize,
     /// Most nodes created.
     pub max_nodes: usize,
+    /// Give up when this instant passes (checked every 256 nodes); `None` waits.
+    pub deadline: Option<std::time::Instant>,
 }
 
 impl Default for PaperLimits {
@@ -41,6 +43,7 @@ impl Default for PaperLimits {
         Self {
             max_depth: 8,
             max_nodes: 200_000,
+            deadline: None,
         }
     }
 }
@@ -160,7 +163,9 @@ pub fn plan_distance(
                 if !seen.insert(key) {
                     continue;
                 }
-                if nodes.len() >= limits.max_nodes {
+                let late =
+                    nodes.len().is_multiple_of(256) && limits.deadline.is_some_and(|d| std::time::Instant::now() >= d);
+                if late || nodes.len() >= limits.max_nodes {
                     return Err(PaperError {
                         depth: deepest,
                         nodes: nodes.len(),
