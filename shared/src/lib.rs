@@ -12,6 +12,7 @@
 //! * [`simulate`]: the independent validator that replays a procedure on the
 //!   hand model and rejects anything physically impossible.
 //! * [`TimeModel`]: modelled duration of a procedure.
+//! * [`journal`]: the journal's pure core (events, records, fold, verification).
 //!
 //! ```
 //! use shared::{HandSpec, HandConfig, Instruction, simulate};
@@ -34,6 +35,7 @@ mod config;
 mod geometry;
 mod hand;
 mod instruction;
+pub mod journal;
 mod time_model;
 mod validate;
 

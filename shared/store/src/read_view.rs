@@ -1,0 +1,102 @@
+//! Reading a journal without writing to it, even while the cell holds it open.
+//!
+//! sled 0.34 takes an exclusive lock on its directory and writes to it on open
+//! (recovery), so a reader neither can nor should open the live directory. A
+//! [`ReadView`] copies the directory's files into a temporary directory and opens the
+//! copy: what it sees is the journal as of the copy, as a crash at that moment would
+//! leave it (sled's recovery drops a half-written tail of its log; the verifier then
+//! checks every record that remains).
+
+use crate::StoreError;
+use crate::scan::{Finding, scan};
+use crate::store::RECORDS_TREE;
+use shared::journal::{CellState, Record};
+use std::path::{Path, PathBuf};
+use std::time::SystemTime;
+
+/// A verified, folded snapshot of a journal.
+#[derive(Debug, Clone)]
+pub struct ReadView {
+    /// The good records, in order.
+    pub records: Vec<Record>,
+    /// The first problem, if the journal does not verify.
+    pub finding: Option<Finding>,
+    /// Entries from the first bad one to the end.
+    pub bad_entries: u64,
+    /// The fold of the good records.
+    pub state: CellState,
+}
+
+fn copy_dir(from: &Path, to: &Path) -> Result<(), StoreError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| StoreError::Io { path, source }
+    };
+    std::fs::create_dir_all(to).map_err(io(to))?;
+    for entry in std::fs::read_dir(from).map_err(io(from))? {
+        let entry = entry.map_err(io(from))?;
+        let src = entry.path();
+        let dst = to.join(entry.file_name());
+        let ty = entry.file_type().map_err(io(&src))?;
+        if ty.is_dir() {
+            copy_dir(&src, &dst)?;
+        } else if ty.is_file() {
+            match std::fs::copy(&src, &dst) {
+                Ok(_) => {}
+                // sled may remove an old snapshot while we copy.
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(io(&src)(e)),
+            }
+        }
+    }
+    Ok(())
+}
+
+impl ReadView {
+    /// Snapshot, verify and fold the journal in `dir` (which must exist).
+    pub fn open(dir: &Path) -> Result<Self, StoreError> {
+        if !dir.join("db").is_file() {
+            return Err(StoreError::Io {
+                path: dir.to_path_buf(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no sled journal here (no `db` file)"),
+            });
+        }
+        let tmp = tempfile::tempdir().map_err(|source| StoreError::Io {
+            path: std::env::temp_dir(),
+            source,
+        })?;
+        let copy = tmp.path().join("journal");
+        copy_dir(dir, &copy)?;
+        let sled_err = |source| StoreError::Sled {
+            dir: dir.to_path_buf(),
+            source,
+        };
+        let db = sled::Config::new().path(&copy).open().map_err(sled_err)?;
+        let tree = db.open_tree(RECORDS_TREE).map_err(sled_err)?;
+        let mut records = Vec::new();
+        let s = scan(dir, &tree, |r| records.push(r.clone()))?;
+        Ok(Self {
+            records,
+            finding: s.finding,
+            bad_entries: s.bad_keys.len() as u64,
+            state: s.state,
+        })
+    }
+
+    /// A cheap fingerprint of the journal's files (names, sizes, modification times):
+    /// it changes whenever sled writes, so a follower re-reads only then.
+    pub fn fingerprint(dir: &Path) -> Result<Vec<(PathBuf, u64, Option<SystemTime>)>, StoreError> {
+        let mut out = Vec::new();
+        let rd = std::fs::read_dir(dir).map_err(|source| StoreError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        for entry in rd.flatten() {
+            if let Ok(m) = entry.metadata() {
+                out.push((entry.path(), m.len(), m.modified().ok()));
+            }
+        }
+        out.sort();
+        Ok(out)
+    }
+}

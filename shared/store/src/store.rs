@@ -1,0 +1,287 @@
+//! The append-only journal store: open (verify, fold, optionally truncate), append,
+//! device counters.
+
+use crate::StoreError;
+use crate::durability::{Durability, Syncer};
+use crate::scan::{Finding, scan};
+use shared::journal::{CellState, Corruption, CorruptionKind, Event, Record};
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// Name of the sled tree holding the records (key: big-endian `u64` sequence number).
+pub const RECORDS_TREE: &str = "records";
+/// Name of the sled tree holding entries moved out by a truncation (key: the marker's
+/// sequence number, big-endian, followed by the entry's original key).
+pub const QUARANTINE_TREE: &str = "quarantine";
+
+/// What to do when the journal does not verify on open.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Recovery {
+    /// Refuse to open, with an error that says where ([`StoreError::Corrupt`]).
+    #[default]
+    Refuse,
+    /// Keep the records up to the last good one, move every entry after it to the
+    /// quarantine tree, and append a `journal_truncated` marker event; reported in
+    /// [`OpenReport::truncation`].
+    TruncateAtLastGood,
+}
+
+/// How to open a journal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct OpenOptions {
+    /// Corrupted journal policy.
+    pub recovery: Recovery,
+    /// Durability of appends.
+    pub durability: Durability,
+}
+
+/// An explicit truncation done on open.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Truncation {
+    /// What verification found.
+    pub finding: Finding,
+    /// Entries moved to quarantine.
+    pub dropped: u64,
+    /// Sequence number of the `journal_truncated` marker appended.
+    pub marker_seq: u64,
+}
+
+/// What opening found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpenReport {
+    /// Good records folded (the marker of a truncation not included).
+    pub records: u64,
+    /// The truncation, when one was asked for and needed.
+    pub truncation: Option<Truncation>,
+}
+
+/// An open journal: the sled database, the fold of its records, and the syncer.
+pub struct JournalStore {
+    dir: PathBuf,
+    db: sled::Db,
+    records: sled::Tree,
+    durability: Durability,
+    syncer: Syncer,
+    state: CellState,
+    poisoned: bool,
+}
+
+fn now_unix_ms() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as u64)
+}
+
+impl JournalStore {
+    /// Open (or create) the journal in `dir`: verify every record and fold it. On a
+    /// problem, refuse or truncate as `options.recovery` says.
+    pub fn open(dir: &Path, options: OpenOptions) -> Result<(Self, OpenReport), StoreError> {
+        let sled_err = |source| StoreError::Sled {
+            dir: dir.to_path_buf(),
+            source,
+        };
+        let db = sled::Config::new().path(dir).open().map_err(sled_err)?;
+        let records = db.open_tree(RECORDS_TREE).map_err(sled_err)?;
+        let scanned = scan(dir, &records, |_| {})?;
+        let syncer = Syncer::new(dir)?;
+        let mut store = Self {
+            dir: dir.to_path_buf(),
+            db,
+            records,
+            durability: options.durability,
+            syncer,
+            state: scanned.state,
+            poisoned: false,
+        };
+        let mut report = OpenReport {
+            records: scanned.records,
+            truncation: None,
+        };
+        if let Some(finding) = scanned.finding {
+            let dropped = scanned.bad_keys.len() as u64;
+            if options.recovery == Recovery::Refuse {
+                return Err(StoreError::Corrupt {
+                    dir: dir.to_path_buf(),
+                    finding,
+                    bad_entries: dropped,
+                });
+            }
+            let marker_seq = store.state.next_seq();
+            store.quarantine(marker_seq, &scanned.bad_keys)?;
+            store.append(Event::JournalTruncated {
+                last_good_seq: finding.last_good(),
+                first_bad_seq: finding.seq(),
+                dropped,
+                reason: finding.to_string(),
+            })?;
+            report.truncation = Some(Truncation {
+                finding,
+                dropped,
+                marker_seq,
+            });
+        }
+        store.make_durable()?;
+        Ok((store, report))
+    }
+
+    fn sled_err(&self) -> impl FnOnce(sled::Error) -> StoreError + '_ {
+        move |source| StoreError::Sled {
+            dir: self.dir.clone(),
+            source,
+        }
+    }
+
+    /// Move `keys` from the records tree to the quarantine tree under `marker_seq`.
+    /// Idempotent: a crash half-way leaves the records in place and the next open
+    /// quarantines them again under the same keys.
+    fn quarantine(&mut self, marker_seq: u64, keys: &[sled::IVec]) -> Result<(), StoreError> {
+        let q = self.db.open_tree(QUARANTINE_TREE).map_err(self.sled_err())?;
+        for k in keys {
+            let v = self.records.get(k).map_err(self.sled_err())?.unwrap_or_default();
+            let mut qk = marker_seq.to_be_bytes().to_vec();
+            qk.extend_from_slice(k);
+            q.insert(qk, v).map_err(self.sled_err())?;
+        }
+        self.make_durable()?;
+        for k in keys {
+            self.records.remove(k).map_err(self.sled_err())?;
+        }
+        self.make_durable()
+    }
+
+    fn make_durable(&mut self) -> Result<(), StoreError> {
+        self.db.flush().map_err(self.sled_err())?;
+        if self.durability == Durability::PowerCut {
+            self.syncer.sync()?;
+        }
+        Ok(())
+    }
+
+    /// Append one event: fold it (refused, with nothing written, if it is an impossible
+    /// transition), insert it under its sequence number, and make it durable as the
+    /// store's [`Durability`] says before returning the record.
+    pub fn append(&mut self, event: Event) -> Result<Record, StoreError> {
+        if self.poisoned {
+            return Err(StoreError::Poisoned { dir: self.dir.clone() });
+        }
+        let record = Record::new(self.state.next_seq(), now_unix_ms(), event);
+        // `apply` leaves the state unchanged when it refuses.
+        self.state.apply(&record).map_err(|error| StoreError::Rejected {
+            dir: self.dir.clone(),
+            kind: record.event.kind(),
+            seq: record.seq,
+            error,
+        })?;
+        self.poisoned = true;
+        self.records
+            .insert(Record::key(record.seq), record.encode())
+            .map_err(self.sled_err())?;
+        self.make_durable()?;
+        self.poisoned = false;
+        Ok(record)
+    }
+
+    /// The fold of the journal.
+    pub fn state(&self) -> &CellState {
+        &self.state
+    }
+
+    /// The journal directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The record with sequence number `seq`, if stored (decoded and checked).
+    pub fn get(&self, seq: u64) -> Result<Option<Record>, StoreError> {
+        let Some(v) = self.records.get(Record::key(seq)).map_err(self.sled_err())? else {
+            return Ok(None);
+        };
+        let corrupt = |kind| StoreError::Corrupt {
+            dir: self.dir.clone(),
+            finding: Finding::Corrupt(Corruption {
+                seq,
+                last_good: seq.saturating_sub(1),
+                kind,
+            }),
+            bad_entries: 1,
+        };
+        let record = Record::decode(&v).map_err(|e| corrupt(e.into()))?;
+        if record.seq != seq {
+            return Err(corrupt(CorruptionKind::KeyMismatch {
+                key: seq,
+                inner: record.seq,
+            }));
+        }
+        Ok(Some(record))
+    }
+
+    /// Entries moved out by truncations: `(marker seq, original key, value)`.
+    pub fn quarantined(&self) -> Result<Vec<(u64, Vec<u8>, Vec<u8>)>, StoreError> {
+        let q = self.db.open_tree(QUARANTINE_TREE).map_err(self.sled_err())?;
+        q.iter()
+            .map(|item| {
+                let (k, v) = item.map_err(self.sled_err())?;
+                let marker = u64::from_be_bytes(k[..8].try_into().expect("quarantine keys start with 8 bytes"));
+                Ok((marker, k[8..].to_vec(), v.to_vec()))
+            })
+            .collect()
+    }
+
+    /// Record the hand's identification. Returns `true` when the boot id differs from
+    /// the last one persisted (the hand was reset: the encoder is not to be trusted and
+    /// the believed configuration is now unknown).
+    pub fn record_hand_boot(&mut self, boot_id: u64, firmware: &str) -> Result<bool, StoreError> {
+        let changed = self.state.hand.boot_id != Some(boot_id);
+        self.append(Event::HandIdentified {
+            boot_id,
+            firmware: firmware.to_string(),
+        })?;
+        Ok(changed)
+    }
+
+    /// The hand's last persisted boot id.
+    pub fn last_boot_id(&self) -> Option<u64> {
+        self.state.hand.boot_id
+    }
+
+    /// Reserve the next hand command sequence number for `boot_id` (which must be the
+    /// last recorded one). Durable before it returns; numbers are gapless, start at 1,
+    /// and are never handed out twice, across restarts and boot ids.
+    pub fn reserve_hand_seq(&mut self, boot_id: u64) -> Result<u64, StoreError> {
+        let seq = self.state.hand.next_seq;
+        self.append(Event::HandSeqReserved { boot_id, seq })?;
+        Ok(seq)
+    }
+
+    /// The next hand sequence number that [`JournalStore::reserve_hand_seq`] will give.
+    pub fn next_hand_seq(&self) -> u64 {
+        self.state.hand.next_seq
+    }
+
+    /// Record the arm controller's identification; `true` when its boot id changed.
+    pub fn record_arm_boot(&mut self, boot_id: u64, controller: &str) -> Result<bool, StoreError> {
+        let changed = self.state.arm.boot_id != Some(boot_id);
+        self.append(Event::ArmIdentified {
+            boot_id,
+            controller: controller.to_string(),
+        })?;
+        Ok(changed)
+    }
+
+    /// The arm controller's last persisted boot id.
+    pub fn last_arm_boot_id(&self) -> Option<u64> {
+        self.state.arm.boot_id
+    }
+
+    /// Reserve the next arm command sequence number (as for the hand).
+    pub fn reserve_arm_seq(&mut self, boot_id: u64) -> Result<u64, StoreError> {
+        let seq = self.state.arm.next_seq;
+        self.append(Event::ArmSeqReserved { boot_id, seq })?;
+        Ok(seq)
+    }
+
+    /// The next arm sequence number.
+    pub fn next_arm_seq(&self) -> u64 {
+        self.state.arm.next_seq
+    }
+}
