@@ -32,6 +32,6 @@ mod verify;
 mod fold_tests;
 
 pub use event::{EVENT_VERSION, Event, FaultKind, JobId, OperatorCommand};
-pub use record::{CHECKSUM_LEN, Record, RecordError};
+pub use record::{HEADER_LEN, Record, RecordError};
 pub use state::{ArmBelief, CellState, HandBelief, JobState, Outcome, QueuedJob, RunState, Stage, TransitionError};
 pub use verify::{Corruption, CorruptionKind, Verified, Verifier, verify};

@@ -1,16 +1,18 @@
 //! A journal record and its byte encoding.
 //!
-//! Stored value of one record: `crc32 (4 bytes, big-endian) ‖ payload`, where the
-//! payload is the JSON object `{"seq":…,"t_unix_ms":…,"event":{"version":…,"kind":…,…}}`
-//! and the CRC-32 (IEEE, `crc32fast`) covers the whole payload, the sequence number
-//! included, so a record moved under another key is detected as well. The store keys
+//! Stored value of one record: `crc32 (4 bytes) ‖ len (4 bytes) ‖ payload`, both
+//! big-endian, where the payload is the JSON object
+//! `{"seq":…,"t_unix_ms":…,"event":{"version":…,"kind":…,…}}`, `len` its length in
+//! bytes, and the CRC-32 (IEEE, `crc32fast`) covers `len ‖ payload`, the sequence
+//! number included, so a record moved under another key is detected as well. The length
+//! tells a cut record (fewer bytes than declared) from a damaged one. The store keys
 //! records by the big-endian `u64` sequence number, so keys sort in sequence order.
 
 use super::event::{EVENT_VERSION, Event, Versioned, VersionedRef};
 use serde::{Deserialize, Serialize};
 
-/// Bytes of the checksum prefix.
-pub const CHECKSUM_LEN: usize = 4;
+/// Bytes of the header: the checksum and the payload's length.
+pub const HEADER_LEN: usize = 8;
 
 /// One journal record: a sequence number (monotonic and gapless from 1), the wall time
 /// it was written, and the event.
@@ -29,11 +31,21 @@ pub struct Record {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum RecordError {
-    /// The value ends early (shorter than the checksum, or the payload's JSON is cut).
-    #[error("truncated record ({len} bytes)")]
+    /// The value ends early: shorter than its header, or than the length it declares.
+    #[error("truncated record ({len} bytes present, {declared} declared)")]
     Truncated {
         /// Bytes present.
         len: usize,
+        /// Bytes the header declares (header included; 0 when the header itself is cut).
+        declared: usize,
+    },
+    /// More bytes than the header declares.
+    #[error("record of {len} bytes where {declared} are declared")]
+    TrailingBytes {
+        /// Bytes present.
+        len: usize,
+        /// Bytes declared (header included).
+        declared: usize,
     },
     /// The stored checksum differs from the payload's.
     #[error("checksum mismatch: stored {stored:#010x}, computed {computed:#010x}")]
@@ -100,13 +112,9 @@ impl Record {
         .expect("a record always serialises (no maps with non-string keys)")
     }
 
-    /// The stored value: checksum followed by the payload.
+    /// The stored value: checksum, length, payload.
     pub fn encode(&self) -> Vec<u8> {
-        let payload = self.payload_json();
-        let mut out = Vec::with_capacity(CHECKSUM_LEN + payload.len());
-        out.extend_from_slice(&crc32fast::hash(payload.as_bytes()).to_be_bytes());
-        out.extend_from_slice(payload.as_bytes());
-        out
+        seal(self.payload_json().as_bytes())
     }
 
     /// The store key of sequence number `seq` (big-endian, so keys sort by sequence).
@@ -116,24 +124,34 @@ impl Record {
 
     /// Decode a stored value, checking its checksum and schema version.
     pub fn decode(value: &[u8]) -> Result<Self, RecordError> {
-        if value.len() <= CHECKSUM_LEN {
-            return Err(RecordError::Truncated { len: value.len() });
+        if value.len() < HEADER_LEN {
+            return Err(RecordError::Truncated {
+                len: value.len(),
+                declared: 0,
+            });
         }
-        let (sum, payload) = value.split_at(CHECKSUM_LEN);
-        let stored = u32::from_be_bytes(sum.try_into().expect("4 bytes"));
-        let computed = crc32fast::hash(payload);
+        let stored = u32::from_be_bytes(value[..4].try_into().expect("4 bytes"));
+        let declared = u32::from_be_bytes(value[4..8].try_into().expect("4 bytes")) as usize + HEADER_LEN;
+        let computed = crc32fast::hash(&value[4..]);
         if stored != computed {
-            // A cut payload is reported as truncation, anything else as a bad checksum.
-            let cut = matches!(
-                serde_json::from_slice::<serde_json::Value>(payload),
-                Err(e) if e.classify() == serde_json::error::Category::Eof
-            );
-            return Err(if cut {
-                RecordError::Truncated { len: value.len() }
+            // A length that the checksum does not vouch for is only a hint, but a value
+            // shorter than it declares is what a cut record looks like.
+            return Err(if value.len() < declared {
+                RecordError::Truncated {
+                    len: value.len(),
+                    declared,
+                }
             } else {
                 RecordError::BadChecksum { stored, computed }
             });
         }
+        if value.len() != declared {
+            return Err(RecordError::TrailingBytes {
+                len: value.len(),
+                declared,
+            });
+        }
+        let payload = &value[HEADER_LEN..];
         let undecodable = |e: serde_json::Error| RecordError::Undecodable { message: e.to_string() };
         let probe: VersionProbe = serde_json::from_slice(payload).map_err(undecodable)?;
         if probe.event.version > EVENT_VERSION {
@@ -153,9 +171,25 @@ impl Record {
     pub fn to_json(&self) -> serde_json::Value {
         let payload = self.payload_json();
         let mut v: serde_json::Value = serde_json::from_str(&payload).expect("own JSON");
-        v["crc32"] = format!("{:08x}", crc32fast::hash(payload.as_bytes())).into();
+        v["crc32"] = format!(
+            "{:08x}",
+            u32::from_be_bytes(seal(payload.as_bytes())[..4].try_into().expect("4"))
+        )
+        .into();
         v
     }
+}
+
+/// `crc32 ‖ len ‖ payload`, the CRC over `len ‖ payload`.
+fn seal(payload: &[u8]) -> Vec<u8> {
+    let len = u32::try_from(payload.len()).expect("a record under 4 GiB");
+    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+    out.extend_from_slice(&[0; 4]);
+    out.extend_from_slice(&len.to_be_bytes());
+    out.extend_from_slice(payload);
+    let crc = crc32fast::hash(&out[4..]);
+    out[..4].copy_from_slice(&crc.to_be_bytes());
+    out
 }
 
 #[cfg(test)]
@@ -192,25 +226,38 @@ mod tests {
         let mut v = sample().encode();
         v[0] ^= 1;
         assert!(matches!(Record::decode(&v), Err(RecordError::BadChecksum { .. })));
+        for i in [v.len() - 1, v.len() - 2, 9] {
+            let mut v = sample().encode();
+            v[i] ^= 0x04;
+            assert!(
+                matches!(Record::decode(&v), Err(RecordError::BadChecksum { .. })),
+                "byte {i}"
+            );
+        }
     }
 
     #[test]
     fn cut_value_is_truncated() {
         let v = sample().encode();
-        assert_eq!(Record::decode(&v[..3]), Err(RecordError::Truncated { len: 3 }));
+        assert_eq!(
+            Record::decode(&v[..3]),
+            Err(RecordError::Truncated { len: 3, declared: 0 })
+        );
         assert_eq!(
             Record::decode(&v[..v.len() - 5]),
-            Err(RecordError::Truncated { len: v.len() - 5 })
+            Err(RecordError::Truncated {
+                len: v.len() - 5,
+                declared: v.len()
+            })
         );
+        let mut longer = v.clone();
+        longer.push(b' ');
+        assert!(matches!(Record::decode(&longer), Err(RecordError::BadChecksum { .. })));
     }
 
     #[test]
     fn valid_checksum_over_foreign_payload_is_undecodable_or_newer() {
-        let seal = |payload: &str| {
-            let mut v = crc32fast::hash(payload.as_bytes()).to_be_bytes().to_vec();
-            v.extend_from_slice(payload.as_bytes());
-            v
-        };
+        let seal = |payload: &str| seal(payload.as_bytes());
         let v = seal(r#"{"seq":1,"t_unix_ms":0,"event":{"version":1,"kind":"teleport"}}"#);
         assert!(matches!(Record::decode(&v), Err(RecordError::Undecodable { .. })));
         let v = seal(r#"{"seq":1,"t_unix_ms":0,"event":{"version":9,"kind":"job_started","job":1}}"#);

@@ -42,4 +42,6 @@ pub use error::StoreError;
 pub use read_view::ReadView;
 pub use scan::Finding;
 pub use shared::journal::CellState;
-pub use store::{JournalStore, OpenOptions, OpenReport, Recovery, Truncation};
+pub use store::{
+    JournalStore, OpenOptions, OpenReport, QUARANTINE_TREE, Quarantined, RECORDS_TREE, Recovery, Truncation,
+};

@@ -55,6 +55,17 @@ pub struct OpenReport {
     pub truncation: Option<Truncation>,
 }
 
+/// An entry moved out of the journal by a truncation, kept byte for byte.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Quarantined {
+    /// Sequence number of the truncation's marker event.
+    pub marker_seq: u64,
+    /// The entry's original key.
+    pub key: Vec<u8>,
+    /// The entry's value as it was stored.
+    pub value: Vec<u8>,
+}
+
 /// An open journal: the sled database, the fold of its records, and the syncer.
 pub struct JournalStore {
     dir: PathBuf,
@@ -215,14 +226,18 @@ impl JournalStore {
         Ok(Some(record))
     }
 
-    /// Entries moved out by truncations: `(marker seq, original key, value)`.
-    pub fn quarantined(&self) -> Result<Vec<(u64, Vec<u8>, Vec<u8>)>, StoreError> {
+    /// Entries moved out by truncations, in order.
+    pub fn quarantined(&self) -> Result<Vec<Quarantined>, StoreError> {
         let q = self.db.open_tree(QUARANTINE_TREE).map_err(self.sled_err())?;
         q.iter()
             .map(|item| {
                 let (k, v) = item.map_err(self.sled_err())?;
                 let marker = u64::from_be_bytes(k[..8].try_into().expect("quarantine keys start with 8 bytes"));
-                Ok((marker, k[8..].to_vec(), v.to_vec()))
+                Ok(Quarantined {
+                    marker_seq: marker,
+                    key: k[8..].to_vec(),
+                    value: v.to_vec(),
+                })
             })
             .collect()
     }
