@@ -144,7 +144,7 @@ fn garbage_value_key_and_cut_value_are_found() {
     let dir = tempfile::tempdir().unwrap();
     build(dir.path());
     tamper(dir.path(), |t| {
-        t.insert(b"zz".to_vec(), b"garbage".to_vec()).unwrap();
+        t.insert(b"zz", b"garbage".to_vec()).unwrap();
     });
     let (finding, _) = refused(dir.path());
     assert!(matches!(&finding, Finding::Corrupt(c) if c.kind == CorruptionKind::BadKey { len: 2 }));
