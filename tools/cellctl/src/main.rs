@@ -17,12 +17,16 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Read the cell's journal: list, show, tail -f, verify, export.
+    Journal(cmd::journal::Args),
+}
 
 fn main() -> std::process::ExitCode {
-    #[allow(unused_variables)] // until the first subcommand lands
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result: anyhow::Result<()> = match cli.command {
+        Command::Journal(args) => cmd::journal::run(args),
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -1,1 +1,3 @@
 //! One module per subcommand: each exposes an `Args` struct (clap) and `run(args)`.
+
+pub mod journal;

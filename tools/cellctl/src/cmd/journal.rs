@@ -1,0 +1,233 @@
+//! `cellctl journal DIR list | show SEQ | tail [-f] | verify | export [--json]`: read the
+//! cell's journal. Every subcommand reads a snapshot copy ([`journal_store::ReadView`]),
+//! so it works while the cell holds the journal open and never writes to it.
+
+use anyhow::{Context, bail};
+use journal_store::ReadView;
+use shared::journal::Record;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Read the cell's journal (a sled directory).
+#[derive(clap::Args)]
+pub struct Args {
+    /// The journal directory.
+    pub dir: PathBuf,
+    /// What to do.
+    #[command(subcommand)]
+    pub action: Action,
+}
+
+/// `cellctl journal DIR …` subcommands.
+#[derive(clap::Subcommand)]
+pub enum Action {
+    /// One line per record: sequence number, time (UTC), kind, details.
+    List,
+    /// One record in full, as pretty JSON with its checksum.
+    Show {
+        /// Sequence number of the record.
+        seq: u64,
+    },
+    /// The last records; with -f, keep printing new ones until interrupted.
+    Tail {
+        /// Follow: poll for new records and print them as they are appended.
+        #[arg(short = 'f', long)]
+        follow: bool,
+        /// How many records to print first.
+        #[arg(short = 'n', long, default_value_t = 10)]
+        lines: usize,
+        /// Poll interval with -f, milliseconds.
+        #[arg(long, default_value_t = 200)]
+        poll_ms: u64,
+    },
+    /// Verify every record (checksum, sequence, decoding) and the fold; exits non-zero
+    /// on a problem, saying at which sequence number.
+    Verify,
+    /// Every record as JSON: one JSON array with --json, JSON lines without.
+    Export {
+        /// One JSON array instead of one object per line.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Run `cellctl journal`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args.action {
+        Action::List => {
+            let view = read(&args.dir)?;
+            for r in &view.records {
+                println!("{}", line(r));
+            }
+            fail_if_corrupt(&args.dir, &view)
+        }
+        Action::Show { seq } => {
+            let view = read(&args.dir)?;
+            match view.records.iter().find(|r| r.seq == seq) {
+                Some(r) => {
+                    println!("{}", serde_json::to_string_pretty(&r.to_json())?);
+                    Ok(())
+                }
+                None => {
+                    fail_if_corrupt(&args.dir, &view)?;
+                    bail!(
+                        "{}: no record {seq} (the journal has 1..={})",
+                        args.dir.display(),
+                        view.state.last_seq
+                    )
+                }
+            }
+        }
+        Action::Tail { follow, lines, poll_ms } => tail(&args.dir, follow, lines, Duration::from_millis(poll_ms)),
+        Action::Verify => {
+            let view = read(&args.dir)?;
+            fail_if_corrupt(&args.dir, &view)?;
+            let s = &view.state;
+            let job = match &s.job {
+                Some(j) => format!(
+                    ", job {} ({}) stage {:?} step {} of {}",
+                    j.id,
+                    j.object,
+                    j.stage,
+                    j.steps_done + usize::from(j.in_flight.is_some()),
+                    j.plan.len()
+                ),
+                None => String::new(),
+            };
+            println!(
+                "{}: ok, {} records (seq 1..={}), checksums, sequence and fold verified; state {:?}{job}; {} jobs finished, {} queued, {} truncation(s)",
+                args.dir.display(),
+                view.records.len(),
+                s.last_seq,
+                s.run_state(),
+                s.finished.len(),
+                s.queue.len(),
+                s.truncations
+            );
+            Ok(())
+        }
+        Action::Export { json } => {
+            let view = read(&args.dir)?;
+            if json {
+                let all: Vec<_> = view.records.iter().map(Record::to_json).collect();
+                println!("{}", serde_json::to_string(&all)?);
+            } else {
+                for r in &view.records {
+                    println!("{}", r.to_json());
+                }
+            }
+            fail_if_corrupt(&args.dir, &view)
+        }
+    }
+}
+
+fn read(dir: &Path) -> anyhow::Result<ReadView> {
+    ReadView::open(dir).with_context(|| format!("reading the journal in {}", dir.display()))
+}
+
+fn fail_if_corrupt(dir: &Path, view: &ReadView) -> anyhow::Result<()> {
+    match &view.finding {
+        None => Ok(()),
+        Some(f) => bail!(
+            "{}: {f}; {} stored entries from there on are not shown",
+            dir.display(),
+            view.bad_entries
+        ),
+    }
+}
+
+/// `seq  time  kind  details` on one line.
+fn line(r: &Record) -> String {
+    let mut v = r.to_json()["event"].take();
+    if let Some(o) = v.as_object_mut() {
+        o.remove("version");
+        o.remove("kind");
+    }
+    format!("{:>8}  {}  {:<22} {}", r.seq, utc(r.t_unix_ms), r.event.kind(), v)
+}
+
+fn tail(dir: &Path, follow: bool, lines: usize, poll: Duration) -> anyhow::Result<()> {
+    let view = read(dir)?;
+    let skip = view.records.len().saturating_sub(lines);
+    for r in &view.records[skip..] {
+        println!("{}", line(r));
+    }
+    if !follow {
+        return fail_if_corrupt(dir, &view);
+    }
+    let mut warned = view.finding.clone();
+    if let Some(f) = &warned {
+        eprintln!("cellctl: warning: {}: {f}", dir.display());
+    }
+    let mut last = view.state.last_seq;
+    let mut fingerprint = ReadView::fingerprint(dir)?;
+    loop {
+        std::thread::sleep(poll);
+        let now = ReadView::fingerprint(dir)?;
+        if now == fingerprint {
+            continue;
+        }
+        fingerprint = now;
+        let view = read(dir)?;
+        if view.state.last_seq < last {
+            eprintln!(
+                "cellctl: warning: {}: the journal now ends at {} (it ended at {last})",
+                dir.display(),
+                view.state.last_seq
+            );
+        }
+        for r in view.records.iter().filter(|r| r.seq > last) {
+            println!("{}", line(r));
+        }
+        last = view.state.last_seq;
+        if view.finding != warned {
+            if let Some(f) = &view.finding {
+                eprintln!("cellctl: warning: {}: {f}", dir.display());
+            }
+            warned = view.finding;
+        }
+    }
+}
+
+/// `YYYY-MM-DDTHH:MM:SS.mmmZ` from milliseconds since the Unix epoch (proleptic
+/// Gregorian calendar; Howard Hinnant's days-to-civil algorithm).
+fn utc(t_unix_ms: u64) -> String {
+    let secs = t_unix_ms / 1000;
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{:03}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60,
+        t_unix_ms % 1000
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn utc_formats_known_instants() {
+        assert_eq!(utc(0), "1970-01-01T00:00:00.000Z");
+        assert_eq!(utc(951_782_400_000), "2000-02-29T00:00:00.000Z");
+        assert_eq!(utc(1_765_543_095_123), "2025-12-12T12:38:15.123Z");
+    }
+
+    #[test]
+    fn list_line_has_seq_kind_and_fields_without_the_envelope() {
+        let r = Record::new(12, 0, shared::journal::Event::JobStarted { job: 3 });
+        let l = line(&r);
+        assert!(l.starts_with("      12  1970-01-01T00:00:00.000Z  job_started"), "{l}");
+        assert!(l.ends_with(r#"{"job":3}"#), "{l}");
+    }
+}
