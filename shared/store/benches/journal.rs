@@ -1,8 +1,11 @@
 //! Journal benchmarks, each against a baseline measured in the same run:
 //!
 //! * `append/*`: durable appends per second (sled flush + fdatasync of sled's files,
-//!   and sled flush alone) against the raw rate of `write + fdatasync` and
-//!   `write + fsync` of a plain file on the same disk (the target directory's).
+//!   and sled flush alone) against raw rates of a plain file on the same disk (the
+//!   target directory's): `write + fdatasync` and `write + fsync` appending to the file
+//!   (each grows the file, so ext4 must also commit its journal), and
+//!   `pwrite + fdatasync` overwriting the same 4 KiB block (no metadata change: the
+//!   device's flush latency alone, the floor for any durable write).
 //! * `recovery/*`: opening a journal of 100,000 events (verify every record and fold),
 //!   against reading the same entries from sled without decoding them.
 //!
@@ -72,6 +75,17 @@ fn append(c: &mut Criterion) {
             timed("raw_write_fdatasync", n, || {
                 f.write_all(&line).unwrap();
                 f.sync_data().unwrap();
+            })
+        })
+    });
+    let block = std::fs::File::create(dir.join("block")).unwrap();
+    block.set_len(4096).unwrap();
+    block.sync_all().unwrap();
+    g.bench_function("raw_overwrite_fdatasync", |b| {
+        b.iter_custom(|n| {
+            timed("raw_overwrite_fdatasync", n, || {
+                std::os::unix::fs::FileExt::write_all_at(&block, &line, 0).unwrap();
+                block.sync_data().unwrap();
             })
         })
     });
@@ -152,16 +166,22 @@ fn summary() {
     let m = TOTALS.lock().unwrap();
     let mean = |k: &str| m.get(k).map(|(n, d)| d.as_secs_f64() / *n as f64);
     println!("\n== journal summary (means over all criterion samples of this run) ==");
-    if let (Some(raw), Some(raw_fsync)) = (mean("raw_write_fdatasync"), mean("raw_write_fsync")) {
-        println!("raw write+fdatasync: {:>9.0} /s", 1.0 / raw);
-        println!("raw write+fsync:     {:>9.0} /s", 1.0 / raw_fsync);
+    if let (Some(raw), Some(raw_fsync), Some(floor)) = (
+        mean("raw_write_fdatasync"),
+        mean("raw_write_fsync"),
+        mean("raw_overwrite_fdatasync"),
+    ) {
+        println!("raw append write+fdatasync:    {:>9.0} /s", 1.0 / raw);
+        println!("raw append write+fsync:        {:>9.0} /s", 1.0 / raw_fsync);
+        println!("raw overwrite pwrite+fdatasync:{:>9.0} /s", 1.0 / floor);
         for k in ["journal_flush_fdatasync", "journal_flush_only"] {
             if let Some(t) = mean(k) {
                 println!(
-                    "{k:<24} {:>9.0} appends/s  = {:.2}x raw fdatasync rate, {:.2}x raw fsync rate",
+                    "{k:<24} {:>9.0} appends/s = {:.2}x raw append+fsync, {:.2}x raw append+fdatasync, {:.2}x raw overwrite+fdatasync",
                     1.0 / t,
+                    raw_fsync / t,
                     raw / t,
-                    raw_fsync / t
+                    floor / t
                 );
             }
         }

@@ -94,6 +94,23 @@ fn verify_says_where_a_corrupted_journal_breaks() {
     let o = cellctl(dir.path(), &["list"]);
     assert!(!o.status.success());
     assert_eq!(text(&o).lines().count(), 11);
+
+    let o = cellctl(dir.path(), &["truncate"]);
+    assert!(o.status.success(), "{o:?}");
+    assert!(
+        text(&o).contains("moved 19 entries to quarantine, marker journal_truncated at seq 12"),
+        "{}",
+        text(&o)
+    );
+    let o = cellctl(dir.path(), &["verify"]);
+    assert!(o.status.success(), "{o:?}");
+    assert!(
+        text(&o).contains("12 records") && text(&o).contains("1 truncation"),
+        "{}",
+        text(&o)
+    );
+    let o = cellctl(dir.path(), &["show", "12"]);
+    assert!(text(&o).contains("journal_truncated"));
 }
 
 /// Kills the child on drop, so a failing test never leaves `tail -f` running.

@@ -1,9 +1,10 @@
-//! `cellctl journal DIR list | show SEQ | tail [-f] | verify | export [--json]`: read the
-//! cell's journal. Every subcommand reads a snapshot copy ([`journal_store::ReadView`]),
-//! so it works while the cell holds the journal open and never writes to it.
+//! `cellctl journal DIR list | show SEQ | tail [-f] | verify | export [--json] | truncate`:
+//! read the cell's journal. Every subcommand but `truncate` reads a snapshot copy
+//! ([`journal_store::ReadView`]), so it works while the cell holds the journal open and
+//! never writes to it. `truncate` is the explicit repair: it needs the cell stopped.
 
 use anyhow::{Context, bail};
-use journal_store::ReadView;
+use journal_store::{JournalStore, OpenOptions, ReadView, Recovery};
 use shared::journal::Record;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -49,6 +50,10 @@ pub enum Action {
         #[arg(long)]
         json: bool,
     },
+    /// Repair a corrupted journal: keep the records up to the last good one, move every
+    /// entry after it to the quarantine tree (nothing is deleted) and append a
+    /// `journal_truncated` marker. Refused while the cell holds the journal.
+    Truncate,
 }
 
 /// Run `cellctl journal`.
@@ -117,6 +122,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 }
             }
             fail_if_corrupt(&args.dir, &view)
+        }
+        Action::Truncate => {
+            let options = OpenOptions {
+                recovery: Recovery::TruncateAtLastGood,
+                ..OpenOptions::default()
+            };
+            let (j, report) = JournalStore::open(&args.dir, options)
+                .with_context(|| format!("opening the journal in {} to truncate it", args.dir.display()))?;
+            match report.truncation {
+                None => println!(
+                    "{}: verifies, nothing to truncate ({} records)",
+                    args.dir.display(),
+                    report.records
+                ),
+                Some(t) => println!(
+                    "{}: {}; kept records 1..={}, moved {} entries to quarantine, marker journal_truncated at seq {}",
+                    args.dir.display(),
+                    t.finding,
+                    t.finding.last_good(),
+                    t.dropped,
+                    t.marker_seq
+                ),
+            }
+            drop(j);
+            Ok(())
         }
     }
 }
