@@ -58,10 +58,10 @@ fn killed_writer_loses_no_acknowledged_append() {
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             for l in BufReader::new(stdout).lines().map_while(Result::ok) {
-                if let Some(n) = l.strip_prefix("ack ") {
-                    if tx.send(n.parse::<u64>().unwrap()).is_err() {
-                        break;
-                    }
+                if let Some(n) = l.strip_prefix("ack ")
+                    && tx.send(n.parse::<u64>().unwrap()).is_err()
+                {
+                    break;
                 }
             }
         });
