@@ -25,6 +25,7 @@
 mod event;
 mod record;
 mod state;
+mod status;
 pub mod synth;
 mod verify;
 
@@ -34,4 +35,5 @@ mod fold_tests;
 pub use event::{EVENT_VERSION, Event, FaultKind, JobId, OperatorCommand};
 pub use record::{HEADER_LEN, Record, RecordError};
 pub use state::{ArmBelief, CellState, HandBelief, JobState, Outcome, QueuedJob, RunState, Stage, TransitionError};
+pub use status::{Status, StatusHand, StatusJob};
 pub use verify::{Corruption, CorruptionKind, Verified, Verifier, verify};

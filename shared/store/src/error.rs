@@ -51,6 +51,17 @@ pub enum StoreError {
         /// Why.
         error: TransitionError,
     },
+    /// An event that does not read back identically after encoding (a non-finite
+    /// number, for instance); nothing was written.
+    #[error("journal {dir}: {kind} refused as record {seq}: it does not decode back identically (non-finite number?)")]
+    Unencodable {
+        /// The journal directory.
+        dir: PathBuf,
+        /// The event's kind.
+        kind: &'static str,
+        /// The sequence number it would have had.
+        seq: u64,
+    },
     /// An earlier write failed after the event was folded: the in-memory state may be
     /// ahead of the disk, so the store refuses further appends (reopen it).
     #[error("journal {dir}: an earlier write failed; reopen the journal")]

@@ -6,7 +6,7 @@ use crate::durability::{Durability, Syncer};
 use crate::scan::{Finding, scan};
 use shared::journal::{CellState, Corruption, CorruptionKind, Event, Record};
 use std::path::{Path, PathBuf};
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// Name of the sled tree holding the records (key: big-endian `u64` sequence number).
 pub const RECORDS_TREE: &str = "records";
@@ -83,6 +83,24 @@ fn now_unix_ms() -> u64 {
         .map_or(0, |d| d.as_millis() as u64)
 }
 
+/// How long [`JournalStore::open`] waits for sled's directory lock.
+pub const LOCK_WAIT: Duration = Duration::from_secs(2);
+
+/// Open sled, waiting up to [`LOCK_WAIT`] for its lock: after a `JournalStore` is
+/// dropped, sled's background threads may hold the lock file open for a few more
+/// milliseconds. A journal held by a running cell is still refused (after the wait).
+fn open_sled(dir: &Path) -> sled::Result<sled::Db> {
+    let deadline = Instant::now() + LOCK_WAIT;
+    loop {
+        match sled::Config::new().path(dir).open() {
+            Err(e) if e.to_string().contains("could not acquire lock") && Instant::now() < deadline => {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            other => return other,
+        }
+    }
+}
+
 impl JournalStore {
     /// Open (or create) the journal in `dir`: verify every record and fold it. On a
     /// problem, refuse or truncate as `options.recovery` says.
@@ -91,7 +109,7 @@ impl JournalStore {
             dir: dir.to_path_buf(),
             source,
         };
-        let db = sled::Config::new().path(dir).open().map_err(sled_err)?;
+        let db = open_sled(dir).map_err(sled_err)?;
         let records = db.open_tree(RECORDS_TREE).map_err(sled_err)?;
         let scanned = scan(dir, &records, |_| {})?;
         let syncer = Syncer::new(dir)?;
@@ -176,6 +194,16 @@ impl JournalStore {
             return Err(StoreError::Poisoned { dir: self.dir.clone() });
         }
         let record = Record::new(self.state.next_seq(), now_unix_ms(), event);
+        // Never acknowledge a record that would not read back (a NaN, say, encodes as
+        // `null`): the journal would then refuse to open.
+        let value = record.encode();
+        if Record::decode(&value).as_ref() != Ok(&record) {
+            return Err(StoreError::Unencodable {
+                dir: self.dir.clone(),
+                kind: record.event.kind(),
+                seq: record.seq,
+            });
+        }
         // `apply` leaves the state unchanged when it refuses.
         self.state.apply(&record).map_err(|error| StoreError::Rejected {
             dir: self.dir.clone(),
@@ -185,7 +213,7 @@ impl JournalStore {
         })?;
         self.poisoned = true;
         self.records
-            .insert(Record::key(record.seq), record.encode())
+            .insert(Record::key(record.seq), value)
             .map_err(self.sled_err())?;
         self.make_durable()?;
         self.poisoned = false;

@@ -77,10 +77,28 @@ fn refused_event_writes_nothing() {
         command: OperatorCommand::Resume,
     })
     .unwrap();
+    j.append(Event::HomingStarted { reason: "x".into() }).unwrap();
+    let e = j
+        .append(Event::HomingDone {
+            measured: shared::HandConfig::new(vec![0.0], vec![f64::NAN]),
+        })
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            StoreError::Unencodable {
+                kind: "homing_done",
+                seq: 4,
+                ..
+            }
+        ),
+        "{e}"
+    );
     drop(j);
     let (j, report) = JournalStore::open(dir.path(), opts(Durability::ProcessCrash)).unwrap();
-    assert_eq!(report.records, 2);
+    assert_eq!(report.records, 3);
     assert!(!j.state().estopped);
+    assert!(j.state().hand.homing);
 }
 
 #[test]
