@@ -9,7 +9,11 @@
 //! * `recovery/*`: opening a journal of 100,000 events (verify every record and fold),
 //!   against reading the same entries from sled without decoding them.
 //!
-//! After criterion's own report it prints the rates and ratios (from the same samples).
+//! The disk's flush latency on a shared machine varies by several times from one
+//! second to the next (other processes' writes), so after criterion's report the
+//! summary also measures the append rates *interleaved*: rounds of 25 operations of
+//! each kind in turn, so that every kind sees the same conditions, and prints the rates
+//! and the ratios from those.
 
 use criterion::{Criterion, criterion_group};
 use journal_store::{Durability, JournalStore, OpenOptions, RECORDS_TREE, Recovery};
@@ -162,30 +166,85 @@ fn recovery(c: &mut Criterion) {
     g.finish();
 }
 
+/// Rates of every append kind measured in interleaved rounds (same disk conditions).
+fn interleaved() -> BTreeMap<&'static str, f64> {
+    const ROUNDS: usize = 40;
+    const PER: usize = 25;
+    let dir = bench_dir("interleaved");
+    let line = Record::new(
+        1,
+        1_765_000_000_000,
+        shared::journal::Event::HandSeqReserved { boot_id: 7, seq: 1 },
+    )
+    .encode();
+    let mut grow = std::fs::File::create(dir.join("raw.log")).unwrap();
+    let block = std::fs::File::create(dir.join("block")).unwrap();
+    block.set_len(4096).unwrap();
+    block.sync_all().unwrap();
+    let mut durable = open(&dir.join("durable"), Durability::PowerCut);
+    let mut flushed = open(&dir.join("flushed"), Durability::ProcessCrash);
+    durable.record_hand_boot(7, "bench").unwrap();
+    flushed.record_hand_boot(7, "bench").unwrap();
+    let mut totals: BTreeMap<&'static str, Duration> = BTreeMap::new();
+    for _ in 0..ROUNDS {
+        let mut run = |name: &'static str, f: &mut dyn FnMut()| {
+            let t = Instant::now();
+            for _ in 0..PER {
+                f();
+            }
+            *totals.entry(name).or_default() += t.elapsed();
+        };
+        run("raw append write+fdatasync", &mut || {
+            grow.write_all(&line).unwrap();
+            grow.sync_data().unwrap();
+        });
+        run("raw append write+fsync", &mut || {
+            grow.write_all(&line).unwrap();
+            grow.sync_all().unwrap();
+        });
+        run("raw overwrite pwrite+fdatasync", &mut || {
+            std::os::unix::fs::FileExt::write_all_at(&block, &line, 0).unwrap();
+            block.sync_data().unwrap();
+        });
+        run("journal flush+fdatasync", &mut || {
+            durable.reserve_hand_seq(7).unwrap();
+        });
+        run("journal flush only", &mut || {
+            flushed.reserve_hand_seq(7).unwrap();
+        });
+    }
+    totals
+        .into_iter()
+        .map(|(k, d)| (k, (ROUNDS * PER) as f64 / d.as_secs_f64()))
+        .collect()
+}
+
 fn summary() {
     let m = TOTALS.lock().unwrap();
     let mean = |k: &str| m.get(k).map(|(n, d)| d.as_secs_f64() / *n as f64);
-    println!("\n== journal summary (means over all criterion samples of this run) ==");
-    if let (Some(raw), Some(raw_fsync), Some(floor)) = (
-        mean("raw_write_fdatasync"),
-        mean("raw_write_fsync"),
-        mean("raw_overwrite_fdatasync"),
-    ) {
-        println!("raw append write+fdatasync:    {:>9.0} /s", 1.0 / raw);
-        println!("raw append write+fsync:        {:>9.0} /s", 1.0 / raw_fsync);
-        println!("raw overwrite pwrite+fdatasync:{:>9.0} /s", 1.0 / floor);
-        for k in ["journal_flush_fdatasync", "journal_flush_only"] {
-            if let Some(t) = mean(k) {
-                println!(
-                    "{k:<24} {:>9.0} appends/s = {:.2}x raw append+fsync, {:.2}x raw append+fdatasync, {:.2}x raw overwrite+fdatasync",
-                    1.0 / t,
-                    raw_fsync / t,
-                    raw / t,
-                    floor / t
-                );
-            }
-        }
+    println!("\n== journal summary ==");
+    println!("criterion samples (each kind measured at a different moment):");
+    for (k, (n, d)) in m.iter() {
+        println!("  {k:<26} {:>9.0} /s", *n as f64 / d.as_secs_f64());
     }
+    let rates = interleaved();
+    println!("interleaved rounds (same moments for every kind):");
+    for (k, r) in &rates {
+        println!("  {k:<32} {r:>9.0} /s");
+    }
+    let raw = rates["raw append write+fsync"];
+    for k in ["journal flush+fdatasync", "journal flush only"] {
+        println!(
+            "  {k:<24} = {:.2}x raw append+fsync, {:.2}x raw append+fdatasync, {:.2}x raw overwrite+fdatasync",
+            rates[k] / raw,
+            rates[k] / rates["raw append write+fdatasync"],
+            rates[k] / rates["raw overwrite pwrite+fdatasync"]
+        );
+    }
+    println!(
+        "  cost of power-cut durability: flush+fdatasync runs at {:.2}x the rate of flush only",
+        rates["journal flush+fdatasync"] / rates["journal flush only"]
+    );
     if let (Some(open), Some(base)) = (mean("open_verify_fold_100k"), mean("sled_open_iterate_100k")) {
         println!(
             "recovery of {RECOVERY_EVENTS} events: open+verify+fold {:.3} s ({:.0} events/s), sled open+iterate {:.3} s, ratio {:.2}x",
