@@ -152,6 +152,15 @@ pub enum Event {
         /// Configuration measured when the fault was seen, if any.
         measured: Option<HandConfig>,
     },
+    /// The hand's configuration measured outside a procedure step (before a procedure
+    /// is dispatched, after the grasp motion, after a reconnect). It replaces the
+    /// believed configuration; a job in `adjust` must then replan from it.
+    HandMeasured {
+        /// The configuration measured (thumb encoder, limit buttons).
+        measured: HandConfig,
+        /// The finger the arm holds pressed, measured, or `null`.
+        pressed: Option<usize>,
+    },
     /// Homing began: the believed configuration is unknown until `homing_done`.
     HomingStarted {
         /// Why (fresh state, reset, disagreement…).
@@ -236,6 +245,7 @@ impl Event {
             Event::InstructionDone { .. } => "instruction_done",
             Event::InstructionReconciled { .. } => "instruction_reconciled",
             Event::Fault { .. } => "fault",
+            Event::HandMeasured { .. } => "hand_measured",
             Event::HomingStarted { .. } => "homing_started",
             Event::HomingDone { .. } => "homing_done",
             Event::HandIdentified { .. } => "hand_identified",
@@ -342,6 +352,10 @@ mod tests {
                 fault: FaultKind::Slip,
                 message: "m".into(),
                 measured: None,
+            },
+            Event::HandMeasured {
+                measured: c.clone(),
+                pressed: Some(1),
             },
             Event::HomingStarted { reason: "r".into() },
             Event::HomingDone { measured: c },

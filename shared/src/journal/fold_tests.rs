@@ -387,3 +387,43 @@ fn jobs_are_unique_and_start_in_queue_order() {
     let rec = Record::new(99, 0, Event::JobDone { job: 1 });
     assert_eq!(r.s.apply(&rec), Err(TransitionError::Sequence { expected: 5, got: 99 }));
 }
+
+#[test]
+fn a_measurement_between_steps_forces_a_replan_and_is_refused_in_flight() {
+    let mut r = to_adjust();
+    r.ok(Event::InstructionStarted {
+        job: 1,
+        step: 1,
+        instruction: PLAN[0],
+    });
+    let e = r.err(Event::HandMeasured {
+        measured: cfg(51.0),
+        pressed: Some(1),
+    });
+    assert!(matches!(e, TransitionError::Measurement { .. }), "{e}");
+    r.ok(Event::InstructionDone {
+        job: 1,
+        step: 1,
+        measured: cfg(50.0),
+    })
+    .ok(Event::HandMeasured {
+        measured: cfg(51.0),
+        pressed: Some(1),
+    });
+    assert!(r.s.job.as_ref().unwrap().needs_replan);
+    assert_eq!(r.s.hand.config, Some(cfg(51.0)));
+    let e = r.err(Event::PlanMade {
+        job: 1,
+        method: "exact".into(),
+        start: cfg(50.0),
+        instructions: vec![],
+    });
+    assert!(matches!(e, TransitionError::StaleStart { .. }), "{e}");
+    r.ok(Event::PlanMade {
+        job: 1,
+        method: "exact".into(),
+        start: cfg(51.0),
+        instructions: vec![Instruction::Release { finger: 1 }],
+    });
+    assert_eq!(r.s.job.as_ref().unwrap().plans, 2);
+}

@@ -24,6 +24,7 @@
 
 mod event;
 mod record;
+mod resume;
 mod state;
 mod status;
 pub mod synth;
@@ -34,6 +35,7 @@ mod fold_tests;
 
 pub use event::{EVENT_VERSION, Event, FaultKind, JobId, OperatorCommand};
 pub use record::{HEADER_LEN, Record, RecordError};
+pub use resume::NextAction;
 pub use state::{ArmBelief, CellState, HandBelief, JobState, Outcome, QueuedJob, RunState, Stage, TransitionError};
 pub use status::{Status, StatusHand, StatusJob};
 pub use verify::{Corruption, CorruptionKind, Verified, Verifier, verify};

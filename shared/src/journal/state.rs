@@ -7,7 +7,7 @@
 
 use super::event::{Event, FaultKind, JobId, OperatorCommand};
 use super::record::Record;
-use crate::{HandConfig, Instruction};
+use crate::{ANGLE_TOL_DEG, DIST_TOL_MM, HandConfig, Instruction};
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
 
@@ -257,6 +257,24 @@ pub enum TransitionError {
         /// Finger pressed.
         pressed: Option<usize>,
     },
+    /// A procedure planned from a configuration other than the believed one (the
+    /// planner must plan from the measured configuration, never a stale belief).
+    #[error("plan_made starts from {start:?}, but the believed configuration is {believed:?}")]
+    StaleStart {
+        /// The plan's start.
+        start: Box<HandConfig>,
+        /// The believed (last measured) configuration.
+        believed: Box<HandConfig>,
+    },
+    /// A measurement while an instruction is in flight or while homing: those end
+    /// with their own event (`instruction_done`/`instruction_reconciled`, `homing_done`).
+    #[error("{kind} while {why}")]
+    Measurement {
+        /// Event kind.
+        kind: &'static str,
+        /// What is under way.
+        why: String,
+    },
     /// `homing_done` without `homing_started`.
     #[error("homing_done without homing_started")]
     NotHoming,
@@ -451,11 +469,26 @@ impl CellState {
                 j.target = Some(target.clone());
                 j.stage = Stage::Plan;
             }
-            Event::PlanMade { job, instructions, .. } => {
+            Event::PlanMade {
+                job,
+                start,
+                instructions,
+                ..
+            } => {
                 let j = self.current(kind, *job)?;
                 Self::stage_in(kind, j, &[Stage::Plan, Stage::Adjust])?;
                 if let Some(step) = j.in_flight {
                     return Err(TransitionError::EndsInFlight { job: *job, step });
+                }
+                let believed = match &self.hand.config {
+                    Some(c) if !self.hand.homing => c,
+                    _ => return Err(TransitionError::HandUnknown { kind }),
+                };
+                if !same_config(start, believed) {
+                    return Err(TransitionError::StaleStart {
+                        start: Box::new(start.clone()),
+                        believed: Box::new(believed.clone()),
+                    });
                 }
                 let j = self.job_mut();
                 j.plan = instructions.clone();
@@ -562,6 +595,22 @@ impl CellState {
                     self.belief_replaced();
                 }
             }
+            Event::HandMeasured { measured, pressed } => {
+                if self.hand.homing || self.hand.config.is_none() {
+                    // An unknown configuration is established only by homing (the
+                    // encoder's count is relative).
+                    return Err(TransitionError::HandUnknown { kind });
+                }
+                if let Some(step) = self.job.as_ref().and_then(|j| j.in_flight) {
+                    return Err(TransitionError::Measurement {
+                        kind,
+                        why: format!("step {step} is in flight (reconcile it)"),
+                    });
+                }
+                self.hand.config = Some(measured.clone());
+                self.hand.pressed = *pressed;
+                self.belief_replaced();
+            }
             Event::HomingStarted { .. } => {
                 self.moving(kind)?;
                 self.hand.homing = true;
@@ -651,4 +700,11 @@ impl CellState {
             why,
         })
     }
+}
+
+/// Whether two configurations agree within [`DIST_TOL_MM`] and [`ANGLE_TOL_DEG`].
+fn same_config(a: &HandConfig, b: &HandConfig) -> bool {
+    let close =
+        |x: &[f64], y: &[f64], tol: f64| x.len() == y.len() && x.iter().zip(y).all(|(p, q)| (p - q).abs() <= tol);
+    close(&a.d_mm, &b.d_mm, DIST_TOL_MM) && close(&a.theta_deg, &b.theta_deg, ANGLE_TOL_DEG)
 }

@@ -233,6 +233,9 @@ impl Synth {
                 target: config(60.0),
                 quality: f64::from(c) / 255.0,
             }),
+            Stage::Plan if self.state.hand.config.is_none() => {
+                self.home(c);
+            }
             Stage::Plan => self.plan(job),
             Stage::Adjust => {
                 if let Some(step) = j.in_flight {
@@ -252,7 +255,16 @@ impl Synth {
                     self.push(Event::InstructionStarted { job, step, instruction });
                 }
             }
-            Stage::GraspMotion => self.push(Event::JobDone { job }),
+            Stage::GraspMotion => {
+                // The grasp motion moves the digits: measure them before the job ends.
+                if c & 1 == 0 && self.state.hand.config.is_some() {
+                    self.push(Event::HandMeasured {
+                        measured: config(self.believed_d() + 1.0),
+                        pressed: None,
+                    });
+                }
+                self.push(Event::JobDone { job });
+            }
             Stage::Done => {}
         }
     }
@@ -287,6 +299,7 @@ mod tests {
             "job_failed",
             "operator",
             "arm_seq_reserved",
+            "hand_measured",
         ] {
             assert!(kinds.contains(k), "no {k} in {kinds:?}");
         }
