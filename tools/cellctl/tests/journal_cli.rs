@@ -55,6 +55,18 @@ fn list_show_verify_export() {
     let o = cellctl(dir.path(), &["verify"]);
     assert!(o.status.success(), "{o:?}");
     assert!(text(&o).contains(&format!("{n} records")), "{}", text(&o));
+    let next = text(&o)
+        .lines()
+        .find_map(|l| l.strip_prefix("next action on resume: "))
+        .map(str::to_owned);
+    let next: serde_json::Value = serde_json::from_str(&next.expect("a next action line")).unwrap();
+    let records: Vec<_> = events
+        .iter()
+        .enumerate()
+        .map(|(i, e)| Record::new(i as u64 + 1, 0, e.clone()))
+        .collect();
+    let folded = shared::journal::CellState::fold(&records).unwrap();
+    assert_eq!(next, serde_json::to_value(folded.next_action()).unwrap());
 
     let o = cellctl(dir.path(), &["export", "--json"]);
     let all: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();

@@ -42,7 +42,8 @@ pub enum Action {
         poll_ms: u64,
     },
     /// Verify every record (checksum, sequence, decoding) and the fold; exits non-zero
-    /// on a problem, saying at which sequence number.
+    /// on a problem, saying at which sequence number. Also prints the action the cell
+    /// would resume with (JSON).
     Verify,
     /// Every record as JSON: one JSON array with --json, JSON lines without.
     Export {
@@ -109,6 +110,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 s.queue.len(),
                 s.truncations
             );
+            println!("next action on resume: {}", serde_json::to_string(&s.next_action())?);
             Ok(())
         }
         Action::Export { json } => {
@@ -191,12 +193,17 @@ fn tail(dir: &Path, follow: bool, lines: usize, poll: Duration) -> anyhow::Resul
     }
     let mut last = view.state.last_seq;
     let mut fingerprint = ReadView::fingerprint(dir)?;
+    // A file's modification time has the kernel's coarse clock granularity (a few ms)
+    // and sled's log file does not always grow, so a write in the same tick as the
+    // fingerprint leaves it unchanged: after every change, read once more.
+    let mut settle = false;
     loop {
         std::thread::sleep(poll);
         let now = ReadView::fingerprint(dir)?;
-        if now == fingerprint {
+        if now == fingerprint && !settle {
             continue;
         }
+        settle = now != fingerprint;
         fingerprint = now;
         let view = read(dir)?;
         if view.state.last_seq < last {
