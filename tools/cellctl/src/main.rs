@@ -18,6 +18,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Plan an adjustment procedure (report §IV) for a PROBLEM.json.
+    Plan(cmd::plan::Args),
     /// Read the cell's journal: list, show, tail -f, verify, export.
     Journal(cmd::journal::Args),
 }
@@ -25,6 +27,7 @@ enum Command {
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result: anyhow::Result<()> = match cli.command {
+        Command::Plan(args) => cmd::plan::run(args),
         Command::Journal(args) => cmd::journal::run(args),
     };
     match result {
