@@ -4,6 +4,7 @@
 //! an unknown table or key is an error that names it, so a typo never passes silently.
 
 use crate::TimeModel;
+use crate::cell_graph::CellGraph;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -15,6 +16,8 @@ pub struct CellConfig {
     pub time_model: TimeModel,
     /// The planner's own settings (`[planner]`).
     pub planner: PlannerSection,
+    /// The cell graph: actors, services, connections (`[cell]`), checked on load.
+    pub cell: CellGraph,
 }
 
 /// `[planner]`: settings of the adjustment planner.
@@ -51,6 +54,7 @@ impl CellConfig {
         };
         let cfg: CellConfig = toml::from_str(text).map_err(|e| err(e.to_string()))?;
         cfg.time_model.validate().map_err(|e| err(e.to_string()))?;
+        cfg.cell.check().map_err(|e| err(format!("[cell]: {e}")))?;
         Ok(cfg)
     }
 
@@ -73,6 +77,18 @@ mod tests {
         let text = include_str!("../../config/cell.toml");
         let cfg = CellConfig::from_toml(text, "config/cell.toml").unwrap();
         assert!(cfg.planner.exact_budget_ms > 0);
+        assert!(cfg.cell.actors.len() >= 6, "the shipped cell declares the six actors");
+    }
+
+    #[test]
+    fn a_bad_cell_graph_is_refused_on_load_naming_it() {
+        let text =
+            "[cell]\nname = \"c\"\n[[cell.connections]]\nfrom = \"sequencer\"\nto = \"camera\"\nservice = \"x\"\n";
+        let e = CellConfig::from_toml(text, "x.toml").unwrap_err().to_string();
+        assert!(
+            e.starts_with("x.toml: [cell]: connection 0") && e.contains("\"camera\" is not declared"),
+            "{e}"
+        );
     }
 
     #[test]

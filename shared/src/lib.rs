@@ -12,6 +12,7 @@
 //! * [`simulate`]: the independent validator that replays a procedure on the
 //!   hand model and rejects anything physically impossible.
 //! * [`TimeModel`]: modelled duration of a procedure.
+//! * [`CellConfig`] and [`cell_graph`]: `config/cell.toml`, the cell graph checked before start.
 //! * [`journal`]: the journal's pure core (events, records, fold, verification).
 //!
 //! ```
@@ -31,6 +32,7 @@
 #![deny(missing_docs)]
 
 mod cell_config;
+pub mod cell_graph;
 mod config;
 mod geometry;
 mod hand;
