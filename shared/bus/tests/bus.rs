@@ -1,0 +1,204 @@
+//! The messages through real iceoryx2 services in one process: typed round trips under
+//! the cell's name, a zero-copy frame, two cells that never cross, and the catalogue.
+
+use cell_bus::messages::*;
+use cell_bus::{BusError, Endpoint};
+use iceoryx2::prelude::ZeroCopySend;
+use shared::cell_graph::{CellGraph, MessageType};
+use shared::{HandConfig, Instruction};
+use std::sync::atomic::{AtomicU32, Ordering};
+
+fn unique(prefix: &str) -> String {
+    static N: AtomicU32 = AtomicU32::new(0);
+    format!("{prefix}-{}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed))
+}
+
+fn planner_graph(cell: &str) -> CellGraph {
+    let text = format!(
+        r#"
+name = "{cell}"
+[[actors]]
+name = "planner"
+kind = "planner"
+program = "planner-actor"
+[[services]]
+name = "planner/request"
+type = "plan_request"
+[[services]]
+name = "planner/procedure"
+type = "procedure"
+[[connections]]
+from = "sequencer"
+to = "planner"
+service = "planner/request"
+[[connections]]
+from = "planner"
+to = "sequencer"
+service = "planner/procedure"
+"#
+    );
+    let g: CellGraph = toml::from_str(&text).unwrap();
+    g.check().unwrap();
+    g
+}
+
+fn q(d: f64) -> HandConfig {
+    HandConfig::new(vec![0.0, 120.0, 240.0], vec![d, d + 1.0, d + 2.0])
+}
+
+#[test]
+fn a_request_and_a_procedure_round_trip_under_the_cell_name() {
+    let g = planner_graph(&unique("bus-rt"));
+    let seq = Endpoint::new(&g, "sequencer").unwrap();
+    let planner = Endpoint::new(&g, "planner").unwrap();
+    let req_out = seq.output::<PlanRequest>().unwrap();
+    assert_eq!(req_out.service(), format!("{}/planner/request", g.name));
+    let req_in = planner.input::<PlanRequest>().unwrap();
+    let proc_out = planner.output::<Procedure>().unwrap();
+    let proc_in = seq.input::<Procedure>().unwrap();
+
+    let sent = PlanRequest {
+        request_id: 7,
+        job: 3,
+        method: method::EXACT,
+        pressed: 0,
+        start: ConfigMsg::try_from(&q(50.0)).unwrap(),
+        target: ConfigMsg::try_from(&q(60.0)).unwrap(),
+    };
+    req_out.send(sent).unwrap();
+    let got = req_in.take().unwrap().expect("a request");
+    assert_eq!(got, sent);
+    assert_eq!(got.start.to_config(), q(50.0));
+    assert!(!req_in.drain_events().unwrap(), "a live publisher is not dead");
+
+    let steps = [
+        Instruction::Press { finger: 2 },
+        Instruction::Rotate {
+            finger: 2,
+            to_deg: 200.0,
+        },
+        Instruction::Turn { delta_mm: -12.5 },
+        Instruction::Release { finger: 2 },
+    ];
+    let mut p = Procedure {
+        request_id: 7,
+        job: 3,
+        method: method::EXACT,
+        moves: 1,
+        presses: 1,
+        proven_minimal: true,
+        time_s: 12.0,
+        ..Procedure::default()
+    };
+    p.set_instructions(&steps).unwrap();
+    proc_out.send(p.clone()).unwrap();
+    let back = proc_in.take().unwrap().expect("a procedure");
+    assert_eq!(back, p);
+    assert_eq!(back.to_instructions().unwrap(), steps);
+    assert!(proc_in.take().unwrap().is_none());
+}
+
+#[test]
+fn two_cells_on_one_host_never_cross() {
+    let (a, b) = (planner_graph(&unique("bus-a")), planner_graph(&unique("bus-b")));
+    let out_a = Endpoint::new(&a, "sequencer").unwrap().output::<PlanRequest>().unwrap();
+    let pb = Endpoint::new(&b, "planner").unwrap();
+    let in_b = pb.input::<PlanRequest>().unwrap();
+    out_a.send(PlanRequest::default()).unwrap();
+    assert!(in_b.take().unwrap().is_none());
+}
+
+#[test]
+fn a_frame_travels_as_a_zero_copy_slice_with_its_header() {
+    let g = planner_graph(&unique("bus-frame"));
+    let cam = Endpoint::new(&g, "sequencer").unwrap();
+    let poly = Endpoint::new(&g, "planner").unwrap();
+    let service = format!("{}/camera/frame", g.name);
+    let out = cam.frame_output_on(&service).unwrap();
+    let input = poly.frame_input_on(&service).unwrap();
+    let pixels: Vec<u8> = (0..MAX_FRAME_BYTES).map(|i| (i % 251) as u8).collect();
+    let header = FrameHeader {
+        frame_id: 5,
+        width_px: 640,
+        height_px: 480,
+        channels: 3,
+        source: text("003_cracker_box.png"),
+        ..FrameHeader::default()
+    };
+    out.send(header, &pixels).unwrap();
+    let (h, sum) = input
+        .with_next(|h, px| (*h, px.iter().map(|&b| u64::from(b)).sum::<u64>()))
+        .unwrap()
+        .expect("a frame");
+    assert_eq!(h, header);
+    assert_eq!(sum, pixels.iter().map(|&b| u64::from(b)).sum::<u64>());
+}
+
+#[test]
+fn a_port_the_graph_does_not_give_is_refused_by_name() {
+    let g = planner_graph(&unique("bus-noport"));
+    let planner = Endpoint::new(&g, "planner").unwrap();
+    let e = planner.output::<PlanRequest>().err().unwrap();
+    assert!(
+        matches!(
+            e,
+            BusError::NoPort {
+                ty: MessageType::PlanRequest,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(
+        e.to_string().contains("\"planner\" has no output of type plan_request"),
+        "{e}"
+    );
+}
+
+#[test]
+fn conversions_refuse_what_does_not_fit() {
+    let nine = HandConfig::new(vec![0.0; 9], vec![1.0; 9]);
+    assert!(matches!(
+        ConfigMsg::try_from(&nine),
+        Err(MessageError::TooMany { capacity: 8, .. })
+    ));
+    let uneven = HandConfig::new(vec![0.0; 2], vec![1.0; 3]);
+    assert!(matches!(
+        ConfigMsg::try_from(&uneven),
+        Err(MessageError::Lengths { .. })
+    ));
+    let mut p = Procedure::default();
+    let long = vec![Instruction::Turn { delta_mm: 1.0 }; MAX_STEPS + 1];
+    assert!(p.set_instructions(&long).is_err());
+    assert_eq!(
+        Instruction::try_from(InstructionMsg::default()),
+        Err(MessageError::BadOp(0)),
+        "a zeroed instruction is not one"
+    );
+    let s: Text = text(&"é".repeat(TEXT_LEN));
+    assert!(s.len() <= TEXT_LEN && std::str::from_utf8(&s).is_ok());
+}
+
+#[test]
+#[allow(unsafe_code)]
+fn every_message_carries_its_catalogue_type_name() {
+    // SAFETY: `type_name` only returns the name the derive was given.
+    fn name<T: ZeroCopySend + CellMessage>() -> (MessageType, &'static str) {
+        (T::TYPE, unsafe { <T as ZeroCopySend>::type_name() })
+    }
+    let all = [
+        name::<ObserveRequest>(),
+        name::<FrameHeader>(),
+        name::<PolygonMsg>(),
+        name::<GraspChoice>(),
+        name::<PlanRequest>(),
+        name::<Procedure>(),
+        name::<ExecuteRequest>(),
+        name::<ExecuteAck>(),
+        name::<MeasuredConfig>(),
+    ];
+    assert_eq!(all.len(), MessageType::ALL.len());
+    for (ty, n) in all {
+        assert_eq!(n, format!("cell::{}", ty.name()));
+    }
+}
