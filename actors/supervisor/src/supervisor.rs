@@ -1,0 +1,427 @@
+//! The supervisor proper: spawn, watch, reap, clean, restart, stop.
+
+use crate::policy::{Decision, Exit, Tracker};
+use iceoryx2::config::Config;
+use iceoryx2::node::{Node, NodeState, NodeView};
+use iceoryx2::prelude::{CallbackProgression, ipc};
+use shared::cell_graph::{ActorDecl, CellGraph, GraphError};
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::{Duration, Instant};
+
+/// An actor's state, as `cellctl status` prints it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActorState {
+    /// Spawned, not ready yet.
+    Starting,
+    /// It said `ready <name>` on stdout.
+    Ready,
+    /// Dead and not to be restarted (policy, or given up).
+    Dead,
+    /// Dead, restart scheduled.
+    Restarting,
+}
+
+impl ActorState {
+    /// `starting|ready|dead|restarting`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ActorState::Starting => "starting",
+            ActorState::Ready => "ready",
+            ActorState::Dead => "dead",
+            ActorState::Restarting => "restarting",
+        }
+    }
+}
+
+/// Something the supervisor noticed (for the journal and the operator).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Notice {
+    /// The actor is ready.
+    Ready {
+        /// The actor.
+        actor: String,
+    },
+    /// The actor's process ended; its process was reaped and `cleaned` dead iceoryx2
+    /// nodes of the cell had their stale resources removed.
+    Died {
+        /// The actor.
+        actor: String,
+        /// How it ended.
+        exit: Exit,
+        /// Dead nodes cleaned.
+        cleaned: u64,
+    },
+    /// A restart is scheduled after `after`.
+    Restarting {
+        /// The actor.
+        actor: String,
+        /// Backoff delay.
+        after: Duration,
+    },
+    /// The actor was spawned again.
+    Restarted {
+        /// The actor.
+        actor: String,
+        /// New process id.
+        pid: u32,
+    },
+    /// The policy leaves the actor down.
+    Left {
+        /// The actor.
+        actor: String,
+    },
+    /// Too many restarts within the window: the actor is given up.
+    GaveUp {
+        /// The actor.
+        actor: String,
+        /// Restarts in the window.
+        restarts: u32,
+    },
+    /// A restart failed to spawn.
+    SpawnFailed {
+        /// The actor.
+        actor: String,
+        /// Why.
+        error: String,
+    },
+}
+
+/// Why the supervisor cannot start or go on.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SupervisorError {
+    /// The cell graph does not check.
+    #[error("cell graph: {0}")]
+    Graph(#[from] GraphError),
+    /// An actor's program cannot be found.
+    #[error("actor {actor:?}: program {program:?} not found ({looked})")]
+    Program {
+        /// The actor.
+        actor: String,
+        /// The program as configured.
+        program: String,
+        /// Where it was looked for.
+        looked: String,
+    },
+    /// Spawning failed.
+    #[error("actor {actor:?}: cannot spawn {program}: {source}")]
+    Spawn {
+        /// The actor.
+        actor: String,
+        /// The program.
+        program: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Actors not ready in time.
+    #[error("actors not ready after {timeout:?}: {actors:?}")]
+    NotReady {
+        /// The actors still starting (or dead).
+        actors: Vec<String>,
+        /// The wait.
+        timeout: Duration,
+    },
+}
+
+/// How to run the actors.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The cell config file, passed to every actor as `--config`.
+    pub config_path: PathBuf,
+    /// Where bare program names are looked up (default: beside the running executable).
+    pub program_dir: Option<PathBuf>,
+    /// Extra environment for the actors.
+    pub env: Vec<(String, String)>,
+}
+
+struct Slot {
+    decl: ActorDecl,
+    program: PathBuf,
+    child: Option<Child>,
+    generation: u64,
+    state: ActorState,
+    tracker: Tracker,
+    restart_at: Option<Instant>,
+}
+
+/// The supervisor of one cell's actor processes. Dropping it kills and reaps them all.
+pub struct Supervisor {
+    cell: CellGraph,
+    options: Options,
+    slots: Vec<Slot>,
+    tx: Sender<(usize, u64, String)>,
+    rx: Receiver<(usize, u64, String)>,
+}
+
+/// Remove the stale iceoryx2 resources of every dead node of `cell` (nodes are named
+/// `<cell>.<actor>`); returns how many nodes were cleaned. A node SIGKILLed leaves its
+/// shared memory and static service configs behind, and a restarted actor could
+/// otherwise not open its services again.
+pub fn clean_dead_nodes(cell: &CellGraph) -> u64 {
+    let prefix = format!("{}.", cell.name);
+    let mut cleaned = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            let ours = view
+                .details()
+                .as_ref()
+                .is_some_and(|d| d.name().as_str().starts_with(&prefix));
+            if ours && view.blocking_remove_stale_resources(Duration::from_millis(500)).is_ok() {
+                cleaned += 1;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    cleaned
+}
+
+fn resolve(decl: &ActorDecl, dir: &Path) -> Result<PathBuf, SupervisorError> {
+    let p = Path::new(&decl.program);
+    let candidate = if p.components().count() > 1 || p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        dir.join(p)
+    };
+    if candidate.is_file() {
+        Ok(candidate)
+    } else {
+        Err(SupervisorError::Program {
+            actor: decl.name.clone(),
+            program: decl.program.clone(),
+            looked: format!("no file {}", candidate.display()),
+        })
+    }
+}
+
+impl Supervisor {
+    /// Check the graph and find every actor's program; nothing is spawned yet.
+    pub fn new(cell: &CellGraph, options: Options) -> Result<Self, SupervisorError> {
+        cell.check()?;
+        let dir = match &options.program_dir {
+            Some(d) => d.clone(),
+            None => std::env::current_exe()
+                .ok()
+                .and_then(|e| e.parent().map(Path::to_path_buf))
+                .unwrap_or_default(),
+        };
+        let mut slots = Vec::new();
+        for decl in &cell.actors {
+            slots.push(Slot {
+                program: resolve(decl, &dir)?,
+                decl: decl.clone(),
+                child: None,
+                generation: 0,
+                state: ActorState::Dead,
+                tracker: Tracker::new(cell.restart_of(decl)),
+                restart_at: None,
+            });
+        }
+        let (tx, rx) = channel();
+        Ok(Self {
+            cell: cell.clone(),
+            options,
+            slots,
+            tx,
+            rx,
+        })
+    }
+
+    /// Spawn every actor (after cleaning the cell's dead nodes of an earlier run).
+    pub fn start(&mut self) -> Result<(), SupervisorError> {
+        clean_dead_nodes(&self.cell);
+        for i in 0..self.slots.len() {
+            self.spawn(i)?;
+        }
+        Ok(())
+    }
+
+    fn spawn(&mut self, i: usize) -> Result<u32, SupervisorError> {
+        let slot = &mut self.slots[i];
+        let mut cmd = Command::new(&slot.program);
+        cmd.args(&slot.decl.args)
+            .arg("--config")
+            .arg(&self.options.config_path)
+            .arg("--actor")
+            .arg(&slot.decl.name)
+            .envs(self.options.env.iter().map(|(k, v)| (k, v)))
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped());
+        let mut child = cmd.spawn().map_err(|source| SupervisorError::Spawn {
+            actor: slot.decl.name.clone(),
+            program: slot.program.clone(),
+            source,
+        })?;
+        slot.generation += 1;
+        let (tx, generation, name) = (self.tx.clone(), slot.generation, slot.decl.name.clone());
+        let stdout = child.stdout.take().expect("piped");
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines() {
+                let Ok(line) = line else { break };
+                if line != format!("ready {name}") {
+                    eprintln!("[{name}] {line}");
+                }
+                if tx.send((i, generation, line)).is_err() {
+                    break;
+                }
+            }
+        });
+        let pid = child.id();
+        slot.child = Some(child);
+        slot.state = ActorState::Starting;
+        slot.restart_at = None;
+        Ok(pid)
+    }
+
+    /// Look at every actor once, without blocking: read their output (readiness), reap
+    /// the dead, clean their iceoryx2 resources, apply the restart policy, and spawn the
+    /// restarts that are due.
+    pub fn poll(&mut self) -> Vec<Notice> {
+        let mut notices = Vec::new();
+        while let Ok((i, generation, line)) = self.rx.try_recv() {
+            let slot = &mut self.slots[i];
+            if generation == slot.generation
+                && slot.state == ActorState::Starting
+                && line == format!("ready {}", slot.decl.name)
+            {
+                slot.state = ActorState::Ready;
+                notices.push(Notice::Ready {
+                    actor: slot.decl.name.clone(),
+                });
+            }
+        }
+        let now = Instant::now();
+        for i in 0..self.slots.len() {
+            let exited = match self.slots[i].child.as_mut().map(Child::try_wait) {
+                Some(Ok(Some(status))) => Some(Exit::from_status(status)),
+                Some(Err(_)) => Some(Exit::Code(-1)),
+                _ => None,
+            };
+            if let Some(exit) = exited {
+                self.slots[i].child = None;
+                let cleaned = clean_dead_nodes(&self.cell);
+                let slot = &mut self.slots[i];
+                let actor = slot.decl.name.clone();
+                notices.push(Notice::Died {
+                    actor: actor.clone(),
+                    exit,
+                    cleaned,
+                });
+                match slot.tracker.on_exit(exit, now) {
+                    Decision::Restart(after) => {
+                        slot.state = ActorState::Restarting;
+                        slot.restart_at = Some(now + after);
+                        notices.push(Notice::Restarting { actor, after });
+                    }
+                    Decision::Leave => {
+                        slot.state = ActorState::Dead;
+                        notices.push(Notice::Left { actor });
+                    }
+                    Decision::GiveUp { restarts } => {
+                        slot.state = ActorState::Dead;
+                        notices.push(Notice::GaveUp { actor, restarts });
+                    }
+                }
+            }
+            if self.slots[i].restart_at.is_some_and(|t| t <= now) {
+                let actor = self.slots[i].decl.name.clone();
+                match self.spawn(i) {
+                    Ok(pid) => notices.push(Notice::Restarted { actor, pid }),
+                    Err(e) => {
+                        self.slots[i].state = ActorState::Dead;
+                        self.slots[i].restart_at = None;
+                        notices.push(Notice::SpawnFailed {
+                            actor,
+                            error: e.to_string(),
+                        });
+                    }
+                }
+            }
+        }
+        notices
+    }
+
+    /// Poll until every actor is ready, or fail naming those that are not.
+    pub fn wait_ready(&mut self, timeout: Duration) -> Result<Vec<Notice>, SupervisorError> {
+        let deadline = Instant::now() + timeout;
+        let mut notices = Vec::new();
+        loop {
+            notices.extend(self.poll());
+            let waiting: Vec<String> = self
+                .slots
+                .iter()
+                .filter(|s| s.state != ActorState::Ready)
+                .map(|s| s.decl.name.clone())
+                .collect();
+            if waiting.is_empty() {
+                return Ok(notices);
+            }
+            if Instant::now() >= deadline {
+                return Err(SupervisorError::NotReady {
+                    actors: waiting,
+                    timeout,
+                });
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// Every actor's state, in declaration order.
+    pub fn states(&self) -> Vec<(String, ActorState)> {
+        self.slots.iter().map(|s| (s.decl.name.clone(), s.state)).collect()
+    }
+
+    /// The process id of a running actor.
+    pub fn pid(&self, actor: &str) -> Option<u32> {
+        self.slots
+            .iter()
+            .find(|s| s.decl.name == actor)
+            .and_then(|s| s.child.as_ref().map(Child::id))
+    }
+
+    /// Stop every actor: SIGTERM, up to `grace` for them to exit, then SIGKILL; every
+    /// process is reaped and the cell's dead nodes cleaned. Returns the exits.
+    pub fn stop(&mut self, grace: Duration) -> Vec<(String, Exit)> {
+        for s in &mut self.slots {
+            s.restart_at = None;
+            if let Some(c) = &s.child {
+                let _ = nix::sys::signal::kill(
+                    nix::unistd::Pid::from_raw(c.id() as i32),
+                    nix::sys::signal::Signal::SIGTERM,
+                );
+            }
+        }
+        let deadline = Instant::now() + grace;
+        let mut exits = Vec::new();
+        for s in &mut self.slots {
+            let Some(mut c) = s.child.take() else { continue };
+            let status = loop {
+                match c.try_wait() {
+                    Ok(Some(st)) => break Some(st),
+                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(5)),
+                    _ => {
+                        let _ = c.kill();
+                        break c.wait().ok();
+                    }
+                }
+            };
+            s.state = ActorState::Dead;
+            exits.push((s.decl.name.clone(), status.map_or(Exit::Code(-1), Exit::from_status)));
+        }
+        clean_dead_nodes(&self.cell);
+        exits
+    }
+}
+
+impl Drop for Supervisor {
+    fn drop(&mut self) {
+        for s in &mut self.slots {
+            if let Some(mut c) = s.child.take() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+}
