@@ -20,12 +20,15 @@ struct Cli {
 enum Command {
     /// Plan an adjustment procedure (report §IV) for a PROBLEM.json.
     Plan(cmd::plan::Args),
+    /// Read the cell's journal: list, show, tail -f, verify, export.
+    Journal(cmd::journal::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
+    let result: anyhow::Result<()> = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
+        Command::Journal(args) => cmd::journal::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
