@@ -15,6 +15,85 @@ pub struct CellConfig {
     pub time_model: TimeModel,
     /// The planner's own settings (`[planner]`).
     pub planner: PlannerSection,
+    /// The hand's serial line and driver (`[hand]`).
+    pub hand: HandSection,
+    /// The simulated cell (`[world]`), used by `cellctl world` only.
+    pub world: WorldSection,
+}
+
+/// `[hand]`: the hand's serial line, its firmware constants and the driver's checks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HandSection {
+    /// Serial device of the Arduino (the simulated world links its pseudo-terminal here).
+    pub port: String,
+    /// Baud rate of the line (8N1: 10 bits on the wire per byte).
+    pub baud: u32,
+    /// How long the driver waits for a reply before sending the line again, ms.
+    pub reply_timeout_ms: u64,
+    /// How many times a command is sent again (same sequence number) before the driver
+    /// reconnects.
+    pub retries: u32,
+    /// How long the driver keeps trying to reopen the port after an unplug, ms.
+    pub reconnect_timeout_ms: u64,
+    /// Keep-alive period while a turn runs, ms (must be well under `watchdog_ms`).
+    pub keepalive_ms: u64,
+    /// The firmware's watchdog: a turn stops when the host is silent this long, ms.
+    pub watchdog_ms: u64,
+    /// Motor steps per millimetre of fingertip travel.
+    pub steps_per_mm: f64,
+    /// Thumb encoder counts per millimetre of thumb travel (its resolution is the inverse).
+    pub encoder_counts_per_mm: f64,
+    /// Largest difference between commanded and measured travel that is not a slip, mm.
+    pub slip_tolerance_mm: f64,
+    /// During the grasp's closing turn, a shortfall up to this much is contact, not slip, mm.
+    pub grip_travel_mm: f64,
+    /// The hand description (digits, limits, gamma), relative to the cell config's folder.
+    pub hand_file: String,
+    /// Where the driver persists its sequence number and boot id until the journal does.
+    pub memory_file: String,
+}
+
+impl Default for HandSection {
+    fn default() -> Self {
+        Self {
+            port: "/tmp/handcell/ttyHAND".into(),
+            baud: 115_200,
+            reply_timeout_ms: 150,
+            retries: 6,
+            reconnect_timeout_ms: 10_000,
+            keepalive_ms: 100,
+            watchdog_ms: 600,
+            steps_per_mm: 100.0,
+            encoder_counts_per_mm: 50.0,
+            slip_tolerance_mm: 0.3,
+            grip_travel_mm: 20.0,
+            hand_file: "hand.toml".into(),
+            memory_file: "/tmp/handcell/hand-memory.json".into(),
+        }
+    }
+}
+
+/// `[world]`: the simulated cell served by `cellctl world`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldSection {
+    /// Unix socket of the world's control channel (ground truth for tests, operations).
+    pub control_socket: String,
+    /// Angle of every digit of the simulated hand at start, degrees (thumb first, 0).
+    pub start_theta_deg: Vec<f64>,
+    /// Extension of every digit of the simulated hand at start, mm.
+    pub start_d_mm: Vec<f64>,
+}
+
+impl Default for WorldSection {
+    fn default() -> Self {
+        Self {
+            control_socket: "/tmp/handcell/world.sock".into(),
+            start_theta_deg: vec![0.0, 120.0, 240.0],
+            start_d_mm: vec![80.0, 70.0, 90.0],
+        }
+    }
 }
 
 /// `[planner]`: settings of the adjustment planner.
@@ -51,7 +130,54 @@ impl CellConfig {
         };
         let cfg: CellConfig = toml::from_str(text).map_err(|e| err(e.to_string()))?;
         cfg.time_model.validate().map_err(|e| err(e.to_string()))?;
+        cfg.validate_hand().map_err(err)?;
         Ok(cfg)
+    }
+
+    fn validate_hand(&self) -> Result<(), String> {
+        let h = &self.hand;
+        for (key, v) in [
+            ("steps_per_mm", h.steps_per_mm),
+            ("encoder_counts_per_mm", h.encoder_counts_per_mm),
+            ("slip_tolerance_mm", h.slip_tolerance_mm),
+            ("grip_travel_mm", h.grip_travel_mm),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("[hand] {key} = {v}: must be a positive number"));
+            }
+        }
+        if h.baud == 0 {
+            return Err("[hand] baud = 0: must be positive".into());
+        }
+        if h.keepalive_ms == 0 || h.keepalive_ms * 2 >= h.watchdog_ms {
+            return Err(format!(
+                "[hand] keepalive_ms = {} must be positive and under half of watchdog_ms = {}",
+                h.keepalive_ms, h.watchdog_ms
+            ));
+        }
+        if h.port.is_empty() {
+            return Err("[hand] port is empty".into());
+        }
+        let w = &self.world;
+        if w.start_theta_deg.len() != w.start_d_mm.len() {
+            return Err(format!(
+                "[world] start_theta_deg has {} entries but start_d_mm has {}",
+                w.start_theta_deg.len(),
+                w.start_d_mm.len()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Resolve a path from the config (such as `[hand] hand_file`) against the folder of
+    /// the config file `config_path`; absolute paths are returned unchanged.
+    pub fn resolve(config_path: &Path, rel: &str) -> std::path::PathBuf {
+        let p = Path::new(rel);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            config_path.parent().unwrap_or(Path::new(".")).join(p)
+        }
     }
 
     /// Read and validate `path`.
@@ -92,5 +218,20 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("motor_mm_s = -2"), "{e}");
+        let e = CellConfig::from_toml("[hand]\nsteps_per_mm = 0\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("steps_per_mm = 0"), "{e}");
+        let e = CellConfig::from_toml("[world]\nstart_d_mm = [1.0]\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("start_d_mm"), "{e}");
+    }
+
+    #[test]
+    fn relative_paths_resolve_against_the_config_folder() {
+        let p = CellConfig::resolve(Path::new("config/cell.toml"), "hand.toml");
+        assert_eq!(p, Path::new("config/hand.toml"));
+        assert_eq!(CellConfig::resolve(Path::new("config/cell.toml"), "/x/h.toml"), Path::new("/x/h.toml"));
     }
 }

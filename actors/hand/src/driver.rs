@@ -1,0 +1,670 @@
+//! The hand driver: the host end of `PROTOCOL.md` over a real serial port.
+//!
+//! * Every command gets the next sequence number, persisted (with the command, for a
+//!   turn) in the [`HandMemory`] BEFORE it is written; a lost or damaged line is sent
+//!   again under the SAME number, which the firmware answers from its memory, so a
+//!   motion never runs twice.
+//! * An I/O error or `retries` silent timeouts close the port and reopen it (an unplug
+//!   and re-plug); after reopening, the driver identifies first. A boot id different
+//!   from the persisted one means the Arduino was reset (the encoder count is lost):
+//!   the belief is forgotten and [`DriverError::Reset`] is returned; the interrupted
+//!   command is NOT sent to the new firmware.
+//! * The port is opened without asking for DTR (`dtr_on_open` is left unset and DTR is
+//!   never written), so the driver itself never pulses the Nano's reset line; Linux
+//!   still raises DTR on open, which is why the boot id, not the opening, decides
+//!   whether the encoder is trusted.
+//! * After every turn the thumb encoder is compared with the steps issued: a difference
+//!   above `slip_tolerance_mm` is a slip fault ([`DriverError::Slip`]) carrying the
+//!   measured belief; during a grasp's closing turn a shortfall up to `grip_travel_mm`
+//!   is contact ([`TurnOutcome::Contact`]).
+
+use crate::memory::{HandMemory, MemoryError, MemoryState};
+use crate::protocol::{Answer, Command, FirmwareLine, HostLine, Identity, LineBuffer, TurnEnd};
+use crate::{Belief, GuardError, guard};
+use shared::{HandSection, HandSpec};
+use std::io::{ErrorKind, Read, Write};
+use std::time::{Duration, Instant};
+
+/// The driver's settings, from `[hand]` of the cell config.
+#[derive(Debug, Clone)]
+pub struct DriverConfig {
+    /// Serial device path.
+    pub port: String,
+    /// Baud rate.
+    pub baud: u32,
+    /// Wait for a reply before sending the same line again.
+    pub reply_timeout: Duration,
+    /// Resends before reconnecting.
+    pub retries: u32,
+    /// How long to keep reopening the port.
+    pub reconnect_timeout: Duration,
+    /// Keep-alive period during a turn.
+    pub keepalive: Duration,
+    /// Steps per mm expected from the firmware.
+    pub steps_per_mm: f64,
+    /// Encoder counts per mm expected from the firmware.
+    pub counts_per_mm: f64,
+    /// Slip tolerance, mm.
+    pub slip_tolerance_mm: f64,
+    /// Grip travel, mm.
+    pub grip_travel_mm: f64,
+}
+
+impl DriverConfig {
+    /// From the `[hand]` table.
+    pub fn from_section(h: &HandSection) -> Self {
+        Self {
+            port: h.port.clone(),
+            baud: h.baud,
+            reply_timeout: Duration::from_millis(h.reply_timeout_ms),
+            retries: h.retries,
+            reconnect_timeout: Duration::from_millis(h.reconnect_timeout_ms),
+            keepalive: Duration::from_millis(h.keepalive_ms),
+            steps_per_mm: h.steps_per_mm,
+            counts_per_mm: h.encoder_counts_per_mm,
+            slip_tolerance_mm: h.slip_tolerance_mm,
+            grip_travel_mm: h.grip_travel_mm,
+        }
+    }
+}
+
+/// Errors of the driver; each says what to do next.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DriverError {
+    /// The port could not be opened within `reconnect_timeout`.
+    #[error("serial port {port}: {message}")]
+    Port {
+        /// The device path.
+        port: String,
+        /// The last error.
+        message: String,
+    },
+    /// The firmware's boot id changed: it was reset; the configuration is unknown.
+    #[error("the hand's firmware was reset (boot id {old} -> {new:08x}); the configuration is unknown: home the hand")]
+    Reset {
+        /// The boot id persisted before (`none` on a fresh memory).
+        old: String,
+        /// The new boot id.
+        new: u32,
+    },
+    /// The firmware's constants differ from the config's.
+    #[error("firmware reports {what} = {got}, the config says {want}")]
+    Mismatch {
+        /// Which constant.
+        what: &'static str,
+        /// Reported.
+        got: f64,
+        /// Configured.
+        want: f64,
+    },
+    /// The guard refused the turn.
+    #[error("turn refused by the safety guard: {0}")]
+    Guard(#[from] GuardError),
+    /// The encoder disagrees with the steps issued beyond the tolerance.
+    #[error("slip: commanded {commanded_mm:.3} mm, encoder measured {measured_mm:.3} mm; belief updated from the encoder")]
+    Slip {
+        /// Travel of the steps issued.
+        commanded_mm: f64,
+        /// Travel measured by the encoder.
+        measured_mm: f64,
+        /// The measured belief after the turn.
+        measured: Box<Belief>,
+    },
+    /// The firmware refused a command.
+    #[error("firmware refused {cmd:?}: {why}")]
+    Refused {
+        /// The command.
+        cmd: Command,
+        /// Its reason word.
+        why: String,
+    },
+    /// The persisted memory failed.
+    #[error(transparent)]
+    Memory(#[from] MemoryError),
+    /// An answer of an unexpected kind.
+    #[error("unexpected answer to {cmd:?}: {answer:?}")]
+    Protocol {
+        /// The command.
+        cmd: Command,
+        /// What came back.
+        answer: Answer,
+    },
+}
+
+/// How a turn ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TurnOutcome {
+    /// The encoder agrees with the command within the slip tolerance.
+    Complete,
+    /// The grasp's closing turn stopped short by `shortfall_mm` (within the grip travel).
+    Contact {
+        /// Commanded minus measured closing travel, mm.
+        shortfall_mm: f64,
+    },
+}
+
+/// What a turn did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TurnReport {
+    /// Travel asked for, mm.
+    pub requested_mm: f64,
+    /// Travel of the steps the firmware issued, mm.
+    pub commanded_mm: f64,
+    /// Travel measured by the thumb encoder, mm.
+    pub measured_mm: f64,
+    /// How it ended.
+    pub outcome: TurnOutcome,
+    /// Sequence numbers of the `TURN` commands used (more than one when a watchdog
+    /// stop was resumed).
+    pub seqs: Vec<u64>,
+}
+
+/// A raw turn's result (homing): steps issued, encoder travel, why it ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawTurn {
+    /// Steps issued.
+    pub steps: i64,
+    /// Encoder counts travelled.
+    pub counts: i64,
+    /// Why it ended.
+    pub end: TurnEnd,
+}
+
+/// The hand driver over a serial port.
+pub struct Driver<M: HandMemory> {
+    cfg: DriverConfig,
+    hand: HandSpec,
+    memory: M,
+    state: MemoryState,
+    port: Option<Box<dyn serialport::SerialPort>>,
+    rx: LineBuffer,
+    identity: Option<Identity>,
+    belief: Belief,
+    /// Encoder count (this boot) that the belief's extensions correspond to.
+    encoder: Option<i64>,
+    /// A boot id change seen by the last identify: `(persisted, new)`.
+    reset_seen: Option<(Option<u32>, u32)>,
+    /// Whether the boot id at open equalled the persisted one.
+    boot_matched: bool,
+}
+
+enum Wait {
+    Answer(Answer),
+    Lost,
+}
+
+impl<M: HandMemory> Driver<M> {
+    /// Open the port, identify the firmware, and compare its boot id with the memory.
+    ///
+    /// Returns the driver with an unknown belief (set it with [`Driver::assume`] from the
+    /// journal when [`Driver::boot_matches`] is true, or home the hand).
+    pub fn open(cfg: DriverConfig, hand: HandSpec, mut memory: M) -> Result<Self, DriverError> {
+        let state = memory.load()?;
+        let digits = hand.digits();
+        let mut d = Self {
+            cfg,
+            hand,
+            memory,
+            state,
+            port: None,
+            rx: LineBuffer::default(),
+            identity: None,
+            belief: Belief::unknown(digits),
+            encoder: None,
+            reset_seen: None,
+            boot_matched: false,
+        };
+        d.connect()?;
+        d.boot_matched = d.reset_seen.take().is_none();
+        Ok(d)
+    }
+
+    /// Whether the firmware's boot id at open equalled the one persisted before (only then
+    /// is the encoder count continuous with the journal's belief).
+    pub fn boot_matched(&self) -> bool {
+        self.boot_matched
+    }
+
+    /// The firmware's identity (last identify).
+    pub fn identity(&self) -> Option<&Identity> {
+        self.identity.as_ref()
+    }
+
+    /// The current belief.
+    pub fn belief(&self) -> &Belief {
+        &self.belief
+    }
+
+    /// The hand.
+    pub fn hand(&self) -> &HandSpec {
+        &self.hand
+    }
+
+    /// The driver's settings.
+    pub fn config(&self) -> &DriverConfig {
+        &self.cfg
+    }
+
+    /// Replace the belief (from the journal, or from homing) and take the current encoder
+    /// count as its reference.
+    pub fn assume(&mut self, belief: Belief) -> Result<(), DriverError> {
+        let c = self.read_encoder()?;
+        self.belief = belief;
+        self.encoder = Some(c);
+        Ok(())
+    }
+
+    /// Mutable access to the belief's non-motor parts (pressed finger, angles,
+    /// verification), which the arm changes.
+    pub fn belief_mut(&mut self) -> &mut Belief {
+        &mut self.belief
+    }
+
+    /// The encoder resolution, mm per count.
+    pub fn resolution_mm(&self) -> f64 {
+        1.0 / self.cfg.counts_per_mm
+    }
+
+    /// Turn the motor so that every engaged digit moves by `delta_mm` (guarded, checked).
+    ///
+    /// `closing`: this is the grasp's closing turn (negative travel; contact expected).
+    /// A watchdog stop (the line was silent too long) is resumed under a new sequence
+    /// number for the remaining travel.
+    pub fn turn_mm(&mut self, delta_mm: f64, closing: bool) -> Result<TurnReport, DriverError> {
+        if !closing {
+            guard::check_turn(&self.hand, &self.belief, delta_mm, self.resolution_mm())?;
+        } else {
+            // the closing turn ends at contact, so only the side of the limits it moves towards matters
+            guard::check_turn(&self.hand, &self.belief, 0.0, self.resolution_mm())?;
+        }
+        let total_steps = (delta_mm * self.cfg.steps_per_mm).round() as i64;
+        let (mut steps, mut counts, mut seqs) = (0i64, 0i64, Vec::new());
+        loop {
+            let (seq, raw) = self.turn_raw_seq(total_steps - steps)?;
+            seqs.push(seq);
+            steps += raw.steps;
+            counts += raw.counts;
+            if raw.end != TurnEnd::Watchdog || steps == total_steps {
+                break;
+            }
+        }
+        let commanded_mm = steps as f64 / self.cfg.steps_per_mm;
+        let measured_mm = counts as f64 / self.cfg.counts_per_mm;
+        let diff = commanded_mm - measured_mm;
+        let outcome = if diff.abs() <= self.cfg.slip_tolerance_mm {
+            TurnOutcome::Complete
+        } else if closing && commanded_mm < 0.0 && -diff > 0.0 && -diff <= self.cfg.grip_travel_mm {
+            TurnOutcome::Contact { shortfall_mm: -diff }
+        } else {
+            return Err(DriverError::Slip {
+                commanded_mm,
+                measured_mm,
+                measured: Box::new(self.belief.clone()),
+            });
+        };
+        Ok(TurnReport {
+            requested_mm: delta_mm,
+            commanded_mm,
+            measured_mm,
+            outcome,
+            seqs,
+        })
+    }
+
+    /// Turn by `steps` without the guard or the slip check (homing seeks the limits on
+    /// purpose); the belief still moves by what the encoder measured.
+    pub fn turn_raw(&mut self, steps: i64) -> Result<RawTurn, DriverError> {
+        self.turn_raw_seq(steps).map(|(_, r)| r)
+    }
+
+    fn turn_raw_seq(&mut self, steps: i64) -> Result<(u64, RawTurn), DriverError> {
+        let before = match self.encoder {
+            Some(c) => c,
+            None => self.read_encoder()?,
+        };
+        let (seq, answer) = self.transact(Command::Turn(steps))?;
+        let (issued, enc, end) = match answer {
+            Answer::Done { steps, encoder, end } => (steps, encoder, end),
+            other => {
+                return Err(DriverError::Protocol {
+                    cmd: Command::Turn(steps),
+                    answer: other,
+                });
+            }
+        };
+        let counts = enc - before;
+        self.belief.apply_travel(self.travel_mm(issued, counts));
+        self.encoder = Some(enc);
+        Ok((
+            seq,
+            RawTurn {
+                steps: issued,
+                counts,
+                end,
+            },
+        ))
+    }
+
+    /// The travel of a turn: the steps issued when the encoder agrees with them within
+    /// its quantisation (every step moved: exact), otherwise what the encoder measured.
+    pub fn travel_mm(&self, steps: i64, counts: i64) -> f64 {
+        let by_steps = steps as f64 / self.cfg.steps_per_mm;
+        let by_encoder = counts as f64 / self.cfg.counts_per_mm;
+        if (by_steps - by_encoder).abs() <= 1.5 / self.cfg.counts_per_mm {
+            by_steps
+        } else {
+            by_encoder
+        }
+    }
+
+    /// After a host restart with the same boot id: ask the firmware (under the same
+    /// sequence number, so nothing moves again) how the turn that was in flight when the
+    /// host died ended. `None` when nothing was pending or the firmware no longer
+    /// remembers it.
+    pub fn pending_outcome(&mut self) -> Result<Option<(u64, Answer)>, DriverError> {
+        let Some((seq, line)) = self.state.pending.clone() else {
+            return Ok(None);
+        };
+        if !self.boot_matched {
+            self.state.pending = None;
+            self.memory.store(&self.state)?;
+            return Ok(None);
+        }
+        let cmd = match HostLine::decode(line.as_bytes()) {
+            Ok(HostLine::Command { cmd, .. }) => cmd,
+            _ => Command::Stop,
+        };
+        let r = self.exchange(seq, cmd, &format!("{line}\n"));
+        self.state.pending = None;
+        self.memory.store(&self.state)?;
+        match r {
+            Ok(a) => Ok(Some((seq, a))),
+            Err(DriverError::Refused { .. }) => Ok(None),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Stop the motor.
+    pub fn stop(&mut self) -> Result<(), DriverError> {
+        self.transact(Command::Stop).map(|_| ())
+    }
+
+    /// Read the encoder count (since the firmware's boot).
+    pub fn read_encoder(&mut self) -> Result<i64, DriverError> {
+        match self.transact(Command::Encoder)?.1 {
+            Answer::Encoder(c) => Ok(c),
+            answer => Err(DriverError::Protocol {
+                cmd: Command::Encoder,
+                answer,
+            }),
+        }
+    }
+
+    /// Read the limit buttons: `(lo, hi)` bit masks, bit `k` for digit `k`.
+    pub fn read_buttons(&mut self) -> Result<(u16, u16), DriverError> {
+        match self.transact(Command::Buttons)?.1 {
+            Answer::Buttons { lo, hi } => Ok((lo, hi)),
+            answer => Err(DriverError::Protocol {
+                cmd: Command::Buttons,
+                answer,
+            }),
+        }
+    }
+
+    /// Send one command and wait for its final answer (for a turn: `DONE`), resending
+    /// under the same number and reconnecting as needed.
+    fn transact(&mut self, cmd: Command) -> Result<(u64, Answer), DriverError> {
+        let seq = self.state.next_seq;
+        self.state.next_seq = seq + 1;
+        let line = HostLine::Command { seq, cmd }.encode();
+        if matches!(cmd, Command::Turn(_)) {
+            self.state.pending = Some((seq, line.trim_end().to_string()));
+        }
+        self.memory.store(&self.state)?; // durable before the line leaves
+        let answer = self.exchange(seq, cmd, &line)?;
+        if self.state.pending.take().is_some() {
+            self.memory.store(&self.state)?;
+        }
+        Ok((seq, answer))
+    }
+
+    fn exchange(&mut self, seq: u64, cmd: Command, line: &str) -> Result<Answer, DriverError> {
+        let mut reconnects = 0u32;
+        loop {
+            match self.attempt(seq, cmd, line) {
+                Ok(Wait::Answer(Answer::Error(why))) => return Err(DriverError::Refused { cmd, why }),
+                Ok(Wait::Answer(a)) => return Ok(a),
+                Ok(Wait::Lost) => {}
+                Err(e) => return Err(e),
+            }
+            // the line is gone or silent: reopen, identify, and resend only to the same boot
+            reconnects += 1;
+            self.reconnect(reconnects)?;
+        }
+    }
+
+    /// Write the line and wait; resend on timeout, on `RS`, or on a damaged reply.
+    fn attempt(&mut self, seq: u64, cmd: Command, line: &str) -> Result<Wait, DriverError> {
+        let turn = matches!(cmd, Command::Turn(_));
+        let mut tries = 0u32;
+        if self.send(line.as_bytes()).is_err() {
+            return Ok(Wait::Lost);
+        }
+        let mut last_rx = Instant::now();
+        let mut last_tx = Instant::now();
+        let mut accepted = false;
+        loop {
+            let lines = match self.receive() {
+                Ok(l) => l,
+                Err(()) => return Ok(Wait::Lost),
+            };
+            for raw in lines {
+                let Ok(fl) = FirmwareLine::decode(&raw) else {
+                    // a damaged reply: ask again under the same number (answered from memory)
+                    if self.send(line.as_bytes()).is_err() {
+                        return Ok(Wait::Lost);
+                    }
+                    last_tx = Instant::now();
+                    continue;
+                };
+                last_rx = Instant::now();
+                match fl {
+                    FirmwareLine::Boot(id) => {
+                        let old = self.state.boot_id;
+                        self.on_new_boot(id);
+                        self.memory.store(&self.state)?;
+                        return Err(DriverError::Reset {
+                            old: old.map_or("none".into(), |b| format!("{b:08x}")),
+                            new: id,
+                        });
+                    }
+                    FirmwareLine::Resend(s) if s.is_none() || s == Some(seq) => {
+                        if self.send(line.as_bytes()).is_err() {
+                            return Ok(Wait::Lost);
+                        }
+                        last_tx = Instant::now();
+                    }
+                    FirmwareLine::Reply { seq: s, answer } if s == seq => match answer {
+                        Answer::Accepted if turn => accepted = true,
+                        Answer::Error(w) if w == "boot" => {
+                            // the firmware rebooted and wants an identify first
+                            return Ok(Wait::Lost);
+                        }
+                        a => return Ok(Wait::Answer(a)),
+                    },
+                    _ => {} // progress, or an old reply: liveness only
+                }
+            }
+            let now = Instant::now();
+            if turn && accepted && now - last_tx >= self.cfg.keepalive {
+                if self.send(HostLine::KeepAlive.encode().as_bytes()).is_err() {
+                    return Ok(Wait::Lost);
+                }
+                last_tx = now;
+            }
+            let silent = now - last_rx;
+            let waiting = if accepted { now - last_rx } else { now - last_tx };
+            if waiting >= self.cfg.reply_timeout {
+                tries += 1;
+                if tries > self.cfg.retries {
+                    return Ok(Wait::Lost);
+                }
+                if !accepted || silent >= self.cfg.reply_timeout {
+                    if self.send(line.as_bytes()).is_err() {
+                        return Ok(Wait::Lost);
+                    }
+                    last_tx = Instant::now();
+                    if accepted {
+                        last_rx = last_tx; // measure the next silence from this resend
+                    }
+                }
+            } else if accepted && silent < self.cfg.keepalive {
+                tries = 0;
+            }
+        }
+    }
+
+    fn send(&mut self, bytes: &[u8]) -> Result<(), ()> {
+        let Some(p) = self.port.as_mut() else {
+            return Err(());
+        };
+        p.write_all(bytes).and_then(|_| p.flush()).map_err(|_| {
+            self.port = None;
+        })
+    }
+
+    /// Read what is there (waits at most the port's short timeout).
+    fn receive(&mut self) -> Result<Vec<Vec<u8>>, ()> {
+        let Some(p) = self.port.as_mut() else {
+            return Err(());
+        };
+        let mut buf = [0u8; 256];
+        match p.read(&mut buf) {
+            Ok(0) => {
+                self.port = None;
+                Err(())
+            }
+            Ok(n) => Ok(self.rx.push(&buf[..n])),
+            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted) => {
+                Ok(Vec::new())
+            }
+            Err(_) => {
+                self.port = None;
+                Err(())
+            }
+        }
+    }
+
+    fn on_new_boot(&mut self, id: u32) {
+        if self.state.boot_id.is_some() {
+            self.belief.forget();
+        }
+        self.encoder = None;
+        self.state.boot_id = Some(id);
+        self.state.pending = None;
+    }
+
+    fn reconnect(&mut self, attempt: u32) -> Result<(), DriverError> {
+        self.port = None;
+        if attempt > 1 {
+            std::thread::sleep(self.cfg.reply_timeout);
+        }
+        self.connect()?;
+        if let Some((old, new)) = self.reset_seen.take() {
+            return Err(DriverError::Reset {
+                old: old.map_or("none".into(), |b| format!("{b:08x}")),
+                new,
+            });
+        }
+        Ok(())
+    }
+
+    /// Open the port (retrying until `reconnect_timeout`) and identify.
+    fn connect(&mut self) -> Result<(), DriverError> {
+        let deadline = Instant::now() + self.cfg.reconnect_timeout;
+        loop {
+            let opened = serialport::new(&self.cfg.port, self.cfg.baud)
+                .timeout(Duration::from_millis(2))
+                .open();
+            match opened {
+                Ok(p) => {
+                    let _ = p.clear(serialport::ClearBuffer::Input);
+                    self.port = Some(p);
+                    self.rx.clear();
+                    match self.identify_once() {
+                        Ok(()) => return Ok(()),
+                        Err(e @ (DriverError::Mismatch { .. } | DriverError::Memory(_))) => return Err(e),
+                        Err(_) => self.port = None,
+                    }
+                }
+                Err(e) if Instant::now() >= deadline => {
+                    return Err(DriverError::Port {
+                        port: self.cfg.port.clone(),
+                        message: e.to_string(),
+                    });
+                }
+                Err(_) => {}
+            }
+            if Instant::now() >= deadline {
+                return Err(DriverError::Port {
+                    port: self.cfg.port.clone(),
+                    message: "no answer to ID".into(),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// One identify over the open port (no reconnect inside).
+    fn identify_once(&mut self) -> Result<(), DriverError> {
+        let seq = self.state.next_seq;
+        self.state.next_seq = seq + 1;
+        self.memory.store(&self.state)?;
+        let line = HostLine::Command {
+            seq,
+            cmd: Command::Identify,
+        }
+        .encode();
+        let id = loop {
+            match self.attempt(seq, Command::Identify, &line) {
+                Ok(Wait::Answer(Answer::Identity(i))) => break i,
+                Ok(Wait::Answer(answer)) => {
+                    return Err(DriverError::Protocol {
+                        cmd: Command::Identify,
+                        answer,
+                    });
+                }
+                Ok(Wait::Lost) => {
+                    return Err(DriverError::Port {
+                        port: self.cfg.port.clone(),
+                        message: "no answer to ID".into(),
+                    });
+                }
+                Err(DriverError::Reset { .. }) => continue, // a BOOT line just before our ID: ask again
+                Err(e) => return Err(e),
+            }
+        };
+        for (what, got, want) in [
+            ("steps_per_mm", id.steps_per_mm, self.cfg.steps_per_mm),
+            ("encoder_counts_per_mm", id.counts_per_mm, self.cfg.counts_per_mm),
+        ] {
+            if (got - want).abs() > 1e-9 {
+                return Err(DriverError::Mismatch { what, got, want });
+            }
+        }
+        if self.state.boot_id != Some(id.boot_id) {
+            // a reset (or a fresh memory): the encoder count is not continuous with the belief
+            self.reset_seen = Some((self.state.boot_id, id.boot_id));
+            self.on_new_boot(id.boot_id);
+        }
+        self.identity = Some(id);
+        self.memory.store(&self.state)?;
+        Ok(())
+    }
+
+    /// The boot id persisted in the memory.
+    pub fn persisted_boot(&self) -> Option<u32> {
+        self.state.boot_id
+    }
+}
