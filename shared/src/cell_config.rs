@@ -232,6 +232,9 @@ mod tests {
     fn relative_paths_resolve_against_the_config_folder() {
         let p = CellConfig::resolve(Path::new("config/cell.toml"), "hand.toml");
         assert_eq!(p, Path::new("config/hand.toml"));
-        assert_eq!(CellConfig::resolve(Path::new("config/cell.toml"), "/x/h.toml"), Path::new("/x/h.toml"));
+        assert_eq!(
+            CellConfig::resolve(Path::new("config/cell.toml"), "/x/h.toml"),
+            Path::new("/x/h.toml")
+        );
     }
 }

@@ -102,7 +102,9 @@ pub enum DriverError {
     #[error("turn refused by the safety guard: {0}")]
     Guard(#[from] GuardError),
     /// The encoder disagrees with the steps issued beyond the tolerance.
-    #[error("slip: commanded {commanded_mm:.3} mm, encoder measured {measured_mm:.3} mm; belief updated from the encoder")]
+    #[error(
+        "slip: commanded {commanded_mm:.3} mm, encoder measured {measured_mm:.3} mm; belief updated from the encoder"
+    )]
     Slip {
         /// Travel of the steps issued.
         commanded_mm: f64,
@@ -546,7 +548,12 @@ impl<M: HandMemory> Driver<M> {
                 Err(())
             }
             Ok(n) => Ok(self.rx.push(&buf[..n])),
-            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted) => {
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
+                ) =>
+            {
                 Ok(Vec::new())
             }
             Err(_) => {

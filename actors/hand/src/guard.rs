@@ -27,7 +27,9 @@ pub enum GuardError {
         finger: usize,
     },
     /// The turn would take a digit past a limit.
-    #[error("turning {delta_mm:+.3} mm would take digit {digit} from {from_mm:.3} to {to_mm:.3} mm, outside [{lo_mm}, {hi_mm}] mm")]
+    #[error(
+        "turning {delta_mm:+.3} mm would take digit {digit} from {from_mm:.3} to {to_mm:.3} mm, outside [{lo_mm}, {hi_mm}] mm"
+    )]
     OutOfLimits {
         /// The digit.
         digit: usize,
@@ -120,7 +122,10 @@ mod tests {
         let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![100.0, 60.0, 100.0]);
         b = Belief::known(&q, None);
         b.unverified.push(1);
-        assert_eq!(check_turn(&hand(), &b, 0.1, 0.0), Err(GuardError::Unverified { finger: 1 }));
+        assert_eq!(
+            check_turn(&hand(), &b, 0.1, 0.0),
+            Err(GuardError::Unverified { finger: 1 })
+        );
         assert!(check_turn(&hand(), &b, f64::NAN, 0.0).is_err());
     }
 }

@@ -35,7 +35,11 @@ fn run() -> anyhow::Result<()> {
         "firmware {} boot {:08x} ({}), {} steps/mm, {} counts/mm, watchdog {} ms",
         id.firmware,
         id.boot_id,
-        if drv.boot_matched() { "same boot as persisted" } else { "new boot: configuration unknown" },
+        if drv.boot_matched() {
+            "same boot as persisted"
+        } else {
+            "new boot: configuration unknown"
+        },
         id.steps_per_mm,
         id.counts_per_mm,
         id.watchdog_ms

@@ -70,7 +70,11 @@ impl HandMemory for FileMemory {
     }
 
     fn store(&mut self, state: &MemoryState) -> Result<(), MemoryError> {
-        let dir = self.path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let dir = self
+            .path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
         std::fs::create_dir_all(dir).map_err(|e| self.err(e))?;
         let tmp = self.path.with_extension("tmp");
         let text = serde_json::to_string(state).map_err(|e| self.err(e))?;
@@ -78,7 +82,9 @@ impl HandMemory for FileMemory {
         f.write_all(text.as_bytes()).map_err(|e| self.err(e))?;
         f.sync_all().map_err(|e| self.err(e))?;
         std::fs::rename(&tmp, &self.path).map_err(|e| self.err(e))?;
-        std::fs::File::open(dir).and_then(|d| d.sync_all()).map_err(|e| self.err(e))?;
+        std::fs::File::open(dir)
+            .and_then(|d| d.sync_all())
+            .map_err(|e| self.err(e))?;
         Ok(())
     }
 }

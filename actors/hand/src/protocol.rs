@@ -474,7 +474,11 @@ mod tests {
                 if r[i] == b'\n' {
                     continue;
                 }
-                assert!(HostLine::decode(&r).is_err(), "flip {i}:{bit} accepted: {:?}", String::from_utf8_lossy(&r));
+                assert!(
+                    HostLine::decode(&r).is_err(),
+                    "flip {i}:{bit} accepted: {:?}",
+                    String::from_utf8_lossy(&r)
+                );
             }
         }
     }

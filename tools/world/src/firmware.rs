@@ -1,0 +1,319 @@
+//! The Arduino Nano's firmware, emulated: the device end of the hand's protocol
+//! (`actors/hand/PROTOCOL.md`). It owns the motor and reads the thumb encoder and the
+//! limit buttons of the [`Mechanics`].
+//!
+//! * Idempotence: the answers to the last [`MEMORY`] commands are kept by sequence
+//!   number; a command repeated under a remembered number is answered from memory and
+//!   never executed again; an older number is refused (`ERR stale`).
+//! * After a boot, `TURN` is refused (`ERR boot`, not remembered) until the host has
+//!   sent `ID`: a host that missed the reset learns it before anything moves.
+//! * The watchdog stops a turn when no byte has arrived for `watchdog`.
+//! * A turn ends early when an engaged digit's limit button becomes pressed (`limit`)
+//!   or when the encoder has not counted for [`STALL_COUNTS`] counts' worth of steps
+//!   (`stall`).
+
+use crate::Mechanics;
+use hand::protocol::{Answer, Command, DecodeError, FirmwareLine, HostLine, Identity, TurnEnd};
+use rand::Rng;
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+/// Answers remembered for repeated sequence numbers.
+pub const MEMORY: usize = 32;
+/// A turn whose encoder has not counted for this many counts' worth of steps is stalled.
+pub const STALL_COUNTS: f64 = 8.0;
+/// The firmware's version string.
+pub const VERSION: &str = "1.0.0";
+
+/// Constants of the emulated firmware.
+#[derive(Debug, Clone, Copy)]
+pub struct FirmwareConfig {
+    /// Steps per mm.
+    pub steps_per_mm: f64,
+    /// Encoder counts per mm.
+    pub counts_per_mm: f64,
+    /// Watchdog.
+    pub watchdog: Duration,
+    /// Motor speed in steps per second of wall time (time scale applied).
+    pub steps_per_s: f64,
+    /// Reboot time in wall time (time scale applied).
+    pub boot_time: Duration,
+}
+
+/// One executed `TURN` (the command log used by tests: each sequence number once).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct Executed {
+    /// Boot id of the firmware that executed it.
+    pub boot_id: u32,
+    /// Sequence number.
+    pub seq: u64,
+    /// Steps commanded.
+    pub steps: i64,
+}
+
+#[derive(Debug, Clone)]
+struct Turning {
+    seq: u64,
+    target: i64,
+    issued: i64,
+    start: Instant,
+    lo0: u16,
+    hi0: u16,
+    last_count: i64,
+    steps_since_count: i64,
+    stall_after: Option<i64>,
+}
+
+/// The firmware's state.
+#[derive(Debug)]
+pub struct Firmware {
+    cfg: FirmwareConfig,
+    boot_id: u32,
+    /// Thumb extension at boot: the encoder counts from there.
+    base_mm: f64,
+    highest: Option<u64>,
+    memory: VecDeque<(u64, Answer)>,
+    identified: bool,
+    turn: Option<Turning>,
+    last_rx: Instant,
+    booting_until: Option<Instant>,
+    announce_boot: bool,
+    log: Vec<Executed>,
+}
+
+impl Firmware {
+    /// A freshly booted firmware.
+    pub fn new(cfg: FirmwareConfig, mech: &Mechanics, boot_id: u32, now: Instant) -> Self {
+        Self {
+            cfg,
+            boot_id,
+            base_mm: mech.thumb_mm(),
+            highest: None,
+            memory: VecDeque::new(),
+            identified: false,
+            turn: None,
+            last_rx: now,
+            booting_until: None,
+            announce_boot: false,
+            log: Vec::new(),
+        }
+    }
+
+    /// The current boot id.
+    pub fn boot_id(&self) -> u32 {
+        self.boot_id
+    }
+
+    /// Every `TURN` executed so far (across resets).
+    pub fn log(&self) -> &[Executed] {
+        &self.log
+    }
+
+    /// Whether a turn is running.
+    pub fn moving(&self) -> bool {
+        self.turn.is_some()
+    }
+
+    /// The encoder count since boot.
+    pub fn encoder(&self, mech: &Mechanics) -> i64 {
+        ((mech.thumb_mm() - self.base_mm) * self.cfg.counts_per_mm + 1e-9).floor() as i64
+    }
+
+    /// A reset (brown-out, watchdog of the MCU, a DTR pulse): the motor stops, memory and
+    /// encoder count are lost, a new boot id is drawn, and nothing is read while it boots.
+    pub fn reset(&mut self, mech: &Mechanics, boot_id: u32, now: Instant) {
+        self.boot_id = boot_id;
+        self.base_mm = mech.thumb_mm();
+        self.highest = None;
+        self.memory.clear();
+        self.identified = false;
+        self.turn = None;
+        self.booting_until = Some(now + self.cfg.boot_time);
+        self.announce_boot = true;
+    }
+
+    /// Whether the firmware is rebooting (bytes are not read).
+    pub fn booting(&self, now: Instant) -> bool {
+        self.booting_until.is_some_and(|t| now < t)
+    }
+
+    /// A byte arrived (any byte feeds the watchdog).
+    pub fn heard(&mut self, now: Instant) {
+        self.last_rx = now;
+    }
+
+    fn remember(&mut self, seq: u64, a: Answer) {
+        if let Some(e) = self.memory.iter_mut().find(|(s, _)| *s == seq) {
+            e.1 = a;
+            return;
+        }
+        self.memory.push_back((seq, a));
+        while self.memory.len() > MEMORY {
+            self.memory.pop_front();
+        }
+    }
+
+    /// Handle one received line; return the lines to send.
+    pub fn handle(
+        &mut self,
+        raw: &[u8],
+        mech: &mut Mechanics,
+        stall_at: Option<f64>,
+        now: Instant,
+    ) -> Vec<FirmwareLine> {
+        let line = match HostLine::decode(raw) {
+            Ok(l) => l,
+            Err(DecodeError::Checksum { seq, .. }) => return vec![FirmwareLine::Resend(seq)],
+            Err(_) => return vec![FirmwareLine::Resend(None)],
+        };
+        let (seq, cmd) = match line {
+            HostLine::KeepAlive => {
+                return vec![FirmwareLine::Progress(self.turn.as_ref().map(|t| (t.seq, t.issued)))];
+            }
+            HostLine::Command { seq, cmd } => (seq, cmd),
+        };
+        if let Some((_, a)) = self.memory.iter().find(|(s, _)| *s == seq) {
+            return vec![FirmwareLine::Reply { seq, answer: a.clone() }];
+        }
+        if self.highest.is_some_and(|h| seq <= h) {
+            return vec![FirmwareLine::Reply {
+                seq,
+                answer: Answer::Error("stale".into()),
+            }];
+        }
+        if matches!(cmd, Command::Turn(_)) && !self.identified {
+            return vec![FirmwareLine::Reply {
+                seq,
+                answer: Answer::Error("boot".into()),
+            }];
+        }
+        self.highest = Some(seq);
+        let mut out = Vec::new();
+        let answer = match cmd {
+            Command::Identify => {
+                self.identified = true;
+                Answer::Identity(Identity {
+                    firmware: VERSION.into(),
+                    steps_per_mm: self.cfg.steps_per_mm,
+                    counts_per_mm: self.cfg.counts_per_mm,
+                    boot_id: self.boot_id,
+                    watchdog_ms: self.cfg.watchdog.as_millis() as u64,
+                })
+            }
+            Command::Encoder => Answer::Encoder(self.encoder(mech)),
+            Command::Buttons => {
+                let (lo, hi) = mech.buttons();
+                Answer::Buttons { lo, hi }
+            }
+            Command::Stop => {
+                if let Some(done) = self.finish(TurnEnd::Stopped, mech) {
+                    out.push(done);
+                }
+                Answer::Ok
+            }
+            Command::Turn(_) if self.turn.is_some() => Answer::Error("busy".into()),
+            Command::Turn(steps) => {
+                self.log.push(Executed {
+                    boot_id: self.boot_id,
+                    seq,
+                    steps,
+                });
+                let (lo0, hi0) = mech.buttons();
+                let count = self.encoder(mech);
+                self.turn = Some(Turning {
+                    seq,
+                    target: steps,
+                    issued: 0,
+                    start: now,
+                    lo0,
+                    hi0,
+                    last_count: count,
+                    steps_since_count: 0,
+                    stall_after: stall_at.map(|f| (f * steps.unsigned_abs() as f64) as i64),
+                });
+                self.last_rx = now;
+                if steps == 0 {
+                    let done = self.finish(TurnEnd::Complete, mech);
+                    self.remember(seq, Answer::Accepted);
+                    out.push(FirmwareLine::Reply {
+                        seq,
+                        answer: Answer::Accepted,
+                    });
+                    out.extend(done);
+                    return out;
+                }
+                Answer::Accepted
+            }
+        };
+        self.remember(seq, answer.clone());
+        out.insert(0, FirmwareLine::Reply { seq, answer });
+        out
+    }
+
+    fn finish(&mut self, end: TurnEnd, mech: &Mechanics) -> Option<FirmwareLine> {
+        let t = self.turn.take()?;
+        let answer = Answer::Done {
+            steps: t.issued * t.target.signum(),
+            encoder: self.encoder(mech),
+            end,
+        };
+        self.remember(t.seq, answer.clone());
+        Some(FirmwareLine::Reply { seq: t.seq, answer })
+    }
+
+    /// Advance the motor to `now`; `miss` draws missed steps. Returns lines to send.
+    pub fn advance<R: Rng>(&mut self, mech: &mut Mechanics, miss: f64, rng: &mut R, now: Instant) -> Vec<FirmwareLine> {
+        let mut out = Vec::new();
+        if self.announce_boot && !self.booting(now) {
+            self.announce_boot = false;
+            self.booting_until = None;
+            out.push(FirmwareLine::Boot(self.boot_id));
+        }
+        let Some(t) = self.turn.as_mut() else {
+            return out;
+        };
+        if now.duration_since(self.last_rx) > self.cfg.watchdog {
+            out.extend(self.finish(TurnEnd::Watchdog, mech));
+            return out;
+        }
+        let dir = t.target.signum();
+        let total = t.target.abs();
+        let due = ((now.duration_since(t.start).as_secs_f64() * self.cfg.steps_per_s) as i64).min(total);
+        let step_mm = 1.0 / self.cfg.steps_per_mm;
+        let stall_steps = (STALL_COUNTS * self.cfg.steps_per_mm / self.cfg.counts_per_mm).ceil() as i64;
+        let base = self.base_mm;
+        let cpm = self.cfg.counts_per_mm;
+        let mut end = None;
+        while t.issued < due {
+            t.issued += 1;
+            let stalled = t.stall_after.is_some_and(|s| t.issued > s);
+            if !stalled && !(miss > 0.0 && rng.gen_bool(miss)) {
+                mech.step(dir, step_mm);
+            }
+            let count = ((mech.thumb_mm() - base) * cpm + 1e-9).floor() as i64;
+            if count != t.last_count {
+                t.last_count = count;
+                t.steps_since_count = 0;
+            } else {
+                t.steps_since_count += 1;
+            }
+            let (lo, hi) = mech.buttons();
+            let newly = if dir > 0 { hi & !t.hi0 } else { lo & !t.lo0 };
+            if newly != 0 {
+                end = Some(TurnEnd::Limit);
+                break;
+            }
+            if t.steps_since_count > stall_steps {
+                end = Some(TurnEnd::Stall);
+                break;
+            }
+        }
+        if end.is_none() && t.issued >= total {
+            end = Some(TurnEnd::Complete);
+        }
+        if let Some(e) = end {
+            out.extend(self.finish(e, mech));
+        }
+        out
+    }
+}

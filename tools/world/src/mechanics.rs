@@ -1,0 +1,260 @@
+//! The hand's mechanics (report §II): one motor drives every engaged digit's lead screw
+//! through the face gears; a pressed finger is disengaged and stays; a finger that did
+//! not re-engage after a release stays too (the thumb's encoder cannot see it). A digit
+//! cannot pass its travel limits: at a limit the whole gear train jams (the motor
+//! stalls, every engaged digit and the encoder stop) and the limit button is pressed.
+
+use serde::{Deserialize, Serialize};
+use shared::{HandConfig, HandSpec};
+
+/// Ground truth of the hand, as `cellctl world truth --json` prints it under `"hand"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HandTruth {
+    /// Angle of each digit, degrees.
+    pub theta_deg: Vec<f64>,
+    /// Extension of each digit, mm.
+    pub d_mm: Vec<f64>,
+    /// The finger held against the wall, if any.
+    pub pressed: Option<usize>,
+}
+
+/// Why a world operation was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum OpError {
+    /// Not a finger of this hand (fingers are `1..n-1`).
+    #[error("finger {0} does not exist (fingers are 1..n-1)")]
+    NoSuchFinger(usize),
+    /// Another finger is held.
+    #[error("finger {0} is already pressed")]
+    AlreadyPressed(usize),
+    /// A body turn needs a pressed finger.
+    #[error("no finger is pressed")]
+    NothingPressed,
+    /// A non-finite number.
+    #[error("not a finite number: {0}")]
+    NotFinite(f64),
+}
+
+/// The simulated hand.
+#[derive(Debug, Clone)]
+pub struct Mechanics {
+    spec: HandSpec,
+    theta_deg: Vec<f64>,
+    d_mm: Vec<f64>,
+    pressed: Option<usize>,
+    /// A finger released but left out of mesh (fault injection).
+    loose: Vec<bool>,
+}
+
+impl Mechanics {
+    /// A hand at configuration `q` (clamped into the limits), nothing pressed.
+    pub fn new(spec: HandSpec, q: &HandConfig) -> Self {
+        let n = spec.digits();
+        let mut m = Self {
+            theta_deg: vec![0.0; n],
+            d_mm: vec![0.0; n],
+            pressed: None,
+            loose: vec![false; n],
+            spec,
+        };
+        m.set(q, None);
+        m
+    }
+
+    /// Put the hand at `q` with finger `pressed` held (tests: a random unknown start).
+    pub fn set(&mut self, q: &HandConfig, pressed: Option<usize>) {
+        for k in 0..self.spec.digits() {
+            let l = self.spec.limits(k);
+            self.d_mm[k] = q.d_mm.get(k).copied().unwrap_or(l.lo_mm).clamp(l.lo_mm, l.hi_mm);
+            self.theta_deg[k] = q.theta_deg.get(k).copied().unwrap_or(0.0);
+        }
+        self.theta_deg[0] = 0.0;
+        self.pressed = pressed;
+        self.loose.iter_mut().for_each(|l| *l = false);
+    }
+
+    /// The hand's description.
+    pub fn spec(&self) -> &HandSpec {
+        &self.spec
+    }
+
+    /// Ground truth.
+    pub fn truth(&self) -> HandTruth {
+        HandTruth {
+            theta_deg: self.theta_deg.clone(),
+            d_mm: self.d_mm.clone(),
+            pressed: self.pressed,
+        }
+    }
+
+    /// Whether digit `k` is in mesh with the face gears.
+    pub fn engaged(&self, k: usize) -> bool {
+        self.pressed != Some(k) && !self.loose[k]
+    }
+
+    /// The thumb's extension (its lead screw carries the encoder).
+    pub fn thumb_mm(&self) -> f64 {
+        self.d_mm[0]
+    }
+
+    /// One motor step of `step_mm` in direction `dir` (`+1` extends). Every engaged digit
+    /// moves by the same amount, at most up to the nearest limit; returns the travel
+    /// (0 when the train is jammed).
+    pub fn step(&mut self, dir: i64, step_mm: f64) -> f64 {
+        let n = self.spec.digits();
+        let mut room = step_mm;
+        for k in (0..n).filter(|&k| self.engaged(k)) {
+            let l = self.spec.limits(k);
+            let r = if dir > 0 {
+                l.hi_mm - self.d_mm[k]
+            } else {
+                self.d_mm[k] - l.lo_mm
+            };
+            room = room.min(r.max(0.0));
+        }
+        if room <= 1e-12 {
+            return 0.0;
+        }
+        let delta = if dir > 0 { room } else { -room };
+        for k in 0..n {
+            if self.engaged(k) {
+                self.d_mm[k] += delta;
+                // land exactly on a limit that is within rounding of it
+                let l = self.spec.limits(k);
+                if (self.d_mm[k] - l.lo_mm).abs() < 1e-9 {
+                    self.d_mm[k] = l.lo_mm;
+                }
+                if (self.d_mm[k] - l.hi_mm).abs() < 1e-9 {
+                    self.d_mm[k] = l.hi_mm;
+                }
+            }
+        }
+        room
+    }
+
+    /// The limit buttons: bit `k` of `lo` (`hi`) is digit `k` at its lower (upper) limit.
+    pub fn buttons(&self) -> (u16, u16) {
+        let (mut lo, mut hi) = (0u16, 0u16);
+        for k in 0..self.spec.digits() {
+            let l = self.spec.limits(k);
+            if self.d_mm[k] <= l.lo_mm + 1e-9 {
+                lo |= 1 << k;
+            }
+            if self.d_mm[k] >= l.hi_mm - 1e-9 {
+                hi |= 1 << k;
+            }
+        }
+        (lo, hi)
+    }
+
+    fn finger(&self, j: usize) -> Result<(), OpError> {
+        if j == 0 || j >= self.spec.digits() {
+            Err(OpError::NoSuchFinger(j))
+        } else {
+            Ok(())
+        }
+    }
+
+    /// The arm pushes finger `j`'s knob against the wall: it disengages.
+    pub fn press(&mut self, j: usize) -> Result<(), OpError> {
+        self.finger(j)?;
+        match self.pressed {
+            Some(h) if h != j => Err(OpError::AlreadyPressed(h)),
+            _ => {
+                self.pressed = Some(j);
+                self.loose[j] = false;
+                Ok(())
+            }
+        }
+    }
+
+    /// The arm lets go: the finger re-engages, unless `stays_loose` (fault injection).
+    /// Returns the finger released.
+    pub fn release(&mut self, stays_loose: bool) -> Option<usize> {
+        let j = self.pressed.take()?;
+        self.loose[j] = stays_loose;
+        Some(j)
+    }
+
+    /// A small sideways push on finger `j`: an engaged finger resists (`true`).
+    pub fn nudge(&self, j: usize) -> Result<bool, OpError> {
+        self.finger(j)?;
+        Ok(self.engaged(j))
+    }
+
+    /// The arm turns the body about the hand's axis by `body_deg` (counter-clockwise)
+    /// while the pressed finger is held: that finger's angle from the thumb changes by
+    /// `-body_deg`, until it meets a neighbour at `gamma` (or the thumb at `gamma` /
+    /// `360 - gamma`), where the arm feels the stop. Returns the body turn achieved.
+    pub fn turn_body(&mut self, body_deg: f64) -> Result<f64, OpError> {
+        if !body_deg.is_finite() {
+            return Err(OpError::NotFinite(body_deg));
+        }
+        let j = self.pressed.ok_or(OpError::NothingPressed)?;
+        let n = self.spec.digits();
+        let g = self.spec.gamma_deg();
+        let lo = self.theta_deg[j - 1] + g;
+        let hi = if j + 1 < n { self.theta_deg[j + 1] } else { 360.0 } - g;
+        let from = self.theta_deg[j];
+        let to = (from - body_deg).clamp(lo.min(from), hi.max(from));
+        self.theta_deg[j] = to;
+        Ok(from - to)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mech() -> Mechanics {
+        let spec = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
+        Mechanics::new(spec, &HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 40.0, 100.0]))
+    }
+
+    #[test]
+    fn the_train_jams_at_the_first_limit_with_its_button_pressed() {
+        let mut m = mech();
+        let mut total = 0.0;
+        for _ in 0..1000 {
+            total += m.step(-1, 0.01);
+        }
+        assert!((total - 5.0).abs() < 1e-9, "{total}");
+        assert_eq!(m.buttons(), (0b010, 0));
+        assert_eq!(m.step(-1, 0.01), 0.0);
+        // with finger 1 pressed the others go on until the thumb's limit
+        m.press(1).unwrap();
+        while m.step(-1, 0.01) > 0.0 {}
+        assert_eq!(m.truth().d_mm, vec![40.0, 35.0, 60.0]);
+        assert_eq!(m.buttons().0, 0b011);
+    }
+
+    #[test]
+    fn a_loose_finger_does_not_move_and_does_not_resist_a_nudge() {
+        let mut m = mech();
+        m.press(2).unwrap();
+        m.release(true);
+        assert!(!m.nudge(2).unwrap());
+        m.step(1, 0.5);
+        assert_eq!(m.truth().d_mm, vec![80.5, 40.5, 100.0]);
+        m.press(2).unwrap();
+        m.release(false);
+        assert!(m.nudge(2).unwrap());
+    }
+
+    #[test]
+    fn body_turns_stop_against_neighbours() {
+        let mut m = mech();
+        assert_eq!(m.turn_body(10.0), Err(OpError::NothingPressed));
+        m.press(2).unwrap();
+        assert_eq!(m.press(1), Err(OpError::AlreadyPressed(2)));
+        assert_eq!(m.turn_body(30.0).unwrap(), 30.0);
+        assert_eq!(m.truth().theta_deg[2], 210.0);
+        let a = m.turn_body(360.0).unwrap();
+        assert!((a - 45.0).abs() < 1e-9, "{a}");
+        assert_eq!(m.truth().theta_deg[2], 165.0);
+        let a = m.turn_body(-400.0).unwrap();
+        assert!((a + 150.0).abs() < 1e-9, "{a}");
+        assert_eq!(m.truth().theta_deg[2], 315.0);
+    }
+}
