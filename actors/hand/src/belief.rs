@@ -56,9 +56,10 @@ impl Belief {
         ))
     }
 
-    /// Forget every extension and angle (a reset: the encoder count is lost).
+    /// Forget every extension (a reset of the Arduino: the encoder count is lost; the
+    /// angles, which only the arm changes, stay as they were).
     pub fn forget(&mut self) {
-        *self = Self::unknown(self.digits());
+        self.d_mm.iter_mut().for_each(|d| *d = None);
     }
 
     /// Whether digit `k` moves when the motor turns (it is not the pressed finger).
@@ -88,10 +89,9 @@ mod tests {
         let mut b = Belief::known(&q, Some(1));
         b.apply_travel(5.0);
         assert_eq!(b.config().unwrap().d_mm, vec![55.0, 60.0, 75.0]);
-        b.theta_deg[2] = None;
-        assert!(b.config().is_none());
         b.forget();
-        assert_eq!(b, Belief::unknown(3));
-        assert_eq!(b.theta_deg[0], Some(0.0));
+        assert!(b.config().is_none());
+        assert_eq!(b.d_mm, vec![None; 3]);
+        assert_eq!(b.theta_deg[2], Some(240.0));
     }
 }

@@ -151,7 +151,7 @@ pub enum TurnOutcome {
 pub struct TurnReport {
     /// Travel asked for, mm.
     pub requested_mm: f64,
-    /// Travel of the steps the firmware issued, mm.
+    /// Travel commanded (the requested travel rounded to whole steps), mm.
     pub commanded_mm: f64,
     /// Travel measured by the thumb encoder, mm.
     pub measured_mm: f64,
@@ -291,7 +291,8 @@ impl<M: HandMemory> Driver<M> {
                 break;
             }
         }
-        let commanded_mm = steps as f64 / self.cfg.steps_per_mm;
+        // compare with what was asked for: a turn cut short (stall, limit) is a fault too
+        let commanded_mm = total_steps as f64 / self.cfg.steps_per_mm;
         let measured_mm = counts as f64 / self.cfg.counts_per_mm;
         let diff = commanded_mm - measured_mm;
         let outcome = if diff.abs() <= self.cfg.slip_tolerance_mm {
@@ -495,6 +496,14 @@ impl<M: HandMemory> Driver<M> {
                         }
                         a => return Ok(Wait::Answer(a)),
                     },
+                    FirmwareLine::Progress(p) if turn && accepted && p.map(|x| x.0) != Some(seq) => {
+                        // the firmware is not running our turn (it ended, or it rebooted and the
+                        // BOOT line was lost): ask again under the same number
+                        if self.send(line.as_bytes()).is_err() {
+                            return Ok(Wait::Lost);
+                        }
+                        last_tx = Instant::now();
+                    }
                     _ => {} // progress, or an old reply: liveness only
                 }
             }

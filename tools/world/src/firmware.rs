@@ -2,9 +2,11 @@
 //! (`actors/hand/PROTOCOL.md`). It owns the motor and reads the thumb encoder and the
 //! limit buttons of the [`Mechanics`].
 //!
-//! * Idempotence: the answers to the last [`MEMORY`] commands are kept by sequence
-//!   number; a command repeated under a remembered number is answered from memory and
-//!   never executed again; an older number is refused (`ERR stale`).
+//! * Idempotence: the answers to the [`MEMORY`] highest sequence numbers are kept; a
+//!   command repeated under a remembered number is answered from memory and never
+//!   executed again. A number at least [`MEMORY`] below the highest seen is refused
+//!   (`ERR stale`): it could have been answered and forgotten. A number inside the window
+//!   that is not remembered was never received, and is executed (a resend of a lost line).
 //! * After a boot, `TURN` is refused (`ERR boot`, not remembered) until the host has
 //!   sent `ID`: a host that missed the reset learns it before anything moves.
 //! * The watchdog stops a turn when no byte has arrived for `watchdog`.
@@ -15,7 +17,9 @@
 use crate::Mechanics;
 use hand::protocol::{Answer, Command, DecodeError, FirmwareLine, HostLine, Identity, TurnEnd};
 use rand::Rng;
-use std::collections::VecDeque;
+#[cfg(test)]
+use rand::SeedableRng;
+use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 /// Answers remembered for repeated sequence numbers.
@@ -72,7 +76,7 @@ pub struct Firmware {
     /// Thumb extension at boot: the encoder counts from there.
     base_mm: f64,
     highest: Option<u64>,
-    memory: VecDeque<(u64, Answer)>,
+    memory: BTreeMap<u64, Answer>,
     identified: bool,
     turn: Option<Turning>,
     last_rx: Instant,
@@ -89,7 +93,7 @@ impl Firmware {
             boot_id,
             base_mm: mech.thumb_mm(),
             highest: None,
-            memory: VecDeque::new(),
+            memory: BTreeMap::new(),
             identified: false,
             turn: None,
             last_rx: now,
@@ -142,14 +146,12 @@ impl Firmware {
         self.last_rx = now;
     }
 
+    /// Keep the answer; forget the smallest numbers beyond [`MEMORY`] entries, so that
+    /// every answered number inside the window is remembered.
     fn remember(&mut self, seq: u64, a: Answer) {
-        if let Some(e) = self.memory.iter_mut().find(|(s, _)| *s == seq) {
-            e.1 = a;
-            return;
-        }
-        self.memory.push_back((seq, a));
+        self.memory.insert(seq, a);
         while self.memory.len() > MEMORY {
-            self.memory.pop_front();
+            self.memory.pop_first();
         }
     }
 
@@ -172,10 +174,10 @@ impl Firmware {
             }
             HostLine::Command { seq, cmd } => (seq, cmd),
         };
-        if let Some((_, a)) = self.memory.iter().find(|(s, _)| *s == seq) {
+        if let Some(a) = self.memory.get(&seq) {
             return vec![FirmwareLine::Reply { seq, answer: a.clone() }];
         }
-        if self.highest.is_some_and(|h| seq <= h) {
+        if self.highest.is_some_and(|h| seq + MEMORY as u64 <= h) {
             return vec![FirmwareLine::Reply {
                 seq,
                 answer: Answer::Error("stale".into()),
@@ -187,7 +189,7 @@ impl Firmware {
                 answer: Answer::Error("boot".into()),
             }];
         }
-        self.highest = Some(seq);
+        self.highest = Some(self.highest.map_or(seq, |h| h.max(seq)));
         let mut out = Vec::new();
         let answer = match cmd {
             Command::Identify => {
@@ -315,5 +317,90 @@ impl Firmware {
             out.extend(self.finish(e, mech));
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared::{HandConfig, HandSpec};
+
+    fn setup() -> (Firmware, Mechanics, Instant) {
+        let spec = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
+        let mech = Mechanics::new(spec, &HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]));
+        let cfg = FirmwareConfig {
+            steps_per_mm: 100.0,
+            counts_per_mm: 50.0,
+            watchdog: Duration::from_millis(300),
+            steps_per_s: 1000.0,
+            boot_time: Duration::from_millis(10),
+        };
+        let now = Instant::now();
+        (Firmware::new(cfg, &mech, 7, now), mech, now)
+    }
+
+    fn line(seq: u64, cmd: Command) -> Vec<u8> {
+        HostLine::Command { seq, cmd }.encode().trim_end().as_bytes().to_vec()
+    }
+
+    #[test]
+    fn a_repeated_number_is_answered_from_memory_and_moves_once() {
+        let (mut fw, mut m, t0) = setup();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        assert!(matches!(
+            fw.handle(&line(1, Command::Turn(100)), &mut m, None, t0)[0],
+            FirmwareLine::Reply { answer: Answer::Error(ref w), .. } if w == "boot"
+        ));
+        fw.handle(&line(2, Command::Identify), &mut m, None, t0);
+        fw.handle(&line(3, Command::Turn(100)), &mut m, None, t0);
+        let done = fw.advance(&mut m, 0.0, &mut rng, t0 + Duration::from_millis(200));
+        assert_eq!(done.len(), 1);
+        let again = fw.handle(
+            &line(3, Command::Turn(100)),
+            &mut m,
+            None,
+            t0 + Duration::from_millis(250),
+        );
+        assert_eq!(again, done);
+        fw.advance(&mut m, 0.0, &mut rng, t0 + Duration::from_millis(400));
+        assert!((m.thumb_mm() - 81.0).abs() < 1e-9);
+        assert_eq!(fw.log().len(), 1);
+        // a lost line resent after a newer one is executed; a number far behind is stale
+        fw.handle(&line(40, Command::Encoder), &mut m, None, t0);
+        assert!(matches!(
+            fw.handle(&line(4, Command::Encoder), &mut m, None, t0)[0],
+            FirmwareLine::Reply { answer: Answer::Error(ref w), .. } if w == "stale"
+        ));
+        assert!(matches!(
+            fw.handle(&line(39, Command::Encoder), &mut m, None, t0)[0],
+            FirmwareLine::Reply {
+                answer: Answer::Encoder(50),
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn the_watchdog_stops_a_silent_move_and_a_reset_forgets_everything() {
+        let (mut fw, mut m, t0) = setup();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        fw.handle(&line(1, Command::Identify), &mut m, None, t0);
+        fw.handle(&line(2, Command::Turn(5000)), &mut m, None, t0);
+        let out = fw.advance(&mut m, 0.0, &mut rng, t0 + Duration::from_millis(301));
+        assert!(matches!(
+            out[0],
+            FirmwareLine::Reply {
+                answer: Answer::Done {
+                    end: TurnEnd::Watchdog,
+                    ..
+                },
+                ..
+            }
+        ));
+        fw.reset(&m, 9, t0);
+        assert_eq!(fw.encoder(&m), 0);
+        assert!(fw.booting(t0 + Duration::from_millis(5)));
+        let out = fw.advance(&mut m, 0.0, &mut rng, t0 + Duration::from_millis(11));
+        assert_eq!(out, vec![FirmwareLine::Boot(9)]);
     }
 }

@@ -18,6 +18,13 @@ pub struct HandTruth {
     pub pressed: Option<usize>,
 }
 
+impl HandTruth {
+    /// The configuration part.
+    pub fn to_config(&self) -> HandConfig {
+        HandConfig::new(self.theta_deg.clone(), self.d_mm.clone())
+    }
+}
+
 /// Why a world operation was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -225,7 +232,11 @@ mod tests {
         // with finger 1 pressed the others go on until the thumb's limit
         m.press(1).unwrap();
         while m.step(-1, 0.01) > 0.0 {}
-        assert_eq!(m.truth().d_mm, vec![40.0, 35.0, 60.0]);
+        let d = m.truth().d_mm;
+        assert!(
+            d.iter().zip([40.0, 35.0, 60.0]).all(|(a, b)| (a - b).abs() < 1e-6),
+            "{d:?}"
+        );
         assert_eq!(m.buttons().0, 0b011);
     }
 
@@ -236,7 +247,7 @@ mod tests {
         m.release(true);
         assert!(!m.nudge(2).unwrap());
         m.step(1, 0.5);
-        assert_eq!(m.truth().d_mm, vec![80.5, 40.5, 100.0]);
+        assert_eq!(m.truth().d_mm, vec![80.5, 40.5, 100.0]); // finger 2 did not move
         m.press(2).unwrap();
         m.release(false);
         assert!(m.nudge(2).unwrap());
