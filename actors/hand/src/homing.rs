@@ -24,9 +24,13 @@
 //!    until one reaches its upper button), release `f`, seek down. The others return to
 //!    where they were, `f` comes down by the rise `r`: either `f` reaches its lower
 //!    button (known) or its margin `m_f` above its lower limit shrank by `r`.
-//! 4. The thumb, if still unknown (all fingers are known now): lower it relative to the
-//!    fingers by `x` per cycle: turn up `(n-2)x`, then for each finger press it, turn
-//!    down `x`, release it. Each finger ends where it started; the thumb ends `x` lower.
+//! 4. The thumb, if still unknown (all fingers are known now). With one finger: hold it
+//!    and seek down. Otherwise first make room: while a finger is less than `2x` under
+//!    its upper limit, hold the highest one while the rest rise `e` (at most the room of
+//!    the others, so nothing jams), then bring everything down `e`. Then lower the thumb
+//!    relative to the fingers by `x` per cycle: for fingers `1..n-2` in turn, turn up
+//!    `x` and bring everything but that finger back down `x`; then hold finger `n-1` while
+//!    the rest come down `x`. Each finger ends where it started, the thumb `x` lower.
 //!    Any thumb button seen ends the step.
 //!
 //! # Why it terminates from every start
@@ -42,14 +46,17 @@
 //!   degenerate cycle in a row is reported as [`HomingError::Stuck`] (two digits at
 //!   their upper buttons and one at its lower one at the same time: no single press can
 //!   move anything). The cycle count is also capped.
-//! * Step 4: the thumb's margin falls by `x >= min_rise_mm` per cycle, so it reaches
-//!   its lower button within `travel_0 / x + 1` cycles.
+//! * Step 4: making room ends because each cycle adds `e` to the room of the finger with
+//!   the least room, where `e` is the next smallest room (or what is missing): the
+//!   smallest room grows at least like a Fibonacci sequence from its first positive value,
+//!   and an `e` under `min_rise_mm / 10` is reported as stuck. Then the thumb's margin falls
+//!   by `x = min(thumb_step_mm, travel / 4)` per cycle, so it reaches its lower button within
+//!   `travel_0 / x + 1` cycles.
 //!   Every loop is bounded, so the procedure ends, either with every digit known or
 //!   with an error that says which digit could not be homed.
 
 use crate::driver::{Driver, DriverError, RawTurn};
 use crate::memory::HandMemory;
-use crate::protocol::TurnEnd;
 
 /// Press/release cycles tried before a finger is declared not engaging.
 pub const MAX_ENGAGE_TRIES: usize = 4;
@@ -306,55 +313,123 @@ impl<M: HandMemory, A: ArmOps> Homing<'_, M, A> {
         Ok(())
     }
 
+    /// Whether the thumb has been seen at a button.
+    fn thumb_known(&self) -> bool {
+        self.known(0)
+    }
+
     fn home_thumb(&mut self) -> Result<(), HomingError> {
         let n = self.n();
+        if n == 2 {
+            // one finger: hold it, and the thumb alone goes down to its button
+            self.press(1)?;
+            self.seek(-1)?;
+            self.release(1)?;
+            return if self.thumb_known() {
+                Ok(())
+            } else {
+                Err(HomingError::Stuck {
+                    digit: 0,
+                    why: "the thumb did not reach its lower button with the finger held".into(),
+                })
+            };
+        }
+        let hand = self.drv.hand().clone();
+        let travel = (1..n)
+            .map(|f| hand.limits(f).hi_mm - hand.limits(f).lo_mm)
+            .fold(f64::INFINITY, f64::min);
+        let x_target = self.opts.thumb_step_mm.min(travel / 4.0);
+        let spm = self.drv.config().steps_per_mm;
         for _ in 0..self.opts.max_cycles {
             self.seek(-1)?;
-            if self.known(0) {
+            if self.thumb_known() {
                 return Ok(());
             }
-            let hand = self.drv.hand().clone();
-            let b = self.drv.belief().clone();
-            let x = if n > 2 {
-                let room = (1..n)
-                    .map(|f| hand.limits(f).hi_mm - b.d_mm[f].unwrap_or(hand.limits(f).hi_mm))
-                    .fold(f64::INFINITY, f64::min);
-                (room / (n - 2) as f64).min(self.opts.thumb_step_mm)
-            } else {
-                self.opts.thumb_step_mm
-            };
-            if x < self.opts.min_rise_mm {
-                return Err(HomingError::Stuck {
-                    digit: 0,
-                    why: format!("the fingers leave only {x:.3} mm of room"),
-                });
+            if self.compact(2.0 * x_target)? {
+                return Ok(());
             }
-            let spm = self.drv.config().steps_per_mm;
+            let x = (self.min_finger_room(None) / 2.0).min(x_target);
             let xs = (x * spm).floor() as i64;
-            if n > 2 {
-                self.turn(xs * (n as i64 - 2))?;
-                if self.known(0) {
+            // raise fingers 1..n-2 by x in turn (up x, then all but f back down), then hold the
+            // last finger while everything else comes down x: fingers end where they were,
+            // the thumb x lower
+            for f in 1..n - 1 {
+                self.turn(xs)?;
+                if self.thumb_known() {
+                    return Ok(());
+                }
+                self.press(f)?;
+                self.turn(-xs)?;
+                self.release(f)?;
+                if self.thumb_known() {
                     return Ok(());
                 }
             }
-            for f in 1..n {
-                self.press(f)?;
-                let r = self.turn(-xs)?;
-                self.release(f)?;
-                if self.known(0) {
-                    return Ok(());
-                }
-                if r.end != TurnEnd::Complete {
-                    return Err(HomingError::Stuck {
-                        digit: 0,
-                        why: format!("finger {f}'s cycle ended early ({:?})", r.end),
-                    });
-                }
+            self.press(n - 1)?;
+            self.turn(-xs)?;
+            self.release(n - 1)?;
+            if self.thumb_known() {
+                return Ok(());
             }
         }
         Err(HomingError::Stuck {
             digit: 0,
             why: "the thumb never reached a button".into(),
+        })
+    }
+
+    /// The smallest room to the upper limit among the fingers (all known), `except` one.
+    fn min_finger_room(&self, except: Option<usize>) -> f64 {
+        let hand = self.drv.hand();
+        let b = self.drv.belief();
+        (1..self.n())
+            .filter(|&f| Some(f) != except)
+            .map(|f| hand.limits(f).hi_mm - b.d_mm[f].unwrap_or(hand.limits(f).hi_mm))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Lower the fingers (all known) until each has `room` mm below its upper limit:
+    /// repeatedly the highest finger `h` is held while the rest rise `e`, then everything
+    /// comes down `e` (`h` ends `e` lower, the rest where they were). `e` is bounded by the
+    /// rest's room, so nothing jams; the rooms grow at least like a Fibonacci sequence.
+    /// Returns `true` when the thumb was seen at a button on the way.
+    fn compact(&mut self, room: f64) -> Result<bool, HomingError> {
+        let spm = self.drv.config().steps_per_mm;
+        for _ in 0..self.opts.max_cycles {
+            let hand = self.drv.hand().clone();
+            let b = self.drv.belief().clone();
+            let Some((h, room_h)) = (1..self.n())
+                .map(|f| (f, hand.limits(f).hi_mm - b.d_mm[f].unwrap_or(hand.limits(f).hi_mm)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+            else {
+                return Ok(false);
+            };
+            if room_h >= room - self.opts.min_rise_mm {
+                return Ok(false); // close enough: the cycles below use x = room / 2
+            }
+            let above_lo = b.d_mm[h].unwrap_or(0.0) - hand.limits(h).lo_mm;
+            let e = (room - room_h).min(self.min_finger_room(Some(h))).min(above_lo);
+            let es = (e * spm).floor() as i64;
+            if (es as f64) < self.opts.min_rise_mm * spm / 10.0 {
+                return Err(HomingError::Stuck {
+                    digit: h,
+                    why: format!("finger {h} is {room_h:.3} mm under its upper limit and the others leave no room"),
+                });
+            }
+            self.press(h)?;
+            self.turn(es)?;
+            self.release(h)?;
+            if self.thumb_known() {
+                return Ok(true);
+            }
+            self.turn(-es)?;
+            if self.thumb_known() {
+                return Ok(true);
+            }
+        }
+        Err(HomingError::Stuck {
+            digit: 0,
+            why: "compacting the fingers did not converge".into(),
         })
     }
 }

@@ -12,6 +12,7 @@ pub fn spec() -> HandSpec {
 }
 
 pub struct Rig {
+    pub spec: HandSpec,
     pub world: World,
     pub dir: tempfile::TempDir,
     pub section: HandSection,
@@ -30,7 +31,7 @@ pub fn rig(spec: HandSpec, start: HandConfig, faults: &str, seed: u64, time_scal
         ..HandSection::default()
     };
     let world = World::start(WorldOptions {
-        spec,
+        spec: spec.clone(),
         hand: section.clone(),
         start,
         time_scale,
@@ -39,7 +40,12 @@ pub fn rig(spec: HandSpec, start: HandConfig, faults: &str, seed: u64, time_scal
         motor_mm_s: 10.0,
     })
     .unwrap();
-    Rig { world, dir, section }
+    Rig {
+        spec,
+        world,
+        dir,
+        section,
+    }
 }
 
 impl Rig {
@@ -52,12 +58,8 @@ impl Rig {
     }
 
     pub fn world_spec(&self) -> HandSpec {
-        spec_of(&self.world)
+        self.spec.clone()
     }
-}
-
-fn spec_of(_w: &World) -> HandSpec {
-    spec()
 }
 
 /// The arm's operations done directly on the world.
