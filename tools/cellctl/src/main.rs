@@ -20,12 +20,16 @@ struct Cli {
 enum Command {
     /// Plan an adjustment procedure (report §IV) for a PROBLEM.json.
     Plan(cmd::plan::Args),
+    /// Serve the simulated cell (the fake hand on a pseudo-terminal) until SIGINT/SIGTERM,
+    /// or query it (`cellctl world truth`).
+    World(cmd::world::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
+        Command::World(args) => cmd::world::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -5,6 +5,7 @@ use shared::{CellConfig, HandConfig};
 use std::path::Path;
 
 pub mod plan;
+pub mod world;
 
 /// The cell configuration as shipped, used when no `--config` is given.
 pub const EMBEDDED_CELL_CONFIG: &str = include_str!("../../../../config/cell.toml");
