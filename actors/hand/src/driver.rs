@@ -679,6 +679,11 @@ impl<M: HandMemory> Driver<M> {
         Ok(())
     }
 
+    /// The sequence number the next command will use.
+    pub fn next_seq(&self) -> u64 {
+        self.state.next_seq
+    }
+
     /// The boot id persisted in the memory.
     pub fn persisted_boot(&self) -> Option<u32> {
         self.state.boot_id

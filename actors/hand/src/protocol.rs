@@ -19,7 +19,7 @@ pub fn checksum(body: &[u8]) -> u8 {
 pub fn seal(body: &str) -> String {
     let mut s = String::with_capacity(body.len() + 4);
     s.push_str(body);
-    let _ = write!(s, "*{:02X}\n", checksum(body.as_bytes()));
+    let _ = writeln!(s, "*{:02X}", checksum(body.as_bytes()));
     s
 }
 

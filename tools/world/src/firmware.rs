@@ -289,7 +289,7 @@ impl Firmware {
         while t.issued < due {
             t.issued += 1;
             let stalled = t.stall_after.is_some_and(|s| t.issued > s);
-            if !stalled && !(miss > 0.0 && rng.gen_bool(miss)) {
+            if !(stalled || (miss > 0.0 && rng.gen_bool(miss))) {
                 mech.step(dir, step_mm);
             }
             let count = ((mech.thumb_mm() - base) * cpm + 1e-9).floor() as i64;

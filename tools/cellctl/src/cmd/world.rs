@@ -13,7 +13,7 @@ use anyhow::{Context, bail};
 use clap::Subcommand;
 use serde_json::json;
 use shared::{CellConfig, HandConfig, HandFile};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -61,7 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-fn truth(config: &PathBuf, _json: bool) -> anyhow::Result<()> {
+fn truth(config: &Path, _json: bool) -> anyhow::Result<()> {
     let cfg = CellConfig::load(config)?;
     let sock = PathBuf::from(&cfg.world.control_socket);
     let v = request(&sock, &json!({"op": "truth"}))
