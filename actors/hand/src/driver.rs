@@ -9,10 +9,10 @@
 //!   from the persisted one means the Arduino was reset (the encoder count is lost):
 //!   the belief is forgotten and [`DriverError::Reset`] is returned; the interrupted
 //!   command is NOT sent to the new firmware.
-//! * The port is opened without asking for DTR (`dtr_on_open` is left unset and DTR is
-//!   never written), so the driver itself never pulses the Nano's reset line; Linux
-//!   still raises DTR on open, which is why the boot id, not the opening, decides
-//!   whether the encoder is trusted.
+//! * The port is opened by [`open_port`]: DTR is never written and `HUPCL` is cleared,
+//!   so the driver never pulses the Nano's reset line when it closes and reopens the
+//!   port; Linux still raises DTR at the first open after a plug-in, which is why the
+//!   boot id, not the opening, decides whether the encoder is trusted.
 //! * After every turn the thumb encoder is compared with the steps issued: a difference
 //!   above `slip_tolerance_mm` is a slip fault ([`DriverError::Slip`]) carrying the
 //!   measured belief; during a grasp's closing turn a shortfall up to `grip_travel_mm`
@@ -171,6 +171,43 @@ pub struct RawTurn {
     pub counts: i64,
     /// Why it ended.
     pub end: TurnEnd,
+}
+
+/// Open a serial port as the driver does: DTR is never written (the builder's
+/// `dtr_on_open` stays unset), and on Unix `HUPCL` is cleared, so that closing the port
+/// does not drop DTR and the next open makes no DTR edge (which would reset a Nano). The
+/// kernel still raises DTR at the first open after the board is plugged in; the boot id
+/// tells whether that reset happened.
+pub fn open_port(path: &str, baud: u32, timeout: Duration) -> serialport::Result<Box<dyn serialport::SerialPort>> {
+    let builder = serialport::new(path, baud).timeout(timeout);
+    #[cfg(unix)]
+    {
+        let port = builder.open_native()?;
+        keep_dtr_on_close(&port)?;
+        Ok(Box::new(port))
+    }
+    #[cfg(not(unix))]
+    builder.open()
+}
+
+/// Clear `HUPCL` (hang up, i.e. drop DTR, on the last close) on an open port.
+#[cfg(unix)]
+fn keep_dtr_on_close(port: &serialport::TTYPort) -> serialport::Result<()> {
+    use nix::sys::termios::{ControlFlags, SetArg, tcgetattr, tcsetattr};
+    use std::os::fd::AsRawFd;
+    let err = |e: nix::Error| {
+        serialport::Error::new(
+            serialport::ErrorKind::Io(ErrorKind::Other),
+            format!("clearing HUPCL: {e}"),
+        )
+    };
+    let fd = port.as_raw_fd();
+    let mut t = tcgetattr(fd).map_err(err)?;
+    if t.control_flags.contains(ControlFlags::HUPCL) {
+        t.control_flags.remove(ControlFlags::HUPCL);
+        tcsetattr(fd, SetArg::TCSANOW, &t).map_err(err)?;
+    }
+    Ok(())
 }
 
 /// The hand driver over a serial port.
@@ -370,8 +407,7 @@ impl<M: HandMemory> Driver<M> {
             return Ok(None);
         };
         if !self.boot_matched {
-            self.state.pending = None;
-            self.memory.store(&self.state)?;
+            self.settle(seq)?;
             return Ok(None);
         }
         let cmd = match HostLine::decode(line.as_bytes()) {
@@ -379,8 +415,7 @@ impl<M: HandMemory> Driver<M> {
             _ => Command::Stop,
         };
         let r = self.exchange(seq, cmd, &format!("{line}\n"));
-        self.state.pending = None;
-        self.memory.store(&self.state)?;
+        self.settle(seq)?;
         match r {
             Ok(a) => Ok(Some((seq, a))),
             Err(DriverError::Refused { .. }) => Ok(None),
@@ -419,17 +454,35 @@ impl<M: HandMemory> Driver<M> {
     /// under the same number and reconnecting as needed.
     fn transact(&mut self, cmd: Command) -> Result<(u64, Answer), DriverError> {
         let seq = self.state.next_seq;
-        self.state.next_seq = seq + 1;
         let line = HostLine::Command { seq, cmd }.encode();
-        if matches!(cmd, Command::Turn(_)) {
-            self.state.pending = Some((seq, line.trim_end().to_string()));
+        let turn = matches!(cmd, Command::Turn(_));
+        self.reserve(seq, turn.then(|| line.trim_end()))?; // durable before the line leaves
+        let r = self.exchange(seq, cmd, &line);
+        // a turn with an answer (or refused) is settled; after a lost port its outcome is
+        // unknown and it stays pending (a reset drops it: the new firmware never saw it)
+        if turn && matches!(r, Ok(_) | Err(DriverError::Refused { .. })) {
+            self.settle(seq)?;
         }
-        self.memory.store(&self.state)?; // durable before the line leaves
-        let answer = self.exchange(seq, cmd, &line)?;
-        if self.state.pending.take().is_some() {
-            self.memory.store(&self.state)?;
+        r.map(|a| (seq, a))
+    }
+
+    /// Reserve `seq` durably (memory first, then the mirror).
+    fn reserve(&mut self, seq: u64, turn: Option<&str>) -> Result<(), DriverError> {
+        self.memory.reserve(seq, turn)?;
+        self.state.reserve(seq, turn).map_err(|message| {
+            DriverError::Memory(MemoryError {
+                path: "(driver mirror)".into(),
+                message,
+            })
+        })
+    }
+
+    fn settle(&mut self, seq: u64) -> Result<(), DriverError> {
+        if self.state.pending.as_ref().is_some_and(|p| p.0 == seq) {
+            self.memory.settle(seq)?;
+            self.state.settle(seq);
         }
-        Ok((seq, answer))
+        Ok(())
     }
 
     fn exchange(&mut self, seq: u64, cmd: Command, line: &str) -> Result<Answer, DriverError> {
@@ -475,8 +528,7 @@ impl<M: HandMemory> Driver<M> {
                 match fl {
                     FirmwareLine::Boot(id) => {
                         let old = self.state.boot_id;
-                        self.on_new_boot(id);
-                        self.memory.store(&self.state)?;
+                        self.on_new_boot(id)?;
                         return Err(DriverError::Reset {
                             old: old.map_or("none".into(), |b| format!("{b:08x}")),
                             new: id,
@@ -572,13 +624,16 @@ impl<M: HandMemory> Driver<M> {
         }
     }
 
-    fn on_new_boot(&mut self, id: u32) {
+    /// A boot id other than the persisted one: the encoder count is not continuous with
+    /// the belief, and a pending turn was never seen by this firmware.
+    fn on_new_boot(&mut self, id: u32) -> Result<(), DriverError> {
         if self.state.boot_id.is_some() {
             self.belief.forget();
         }
         self.encoder = None;
-        self.state.boot_id = Some(id);
-        self.state.pending = None;
+        self.memory.boot(id)?;
+        self.state.boot(id);
+        Ok(())
     }
 
     fn reconnect(&mut self, attempt: u32) -> Result<(), DriverError> {
@@ -600,9 +655,7 @@ impl<M: HandMemory> Driver<M> {
     fn connect(&mut self) -> Result<(), DriverError> {
         let deadline = Instant::now() + self.cfg.reconnect_timeout;
         loop {
-            let opened = serialport::new(&self.cfg.port, self.cfg.baud)
-                .timeout(Duration::from_millis(2))
-                .open();
+            let opened = open_port(&self.cfg.port, self.cfg.baud, Duration::from_millis(2));
             match opened {
                 Ok(p) => {
                     let _ = p.clear(serialport::ClearBuffer::Input);
@@ -635,8 +688,7 @@ impl<M: HandMemory> Driver<M> {
     /// One identify over the open port (no reconnect inside).
     fn identify_once(&mut self) -> Result<(), DriverError> {
         let seq = self.state.next_seq;
-        self.state.next_seq = seq + 1;
-        self.memory.store(&self.state)?;
+        self.reserve(seq, None)?;
         let line = HostLine::Command {
             seq,
             cmd: Command::Identify,
@@ -672,10 +724,9 @@ impl<M: HandMemory> Driver<M> {
         if self.state.boot_id != Some(id.boot_id) {
             // a reset (or a fresh memory): the encoder count is not continuous with the belief
             self.reset_seen = Some((self.state.boot_id, id.boot_id));
-            self.on_new_boot(id.boot_id);
+            self.on_new_boot(id.boot_id)?;
         }
         self.identity = Some(id);
-        self.memory.store(&self.state)?;
         Ok(())
     }
 
@@ -687,5 +738,28 @@ impl<M: HandMemory> Driver<M> {
     /// The boot id persisted in the memory.
     pub fn persisted_boot(&self) -> Option<u32> {
         self.state.boot_id
+    }
+}
+
+#[cfg(all(test, unix))]
+mod tests {
+    use super::*;
+    use nix::sys::termios::{ControlFlags, tcgetattr};
+    use std::os::fd::AsRawFd;
+
+    #[test]
+    fn the_port_is_opened_with_hupcl_cleared_so_closing_keeps_dtr() {
+        let (_master, slave) = serialport::TTYPort::pair().unwrap();
+        let name = serialport::SerialPort::name(&slave).unwrap();
+        let hupcl = |fd| tcgetattr(fd).unwrap().control_flags.contains(ControlFlags::HUPCL);
+        // a serial device as the kernel sets it up (`stty hupcl`): DTR drops on close
+        let mut t = tcgetattr(slave.as_raw_fd()).unwrap();
+        t.control_flags.insert(ControlFlags::HUPCL);
+        nix::sys::termios::tcsetattr(slave.as_raw_fd(), nix::sys::termios::SetArg::TCSANOW, &t).unwrap();
+        assert!(hupcl(slave.as_raw_fd()));
+        let port = open_port(&name, 115_200, Duration::from_millis(5)).unwrap();
+        assert!(!hupcl(slave.as_raw_fd()), "HUPCL must be cleared on the line");
+        drop(port);
+        assert!(!hupcl(slave.as_raw_fd()));
     }
 }

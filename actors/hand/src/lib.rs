@@ -27,6 +27,6 @@ pub mod memory;
 pub mod protocol;
 
 pub use belief::Belief;
-pub use driver::{Driver, DriverConfig, DriverError, RawTurn, TurnOutcome, TurnReport};
+pub use driver::{Driver, DriverConfig, DriverError, RawTurn, TurnOutcome, TurnReport, open_port};
 pub use guard::GuardError;
 pub use memory::{FileMemory, HandMemory, MemoryError, MemoryState, VolatileMemory};

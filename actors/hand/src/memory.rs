@@ -1,36 +1,92 @@
-//! What the driver must remember across host restarts: the last boot id it saw and the
-//! next sequence number. Persisted BEFORE a command is sent, so a restarted host never
-//! reuses a number (which the firmware would answer from its memory instead of moving)
-//! and never sends an interrupted move again under a fresh number without knowing.
+//! What the driver must remember across host restarts: the last boot id it saw, the
+//! next sequence number, and the turn in flight. Each change is persisted BEFORE the
+//! line it concerns is sent, so a restarted host never reuses a number (which the
+//! firmware would answer from its memory instead of moving) and never sends an
+//! interrupted move again under a fresh number without knowing.
 //!
-//! [`FileMemory`] keeps it in a small JSON file (write, fsync, rename, fsync of the
-//! folder); the cell's journal implements the same trait later.
+//! [`HandMemory`] is the seam: three durable facts, each one event of the cell's journal
+//! (`HandIdentified`, `HandSeqReserved`, and the settlement of a pending turn), folded by
+//! [`MemoryState`]'s pure methods. Until the journal store backs it, [`FileMemory`]
+//! keeps the folded state in a small JSON file (write, fsync, rename, fsync of the
+//! folder); [`VolatileMemory`] keeps it in memory (tests, tools that must not persist).
 
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// The persisted state of the driver.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+/// The persisted state of the driver (the fold of the [`HandMemory`] events).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MemoryState {
-    /// Boot id of the firmware at the last successful identify, if any.
+    /// Boot id of the firmware last seen (identify or `BOOT` line), if any.
     pub boot_id: Option<u32>,
-    /// Next sequence number to use (monotonic across restarts).
+    /// Next sequence number to reserve (starts at 1, gapless, never reused: monotonic
+    /// across host restarts and firmware resets).
     pub next_seq: u64,
-    /// A command sent but whose final reply was not seen: `(seq, line)`.
+    /// A turn sent but whose final reply was not seen: `(seq, line)`.
     pub pending: Option<(u64, String)>,
 }
 
-/// Durable storage of [`MemoryState`].
-pub trait HandMemory: Send {
-    /// The last state stored (default when nothing was ever stored).
-    fn load(&mut self) -> Result<MemoryState, MemoryError>;
-    /// Store `state` durably; return only once it would survive a power cut.
-    fn store(&mut self, state: &MemoryState) -> Result<(), MemoryError>;
+impl Default for MemoryState {
+    fn default() -> Self {
+        Self {
+            boot_id: None,
+            next_seq: 1,
+            pending: None,
+        }
+    }
 }
 
-/// A memory that cannot be read or written.
+impl MemoryState {
+    /// The firmware reported `boot_id`; a new boot forgets the pending turn (the new
+    /// firmware never saw it).
+    pub fn boot(&mut self, boot_id: u32) {
+        if self.boot_id != Some(boot_id) {
+            self.pending = None;
+        }
+        self.boot_id = Some(boot_id);
+    }
+
+    /// Reserve `seq` (it must be [`MemoryState::next_seq`]); `turn` is the line of a
+    /// `TURN`, kept as pending until [`MemoryState::settle`].
+    pub fn reserve(&mut self, seq: u64, turn: Option<&str>) -> Result<(), String> {
+        if seq != self.next_seq {
+            return Err(format!(
+                "sequence number {seq} reserved out of order (next is {})",
+                self.next_seq
+            ));
+        }
+        self.next_seq = seq + 1;
+        if let Some(line) = turn {
+            self.pending = Some((seq, line.to_string()));
+        }
+        Ok(())
+    }
+
+    /// The pending turn `seq` got its final answer (or was given up): no longer pending.
+    pub fn settle(&mut self, seq: u64) {
+        if self.pending.as_ref().is_some_and(|p| p.0 == seq) {
+            self.pending = None;
+        }
+    }
+}
+
+/// Durable storage of the driver's sequence numbers and boot id. Every method returns
+/// only once the fact would survive a power cut. The cell's journal implements it with
+/// one event per method; [`FileMemory`] is the stand-in until then.
+pub trait HandMemory: Send {
+    /// The state as last persisted (the default on a fresh store).
+    fn load(&mut self) -> Result<MemoryState, MemoryError>;
+    /// The firmware reported boot id `boot_id` (journal: `HandIdentified`).
+    fn boot(&mut self, boot_id: u32) -> Result<(), MemoryError>;
+    /// Sequence number `seq` is taken, for the `TURN` line `turn` if it is one (journal:
+    /// `HandSeqReserved`). Called before the line is sent.
+    fn reserve(&mut self, seq: u64, turn: Option<&str>) -> Result<(), MemoryError>;
+    /// The pending turn `seq` is settled (its `DONE` was seen, or it was given up).
+    fn settle(&mut self, seq: u64) -> Result<(), MemoryError>;
+}
+
+/// A memory that cannot be read or written, or an event refused by its rules.
 #[derive(Debug, thiserror::Error)]
 #[error("hand memory {path}: {message}")]
 pub struct MemoryError {
@@ -40,16 +96,20 @@ pub struct MemoryError {
     pub message: String,
 }
 
-/// [`HandMemory`] in a JSON file, replaced atomically.
+/// [`HandMemory`] in a JSON file, replaced atomically at every change.
 #[derive(Debug, Clone)]
 pub struct FileMemory {
     path: PathBuf,
+    state: Option<MemoryState>,
 }
 
 impl FileMemory {
     /// A memory kept at `path` (its folder is created when needed).
     pub fn new(path: impl Into<PathBuf>) -> Self {
-        Self { path: path.into() }
+        Self {
+            path: path.into(),
+            state: None,
+        }
     }
 
     fn err(&self, e: impl std::fmt::Display) -> MemoryError {
@@ -58,18 +118,21 @@ impl FileMemory {
             message: e.to_string(),
         }
     }
-}
 
-impl HandMemory for FileMemory {
-    fn load(&mut self) -> Result<MemoryState, MemoryError> {
-        match std::fs::read_to_string(&self.path) {
-            Ok(t) => serde_json::from_str(&t).map_err(|e| self.err(e)),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(MemoryState::default()),
-            Err(e) => Err(self.err(e)),
-        }
+    /// Apply `f` to the state and write it; the cached state changes only when the
+    /// write succeeded, so a failed write never leaves memory and file apart.
+    fn update(&mut self, f: impl FnOnce(&mut MemoryState) -> Result<(), String>) -> Result<(), MemoryError> {
+        let mut s = match self.state.clone() {
+            Some(s) => s,
+            None => self.load()?,
+        };
+        f(&mut s).map_err(|m| self.err(m))?;
+        self.write(&s)?;
+        self.state = Some(s);
+        Ok(())
     }
 
-    fn store(&mut self, state: &MemoryState) -> Result<(), MemoryError> {
+    fn write(&self, state: &MemoryState) -> Result<(), MemoryError> {
         let dir = self
             .path
             .parent()
@@ -89,6 +152,36 @@ impl HandMemory for FileMemory {
     }
 }
 
+impl HandMemory for FileMemory {
+    fn load(&mut self) -> Result<MemoryState, MemoryError> {
+        let s = match std::fs::read_to_string(&self.path) {
+            Ok(t) => serde_json::from_str(&t).map_err(|e| self.err(e))?,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => MemoryState::default(),
+            Err(e) => return Err(self.err(e)),
+        };
+        self.state = Some(s.clone());
+        Ok(s)
+    }
+
+    fn boot(&mut self, boot_id: u32) -> Result<(), MemoryError> {
+        self.update(|s| {
+            s.boot(boot_id);
+            Ok(())
+        })
+    }
+
+    fn reserve(&mut self, seq: u64, turn: Option<&str>) -> Result<(), MemoryError> {
+        self.update(|s| s.reserve(seq, turn))
+    }
+
+    fn settle(&mut self, seq: u64) -> Result<(), MemoryError> {
+        self.update(|s| {
+            s.settle(seq);
+            Ok(())
+        })
+    }
+}
+
 /// [`HandMemory`] in memory only (for tools that must not persist, and tests).
 #[derive(Debug, Clone, Default)]
 pub struct VolatileMemory(pub MemoryState);
@@ -97,8 +190,18 @@ impl HandMemory for VolatileMemory {
     fn load(&mut self) -> Result<MemoryState, MemoryError> {
         Ok(self.0.clone())
     }
-    fn store(&mut self, state: &MemoryState) -> Result<(), MemoryError> {
-        self.0 = state.clone();
+    fn boot(&mut self, boot_id: u32) -> Result<(), MemoryError> {
+        self.0.boot(boot_id);
+        Ok(())
+    }
+    fn reserve(&mut self, seq: u64, turn: Option<&str>) -> Result<(), MemoryError> {
+        self.0.reserve(seq, turn).map_err(|message| MemoryError {
+            path: "(volatile)".into(),
+            message,
+        })
+    }
+    fn settle(&mut self, seq: u64) -> Result<(), MemoryError> {
+        self.0.settle(seq);
         Ok(())
     }
 }
@@ -110,15 +213,42 @@ mod tests {
     #[test]
     fn file_memory_round_trips_and_starts_empty() {
         let dir = tempfile::tempdir().unwrap();
-        let mut m = FileMemory::new(dir.path().join("sub/mem.json"));
+        let p = dir.path().join("sub/mem.json");
+        let mut m = FileMemory::new(&p);
         assert_eq!(m.load().unwrap(), MemoryState::default());
-        let s = MemoryState {
+        m.boot(0xabc).unwrap();
+        m.reserve(1, None).unwrap();
+        m.reserve(2, Some("N2 TURN 5*00")).unwrap();
+        let want = MemoryState {
             boot_id: Some(0xabc),
-            next_seq: 17,
-            pending: Some((16, "N16 TURN 5*00".into())),
+            next_seq: 3,
+            pending: Some((2, "N2 TURN 5*00".into())),
         };
-        m.store(&s).unwrap();
-        assert_eq!(FileMemory::new(dir.path().join("sub/mem.json")).load().unwrap(), s);
+        assert_eq!(FileMemory::new(&p).load().unwrap(), want);
+        // a new boot drops the pending turn; settling clears it
+        m.settle(2).unwrap();
+        assert_eq!(FileMemory::new(&p).load().unwrap().pending, None);
+        m.reserve(3, Some("N3 TURN 5*00")).unwrap();
+        m.boot(0xdef).unwrap();
+        let s = FileMemory::new(&p).load().unwrap();
+        assert_eq!((s.boot_id, s.next_seq, s.pending), (Some(0xdef), 4, None));
+    }
+
+    #[test]
+    fn numbers_are_gapless_and_a_refused_one_changes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("mem.json");
+        let mut m = FileMemory::new(&p);
+        m.reserve(1, None).unwrap();
+        for bad in [1, 3, 0] {
+            let e = m.reserve(bad, None).unwrap_err().to_string();
+            assert!(e.contains("out of order") && e.contains("mem.json"), "{e}");
+        }
+        assert_eq!(FileMemory::new(&p).load().unwrap().next_seq, 2);
+        let mut v = VolatileMemory::default();
+        assert!(v.reserve(2, None).is_err());
+        v.reserve(1, None).unwrap();
+        assert_eq!(v.load().unwrap().next_seq, 2);
     }
 
     #[test]
@@ -128,5 +258,8 @@ mod tests {
         std::fs::write(&p, "{not json").unwrap();
         let e = FileMemory::new(&p).load().unwrap_err().to_string();
         assert!(e.contains("mem.json"), "{e}");
+        // and nothing is written over it
+        assert!(FileMemory::new(&p).reserve(1, None).is_err());
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "{not json");
     }
 }
