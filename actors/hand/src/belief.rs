@@ -67,6 +67,22 @@ impl Belief {
         self.pressed != Some(k)
     }
 
+    /// The arm let go of the pressed finger: it is meant to re-engage, but the thumb's
+    /// encoder cannot see a finger that did not, so it is unverified (the guard refuses
+    /// every turn) until [`Belief::verified`].
+    pub fn released(&mut self) -> Option<usize> {
+        let j = self.pressed.take()?;
+        if !self.unverified.contains(&j) {
+            self.unverified.push(j);
+        }
+        Some(j)
+    }
+
+    /// Finger `j` resisted a nudge: it is engaged.
+    pub fn verified(&mut self, j: usize) {
+        self.unverified.retain(|&f| f != j);
+    }
+
     /// Apply a measured motor travel: every engaged digit moves by `mm`.
     pub fn apply_travel(&mut self, mm: f64) {
         for k in 0..self.digits() {
@@ -93,5 +109,16 @@ mod tests {
         assert!(b.config().is_none());
         assert_eq!(b.d_mm, vec![None; 3]);
         assert_eq!(b.theta_deg[2], Some(240.0));
+    }
+
+    #[test]
+    fn a_released_finger_is_unverified_until_a_nudge() {
+        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![50.0, 60.0, 70.0]);
+        let mut b = Belief::known(&q, Some(2));
+        assert_eq!(b.released(), Some(2));
+        assert_eq!((b.pressed, b.unverified.clone()), (None, vec![2]));
+        assert_eq!(b.released(), None);
+        b.verified(2);
+        assert!(b.unverified.is_empty());
     }
 }

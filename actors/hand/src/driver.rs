@@ -311,12 +311,9 @@ impl<M: HandMemory> Driver<M> {
     /// A watchdog stop (the line was silent too long) is resumed under a new sequence
     /// number for the remaining travel.
     pub fn turn_mm(&mut self, delta_mm: f64, closing: bool) -> Result<TurnReport, DriverError> {
-        if !closing {
-            guard::check_turn(&self.hand, &self.belief, delta_mm, self.resolution_mm())?;
-        } else {
-            // the closing turn ends at contact, so only the side of the limits it moves towards matters
-            guard::check_turn(&self.hand, &self.belief, 0.0, self.resolution_mm())?;
-        }
+        // the closing turn is meant to stop at contact, but it is checked as if nothing
+        // were there: an empty grasp must not drive a digit into its limit either
+        guard::check_turn(&self.hand, &self.belief, delta_mm, self.resolution_mm())?;
         let total_steps = (delta_mm * self.cfg.steps_per_mm).round() as i64;
         let (mut steps, mut counts, mut seqs) = (0i64, 0i64, Vec::new());
         loop {

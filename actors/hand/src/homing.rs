@@ -166,7 +166,6 @@ impl<M: HandMemory, A: ArmOps> Homing<'_, M, A> {
         for j in 1..n {
             self.verify(j)?;
         }
-        self.drv.belief_mut().unverified.clear();
         // 1. angles
         for j in 1..n {
             if self.drv.belief().theta_deg[j].is_none() {
@@ -195,7 +194,7 @@ impl<M: HandMemory, A: ArmOps> Homing<'_, M, A> {
 
     fn release(&mut self, j: usize) -> Result<(), HomingError> {
         self.arm.release().map_err(HomingError::Arm)?;
-        self.drv.belief_mut().pressed = None;
+        self.drv.belief_mut().released();
         self.verify(j)
     }
 
@@ -203,6 +202,7 @@ impl<M: HandMemory, A: ArmOps> Homing<'_, M, A> {
     fn verify(&mut self, j: usize) -> Result<(), HomingError> {
         for _ in 0..MAX_ENGAGE_TRIES {
             if self.arm.nudge(j).map_err(HomingError::Arm)? {
+                self.drv.belief_mut().verified(j);
                 return Ok(());
             }
             self.arm.press(j).map_err(HomingError::Arm)?;

@@ -52,6 +52,9 @@ pub struct Mechanics {
     pressed: Option<usize>,
     /// A finger released but left out of mesh (fault injection).
     loose: Vec<bool>,
+    /// A rigid stop below each digit (a grasped object's surface): closing, the digit
+    /// cannot go under it, and the train jams there with the buttons free.
+    contact_mm: Vec<Option<f64>>,
 }
 
 impl Mechanics {
@@ -63,6 +66,7 @@ impl Mechanics {
             d_mm: vec![0.0; n],
             pressed: None,
             loose: vec![false; n],
+            contact_mm: vec![None; n],
             spec,
         };
         m.set(q, None);
@@ -79,6 +83,21 @@ impl Mechanics {
         self.theta_deg[0] = 0.0;
         self.pressed = pressed;
         self.loose.iter_mut().for_each(|l| *l = false);
+    }
+
+    /// Put a rigid stop under each digit (`None`: nothing there), as an object between
+    /// the digits does when the grasp closes: a stand-in for the object that the
+    /// end-to-end issue adds to the world. Entries past the hand's digits are ignored.
+    pub fn set_contact(&mut self, contact_mm: &[Option<f64>]) {
+        for k in 0..self.spec.digits() {
+            self.contact_mm[k] = contact_mm.get(k).copied().flatten();
+        }
+    }
+
+    /// The lowest extension digit `k` can close to: its lower limit or the object.
+    fn floor_mm(&self, k: usize) -> f64 {
+        let lo = self.spec.limits(k).lo_mm;
+        self.contact_mm[k].map_or(lo, |c| c.max(lo))
     }
 
     /// The hand's description.
@@ -116,7 +135,7 @@ impl Mechanics {
             let r = if dir > 0 {
                 l.hi_mm - self.d_mm[k]
             } else {
-                self.d_mm[k] - l.lo_mm
+                self.d_mm[k] - self.floor_mm(k)
             };
             room = room.min(r.max(0.0));
         }
@@ -134,6 +153,10 @@ impl Mechanics {
                 }
                 if (self.d_mm[k] - l.hi_mm).abs() < 1e-9 {
                     self.d_mm[k] = l.hi_mm;
+                }
+                let f = self.floor_mm(k);
+                if (self.d_mm[k] - f).abs() < 1e-9 {
+                    self.d_mm[k] = f;
                 }
             }
         }
@@ -238,6 +261,33 @@ mod tests {
             "{d:?}"
         );
         assert_eq!(m.buttons().0, 0b011);
+    }
+
+    #[test]
+    fn an_object_stops_the_closing_train_with_the_buttons_free() {
+        let close = |m: &mut Mechanics| {
+            let mut total = 0.0;
+            loop {
+                let t = m.step(-1, 0.01);
+                if t == 0.0 {
+                    return total;
+                }
+                total += t;
+            }
+        };
+        let mut m = mech();
+        m.set_contact(&[None, Some(30.0), None]); // under finger 1's limit: the limit wins
+        assert!((close(&mut m) - 5.0).abs() < 1e-9);
+        assert_eq!(m.buttons(), (0b010, 0));
+        let mut m = mech();
+        m.set_contact(&[Some(78.0), None, None]);
+        assert!((close(&mut m) - 2.0).abs() < 1e-9, "the thumb stops on the object");
+        let d = m.truth().d_mm;
+        assert_eq!(d[0], 78.0);
+        assert!((d[1] - 38.0).abs() < 1e-9 && (d[2] - 98.0).abs() < 1e-9, "{d:?}");
+        assert_eq!(m.buttons(), (0, 0));
+        m.set_contact(&[]);
+        assert!((close(&mut m) - 3.0).abs() < 1e-9, "nothing there any more");
     }
 
     #[test]

@@ -191,6 +191,12 @@ impl World {
         self.lock().mech.set(q, pressed);
     }
 
+    /// Put a rigid stop under each digit (a grasped object's surface; `None`: nothing),
+    /// see [`Mechanics::set_contact`].
+    pub fn set_contact(&self, contact_mm: &[Option<f64>]) {
+        self.lock().mech.set_contact(contact_mm);
+    }
+
     /// Reset the Arduino now.
     pub fn reset_arduino(&self) {
         let mut g = self.lock();

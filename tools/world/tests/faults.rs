@@ -73,16 +73,22 @@ fn exercise(r: &Rig, d: &mut Driver<impl HandMemory>, seed: u64, turns: usize, t
             match d.belief().pressed {
                 Some(_) => {
                     let j = r.world.release().unwrap();
-                    d.belief_mut().pressed = None;
+                    assert_eq!(d.belief_mut().released(), Some(j));
+                    // unverified: the guard refuses to turn
+                    assert!(matches!(
+                        d.turn_mm(0.1, false),
+                        Err(DriverError::Guard(hand::GuardError::Unverified { .. }))
+                    ));
                     // verify re-engagement before the next turn
                     for _ in 0..10 {
                         if r.world.nudge(j).unwrap() {
+                            d.belief_mut().verified(j);
                             break;
                         }
                         r.world.press(j).unwrap();
                         r.world.release();
                     }
-                    assert!(r.world.nudge(j).unwrap());
+                    assert!(d.belief().unverified.is_empty(), "finger {j} never re-engaged");
                 }
                 None => {
                     let j = rng.gen_range(1..n);
