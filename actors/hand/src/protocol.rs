@@ -499,6 +499,27 @@ mod tests {
         }
     }
 
+    /// The example lines of `PROTOCOL.md` are real: each appears there and decodes.
+    #[test]
+    fn the_examples_in_protocol_md_decode() {
+        let doc = include_str!("../PROTOCOL.md");
+        let host = ["N7 TURN -250*7E", "N41 TURN 1250*50", "KA*0A"];
+        let firmware = [
+            "R7 ACK*0C",
+            "R41 ACK*3E",
+            "KA 41 300*3C",
+            "R41 DONE 1250 4625 complete*5D",
+        ];
+        for l in host {
+            assert!(doc.contains(l), "{l} is not in PROTOCOL.md");
+            HostLine::decode(l.as_bytes()).unwrap_or_else(|e| panic!("{l}: {e}"));
+        }
+        for l in firmware {
+            assert!(doc.contains(l), "{l} is not in PROTOCOL.md");
+            FirmwareLine::decode(l.as_bytes()).unwrap_or_else(|e| panic!("{l}: {e}"));
+        }
+    }
+
     #[test]
     fn line_buffer_splits_and_cuts_overlong_lines() {
         let mut b = LineBuffer::default();

@@ -34,7 +34,7 @@ fn random_config(spec: &HandSpec, rng: &mut impl Rng) -> HandConfig {
 fn homing_from_100_random_configurations() {
     let mut rng = ChaCha8Rng::seed_from_u64(2024);
     let res = 1.0 / 50.0 + 1e-9;
-    let mut total_turns = 0;
+    let (mut total_turns, mut total_presses, mut max_turns) = (0, 0, 0);
     let mut cases = 0;
     for digits in [2usize, 3, 4, 5] {
         let gamma = if digits == 5 { 45.0 } else { 60.0 };
@@ -57,6 +57,8 @@ fn homing_from_100_random_configurations() {
             let rep = home(&mut d, &mut WorldArm(&r.world), &HomingOptions::default())
                 .unwrap_or_else(|e| panic!("{digits} digits, case {case}, from {q:?}: {e}"));
             total_turns += rep.turns;
+            total_presses += rep.presses;
+            max_turns = max_turns.max(rep.turns);
             let t = r.world.truth();
             assert!(
                 close(&t.d_mm, &d.belief().d_mm, res),
@@ -80,5 +82,7 @@ fn homing_from_100_random_configurations() {
         }
     }
     assert_eq!(cases, 100);
-    eprintln!("homing: 100 configurations, {total_turns} turns in all");
+    eprintln!(
+        "homing: 100 configurations, {total_turns} turns and {total_presses} presses in all, at most {max_turns} turns"
+    );
 }
