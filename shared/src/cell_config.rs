@@ -84,6 +84,11 @@ pub struct WorldSection {
     pub start_theta_deg: Vec<f64>,
     /// Extension of every digit of the simulated hand at start, mm.
     pub start_d_mm: Vec<f64>,
+    /// Fault injection spec (`world::FaultSpec`, e.g. `garble=0.001,reset=0.005`);
+    /// `--faults` overrides it. Empty: no faults.
+    pub faults: String,
+    /// Seed of the fault draws and boot ids; `--seed` overrides it.
+    pub seed: u64,
 }
 
 impl Default for WorldSection {
@@ -92,6 +97,8 @@ impl Default for WorldSection {
             control_socket: "/tmp/handcell/world.sock".into(),
             start_theta_deg: vec![0.0, 120.0, 240.0],
             start_d_mm: vec![80.0, 70.0, 90.0],
+            faults: String::new(),
+            seed: 1,
         }
     }
 }

@@ -113,6 +113,21 @@ pub enum DriverError {
         /// The measured belief after the turn.
         measured: Box<Belief>,
     },
+    /// A limit button contradicts the belief (it came from a journal that disagrees with
+    /// the hand).
+    #[error(
+        "digit {digit} is believed at {believed_mm:.3} mm but its {which} button ({limit_mm} mm) is pressed; home the hand"
+    )]
+    Disagree {
+        /// The digit.
+        digit: usize,
+        /// Its believed extension.
+        believed_mm: f64,
+        /// `lower` or `upper`.
+        which: &'static str,
+        /// That limit.
+        limit_mm: f64,
+    },
     /// The firmware refused a command.
     #[error("firmware refused {cmd:?}: {why}")]
     Refused {
@@ -418,6 +433,29 @@ impl<M: HandMemory> Driver<M> {
             Err(DriverError::Refused { .. }) => Ok(None),
             Err(e) => Err(e),
         }
+    }
+
+    /// Check the believed extensions against the limit buttons: a pressed button must
+    /// belong to a digit believed at that limit (within two encoder counts) or unknown.
+    /// Run it when the belief comes from the journal: a disagreement means homing.
+    pub fn check_buttons(&mut self) -> Result<(), DriverError> {
+        let (lo, hi) = self.read_buttons()?;
+        let tol = 2.0 * self.resolution_mm();
+        for k in 0..self.hand.digits() {
+            let Some(d) = self.belief.d_mm[k] else { continue };
+            let l = self.hand.limits(k);
+            for (mask, which, limit_mm) in [(lo, "lower", l.lo_mm), (hi, "upper", l.hi_mm)] {
+                if mask & (1 << k) != 0 && (d - limit_mm).abs() > tol {
+                    return Err(DriverError::Disagree {
+                        digit: k,
+                        believed_mm: d,
+                        which,
+                        limit_mm,
+                    });
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Stop the motor.

@@ -1,5 +1,7 @@
 //! The hand actor's process. Until the cell wires it to the journal and the bus, it opens
-//! the configured port, identifies the firmware, and prints the encoder and buttons.
+//! the configured port, identifies the firmware, says whether the boot id is the persisted
+//! one, settles a turn left in flight by the previous run (from the firmware's memory,
+//! nothing moves), and prints the encoder and buttons.
 //!
 //! Usage: `hand --config config/cell.toml`
 
@@ -44,6 +46,9 @@ fn run() -> anyhow::Result<()> {
         id.counts_per_mm,
         id.watchdog_ms
     );
+    if let Some((seq, answer)) = drv.pending_outcome()? {
+        println!("the turn in flight when the host last stopped (seq {seq}) ended: {answer:?}");
+    }
     let enc = drv.read_encoder()?;
     let (lo, hi) = drv.read_buttons()?;
     println!("encoder {enc} counts; buttons lo {lo:#06b} hi {hi:#06b}");

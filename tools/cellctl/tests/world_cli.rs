@@ -91,3 +91,19 @@ fn world_serves_the_port_and_the_truth_until_sigterm() {
     }
     assert!(!dir.path().join("ttyHAND").exists());
 }
+
+#[test]
+fn a_bad_fault_spec_in_the_config_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(dir.path());
+    let text = std::fs::read_to_string(&cfg).unwrap() + "faults = \"garble=0.1,smoke=1\"\n";
+    std::fs::write(&cfg, text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args(["world", "--config", cfg.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("[world] faults") && e.contains("smoke=1"), "{e}");
+    assert!(!dir.path().join("ttyHAND").exists(), "nothing served");
+}

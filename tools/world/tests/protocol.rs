@@ -170,3 +170,64 @@ fn a_shortfall_beyond_the_grip_travel_or_outside_a_grasp_is_slip() {
     r.world.set_contact(&[]);
     assert!(matches!(d.turn_mm(-60.0, true), Err(DriverError::Guard(_))));
 }
+
+#[test]
+fn stop_ends_a_running_turn_and_a_repeated_stop_is_answered_from_memory() {
+    let r = rig(spec(), start(), "", 34, 1.0);
+    let mut h = Raw::open(&r);
+    h.send(1, Command::Identify);
+    h.until(1, Duration::from_secs(2), |a| matches!(a, Answer::Identity(_)));
+    h.send(2, Command::Turn(2000));
+    h.until(2, Duration::from_secs(1), |a| *a == Answer::Accepted);
+    std::thread::sleep(Duration::from_millis(100));
+    h.send(3, Command::Stop);
+    h.until(3, Duration::from_secs(1), |a| *a == Answer::Ok);
+    let Answer::Done { steps, end, .. } = h.until(2, Duration::from_secs(1), |a| matches!(a, Answer::Done { .. }))
+    else {
+        unreachable!()
+    };
+    assert_eq!(end, TurnEnd::Stopped);
+    assert!(steps > 0 && steps < 2000, "{steps}");
+    let d0 = r.world.truth().d_mm[0];
+    // the same STOP and the same TURN again: answered from memory, nothing moves
+    h.send(3, Command::Stop);
+    h.until(3, Duration::from_secs(1), |a| *a == Answer::Ok);
+    h.send(2, Command::Turn(2000));
+    h.until(2, Duration::from_secs(1), |a| {
+        matches!(
+            a,
+            Answer::Done {
+                end: TurnEnd::Stopped,
+                ..
+            }
+        )
+    });
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(r.world.truth().d_mm[0], d0);
+    assert_eq!(r.world.command_log().len(), 1);
+}
+
+#[test]
+fn a_belief_that_the_buttons_contradict_is_a_disagreement() {
+    let r = rig(spec(), start(), "", 35, 40.0);
+    let truth = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 35.0, 125.0]);
+    r.world.place(&truth, None);
+    let mut d = r.volatile();
+    d.assume(Belief::known(&truth, None)).unwrap();
+    d.check_buttons().unwrap();
+    // the journal says finger 1 is at 60 mm: its lower button says otherwise
+    d.assume(Belief::known(&start(), None)).unwrap();
+    match d.check_buttons() {
+        Err(DriverError::Disagree {
+            digit: 1,
+            which: "lower",
+            ..
+        }) => {}
+        other => panic!("{other:?}"),
+    }
+    let mut b = Belief::known(&truth, None);
+    b.d_mm[2] = Some(100.0);
+    d.assume(b).unwrap();
+    let e = d.check_buttons().unwrap_err().to_string();
+    assert!(e.contains("digit 2") && e.contains("upper"), "{e}");
+}

@@ -32,12 +32,13 @@ pub struct Args {
     /// Simulated motion runs K times faster than real time.
     #[arg(long, default_value_t = 1.0)]
     time_scale: f64,
-    /// Fault injection, e.g. `garble=0.001,drop=0.001,disconnect=0.01:500,reset=0.005,noengage=0.1,stall=0.02,miss=0.001`.
-    #[arg(long, default_value = "")]
-    faults: String,
-    /// Seed of the fault draws and boot ids.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// Fault injection, e.g. `garble=0.001,drop=0.001,disconnect=0.01:500,reset=0.005,noengage=0.1,stall=0.02,miss=0.001`
+    /// (default: `[world] faults`).
+    #[arg(long)]
+    faults: Option<String>,
+    /// Seed of the fault draws and boot ids (default: `[world] seed`).
+    #[arg(long)]
+    seed: Option<u64>,
 }
 
 #[derive(Subcommand)]
@@ -81,14 +82,22 @@ fn serve(args: &Args) -> anyhow::Result<()> {
     if !(args.time_scale.is_finite() && args.time_scale > 0.0) {
         bail!("--time-scale {} must be a positive number", args.time_scale);
     }
-    let faults = FaultSpec::parse(&args.faults)?;
+    let (faults_text, faults_from) = match &args.faults {
+        Some(f) => (f.clone(), "--faults".to_string()),
+        None => (
+            cfg.world.faults.clone(),
+            format!("[world] faults in {}", args.config.display()),
+        ),
+    };
+    let faults = FaultSpec::parse(&faults_text).with_context(|| faults_from)?;
+    let seed = args.seed.unwrap_or(cfg.world.seed);
     let world = Arc::new(World::start(WorldOptions {
         spec,
         hand: cfg.hand.clone(),
         start,
         time_scale: args.time_scale,
         faults,
-        seed: args.seed,
+        seed,
         motor_mm_s: cfg.time_model.motor_mm_s,
     })?);
     let sock = PathBuf::from(&cfg.world.control_socket);
@@ -104,8 +113,8 @@ fn serve(args: &Args) -> anyhow::Result<()> {
         cfg.hand.baud,
         sock.display(),
         args.time_scale,
-        args.faults,
-        args.seed
+        faults_text,
+        seed
     );
     while !stop.load(Ordering::SeqCst) {
         std::thread::sleep(Duration::from_millis(50));
