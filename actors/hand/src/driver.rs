@@ -488,6 +488,7 @@ impl<M: HandMemory> Driver<M> {
     /// Send one command and wait for its final answer (for a turn: `DONE`), resending
     /// under the same number and reconnecting as needed.
     fn transact(&mut self, cmd: Command) -> Result<(u64, Answer), DriverError> {
+        self.ensure_identified()?;
         let seq = self.state.next_seq;
         let line = HostLine::Command { seq, cmd }.encode();
         let turn = matches!(cmd, Command::Turn(_));
@@ -562,8 +563,12 @@ impl<M: HandMemory> Driver<M> {
                 last_rx = Instant::now();
                 match fl {
                     FirmwareLine::Boot(id) => {
+                        // the Arduino was reset: nothing it counted is continuous with the
+                        // belief; the next command identifies first (which persists the boot)
                         let old = self.state.boot_id;
-                        self.on_new_boot(id)?;
+                        self.belief.forget();
+                        self.encoder = None;
+                        self.identity = None;
                         return Err(DriverError::Reset {
                             old: old.map_or("none".into(), |b| format!("{b:08x}")),
                             new: id,
@@ -666,8 +671,30 @@ impl<M: HandMemory> Driver<M> {
             self.belief.forget();
         }
         self.encoder = None;
-        self.memory.boot(id)?;
-        self.state.boot(id);
+        self.memory.identified(id)?;
+        self.state.identified(id);
+        Ok(())
+    }
+
+    /// After a `BOOT` line (reported as [`DriverError::Reset`] then), identify the new
+    /// firmware before the next command; the reset that identify sees is that one.
+    fn ensure_identified(&mut self) -> Result<(), DriverError> {
+        if self.identity.is_some() {
+            return Ok(());
+        }
+        let r = match self.port {
+            Some(_) => self.identify_once(),
+            None => self.connect(),
+        };
+        match r {
+            Ok(()) => {}
+            Err(e @ (DriverError::Mismatch { .. } | DriverError::Memory(_))) => return Err(e),
+            Err(_) => {
+                self.port = None;
+                self.connect()?;
+            }
+        }
+        self.reset_seen = None;
         Ok(())
     }
 

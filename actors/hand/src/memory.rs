@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MemoryState {
-    /// Boot id of the firmware last seen (identify or `BOOT` line), if any.
+    /// Boot id of the firmware at the last identify, if any.
     pub boot_id: Option<u32>,
     /// Next sequence number to reserve (starts at 1, gapless, never reused: monotonic
     /// across host restarts and firmware resets).
@@ -38,9 +38,9 @@ impl Default for MemoryState {
 }
 
 impl MemoryState {
-    /// The firmware reported `boot_id`; a new boot forgets the pending turn (the new
-    /// firmware never saw it).
-    pub fn boot(&mut self, boot_id: u32) {
+    /// The firmware identified itself with `boot_id`; a new boot forgets the pending
+    /// turn (the new firmware never saw it).
+    pub fn identified(&mut self, boot_id: u32) {
         if self.boot_id != Some(boot_id) {
             self.pending = None;
         }
@@ -77,8 +77,8 @@ impl MemoryState {
 pub trait HandMemory: Send {
     /// The state as last persisted (the default on a fresh store).
     fn load(&mut self) -> Result<MemoryState, MemoryError>;
-    /// The firmware reported boot id `boot_id` (journal: `HandIdentified`).
-    fn boot(&mut self, boot_id: u32) -> Result<(), MemoryError>;
+    /// The firmware identified itself with boot id `boot_id` (journal: `HandIdentified`).
+    fn identified(&mut self, boot_id: u32) -> Result<(), MemoryError>;
     /// Sequence number `seq` is taken, for the `TURN` line `turn` if it is one (journal:
     /// `HandSeqReserved`). Called before the line is sent.
     fn reserve(&mut self, seq: u64, turn: Option<&str>) -> Result<(), MemoryError>;
@@ -163,9 +163,9 @@ impl HandMemory for FileMemory {
         Ok(s)
     }
 
-    fn boot(&mut self, boot_id: u32) -> Result<(), MemoryError> {
+    fn identified(&mut self, boot_id: u32) -> Result<(), MemoryError> {
         self.update(|s| {
-            s.boot(boot_id);
+            s.identified(boot_id);
             Ok(())
         })
     }
@@ -190,8 +190,8 @@ impl HandMemory for VolatileMemory {
     fn load(&mut self) -> Result<MemoryState, MemoryError> {
         Ok(self.0.clone())
     }
-    fn boot(&mut self, boot_id: u32) -> Result<(), MemoryError> {
-        self.0.boot(boot_id);
+    fn identified(&mut self, boot_id: u32) -> Result<(), MemoryError> {
+        self.0.identified(boot_id);
         Ok(())
     }
     fn reserve(&mut self, seq: u64, turn: Option<&str>) -> Result<(), MemoryError> {
@@ -216,7 +216,7 @@ mod tests {
         let p = dir.path().join("sub/mem.json");
         let mut m = FileMemory::new(&p);
         assert_eq!(m.load().unwrap(), MemoryState::default());
-        m.boot(0xabc).unwrap();
+        m.identified(0xabc).unwrap();
         m.reserve(1, None).unwrap();
         m.reserve(2, Some("N2 TURN 5*00")).unwrap();
         let want = MemoryState {
@@ -229,7 +229,7 @@ mod tests {
         m.settle(2).unwrap();
         assert_eq!(FileMemory::new(&p).load().unwrap().pending, None);
         m.reserve(3, Some("N3 TURN 5*00")).unwrap();
-        m.boot(0xdef).unwrap();
+        m.identified(0xdef).unwrap();
         let s = FileMemory::new(&p).load().unwrap();
         assert_eq!((s.boot_id, s.next_seq, s.pending), (Some(0xdef), 4, None));
     }

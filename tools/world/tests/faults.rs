@@ -228,6 +228,7 @@ fn a_reset_in_the_middle_of_a_turn_is_detected_and_the_turn_is_not_repeated() {
     assert_eq!(r.world.command_log().len(), 1);
     let mut tally = Tally::default();
     rehome(&r, &mut d, &mut tally);
+    assert_eq!((tally.homings, tally.resets), (1, 0), "the reset is reported once");
     assert_belief_true(&r, &d, RES, "after homing");
     executed_once(&r);
 }
