@@ -19,7 +19,7 @@
 //!   is contact ([`TurnOutcome::Contact`]).
 
 use crate::memory::{HandMemory, MemoryError, MemoryState};
-use crate::protocol::{Answer, Command, FirmwareLine, HostLine, Identity, LineBuffer, TurnEnd};
+use crate::protocol::{Answer, Command, FirmwareLine, HostLine, IDENTIFY_SEQ, Identity, LineBuffer, TurnEnd};
 use crate::{Belief, GuardError, guard};
 use shared::{HandSection, HandSpec};
 use std::io::{ErrorKind, Read, Write};
@@ -666,12 +666,12 @@ impl<M: HandMemory> Driver<M> {
 
     /// A boot id other than the persisted one: the encoder count is not continuous with
     /// the belief, and a pending turn was never seen by this firmware.
-    fn on_new_boot(&mut self, id: u32) -> Result<(), DriverError> {
+    fn on_new_boot(&mut self, id: u32, firmware: &str) -> Result<(), DriverError> {
         if self.state.boot_id.is_some() {
             self.belief.forget();
         }
         self.encoder = None;
-        self.memory.identified(id)?;
+        self.memory.identified(id, firmware)?;
         self.state.identified(id);
         Ok(())
     }
@@ -747,10 +747,10 @@ impl<M: HandMemory> Driver<M> {
         }
     }
 
-    /// One identify over the open port (no reconnect inside).
+    /// One identify over the open port (no reconnect inside). `ID` goes under
+    /// [`IDENTIFY_SEQ`], unreserved: it moves nothing and the firmware answers it afresh.
     fn identify_once(&mut self) -> Result<(), DriverError> {
-        let seq = self.state.next_seq;
-        self.reserve(seq, None)?;
+        let seq = IDENTIFY_SEQ;
         let line = HostLine::Command {
             seq,
             cmd: Command::Identify,
@@ -786,7 +786,13 @@ impl<M: HandMemory> Driver<M> {
         if self.state.boot_id != Some(id.boot_id) {
             // a reset (or a fresh memory): the encoder count is not continuous with the belief
             self.reset_seen = Some((self.state.boot_id, id.boot_id));
-            self.on_new_boot(id.boot_id)?;
+            self.on_new_boot(id.boot_id, &id.firmware)?;
+        }
+        if id.highest_seq >= self.state.next_seq {
+            // the firmware has seen numbers this memory has not (a fresh state directory,
+            // another host): continue above them, or a new move could be swallowed
+            self.memory.skip(id.highest_seq + 1)?;
+            self.state.skip_to(id.highest_seq + 1);
         }
         self.identity = Some(id);
         Ok(())

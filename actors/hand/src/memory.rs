@@ -4,11 +4,12 @@
 //! firmware would answer from its memory instead of moving) and never sends an
 //! interrupted move again under a fresh number without knowing.
 //!
-//! [`HandMemory`] is the seam: three durable facts, each one event of the cell's journal
-//! (`HandIdentified`, `HandSeqReserved`, and the settlement of a pending turn), folded by
-//! [`MemoryState`]'s pure methods. Until the journal store backs it, [`FileMemory`]
-//! keeps the folded state in a small JSON file (write, fsync, rename, fsync of the
-//! folder); [`VolatileMemory`] keeps it in memory (tests, tools that must not persist).
+//! [`HandMemory`] is the seam: four durable facts, each one event of the cell's journal
+//! (`HandIdentified`, `HandSeqReserved`, a skip ahead, the settlement of a pending turn),
+//! folded by [`MemoryState`]'s pure methods. Until the journal store backs it,
+//! [`FileMemory`] keeps the folded state in a small JSON file (write, fsync, rename,
+//! fsync of the folder); [`VolatileMemory`] keeps it in memory (tests, tools that must
+//! not persist).
 
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -63,6 +64,12 @@ impl MemoryState {
         Ok(())
     }
 
+    /// Continue from `next_seq` when it is ahead (the firmware has seen higher numbers:
+    /// another host's, or a memory that was lost); never goes back.
+    pub fn skip_to(&mut self, next_seq: u64) {
+        self.next_seq = self.next_seq.max(next_seq);
+    }
+
     /// The pending turn `seq` got its final answer (or was given up): no longer pending.
     pub fn settle(&mut self, seq: u64) {
         if self.pending.as_ref().is_some_and(|p| p.0 == seq) {
@@ -77,8 +84,12 @@ impl MemoryState {
 pub trait HandMemory: Send {
     /// The state as last persisted (the default on a fresh store).
     fn load(&mut self) -> Result<MemoryState, MemoryError>;
-    /// The firmware identified itself with boot id `boot_id` (journal: `HandIdentified`).
-    fn identified(&mut self, boot_id: u32) -> Result<(), MemoryError>;
+    /// The firmware identified itself with boot id `boot_id` and version `firmware`
+    /// (journal: `HandIdentified`).
+    fn identified(&mut self, boot_id: u32, firmware: &str) -> Result<(), MemoryError>;
+    /// The firmware has seen numbers up to `next_seq - 1`: continue from `next_seq`
+    /// (called only when that is ahead of the stored next number).
+    fn skip(&mut self, next_seq: u64) -> Result<(), MemoryError>;
     /// Sequence number `seq` is taken, for the `TURN` line `turn` if it is one (journal:
     /// `HandSeqReserved`). Called before the line is sent.
     fn reserve(&mut self, seq: u64, turn: Option<&str>) -> Result<(), MemoryError>;
@@ -163,9 +174,16 @@ impl HandMemory for FileMemory {
         Ok(s)
     }
 
-    fn identified(&mut self, boot_id: u32) -> Result<(), MemoryError> {
+    fn identified(&mut self, boot_id: u32, _firmware: &str) -> Result<(), MemoryError> {
         self.update(|s| {
             s.identified(boot_id);
+            Ok(())
+        })
+    }
+
+    fn skip(&mut self, next_seq: u64) -> Result<(), MemoryError> {
+        self.update(|s| {
+            s.skip_to(next_seq);
             Ok(())
         })
     }
@@ -190,8 +208,12 @@ impl HandMemory for VolatileMemory {
     fn load(&mut self) -> Result<MemoryState, MemoryError> {
         Ok(self.0.clone())
     }
-    fn identified(&mut self, boot_id: u32) -> Result<(), MemoryError> {
+    fn identified(&mut self, boot_id: u32, _firmware: &str) -> Result<(), MemoryError> {
         self.0.identified(boot_id);
+        Ok(())
+    }
+    fn skip(&mut self, next_seq: u64) -> Result<(), MemoryError> {
+        self.0.skip_to(next_seq);
         Ok(())
     }
     fn reserve(&mut self, seq: u64, turn: Option<&str>) -> Result<(), MemoryError> {
@@ -216,7 +238,7 @@ mod tests {
         let p = dir.path().join("sub/mem.json");
         let mut m = FileMemory::new(&p);
         assert_eq!(m.load().unwrap(), MemoryState::default());
-        m.identified(0xabc).unwrap();
+        m.identified(0xabc, "1.0.0").unwrap();
         m.reserve(1, None).unwrap();
         m.reserve(2, Some("N2 TURN 5*00")).unwrap();
         let want = MemoryState {
@@ -229,7 +251,7 @@ mod tests {
         m.settle(2).unwrap();
         assert_eq!(FileMemory::new(&p).load().unwrap().pending, None);
         m.reserve(3, Some("N3 TURN 5*00")).unwrap();
-        m.identified(0xdef).unwrap();
+        m.identified(0xdef, "1.0.0").unwrap();
         let s = FileMemory::new(&p).load().unwrap();
         assert_eq!((s.boot_id, s.next_seq, s.pending), (Some(0xdef), 4, None));
     }
@@ -245,6 +267,9 @@ mod tests {
             assert!(e.contains("out of order") && e.contains("mem.json"), "{e}");
         }
         assert_eq!(FileMemory::new(&p).load().unwrap().next_seq, 2);
+        m.skip(40).unwrap();
+        m.skip(10).unwrap();
+        assert_eq!(FileMemory::new(&p).load().unwrap().next_seq, 40, "skips never go back");
         let mut v = VolatileMemory::default();
         assert!(v.reserve(2, None).is_err());
         v.reserve(1, None).unwrap();

@@ -10,6 +10,10 @@ use std::fmt::Write as _;
 /// Largest line either end accepts, bytes (the firmware's buffer on the Nano).
 pub const MAX_LINE: usize = 96;
 
+/// The number `ID` is sent under. Commands are numbered from 1, so a host can identify
+/// before it has reserved anything (a fresh journal) and learn where to continue.
+pub const IDENTIFY_SEQ: u64 = 0;
+
 /// XOR checksum of `body` (the bytes before `*`).
 pub fn checksum(body: &[u8]) -> u8 {
     body.iter().fold(0u8, |a, b| a ^ b)
@@ -79,7 +83,8 @@ fn salvage_seq(raw: &[u8]) -> Option<u64> {
 /// A command from the host. Each is sent with a sequence number.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Command {
-    /// `ID`: identify the firmware.
+    /// `ID`: identify the firmware. Always sent as number [`IDENTIFY_SEQ`]: it moves
+    /// nothing, so it is never reserved, remembered or refused as stale.
     Identify,
     /// `TURN <steps>`: turn the motor by a signed number of steps (positive extends).
     Turn(i64),
@@ -202,6 +207,9 @@ pub struct Identity {
     pub boot_id: u32,
     /// The firmware's watchdog: a move stops when no byte arrives for this long, ms.
     pub watchdog_ms: u64,
+    /// The highest sequence number this boot has seen (0: none). A host whose memory is
+    /// behind it (a fresh state directory) continues above it.
+    pub highest_seq: u64,
 }
 
 /// The body of a reply to a numbered command.
@@ -267,8 +275,8 @@ impl FirmwareLine {
             FirmwareLine::Reply { seq, answer } => {
                 let a = match answer {
                     Answer::Identity(i) => format!(
-                        "ID {} {} {} {:08x} {}",
-                        i.firmware, i.steps_per_mm, i.counts_per_mm, i.boot_id, i.watchdog_ms
+                        "ID {} {} {} {:08x} {} {}",
+                        i.firmware, i.steps_per_mm, i.counts_per_mm, i.boot_id, i.watchdog_ms, i.highest_seq
                     ),
                     Answer::Accepted => "ACK".to_string(),
                     Answer::Done { steps, encoder, end } => format!("DONE {steps} {encoder} {}", end.word()),
@@ -313,12 +321,13 @@ impl FirmwareLine {
             .and_then(|t| t.parse().ok())
             .ok_or_else(|| bad("expected R<seq>"))?;
         let answer = match &f[1..] {
-            ["ID", fw, spm, cpm, boot, wd] => Answer::Identity(Identity {
+            ["ID", fw, spm, cpm, boot, wd, hi] => Answer::Identity(Identity {
                 firmware: fw.to_string(),
                 steps_per_mm: spm.parse().map_err(|_| bad("steps/mm"))?,
                 counts_per_mm: cpm.parse().map_err(|_| bad("counts/mm"))?,
                 boot_id: hex32(boot)?,
                 watchdog_ms: wd.parse().map_err(|_| bad("watchdog ms"))?,
+                highest_seq: hi.parse().map_err(|_| bad("highest seq"))?,
             }),
             ["ACK"] => Answer::Accepted,
             ["DONE", s, e, w] => Answer::Done {
@@ -422,6 +431,7 @@ mod tests {
                     counts_per_mm: 50.5,
                     boot_id: 17,
                     watchdog_ms: 500,
+                    highest_seq: 41,
                 }),
             },
             FirmwareLine::Reply {

@@ -7,6 +7,8 @@
 //!   executed again. A number at least [`MEMORY`] below the highest seen is refused
 //!   (`ERR stale`): it could have been answered and forgotten. A number inside the window
 //!   that is not remembered was never received, and is executed (a resend of a lost line).
+//! * `ID` moves nothing: it is answered afresh under any number (the host uses 0), never
+//!   remembered nor refused, and reports the highest number this boot has seen.
 //! * After a boot, `TURN` is refused (`ERR boot`, not remembered) until the host has
 //!   sent `ID`: a host that missed the reset learns it before anything moves.
 //! * The watchdog stops a turn when no byte has arrived for `watchdog`.
@@ -146,6 +148,17 @@ impl Firmware {
         self.last_rx = now;
     }
 
+    fn identity(&self) -> Identity {
+        Identity {
+            firmware: VERSION.into(),
+            steps_per_mm: self.cfg.steps_per_mm,
+            counts_per_mm: self.cfg.counts_per_mm,
+            boot_id: self.boot_id,
+            watchdog_ms: self.cfg.watchdog.as_millis() as u64,
+            highest_seq: self.highest.unwrap_or(0),
+        }
+    }
+
     /// Keep the answer; forget the smallest numbers beyond [`MEMORY`] entries, so that
     /// every answered number inside the window is remembered.
     fn remember(&mut self, seq: u64, a: Answer) {
@@ -174,6 +187,14 @@ impl Firmware {
             }
             HostLine::Command { seq, cmd } => (seq, cmd),
         };
+        if cmd == Command::Identify {
+            // moves nothing: answered afresh whatever its number, never remembered
+            self.identified = true;
+            return vec![FirmwareLine::Reply {
+                seq,
+                answer: Answer::Identity(self.identity()),
+            }];
+        }
         if let Some(a) = self.memory.get(&seq) {
             return vec![FirmwareLine::Reply { seq, answer: a.clone() }];
         }
@@ -192,16 +213,7 @@ impl Firmware {
         self.highest = Some(self.highest.map_or(seq, |h| h.max(seq)));
         let mut out = Vec::new();
         let answer = match cmd {
-            Command::Identify => {
-                self.identified = true;
-                Answer::Identity(Identity {
-                    firmware: VERSION.into(),
-                    steps_per_mm: self.cfg.steps_per_mm,
-                    counts_per_mm: self.cfg.counts_per_mm,
-                    boot_id: self.boot_id,
-                    watchdog_ms: self.cfg.watchdog.as_millis() as u64,
-                })
-            }
+            Command::Identify => Answer::Identity(self.identity()),
             Command::Encoder => Answer::Encoder(self.encoder(mech)),
             Command::Buttons => {
                 let (lo, hi) = mech.buttons();
@@ -378,6 +390,26 @@ mod tests {
                 ..
             }
         ));
+    }
+
+    #[test]
+    fn identify_is_never_stale_and_reports_the_highest_number() {
+        let (mut fw, mut m, t0) = setup();
+        let id = |fw: &mut Firmware, m: &mut Mechanics| match &fw.handle(&line(0, Command::Identify), m, None, t0)[0] {
+            FirmwareLine::Reply {
+                seq: 0,
+                answer: Answer::Identity(i),
+            } => i.highest_seq,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(id(&mut fw, &mut m), 0);
+        for seq in 1..=40 {
+            fw.handle(&line(seq, Command::Encoder), &mut m, None, t0);
+        }
+        assert_eq!(id(&mut fw, &mut m), 40);
+        assert_eq!(id(&mut fw, &mut m), 40, "asked again: the same, never `stale`");
+        fw.reset(&m, 8, t0);
+        assert_eq!(id(&mut fw, &mut m), 0);
     }
 
     #[test]

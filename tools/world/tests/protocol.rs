@@ -231,3 +231,28 @@ fn a_belief_that_the_buttons_contradict_is_a_disagreement() {
     let e = d.check_buttons().unwrap_err().to_string();
     assert!(e.contains("digit 2") && e.contains("upper"), "{e}");
 }
+
+#[test]
+fn a_host_with_a_fresh_memory_continues_above_the_firmware_s_numbers() {
+    let r = rig(spec(), start(), "", 36, 40.0);
+    let mut a = r.volatile();
+    for _ in 0..40 {
+        a.read_encoder().unwrap();
+    }
+    let last = a.next_seq() - 1;
+    drop(a);
+    // a wiped state directory: the new host's memory starts at 1, the firmware is at `last`
+    let mut b = r.volatile();
+    assert!(!b.boot_matched(), "a fresh memory knows no boot id");
+    assert_eq!(b.next_seq(), last + 1);
+    b.assume(Belief::known(&start(), None)).unwrap();
+    let rep = b.turn_mm(2.0, false).unwrap();
+    assert_eq!(rep.outcome, TurnOutcome::Complete);
+    let log = r.world.command_log();
+    assert_eq!(log.len(), 1);
+    assert!(log[0].seq > last, "{log:?}");
+    assert!(
+        (r.world.truth().d_mm[0] - 82.0).abs() < 1e-9,
+        "the move was not swallowed"
+    );
+}
