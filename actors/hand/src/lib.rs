@@ -13,7 +13,7 @@
 //! ```
 //! use hand::protocol::{Command, HostLine};
 //! let line = HostLine::Command { seq: 7, cmd: Command::Turn(-250) }.encode();
-//! assert_eq!(line, "N7 TURN -250*7E\n");
+//! assert_eq!(line, "N7 TURN -250*B487\n");
 //! assert_eq!(HostLine::decode(line.trim_end().as_bytes()).unwrap(),
 //!            HostLine::Command { seq: 7, cmd: Command::Turn(-250) });
 //! ```

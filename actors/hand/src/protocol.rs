@@ -1,8 +1,10 @@
 //! The serial line protocol of the hand (see `PROTOCOL.md`): a pure codec for both ends.
 //!
-//! Every line is ASCII, ends with `\n`, and carries a checksum: the XOR of every byte
-//! before the `*`, written as two upper-case hex digits (as NMEA sentences and the
-//! line checksums of G-code hosts do). Host lines carry a sequence number `N<seq>`;
+//! Every line is ASCII, ends with `\n`, and carries a checksum after a `*`, as G-code
+//! hosts' numbered lines and NMEA sentences do, but a CRC-16 rather than their XOR byte:
+//! an XOR misses every pair of flips of the same bit in two bytes, which at the fault
+//! rates the tests inject (0.3% of bytes) lets about one line in six thousand through
+//! damaged (and once let a wrong encoder count into the belief). Host lines carry a sequence number `N<seq>`;
 //! every reply to a command names the sequence number it answers (`R<seq>`).
 
 use std::fmt::Write as _;
@@ -14,16 +16,31 @@ pub const MAX_LINE: usize = 96;
 /// before it has reserved anything (a fresh journal) and learn where to continue.
 pub const IDENTIFY_SEQ: u64 = 0;
 
-/// XOR checksum of `body` (the bytes before `*`).
-pub fn checksum(body: &[u8]) -> u8 {
-    body.iter().fold(0u8, |a, b| a ^ b)
+/// Checksum of `body` (the bytes before `*`): CRC-16/CCITT-FALSE (polynomial
+/// `x^16 + x^12 + x^5 + 1` = 0x1021, initial value 0xFFFF, no reflection, no final XOR;
+/// on the Nano, avr-libc's `_crc_xmodem_update` started from 0xFFFF). Its Hamming
+/// distance is 4 up to 32751 bits, so every 1, 2 or 3 flipped bits in a line of at most
+/// [`MAX_LINE`] bytes, and every burst of up to 16 bits, is detected.
+pub fn checksum(body: &[u8]) -> u16 {
+    let mut crc = 0xFFFFu16;
+    for &b in body {
+        crc ^= u16::from(b) << 8;
+        for _ in 0..8 {
+            crc = if crc & 0x8000 != 0 {
+                (crc << 1) ^ 0x1021
+            } else {
+                crc << 1
+            };
+        }
+    }
+    crc
 }
 
-/// Append `*HH\n` to `body`.
+/// Append `*HHHH\n` to `body` (the checksum as four upper-case hex digits).
 pub fn seal(body: &str) -> String {
-    let mut s = String::with_capacity(body.len() + 4);
+    let mut s = String::with_capacity(body.len() + 6);
     s.push_str(body);
-    let _ = writeln!(s, "*{:02X}", checksum(body.as_bytes()));
+    let _ = writeln!(s, "*{:04X}", checksum(body.as_bytes()));
     s
 }
 
@@ -31,7 +48,7 @@ pub fn seal(body: &str) -> String {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum DecodeError {
-    /// No `*HH` trailer, or the checksum does not match. `seq` is the sequence number
+    /// No `*HHHH` trailer, or the checksum does not match. `seq` is the sequence number
     /// if one could still be read (so the firmware can ask for that line again).
     #[error("bad checksum in {line:?}")]
     Checksum {
@@ -59,9 +76,12 @@ pub fn unseal(raw: &[u8]) -> Result<&str, DecodeError> {
     };
     let star = raw.iter().rposition(|&b| b == b'*').ok_or_else(bad)?;
     let (body, tail) = (&raw[..star], &raw[star + 1..]);
+    if tail.len() != 4 || !tail.iter().all(|b| b.is_ascii_digit() || (b'A'..=b'F').contains(b)) {
+        return Err(bad());
+    }
     let tail = std::str::from_utf8(tail).map_err(|_| bad())?;
-    let cs = u8::from_str_radix(tail, 16).map_err(|_| bad())?;
-    if tail.len() != 2 || cs != checksum(body) || !body.is_ascii() {
+    let cs = u16::from_str_radix(tail, 16).map_err(|_| bad())?;
+    if cs != checksum(body) || !body.is_ascii() {
         return Err(bad());
     }
     std::str::from_utf8(body).map_err(|_| bad())
@@ -494,6 +514,51 @@ mod tests {
     }
 
     #[test]
+    fn every_pair_of_bit_flips_is_detected() {
+        // an XOR byte would miss the pairs of flips of the same bit in two bytes
+        for w in [
+            HostLine::Command {
+                seq: 4217,
+                cmd: Command::Turn(-1500),
+            }
+            .encode(),
+            FirmwareLine::Reply {
+                seq: 4217,
+                answer: Answer::Done {
+                    steps: -1500,
+                    encoder: 4625,
+                    end: TurnEnd::Complete,
+                },
+            }
+            .encode(),
+        ] {
+            let raw = strip(&w).to_vec();
+            let bits = raw.len() * 7;
+            for i in 0..bits {
+                for j in i + 1..bits {
+                    let mut r = raw.clone();
+                    r[i / 7] ^= 1 << (i % 7);
+                    r[j / 7] ^= 1 << (j % 7);
+                    if r.contains(&b'\n') {
+                        continue;
+                    }
+                    assert!(
+                        HostLine::decode(&r).is_err() && FirmwareLine::decode(&r).is_err(),
+                        "flips {i}, {j} accepted: {:?}",
+                        String::from_utf8_lossy(&r)
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_checksum_is_crc16_ccitt_false() {
+        assert_eq!(checksum(b"123456789"), 0x29B1); // the standard check value
+        assert_eq!(checksum(b""), 0xFFFF);
+    }
+
+    #[test]
     fn damaged_lines_keep_their_sequence_number_when_readable() {
         let w = HostLine::Command {
             seq: 42,
@@ -502,7 +567,7 @@ mod tests {
         .encode();
         let mut r = strip(&w).to_vec();
         let n = r.len();
-        r[n - 5] ^= 0x04;
+        r[n - 7] ^= 0x04;
         match HostLine::decode(&r) {
             Err(DecodeError::Checksum { seq, .. }) => assert_eq!(seq, Some(42)),
             other => panic!("{other:?}"),
@@ -513,12 +578,12 @@ mod tests {
     #[test]
     fn the_examples_in_protocol_md_decode() {
         let doc = include_str!("../PROTOCOL.md");
-        let host = ["N7 TURN -250*7E", "N41 TURN 1250*50", "KA*0A"];
+        let host = ["N7 TURN -250*B487", "N41 TURN 1250*FA00", "KA*94DC"];
         let firmware = [
-            "R7 ACK*0C",
-            "R41 ACK*3E",
-            "KA 41 300*3C",
-            "R41 DONE 1250 4625 complete*5D",
+            "R7 ACK*221D",
+            "R41 ACK*48CB",
+            "KA 41 300*8B0A",
+            "R41 DONE 1250 4625 complete*C763",
         ];
         for l in host {
             assert!(doc.contains(l), "{l} is not in PROTOCOL.md");
@@ -534,7 +599,7 @@ mod tests {
     fn line_buffer_splits_and_cuts_overlong_lines() {
         let mut b = LineBuffer::default();
         assert!(b.push(b"N1 I").is_empty());
-        assert_eq!(b.push(b"D*00\nKA"), vec![b"N1 ID*00".to_vec()]);
+        assert_eq!(b.push(b"D*0000\nKA"), vec![b"N1 ID*0000".to_vec()]);
         let long = vec![b'x'; MAX_LINE + 3];
         let lines = b.push(&long);
         assert_eq!(lines.len(), 1);

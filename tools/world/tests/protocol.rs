@@ -17,6 +17,8 @@ fn start() -> HandConfig {
 struct Raw {
     port: Box<dyn serialport::SerialPort>,
     rx: LineBuffer,
+    /// Lines received but not looked at yet (one read can bring several).
+    lines: std::collections::VecDeque<Vec<u8>>,
 }
 
 impl Raw {
@@ -25,6 +27,7 @@ impl Raw {
         Self {
             port,
             rx: LineBuffer::default(),
+            lines: Default::default(),
         }
     }
 
@@ -38,12 +41,7 @@ impl Raw {
         let t = Instant::now();
         let mut buf = [0u8; 256];
         while t.elapsed() < limit {
-            let n = match self.port.read(&mut buf) {
-                Ok(n) => n,
-                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => 0,
-                Err(e) => panic!("{e}"),
-            };
-            for raw in self.rx.push(&buf[..n]) {
+            while let Some(raw) = self.lines.pop_front() {
                 if let Ok(FirmwareLine::Reply { seq: s, answer }) = FirmwareLine::decode(&raw)
                     && s == seq
                     && want(&answer)
@@ -51,6 +49,12 @@ impl Raw {
                     return answer;
                 }
             }
+            let n = match self.port.read(&mut buf) {
+                Ok(n) => n,
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => 0,
+                Err(e) => panic!("{e}"),
+            };
+            self.lines.extend(self.rx.push(&buf[..n]));
         }
         panic!("no matching reply to {seq} within {limit:?}");
     }
