@@ -69,13 +69,24 @@ fn world_serves_the_port_and_the_truth_until_sigterm() {
         ..Default::default()
     };
     let spec = shared::HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
+    let mem = dir.path().join("mem.json");
     let mut d = hand::Driver::open(
         hand::DriverConfig::from_section(&section),
-        spec,
-        hand::VolatileMemory::default(),
+        spec.clone(),
+        hand::FileMemory::new(&mem),
     )
     .unwrap();
+    assert!(!d.boot_matched(), "a fresh memory");
     assert_eq!(d.read_buttons().unwrap(), (0, 0));
+    drop(d);
+    // the world outlives the cell's process: a restarted host finds the same boot
+    let d = hand::Driver::open(
+        hand::DriverConfig::from_section(&section),
+        spec,
+        hand::FileMemory::new(&mem),
+    )
+    .unwrap();
+    assert!(d.boot_matched(), "reopening the port did not reset the Arduino");
     drop(d);
     // SIGTERM: a clean stop that removes the link
     let pid = child.0.id().to_string();
