@@ -412,8 +412,11 @@ impl<M: HandMemory> Driver<M> {
 
     /// After a host restart with the same boot id: ask the firmware (under the same
     /// sequence number, so nothing moves again) how the turn that was in flight when the
-    /// host died ended. `None` when nothing was pending or the firmware no longer
-    /// remembers it.
+    /// host died ended. `None` when nothing was pending, the boot changed (the new
+    /// firmware never saw it), or the firmware no longer remembers it (`stale`). If the
+    /// line never reached the firmware, the turn runs now, once, as it was guarded when
+    /// it was first sent. The belief is not changed: the caller applies the returned
+    /// `DONE` (steps and encoder) to the belief it restores from the journal.
     pub fn pending_outcome(&mut self) -> Result<Option<(u64, Answer)>, DriverError> {
         let Some((seq, line)) = self.state.pending.clone() else {
             return Ok(None);
