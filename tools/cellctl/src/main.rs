@@ -22,6 +22,9 @@ enum Command {
     Plan(cmd::plan::Args),
     /// Read the cell's journal: list, show, tail -f, verify, export.
     Journal(cmd::journal::Args),
+    /// Serve the simulated cell (the fake hand on a pseudo-terminal) until SIGINT/SIGTERM,
+    /// or query it (`cellctl world truth`).
+    World(cmd::world::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -29,6 +32,7 @@ fn main() -> std::process::ExitCode {
     let result: anyhow::Result<()> = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
         Command::Journal(args) => cmd::journal::run(args),
+        Command::World(args) => cmd::world::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
