@@ -24,14 +24,14 @@
 //! ```
 #![deny(missing_docs)]
 
-// pub mod centre;
+pub mod centre;
 mod error;
 pub mod hull3;
 mod object;
 pub mod quality;
 pub mod sampling;
 pub mod search;
-// pub mod select;
+pub mod select;
 // pub mod draw;
 mod wrench;
 

@@ -1,0 +1,422 @@
+//! From viable grasps to one hand configuration (report §III-B, "we choose the hand
+//! center that requires the shortest procedure").
+//!
+//! For every grasp within the quality tolerance of the best grasp that has a valid
+//! centre, for every fingertip set and thumb assignment: the special centre (if valid)
+//! and random centres of the region A give candidates; each candidate's pre-grasp
+//! target is planned from the current configuration, and the winner is the candidate
+//! with the shortest modelled time ([`Select::Time`]) or the fewest presses
+//! ([`Select::Report`], the report's rule). Ties go to the higher quality, then to the
+//! earlier candidate.
+
+use crate::centre::constraints::check_centre;
+use crate::centre::region::{Region, feasible_region};
+use crate::centre::{CentreProblem, cyclic_order, special_centre, target_config};
+use crate::sampling::sample_boundary;
+use crate::search::{RobustOptions, SearchOptions, search};
+use crate::{Contact, GraspError, GraspObject, Measure, Rejection, Rejections};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use shared::{HandConfig, HandSpec, Limits};
+
+/// What the planner reports for one candidate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanSummary {
+    /// Number of presses.
+    pub presses: usize,
+    /// Number of moves.
+    pub moves: usize,
+    /// Modelled duration, seconds.
+    pub time_s: f64,
+    /// The planner's `--json` object.
+    pub procedure: serde_json::Value,
+}
+
+/// The adjustment planner as the grasp search needs it (implemented with the
+/// `planner` crate by the CLI and the actor).
+pub trait Reconfigure: Sync {
+    /// A procedure taking `hand` from `start` to `target`, or why there is none.
+    fn plan(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanSummary, String>;
+}
+
+/// How the winner is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Select {
+    /// Shortest modelled reconfiguration time.
+    #[default]
+    Time,
+    /// Fewest presses (the report's choice, used with the `paper` planner).
+    Report,
+}
+
+/// A named set of fingertips: extension limits per digit, thumb first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FingertipSet {
+    /// Name printed in the output.
+    pub name: String,
+    /// Limits per digit, thumb first.
+    pub limits: Vec<Limits>,
+}
+
+/// Settings of a grasp selection run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspSettings {
+    /// Quality measure.
+    pub measure: Measure,
+    /// Monte-Carlo placements.
+    pub grasps: usize,
+    /// Boundary sample spacing, mm.
+    pub spacing_mm: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Pre-grasp clearance c, mm.
+    pub clearance_mm: f64,
+    /// Relative quality tolerance: grasps with `q ≥ (1 − tol) q_best` are considered.
+    pub quality_tolerance: f64,
+    /// Grasps (best first) examined for centres at most.
+    pub scan_grasps: usize,
+    /// Centres tried per (grasp, set, thumb): the special centre first, then random ones.
+    pub centres_per_grasp: usize,
+    /// Candidates planned at most.
+    pub max_candidates: usize,
+    /// Tolerance of the polygonal region A, mm.
+    pub region_tol_mm: f64,
+    /// Optional robust quality.
+    pub robust: Option<RobustOptions>,
+    /// Selection rule.
+    pub select: Select,
+}
+
+/// How a candidate's centre was found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CentreKind {
+    /// The special centre (circumcentre, midpoint, least-squares centre).
+    Special,
+    /// A random point of the region A.
+    Random,
+}
+
+/// One planned candidate.
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    /// Rank of the grasp in the viable list.
+    pub grasp_rank: usize,
+    /// Contacts in counter-clockwise order around the centre.
+    pub contacts: Vec<Contact>,
+    /// Quality.
+    pub quality: f64,
+    /// Fingertip set index.
+    pub set: usize,
+    /// Index of the thumb's contact.
+    pub thumb: usize,
+    /// The centre.
+    pub centre: [f64; 2],
+    /// How it was found.
+    pub kind: CentreKind,
+    /// Pre-grasp target configuration.
+    pub target: HandConfig,
+    /// Hand yaw, degrees.
+    pub yaw_deg: f64,
+    /// The plan from the current configuration.
+    pub plan: PlanSummary,
+}
+
+/// The chosen grasp, with what is needed to explain and draw it.
+#[derive(Debug, Clone)]
+pub struct GraspOutcome {
+    /// The winner.
+    pub chosen: Candidate,
+    /// Name of the fingertip set used.
+    pub fingertip_set: String,
+    /// Limits of the set used, thumb first.
+    pub limits: Vec<Limits>,
+    /// The region A of the winner's grasp and thumb assignment.
+    pub region: Option<Region>,
+    /// Candidates planned.
+    pub candidates_considered: usize,
+    /// Viable (force-closure) grasps found by the search.
+    pub viable_grasps: usize,
+    /// Best quality among them.
+    pub best_quality: f64,
+    /// Rejections by reason (placements, centres, plans).
+    pub rejections: Rejections,
+    /// Why this candidate won, in words.
+    pub reason: String,
+}
+
+/// Search grasps for `object` with `hand` and pick the candidate to execute.
+pub fn find_grasp(
+    object: &GraspObject,
+    hand: &HandSpec,
+    current: &HandConfig,
+    sets: &[FingertipSet],
+    settings: &GraspSettings,
+    planner: &dyn Reconfigure,
+) -> Result<GraspOutcome, GraspError> {
+    let n = hand.digits();
+    if n < 2 {
+        return Err(GraspError::TooFewDigits(n));
+    }
+    check_settings(settings)?;
+    current.validate(hand)?;
+    let own = [FingertipSet {
+        name: "hand".into(),
+        limits: hand.all_limits().to_vec(),
+    }];
+    let sets = if sets.is_empty() { &own[..] } else { sets };
+    let samples = sample_boundary(object, settings.spacing_mm)?;
+    if samples.len() < n {
+        return Err(GraspError::TooFewSamples {
+            samples: samples.len(),
+            digits: n,
+        });
+    }
+    let step = object.cspace().perimeter_mm() / samples.len() as f64;
+    let found = search(
+        &samples,
+        &object.frame(object.mu()),
+        &SearchOptions {
+            grasps: settings.grasps,
+            seed: settings.seed,
+            measure: settings.measure,
+            digits: n,
+            sample_step_mm: step,
+            robust: settings.robust,
+        },
+    );
+    let mut rejections = found.rejections.clone();
+    let best_quality = found.viable.first().map_or(0.0, |g| g.quality);
+
+    // Centres, per grasp (best first), set and thumb.
+    struct Pending {
+        rank: usize,
+        contacts: Vec<Contact>,
+        quality: f64,
+        set: usize,
+        thumb: usize,
+        centre: [f64; 2],
+        kind: CentreKind,
+    }
+    let mut pending: Vec<Pending> = Vec::new();
+    let mut band_floor: Option<f64> = None;
+    for (rank, g) in found.viable.iter().enumerate().take(settings.scan_grasps) {
+        if band_floor.is_some_and(|floor| g.quality < floor) || pending.len() >= settings.max_candidates {
+            rejections.0.insert(
+                Rejection::BelowQualityTolerance,
+                found.viable.len().min(settings.scan_grasps) - rank,
+            );
+            break;
+        }
+        let contacts = cyclic_order(&g.samples.iter().map(|&i| samples[i]).collect::<Vec<_>>());
+        let before = pending.len();
+        for (si, set) in sets.iter().enumerate() {
+            for thumb in 0..n {
+                let problem = CentreProblem {
+                    fingertips: &contacts,
+                    thumb,
+                    limits: &set.limits,
+                    gamma_deg: hand.gamma_deg(),
+                    clearance_mm: settings.clearance_mm,
+                    mu: object.mu(),
+                };
+                let mut centres = Vec::new();
+                if let Some(p) = special_centre(&contacts)
+                    && check_centre(&problem, p).is_ok()
+                {
+                    centres.push((p, CentreKind::Special));
+                }
+                if centres.len() < settings.centres_per_grasp {
+                    match feasible_region(&problem, settings.region_tol_mm) {
+                        Err(r) => rejections.add(r),
+                        Ok(region) => {
+                            let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+                            rng.set_stream(((rank * sets.len() + si) * n + thumb) as u64);
+                            let mut misses = 0;
+                            while centres.len() < settings.centres_per_grasp && misses < 4 * settings.centres_per_grasp
+                            {
+                                match region.sample(&mut rng) {
+                                    Some(p) if check_centre(&problem, p).is_ok() => {
+                                        centres.push((p, CentreKind::Random))
+                                    }
+                                    _ => misses += 1,
+                                }
+                            }
+                            if centres.is_empty() {
+                                rejections.add(Rejection::NoValidCentre);
+                            }
+                        }
+                    }
+                }
+                for (centre, kind) in centres {
+                    pending.push(Pending {
+                        rank,
+                        contacts: contacts.clone(),
+                        quality: g.quality,
+                        set: si,
+                        thumb,
+                        centre,
+                        kind,
+                    });
+                }
+            }
+        }
+        if pending.len() > before && band_floor.is_none() {
+            band_floor = Some(g.quality * (1.0 - settings.quality_tolerance));
+        }
+    }
+    pending.truncate(settings.max_candidates);
+
+    // Plan every candidate (in parallel; the order of the results is the order of `pending`).
+    let planned: Vec<Result<Candidate, Rejection>> = pending
+        .par_iter()
+        .map(|p| {
+            let set = &sets[p.set];
+            let hand_set =
+                HandSpec::new(set.limits.clone(), hand.gamma_deg()).map_err(|_| Rejection::UnreachableLimits)?;
+            let problem = CentreProblem {
+                fingertips: &p.contacts,
+                thumb: p.thumb,
+                limits: &set.limits,
+                gamma_deg: hand.gamma_deg(),
+                clearance_mm: settings.clearance_mm,
+                mu: object.mu(),
+            };
+            let (target, yaw_deg) = target_config(&problem, p.centre);
+            target.validate(&hand_set).map_err(|_| Rejection::NoValidCentre)?;
+            let plan = planner
+                .plan(&hand_set, current, &target)
+                .map_err(|_| Rejection::PlanningFailed)?;
+            Ok(Candidate {
+                grasp_rank: p.rank,
+                contacts: p.contacts.clone(),
+                quality: p.quality,
+                set: p.set,
+                thumb: p.thumb,
+                centre: p.centre,
+                kind: p.kind,
+                target,
+                yaw_deg,
+                plan,
+            })
+        })
+        .collect();
+    let considered = planned.len();
+    let mut ok = Vec::new();
+    for r in planned {
+        match r {
+            Ok(c) => ok.push(c),
+            Err(r) => rejections.add(r),
+        }
+    }
+    let key = |c: &Candidate| match settings.select {
+        Select::Time => (c.plan.time_s, c.plan.presses as f64),
+        Select::Report => (c.plan.presses as f64, c.plan.time_s),
+    };
+    let Some(best_idx) = (0..ok.len()).min_by(|&a, &b| {
+        let (ka, kb) = (key(&ok[a]), key(&ok[b]));
+        ka.0.total_cmp(&kb.0)
+            .then(ok[b].quality.total_cmp(&ok[a].quality))
+            .then(ka.1.total_cmp(&kb.1))
+            .then(a.cmp(&b))
+    }) else {
+        return Err(GraspError::NoGrasp {
+            considered: found.rejections.total() + considered.max(pending.len()),
+            rejections,
+        });
+    };
+    let runner_up = (0..ok.len())
+        .filter(|&i| i != best_idx)
+        .map(|i| key(&ok[i]).0)
+        .fold(f64::INFINITY, f64::min);
+    let chosen = ok.swap_remove(best_idx);
+    let set = &sets[chosen.set];
+    let problem = CentreProblem {
+        fingertips: &chosen.contacts,
+        thumb: chosen.thumb,
+        limits: &set.limits,
+        gamma_deg: hand.gamma_deg(),
+        clearance_mm: settings.clearance_mm,
+        mu: object.mu(),
+    };
+    let region = feasible_region(&problem, settings.region_tol_mm).ok();
+    let what = match settings.select {
+        Select::Time => format!(
+            "the shortest modelled reconfiguration time, {:.2} s",
+            chosen.plan.time_s
+        ),
+        Select::Report => format!("the fewest presses, {} (the report's rule)", chosen.plan.presses),
+    };
+    let next = if runner_up.is_finite() {
+        match settings.select {
+            Select::Time => format!("; the next best candidate needs {runner_up:.2} s"),
+            Select::Report => format!("; the next best candidate needs {runner_up} presses"),
+        }
+    } else {
+        "; it was the only candidate".into()
+    };
+    let reason = format!(
+        "grasp #{} of {} viable (quality {:.4}, best {:.4}), fingertip set '{}', thumb at contact {}, {} centre: {}{next}",
+        chosen.grasp_rank + 1,
+        found.viable.len(),
+        chosen.quality,
+        best_quality,
+        set.name,
+        chosen.thumb,
+        match chosen.kind {
+            CentreKind::Special => "special",
+            CentreKind::Random => "random",
+        },
+        what,
+    );
+    Ok(GraspOutcome {
+        fingertip_set: set.name.clone(),
+        limits: set.limits.clone(),
+        region,
+        candidates_considered: considered,
+        viable_grasps: found.viable.len(),
+        best_quality,
+        rejections,
+        reason,
+        chosen,
+    })
+}
+
+fn check_settings(s: &GraspSettings) -> Result<(), GraspError> {
+    let bad = |name: &'static str, value: String, why: &'static str| Err(GraspError::Setting { name, value, why });
+    if s.grasps == 0 {
+        return bad("grasps", "0".into(), "must be at least 1");
+    }
+    if !(s.clearance_mm.is_finite() && s.clearance_mm >= 0.0) {
+        return bad(
+            "pregrasp_clearance_mm",
+            s.clearance_mm.to_string(),
+            "must be a finite number >= 0",
+        );
+    }
+    if !(0.0..1.0).contains(&s.quality_tolerance) {
+        return bad(
+            "quality_tolerance",
+            s.quality_tolerance.to_string(),
+            "must be in [0, 1)",
+        );
+    }
+    if s.centres_per_grasp == 0 || s.max_candidates == 0 || s.scan_grasps == 0 {
+        return bad(
+            "centres_per_grasp/max_candidates/scan_grasps",
+            "0".into(),
+            "must be at least 1",
+        );
+    }
+    if !(s.region_tol_mm.is_finite() && s.region_tol_mm > 0.0) {
+        return bad(
+            "region_tol_mm",
+            s.region_tol_mm.to_string(),
+            "must be a positive number of mm",
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,227 @@
+//! Every centre the library returns satisfies every constraint (independent checker),
+//! seeded runs are reproducible, and impossible cases give clear errors.
+
+mod support;
+
+use grasp::centre::constraints::check_centre;
+use grasp::centre::region::feasible_region;
+use grasp::centre::{CentreProblem, cyclic_order, special_centre, target_config};
+use grasp::sampling::sample_boundary;
+use grasp::search::{SearchOptions, search};
+use grasp::select::{FingertipSet, GraspSettings, Select, find_grasp};
+use grasp::{GraspError, GraspObject, Measure, Rejection};
+use rand::SeedableRng;
+use shared::{HandConfig, HandSpec, Limits, Outline};
+use support::{TravelCost, check_independently};
+
+fn box_object() -> GraspObject {
+    let o = Outline::new(vec![[-40.0, -25.0], [40.0, -25.0], [40.0, 25.0], [-40.0, 25.0]]).unwrap();
+    GraspObject::new(o, 8.0, 0.5).unwrap()
+}
+
+fn hand3() -> HandSpec {
+    HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap()
+}
+
+fn settings(seed: u64) -> GraspSettings {
+    GraspSettings {
+        measure: Measure::Epsilon,
+        grasps: 3000,
+        spacing_mm: 2.0,
+        seed,
+        clearance_mm: 5.0,
+        quality_tolerance: 0.1,
+        scan_grasps: 100,
+        centres_per_grasp: 4,
+        max_candidates: 24,
+        region_tol_mm: 0.05,
+        robust: None,
+        select: Select::Time,
+    }
+}
+
+fn current3() -> HandConfig {
+    HandConfig::new(vec![0.0, 120.0, 240.0], vec![100.0, 100.0, 100.0])
+}
+
+#[test]
+fn every_sampled_centre_passes_the_independent_check() {
+    let obj = box_object();
+    let hand = hand3();
+    let samples = sample_boundary(&obj, 2.0).unwrap();
+    let opts = SearchOptions {
+        grasps: 2000,
+        seed: 7,
+        measure: Measure::Epsilon,
+        digits: 3,
+        sample_step_mm: 2.0,
+        robust: None,
+    };
+    let found = search(&samples, &obj.frame(0.5), &opts);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let (mut checked, mut regions) = (0, 0);
+    for g in found.viable.iter().take(30) {
+        let contacts = cyclic_order(&g.samples.iter().map(|&i| samples[i]).collect::<Vec<_>>());
+        for thumb in 0..3 {
+            let problem = CentreProblem {
+                fingertips: &contacts,
+                thumb,
+                limits: hand.all_limits(),
+                gamma_deg: 45.0,
+                clearance_mm: 5.0,
+                mu: 0.5,
+            };
+            let mut centres = Vec::new();
+            if let Some(p) = special_centre(&contacts)
+                && check_centre(&problem, p).is_ok()
+            {
+                centres.push(p);
+            }
+            if let Ok(region) = feasible_region(&problem, 0.05) {
+                regions += 1;
+                for _ in 0..20 {
+                    let p = region.sample(&mut rng).expect("a non-empty region can be sampled");
+                    assert_eq!(
+                        check_centre(&problem, p),
+                        Ok(()),
+                        "sampled centre {p:?} fails the exact check"
+                    );
+                    centres.push(p);
+                }
+            }
+            for p in centres {
+                let (target, yaw) = target_config(&problem, p);
+                check_independently(&contacts, thumb, p, &target, yaw, hand.all_limits(), 45.0, 5.0, 0.5)
+                    .unwrap_or_else(|e| panic!("centre {p:?}: {e}"));
+                checked += 1;
+            }
+        }
+    }
+    assert!(regions > 10 && checked > 200, "regions {regions}, centres {checked}");
+}
+
+#[test]
+fn chosen_grasp_is_valid_and_reproducible() {
+    let obj = box_object();
+    let hand = hand3();
+    let a = find_grasp(&obj, &hand, &current3(), &[], &settings(11), &TravelCost).unwrap();
+    let b = find_grasp(&obj, &hand, &current3(), &[], &settings(11), &TravelCost).unwrap();
+    assert_eq!(a.chosen.centre, b.chosen.centre);
+    assert_eq!(a.chosen.target, b.chosen.target);
+    assert_eq!(a.chosen.contacts, b.chosen.contacts);
+    assert_eq!(a.reason, b.reason);
+    let c = &a.chosen;
+    check_independently(
+        &c.contacts,
+        c.thumb,
+        c.centre,
+        &c.target,
+        c.yaw_deg,
+        &a.limits,
+        45.0,
+        5.0,
+        0.5,
+    )
+    .unwrap();
+    assert!(c.quality >= a.best_quality * 0.9 - 1e-12);
+    assert!(
+        a.candidates_considered >= 1 && a.reason.contains("shortest modelled"),
+        "{}",
+        a.reason
+    );
+    assert!(a.region.is_some());
+}
+
+#[test]
+fn report_selection_minimises_presses() {
+    let obj = box_object();
+    let mut s = settings(5);
+    s.select = Select::Report;
+    let out = find_grasp(&obj, &hand3(), &current3(), &[], &s, &TravelCost).unwrap();
+    assert!(out.reason.contains("fewest presses"), "{}", out.reason);
+}
+
+#[test]
+fn two_digit_hand_grasps_on_the_segment() {
+    let obj = box_object();
+    let hand = HandSpec::uniform(2, [30.0, 120.0], [30.0, 120.0], 45.0).unwrap();
+    let cur = HandConfig::new(vec![0.0, 180.0], vec![100.0, 100.0]);
+    let out = find_grasp(&obj, &hand, &cur, &[], &settings(2), &TravelCost).unwrap();
+    let c = &out.chosen;
+    check_independently(
+        &c.contacts,
+        c.thumb,
+        c.centre,
+        &c.target,
+        c.yaw_deg,
+        &out.limits,
+        45.0,
+        5.0,
+        0.5,
+    )
+    .unwrap();
+    assert!((c.target.theta_deg[1] - 180.0).abs() < 1e-6);
+}
+
+#[test]
+fn fingertip_sets_are_tried_and_named() {
+    let obj = box_object();
+    let hand = hand3();
+    let small = FingertipSet {
+        name: "small".into(),
+        limits: vec![
+            Limits {
+                lo_mm: 5.0,
+                hi_mm: 30.0
+            };
+            3
+        ],
+    };
+    let large = FingertipSet {
+        name: "large".into(),
+        limits: vec![
+            Limits {
+                lo_mm: 30.0,
+                hi_mm: 130.0
+            };
+            3
+        ],
+    };
+    let out = find_grasp(&obj, &hand, &current3(), &[small, large], &settings(4), &TravelCost).unwrap();
+    assert_eq!(out.fingertip_set, "large");
+    assert!(out.reason.contains("'large'"));
+}
+
+#[test]
+fn infeasible_hand_reports_the_reasons() {
+    let obj = box_object();
+    let hand = HandSpec::uniform(3, [0.0, 20.0], [0.0, 20.0], 45.0).unwrap();
+    let cur = HandConfig::new(vec![0.0, 120.0, 240.0], vec![10.0, 10.0, 10.0]);
+    let e = find_grasp(&obj, &hand, &cur, &[], &settings(1), &TravelCost).unwrap_err();
+    match &e {
+        GraspError::NoGrasp { rejections, .. } => {
+            assert!(rejections.get(Rejection::UnreachableLimits) > 0, "{rejections}");
+        }
+        other => panic!("{other}"),
+    }
+    assert!(e.to_string().contains("unreachable_limits"), "{e}");
+}
+
+#[test]
+fn bad_inputs_are_clear_errors() {
+    let bow = Outline::new(vec![[0.0, 0.0], [10.0, 10.0], [10.0, 0.0], [0.0, 10.0]]);
+    assert!(bow.unwrap_err().to_string().contains("self-intersecting"));
+    let o = Outline::new(vec![[0.0, 0.0], [50.0, 0.0], [50.0, 50.0]]).unwrap();
+    assert!(matches!(GraspObject::new(o.clone(), 5.0, -1.0), Err(GraspError::Mu(_))));
+    let one = HandSpec::uniform(1, [0.0, 100.0], [0.0, 100.0], 45.0).unwrap();
+    let obj = GraspObject::new(o, 5.0, 0.5).unwrap();
+    let e = find_grasp(
+        &obj,
+        &one,
+        &HandConfig::new(vec![0.0], vec![50.0]),
+        &[],
+        &settings(1),
+        &TravelCost,
+    );
+    assert!(matches!(e, Err(GraspError::TooFewDigits(1))));
+}
