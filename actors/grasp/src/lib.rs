@@ -25,17 +25,19 @@
 #![deny(missing_docs)]
 
 pub mod centre;
+pub mod draw;
 mod error;
 pub mod hull3;
 mod object;
+mod planning;
 pub mod quality;
 pub mod sampling;
 pub mod search;
 pub mod select;
-// pub mod draw;
 mod wrench;
 
 pub use error::{GraspError, Rejection, Rejections};
 pub use object::{GraspObject, ObjectFile};
+pub use planning::PlannerReconfigure;
 pub use quality::{Measure, QualityMeasure};
 pub use wrench::{Contact, EdgeWrenches, Wrench, WrenchFrame};

@@ -20,12 +20,15 @@ struct Cli {
 enum Command {
     /// Plan an adjustment procedure (report §IV) for a PROBLEM.json.
     Plan(cmd::plan::Args),
+    /// Find a grasp for an object outline and the fastest hand configuration for it (report §III).
+    Grasp(cmd::grasp::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
+        Command::Grasp(args) => cmd::grasp::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

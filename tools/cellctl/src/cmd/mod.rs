@@ -4,6 +4,7 @@ use anyhow::Result;
 use shared::{CellConfig, HandConfig};
 use std::path::Path;
 
+pub mod grasp;
 pub mod plan;
 
 /// The cell configuration as shipped, used when no `--config` is given.

@@ -1,0 +1,217 @@
+//! `cellctl grasp`: grasp search and hand-centre selection for one object (report §III).
+
+use anyhow::{Context, Result, bail};
+use clap::Args as ClapArgs;
+use grasp::search::RobustOptions;
+use grasp::select::{CentreKind, FingertipSet, GraspSettings, Select, find_grasp};
+use grasp::{GraspError, GraspObject, Measure, ObjectFile, PlannerReconfigure};
+use planner::{Method, PlanOptions};
+use serde_json::json;
+use shared::{HandConfig, HandFile, HandSpec, Outline};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Find a grasp for OBJECT.json and the hand configuration that takes it fastest.
+///
+/// Example: cellctl grasp config/examples/object-box.json --hand config/hand.toml
+///          --current config/examples/current-3d.json --svg grasp.svg
+#[derive(ClapArgs)]
+pub struct Args {
+    /// OBJECT.json: {"outline_mm": [[x, y], ...], "fingertip_radius_mm": r, "mu": m} (r and mu optional).
+    object: PathBuf,
+    /// The hand: config/hand.toml, or a JSON file holding the `hand` object of a PROBLEM.json.
+    #[arg(long)]
+    hand: PathBuf,
+    /// The current configuration: {"theta_deg": [...], "d_mm": [...]}.
+    #[arg(long)]
+    current: PathBuf,
+    /// Quality measure: epsilon, epsilon-inf, ellipsoid-volume, ellipsoid-min-sv (default: [grasp] measure).
+    #[arg(long)]
+    measure: Option<Measure>,
+    /// Monte-Carlo placements (default: [grasp] grasps).
+    #[arg(long)]
+    grasps: Option<usize>,
+    /// Contact sample spacing along the C-space outline, mm (default: [grasp] spacing_mm).
+    #[arg(long)]
+    spacing_mm: Option<f64>,
+    /// Planner method for each candidate: paper, exact, time (default: paper with
+    /// `--select report`, exact otherwise).
+    #[arg(long)]
+    method: Option<Method>,
+    /// report: fewest presses (the report's rule); time: shortest modelled reconfiguration time.
+    #[arg(long, default_value = "time", value_parser = ["report", "time"])]
+    select: String,
+    /// Seed of the Monte-Carlo search (default: [grasp] seed).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Cell configuration ([grasp], [time_model], [planner]); embedded defaults when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Write the Fig. 4/5 drawing of the chosen grasp to this SVG file.
+    #[arg(long)]
+    svg: Option<PathBuf>,
+}
+
+/// Run the subcommand.
+pub fn run(args: Args) -> Result<()> {
+    let cell = super::load_cell_config(args.config.as_deref())?;
+    let g = &cell.grasp;
+    let hand_file = HandFile::load(&args.hand)?;
+    let hand = hand_file.to_spec()?;
+    let text = std::fs::read_to_string(&args.object).with_context(|| format!("{}", args.object.display()))?;
+    let obj: ObjectFile = serde_json::from_str(&text).with_context(|| format!("{}", args.object.display()))?;
+    let radius = match obj.fingertip_radius_mm {
+        Some(r) => r,
+        None => hand_file.fingertip_radius().with_context(|| {
+            format!(
+                "{} has no fingertip_radius_mm and neither has {}",
+                args.object.display(),
+                args.hand.display()
+            )
+        })?,
+    };
+    let mu = obj.mu.unwrap_or(g.mu);
+    let outline =
+        Outline::new(obj.outline_mm.clone()).with_context(|| format!("{}: outline_mm", args.object.display()))?;
+    let object = GraspObject::new(outline, radius, mu).with_context(|| format!("{}", args.object.display()))?;
+    let text = std::fs::read_to_string(&args.current).with_context(|| format!("{}", args.current.display()))?;
+    let current: HandConfig = serde_json::from_str(&text).with_context(|| format!("{}", args.current.display()))?;
+
+    let select = if args.select == "report" {
+        Select::Report
+    } else {
+        Select::Time
+    };
+    let method = args.method.unwrap_or(match select {
+        Select::Report => Method::Paper,
+        Select::Time => Method::Exact,
+    });
+    let measure = match args.measure {
+        Some(m) => m,
+        None => g.measure.parse::<Measure>().map_err(anyhow::Error::msg)?,
+    };
+    let settings = GraspSettings {
+        measure,
+        grasps: args.grasps.unwrap_or(g.grasps),
+        spacing_mm: args.spacing_mm.unwrap_or(g.spacing_mm),
+        seed: args.seed.unwrap_or(g.seed),
+        clearance_mm: g.pregrasp_clearance_mm,
+        quality_tolerance: g.quality_tolerance,
+        scan_grasps: g.scan_grasps,
+        centres_per_grasp: g.centres_per_grasp,
+        max_candidates: g.max_candidates,
+        region_tol_mm: g.region_tol_mm,
+        robust: g.robust.map(|r| RobustOptions {
+            samples: r.samples,
+            position_sigma_mm: r.position_sigma_mm,
+            mu_sigma: r.mu_sigma,
+        }),
+        select,
+    };
+    let mut sets = Vec::new();
+    for s in &g.fingertip_sets {
+        let spec = HandSpec::uniform(hand.digits(), s.thumb_mm, s.finger_mm, hand.gamma_deg())
+            .with_context(|| format!("fingertip set {}", s.name))?;
+        sets.push(FingertipSet {
+            name: s.name.clone(),
+            limits: spec.all_limits().to_vec(),
+        });
+    }
+    let planner = PlannerReconfigure {
+        method,
+        options: PlanOptions {
+            time_model: cell.time_model,
+            budget: Duration::from_millis(cell.planner.exact_budget_ms),
+        },
+    };
+    let outcome = match find_grasp(&object, &hand, &current, &sets, &settings, &planner) {
+        Ok(o) => o,
+        Err(GraspError::NoGrasp { considered, rejections }) => {
+            if args.json {
+                let counts: serde_json::Map<String, serde_json::Value> = rejections
+                    .0
+                    .iter()
+                    .map(|(r, k)| (r.name().to_string(), json!(k)))
+                    .collect();
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(
+                        &json!({"error": "no_grasp", "considered": considered, "rejections": counts})
+                    )?
+                );
+            }
+            bail!(
+                "{}: no valid grasp ({considered} candidates rejected: {rejections})",
+                args.object.display()
+            );
+        }
+        Err(e) => return Err(e).with_context(|| format!("{}", args.object.display())),
+    };
+    let c = &outcome.chosen;
+    if let Some(path) = &args.svg {
+        std::fs::write(
+            path,
+            grasp::draw::draw(&object, &outcome, hand.gamma_deg(), settings.clearance_mm),
+        )
+        .with_context(|| format!("{}", path.display()))?;
+    }
+    if args.json {
+        let out = json!({
+            "contacts": c.contacts,
+            "quality": c.quality,
+            "measure": settings.measure.name(),
+            "mu": mu,
+            "torque_scale_mm": object.rho_mm(),
+            "pregrasp_clearance_mm": settings.clearance_mm,
+            "centre": {"x": c.centre[0], "y": c.centre[1]},
+            "hand_yaw_deg": c.yaw_deg,
+            "thumb_contact": c.thumb,
+            "target": c.target,
+            "procedure": c.plan.procedure,
+            "candidates_considered": outcome.candidates_considered,
+            "fingertip_set": outcome.fingertip_set,
+            "centre_kind": match c.kind { CentreKind::Special => "special", CentreKind::Random => "random" },
+            "viable_grasps": outcome.viable_grasps,
+            "best_quality": outcome.best_quality,
+            "chosen_because": outcome.reason,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!(
+        "grasp: {} {:.4} (mu {mu}, rho {:.2} mm), fingertip set '{}'",
+        settings.measure.name(),
+        c.quality,
+        object.rho_mm(),
+        outcome.fingertip_set
+    );
+    for (j, k) in c.contacts.iter().enumerate() {
+        println!(
+            "  contact {j}: fingertip ({:.2}, {:.2}) mm, normal ({:.3}, {:.3}){}",
+            k.x,
+            k.y,
+            k.nx,
+            k.ny,
+            if j == c.thumb { "  <- thumb" } else { "" }
+        );
+    }
+    println!(
+        "centre ({:.2}, {:.2}) mm, hand yaw {:.2}°, pre-grasp target {}",
+        c.centre[0],
+        c.centre[1],
+        c.yaw_deg,
+        super::format_config(&c.target)
+    );
+    println!(
+        "procedure ({method}): {} moves, {} presses, {:.1} s modelled",
+        c.plan.moves, c.plan.presses, c.plan.time_s
+    );
+    println!(
+        "chosen among {} candidates: {}",
+        outcome.candidates_considered, outcome.reason
+    );
+    Ok(())
+}
