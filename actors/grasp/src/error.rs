@@ -3,8 +3,14 @@
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// Why one candidate (a grasp, a centre, a thumb assignment) was rejected. Counted per
-/// reason so that a user can see why an object has no grasp.
+/// Why one Monte-Carlo placement did not become a planned candidate. Every placement
+/// of a run ends with exactly one reason or with at least one planned candidate, so the
+/// counts add up to the number of placements (minus the grasps that were planned) and a
+/// user can see why an object has no grasp.
+///
+/// The variants are in pipeline order (the derived `Ord`): a grasp that fails the centre
+/// stage for several fingertip sets or thumb assignments is counted under the reason
+/// that got farthest, the maximum of its reasons.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Rejection {
@@ -14,35 +20,62 @@ pub enum Rejection {
     ForcesDoNotSpan,
     /// The origin is not strictly inside the hull of the primitive wrenches.
     NoForceClosure,
-    /// The quality is below the tolerance band of the best grasp (not a failure;
-    /// counted when the search stops considering grasps).
+    /// The same set of samples was drawn again (counted once in the viable list).
+    Duplicate,
+    /// A force-closure grasp that was not examined for a centre because a better grasp
+    /// already has candidates and this one is below its quality tolerance band.
     BelowQualityTolerance,
+    /// A force-closure grasp past the `scan_grasps` best ones, not examined.
+    ScanLimit,
+    /// A force-closure grasp not examined because `max_candidates` were already found.
+    CandidateLimit,
     /// No centre satisfies the extension limits, eq. (1)–(2) (the annuli do not meet).
     UnreachableLimits,
-    /// No centre leaves neighbouring digits gamma apart, eq. (3)–(6).
-    AngleGap,
     /// No centre inside the fingertips' hull: the grasp cannot be penetrating.
     NotPenetrating,
     /// No centre whose closing directions all lie inside the friction cones.
     ClosingOutsideFrictionCone,
-    /// The regions of the constraints meet, but not all of them together (eq. 7 empty).
+    /// No centre leaves neighbouring digits gamma apart, eq. (3)–(6).
+    AngleGap,
+    /// The regions of the constraints meet, but no centre of their intersection (eq. 7)
+    /// passed the exact check.
     NoValidCentre,
     /// The planner found no procedure from the current configuration.
     PlanningFailed,
 }
 
 impl Rejection {
+    /// Every reason, in pipeline order.
+    pub const ALL: [Rejection; 13] = [
+        Rejection::FingertipsOverlap,
+        Rejection::ForcesDoNotSpan,
+        Rejection::NoForceClosure,
+        Rejection::Duplicate,
+        Rejection::BelowQualityTolerance,
+        Rejection::ScanLimit,
+        Rejection::CandidateLimit,
+        Rejection::UnreachableLimits,
+        Rejection::NotPenetrating,
+        Rejection::ClosingOutsideFrictionCone,
+        Rejection::AngleGap,
+        Rejection::NoValidCentre,
+        Rejection::PlanningFailed,
+    ];
+
     /// The reason's name as printed and written in JSON.
     pub fn name(self) -> &'static str {
         match self {
             Rejection::FingertipsOverlap => "fingertips_overlap",
             Rejection::ForcesDoNotSpan => "forces_do_not_span",
             Rejection::NoForceClosure => "no_force_closure",
+            Rejection::Duplicate => "duplicate",
             Rejection::BelowQualityTolerance => "below_quality_tolerance",
+            Rejection::ScanLimit => "scan_limit",
+            Rejection::CandidateLimit => "candidate_limit",
             Rejection::UnreachableLimits => "unreachable_limits",
-            Rejection::AngleGap => "angle_gap",
             Rejection::NotPenetrating => "not_penetrating",
             Rejection::ClosingOutsideFrictionCone => "closing_outside_friction_cone",
+            Rejection::AngleGap => "angle_gap",
             Rejection::NoValidCentre => "no_valid_centre",
             Rejection::PlanningFailed => "planning_failed",
         }
@@ -57,6 +90,13 @@ impl Rejections {
     /// Count one rejection.
     pub fn add(&mut self, r: Rejection) {
         *self.0.entry(r).or_default() += 1;
+    }
+
+    /// Count `k` rejections of one reason.
+    pub fn add_n(&mut self, r: Rejection, k: usize) {
+        if k > 0 {
+            *self.0.entry(r).or_default() += k;
+        }
     }
 
     /// Add all counts of `other`.
@@ -122,9 +162,9 @@ pub enum GraspError {
     #[error("current configuration: {0}")]
     Current(#[from] shared::ConfigError),
     /// No grasp survived; the reasons are counted.
-    #[error("no valid grasp for this object and hand ({considered} candidates rejected: {rejections})")]
+    #[error("no valid grasp for this object and hand ({considered} placements rejected: {rejections})")]
     NoGrasp {
-        /// Candidates looked at.
+        /// Monte-Carlo placements, every one of them rejected.
         considered: usize,
         /// Why they were rejected.
         rejections: Rejections,

@@ -54,7 +54,9 @@ pub struct ScoredGrasp {
     pub quality: f64,
 }
 
-/// The viable grasps, best first, and the rejected placements counted by reason.
+/// The viable grasps, best first, and the rejected placements counted by reason: every
+/// placement is either viable or counted once, so `viable.len() + rejections.total()`
+/// is the number of placements.
 #[derive(Debug, Clone, Default)]
 pub struct SearchResult {
     /// Force-closure grasps sorted by quality (descending), without duplicates.
@@ -106,17 +108,22 @@ pub fn search(samples: &[Contact], frame: &WrenchFrame, opts: &SearchOptions) ->
         result.viable.extend(v);
         result.rejections.merge(&r);
     }
-    sort_and_dedup(&mut result.viable);
+    // Duplicates have the same quality, so they are neighbours after sorting.
+    sort_by_quality(&mut result.viable);
+    let before = result.viable.len();
+    result.viable.dedup_by(|a, b| a.samples == b.samples);
+    result
+        .rejections
+        .add_n(Rejection::Duplicate, before - result.viable.len());
     if let Some(robust) = opts.robust {
         robust_requality(samples, frame, opts, robust, &mut result.viable);
-        sort_and_dedup(&mut result.viable);
+        sort_by_quality(&mut result.viable);
     }
     result
 }
 
-fn sort_and_dedup(v: &mut Vec<ScoredGrasp>) {
+fn sort_by_quality(v: &mut [ScoredGrasp]) {
     v.sort_by(|a, b| b.quality.total_cmp(&a.quality).then_with(|| a.samples.cmp(&b.samples)));
-    v.dedup_by(|a, b| a.samples == b.samples);
 }
 
 fn overlapping(c: &[Contact], min_sep2: f64) -> bool {

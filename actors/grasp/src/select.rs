@@ -142,10 +142,27 @@ pub struct GraspOutcome {
     pub viable_grasps: usize,
     /// Best quality among them.
     pub best_quality: f64,
-    /// Rejections by reason (placements, centres, plans).
+    /// Placements that did not become a planned candidate, one reason each:
+    /// `rejections.total() + planned_grasps` is the number of placements.
     pub rejections: Rejections,
+    /// Grasps with at least one planned candidate.
+    pub planned_grasps: usize,
+    /// The best viable grasps (at most [`LISTED`]), best first: the list of the report.
+    pub top: Vec<ListedGrasp>,
     /// Why this candidate won, in words.
     pub reason: String,
+}
+
+/// Viable grasps listed in a [`GraspOutcome`].
+pub const LISTED: usize = 10;
+
+/// One entry of the list of viable grasps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ListedGrasp {
+    /// Quality under the run's measure.
+    pub quality: f64,
+    /// Contacts, counter-clockwise around their centroid.
+    pub contacts: Vec<Contact>,
 }
 
 /// Search grasps for `object` with `hand` and pick the candidate to execute.
@@ -190,8 +207,18 @@ pub fn find_grasp(
     );
     let mut rejections = found.rejections.clone();
     let best_quality = found.viable.first().map_or(0.0, |g| g.quality);
+    let top = found
+        .viable
+        .iter()
+        .take(LISTED)
+        .map(|g| ListedGrasp {
+            quality: g.quality,
+            contacts: cyclic_order(&g.samples.iter().map(|&i| samples[i]).collect::<Vec<_>>()),
+        })
+        .collect();
 
-    // Centres, per grasp (best first), set and thumb.
+    // Centres, per grasp (best first), set and thumb. Every viable grasp either gets
+    // candidates or exactly one rejection.
     struct Pending {
         rank: usize,
         contacts: Vec<Contact>,
@@ -203,16 +230,22 @@ pub fn find_grasp(
     }
     let mut pending: Vec<Pending> = Vec::new();
     let mut band_floor: Option<f64> = None;
-    for (rank, g) in found.viable.iter().enumerate().take(settings.scan_grasps) {
-        if band_floor.is_some_and(|floor| g.quality < floor) || pending.len() >= settings.max_candidates {
-            rejections.0.insert(
-                Rejection::BelowQualityTolerance,
-                found.viable.len().min(settings.scan_grasps) - rank,
-            );
-            break;
+    for (rank, g) in found.viable.iter().enumerate() {
+        if rank >= settings.scan_grasps {
+            rejections.add(Rejection::ScanLimit);
+            continue;
+        }
+        if band_floor.is_some_and(|floor| g.quality < floor) {
+            rejections.add(Rejection::BelowQualityTolerance);
+            continue;
+        }
+        if pending.len() >= settings.max_candidates {
+            rejections.add(Rejection::CandidateLimit);
+            continue;
         }
         let contacts = cyclic_order(&g.samples.iter().map(|&i| samples[i]).collect::<Vec<_>>());
         let before = pending.len();
+        let mut farthest: Option<Rejection> = None;
         for (si, set) in sets.iter().enumerate() {
             for thumb in 0..n {
                 let problem = CentreProblem {
@@ -231,7 +264,7 @@ pub fn find_grasp(
                 }
                 if centres.len() < settings.centres_per_grasp {
                     match feasible_region(&problem, settings.region_tol_mm) {
-                        Err(r) => rejections.add(r),
+                        Err(r) => farthest = farthest.max(Some(r)),
                         Ok(region) => {
                             let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
                             rng.set_stream(((rank * sets.len() + si) * n + thumb) as u64);
@@ -246,7 +279,7 @@ pub fn find_grasp(
                                 }
                             }
                             if centres.is_empty() {
-                                rejections.add(Rejection::NoValidCentre);
+                                farthest = farthest.max(Some(Rejection::NoValidCentre));
                             }
                         }
                     }
@@ -264,10 +297,13 @@ pub fn find_grasp(
                 }
             }
         }
-        if pending.len() > before && band_floor.is_none() {
-            band_floor = Some(g.quality * (1.0 - settings.quality_tolerance));
+        if pending.len() > before {
+            band_floor.get_or_insert(g.quality * (1.0 - settings.quality_tolerance));
+        } else {
+            rejections.add(farthest.unwrap_or(Rejection::NoValidCentre));
         }
     }
+    // The last grasp may overshoot the limit; it keeps at least one candidate.
     pending.truncate(settings.max_candidates);
 
     // Plan every candidate (in parallel; the order of the results is the order of `pending`).
@@ -286,7 +322,7 @@ pub fn find_grasp(
                 mu: object.mu(),
             };
             let (target, yaw_deg) = target_config(&problem, p.centre);
-            target.validate(&hand_set).map_err(|_| Rejection::NoValidCentre)?;
+            target.validate(&hand_set).map_err(|_| Rejection::UnreachableLimits)?;
             let plan = planner
                 .plan(&hand_set, current, &target)
                 .map_err(|_| Rejection::PlanningFailed)?;
@@ -305,13 +341,29 @@ pub fn find_grasp(
         })
         .collect();
     let considered = planned.len();
+    // A grasp whose candidates all failed is rejected once, for its farthest reason.
+    let mut per_grasp: std::collections::BTreeMap<usize, Option<Rejection>> = Default::default();
     let mut ok = Vec::new();
-    for r in planned {
+    for (p, r) in pending.iter().zip(planned) {
+        // `None`: planned; `Some(r)`: every candidate so far failed, the farthest for `r`
+        // (starting from the earliest planning-stage reason).
+        let entry = per_grasp.entry(p.rank).or_insert(Some(Rejection::UnreachableLimits));
         match r {
-            Ok(c) => ok.push(c),
-            Err(r) => rejections.add(r),
+            Ok(c) => {
+                *entry = None;
+                ok.push(c);
+            }
+            Err(r) => {
+                if let Some(e) = entry {
+                    *e = (*e).max(r);
+                }
+            }
         }
     }
+    for r in per_grasp.values().flatten() {
+        rejections.add(*r);
+    }
+    let planned_grasps = per_grasp.values().filter(|r| r.is_none()).count();
     let key = |c: &Candidate| match settings.select {
         Select::Time => (c.plan.time_s, c.plan.presses as f64),
         Select::Report => (c.plan.presses as f64, c.plan.time_s),
@@ -324,7 +376,7 @@ pub fn find_grasp(
             .then(a.cmp(&b))
     }) else {
         return Err(GraspError::NoGrasp {
-            considered: found.rejections.total() + considered.max(pending.len()),
+            considered: settings.grasps,
             rejections,
         });
     };
@@ -380,6 +432,8 @@ pub fn find_grasp(
         viable_grasps: found.viable.len(),
         best_quality,
         rejections,
+        planned_grasps,
+        top,
         reason,
         chosen,
     })

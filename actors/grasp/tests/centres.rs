@@ -130,6 +130,17 @@ fn chosen_grasp_is_valid_and_reproducible() {
         a.reason
     );
     assert!(a.region.is_some());
+    // Every placement is accounted for: planned, or rejected once with a reason.
+    assert_eq!(
+        a.rejections.total() + a.planned_grasps,
+        settings(11).grasps,
+        "{}",
+        a.rejections
+    );
+    assert!(a.planned_grasps >= 1);
+    assert!(a.top.len() == grasp::select::LISTED.min(a.viable_grasps));
+    assert!(a.top.windows(2).all(|w| w[0].quality >= w[1].quality));
+    assert_eq!(a.top[0].quality, a.best_quality);
 }
 
 #[test]
@@ -199,8 +210,10 @@ fn infeasible_hand_reports_the_reasons() {
     let cur = HandConfig::new(vec![0.0, 120.0, 240.0], vec![10.0, 10.0, 10.0]);
     let e = find_grasp(&obj, &hand, &cur, &[], &settings(1), &TravelCost).unwrap_err();
     match &e {
-        GraspError::NoGrasp { rejections, .. } => {
+        GraspError::NoGrasp { rejections, considered } => {
             assert!(rejections.get(Rejection::UnreachableLimits) > 0, "{rejections}");
+            assert_eq!(*considered, settings(1).grasps);
+            assert_eq!(rejections.total(), *considered, "{rejections}");
         }
         other => panic!("{other}"),
     }
@@ -224,4 +237,82 @@ fn bad_inputs_are_clear_errors() {
         &TravelCost,
     );
     assert!(matches!(e, Err(GraspError::TooFewDigits(1))));
+}
+
+#[test]
+fn search_is_reproducible_whatever_the_thread_count() {
+    let obj = box_object();
+    let samples = sample_boundary(&obj, 2.0).unwrap();
+    let opts = SearchOptions {
+        grasps: 5000,
+        seed: 9,
+        measure: Measure::Epsilon,
+        digits: 3,
+        sample_step_mm: 2.0,
+        robust: Some(grasp::search::RobustOptions {
+            samples: 4,
+            position_sigma_mm: 1.0,
+            mu_sigma: 0.05,
+        }),
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| search(&samples, &obj.frame(0.5), &opts))
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!(one.viable, two.viable);
+    assert_eq!(one.rejections, two.rejections);
+    assert_eq!(one.viable.len() + one.rejections.total(), opts.grasps);
+    let other = search(&samples, &obj.frame(0.5), &SearchOptions { seed: 10, ..opts });
+    assert_ne!(one.viable, other.viable, "another seed, other placements");
+}
+
+#[test]
+fn robust_quality_is_the_mean_over_perturbed_copies() {
+    let obj = box_object();
+    let samples = sample_boundary(&obj, 2.0).unwrap();
+    let frame = obj.frame(0.5);
+    let nominal = SearchOptions {
+        grasps: 2000,
+        seed: 4,
+        measure: Measure::Epsilon,
+        digits: 3,
+        sample_step_mm: 2.0,
+        robust: None,
+    };
+    let base = search(&samples, &frame, &nominal);
+    let robust = |position_sigma_mm: f64, mu_sigma: f64| {
+        let opts = SearchOptions {
+            robust: Some(grasp::search::RobustOptions {
+                samples: 8,
+                position_sigma_mm,
+                mu_sigma,
+            }),
+            ..nominal
+        };
+        search(&samples, &frame, &opts)
+    };
+    // No noise: every copy is the grasp itself.
+    let quiet = robust(0.0, 0.0);
+    assert_eq!(quiet.viable.len(), base.viable.len());
+    for (q, b) in quiet.viable.iter().zip(&base.viable) {
+        assert!((q.quality - b.quality).abs() <= 1e-12 * b.quality, "{q:?} vs {b:?}");
+    }
+    // Noise: the same viable placements, most with another (mean) quality.
+    let noisy = robust(3.0, 0.2);
+    assert_eq!(noisy.viable.len(), base.viable.len());
+    let changed = noisy
+        .viable
+        .iter()
+        .filter(|g| {
+            let b = base.viable.iter().find(|b| b.samples == g.samples).unwrap();
+            (b.quality - g.quality).abs() > 1e-12
+        })
+        .count();
+    assert!(changed > noisy.viable.len() / 2, "{changed} of {}", noisy.viable.len());
+    assert!(noisy.viable.iter().all(|g| g.quality.is_finite() && g.quality >= 0.0));
+    assert!(
+        noisy.viable.windows(2).all(|w| w[0].quality >= w[1].quality),
+        "sorted by the robust quality"
+    );
 }

@@ -6,13 +6,21 @@ use crate::Rejection;
 /// Angular tolerance of the exact checks, degrees.
 pub const ANGLE_TOL_DEG: f64 = 1e-9;
 
-/// `Ok` if `p` satisfies every constraint, else the first one it violates (in the order
-/// penetration, friction cone, limits (1)–(2), angle gap (3)).
+/// `Ok` if `p` satisfies every constraint, else the first one it violates, in pipeline
+/// order (that of [`Rejection`]): limits (1)–(2), penetration, friction cone, angle gap (3).
 pub fn check_centre(problem: &CentreProblem, p: [f64; 2]) -> Result<(), Rejection> {
     let f = problem.fingertips;
     let n = f.len();
     if !p[0].is_finite() || !p[1].is_finite() || n < 2 {
         return Err(Rejection::NotPenetrating);
+    }
+    // Extension limits, eq. (1)-(2).
+    for (j, c) in f.iter().enumerate() {
+        let l = problem.limits_at(j);
+        let d = (c.x - p[0]).hypot(c.y - p[1]);
+        if d + problem.clearance_mm > l.hi_mm + shared::DIST_TOL_MM || d < l.lo_mm - shared::DIST_TOL_MM {
+            return Err(Rejection::UnreachableLimits);
+        }
     }
     // Penetration: relative interior of the hull, seen in the cyclic order.
     if n == 2 {
@@ -44,14 +52,6 @@ pub fn check_centre(problem: &CentreProblem, p: [f64; 2]) -> Result<(), Rejectio
         let cos = (-(dx * c.nx + dy * c.ny) / dx.hypot(dy)).clamp(-1.0, 1.0);
         if cos.acos().to_degrees() > alpha + ANGLE_TOL_DEG {
             return Err(Rejection::ClosingOutsideFrictionCone);
-        }
-    }
-    // Extension limits, eq. (1)-(2).
-    for (j, c) in f.iter().enumerate() {
-        let l = problem.limits_at(j);
-        let d = (c.x - p[0]).hypot(c.y - p[1]);
-        if d + problem.clearance_mm > l.hi_mm + shared::DIST_TOL_MM || d < l.lo_mm - shared::DIST_TOL_MM {
-            return Err(Rejection::UnreachableLimits);
         }
     }
     // Angle between neighbouring digits, eq. (3)-(6).

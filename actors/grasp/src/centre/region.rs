@@ -98,7 +98,8 @@ impl Region {
 }
 
 /// The region A for one centre problem, or the constraint that left it empty (checked
-/// in the order: limits (1)–(2), penetration, friction cones, angle gaps (3)–(6)).
+/// in pipeline order: limits (1)–(2), penetration, friction cones, angle gaps (3)–(6);
+/// for two digits the farthest reason met along the segment).
 pub fn feasible_region(problem: &CentreProblem, tol_mm: f64) -> Result<Region, Rejection> {
     let f = problem.fingertips;
     let n = f.len();
@@ -184,7 +185,7 @@ fn segment_region(problem: &CentreProblem) -> Result<Region, Rejection> {
     let at = |t: f64| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
     let mut segs = Vec::new();
     let mut start: Option<f64> = None;
-    let mut first_reason = None;
+    let mut farthest: Option<Rejection> = None;
     for k in 1..SEGMENT_STEPS {
         let t = k as f64 / SEGMENT_STEPS as f64;
         match check_centre(problem, at(t)) {
@@ -192,7 +193,7 @@ fn segment_region(problem: &CentreProblem) -> Result<Region, Rejection> {
                 start.get_or_insert(t);
             }
             Err(r) => {
-                first_reason.get_or_insert(r);
+                farthest = farthest.max(Some(r));
                 if let Some(s) = start.take() {
                     segs.push([at(s), at(t - 1.0 / SEGMENT_STEPS as f64)]);
                 }
@@ -203,7 +204,7 @@ fn segment_region(problem: &CentreProblem) -> Result<Region, Rejection> {
         segs.push([at(s), at((SEGMENT_STEPS - 1) as f64 / SEGMENT_STEPS as f64)]);
     }
     if segs.is_empty() {
-        Err(first_reason.unwrap_or(Rejection::NoValidCentre))
+        Err(farthest.unwrap_or(Rejection::NoValidCentre))
     } else {
         Ok(Region::Segments(segs))
     }

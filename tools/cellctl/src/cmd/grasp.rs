@@ -131,20 +131,15 @@ pub fn run(args: Args) -> Result<()> {
         Ok(o) => o,
         Err(GraspError::NoGrasp { considered, rejections }) => {
             if args.json {
-                let counts: serde_json::Map<String, serde_json::Value> = rejections
-                    .0
-                    .iter()
-                    .map(|(r, k)| (r.name().to_string(), json!(k)))
-                    .collect();
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(
-                        &json!({"error": "no_grasp", "considered": considered, "rejections": counts})
-                    )?
-                );
+                let out = json!({
+                    "error": "no_grasp",
+                    "considered": considered,
+                    "rejections": rejection_counts(&rejections),
+                });
+                println!("{}", serde_json::to_string_pretty(&out)?);
             }
             bail!(
-                "{}: no valid grasp ({considered} candidates rejected: {rejections})",
+                "{}: no valid grasp ({considered} placements, all rejected: {rejections})",
                 args.object.display()
             );
         }
@@ -176,6 +171,9 @@ pub fn run(args: Args) -> Result<()> {
             "centre_kind": match c.kind { CentreKind::Special => "special", CentreKind::Random => "random" },
             "viable_grasps": outcome.viable_grasps,
             "best_quality": outcome.best_quality,
+            "viable": outcome.top,
+            "planned_grasps": outcome.planned_grasps,
+            "rejections": rejection_counts(&outcome.rejections),
             "chosen_because": outcome.reason,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -213,5 +211,19 @@ pub fn run(args: Args) -> Result<()> {
         "chosen among {} candidates: {}",
         outcome.candidates_considered, outcome.reason
     );
+    println!(
+        "{} placements: {} viable, {} planned; not planned: {}",
+        settings.grasps, outcome.viable_grasps, outcome.planned_grasps, outcome.rejections
+    );
+    println!("best viable grasps:");
+    for (k, g) in outcome.top.iter().enumerate() {
+        let at: Vec<String> = g.contacts.iter().map(|c| format!("({:.1}, {:.1})", c.x, c.y)).collect();
+        println!("  {:>2}. {:.4} at {}", k + 1, g.quality, at.join(" "));
+    }
     Ok(())
+}
+
+/// `{"reason": count}` for JSON, in pipeline order.
+fn rejection_counts(r: &grasp::Rejections) -> serde_json::Map<String, serde_json::Value> {
+    r.0.iter().map(|(r, k)| (r.name().to_string(), json!(k))).collect()
 }
