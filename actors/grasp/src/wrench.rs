@@ -59,10 +59,22 @@ impl WrenchFrame {
         [f[0], f[1], (rx * f[1] - ry * f[0]) / self.rho_mm]
     }
 
+    /// `(sin, cos)` of the cone half-angle `atan(mu)`: `(mu, 1) / sqrt(1 + mu²)`.
+    #[inline]
+    pub fn cone_sin_cos(&self) -> (f64, f64) {
+        let k = 1.0 / (1.0 + self.mu * self.mu).sqrt();
+        (self.mu * k, k)
+    }
+
     /// The two friction-cone edge wrenches of a contact (the primitive wrenches).
     #[inline]
     pub fn edge_wrenches(&self, c: &Contact) -> [Wrench; 2] {
-        let (s, co) = self.mu.atan().sin_cos();
+        self.edge_wrenches_with(c, self.cone_sin_cos())
+    }
+
+    /// [`Self::edge_wrenches`] with the cone's `(sin, cos)` computed once by the caller.
+    #[inline]
+    fn edge_wrenches_with(&self, c: &Contact, (s, co): (f64, f64)) -> [Wrench; 2] {
         let (ux, uy) = (-c.nx, -c.ny);
         let plus = [co * ux - s * uy, s * ux + co * uy];
         let minus = [co * ux + s * uy, -s * ux + co * uy];
@@ -91,8 +103,9 @@ impl EdgeWrenches {
     pub fn new(frame: &WrenchFrame, contacts: &[Contact]) -> Self {
         assert!(contacts.len() <= 8, "at most 8 contacts");
         let mut buf = [[0.0; 3]; 16];
+        let cone = frame.cone_sin_cos();
         for (i, c) in contacts.iter().enumerate() {
-            let [a, b] = frame.edge_wrenches(c);
+            let [a, b] = frame.edge_wrenches_with(c, cone);
             buf[2 * i] = a;
             buf[2 * i + 1] = b;
         }

@@ -13,7 +13,8 @@
 //! which needs no hull construction, no adjacency and no branches on degenerate
 //! (coplanar) inputs: a triple that is not a facet only gives an upper bound. If the
 //! origin is not strictly inside W some facet has `h ≤ 0`, and the loop stops early
-//! with 0. For `m = 6` (three contacts) this is 20 triples × 6 dot products.
+//! with 0. For `m = 6` (three contacts) this is 20 triples × 4 dot products (the
+//! triple's own points share one plane value).
 
 use super::QualityMeasure;
 use crate::wrench::{EdgeWrenches, Wrench, cross, dot, sub};
@@ -49,11 +50,15 @@ pub fn ball_radius(w: &[Wrench]) -> f64 {
                 if nn < DEGENERATE {
                     continue;
                 }
-                let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
-                for &p in w {
-                    let d = dot(u, p);
-                    hi = hi.max(d);
-                    lo = lo.min(d);
+                // w_i, w_j, w_k all lie on the plane u·x = d0; only the others are dotted.
+                let d0 = dot(u, w[i]);
+                let (mut hi, mut lo) = (d0, d0);
+                for (l, &p) in w.iter().enumerate() {
+                    if l != i && l != j && l != k {
+                        let d = dot(u, p);
+                        hi = hi.max(d);
+                        lo = lo.min(d);
+                    }
                 }
                 let v = hi.min(-lo);
                 if v <= 0.0 {
