@@ -15,12 +15,25 @@ use rand::SeedableRng;
 use shared::{HandConfig, HandSpec, Outline};
 use std::time::{Duration, Instant};
 
+fn repo(path: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(path)
+}
+
+/// The hand of `config/hand.toml`.
+fn hand_file() -> shared::HandFile {
+    shared::HandFile::load(&repo("config/hand.toml")).unwrap()
+}
+
+/// A bundled object; the fingertip radius from `config/hand.toml` unless it has its own.
 fn load(name: &str) -> GraspObject {
-    let path = format!("{}/../../config/examples/{name}", env!("CARGO_MANIFEST_DIR"));
+    let path = repo(&format!("config/examples/{name}"));
     let file: ObjectFile = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     GraspObject::new(
         Outline::new(file.outline_mm).unwrap(),
-        file.fingertip_radius_mm.unwrap_or(8.0),
+        file.fingertip_radius_mm
+            .unwrap_or_else(|| hand_file().fingertip_radius().unwrap()),
         file.mu.unwrap_or(0.5),
     )
     .unwrap()
@@ -81,13 +94,13 @@ fn selection_inputs() -> (
 ) {
     let cell = shared::CellConfig::from_toml(include_str!("../../../config/cell.toml"), "config/cell.toml").unwrap();
     let g = &cell.grasp;
-    let hand = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
+    let hand = hand_file().to_spec().unwrap();
     let sets = g
         .fingertip_sets
         .iter()
         .map(|s| FingertipSet {
             name: s.name.clone(),
-            limits: HandSpec::uniform(3, s.thumb_mm, s.finger_mm, 45.0)
+            limits: HandSpec::uniform(hand.digits(), s.thumb_mm, s.finger_mm, hand.gamma_deg())
                 .unwrap()
                 .all_limits()
                 .to_vec(),
@@ -114,7 +127,8 @@ fn selection_inputs() -> (
             budget: Duration::from_millis(cell.planner.exact_budget_ms),
         },
     };
-    let current = HandConfig::new(vec![0.0, 120.0, 240.0], vec![100.0, 100.0, 100.0]);
+    let current: HandConfig =
+        serde_json::from_str(&std::fs::read_to_string(repo("config/examples/current-3d.json")).unwrap()).unwrap();
     (hand, current, sets, settings, planner)
 }
 
