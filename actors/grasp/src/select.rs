@@ -13,7 +13,7 @@ use crate::centre::constraints::check_centre;
 use crate::centre::region::{Region, feasible_region};
 use crate::centre::{CentreProblem, cyclic_order, special_centre, target_config};
 use crate::sampling::sample_boundary;
-use crate::search::{RobustOptions, SearchOptions, search};
+use crate::search::{RobustOptions, ScoredGrasp, SearchOptions, search};
 use crate::{Contact, GraspError, GraspObject, Measure, Rejection, Rejections};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -153,6 +153,92 @@ pub struct GraspOutcome {
     pub reason: String,
 }
 
+/// A candidate before planning.
+struct Pending {
+    rank: usize,
+    contacts: Vec<Contact>,
+    quality: f64,
+    set: usize,
+    thumb: usize,
+    centre: [f64; 2],
+    kind: CentreKind,
+}
+
+/// What the centre stage needs to turn one viable grasp into candidates.
+struct CentreSearch<'a> {
+    object: &'a GraspObject,
+    hand: &'a HandSpec,
+    sets: &'a [FingertipSet],
+    settings: &'a GraspSettings,
+    samples: &'a [Contact],
+}
+
+impl CentreSearch<'_> {
+    /// The candidates of grasp `rank`: per fingertip set and thumb assignment the special
+    /// centre if valid, then random centres of the region A (stream `(rank, set, thumb)`
+    /// of the run's seed), up to `centres_per_grasp`. `Err`: none, for the farthest reason.
+    fn candidates(&self, rank: usize, g: &ScoredGrasp) -> Result<Vec<Pending>, Rejection> {
+        let (n, settings) = (g.samples.len(), self.settings);
+        let contacts = cyclic_order(&g.samples.iter().map(|&i| self.samples[i]).collect::<Vec<_>>());
+        let mut out = Vec::new();
+        let mut farthest: Option<Rejection> = None;
+        for (si, set) in self.sets.iter().enumerate() {
+            for thumb in 0..n {
+                let problem = CentreProblem {
+                    fingertips: &contacts,
+                    thumb,
+                    limits: &set.limits,
+                    gamma_deg: self.hand.gamma_deg(),
+                    clearance_mm: settings.clearance_mm,
+                    mu: self.object.mu(),
+                };
+                let mut centres = Vec::new();
+                if let Some(p) = special_centre(&contacts)
+                    && check_centre(&problem, p).is_ok()
+                {
+                    centres.push((p, CentreKind::Special));
+                }
+                if centres.len() < settings.centres_per_grasp {
+                    match feasible_region(&problem, settings.region_tol_mm) {
+                        Err(r) => farthest = farthest.max(Some(r)),
+                        Ok(region) => {
+                            let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+                            rng.set_stream(((rank * self.sets.len() + si) * n + thumb) as u64);
+                            let mut misses = 0;
+                            while centres.len() < settings.centres_per_grasp && misses < 4 * settings.centres_per_grasp
+                            {
+                                match region.sample(&mut rng) {
+                                    Some(p) if check_centre(&problem, p).is_ok() => {
+                                        centres.push((p, CentreKind::Random))
+                                    }
+                                    _ => misses += 1,
+                                }
+                            }
+                            if centres.is_empty() {
+                                farthest = farthest.max(Some(Rejection::NoValidCentre));
+                            }
+                        }
+                    }
+                }
+                out.extend(centres.into_iter().map(|(centre, kind)| Pending {
+                    rank,
+                    contacts: contacts.clone(),
+                    quality: g.quality,
+                    set: si,
+                    thumb,
+                    centre,
+                    kind,
+                }));
+            }
+        }
+        if out.is_empty() {
+            Err(farthest.unwrap_or(Rejection::NoValidCentre))
+        } else {
+            Ok(out)
+        }
+    }
+}
+
 /// Viable grasps listed in a [`GraspOutcome`].
 pub const LISTED: usize = 10;
 
@@ -218,90 +304,53 @@ pub fn find_grasp(
         .collect();
 
     // Centres, per grasp (best first), set and thumb. Every viable grasp either gets
-    // candidates or exactly one rejection.
-    struct Pending {
-        rank: usize,
-        contacts: Vec<Contact>,
-        quality: f64,
-        set: usize,
-        thumb: usize,
-        centre: [f64; 2],
-        kind: CentreKind,
-    }
+    // candidates or exactly one rejection. The grasps are examined in parallel batches;
+    // the band and the candidate limit are then applied in rank order, exactly as a
+    // sequential scan would (results a sequential scan would not have computed are
+    // dropped), so the outcome does not depend on the batch size or thread count.
+    let centre_search = CentreSearch {
+        object,
+        hand,
+        sets,
+        settings,
+        samples: &samples,
+    };
+    let scan = found.viable.len().min(settings.scan_grasps);
+    rejections.add_n(Rejection::ScanLimit, found.viable.len() - scan);
+    let batch = 2 * rayon::current_num_threads().max(1);
     let mut pending: Vec<Pending> = Vec::new();
     let mut band_floor: Option<f64> = None;
-    for (rank, g) in found.viable.iter().enumerate() {
-        if rank >= settings.scan_grasps {
-            rejections.add(Rejection::ScanLimit);
-            continue;
-        }
-        if band_floor.is_some_and(|floor| g.quality < floor) {
-            rejections.add(Rejection::BelowQualityTolerance);
-            continue;
-        }
-        if pending.len() >= settings.max_candidates {
-            rejections.add(Rejection::CandidateLimit);
-            continue;
-        }
-        let contacts = cyclic_order(&g.samples.iter().map(|&i| samples[i]).collect::<Vec<_>>());
-        let before = pending.len();
-        let mut farthest: Option<Rejection> = None;
-        for (si, set) in sets.iter().enumerate() {
-            for thumb in 0..n {
-                let problem = CentreProblem {
-                    fingertips: &contacts,
-                    thumb,
-                    limits: &set.limits,
-                    gamma_deg: hand.gamma_deg(),
-                    clearance_mm: settings.clearance_mm,
-                    mu: object.mu(),
-                };
-                let mut centres = Vec::new();
-                if let Some(p) = special_centre(&contacts)
-                    && check_centre(&problem, p).is_ok()
-                {
-                    centres.push((p, CentreKind::Special));
+    let mut start = 0;
+    while start < scan {
+        let end = (start + batch).min(scan);
+        let full = pending.len() >= settings.max_candidates;
+        let results: Vec<Option<Result<Vec<Pending>, Rejection>>> = (start..end)
+            .into_par_iter()
+            .map(|rank| {
+                let g = &found.viable[rank];
+                let skip = full || band_floor.is_some_and(|floor| g.quality < floor);
+                (!skip).then(|| centre_search.candidates(rank, g))
+            })
+            .collect();
+        for (rank, result) in (start..end).zip(results) {
+            let g = &found.viable[rank];
+            if band_floor.is_some_and(|floor| g.quality < floor) {
+                rejections.add(Rejection::BelowQualityTolerance);
+                continue;
+            }
+            if pending.len() >= settings.max_candidates {
+                rejections.add(Rejection::CandidateLimit);
+                continue;
+            }
+            match result.expect("computed unless a sequential scan would skip it") {
+                Ok(found_here) => {
+                    pending.extend(found_here);
+                    band_floor.get_or_insert(g.quality * (1.0 - settings.quality_tolerance));
                 }
-                if centres.len() < settings.centres_per_grasp {
-                    match feasible_region(&problem, settings.region_tol_mm) {
-                        Err(r) => farthest = farthest.max(Some(r)),
-                        Ok(region) => {
-                            let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
-                            rng.set_stream(((rank * sets.len() + si) * n + thumb) as u64);
-                            let mut misses = 0;
-                            while centres.len() < settings.centres_per_grasp && misses < 4 * settings.centres_per_grasp
-                            {
-                                match region.sample(&mut rng) {
-                                    Some(p) if check_centre(&problem, p).is_ok() => {
-                                        centres.push((p, CentreKind::Random))
-                                    }
-                                    _ => misses += 1,
-                                }
-                            }
-                            if centres.is_empty() {
-                                farthest = farthest.max(Some(Rejection::NoValidCentre));
-                            }
-                        }
-                    }
-                }
-                for (centre, kind) in centres {
-                    pending.push(Pending {
-                        rank,
-                        contacts: contacts.clone(),
-                        quality: g.quality,
-                        set: si,
-                        thumb,
-                        centre,
-                        kind,
-                    });
-                }
+                Err(r) => rejections.add(r),
             }
         }
-        if pending.len() > before {
-            band_floor.get_or_insert(g.quality * (1.0 - settings.quality_tolerance));
-        } else {
-            rejections.add(farthest.unwrap_or(Rejection::NoValidCentre));
-        }
+        start = end;
     }
     // The last grasp may overshoot the limit; it keeps at least one candidate.
     pending.truncate(settings.max_candidates);

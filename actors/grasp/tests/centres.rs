@@ -316,3 +316,20 @@ fn robust_quality_is_the_mean_over_perturbed_copies() {
         "sorted by the robust quality"
     );
 }
+
+#[test]
+fn selection_is_the_same_whatever_the_thread_count() {
+    // The centre stage runs in parallel batches of 2 × threads grasps; the band and the
+    // candidate limit are applied in rank order, so the choice and the counts agree.
+    let obj = box_object();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| find_grasp(&obj, &hand3(), &current3(), &[], &settings(21), &TravelCost).unwrap())
+    };
+    let (one, three) = (run(1), run(3));
+    assert_eq!(one.chosen.centre, three.chosen.centre);
+    assert_eq!(one.chosen.target, three.chosen.target);
+    assert_eq!(one.rejections, three.rejections);
+    assert_eq!(one.candidates_considered, three.candidates_considered);
+    assert_eq!(one.reason, three.reason);
+}

@@ -106,6 +106,9 @@ pub fn feasible_region(problem: &CentreProblem, tol_mm: f64) -> Result<Region, R
     if n < 2 {
         return Err(Rejection::NotPenetrating);
     }
+    if !discs_can_meet(problem) {
+        return Err(Rejection::UnreachableLimits);
+    }
     if n == 2 {
         return segment_region(problem);
     }
@@ -174,6 +177,17 @@ pub fn feasible_region(problem: &CentreProblem, tol_mm: f64) -> Result<Region, R
         return Err(Rejection::NoValidCentre);
     }
     Ok(Region::Polygons(a))
+}
+
+/// A cheap necessary condition of (1), tried before any polygon: every outer disc has a
+/// positive radius and every two of them meet (`|f_i − f_j| ≤ R_i + R_j`,
+/// `R = L_max − c`). Most unreachable grasps of large objects stop here.
+fn discs_can_meet(problem: &CentreProblem) -> bool {
+    let f = problem.fingertips;
+    let outer = |j: usize| problem.limits_at(j).hi_mm - problem.clearance_mm;
+    (0..f.len()).all(|i| {
+        outer(i) > 0.0 && (i + 1..f.len()).all(|j| (f[i].x - f[j].x).hypot(f[i].y - f[j].y) <= outer(i) + outer(j))
+    })
 }
 
 fn intersect(a: &Shapes, contour: &Vec<[f64; 2]>) -> Shapes {
