@@ -14,6 +14,8 @@
 //! * [`TimeModel`]: modelled duration of a procedure.
 //! * [`CellConfig`] and [`cell_graph`]: `config/cell.toml`, the cell graph checked before start.
 //! * [`journal`]: the journal's pure core (events, records, fold, verification).
+//! * [`Outline`] and [`offset_outline`]: validated object outlines (simple CCW polygons,
+//!   mm) and their configuration-space offset by the fingertip radius (report §III).
 //!
 //! ```
 //! use shared::{HandSpec, HandConfig, Instruction, simulate};
@@ -38,13 +40,18 @@ mod geometry;
 mod hand;
 mod instruction;
 pub mod journal;
+mod outline;
 mod time_model;
 mod validate;
 
-pub use cell_config::{CellConfig, CellConfigError, HandSection, PlannerSection, WorldSection};
+pub use cell_config::{
+    CellConfig, CellConfigError, FingertipSetSection, GraspSection, HandSection, PlannerSection, RobustSection,
+    WorldSection,
+};
 pub use config::{ConfigError, HandConfig};
 pub use geometry::{ANGLE_TOL_DEG, DIST_TOL_MM, sweep_is_clear};
 pub use hand::{HandError, HandFile, HandSpec, Limits};
 pub use instruction::Instruction;
+pub use outline::{MIN_EDGE_MM, MIN_OUTLINE_AREA_MM2, OFFSET_TOL_MM, Outline, OutlineError, offset_outline};
 pub use time_model::{TimeModel, TimeModelError};
 pub use validate::{ProcedureError, ProcedureErrorKind, simulate};

@@ -25,6 +25,8 @@ enum Command {
     /// Serve the simulated cell (the fake hand on a pseudo-terminal) until SIGINT/SIGTERM,
     /// or query it (`cellctl world truth`).
     World(cmd::world::Args),
+    /// Find a grasp for an object outline and the fastest hand configuration for it (report §III).
+    Grasp(cmd::grasp::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -33,6 +35,7 @@ fn main() -> std::process::ExitCode {
         Command::Plan(args) => cmd::plan::run(args),
         Command::Journal(args) => cmd::journal::run(args),
         Command::World(args) => cmd::world::run(args),
+        Command::Grasp(args) => cmd::grasp::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

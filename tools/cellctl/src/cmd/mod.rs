@@ -5,6 +5,7 @@ use shared::{CellConfig, HandConfig};
 use std::path::Path;
 
 pub mod journal;
+pub mod grasp;
 pub mod plan;
 pub mod world;
 

@@ -1,0 +1,335 @@
+//! Every centre the library returns satisfies every constraint (independent checker),
+//! seeded runs are reproducible, and impossible cases give clear errors.
+
+mod support;
+
+use grasp::centre::constraints::check_centre;
+use grasp::centre::region::feasible_region;
+use grasp::centre::{CentreProblem, cyclic_order, special_centre, target_config};
+use grasp::sampling::sample_boundary;
+use grasp::search::{SearchOptions, search};
+use grasp::select::{FingertipSet, GraspSettings, Select, find_grasp};
+use grasp::{GraspError, GraspObject, Measure, Rejection};
+use rand::SeedableRng;
+use shared::{HandConfig, HandSpec, Limits, Outline};
+use support::{TravelCost, check_independently};
+
+fn box_object() -> GraspObject {
+    let o = Outline::new(vec![[-40.0, -25.0], [40.0, -25.0], [40.0, 25.0], [-40.0, 25.0]]).unwrap();
+    GraspObject::new(o, 8.0, 0.5).unwrap()
+}
+
+fn hand3() -> HandSpec {
+    HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap()
+}
+
+fn settings(seed: u64) -> GraspSettings {
+    GraspSettings {
+        measure: Measure::Epsilon,
+        grasps: 3000,
+        spacing_mm: 2.0,
+        seed,
+        clearance_mm: 5.0,
+        quality_tolerance: 0.1,
+        scan_grasps: 100,
+        centres_per_grasp: 4,
+        max_candidates: 24,
+        region_tol_mm: 0.05,
+        robust: None,
+        select: Select::Time,
+    }
+}
+
+fn current3() -> HandConfig {
+    HandConfig::new(vec![0.0, 120.0, 240.0], vec![100.0, 100.0, 100.0])
+}
+
+#[test]
+fn every_sampled_centre_passes_the_independent_check() {
+    let obj = box_object();
+    let hand = hand3();
+    let samples = sample_boundary(&obj, 2.0).unwrap();
+    let opts = SearchOptions {
+        grasps: 2000,
+        seed: 7,
+        measure: Measure::Epsilon,
+        digits: 3,
+        sample_step_mm: 2.0,
+        robust: None,
+    };
+    let found = search(&samples, &obj.frame(0.5), &opts);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let (mut checked, mut regions) = (0, 0);
+    for g in found.viable.iter().take(30) {
+        let contacts = cyclic_order(&g.samples.iter().map(|&i| samples[i]).collect::<Vec<_>>());
+        for thumb in 0..3 {
+            let problem = CentreProblem {
+                fingertips: &contacts,
+                thumb,
+                limits: hand.all_limits(),
+                gamma_deg: 45.0,
+                clearance_mm: 5.0,
+                mu: 0.5,
+            };
+            let mut centres = Vec::new();
+            if let Some(p) = special_centre(&contacts)
+                && check_centre(&problem, p).is_ok()
+            {
+                centres.push(p);
+            }
+            if let Ok(region) = feasible_region(&problem, 0.05) {
+                regions += 1;
+                for _ in 0..20 {
+                    let p = region.sample(&mut rng).expect("a non-empty region can be sampled");
+                    assert_eq!(
+                        check_centre(&problem, p),
+                        Ok(()),
+                        "sampled centre {p:?} fails the exact check"
+                    );
+                    centres.push(p);
+                }
+            }
+            for p in centres {
+                let (target, yaw) = target_config(&problem, p);
+                check_independently(&contacts, thumb, p, &target, yaw, hand.all_limits(), 45.0, 5.0, 0.5)
+                    .unwrap_or_else(|e| panic!("centre {p:?}: {e}"));
+                checked += 1;
+            }
+        }
+    }
+    assert!(regions > 10 && checked > 200, "regions {regions}, centres {checked}");
+}
+
+#[test]
+fn chosen_grasp_is_valid_and_reproducible() {
+    let obj = box_object();
+    let hand = hand3();
+    let a = find_grasp(&obj, &hand, &current3(), &[], &settings(11), &TravelCost).unwrap();
+    let b = find_grasp(&obj, &hand, &current3(), &[], &settings(11), &TravelCost).unwrap();
+    assert_eq!(a.chosen.centre, b.chosen.centre);
+    assert_eq!(a.chosen.target, b.chosen.target);
+    assert_eq!(a.chosen.contacts, b.chosen.contacts);
+    assert_eq!(a.reason, b.reason);
+    let c = &a.chosen;
+    check_independently(
+        &c.contacts,
+        c.thumb,
+        c.centre,
+        &c.target,
+        c.yaw_deg,
+        &a.limits,
+        45.0,
+        5.0,
+        0.5,
+    )
+    .unwrap();
+    assert!(c.quality >= a.best_quality * 0.9 - 1e-12);
+    assert!(
+        a.candidates_considered >= 1 && a.reason.contains("shortest modelled"),
+        "{}",
+        a.reason
+    );
+    assert!(a.region.is_some());
+    // Every placement is accounted for: planned, or rejected once with a reason.
+    assert_eq!(
+        a.rejections.total() + a.planned_grasps,
+        settings(11).grasps,
+        "{}",
+        a.rejections
+    );
+    assert!(a.planned_grasps >= 1);
+    assert!(a.top.len() == grasp::select::LISTED.min(a.viable_grasps));
+    assert!(a.top.windows(2).all(|w| w[0].quality >= w[1].quality));
+    assert_eq!(a.top[0].quality, a.best_quality);
+}
+
+#[test]
+fn report_selection_minimises_presses() {
+    let obj = box_object();
+    let mut s = settings(5);
+    s.select = Select::Report;
+    let out = find_grasp(&obj, &hand3(), &current3(), &[], &s, &TravelCost).unwrap();
+    assert!(out.reason.contains("fewest presses"), "{}", out.reason);
+}
+
+#[test]
+fn two_digit_hand_grasps_on_the_segment() {
+    let obj = box_object();
+    let hand = HandSpec::uniform(2, [30.0, 120.0], [30.0, 120.0], 45.0).unwrap();
+    let cur = HandConfig::new(vec![0.0, 180.0], vec![100.0, 100.0]);
+    let out = find_grasp(&obj, &hand, &cur, &[], &settings(2), &TravelCost).unwrap();
+    let c = &out.chosen;
+    check_independently(
+        &c.contacts,
+        c.thumb,
+        c.centre,
+        &c.target,
+        c.yaw_deg,
+        &out.limits,
+        45.0,
+        5.0,
+        0.5,
+    )
+    .unwrap();
+    assert!((c.target.theta_deg[1] - 180.0).abs() < 1e-6);
+}
+
+#[test]
+fn fingertip_sets_are_tried_and_named() {
+    let obj = box_object();
+    let hand = hand3();
+    let small = FingertipSet {
+        name: "small".into(),
+        limits: vec![
+            Limits {
+                lo_mm: 5.0,
+                hi_mm: 30.0
+            };
+            3
+        ],
+    };
+    let large = FingertipSet {
+        name: "large".into(),
+        limits: vec![
+            Limits {
+                lo_mm: 30.0,
+                hi_mm: 130.0
+            };
+            3
+        ],
+    };
+    let out = find_grasp(&obj, &hand, &current3(), &[small, large], &settings(4), &TravelCost).unwrap();
+    assert_eq!(out.fingertip_set, "large");
+    assert!(out.reason.contains("'large'"));
+}
+
+#[test]
+fn infeasible_hand_reports_the_reasons() {
+    let obj = box_object();
+    let hand = HandSpec::uniform(3, [0.0, 20.0], [0.0, 20.0], 45.0).unwrap();
+    let cur = HandConfig::new(vec![0.0, 120.0, 240.0], vec![10.0, 10.0, 10.0]);
+    let e = find_grasp(&obj, &hand, &cur, &[], &settings(1), &TravelCost).unwrap_err();
+    match &e {
+        GraspError::NoGrasp { rejections, considered } => {
+            assert!(rejections.get(Rejection::UnreachableLimits) > 0, "{rejections}");
+            assert_eq!(*considered, settings(1).grasps);
+            assert_eq!(rejections.total(), *considered, "{rejections}");
+        }
+        other => panic!("{other}"),
+    }
+    assert!(e.to_string().contains("unreachable_limits"), "{e}");
+}
+
+#[test]
+fn bad_inputs_are_clear_errors() {
+    let bow = Outline::new(vec![[0.0, 0.0], [10.0, 10.0], [10.0, 0.0], [0.0, 10.0]]);
+    assert!(bow.unwrap_err().to_string().contains("self-intersecting"));
+    let o = Outline::new(vec![[0.0, 0.0], [50.0, 0.0], [50.0, 50.0]]).unwrap();
+    assert!(matches!(GraspObject::new(o.clone(), 5.0, -1.0), Err(GraspError::Mu(_))));
+    let one = HandSpec::uniform(1, [0.0, 100.0], [0.0, 100.0], 45.0).unwrap();
+    let obj = GraspObject::new(o, 5.0, 0.5).unwrap();
+    let e = find_grasp(
+        &obj,
+        &one,
+        &HandConfig::new(vec![0.0], vec![50.0]),
+        &[],
+        &settings(1),
+        &TravelCost,
+    );
+    assert!(matches!(e, Err(GraspError::TooFewDigits(1))));
+}
+
+#[test]
+fn search_is_reproducible_whatever_the_thread_count() {
+    let obj = box_object();
+    let samples = sample_boundary(&obj, 2.0).unwrap();
+    let opts = SearchOptions {
+        grasps: 5000,
+        seed: 9,
+        measure: Measure::Epsilon,
+        digits: 3,
+        sample_step_mm: 2.0,
+        robust: Some(grasp::search::RobustOptions {
+            samples: 4,
+            position_sigma_mm: 1.0,
+            mu_sigma: 0.05,
+        }),
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| search(&samples, &obj.frame(0.5), &opts))
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!(one.viable, two.viable);
+    assert_eq!(one.rejections, two.rejections);
+    assert_eq!(one.viable.len() + one.rejections.total(), opts.grasps);
+    let other = search(&samples, &obj.frame(0.5), &SearchOptions { seed: 10, ..opts });
+    assert_ne!(one.viable, other.viable, "another seed, other placements");
+}
+
+#[test]
+fn robust_quality_is_the_mean_over_perturbed_copies() {
+    let obj = box_object();
+    let samples = sample_boundary(&obj, 2.0).unwrap();
+    let frame = obj.frame(0.5);
+    let nominal = SearchOptions {
+        grasps: 2000,
+        seed: 4,
+        measure: Measure::Epsilon,
+        digits: 3,
+        sample_step_mm: 2.0,
+        robust: None,
+    };
+    let base = search(&samples, &frame, &nominal);
+    let robust = |position_sigma_mm: f64, mu_sigma: f64| {
+        let opts = SearchOptions {
+            robust: Some(grasp::search::RobustOptions {
+                samples: 8,
+                position_sigma_mm,
+                mu_sigma,
+            }),
+            ..nominal
+        };
+        search(&samples, &frame, &opts)
+    };
+    // No noise: every copy is the grasp itself.
+    let quiet = robust(0.0, 0.0);
+    assert_eq!(quiet.viable.len(), base.viable.len());
+    for (q, b) in quiet.viable.iter().zip(&base.viable) {
+        assert!((q.quality - b.quality).abs() <= 1e-12 * b.quality, "{q:?} vs {b:?}");
+    }
+    // Noise: the same viable placements, most with another (mean) quality.
+    let noisy = robust(3.0, 0.2);
+    assert_eq!(noisy.viable.len(), base.viable.len());
+    let changed = noisy
+        .viable
+        .iter()
+        .filter(|g| {
+            let b = base.viable.iter().find(|b| b.samples == g.samples).unwrap();
+            (b.quality - g.quality).abs() > 1e-12
+        })
+        .count();
+    assert!(changed > noisy.viable.len() / 2, "{changed} of {}", noisy.viable.len());
+    assert!(noisy.viable.iter().all(|g| g.quality.is_finite() && g.quality >= 0.0));
+    assert!(
+        noisy.viable.windows(2).all(|w| w[0].quality >= w[1].quality),
+        "sorted by the robust quality"
+    );
+}
+
+#[test]
+fn selection_is_the_same_whatever_the_thread_count() {
+    // The centre stage runs in parallel batches of 2 × threads grasps; the band and the
+    // candidate limit are applied in rank order, so the choice and the counts agree.
+    let obj = box_object();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| find_grasp(&obj, &hand3(), &current3(), &[], &settings(21), &TravelCost).unwrap())
+    };
+    let (one, three) = (run(1), run(3));
+    assert_eq!(one.chosen.centre, three.chosen.centre);
+    assert_eq!(one.chosen.target, three.chosen.target);
+    assert_eq!(one.rejections, three.rejections);
+    assert_eq!(one.candidates_considered, three.candidates_considered);
+    assert_eq!(one.reason, three.reason);
+}
