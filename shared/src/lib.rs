@@ -37,7 +37,7 @@ mod instruction;
 mod time_model;
 mod validate;
 
-pub use cell_config::{CellConfig, CellConfigError, PlannerSection};
+pub use cell_config::{CameraKind, CameraSection, CellConfig, CellConfigError, PlannerSection, PolygonSection};
 pub use config::{ConfigError, HandConfig};
 pub use geometry::{ANGLE_TOL_DEG, DIST_TOL_MM, sweep_is_clear};
 pub use hand::{HandError, HandFile, HandSpec, Limits};

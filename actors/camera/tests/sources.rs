@@ -1,0 +1,105 @@
+//! The file-backed sources on images written by the test itself.
+
+use camera::{CameraError, DirectorySource, FrameSource, ImageSource, VideoSource};
+use opencv::core::{CV_8UC3, Mat, Scalar, Vector};
+use opencv::imgcodecs;
+use opencv::prelude::*;
+use std::path::PathBuf;
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("camera-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(path: &std::path::Path, level: f64) {
+    let m = Mat::new_rows_cols_with_default(12, 16, CV_8UC3, Scalar::all(level)).unwrap();
+    assert!(imgcodecs::imwrite(path.to_str().unwrap(), &m, &Vector::new()).unwrap());
+}
+
+#[test]
+fn directory_in_name_order_and_loops() {
+    let d = tmpdir("dir");
+    write(&d.join("b.png"), 20.0);
+    write(&d.join("a.png"), 10.0);
+    std::fs::write(d.join("notes.txt"), "not an image").unwrap();
+    let mut src = DirectorySource::open(&d, true).unwrap();
+    let mut got = Vec::new();
+    for _ in 0..3 {
+        let f = src.next_frame().unwrap().unwrap();
+        got.push((
+            f.seq,
+            f.source.clone(),
+            *f.image.at_2d::<opencv::core::Vec3b>(0, 0).unwrap(),
+        ));
+        assert_eq!((f.width(), f.height()), (16, 12));
+    }
+    assert_eq!(got[0].0, 0);
+    assert_eq!(got[2].0, 2);
+    assert!(got[0].1.ends_with("a.png") && got[1].1.ends_with("b.png") && got[2].1.ends_with("a.png"));
+    assert_eq!(got[0].2[0], 10);
+    let mut once = DirectorySource::open(&d, false).unwrap();
+    assert!(once.next_frame().unwrap().is_some());
+    assert!(once.next_frame().unwrap().is_some());
+    assert!(once.next_frame().unwrap().is_none());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn image_once_then_none() {
+    let d = tmpdir("img");
+    let p = d.join("x.png");
+    write(&p, 5.0);
+    let mut src = ImageSource::open(&p).unwrap();
+    let f = src.next_frame().unwrap().unwrap();
+    assert_eq!(f.seq, 0);
+    assert!(f.timestamp_ms() > 0);
+    assert!(src.next_frame().unwrap().is_none());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn missing_and_unreadable_files_are_named() {
+    let d = tmpdir("bad");
+    let missing = d.join("nope.png");
+    let e = ImageSource::open(&missing).unwrap_err();
+    assert!(matches!(e, CameraError::File { .. }));
+    assert!(e.to_string().contains("nope.png"), "{e}");
+    let junk = d.join("junk.png");
+    std::fs::write(&junk, b"definitely not a png").unwrap();
+    let e = ImageSource::open(&junk).unwrap_err().to_string();
+    assert!(e.contains("junk.png") && e.contains("not a readable image"), "{e}");
+    let e = DirectorySource::open(&d.join("no-dir"), false).unwrap_err().to_string();
+    assert!(e.contains("no-dir"), "{e}");
+    let empty = d.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let e = DirectorySource::open(&empty, false).unwrap_err().to_string();
+    assert!(e.contains("no image files"), "{e}");
+    let e = VideoSource::open(&d.join("clip.avi"), false).err().unwrap().to_string();
+    assert!(e.contains("clip.avi"), "{e}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn config_selects_the_source() {
+    let d = tmpdir("cfg");
+    let p = d.join("one.png");
+    write(&p, 1.0);
+    let cfg = shared::CameraSection {
+        source: shared::CameraKind::Image,
+        path: p.display().to_string(),
+        ..Default::default()
+    };
+    let mut src = camera::open(&cfg).unwrap();
+    assert!(src.name().ends_with("one.png"));
+    assert!(src.next_frame().unwrap().is_some());
+    let cfg = shared::CameraSection {
+        source: shared::CameraKind::Device,
+        device: "/dev/no-such-video".into(),
+        ..Default::default()
+    };
+    let e = camera::open(&cfg).err().unwrap().to_string();
+    assert!(e.contains("/dev/no-such-video"), "{e}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
