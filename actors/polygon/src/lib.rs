@@ -1,1 +1,45 @@
-//! x
+//! Polygonization of the object on the table (report §V-A) and camera-to-table calibration.
+//!
+//! A top-down image of one object lying on the table becomes the object's outer outline in
+//! table millimetres, counter-clockwise, ready for grasp selection:
+//!
+//! ```no_run
+//! use polygon::{CameraFile, Polygonizer};
+//! let h = CameraFile::load("config/camera.toml".as_ref()).unwrap().homography().unwrap();
+//! let p = Polygonizer::new(shared::PolygonSection::default(), h).unwrap();
+//! let img = camera::read_image("config/objects/011_banana.png".as_ref()).unwrap();
+//! let out = p.polygonize_mat(&img).unwrap();
+//! println!("{} vertices, {:.0} mm²", out.outline_mm.len(), out.area_mm2);
+//! ```
+//!
+//! Stages, one module each: [`TableModel`] (contrast balancing by flat-fielding), [`Features`],
+//! [`segment`] (background-model thresholding and morphology), [`blob`] (choice of the object),
+//! [`refine`] (sub-pixel edge), [`geometry`] (Douglas–Peucker, orientation), [`Polygonizer`]
+//! (the whole), and apart: [`metrics`] (IoU and Hausdorff against ground truth), [`calibrate`]
+//! (chessboard → homography), [`svg`] (overlay), [`baseline`] (plain Otsu-and-contour, for the
+//! benchmark's ratio).
+#![deny(missing_docs)]
+
+mod background;
+pub mod baseline;
+pub mod blob;
+pub mod dataset;
+// pub mod calibrate;
+mod error;
+mod features;
+pub mod geometry;
+mod homography;
+mod image;
+pub mod metrics;
+mod pipeline;
+pub mod refine;
+pub mod segment;
+// pub mod svg;
+
+pub use background::TableModel;
+pub use blob::Blob;
+pub use error::PolygonError;
+pub use features::Features;
+pub use homography::{CameraFile, Homography};
+pub use image::Bgr;
+pub use pipeline::{MAX_SATURATED_PERCENT, MIN_SPREAD, ObjectOutline, Polygonizer, check_exposure};

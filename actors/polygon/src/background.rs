@@ -1,0 +1,268 @@
+//! The table model: a smooth illumination surface fitted to the table, used to flat-field
+//! the image (this is the pipeline's *contrast balancing*, report §V-A).
+//!
+//! The image is cut into blocks of `b x b` pixels; each channel `c` of the block means is fitted
+//! by a bivariate polynomial of total degree 4 in normalised coordinates,
+//! `B_c(x, y) = Σ_{i+j≤4} a_cij x^i y^j`, by iteratively reweighted least squares: blocks whose
+//! relative residual `max_c |m_c / B_c − 1|` exceeds `max(3σ, 2 %)` (σ from the median absolute
+//! deviation) are taken for object and dropped, together with their neighbours, and the fit is
+//! repeated. Vignetting, uneven and coloured light all divide out in the ratio `r_c = I_c / B_c`,
+//! which is `1` on the table, `s·1` in a shadow (`s < 1`, neutral) and anything else on an object.
+
+use crate::PolygonError;
+
+/// Number of monomials `x^i y^j` with `i + j ≤ 4`.
+pub const TERMS: usize = 15;
+const DEGREE: usize = 4;
+
+/// Monomials at normalised `(x, y)`.
+fn basis(x: f64, y: f64) -> [f64; TERMS] {
+    let mut out = [0.0; TERMS];
+    let mut k = 0;
+    for d in 0..=DEGREE {
+        for j in 0..=d {
+            out[k] = x.powi((d - j) as i32) * y.powi(j as i32);
+            k += 1;
+        }
+    }
+    out
+}
+
+/// The fitted table illumination.
+#[derive(Debug, Clone)]
+pub struct TableModel {
+    coeffs: [[f64; TERMS]; 3],
+    width: usize,
+    height: usize,
+    /// Fraction of blocks that the fit kept as table.
+    pub table_fraction: f64,
+    /// Block-level inlier flags (row-major, `bw x bh`), block size `block`.
+    pub(crate) inliers: Vec<bool>,
+    pub(crate) block: usize,
+    pub(crate) bw: usize,
+}
+
+impl TableModel {
+    /// Fit the table illumination to an 8-bit BGR image.
+    pub fn fit(bgr: &[u8], width: usize, height: usize) -> Result<Self, PolygonError> {
+        let block = (width.max(height) / 80).max(4);
+        let (bw, bh) = (width / block, height / block);
+        if bw < 8 || bh < 6 {
+            return Err(PolygonError::BadImage(format!("{width}x{height} is too small")));
+        }
+        let mut means = vec![[0.0f64; 3]; bw * bh];
+        let mut pos = vec![[0.0f64; 2]; bw * bh];
+        for by in 0..bh {
+            for bx in 0..bw {
+                let mut acc = [0u32; 3];
+                for y in by * block..(by + 1) * block {
+                    let row = &bgr[(y * width + bx * block) * 3..(y * width + (bx + 1) * block) * 3];
+                    for px in row.chunks_exact(3) {
+                        acc[0] += px[0] as u32;
+                        acc[1] += px[1] as u32;
+                        acc[2] += px[2] as u32;
+                    }
+                }
+                let n = (block * block) as f64;
+                means[by * bw + bx] = [acc[0] as f64 / n, acc[1] as f64 / n, acc[2] as f64 / n];
+                let cx = (bx as f64 + 0.5) * block as f64 - 0.5;
+                let cy = (by as f64 + 0.5) * block as f64 - 0.5;
+                pos[by * bw + bx] = [norm(cx, width), norm(cy, height)];
+            }
+        }
+        let bases: Vec<[f64; TERMS]> = pos.iter().map(|p| basis(p[0], p[1])).collect();
+        let mut inliers = vec![true; bw * bh];
+        let mut coeffs = [[0.0; TERMS]; 3];
+        for _ in 0..6 {
+            for (c, coef) in coeffs.iter_mut().enumerate() {
+                *coef = solve_ls(&bases, &means, &inliers, c)
+                    .ok_or_else(|| PolygonError::NoTable("illumination fit is singular".into()))?;
+            }
+            let dev: Vec<f64> = (0..bw * bh)
+                .map(|i| {
+                    (0..3)
+                        .map(|c| {
+                            let f = dot(&coeffs[c], &bases[i]).max(1.0);
+                            (means[i][c] / f - 1.0).abs()
+                        })
+                        .fold(0.0, f64::max)
+                })
+                .collect();
+            let mut kept: Vec<f64> = dev.iter().zip(&inliers).filter(|(_, k)| **k).map(|(d, _)| *d).collect();
+            let sigma = 1.4826 * median(&mut kept);
+            let limit = (3.0 * sigma).max(0.02);
+            let out: Vec<bool> = dev.iter().map(|&d| d > limit).collect();
+            let mut next = vec![true; bw * bh];
+            for by in 0..bh {
+                for bx in 0..bw {
+                    if out[by * bw + bx] {
+                        for yy in by.saturating_sub(1)..(by + 2).min(bh) {
+                            for xx in bx.saturating_sub(1)..(bx + 2).min(bw) {
+                                next[yy * bw + xx] = false;
+                            }
+                        }
+                    }
+                }
+            }
+            let n = next.iter().filter(|k| **k).count();
+            if n < TERMS * 4 || n * 5 < bw * bh {
+                return Err(PolygonError::NoTable(format!(
+                    "only {n} of {} image blocks look like one smooth table surface",
+                    bw * bh
+                )));
+            }
+            if next == inliers {
+                break;
+            }
+            inliers = next;
+        }
+        let table_fraction = inliers.iter().filter(|k| **k).count() as f64 / (bw * bh) as f64;
+        Ok(Self {
+            coeffs,
+            width,
+            height,
+            table_fraction,
+            inliers,
+            block,
+            bw,
+        })
+    }
+
+    /// The table brightness of channel `c` (B, G, R) at pixel `(u, v)`.
+    pub fn at(&self, c: usize, u: f64, v: f64) -> f64 {
+        dot(&self.coeffs[c], &basis(norm(u, self.width), norm(v, self.height)))
+    }
+
+    /// Whether pixel `(u, v)` lies in a block the fit kept as table.
+    pub fn is_table(&self, u: usize, v: usize) -> bool {
+        let (bx, by) = (u / self.block, v / self.block);
+        bx < self.bw && self.inliers.get(by * self.bw + bx).copied().unwrap_or(false)
+    }
+
+    /// The polynomial of row `v` as coefficients in powers of the normalised column,
+    /// `B_c(x) = Σ_i p_i x^i` (Horner-friendly), for each channel.
+    pub(crate) fn row_poly(&self, v: usize) -> [[f64; DEGREE + 1]; 3] {
+        let y = norm(v as f64, self.height);
+        let mut out = [[0.0; DEGREE + 1]; 3];
+        for (c, o) in out.iter_mut().enumerate() {
+            let mut k = 0;
+            for d in 0..=DEGREE {
+                for j in 0..=d {
+                    o[d - j] += self.coeffs[c][k] * y.powi(j as i32);
+                    k += 1;
+                }
+            }
+        }
+        out
+    }
+
+    /// Image width, pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Image height, pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Normalised column of pixel `u`.
+    pub(crate) fn norm_u(&self, u: f64) -> f64 {
+        norm(u, self.width)
+    }
+}
+
+fn norm(p: f64, n: usize) -> f64 {
+    2.0 * (p + 0.5) / n as f64 - 1.0
+}
+
+fn dot(a: &[f64; TERMS], b: &[f64; TERMS]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+pub(crate) fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let m = v.len() / 2;
+    v.select_nth_unstable_by(m, |a, b| a.total_cmp(b));
+    v[m]
+}
+
+/// Least squares on the kept blocks by the normal equations (Cholesky-free Gauss elimination
+/// with partial pivoting; 15 unknowns).
+fn solve_ls(bases: &[[f64; TERMS]], means: &[[f64; 3]], keep: &[bool], c: usize) -> Option<[f64; TERMS]> {
+    let mut a = [[0.0f64; TERMS + 1]; TERMS];
+    for ((b, m), k) in bases.iter().zip(means).zip(keep) {
+        if !*k {
+            continue;
+        }
+        for i in 0..TERMS {
+            for j in 0..TERMS {
+                a[i][j] += b[i] * b[j];
+            }
+            a[i][TERMS] += b[i] * m[c];
+        }
+    }
+    for col in 0..TERMS {
+        let piv = (col..TERMS).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[piv][col].abs() < 1e-12 {
+            return None;
+        }
+        a.swap(col, piv);
+        for r in 0..TERMS {
+            if r != col {
+                let f = a[r][col] / a[col][col];
+                for k in col..=TERMS {
+                    a[r][k] -= f * a[col][k];
+                }
+            }
+        }
+    }
+    let mut x = [0.0; TERMS];
+    for i in 0..TERMS {
+        x[i] = a[i][TERMS] / a[i][i];
+    }
+    Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recovers_a_vignetted_table_around_an_object() {
+        let (w, h) = (160, 120);
+        let truth = |c: usize, u: f64, v: f64| {
+            let (x, y) = (norm(u, w), norm(v, h));
+            (120.0 + 10.0 * c as f64) * (1.0 - 0.25 * (x * x + y * y)) * (1.0 + 0.05 * x)
+        };
+        let mut img = vec![0u8; w * h * 3];
+        for v in 0..h {
+            for u in 0..w {
+                let in_obj = (u as f64 - 60.0).powi(2) + (v as f64 - 50.0).powi(2) < 900.0;
+                for c in 0..3 {
+                    img[(v * w + u) * 3 + c] = if in_obj {
+                        [200, 30, 40][c]
+                    } else {
+                        truth(c, u as f64, v as f64).round() as u8
+                    };
+                }
+            }
+        }
+        let m = TableModel::fit(&img, w, h).unwrap();
+        for &(u, v) in &[(5.0, 5.0), (150.0, 110.0), (60.0, 50.0), (100.0, 20.0)] {
+            for c in 0..3 {
+                let rel = m.at(c, u, v) / truth(c, u, v) - 1.0;
+                assert!(rel.abs() < 0.02, "c={c} at ({u},{v}): {rel}");
+            }
+        }
+        assert!(!m.is_table(60, 50));
+        assert!(m.is_table(150, 110));
+        // Horner rows agree with the full polynomial.
+        let p = m.row_poly(37);
+        let x = m.norm_u(91.0);
+        let b: f64 = (0..5).map(|i| p[1][i] * x.powi(i as i32)).sum();
+        assert!((b - m.at(1, 91.0, 37.0)).abs() < 1e-9);
+    }
+}

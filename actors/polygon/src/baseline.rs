@@ -1,0 +1,38 @@
+//! The plain pipeline the benchmark compares against: grey conversion, Otsu threshold
+//! (object darker or brighter than the mean, whichever is the minority), largest external
+//! contour, Douglas–Peucker in pixels. No flat-fielding, no shadow handling, no blob rules,
+//! no sub-pixel edge: the report's textbook steps only.
+
+use crate::error::cv;
+use crate::{Bgr, PolygonError};
+use opencv::core::{Mat, Point, Vector};
+use opencv::imgproc;
+
+/// Otsu + largest contour + DP (tolerance in pixels); returns the ring in pixels.
+pub fn otsu_contour(img: &Bgr, tolerance_px: f64) -> Result<Vec<[f64; 2]>, PolygonError> {
+    let src = img.to_mat()?;
+    let mut grey = Mat::default();
+    imgproc::cvt_color_def(&src, &mut grey, imgproc::COLOR_BGR2GRAY).map_err(cv("grey"))?;
+    let mut bin = Mat::default();
+    imgproc::threshold(&grey, &mut bin, 0.0, 255.0, imgproc::THRESH_BINARY | imgproc::THRESH_OTSU)
+        .map_err(cv("Otsu"))?;
+    if opencv::core::count_non_zero(&bin).map_err(cv("count"))? as usize * 2 > img.width * img.height {
+        let mut inv = Mat::default();
+        opencv::core::bitwise_not_def(&bin, &mut inv).map_err(cv("invert"))?;
+        bin = inv;
+    }
+    let mut contours: Vector<Vector<Point>> = Vector::new();
+    imgproc::find_contours(&bin, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_NONE, Point::new(0, 0))
+        .map_err(cv("contours"))?;
+    let mut best: Option<(f64, Vector<Point>)> = None;
+    for c in contours {
+        let a = imgproc::contour_area(&c, false).map_err(cv("area"))?;
+        if best.as_ref().is_none_or(|(b, _)| a > *b) {
+            best = Some((a, c));
+        }
+    }
+    let (_, c) = best.ok_or_else(|| PolygonError::Degenerate("no contour".into()))?;
+    let mut approx: Vector<Point> = Vector::new();
+    imgproc::approx_poly_dp(&c, &mut approx, tolerance_px, true).map_err(cv("DP"))?;
+    Ok(approx.iter().map(|p| [p.x as f64, p.y as f64]).collect())
+}

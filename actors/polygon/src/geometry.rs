@@ -1,0 +1,95 @@
+//! Small polygon helpers in table millimetres: area, orientation, simplicity, Douglas–Peucker.
+
+use crate::PolygonError;
+use crate::error::cv;
+use opencv::core::{Point2f, Vector};
+use opencv::imgproc;
+
+/// Signed area by the shoelace formula, `A = ½ Σ (x_i y_{i+1} − x_{i+1} y_i)`; positive when
+/// counter-clockwise.
+pub fn signed_area(p: &[[f64; 2]]) -> f64 {
+    let n = p.len();
+    0.5 * (0..n)
+        .map(|i| {
+            let (a, b) = (p[i], p[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+}
+
+/// The ring, counter-clockwise.
+pub fn to_ccw(mut p: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    if signed_area(&p) < 0.0 {
+        p.reverse();
+    }
+    p
+}
+
+fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let (d1, d2) = (cross(c, d, a), cross(c, d, b));
+    let (d3, d4) = (cross(a, b, c), cross(a, b, d));
+    ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
+}
+
+/// Whether no two non-adjacent edges of the ring cross (O(n²); rings here have ≲ 500 vertices).
+pub fn is_simple(p: &[[f64; 2]]) -> bool {
+    let n = p.len();
+    for i in 0..n {
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue;
+            }
+            if segments_cross(p[i], p[(i + 1) % n], p[j], p[(j + 1) % n]) {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Douglas–Peucker simplification of a closed ring with tolerance `eps` (same units as `p`),
+/// by OpenCV's `approxPolyDP`.
+pub fn douglas_peucker(p: &[[f64; 2]], eps: f64) -> Result<Vec<[f64; 2]>, PolygonError> {
+    // Work relative to the first point so f32 keeps sub-micrometre precision.
+    let o = p.first().copied().unwrap_or([0.0, 0.0]);
+    let curve: Vector<Point2f> = p
+        .iter()
+        .map(|q| Point2f::new((q[0] - o[0]) as f32, (q[1] - o[1]) as f32))
+        .collect();
+    let mut out: Vector<Point2f> = Vector::new();
+    imgproc::approx_poly_dp(&curve, &mut out, eps, true).map_err(cv("Douglas-Peucker"))?;
+    Ok(out.iter().map(|q| [q.x as f64 + o[0], q.y as f64 + o[1]]).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn square_area_orientation_simplicity() {
+        let sq = vec![[0.0, 0.0], [0.0, 10.0], [10.0, 10.0], [10.0, 0.0]];
+        assert_eq!(signed_area(&sq), -100.0);
+        let ccw = to_ccw(sq);
+        assert_eq!(signed_area(&ccw), 100.0);
+        assert!(is_simple(&ccw));
+        let bow = vec![[0.0, 0.0], [10.0, 10.0], [10.0, 0.0], [0.0, 10.0]];
+        assert!(!is_simple(&bow));
+    }
+
+    #[test]
+    fn dp_drops_collinear_points_within_tolerance() {
+        let mut ring = Vec::new();
+        for i in 0..40 {
+            ring.push([i as f64 * 0.25 + 500.0, 0.01 * (i % 2) as f64]);
+        }
+        ring.push([510.0, 10.0]);
+        ring.push([500.0, 10.0]);
+        let s = douglas_peucker(&ring, 0.1).unwrap();
+        assert!(s.len() <= 5, "{s:?}");
+        assert!((signed_area(&s).abs() - 100.0).abs() < 1.0);
+    }
+}

@@ -1,0 +1,70 @@
+//! Plain-data views of 8-bit images, and their conversion from and to OpenCV `Mat`.
+
+use crate::PolygonError;
+use crate::error::cv;
+use opencv::core::{CV_8UC1, Mat, Scalar};
+use opencv::imgproc;
+use opencv::prelude::*;
+
+/// An 8-bit BGR image, row-major, 3 bytes per pixel (OpenCV's order).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bgr {
+    /// Width, pixels.
+    pub width: usize,
+    /// Height, pixels.
+    pub height: usize,
+    /// `width * height * 3` bytes, B G R.
+    pub data: Vec<u8>,
+}
+
+impl Bgr {
+    /// Copy an OpenCV image (grey, BGR or BGRA, 8-bit) into a [`Bgr`].
+    pub fn from_mat(m: &Mat) -> Result<Self, PolygonError> {
+        if m.empty() {
+            return Err(PolygonError::BadImage("empty image".into()));
+        }
+        if m.depth() != opencv::core::CV_8U {
+            return Err(PolygonError::BadImage(format!("depth {} is not 8-bit", m.depth())));
+        }
+        let mut bgr = Mat::default();
+        match m.channels() {
+            3 => bgr = m.try_clone().map_err(cv("copy"))?,
+            1 => imgproc::cvt_color_def(m, &mut bgr, imgproc::COLOR_GRAY2BGR).map_err(cv("grey to BGR"))?,
+            4 => imgproc::cvt_color_def(m, &mut bgr, imgproc::COLOR_BGRA2BGR).map_err(cv("BGRA to BGR"))?,
+            c => return Err(PolygonError::BadImage(format!("{c} channels (need 1, 3 or 4)"))),
+        }
+        let bgr = if bgr.is_continuous() {
+            bgr
+        } else {
+            bgr.try_clone().map_err(cv("copy"))?
+        };
+        Ok(Self {
+            width: bgr.cols() as usize,
+            height: bgr.rows() as usize,
+            data: bgr.data_bytes().map_err(cv("pixels"))?.to_vec(),
+        })
+    }
+
+    /// As an OpenCV `Mat` (a copy).
+    pub fn to_mat(&self) -> Result<Mat, PolygonError> {
+        let m = Mat::new_rows_cols_with_data(self.height as i32, self.width as i32 * 3, &self.data)
+            .map_err(cv("to Mat"))?;
+        m.reshape(3, self.height as i32)
+            .map_err(cv("to Mat"))?
+            .try_clone()
+            .map_err(cv("to Mat"))
+    }
+}
+
+/// A one-channel 8-bit mask as a `Mat` from bytes (0 or 255).
+pub(crate) fn mask_to_mat(mask: &[u8], width: usize, height: usize) -> Result<Mat, PolygonError> {
+    let mut m = Mat::new_rows_cols_with_default(height as i32, width as i32, CV_8UC1, Scalar::all(0.0))
+        .map_err(cv("mask"))?;
+    m.data_bytes_mut().map_err(cv("mask"))?.copy_from_slice(mask);
+    Ok(m)
+}
+
+/// The bytes of a continuous one-channel 8-bit `Mat`.
+pub(crate) fn mat_bytes(m: &Mat) -> Result<Vec<u8>, PolygonError> {
+    Ok(m.data_bytes().map_err(cv("mask bytes"))?.to_vec())
+}

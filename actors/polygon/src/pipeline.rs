@@ -1,0 +1,158 @@
+//! The whole polygonization (report §V-A), made robust:
+//!
+//! 1. sanity of the frame (blank or saturated → error);
+//! 2. light 3x3 Gaussian denoising;
+//! 3. contrast balancing: flat-field by the fitted table illumination ([`crate::TableModel`]);
+//! 4. thresholding against that background model, close and open ([`crate::segment`]);
+//! 5. blob choice: specks and border-cut objects rejected, largest in the pick-up zone ([`crate::blob`]);
+//! 6. hole filling and sub-pixel edge placement ([`crate::refine`]);
+//! 7. pixels → table mm by the homography, then Douglas–Peucker with `tolerance_mm` on the table,
+//!    counter-clockwise, checked simple.
+
+use crate::error::cv;
+use crate::geometry::{douglas_peucker, is_simple, signed_area, to_ccw};
+use crate::{Bgr, Blob, Features, Homography, PolygonError, TableModel};
+use opencv::core::{BORDER_REPLICATE, Size};
+use opencv::imgproc;
+use opencv::prelude::*;
+use serde::Serialize;
+use shared::PolygonSection;
+
+/// Smallest grey-level standard deviation of a usable frame.
+pub const MIN_SPREAD: f64 = 2.0;
+/// Largest percentage of saturated pixels of a usable frame.
+pub const MAX_SATURATED_PERCENT: f64 = 40.0;
+
+/// The object outline on the table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObjectOutline {
+    /// Outer ring, table mm, counter-clockwise, first point not repeated.
+    pub outline_mm: Vec<[f64; 2]>,
+    /// Its area, mm².
+    pub area_mm2: f64,
+    /// Pixels of the object's refined, hole-filled blob.
+    pub pixels: usize,
+    /// The same ring in image pixels (for overlays).
+    #[serde(skip)]
+    pub outline_px: Vec<[f64; 2]>,
+    /// The chosen blob.
+    #[serde(skip)]
+    pub blob: Blob,
+    /// Number of non-speck candidate blobs seen.
+    #[serde(skip)]
+    pub candidates: usize,
+}
+
+/// Image → object outline, with fixed settings and homography.
+#[derive(Debug, Clone)]
+pub struct Polygonizer {
+    cfg: PolygonSection,
+    h: Homography,
+}
+
+impl Polygonizer {
+    /// A polygonizer with settings `cfg` (validated) and pixel → table homography `h`.
+    pub fn new(cfg: PolygonSection, h: Homography) -> Result<Self, PolygonError> {
+        cfg.validate().map_err(PolygonError::BadImage)?;
+        Ok(Self { cfg, h })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &PolygonSection {
+        &self.cfg
+    }
+
+    /// The homography.
+    pub fn homography(&self) -> &Homography {
+        &self.h
+    }
+
+    /// Polygonize an OpenCV image (grey, BGR or BGRA).
+    pub fn polygonize_mat(&self, m: &Mat) -> Result<ObjectOutline, PolygonError> {
+        self.polygonize(&Bgr::from_mat(m)?)
+    }
+
+    /// Polygonize an 8-bit BGR image.
+    pub fn polygonize(&self, img: &Bgr) -> Result<ObjectOutline, PolygonError> {
+        check_exposure(img)?;
+        let src = img.to_mat()?;
+        let mut smooth = Mat::default();
+        imgproc::gaussian_blur(&src, &mut smooth, Size::new(3, 3), 0.0, 0.0, BORDER_REPLICATE)
+            .map_err(cv("denoise"))?;
+        let data = smooth.data_bytes().map_err(cv("denoise"))?;
+        let (w, h) = (img.width, img.height);
+        let model = TableModel::fit(data, w, h)?;
+        let feats = Features::compute(data, &model);
+        let coarse = crate::segment::coarse_mask(&feats, self.cfg.shadow_floor)?;
+        let (blob_mask, blob, all) = crate::blob::choose(&coarse, w, h, &self.h, &self.cfg)?;
+        let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats)?;
+        let ring_mm: Vec<[f64; 2]> = ring_px.iter().map(|p| self.h.apply(p[0], p[1])).collect();
+        if !ring_mm.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
+            return Err(PolygonError::Homography("maps part of the object to infinity".into()));
+        }
+        let mut tol = self.cfg.tolerance_mm;
+        let outline = loop {
+            let s = to_ccw(douglas_peucker(&ring_mm, tol)?);
+            if s.len() >= 3 && is_simple(&s) {
+                break s;
+            }
+            if tol < 0.05 {
+                return Err(PolygonError::Degenerate(format!(
+                    "simplified ring of {} vertices is not simple even at tolerance {tol:.3} mm",
+                    s.len()
+                )));
+            }
+            tol *= 0.5;
+        };
+        let area_mm2 = signed_area(&outline);
+        if area_mm2 < self.cfg.min_blob_mm2 {
+            return Err(PolygonError::Degenerate(format!(
+                "outline area {area_mm2:.1} mm² is below polygon.min_blob_mm2 = {}",
+                self.cfg.min_blob_mm2
+            )));
+        }
+        let inv = self.h.inverse();
+        let outline_px = outline.iter().map(|p| inv.apply(p[0], p[1])).collect();
+        Ok(ObjectOutline {
+            outline_mm: outline,
+            area_mm2,
+            pixels,
+            outline_px,
+            blob,
+            candidates: all.len(),
+        })
+    }
+}
+
+/// Reject blank (uniform) and saturated frames.
+pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
+    let n = (img.width * img.height) as f64;
+    if n == 0.0 {
+        return Err(PolygonError::BadImage("empty image".into()));
+    }
+    let (mut sum, mut sum2, mut sat) = (0f64, 0f64, 0usize);
+    for px in img.data.chunks_exact(3) {
+        let g = (px[0] as f64 + px[1] as f64 + px[2] as f64) / 3.0;
+        sum += g;
+        sum2 += g * g;
+        if px.iter().any(|&c| c >= 254) {
+            sat += 1;
+        }
+    }
+    let percent = 100.0 * sat as f64 / n;
+    if percent > MAX_SATURATED_PERCENT {
+        return Err(PolygonError::Saturated {
+            percent,
+            max: MAX_SATURATED_PERCENT,
+        });
+    }
+    let mean = sum / n;
+    let spread = (sum2 / n - mean * mean).max(0.0).sqrt();
+    if spread < MIN_SPREAD {
+        return Err(PolygonError::Blank {
+            spread,
+            min: MIN_SPREAD,
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,176 @@
+//! Placing the object's edge to a fraction of a pixel.
+//!
+//! The coarse mask's thresholds sit a few noise widths from the table, so its edge is biased
+//! outward on coloured objects and inward on dark ones. Near the edge of the (hole-filled)
+//! chosen blob, each pixel is re-decided against the *local* contrast: with `g` the contrast
+//! to the table ([`crate::Features`]), `g_in` its mean over object pixels well inside the blob
+//! and `g_out` over pixels well outside (a shadow included), within an 11x11 window,
+//! the pixel is object iff `g > (g_in + g_out) / 2` — the half-contrast level, where an edge
+//! covering half the pixel lies. Where `g_in − g_out` is too small to decide, the coarse label stays.
+//!
+//! The outer contour of the result (OpenCV's border following) passes through the centres of the
+//! boundary pixels, half a pixel inside the true edge; each contour point `p` is moved along the
+//! outward normal `n` to where `f = g − thr` crosses zero between `p` and `p + n`, linearly
+//! interpolated (half a pixel when undecidable).
+
+use crate::error::cv;
+use crate::image::{mask_to_mat, mat_bytes};
+use crate::segment::{ellipse, morph};
+use crate::{Features, PolygonError};
+use opencv::core::{BORDER_REPLICATE, CV_32F, Mat, Point, Scalar, Size, Vector};
+use opencv::imgproc;
+use opencv::prelude::*;
+
+/// Smallest local contrast `g_in − g_out`, in units of the table's brightness spread, to move an edge.
+const MIN_CONTRAST_SIGMA: f64 = 4.0;
+
+/// The refined outer contour of `blob` in sub-pixel image coordinates, and the refined pixel count.
+pub fn refine_outline(blob: &[u8], f: &Features) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
+    let (w, h) = (f.width, f.height);
+    let filled = fill_holes(blob, w, h)?;
+    let fm = mask_to_mat(&filled, w, h)?;
+    let k = ellipse(5)?;
+    let (mut inner, mut outer_d) = (Mat::default(), Mat::default());
+    morph(&fm, &mut inner, imgproc::MORPH_ERODE, &k)?;
+    morph(&fm, &mut outer_d, imgproc::MORPH_DILATE, &k)?;
+    let inner_b = mat_bytes(&inner)?;
+    let outer_b = mat_bytes(&outer_d)?;
+    // Window sums of g over inner/outer pixels and their counts.
+    let mut gi = vec![0f32; w * h];
+    let mut ni = vec![0f32; w * h];
+    let mut go = vec![0f32; w * h];
+    let mut no = vec![0f32; w * h];
+    for i in 0..w * h {
+        if inner_b[i] != 0 {
+            gi[i] = f.contrast[i];
+            ni[i] = 1.0;
+        }
+        if outer_b[i] == 0 {
+            go[i] = f.contrast[i];
+            no[i] = 1.0;
+        }
+    }
+    let [gi, ni, go, no] = [gi, ni, go, no].map(|p| box_mean(&p, w, h, 11));
+    let min_c = (MIN_CONTRAST_SIGMA * f.sigma_brightness) as f32;
+    // Threshold map (NaN where undecidable), and the refined mask.
+    let mut thr = vec![f32::NAN; w * h];
+    let mut refined = filled.clone();
+    for i in 0..w * h {
+        let band = outer_b[i] != 0 && inner_b[i] == 0;
+        if !band || ni[i] < 1e-3 || no[i] < 1e-3 {
+            continue;
+        }
+        let (a, b) = (gi[i] / ni[i], go[i] / no[i]);
+        if a - b < min_c {
+            continue;
+        }
+        let t = 0.5 * (a + b);
+        thr[i] = t;
+        refined[i] = if f.contrast[i] > t { 255 } else { 0 };
+    }
+    // Keep the largest outer contour of the refined mask (the band may split off crumbs).
+    let rm = mask_to_mat(&refined, w, h)?;
+    let mut contours: Vector<Vector<Point>> = Vector::new();
+    imgproc::find_contours(
+        &rm,
+        &mut contours,
+        imgproc::RETR_EXTERNAL,
+        imgproc::CHAIN_APPROX_NONE,
+        Point::new(0, 0),
+    )
+    .map_err(cv("contours"))?;
+    let mut best: Option<(f64, Vector<Point>)> = None;
+    for c in contours {
+        let a = imgproc::contour_area(&c, false).map_err(cv("contour area"))?;
+        if best.as_ref().is_none_or(|(b, _)| a > *b) {
+            best = Some((a, c));
+        }
+    }
+    let (_, contour) = best.ok_or_else(|| PolygonError::Degenerate("refined blob has no contour".into()))?;
+    let pts: Vec<[f64; 2]> = contour.iter().map(|p| [p.x as f64, p.y as f64]).collect();
+    let count = refined.iter().filter(|&&b| b != 0).count();
+    Ok((subpixel(&pts, f, &thr), count))
+}
+
+/// Fill the holes of a 0/255 mask (everything inside its outer contours).
+pub fn fill_holes(mask: &[u8], w: usize, h: usize) -> Result<Vec<u8>, PolygonError> {
+    let m = mask_to_mat(mask, w, h)?;
+    let mut contours: Vector<Vector<Point>> = Vector::new();
+    imgproc::find_contours(&m, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_SIMPLE, Point::new(0, 0))
+        .map_err(cv("contours"))?;
+    let mut out = Mat::new_rows_cols_with_default(h as i32, w as i32, opencv::core::CV_8UC1, Scalar::all(0.0))
+        .map_err(cv("fill"))?;
+    imgproc::draw_contours(
+        &mut out,
+        &contours,
+        -1,
+        Scalar::all(255.0),
+        imgproc::FILLED,
+        imgproc::LINE_8,
+        &opencv::core::no_array(),
+        i32::MAX,
+        Point::new(0, 0),
+    )
+    .map_err(cv("fill"))?;
+    mat_bytes(&out)
+}
+
+fn box_mean(p: &[f32], w: usize, h: usize, k: i32) -> Vec<f32> {
+    let run = || -> opencv::Result<Vec<f32>> {
+        let src = Mat::new_rows_cols_with_data(h as i32, w as i32, p)?;
+        let mut dst = Mat::default();
+        imgproc::box_filter(&src, &mut dst, CV_32F, Size::new(k, k), Point::new(-1, -1), true, BORDER_REPLICATE)?;
+        Ok(dst.data_typed::<f32>()?.to_vec())
+    };
+    run().unwrap_or_else(|_| p.to_vec())
+}
+
+fn bilinear(p: &[f32], w: usize, h: usize, x: f64, y: f64) -> f32 {
+    let x = x.clamp(0.0, (w - 1) as f64);
+    let y = y.clamp(0.0, (h - 1) as f64);
+    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
+    let a = p[y0 * w + x0] * (1.0 - fx) + p[y0 * w + x1] * fx;
+    let b = p[y1 * w + x0] * (1.0 - fx) + p[y1 * w + x1] * fx;
+    a * (1.0 - fy) + b * fy
+}
+
+/// Move each boundary-pixel centre outward to the interpolated half-contrast crossing.
+fn subpixel(pts: &[[f64; 2]], f: &Features, thr: &[f32]) -> Vec<[f64; 2]> {
+    let n = pts.len();
+    if n < 5 {
+        return pts.to_vec();
+    }
+    let area2: f64 = (0..n)
+        .map(|i| {
+            let (a, b) = (pts[i], pts[(i + 1) % n]);
+            a[0] * b[1] - a[1] * b[0]
+        })
+        .sum();
+    let sign = if area2 >= 0.0 { 1.0 } else { -1.0 };
+    let (w, h) = (f.width, f.height);
+    (0..n)
+        .map(|i| {
+            let (a, b) = (pts[(i + n - 2) % n], pts[(i + 2) % n]);
+            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+            let len = (tx * tx + ty * ty).sqrt();
+            let p = pts[i];
+            if len < 1e-9 {
+                return p;
+            }
+            // Outward normal of a positively oriented ring is (ty, -tx).
+            let nrm = [sign * ty / len, -sign * tx / len];
+            let (u, v) = (p[0] as usize, p[1] as usize);
+            let t_here = thr[v * w + u];
+            let t = if t_here.is_nan() {
+                0.5
+            } else {
+                let f0 = f.contrast[v * w + u] - t_here;
+                let f1 = bilinear(&f.contrast, w, h, p[0] + nrm[0], p[1] + nrm[1]) - t_here;
+                if f0 > 0.0 && f1 < 0.0 { (f0 / (f0 - f1)) as f64 } else { 0.5 }
+            };
+            [p[0] + t * nrm[0], p[1] + t * nrm[1]]
+        })
+        .collect()
+}
