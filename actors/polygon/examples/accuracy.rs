@@ -7,7 +7,10 @@ use std::path::PathBuf;
 
 fn main() -> anyhow::Result<()> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let dir = std::env::args().nth(1).map(PathBuf::from).unwrap_or(root.join("../shared/objects"));
+    let dir = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or(root.join("../shared/objects"));
     let set = dataset::load(&dir)?;
     println!("| object | vertices | area mm² (truth) | IoU | Hausdorff mm |");
     println!("|---|---:|---:|---:|---:|");

@@ -10,10 +10,20 @@ use std::path::PathBuf;
 fn main() -> anyhow::Result<()> {
     let dir = PathBuf::from(std::env::args().nth(1).unwrap());
     let name = std::env::args().nth(2).unwrap();
-    let gt = dataset::load(&dir)?.into_iter().find(|g| g.name.contains(&name)).unwrap();
+    let gt = dataset::load(&dir)?
+        .into_iter()
+        .find(|g| g.name.contains(&name))
+        .unwrap();
     let mut img = camera::read_image(&gt.image)?;
     let mut sm = opencv::core::Mat::default();
-    imgproc::gaussian_blur(&img, &mut sm, opencv::core::Size::new(3, 3), 0.0, 0.0, opencv::core::BORDER_REPLICATE)?;
+    imgproc::gaussian_blur(
+        &img,
+        &mut sm,
+        opencv::core::Size::new(3, 3),
+        0.0,
+        0.0,
+        opencv::core::BORDER_REPLICATE,
+    )?;
     let bgr = Bgr::from_mat(&sm)?;
     let model = TableModel::fit(&bgr.data, bgr.width, bgr.height)?;
     let f = Features::compute(&bgr.data, &model);
@@ -21,17 +31,33 @@ fn main() -> anyhow::Result<()> {
         "table fraction {:.2} sigma_s {:.4} chroma med {:.4} sigma_k {:.4}",
         model.table_fraction, f.sigma_brightness, f.chroma_median, f.sigma_chroma
     );
-    let pts: Vec<(usize, usize)> = std::env::args().skip(3).map(|a| { let v: Vec<usize> = a.split(',').map(|x| x.parse().unwrap()).collect(); (v[0], v[1]) }).collect();
+    let pts: Vec<(usize, usize)> = std::env::args()
+        .skip(3)
+        .map(|a| {
+            let v: Vec<usize> = a.split(',').map(|x| x.parse().unwrap()).collect();
+            (v[0], v[1])
+        })
+        .collect();
     for (u, v) in pts {
         let i = v * bgr.width + u;
-        println!("({u},{v}) s={:.3} k={:.4} g={:.3} bgr={:?}", f.brightness[i], f.chroma[i], f.contrast[i], &bgr.data[i*3..i*3+3]);
+        println!(
+            "({u},{v}) s={:.3} k={:.4} g={:.3} bgr={:?}",
+            f.brightness[i],
+            f.chroma[i],
+            f.contrast[i],
+            &bgr.data[i * 3..i * 3 + 3]
+        );
     }
     let coarse = polygon::segment::coarse_mask(&f, 0.45)?;
     let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &coarse)?;
-    imgcodecs::imwrite(&format!("/tmp/dbg_{name}_coarse.png"), &m, &Vector::new())?;
-    let s: Vec<u8> = f.brightness.iter().map(|v| (v * 128.0).clamp(0.0, 255.0) as u8).collect();
+    imgcodecs::imwrite(format!("/tmp/dbg_{name}_coarse.png"), &m, &Vector::new())?;
+    let s: Vec<u8> = f
+        .brightness
+        .iter()
+        .map(|v| (v * 128.0).clamp(0.0, 255.0) as u8)
+        .collect();
     let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &s)?;
-    imgcodecs::imwrite(&format!("/tmp/dbg_{name}_s.png"), &m, &Vector::new())?;
+    imgcodecs::imwrite(format!("/tmp/dbg_{name}_s.png"), &m, &Vector::new())?;
     let p = Polygonizer::new(shared::PolygonSection::default(), gt.homography)?;
     let out = p.polygonize_mat(&img)?;
     let inv = gt.homography.inverse();
@@ -48,6 +74,6 @@ fn main() -> anyhow::Result<()> {
     };
     draw(&mut img, &gt.outline_mm, Scalar::new(0.0, 255.0, 0.0, 0.0));
     draw(&mut img, &out.outline_mm, Scalar::new(0.0, 0.0, 255.0, 0.0));
-    imgcodecs::imwrite(&format!("/tmp/dbg_{name}_overlay.png"), &img, &Vector::new())?;
+    imgcodecs::imwrite(format!("/tmp/dbg_{name}_overlay.png"), &img, &Vector::new())?;
     Ok(())
 }

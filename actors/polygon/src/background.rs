@@ -210,11 +210,12 @@ fn solve_ls(bases: &[[f64; TERMS]], means: &[[f64; 3]], keep: &[bool], c: usize)
             return None;
         }
         a.swap(col, piv);
-        for r in 0..TERMS {
+        let pivot = a[col];
+        for (r, row) in a.iter_mut().enumerate() {
             if r != col {
-                let f = a[r][col] / a[col][col];
-                for k in col..=TERMS {
-                    a[r][k] -= f * a[col][k];
+                let f = row[col] / pivot[col];
+                for (x, p) in row[col..].iter_mut().zip(&pivot[col..]) {
+                    *x -= f * p;
                 }
             }
         }

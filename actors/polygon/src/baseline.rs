@@ -14,16 +14,28 @@ pub fn otsu_contour(img: &Bgr, tolerance_px: f64) -> Result<Vec<[f64; 2]>, Polyg
     let mut grey = Mat::default();
     imgproc::cvt_color_def(&src, &mut grey, imgproc::COLOR_BGR2GRAY).map_err(cv("grey"))?;
     let mut bin = Mat::default();
-    imgproc::threshold(&grey, &mut bin, 0.0, 255.0, imgproc::THRESH_BINARY | imgproc::THRESH_OTSU)
-        .map_err(cv("Otsu"))?;
+    imgproc::threshold(
+        &grey,
+        &mut bin,
+        0.0,
+        255.0,
+        imgproc::THRESH_BINARY | imgproc::THRESH_OTSU,
+    )
+    .map_err(cv("Otsu"))?;
     if opencv::core::count_non_zero(&bin).map_err(cv("count"))? as usize * 2 > img.width * img.height {
         let mut inv = Mat::default();
         opencv::core::bitwise_not_def(&bin, &mut inv).map_err(cv("invert"))?;
         bin = inv;
     }
     let mut contours: Vector<Vector<Point>> = Vector::new();
-    imgproc::find_contours(&bin, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_NONE, Point::new(0, 0))
-        .map_err(cv("contours"))?;
+    imgproc::find_contours(
+        &bin,
+        &mut contours,
+        imgproc::RETR_EXTERNAL,
+        imgproc::CHAIN_APPROX_NONE,
+        Point::new(0, 0),
+    )
+    .map_err(cv("contours"))?;
     let mut best: Option<(f64, Vector<Point>)> = None;
     for c in contours {
         let a = imgproc::contour_area(&c, false).map_err(cv("area"))?;

@@ -43,8 +43,9 @@ pub fn choose(
 ) -> Result<(Vec<u8>, Blob, Vec<Blob>), PolygonError> {
     let m = mask_to_mat(mask, width, height)?;
     let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());
-    let n = imgproc::connected_components_with_stats(&m, &mut labels, &mut stats, &mut centroids, 8, opencv::core::CV_32S)
-        .map_err(cv("connected components"))?;
+    let n =
+        imgproc::connected_components_with_stats(&m, &mut labels, &mut stats, &mut centroids, 8, opencv::core::CV_32S)
+            .map_err(cv("connected components"))?;
     let mut blobs = Vec::new();
     let mut largest = 0.0f64;
     for l in 1..n {
@@ -84,7 +85,10 @@ pub fn choose(
         });
     }
     let dist = |b: &Blob| {
-        let (dx, dy) = (b.centroid_mm[0] - cfg.pickup_centre_mm[0], b.centroid_mm[1] - cfg.pickup_centre_mm[1]);
+        let (dx, dy) = (
+            b.centroid_mm[0] - cfg.pickup_centre_mm[0],
+            b.centroid_mm[1] - cfg.pickup_centre_mm[1],
+        );
         (dx * dx + dy * dy).sqrt()
     };
     let in_zone = blobs

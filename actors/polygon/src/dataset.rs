@@ -34,8 +34,8 @@ pub fn load(dir: &Path) -> Result<Vec<GroundTruth>, PolygonError> {
         .map(|(i, e)| {
             let field = |k: &str| err(format!("images[{i}].{k} missing or malformed"));
             let file = e["file"].as_str().ok_or_else(|| field("file"))?;
-            let rows: [[f64; 3]; 3] =
-                serde_json::from_value(e["homography_px_to_table_mm"].clone()).map_err(|_| field("homography_px_to_table_mm"))?;
+            let rows: [[f64; 3]; 3] = serde_json::from_value(e["homography_px_to_table_mm"].clone())
+                .map_err(|_| field("homography_px_to_table_mm"))?;
             let ring: Vec<[f64; 2]> = serde_json::from_value(e["outline_m"].clone()).map_err(|_| field("outline_m"))?;
             Ok(GroundTruth {
                 image: dir.join(file),

@@ -16,7 +16,9 @@ pub enum PolygonError {
         min: f64,
     },
     /// Too many pixels are saturated to see the table.
-    #[error("image is saturated: {percent:.0} % of the pixels are at 255 (at most {max:.0} % allowed); reduce exposure")]
+    #[error(
+        "image is saturated: {percent:.0} % of the pixels are at 255 (at most {max:.0} % allowed); reduce exposure"
+    )]
     Saturated {
         /// Percentage of saturated pixels.
         percent: f64,
@@ -24,7 +26,9 @@ pub enum PolygonError {
         max: f64,
     },
     /// No blob larger than a speck: nothing on the table.
-    #[error("empty table: no blob larger than polygon.min_blob_mm2 = {min_blob_mm2} mm² (largest seen {largest_mm2:.0} mm²)")]
+    #[error(
+        "empty table: no blob larger than polygon.min_blob_mm2 = {min_blob_mm2} mm² (largest seen {largest_mm2:.0} mm²)"
+    )]
     EmptyTable {
         /// The speck threshold.
         min_blob_mm2: f64,
@@ -32,7 +36,9 @@ pub enum PolygonError {
         largest_mm2: f64,
     },
     /// The chosen object touches the image border, so part of it is not seen.
-    #[error("object cut by the image border (blob of {area_mm2:.0} mm² touches the {side} edge); move the object or the camera")]
+    #[error(
+        "object cut by the image border (blob of {area_mm2:.0} mm² touches the {side} edge); move the object or the camera"
+    )]
     CutByBorder {
         /// Blob area.
         area_mm2: f64,

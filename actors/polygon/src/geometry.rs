@@ -90,6 +90,6 @@ mod tests {
         ring.push([500.0, 10.0]);
         let s = douglas_peucker(&ring, 0.1).unwrap();
         assert!(s.len() <= 5, "{s:?}");
-        assert!((signed_area(&s).abs() - 100.0).abs() < 1.0);
+        assert!((signed_area(&s).abs() - signed_area(&ring).abs()).abs() < 0.1, "{s:?}");
     }
 }

@@ -41,7 +41,9 @@ impl Homography {
 
     /// From three rows.
     pub fn from_rows(r: [[f64; 3]; 3]) -> Result<Self, PolygonError> {
-        Self::new([r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2]])
+        Self::new([
+            r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+        ])
     }
 
     /// The three rows.
@@ -162,8 +164,18 @@ mod tests {
         let p = h.apply(100.0, 50.0);
         let q = h.inverse().apply(p[0], p[1]);
         assert!((q[0] - 100.0).abs() < 1e-9 && (q[1] - 50.0).abs() < 1e-9);
-        assert!(Homography::parse("1,2,3").unwrap_err().to_string().contains("3 numbers"));
-        assert!(Homography::parse("1,0,0,0,1,0,0,0,0").unwrap_err().to_string().contains("singular"));
+        assert!(
+            Homography::parse("1,2,3")
+                .unwrap_err()
+                .to_string()
+                .contains("3 numbers")
+        );
+        assert!(
+            Homography::parse("1,0,0,0,1,0,0,0,0")
+                .unwrap_err()
+                .to_string()
+                .contains("singular")
+        );
         let r = h.rows();
         assert_eq!(Homography::from_rows(r).unwrap(), h);
         assert!((h.mm2_per_px(320.0, 240.0) - 0.8333f64.powi(2)).abs() < 0.05);

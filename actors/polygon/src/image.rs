@@ -58,8 +58,8 @@ impl Bgr {
 
 /// A one-channel 8-bit mask as a `Mat` from bytes (0 or 255).
 pub(crate) fn mask_to_mat(mask: &[u8], width: usize, height: usize) -> Result<Mat, PolygonError> {
-    let mut m = Mat::new_rows_cols_with_default(height as i32, width as i32, CV_8UC1, Scalar::all(0.0))
-        .map_err(cv("mask"))?;
+    let mut m =
+        Mat::new_rows_cols_with_default(height as i32, width as i32, CV_8UC1, Scalar::all(0.0)).map_err(cv("mask"))?;
     m.data_bytes_mut().map_err(cv("mask"))?.copy_from_slice(mask);
     Ok(m)
 }

@@ -23,8 +23,8 @@
 mod background;
 pub mod baseline;
 pub mod blob;
+pub mod calibrate;
 pub mod dataset;
-// pub mod calibrate;
 mod error;
 mod features;
 pub mod geometry;
@@ -34,7 +34,7 @@ pub mod metrics;
 mod pipeline;
 pub mod refine;
 pub mod segment;
-// pub mod svg;
+pub mod svg;
 
 pub use background::TableModel;
 pub use blob::Blob;

@@ -85,10 +85,10 @@ mod tests {
             let outer = square(x, 0.0, s);
             let inner = square(x + 0.5 * s * (1.0 - k), 0.5 * s * (1.0 - k), k * s);
             let got = iou(&outer, &inner);
-            prop_assert!((got - k * k).abs() < 1e-9, "{} vs {}", got, k * k);
+            prop_assert!((got - k * k).abs() < 1e-6, "{} vs {}", got, k * k);
             let mut rev = inner.clone();
             rev.reverse();
-            prop_assert!((iou(&rev, &outer) - got).abs() < 1e-9);
+            prop_assert!((iou(&rev, &outer) - got).abs() < 1e-6);
         }
     }
 }

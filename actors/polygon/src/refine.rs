@@ -96,8 +96,14 @@ pub fn refine_outline(blob: &[u8], f: &Features) -> Result<(Vec<[f64; 2]>, usize
 pub fn fill_holes(mask: &[u8], w: usize, h: usize) -> Result<Vec<u8>, PolygonError> {
     let m = mask_to_mat(mask, w, h)?;
     let mut contours: Vector<Vector<Point>> = Vector::new();
-    imgproc::find_contours(&m, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_SIMPLE, Point::new(0, 0))
-        .map_err(cv("contours"))?;
+    imgproc::find_contours(
+        &m,
+        &mut contours,
+        imgproc::RETR_EXTERNAL,
+        imgproc::CHAIN_APPROX_SIMPLE,
+        Point::new(0, 0),
+    )
+    .map_err(cv("contours"))?;
     let mut out = Mat::new_rows_cols_with_default(h as i32, w as i32, opencv::core::CV_8UC1, Scalar::all(0.0))
         .map_err(cv("fill"))?;
     imgproc::draw_contours(
@@ -119,7 +125,15 @@ fn box_mean(p: &[f32], w: usize, h: usize, k: i32) -> Vec<f32> {
     let run = || -> opencv::Result<Vec<f32>> {
         let src = Mat::new_rows_cols_with_data(h as i32, w as i32, p)?;
         let mut dst = Mat::default();
-        imgproc::box_filter(&src, &mut dst, CV_32F, Size::new(k, k), Point::new(-1, -1), true, BORDER_REPLICATE)?;
+        imgproc::box_filter(
+            &src,
+            &mut dst,
+            CV_32F,
+            Size::new(k, k),
+            Point::new(-1, -1),
+            true,
+            BORDER_REPLICATE,
+        )?;
         Ok(dst.data_typed::<f32>()?.to_vec())
     };
     run().unwrap_or_else(|_| p.to_vec())
@@ -168,7 +182,11 @@ fn subpixel(pts: &[[f64; 2]], f: &Features, thr: &[f32]) -> Vec<[f64; 2]> {
             } else {
                 let f0 = f.contrast[v * w + u] - t_here;
                 let f1 = bilinear(&f.contrast, w, h, p[0] + nrm[0], p[1] + nrm[1]) - t_here;
-                if f0 > 0.0 && f1 < 0.0 { (f0 / (f0 - f1)) as f64 } else { 0.5 }
+                if f0 > 0.0 && f1 < 0.0 {
+                    (f0 / (f0 - f1)) as f64
+                } else {
+                    0.5
+                }
             };
             [p[0] + t * nrm[0], p[1] + t * nrm[1]]
         })

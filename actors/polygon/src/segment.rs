@@ -16,7 +16,7 @@
 //! A neutral darkening between `shadow_floor` and the table is shadow and stays table. Dark
 //! grey parts enclosed by the object (a can's lid) are recovered by hole filling.
 //!
-//! Then a morphological *close* (5x5 ellipse) bridges one-pixel gaps on the object's edge and an
+//! Then a morphological *close* (11x11 ellipse) bridges small gaps on the object's edge and an
 //! *open* (3x3) removes isolated noise pixels; specks are rejected later by area ([`crate::blob`]).
 
 use crate::Features;
@@ -33,6 +33,9 @@ pub const K_SIGMA: f64 = 6.0;
 /// whose colour differs slightly from the key light's (measured ≈ 0.07 on the YCB renderings).
 pub const SHADOW_TINT: f32 = 0.12;
 
+/// Diameter of the closing's elliptic kernel, pixels.
+pub const CLOSE_PX: i32 = 11;
+
 /// The coarse mask (0 or 255), row-major.
 pub fn coarse_mask(f: &Features, shadow_floor: f64) -> Result<Vec<u8>, PolygonError> {
     let kt = (f.chroma_median + K_SIGMA * f.sigma_chroma) as f32;
@@ -48,7 +51,7 @@ pub fn coarse_mask(f: &Features, shadow_floor: f64) -> Result<Vec<u8>, PolygonEr
         })
         .collect();
     let m = mask_to_mat(&raw, f.width, f.height)?;
-    let close = ellipse(5)?;
+    let close = ellipse(CLOSE_PX)?;
     let mut closed = Mat::default();
     morph(&m, &mut closed, imgproc::MORPH_CLOSE, &close)?;
     let mut opened = Mat::default();
