@@ -12,6 +12,8 @@
 //! * [`simulate`]: the independent validator that replays a procedure on the
 //!   hand model and rejects anything physically impossible.
 //! * [`TimeModel`]: modelled duration of a procedure.
+//! * [`Outline`] and [`offset_outline`]: validated object outlines (simple CCW polygons,
+//!   mm) and their configuration-space offset by the fingertip radius (report §III).
 //!
 //! ```
 //! use shared::{HandSpec, HandConfig, Instruction, simulate};
@@ -34,6 +36,7 @@ mod config;
 mod geometry;
 mod hand;
 mod instruction;
+mod outline;
 mod time_model;
 mod validate;
 
@@ -42,5 +45,6 @@ pub use config::{ConfigError, HandConfig};
 pub use geometry::{ANGLE_TOL_DEG, DIST_TOL_MM, sweep_is_clear};
 pub use hand::{HandError, HandFile, HandSpec, Limits};
 pub use instruction::Instruction;
+pub use outline::{MIN_EDGE_MM, MIN_OUTLINE_AREA_MM2, OFFSET_TOL_MM, Outline, OutlineError, offset_outline};
 pub use time_model::{TimeModel, TimeModelError};
 pub use validate::{ProcedureError, ProcedureErrorKind, simulate};
