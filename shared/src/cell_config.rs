@@ -65,7 +65,7 @@ impl Default for CameraSection {
             width: 640,
             height: 480,
             loop_frames: false,
-            calibration: "config/camera.toml".to_string(),
+            calibration: "config/objects/011_banana.camera.toml".to_string(),
         }
     }
 }

@@ -149,7 +149,7 @@ impl CameraFile {
         let body = toml::to_string(self).expect("camera file serialises");
         format!(
             "# Camera-to-table calibration: [x y w]^T = H [u v 1]^T, pixels (u right, v down, pixel\n\
-             # centres at integers) -> table millimetres. Written by `cellctl calibrate`.\n{body}"
+             # centres at integers) -> table millimetres (`cellctl calibrate` writes this file).\n{body}"
         )
     }
 }

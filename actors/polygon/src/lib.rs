@@ -5,7 +5,7 @@
 //!
 //! ```no_run
 //! use polygon::{CameraFile, Polygonizer};
-//! let h = CameraFile::load("config/camera.toml".as_ref()).unwrap().homography().unwrap();
+//! let h = CameraFile::load("config/objects/011_banana.camera.toml".as_ref()).unwrap().homography().unwrap();
 //! let p = Polygonizer::new(shared::PolygonSection::default(), h).unwrap();
 //! let img = camera::read_image("config/objects/011_banana.png".as_ref()).unwrap();
 //! let out = p.polygonize_mat(&img).unwrap();

@@ -43,6 +43,35 @@ pub struct ObjectOutline {
     pub candidates: usize,
 }
 
+impl ObjectOutline {
+    /// The configuration-space outline of a round fingertip of radius `radius_mm`: the outline
+    /// offset outward on the table, in mm, by the one offset function of the cell
+    /// ([`shared::offset_outline`], round joins by `i_overlay`) — never an image erosion with a
+    /// pixel-rounded kernel.
+    pub fn cspace_outline(&self, radius_mm: f64) -> Result<Vec<[f64; 2]>, PolygonError> {
+        let outline = shared::Outline::new(self.outline_mm.clone())
+            .map_err(|e| PolygonError::Degenerate(format!("outline: {e}")))?;
+        let c = shared::offset_outline(&outline, radius_mm)
+            .map_err(|e| PolygonError::Degenerate(format!("C-space offset: {e}")))?;
+        Ok(c.vertices().to_vec())
+    }
+
+    /// The JSON object `cellctl polygon --json` prints (and `cellctl grasp` reads as
+    /// OBJECT.json): `outline_mm`, `cspace_outline_mm` when a fingertip radius is given,
+    /// `area_mm2`, `pixels`.
+    pub fn to_json(&self, fingertip_radius_mm: Option<f64>) -> Result<serde_json::Value, PolygonError> {
+        let mut v = serde_json::json!({
+            "outline_mm": self.outline_mm,
+            "area_mm2": self.area_mm2,
+            "pixels": self.pixels,
+        });
+        if let Some(r) = fingertip_radius_mm {
+            v["cspace_outline_mm"] = serde_json::json!(self.cspace_outline(r)?);
+        }
+        Ok(v)
+    }
+}
+
 /// Image → object outline, with fixed settings and homography.
 #[derive(Debug, Clone)]
 pub struct Polygonizer {

@@ -20,12 +20,18 @@ struct Cli {
 enum Command {
     /// Plan an adjustment procedure (report §IV) for a PROBLEM.json.
     Plan(cmd::plan::Args),
+    /// Extract the object outline (table mm) and its C-space outline from an IMAGE (report §V-A).
+    Polygon(cmd::polygon::Args),
+    /// Calibrate the camera to the table from chessboard images.
+    Calibrate(cmd::calibrate::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
+        Command::Polygon(args) => cmd::polygon::run(args),
+        Command::Calibrate(args) => cmd::calibrate::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -4,7 +4,9 @@ use anyhow::Result;
 use shared::{CellConfig, HandConfig};
 use std::path::Path;
 
+pub mod calibrate;
 pub mod plan;
+pub mod polygon;
 
 /// The cell configuration as shipped, used when no `--config` is given.
 pub const EMBEDDED_CELL_CONFIG: &str = include_str!("../../../../config/cell.toml");
