@@ -29,6 +29,23 @@ fn main() -> anyhow::Result<()> {
             ),
             Err(e) => println!("| {} | error: {e} | | | |", gt.name),
         }
+        if std::env::var_os("WORST").is_some()
+            && let Ok(o) = p.polygonize_mat(&img)
+        {
+            let far = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+                a.iter()
+                    .map(|q| (metrics::directed_hausdorff(&[*q, *q, *q], b, 1.0), *q))
+                    .fold((0.0, [0.0, 0.0]), |m, x| if x.0 > m.0 { x } else { m })
+            };
+            let (d1, q1) = far(&o.outline_mm, &gt.outline_mm);
+            let (d2, q2) = far(&gt.outline_mm, &o.outline_mm);
+            let inv = gt.homography.inverse();
+            println!(
+                "   worst extracted vertex {d1:.2} mm at px {:?}; worst truth vertex {d2:.2} mm at px {:?}",
+                inv.apply(q1[0], q1[1]),
+                inv.apply(q2[0], q2[1])
+            );
+        }
     }
     Ok(())
 }

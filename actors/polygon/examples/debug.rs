@@ -28,8 +28,8 @@ fn main() -> anyhow::Result<()> {
     let model = TableModel::fit(&bgr.data, bgr.width, bgr.height)?;
     let f = Features::compute(&bgr.data, &model);
     println!(
-        "table fraction {:.2} sigma_s {:.4} chroma med {:.4} sigma_k {:.4}",
-        model.table_fraction, f.sigma_brightness, f.chroma_median, f.sigma_chroma
+        "table fraction {:.2} sigma_s {:.4} chroma med {:.4} sigma_k {:.4} t med {:.4} sigma_t {:.4}",
+        model.table_fraction, f.sigma_brightness, f.chroma_median, f.sigma_chroma, f.texture_median, f.sigma_texture
     );
     let pts: Vec<(usize, usize)> = std::env::args()
         .skip(3)
@@ -48,6 +48,9 @@ fn main() -> anyhow::Result<()> {
             &bgr.data[i * 3..i * 3 + 3]
         );
     }
+    let t: Vec<u8> = f.texture.iter().map(|v| (v * 1000.0).clamp(0.0, 255.0) as u8).collect();
+    let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &t)?;
+    imgcodecs::imwrite(format!("/tmp/dbg_{name}_t.png").as_str(), &m, &Vector::new())?;
     let coarse = polygon::segment::coarse_mask(&f, 0.45)?;
     let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &coarse)?;
     imgcodecs::imwrite(format!("/tmp/dbg_{name}_coarse.png"), &m, &Vector::new())?;

@@ -5,8 +5,11 @@
 //! * chroma `k = ‖r − s·1‖₂` (0 on the table *and* in a neutral shadow),
 //! * contrast `g = ‖r − 1‖₂` (0 on the table; used to place the edge, see [`crate::refine`]).
 //!
-//! The table's own spread of `s` and `k` (texture and sensor noise) is measured on pixels of the
-//! blocks the illumination fit kept, so the thresholds adapt to each image.
+//! * texture `t = |∇s|`, the Sobel gradient magnitude of `s` (per pixel; the Sobel sum is
+//!   divided by 8 so that a ramp of slope `a` per pixel gives `a`).
+//!
+//! The table's own spread of `s`, `k` and `t` (texture and sensor noise) is measured on pixels
+//! of the blocks the illumination fit kept, so the thresholds adapt to each image.
 
 use crate::TableModel;
 use crate::background::median;
@@ -24,6 +27,12 @@ pub struct Features {
     pub chroma: Vec<f32>,
     /// Contrast `g`.
     pub contrast: Vec<f32>,
+    /// Texture `t = |∇s|`.
+    pub texture: Vec<f32>,
+    /// Median of `t` on the table.
+    pub texture_median: f64,
+    /// Robust spread of `t` on the table.
+    pub sigma_texture: f64,
     /// Robust spread (1.4826 MAD) of `s` on the table.
     pub sigma_brightness: f64,
     /// Median of `k` on the table.
@@ -68,16 +77,21 @@ impl Features {
                 contrast[i] = g;
             }
         }
+        let texture = sobel_magnitude(&brightness, w, h);
         let mut ss = Vec::new();
         let mut ks = Vec::new();
+        let mut ts = Vec::new();
         for v in (1..h).step_by(3) {
             for u in (1..w).step_by(3) {
                 if model.is_table(u, v) {
                     ss.push(brightness[v * w + u] as f64);
                     ks.push(chroma[v * w + u] as f64);
+                    ts.push(texture[v * w + u] as f64);
                 }
             }
         }
+        let t_med = median(&mut ts);
+        let mut t_dev: Vec<f64> = ts.iter().map(|t| (t - t_med).abs()).collect();
         let s_med = median(&mut ss);
         let mut s_dev: Vec<f64> = ss.iter().map(|s| (s - s_med).abs()).collect();
         let k_med = median(&mut ks);
@@ -88,9 +102,28 @@ impl Features {
             brightness,
             chroma,
             contrast,
+            texture,
+            texture_median: t_med,
+            sigma_texture: (1.4826 * median(&mut t_dev)).max(1e-3),
             sigma_brightness: (1.4826 * median(&mut s_dev)).max(1e-3),
             chroma_median: k_med,
             sigma_chroma: (1.4826 * median(&mut k_dev)).max(1e-3),
         }
     }
+}
+
+/// `|∇p|` by the 3x3 Sobel operator (divided by 8), borders replicated.
+fn sobel_magnitude(p: &[f32], w: usize, h: usize) -> Vec<f32> {
+    let at = |u: usize, v: usize| p[v * w + u];
+    let mut out = vec![0f32; w * h];
+    for v in 0..h {
+        let (vm, vp) = (v.saturating_sub(1), (v + 1).min(h - 1));
+        for u in 0..w {
+            let (um, up) = (u.saturating_sub(1), (u + 1).min(w - 1));
+            let gx = (at(up, vm) + 2.0 * at(up, v) + at(up, vp)) - (at(um, vm) + 2.0 * at(um, v) + at(um, vp));
+            let gy = (at(um, vp) + 2.0 * at(u, vp) + at(up, vp)) - (at(um, vm) + 2.0 * at(u, vm) + at(up, vm));
+            out[v * w + u] = (gx * gx + gy * gy).sqrt() / 8.0;
+        }
+    }
+    out
 }

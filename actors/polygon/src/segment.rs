@@ -14,7 +14,8 @@
 //! * `s < shadow_floor` (darker than any shadow the cell's light casts).
 //!
 //! A neutral darkening between `shadow_floor` and the table is shadow and stays table. Dark
-//! grey parts enclosed by the object (a can's lid) are recovered by hole filling.
+//! grey parts enclosed by the object (a can's lid) are recovered by hole filling, and strong
+//! edges next to the mask with a highlight nearby (a metal rim) are added ([`add_texture`]).
 //!
 //! Then a morphological *close* (11x11 ellipse) bridges small gaps on the object's edge and an
 //! *open* (3x3) removes isolated noise pixels; specks are rejected later by area ([`crate::blob`]).
@@ -23,8 +24,9 @@ use crate::Features;
 use crate::PolygonError;
 use crate::error::cv;
 use crate::image::{mask_to_mat, mat_bytes};
-use opencv::core::{BORDER_CONSTANT, Mat, Point, Size};
+use opencv::core::{BORDER_CONSTANT, BORDER_REPLICATE, Mat, Point, Size};
 use opencv::imgproc;
+use opencv::prelude::*;
 
 /// Threshold factor `K` on the table's spread.
 pub const K_SIGMA: f64 = 6.0;
@@ -50,6 +52,7 @@ pub fn coarse_mask(f: &Features, shadow_floor: f64) -> Result<Vec<u8>, PolygonEr
             if k > kt_s || s > bt || s < dt { 255 } else { 0 }
         })
         .collect();
+    let raw = add_texture(raw, f)?;
     let m = mask_to_mat(&raw, f.width, f.height)?;
     let close = ellipse(CLOSE_PX)?;
     let mut closed = Mat::default();
@@ -58,6 +61,56 @@ pub fn coarse_mask(f: &Features, shadow_floor: f64) -> Result<Vec<u8>, PolygonEr
     morph(&closed, &mut opened, imgproc::MORPH_OPEN, &ellipse(3)?)?;
     mat_bytes(&opened)
 }
+
+/// Add the textured pixels near the colour/brightness mask: grey parts of an object (a can's
+/// metal rim, a white cap's highlights, a glossy handle) differ from the table by their edges,
+/// not by their colour. A pixel is added when
+///
+/// * its texture `t > median_t + K_TEXTURE·σ_t` (a strong edge, far above the table's grain),
+/// * it lies within [`TEXTURE_REACH_PX`] of the mask (farther away it is a mark on the table),
+/// * and it is not a shadow's edge: somewhere in its 9x9 neighbourhood `s > 1 + K_HIGHLIGHT·σ_s`
+///   (brighter than the table: a highlight, which no shadow has). A shadow's edge, hard or
+///   soft, runs between the table (`s ≈ 1`) and a darkening, and is never added.
+///
+/// The price: a grey part lit darker than the table with no highlight near its edge (the
+/// under-side of a black handle) is told from a shadow neither here nor by the thresholds.
+fn add_texture(mut raw: Vec<u8>, f: &Features) -> Result<Vec<u8>, PolygonError> {
+    let (w, h) = (f.width, f.height);
+    let tt = (f.texture_median + K_TEXTURE * f.sigma_texture) as f32;
+    let bright = (1.0 + K_HIGHLIGHT * f.sigma_brightness) as f32;
+    let m = mask_to_mat(&raw, w, h)?;
+    let mut near = Mat::default();
+    morph(
+        &m,
+        &mut near,
+        imgproc::MORPH_DILATE,
+        &ellipse(2 * TEXTURE_REACH_PX + 1)?,
+    )?;
+    let near = mat_bytes(&near)?;
+    let s = Mat::new_rows_cols_with_data(h as i32, w as i32, &f.brightness).map_err(cv("brightness"))?;
+    let k9 = imgproc::get_structuring_element(imgproc::MORPH_RECT, Size::new(9, 9), Point::new(-1, -1))
+        .map_err(cv("structuring element"))?;
+    let mut smax = Mat::default();
+    let border = imgproc::morphology_default_border_value().map_err(cv("border"))?;
+    let anchor = Point::new(-1, -1);
+    imgproc::dilate(&s, &mut smax, &k9, anchor, 1, BORDER_REPLICATE, border).map_err(cv("local max"))?;
+    let smax = smax.data_typed::<f32>().map_err(cv("local max"))?;
+    for (i, r) in raw.iter_mut().enumerate() {
+        if *r == 0 && near[i] != 0 && f.texture[i] > tt && smax[i] > bright {
+            *r = 255;
+        }
+    }
+    Ok(raw)
+}
+
+/// Brightness above the table, in units of its spread, that marks a highlight (see [`add_texture`]).
+pub const K_HIGHLIGHT: f64 = 6.0;
+
+/// Threshold factor on the table's texture spread.
+pub const K_TEXTURE: f64 = 40.0;
+
+/// How far (pixels) textured pixels may extend the colour/brightness mask.
+pub const TEXTURE_REACH_PX: i32 = 12;
 
 /// An elliptic structuring element of `n x n` pixels.
 pub(crate) fn ellipse(n: i32) -> Result<Mat, PolygonError> {
@@ -74,7 +127,9 @@ pub(crate) fn morph(src: &Mat, dst: &mut Mat, op: i32, kernel: &Mat) -> Result<(
         Point::new(-1, -1),
         1,
         BORDER_CONSTANT,
-        opencv::core::Scalar::all(0.0),
+        // OpenCV's neutral border (+inf for erosion, -inf for dilation): the image edge neither
+        // grows nor shrinks the mask, so an object cut by the border still touches it.
+        imgproc::morphology_default_border_value().map_err(cv("morphology"))?,
     )
     .map_err(cv("morphology"))
 }

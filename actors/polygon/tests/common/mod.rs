@@ -1,0 +1,53 @@
+//! Helpers of the polygon integration tests: the fixture and shared image sets, and scoring.
+#![allow(dead_code)]
+
+use opencv::core::Mat;
+use polygon::dataset::{self, GroundTruth};
+use polygon::{Homography, ObjectOutline, Polygonizer, metrics};
+use std::path::PathBuf;
+
+/// Smallest intersection over union accepted (issue 4).
+pub const MIN_IOU: f64 = 0.95;
+/// Largest symmetric Hausdorff distance accepted, mm (issue 4).
+pub const MAX_HAUSDORFF_MM: f64 = 3.0;
+
+/// The repository's fixtures, `config/objects/`.
+pub fn fixtures() -> Vec<GroundTruth> {
+    dataset::load(&workspace().join("config/objects")).expect("config/objects/objects.json")
+}
+
+/// The shared YCB renderings, when this machine has them (`../shared/objects` next to the
+/// workspace, or `$CELL_SHARED_OBJECTS`).
+pub fn shared_set() -> Option<Vec<GroundTruth>> {
+    let dir = std::env::var_os("CELL_SHARED_OBJECTS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace().join("../shared/objects"));
+    dir.join("objects.json")
+        .is_file()
+        .then(|| dataset::load(&dir).expect("shared objects.json"))
+}
+
+/// The workspace root.
+pub fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Read an image of a set.
+pub fn image(gt: &GroundTruth) -> Mat {
+    camera::read_image(&gt.image).expect("image")
+}
+
+/// Polygonize with the default settings.
+pub fn run(img: &Mat, h: Homography) -> Result<ObjectOutline, polygon::PolygonError> {
+    Polygonizer::new(shared::PolygonSection::default(), h)
+        .unwrap()
+        .polygonize_mat(img)
+}
+
+/// `(IoU, Hausdorff mm)` of an outline against a ground-truth ring.
+pub fn score(out: &ObjectOutline, truth: &[[f64; 2]]) -> (f64, f64) {
+    (
+        metrics::iou(&out.outline_mm, truth),
+        metrics::hausdorff(&out.outline_mm, truth),
+    )
+}
