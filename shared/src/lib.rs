@@ -45,8 +45,8 @@ mod time_model;
 mod validate;
 
 pub use cell_config::{
-    CellConfig, CellConfigError, FingertipSetSection, GraspSection, HandSection, PlannerSection, RobustSection,
-    WorldSection,
+    CameraKind, CameraSection, CellConfig, CellConfigError, FingertipSetSection, GraspSection, HandSection,
+    PlannerSection, PolygonSection, RobustSection, WorldSection,
 };
 pub use config::{ConfigError, HandConfig};
 pub use geometry::{ANGLE_TOL_DEG, DIST_TOL_MM, sweep_is_clear};

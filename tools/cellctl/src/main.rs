@@ -27,6 +27,10 @@ enum Command {
     World(cmd::world::Args),
     /// Find a grasp for an object outline and the fastest hand configuration for it (report §III).
     Grasp(cmd::grasp::Args),
+    /// Extract the object outline (table mm) and its C-space outline from an IMAGE (report §V-A).
+    Polygon(cmd::polygon::Args),
+    /// Calibrate the camera to the table from chessboard images.
+    Calibrate(cmd::calibrate::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,6 +40,8 @@ fn main() -> std::process::ExitCode {
         Command::Journal(args) => cmd::journal::run(args),
         Command::World(args) => cmd::world::run(args),
         Command::Grasp(args) => cmd::grasp::run(args),
+        Command::Polygon(args) => cmd::polygon::run(args),
+        Command::Calibrate(args) => cmd::calibrate::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

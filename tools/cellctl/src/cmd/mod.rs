@@ -4,9 +4,11 @@ use anyhow::Result;
 use shared::{CellConfig, HandConfig};
 use std::path::Path;
 
-pub mod journal;
+pub mod calibrate;
 pub mod grasp;
+pub mod journal;
 pub mod plan;
+pub mod polygon;
 pub mod world;
 
 /// The cell configuration as shipped, used when no `--config` is given.

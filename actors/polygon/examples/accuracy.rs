@@ -1,0 +1,51 @@
+//! Print the per-object accuracy table (Markdown) on an image set in the `objects.json` format.
+//! Usage: `cargo run -p polygon --release --example accuracy [DIR]` (default `../shared/objects`
+//! from the workspace root).
+
+use polygon::{Polygonizer, dataset, metrics};
+use std::path::PathBuf;
+
+fn main() -> anyhow::Result<()> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or(root.join("../shared/objects"));
+    let set = dataset::load(&dir)?;
+    println!("| object | vertices | area mm² (truth) | IoU | Hausdorff mm |");
+    println!("|---|---:|---:|---:|---:|");
+    for gt in &set {
+        let p = Polygonizer::new(shared::PolygonSection::default(), gt.homography)?;
+        let img = camera::read_image(&gt.image)?;
+        match p.polygonize_mat(&img) {
+            Ok(o) => println!(
+                "| {} | {} | {:.0} ({:.0}) | {:.4} | {:.2} |",
+                gt.name,
+                o.outline_mm.len(),
+                o.area_mm2,
+                polygon::geometry::signed_area(&gt.outline_mm).abs(),
+                metrics::iou(&o.outline_mm, &gt.outline_mm),
+                metrics::hausdorff(&o.outline_mm, &gt.outline_mm)
+            ),
+            Err(e) => println!("| {} | error: {e} | | | |", gt.name),
+        }
+        if std::env::var_os("WORST").is_some()
+            && let Ok(o) = p.polygonize_mat(&img)
+        {
+            let far = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+                a.iter()
+                    .map(|q| (metrics::directed_hausdorff(&[*q, *q, *q], b, 1.0), *q))
+                    .fold((0.0, [0.0, 0.0]), |m, x| if x.0 > m.0 { x } else { m })
+            };
+            let (d1, q1) = far(&o.outline_mm, &gt.outline_mm);
+            let (d2, q2) = far(&gt.outline_mm, &o.outline_mm);
+            let inv = gt.homography.inverse();
+            println!(
+                "   worst extracted vertex {d1:.2} mm at px {:?}; worst truth vertex {d2:.2} mm at px {:?}",
+                inv.apply(q1[0], q1[1]),
+                inv.apply(q2[0], q2[1])
+            );
+        }
+    }
+    Ok(())
+}
