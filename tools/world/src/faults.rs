@@ -6,7 +6,7 @@
 //! | `miss` | probability per step | the step is issued but the train does not move |
 //! | `garble` | probability per byte | one bit of the byte is flipped (either direction) |
 //! | `drop` | probability per byte | the byte is lost (either direction) |
-//! | `disconnect` | `P:MS` | per command line received, with probability `P` the cable is unplugged for `MS` ms (the pseudo-terminal disappears and comes back as a new one) |
+//! | `disconnect` | `P:MS` or `P:MS:reset` | per command line received, with probability `P` the cable is unplugged for `MS` ms (the pseudo-terminal disappears and comes back as a new one); with `:reset` the Arduino comes back reset, as a real Nano does when the first open after a plug-in raises DTR |
 //! | `reset` | probability per command line | the Arduino resets within the next 30 ms of world time (new boot id, encoder count lost, motor stopped, memory lost) |
 //! | `noengage` | probability per release | the finger stays out of mesh |
 //! | `stall` | probability per turn | from a random point of the turn on, the motor stalls |
@@ -26,6 +26,9 @@ pub struct FaultSpec {
     pub disconnect: f64,
     /// Duration of an unplug, ms.
     pub disconnect_ms: u64,
+    /// Whether the Arduino is reset when the cable comes back (the first open's DTR edge).
+    #[serde(default)]
+    pub disconnect_resets: bool,
     /// Probability per command line of a reset.
     pub reset: f64,
     /// Probability per release of a finger staying loose.
@@ -70,9 +73,17 @@ impl FaultSpec {
                 "noengage" => f.noengage = p(v)?,
                 "stall" => f.stall = p(v)?,
                 "disconnect" => {
-                    let (a, b) = v.split_once(':').ok_or_else(|| bad("expected disconnect=P:MS"))?;
+                    let (a, b) = v
+                        .split_once(':')
+                        .ok_or_else(|| bad("expected disconnect=P:MS[:reset]"))?;
+                    let (b, reset) = match b.split_once(':') {
+                        Some((b, "reset")) => (b, true),
+                        Some(_) => return Err(bad("expected disconnect=P:MS[:reset]")),
+                        None => (b, false),
+                    };
                     f.disconnect = p(a)?;
                     f.disconnect_ms = b.parse().map_err(|_| bad("MS must be an integer"))?;
+                    f.disconnect_resets = reset;
                 }
                 _ => {
                     return Err(bad(
@@ -102,5 +113,8 @@ mod tests {
         assert!(e.contains("miss=2"), "{e}");
         assert!(FaultSpec::parse("smoke=0.1").unwrap_err().to_string().contains("smoke"));
         assert!(FaultSpec::parse("disconnect=0.1").is_err());
+        assert!(!f.disconnect_resets);
+        assert!(FaultSpec::parse("disconnect=0.1:50:reset").unwrap().disconnect_resets);
+        assert!(FaultSpec::parse("disconnect=0.1:50:boom").is_err());
     }
 }

@@ -304,6 +304,14 @@ fn serve(inner: Arc<Mutex<Inner>>, stop: Arc<AtomicBool>, link: PathBuf, pty: Pt
             incoming.clear();
             outgoing.clear();
             lines.clear();
+            let mut g = inner.lock().unwrap_or_else(|e| e.into_inner());
+            if g.faults.disconnect_resets {
+                // the first open after a plug-in raises DTR: the Nano reboots
+                let id = g.rng.r#gen();
+                let Inner { mech, fw, stats, .. } = &mut *g;
+                fw.reset(mech, id, Instant::now());
+                stats.resets += 1;
+            }
         }
         let Some(p) = pty.as_mut() else { break };
         // wait for bytes, at most until the next byte or line falls due

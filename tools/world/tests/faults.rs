@@ -167,6 +167,13 @@ fn unplug_longer_than_the_watchdog() {
 }
 
 #[test]
+fn a_re_plug_that_resets_the_arduino_is_detected_by_the_boot_id() {
+    let (t, s) = run("disconnect=0.04:200:reset", 21, 25, RES);
+    assert!(s.disconnects >= 1 && s.resets >= 1, "{s:?} {t:?}");
+    assert!(t.resets >= 1 && t.homings >= 1, "{t:?}");
+}
+
+#[test]
 fn arduino_resets_forget_the_configuration_and_homing_recovers_it() {
     let (t, s) = run("reset=0.03", 14, 40, RES);
     assert!(s.resets >= 1 && t.resets >= 1 && t.homings >= 1, "{s:?} {t:?}");
