@@ -252,7 +252,7 @@ impl<M: HandMemory> Driver<M> {
     /// Open the port, identify the firmware, and compare its boot id with the memory.
     ///
     /// Returns the driver with an unknown belief (set it with [`Driver::assume`] from the
-    /// journal when [`Driver::boot_matches`] is true, or home the hand).
+    /// journal when [`Driver::boot_matched`] is true, or home the hand).
     pub fn open(cfg: DriverConfig, hand: HandSpec, mut memory: M) -> Result<Self, DriverError> {
         let state = memory.load()?;
         let digits = hand.digits();
