@@ -48,6 +48,9 @@ pub struct DriverConfig {
     pub slip_tolerance_mm: f64,
     /// Grip travel, mm.
     pub grip_travel_mm: f64,
+    /// The firmware's watchdog expected from `ID` (the keep-alive period is chosen
+    /// against it).
+    pub watchdog: Duration,
 }
 
 impl DriverConfig {
@@ -62,6 +65,7 @@ impl DriverConfig {
             keepalive: Duration::from_millis(h.keepalive_ms),
             steps_per_mm: h.steps_per_mm,
             counts_per_mm: h.encoder_counts_per_mm,
+            watchdog: Duration::from_millis(h.watchdog_ms),
             slip_tolerance_mm: h.slip_tolerance_mm,
             grip_travel_mm: h.grip_travel_mm,
         }
@@ -781,6 +785,12 @@ impl<M: HandMemory> Driver<M> {
         for (what, got, want) in [
             ("steps_per_mm", id.steps_per_mm, self.cfg.steps_per_mm),
             ("encoder_counts_per_mm", id.counts_per_mm, self.cfg.counts_per_mm),
+            // a shorter watchdog than configured could stop turns between keep-alives
+            (
+                "watchdog_ms",
+                id.watchdog_ms as f64,
+                self.cfg.watchdog.as_millis() as f64,
+            ),
         ] {
             if (got - want).abs() > 1e-9 {
                 return Err(DriverError::Mismatch { what, got, want });

@@ -260,3 +260,34 @@ fn a_host_with_a_fresh_memory_continues_above_the_firmware_s_numbers() {
         "the move was not swallowed"
     );
 }
+
+#[test]
+fn firmware_constants_that_differ_from_the_config_are_refused_by_name() {
+    let r = rig(spec(), start(), "", 37, 40.0);
+    for (section, what) in [
+        (
+            shared::HandSection {
+                steps_per_mm: 200.0,
+                ..r.section.clone()
+            },
+            "steps_per_mm",
+        ),
+        (
+            shared::HandSection {
+                watchdog_ms: 600,
+                ..r.section.clone()
+            },
+            "watchdog_ms",
+        ),
+    ] {
+        match hand::Driver::open(
+            hand::DriverConfig::from_section(&section),
+            spec(),
+            hand::VolatileMemory::default(),
+        ) {
+            Err(e @ DriverError::Mismatch { .. }) => assert!(e.to_string().contains(what), "{e}"),
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("{what} accepted"),
+        }
+    }
+}
