@@ -75,7 +75,7 @@ impl Default for GraspSection {
             grasps: 10_000,
             measure: "epsilon".into(),
             quality_tolerance: 0.1,
-            scan_grasps: 100,
+            scan_grasps: 1000,
             centres_per_grasp: 2,
             max_candidates: 64,
             region_tol_mm: 0.05,

@@ -136,7 +136,12 @@ fn bench_selection(c: &mut Criterion) {
     let (hand, current, sets, settings, planner) = selection_inputs();
     let mut group = c.benchmark_group("grasp_selection_10000");
     group.sample_size(10);
-    for name in ["object-box.json", "object-can.json"] {
+    for name in [
+        "object-box.json",
+        "object-can.json",
+        "object-ycb-banana.json",
+        "object-ycb-sugar-box.json",
+    ] {
         let obj = load(name);
         group.bench_function(name, |b| {
             b.iter(|| find_grasp(&obj, &hand, &current, &sets, &settings, &planner).unwrap())
