@@ -3,7 +3,7 @@
 //! Every table is optional in the file and falls back to its documented default, but
 //! an unknown table or key is an error that names it, so a typo never passes silently.
 
-use crate::TimeModel;
+use crate::{ArmSection, CellGeometry, TimeModel};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -15,6 +15,10 @@ pub struct CellConfig {
     pub time_model: TimeModel,
     /// The planner's own settings (`[planner]`).
     pub planner: PlannerSection,
+    /// Frames, table, faces, pick-up zone, drop-off (`[cell_geometry]`).
+    pub cell_geometry: CellGeometry,
+    /// The arm's workspace, motion limits and the hand's geometry (`[arm]`).
+    pub arm: ArmSection,
 }
 
 /// `[planner]`: settings of the adjustment planner.
@@ -51,6 +55,8 @@ impl CellConfig {
         };
         let cfg: CellConfig = toml::from_str(text).map_err(|e| err(e.to_string()))?;
         cfg.time_model.validate().map_err(|e| err(e.to_string()))?;
+        cfg.cell_geometry.validate().map_err(|e| err(e.to_string()))?;
+        cfg.arm.validate().map_err(|e| err(e.to_string()))?;
         Ok(cfg)
     }
 
@@ -73,6 +79,8 @@ mod tests {
         let text = include_str!("../../config/cell.toml");
         let cfg = CellConfig::from_toml(text, "config/cell.toml").unwrap();
         assert!(cfg.planner.exact_budget_ms > 0);
+        assert_eq!(cfg.cell_geometry, CellGeometry::default());
+        assert_eq!(cfg.arm, ArmSection::default());
     }
 
     #[test]
@@ -92,5 +100,9 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("motor_mm_s = -2"), "{e}");
+        let e = CellConfig::from_toml("[arm.hand]\npress_depth_mm = 0.0\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("arm.hand.press_depth_mm"), "{e}");
     }
 }

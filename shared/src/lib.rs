@@ -12,6 +12,8 @@
 //! * [`simulate`]: the independent validator that replays a procedure on the
 //!   hand model and rejects anything physically impossible.
 //! * [`TimeModel`]: modelled duration of a procedure.
+//! * [`CellGeometry`], [`ArmSection`]: the cell's frames and faces, the arm's workspace
+//!   and the hand's top-view geometry (`[cell_geometry]`, `[arm]` of `config/cell.toml`).
 //!
 //! ```
 //! use shared::{HandSpec, HandConfig, Instruction, simulate};
@@ -30,6 +32,7 @@
 #![deny(missing_docs)]
 
 mod cell_config;
+mod cell_geometry;
 mod config;
 mod geometry;
 mod hand;
@@ -38,6 +41,9 @@ mod time_model;
 mod validate;
 
 pub use cell_config::{CellConfig, CellConfigError, PlannerSection};
+pub use cell_geometry::{
+    ArmSection, CellGeometry, Face, FaceKind, Frame2, GeometryError, HandGeometry, PoseMm, ZoneMm,
+};
 pub use config::{ConfigError, HandConfig};
 pub use geometry::{ANGLE_TOL_DEG, DIST_TOL_MM, sweep_is_clear};
 pub use hand::{HandError, HandFile, HandSpec, Limits};
