@@ -390,10 +390,10 @@ impl CellGeometry {
 impl ArmSection {
     /// Check every field; the error names the first bad one.
     pub fn validate(&self) -> Result<(), GeometryError> {
-        if !(self.reach_mm[0] >= 0.0) {
+        range("arm.reach_mm", self.reach_mm)?;
+        if self.reach_mm[0] < 0.0 {
             return Err(bad("arm.reach_mm", self.reach_mm, "the inner radius must be >= 0"));
         }
-        range("arm.reach_mm", self.reach_mm)?;
         range("arm.z_mm", self.z_mm)?;
         range("arm.yaw_deg", self.yaw_deg)?;
         for (k, v) in [
@@ -489,8 +489,10 @@ mod tests {
         a.hand.knob_mm = 142.0;
         let e = a.validate().unwrap_err();
         assert_eq!(e.field, "arm.hand.knob_mm", "{e}");
-        let mut a = ArmSection::default();
-        a.yaw_deg_s2 = 0.0;
+        let a = ArmSection {
+            yaw_deg_s2: 0.0,
+            ..ArmSection::default()
+        };
         assert_eq!(a.validate().unwrap_err().field, "arm.yaw_deg_s2");
         let mut g = CellGeometry::default();
         g.faces[1].z_mm = [5.0, 5.0];

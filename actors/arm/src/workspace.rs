@@ -1,0 +1,182 @@
+//! The arm's workspace: the table -> base frame transform and the reach annulus, height
+//! and wrist-yaw ranges of `[arm]`.
+//!
+//! A move is a straight line of the hand centre with height and yaw interpolated
+//! linearly (what the controller executes, see `PROTOCOL.md`). Its height and yaw are
+//! linear and its distance from the base axis convex along the line, so a move stays
+//! inside the workspace iff both end poses do and the line's closest approach to the
+//! base axis is at least the inner reach radius.
+
+use crate::convert;
+use shared::{ArmSection, CellGeometry, PoseMm};
+
+/// A pose outside the arm's workspace.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum WorkspaceError {
+    /// The hand centre is outside the reach annulus.
+    #[error("hand centre {r_mm:.1} mm from the base axis, outside arm.reach_mm [{lo}, {hi}]")]
+    Reach {
+        /// Horizontal distance from the base axis.
+        r_mm: f64,
+        /// Inner radius.
+        lo: f64,
+        /// Outer radius.
+        hi: f64,
+    },
+    /// The height is outside `arm.z_mm`.
+    #[error("height {z_mm:.1} mm outside arm.z_mm [{lo}, {hi}]")]
+    Height {
+        /// Height asked.
+        z_mm: f64,
+        /// Lowest.
+        lo: f64,
+        /// Highest.
+        hi: f64,
+    },
+    /// The wrist yaw is outside `arm.yaw_deg`.
+    #[error("wrist yaw {yaw_deg:.1}° (base frame) outside arm.yaw_deg [{lo}, {hi}]")]
+    Yaw {
+        /// Yaw asked, base frame.
+        yaw_deg: f64,
+        /// Lowest.
+        lo: f64,
+        /// Highest.
+        hi: f64,
+    },
+    /// The straight line passes too close to the base axis.
+    #[error("the straight move passes {r_mm:.1} mm from the base axis, inside arm.reach_mm's inner radius {lo}")]
+    Inner {
+        /// Closest approach.
+        r_mm: f64,
+        /// Inner radius.
+        lo: f64,
+    },
+}
+
+/// A table-frame pose expressed in the robot base frame.
+pub fn to_base(geom: &CellGeometry, p: &PoseMm) -> PoseMm {
+    let b = &geom.base;
+    let base = convert::iso(&PoseMm {
+        x_mm: b.x_mm,
+        y_mm: b.y_mm,
+        z_mm: 0.0,
+        yaw_deg: b.yaw_deg,
+    });
+    let m = base.inverse() * convert::iso(p);
+    convert::pose_from_iso(&m, p.z_mm, p.yaw_deg - b.yaw_deg)
+}
+
+/// A base-frame pose expressed in the table frame.
+pub fn to_table(geom: &CellGeometry, p: &PoseMm) -> PoseMm {
+    let b = &geom.base;
+    let base = convert::iso(&PoseMm {
+        x_mm: b.x_mm,
+        y_mm: b.y_mm,
+        z_mm: 0.0,
+        yaw_deg: b.yaw_deg,
+    });
+    let m = base * convert::iso(p);
+    convert::pose_from_iso(&m, p.z_mm, p.yaw_deg + b.yaw_deg)
+}
+
+/// Whether a table-frame pose is inside the workspace.
+pub fn check_pose(arm: &ArmSection, geom: &CellGeometry, p: &PoseMm) -> Result<(), WorkspaceError> {
+    let q = to_base(geom, p);
+    let r_mm = q.x_mm.hypot(q.y_mm);
+    let [lo, hi] = arm.reach_mm;
+    if r_mm < lo - 1e-6 || r_mm > hi + 1e-6 {
+        return Err(WorkspaceError::Reach { r_mm, lo, hi });
+    }
+    let [lo, hi] = arm.z_mm;
+    if p.z_mm < lo - 1e-6 || p.z_mm > hi + 1e-6 {
+        return Err(WorkspaceError::Height { z_mm: p.z_mm, lo, hi });
+    }
+    let [lo, hi] = arm.yaw_deg;
+    if q.yaw_deg < lo - 1e-6 || q.yaw_deg > hi + 1e-6 {
+        return Err(WorkspaceError::Yaw {
+            yaw_deg: q.yaw_deg,
+            lo,
+            hi,
+        });
+    }
+    Ok(())
+}
+
+/// Whether the straight move `a -> b` stays inside the workspace.
+pub fn check_move(arm: &ArmSection, geom: &CellGeometry, a: &PoseMm, b: &PoseMm) -> Result<(), WorkspaceError> {
+    check_pose(arm, geom, a)?;
+    check_pose(arm, geom, b)?;
+    let (qa, qb) = (to_base(geom, a), to_base(geom, b));
+    let r_mm = point_segment_distance([0.0, 0.0], [qa.x_mm, qa.y_mm], [qb.x_mm, qb.y_mm]);
+    if r_mm < arm.reach_mm[0] - 1e-6 {
+        return Err(WorkspaceError::Inner {
+            r_mm,
+            lo: arm.reach_mm[0],
+        });
+    }
+    Ok(())
+}
+
+/// Distance from `p` to the segment `a b`, mm.
+pub fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_round_trip_and_limits_are_named() {
+        let geom = CellGeometry {
+            base: shared::Frame2 {
+                x_mm: 100.0,
+                y_mm: 50.0,
+                yaw_deg: 90.0,
+            },
+            ..CellGeometry::default()
+        };
+        let p = PoseMm {
+            x_mm: 100.0,
+            y_mm: 450.0,
+            z_mm: 200.0,
+            yaw_deg: 120.0,
+        };
+        let q = to_base(&geom, &p);
+        assert!(
+            (q.x_mm - 400.0).abs() < 1e-9 && q.y_mm.abs() < 1e-9 && (q.yaw_deg - 30.0).abs() < 1e-9,
+            "{q:?}"
+        );
+        let back = to_table(&geom, &q);
+        assert!((back.x_mm - p.x_mm).abs() < 1e-9 && (back.yaw_deg - p.yaw_deg).abs() < 1e-9);
+        let arm = ArmSection::default();
+        check_pose(&arm, &geom, &p).unwrap();
+        let far = PoseMm { y_mm: 1500.0, ..p };
+        assert!(matches!(
+            check_pose(&arm, &geom, &far),
+            Err(WorkspaceError::Reach { .. })
+        ));
+        let a = PoseMm {
+            x_mm: 400.0,
+            y_mm: 50.0,
+            ..p
+        };
+        let b = PoseMm {
+            x_mm: -200.0,
+            y_mm: 50.0,
+            ..p
+        };
+        assert!(matches!(
+            check_move(&arm, &geom, &a, &b),
+            Err(WorkspaceError::Inner { .. })
+        ));
+    }
+}
