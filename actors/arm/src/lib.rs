@@ -6,3 +6,4 @@ pub mod convert;
 pub mod motion;
 pub mod plan;
 pub mod workspace;
+pub mod validate;

@@ -290,6 +290,51 @@ impl<'a> Cell<'a> {
         Ok(())
     }
 
+    /// A free move to `to`: up to the higher of the two heights, across (around the base
+    /// axis when the straight line would pass inside the reach annulus's hole, on arcs of
+    /// at most 30° whose chords stay outside it), down. The yaw turns on the way across.
+    pub(crate) fn push_transit(
+        &self,
+        st: &mut State,
+        out: &mut Vec<Step>,
+        to: PoseMm,
+        instruction: Option<usize>,
+        grasp: Option<GraspStep>,
+    ) -> Result<(), String> {
+        let from = st.pose;
+        let z = from.z_mm.max(to.z_mm);
+        let mut way = vec![PoseMm { z_mm: z, ..from }];
+        let (a, b) = (
+            workspace::to_base(self.geom, &PoseMm { z_mm: z, ..from }),
+            workspace::to_base(self.geom, &PoseMm { z_mm: z, ..to }),
+        );
+        let r_min = self.arm.reach_mm[0];
+        if workspace::point_segment_distance([0.0, 0.0], [a.x_mm, a.y_mm], [b.x_mm, b.y_mm]) < r_min {
+            let r = a.x_mm.hypot(a.y_mm).max(b.x_mm.hypot(b.y_mm)).max(r_min / 15f64.to_radians().cos() + 1.0);
+            let (pa, pb) = (a.y_mm.atan2(a.x_mm), b.y_mm.atan2(b.x_mm));
+            let dphi = crate::convert::wrap_deg((pb - pa).to_degrees());
+            let arcs = (dphi.abs() / 30.0).ceil().max(1.0) as usize;
+            let total = arcs + 2;
+            for i in 0..=arcs {
+                let phi = pa + (dphi * i as f64 / arcs as f64).to_radians();
+                let f = (i + 1) as f64 / total as f64;
+                let q = PoseMm {
+                    x_mm: r * phi.cos(),
+                    y_mm: r * phi.sin(),
+                    z_mm: z,
+                    yaw_deg: a.yaw_deg + f * (b.yaw_deg - a.yaw_deg),
+                };
+                way.push(workspace::to_table(self.geom, &q));
+            }
+        }
+        way.push(PoseMm { z_mm: z, ..to });
+        way.push(to);
+        for w in way {
+            self.push_move(st, out, w, Label::Transit, Speed::Travel, None, None, instruction, grasp)?;
+        }
+        Ok(())
+    }
+
     /// Check a motor turn at the current pose and append it.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn push_motor(
@@ -562,7 +607,11 @@ impl<'a> Cell<'a> {
                   ins: Option<usize>| {
             self.push_move(st, out, site.at(s, yaw), label, speed, touch, held, ins, None)
         };
-        mv(st, out, standoff, psi, lead, Speed::Travel, None, None, ins)?;
+        if lead == Label::Transit {
+            self.push_transit(st, out, site.at(standoff, psi), ins, None)?;
+        } else {
+            mv(st, out, standoff, psi, lead, Speed::Travel, None, None, ins)?;
+        }
         mv(
             st,
             out,
@@ -661,9 +710,9 @@ mod tests {
             .collect();
         assert_eq!(
             labels.join(" "),
-            "Transit Contact Press Rotate Motor Release Turn Contact Press Rotate Release"
+            "Transit Transit Contact Press Rotate Motor Release Turn Contact Press Rotate Release"
         );
-        // (with the default geometry the approach pose already clears the whole hand's
+        // (across at the photo height, then down; with the default geometry the approach pose already clears the whole hand's
         // disc, so approach and retreat are the same pose and those moves vanish)
         assert_eq!(cell.standoff_mm(), arm.hand.knob_mm + arm.approach_mm);
         assert_eq!(plan.end_hand().theta_deg, vec![0.0, 100.0, 200.0]);

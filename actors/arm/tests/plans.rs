@@ -1,0 +1,208 @@
+//! Motion plans of random procedures in random cells, each checked by the independent
+//! validator; face choice when the nearest face is blocked; impossible presses.
+
+use arm::plan::{Cell, PlanError, StepKind};
+use arm::validate::validate_plan;
+use proptest::prelude::*;
+use shared::{ArmSection, CellGeometry, Face, FaceKind, HandConfig, HandSpec, Instruction, PoseMm};
+
+fn hand(n: usize) -> HandSpec {
+    HandSpec::uniform(n, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap()
+}
+
+/// Angles with every gap at least 45°: the free 360 - 45 n degrees split by weights.
+fn angles(n: usize, w: &[f64]) -> Vec<f64> {
+    let free = 360.0 - 45.0 * n as f64;
+    let total: f64 = w[..n].iter().sum();
+    let mut th = vec![0.0];
+    for k in 1..n {
+        th.push(th[k - 1] + 45.0 + free * w[k - 1] / total);
+    }
+    th
+}
+
+/// A long wall at distance `dist` from the base axis, normal towards the base at `alpha`.
+fn wall(alpha_deg: f64, dist: f64) -> Face {
+    let (s, c) = alpha_deg.to_radians().sin_cos();
+    let foot = [dist * c, dist * s];
+    let t = [-s, c];
+    Face {
+        name: "wall".into(),
+        kind: FaceKind::Wall,
+        from_mm: [foot[0] - 700.0 * t[0], foot[1] - 700.0 * t[1]],
+        to_mm: [foot[0] + 700.0 * t[0], foot[1] + 700.0 * t[1]],
+        z_mm: [0.0, 600.0],
+        press: true,
+    }
+}
+
+fn base_box() -> Vec<Face> {
+    CellGeometry::default()
+        .faces
+        .into_iter()
+        .filter(|f| f.kind == FaceKind::Base)
+        .collect()
+}
+
+fn planned(n: usize, start: &HandConfig, target: &HandConfig) -> Vec<Instruction> {
+    let problem = planner::Problem {
+        hand: hand(n),
+        start: start.clone(),
+        target: target.clone(),
+    };
+    planner::plan(&problem, planner::Method::Paper, &planner::PlanOptions::default())
+        .unwrap()
+        .instructions
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Every plan for a random procedure in a random cell passes the validator: every
+    /// pose and sweep clear, the pressed knob at the press depth, the rotation keeping
+    /// it on the face, the hand at the procedure's configurations.
+    #[test]
+    fn random_procedures_in_random_cells_validate(
+        n in 2usize..=4,
+        ws in prop::collection::vec(0.05f64..1.0, 4),
+        wt in prop::collection::vec(0.05f64..1.0, 4),
+        ds in prop::collection::vec(0.0f64..1.0, 4),
+        dt in prop::collection::vec(0.0f64..1.0, 4),
+        alpha in -180.0f64..180.0,
+        dist in 520.0f64..750.0,
+        with_base in any::<bool>(),
+    ) {
+        let spec = hand(n);
+        let d = |u: &[f64]| (0..n).map(|k| { let l = spec.limits(k); l.lo_mm + u[k] * (l.hi_mm - l.lo_mm) }).collect::<Vec<_>>();
+        let start = HandConfig::new(angles(n, &ws), d(&ds));
+        let target = HandConfig::new(angles(n, &wt), d(&dt));
+        let procedure = planned(n, &start, &target);
+        let mut faces = vec![wall(alpha, dist)];
+        if with_base {
+            faces.extend(base_box());
+        }
+        let geom = CellGeometry { faces, ..CellGeometry::default() };
+        let arm = ArmSection::default();
+        let cell = Cell { geom: &geom, arm: &arm, hand: &spec };
+        let r = dist - 230.0;
+        let (s, c) = (alpha + 10.0).to_radians().sin_cos();
+        let pose = PoseMm { x_mm: r * c, y_mm: r * s, z_mm: 450.0, yaw_deg: 0.0 };
+        let plan = cell.plan_procedure(&pose, &start, &procedure, 10.0).unwrap();
+        validate_plan(&cell, &plan, &procedure).unwrap();
+        let (dd, dth) = plan.end_hand().max_difference(&target);
+        prop_assert!(dd < 1e-6 && dth < 1e-6);
+        let presses = procedure.iter().filter(|i| matches!(i, Instruction::Press { .. })).count();
+        let press_moves = plan.steps.iter().filter(|s| matches!(s.kind, StepKind::Move { label: arm::plan::Label::Press, .. })).count();
+        prop_assert_eq!(presses, press_moves);
+    }
+}
+
+fn three_finger_case() -> (HandSpec, HandConfig, Vec<Instruction>) {
+    let spec = hand(3);
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    let target = HandConfig::new(vec![0.0, 100.0, 200.0], vec![60.0, 90.0, 70.0]);
+    let procedure = planned(3, &start, &target);
+    (spec, start, procedure)
+}
+
+#[test]
+fn a_blocked_nearest_wall_makes_the_arm_use_another() {
+    let (spec, start, procedure) = three_finger_case();
+    let arm = ArmSection::default();
+    // the south wall is nearest to the start pose; a post (a fixture's two faces, not
+    // pressable) stands 100 mm in front of it where the hand would press
+    let mut geom = CellGeometry {
+        faces: vec![wall(-90.0, 600.0), wall(180.0, 600.0)],
+        ..CellGeometry::default()
+    };
+    geom.faces[1].name = "west".into();
+    let pose = PoseMm {
+        x_mm: 0.0,
+        y_mm: -330.0,
+        z_mm: 450.0,
+        yaw_deg: 0.0,
+    };
+    let cell = Cell {
+        geom: &geom,
+        arm: &arm,
+        hand: &spec,
+    };
+    let free = cell.plan_procedure(&pose, &start, &procedure, 10.0).unwrap();
+    let first_press = |plan: &arm::plan::MotionPlan| {
+        plan.steps
+            .iter()
+            .find(|s| matches!(s.kind, StepKind::Move { touch: Some(_), .. }))
+            .map(|s| match s.kind {
+                StepKind::Move { touch: Some((_, f)), .. } => f,
+                _ => unreachable!(),
+            })
+    };
+    assert_eq!(first_press(&free), Some(0), "the nearest wall when nothing blocks it");
+    for (i, (a, b)) in [([-20.0, -500.0], [20.0, -500.0]), ([20.0, -520.0], [-20.0, -520.0])]
+        .into_iter()
+        .enumerate()
+    {
+        geom.faces.push(Face {
+            name: format!("post{i}"),
+            kind: FaceKind::Fixture,
+            from_mm: a,
+            to_mm: b,
+            z_mm: [0.0, 600.0],
+            press: false,
+        });
+    }
+    let cell = Cell {
+        geom: &geom,
+        arm: &arm,
+        hand: &spec,
+    };
+    let plan = cell.plan_procedure(&pose, &start, &procedure, 10.0).unwrap();
+    assert_eq!(first_press(&plan), Some(1), "the west wall instead");
+    validate_plan(&cell, &plan, &procedure).unwrap();
+}
+
+#[test]
+fn an_unreachable_wall_fails_before_anything_moves() {
+    let (spec, start, procedure) = three_finger_case();
+    let arm = ArmSection::default();
+    let geom = CellGeometry {
+        faces: vec![wall(0.0, 1200.0)],
+        ..CellGeometry::default()
+    };
+    let cell = Cell {
+        geom: &geom,
+        arm: &arm,
+        hand: &spec,
+    };
+    let e = cell
+        .plan_procedure(&geom.photo_pose, &start, &procedure, 10.0)
+        .unwrap_err();
+    let PlanError::PressImpossible {
+        instruction, reasons, ..
+    } = &e
+    else {
+        panic!("{e}")
+    };
+    let first_press = procedure.iter().position(|i| matches!(i, Instruction::Press { .. })).unwrap();
+    assert_eq!(*instruction, first_press + 1);
+    let text = e.to_string();
+    assert!(text.contains("wall") && text.contains("arm.reach_mm"), "{text}");
+    assert_eq!(reasons.len(), 1, "{reasons:?}");
+    // no face at all
+    let geom = CellGeometry {
+        faces: vec![],
+        ..CellGeometry::default()
+    };
+    let cell = Cell {
+        geom: &geom,
+        arm: &arm,
+        hand: &spec,
+    };
+    let e = cell.plan_procedure(&geom.photo_pose, &start, &procedure, 10.0).unwrap_err();
+    assert!(e.to_string().contains("no face with press = true"), "{e}");
+    // a bad procedure is named as such
+    let e = cell
+        .plan_procedure(&geom.photo_pose, &start, &[Instruction::Release { finger: 1 }], 10.0)
+        .unwrap_err();
+    assert!(matches!(e, PlanError::Procedure(_)), "{e}");
+}
