@@ -3,7 +3,11 @@
 
 pub mod collision;
 pub mod convert;
+pub mod driver;
+pub mod execute;
 pub mod motion;
 pub mod plan;
-pub mod workspace;
+pub mod protocol;
+pub mod sim;
 pub mod validate;
+pub mod workspace;

@@ -310,7 +310,11 @@ impl<'a> Cell<'a> {
         );
         let r_min = self.arm.reach_mm[0];
         if workspace::point_segment_distance([0.0, 0.0], [a.x_mm, a.y_mm], [b.x_mm, b.y_mm]) < r_min {
-            let r = a.x_mm.hypot(a.y_mm).max(b.x_mm.hypot(b.y_mm)).max(r_min / 15f64.to_radians().cos() + 1.0);
+            let r = a
+                .x_mm
+                .hypot(a.y_mm)
+                .max(b.x_mm.hypot(b.y_mm))
+                .max(r_min / 15f64.to_radians().cos() + 1.0);
             let (pa, pb) = (a.y_mm.atan2(a.x_mm), b.y_mm.atan2(b.x_mm));
             let dphi = crate::convert::wrap_deg((pb - pa).to_degrees());
             let arcs = (dphi.abs() / 30.0).ceil().max(1.0) as usize;
@@ -330,7 +334,17 @@ impl<'a> Cell<'a> {
         way.push(PoseMm { z_mm: z, ..to });
         way.push(to);
         for w in way {
-            self.push_move(st, out, w, Label::Transit, Speed::Travel, None, None, instruction, grasp)?;
+            self.push_move(
+                st,
+                out,
+                w,
+                Label::Transit,
+                Speed::Travel,
+                None,
+                None,
+                instruction,
+                grasp,
+            )?;
         }
         Ok(())
     }

@@ -88,7 +88,9 @@ fn prim_distance(p: &Prim, a: [f64; 2], b: [f64; 2]) -> f64 {
             if inside(a) || inside(b) {
                 return 0.0;
             }
-            (0..4).map(|i| ssd(q[i], q[(i + 1) % 4], a, b)).fold(f64::INFINITY, f64::min)
+            (0..4)
+                .map(|i| ssd(q[i], q[(i + 1) % 4], a, b))
+                .fold(f64::INFINITY, f64::min)
         }
     }
 }
@@ -111,7 +113,10 @@ fn footprint(cell: &Cell<'_>, centre: [f64; 2], dir_deg: &[f64], d_mm: &[f64]) -
         v.push((
             Kind::Knob,
             k,
-            Prim::Circle(add(centre, rot(a, [g.knob_mm - g.knob_radius_mm, 0.0])), g.knob_radius_mm),
+            Prim::Circle(
+                add(centre, rot(a, [g.knob_mm - g.knob_radius_mm, 0.0])),
+                g.knob_radius_mm,
+            ),
         ));
         v.push((
             Kind::Tip,
@@ -209,7 +214,10 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
             StepKind::Motor { .. } => (None, None),
         };
         if held_finger.is_some() && held_finger != before_pressed {
-            return fail(si, format!("holds finger {held_finger:?} while {before_pressed:?} is pressed"));
+            return fail(
+                si,
+                format!("holds finger {held_finger:?} while {before_pressed:?} is pressed"),
+            );
         }
         let to = step.pose;
         let travel = (to.x_mm - pose.x_mm).hypot(to.y_mm - pose.y_mm)
@@ -258,7 +266,10 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
                     if dist < arm.min_gap_mm - SAMPLE_TOL_MM {
                         return fail(
                             si,
-                            format!("{kind:?} of digit {k} is {dist:.3} mm from face {} at t = {t:.3}", face.name),
+                            format!(
+                                "{kind:?} of digit {k} is {dist:.3} mm from face {} at t = {t:.3}",
+                                face.name
+                            ),
                         );
                     }
                 }
@@ -292,7 +303,13 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
         after.d_mm.clone_from(&step.hand.d_mm);
         let (dd, dt) = after.max_difference(&step.hand);
         if dt > 1e-6 || dd > 0.0 {
-            return fail(si, format!("the plan records the hand as {:?}, the motion gives {:?}", step.hand, after));
+            return fail(
+                si,
+                format!(
+                    "the plan records the hand as {:?}, the motion gives {:?}",
+                    step.hand, after
+                ),
+            );
         }
         // disengaged fingers: knobs pushed in by the press depth
         let engaged_out: Vec<usize> = knob_depths(cell, &to, &step.hand.theta_deg)
@@ -318,7 +335,12 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
             if dd > 1e-6 || dt > 1e-6 {
                 return fail(
                     si,
-                    format!("after instruction {} the hand is {:?}, the procedure gives {:?}", ins_idx + 1, step.hand, trace[ins_idx]),
+                    format!(
+                        "after instruction {} the hand is {:?}, the procedure gives {:?}",
+                        ins_idx + 1,
+                        step.hand,
+                        trace[ins_idx]
+                    ),
                 );
             }
         }
@@ -331,7 +353,10 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
                 k == j && (u[0] * n[0] + u[1] * n[1] + 1.0).abs() < 1e-6
             });
             if !square {
-                return fail(si, format!("finger {j}'s axis is not along a press face's inward normal"));
+                return fail(
+                    si,
+                    format!("finger {j}'s axis is not along a press face's inward normal"),
+                );
             }
         }
         pose = to;

@@ -44,19 +44,34 @@ fn base_box() -> Vec<Face> {
         .collect()
 }
 
-fn planned(n: usize, start: &HandConfig, target: &HandConfig) -> Vec<Instruction> {
+/// The planner's procedure: the report's method, or the exact one where Algorithm 1
+/// finds no path within its limits (`None` when neither finds one in its budget).
+fn try_planned(n: usize, start: &HandConfig, target: &HandConfig) -> Option<Vec<Instruction>> {
     let problem = planner::Problem {
         hand: hand(n),
         start: start.clone(),
         target: target.clone(),
     };
-    planner::plan(&problem, planner::Method::Paper, &planner::PlanOptions::default())
-        .unwrap()
-        .instructions
+    let options = planner::PlanOptions {
+        budget: std::time::Duration::from_millis(50),
+        ..planner::PlanOptions::default()
+    };
+    planner::plan(&problem, planner::Method::Paper, &options)
+        .or_else(|_| planner::plan(&problem, planner::Method::Exact, &options))
+        .ok()
+        .map(|p| p.instructions)
+}
+
+fn planned(n: usize, start: &HandConfig, target: &HandConfig) -> Vec<Instruction> {
+    try_planned(n, start, target).expect("the planner finds a procedure")
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+    // 24 cases by default; PROPTEST_CASES=N for a longer run
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(24),
+        ..ProptestConfig::default()
+    })]
 
     /// Every plan for a random procedure in a random cell passes the validator: every
     /// pose and sweep clear, the pressed knob at the press depth, the rotation keeping
@@ -76,7 +91,9 @@ proptest! {
         let d = |u: &[f64]| (0..n).map(|k| { let l = spec.limits(k); l.lo_mm + u[k] * (l.hi_mm - l.lo_mm) }).collect::<Vec<_>>();
         let start = HandConfig::new(angles(n, &ws), d(&ds));
         let target = HandConfig::new(angles(n, &wt), d(&dt));
-        let procedure = planned(n, &start, &target);
+        let procedure = try_planned(n, &start, &target);
+        prop_assume!(procedure.is_some(), "the planner found no procedure (its own limits)");
+        let procedure = procedure.unwrap();
         let mut faces = vec![wall(alpha, dist)];
         if with_base {
             faces.extend(base_box());
@@ -133,7 +150,9 @@ fn a_blocked_nearest_wall_makes_the_arm_use_another() {
             .iter()
             .find(|s| matches!(s.kind, StepKind::Move { touch: Some(_), .. }))
             .map(|s| match s.kind {
-                StepKind::Move { touch: Some((_, f)), .. } => f,
+                StepKind::Move {
+                    touch: Some((_, f)), ..
+                } => f,
                 _ => unreachable!(),
             })
     };
@@ -183,7 +202,10 @@ fn an_unreachable_wall_fails_before_anything_moves() {
     else {
         panic!("{e}")
     };
-    let first_press = procedure.iter().position(|i| matches!(i, Instruction::Press { .. })).unwrap();
+    let first_press = procedure
+        .iter()
+        .position(|i| matches!(i, Instruction::Press { .. }))
+        .unwrap();
     assert_eq!(*instruction, first_press + 1);
     let text = e.to_string();
     assert!(text.contains("wall") && text.contains("arm.reach_mm"), "{text}");
@@ -198,7 +220,9 @@ fn an_unreachable_wall_fails_before_anything_moves() {
         arm: &arm,
         hand: &spec,
     };
-    let e = cell.plan_procedure(&geom.photo_pose, &start, &procedure, 10.0).unwrap_err();
+    let e = cell
+        .plan_procedure(&geom.photo_pose, &start, &procedure, 10.0)
+        .unwrap_err();
     assert!(e.to_string().contains("no face with press = true"), "{e}");
     // a bad procedure is named as such
     let e = cell

@@ -1,0 +1,229 @@
+//! The simulated arm over a real loopback socket, driven by the protocol driver.
+//!
+//! `cellctl world` (branch `hand`) hosts the world's hand; until it hosts this arm too,
+//! these tests give the arm a plain hand model with the same contact rules as the
+//! world's mechanics (a pressed finger disengages; the body turns about the held finger
+//! until a neighbour is `gamma` away; the motor moves every engaged digit).
+
+use arm::driver::{ArmDriver, TcpDriver};
+use arm::execute::execute;
+use arm::plan::Cell;
+use arm::protocol::Reply;
+use arm::sim::{HandContact, SimArm, SimArmOptions};
+use shared::{ArmSection, CellGeometry, HandConfig, HandSpec, Instruction};
+use std::io::{BufRead, BufReader, Write};
+use std::net::TcpStream;
+use std::sync::{Arc, Mutex};
+
+struct PlainHand {
+    spec: HandSpec,
+    q: HandConfig,
+    pressed: Option<usize>,
+}
+
+impl HandContact for PlainHand {
+    fn truth(&self) -> (HandConfig, Option<usize>) {
+        (self.q.clone(), self.pressed)
+    }
+    fn press(&mut self, j: usize) -> Result<(), String> {
+        match self.pressed {
+            Some(h) if h != j => Err(format!("finger {h} is already pressed")),
+            _ => {
+                self.pressed = Some(j);
+                Ok(())
+            }
+        }
+    }
+    fn release(&mut self) -> Option<usize> {
+        self.pressed.take()
+    }
+    fn turn_body(&mut self, body_deg: f64) -> Result<f64, String> {
+        let j = self.pressed.ok_or("no finger is pressed")?;
+        let n = self.spec.digits();
+        let g = self.spec.gamma_deg();
+        let lo = self.q.theta_deg[j - 1] + g;
+        let hi = if j + 1 < n { self.q.theta_deg[j + 1] } else { 360.0 } - g;
+        let from = self.q.theta_deg[j];
+        let to = (from - body_deg).clamp(lo.min(from), hi.max(from));
+        self.q.theta_deg[j] = to;
+        Ok(from - to)
+    }
+}
+
+impl PlainHand {
+    fn turn_motor(&mut self, delta_mm: f64) {
+        for k in 0..self.q.d_mm.len() {
+            if self.pressed != Some(k) {
+                self.q.d_mm[k] += delta_mm;
+            }
+        }
+    }
+}
+
+struct World {
+    sim: SimArm,
+    hand: Arc<Mutex<PlainHand>>,
+    geom: CellGeometry,
+    arm: ArmSection,
+    spec: HandSpec,
+    _dir: tempfile::TempDir,
+    seq_file: std::path::PathBuf,
+}
+
+fn world(start_hand: &HandConfig, time_scale: f64) -> World {
+    let spec = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
+    let geom = CellGeometry::default();
+    let arm = ArmSection::default();
+    let hand = Arc::new(Mutex::new(PlainHand {
+        spec: spec.clone(),
+        q: start_hand.clone(),
+        pressed: None,
+    }));
+    let sim = SimArm::start(
+        SimArmOptions {
+            geom: geom.clone(),
+            arm,
+            hand: spec.clone(),
+            start: geom.photo_pose,
+            time_scale,
+            bind: "127.0.0.1:0".into(),
+        },
+        hand.clone(),
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let seq_file = dir.path().join("arm.seq");
+    World {
+        sim,
+        hand,
+        geom,
+        arm,
+        spec,
+        _dir: dir,
+        seq_file,
+    }
+}
+
+fn procedure(spec: &HandSpec, start: &HandConfig, target: &HandConfig) -> Vec<Instruction> {
+    let problem = planner::Problem {
+        hand: spec.clone(),
+        start: start.clone(),
+        target: target.clone(),
+    };
+    planner::plan(&problem, planner::Method::Paper, &planner::PlanOptions::default())
+        .unwrap()
+        .instructions
+}
+
+#[test]
+fn a_whole_adjustment_through_the_simulated_arm_reaches_the_target() {
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    let target = HandConfig::new(vec![0.0, 100.0, 200.0], vec![60.0, 90.0, 70.0]);
+    let w = world(&start, 2000.0);
+    let proc = procedure(&w.spec, &start, &target);
+    let cell = Cell {
+        geom: &w.geom,
+        arm: &w.arm,
+        hand: &w.spec,
+    };
+    let plan = cell.plan_procedure(&w.geom.photo_pose, &start, &proc, 10.0).unwrap();
+    let mut driver = TcpDriver::connect(&w.sim.addr().to_string(), &w.geom, &w.seq_file).unwrap();
+    let hand = w.hand.clone();
+    let mut motor = |d: f64| {
+        hand.lock().unwrap().turn_motor(d);
+        Ok(())
+    };
+    let mut journal = Vec::new();
+    let report = execute(&plan, &mut driver, &mut motor, &mut |i, _| journal.push(i)).unwrap();
+    assert_eq!(journal.len(), plan.steps.len());
+    let (q, pressed) = w.hand.lock().unwrap().truth();
+    assert_eq!(pressed, None);
+    let (dd, dt) = q.max_difference(&target);
+    assert!(dd < 1e-6 && dt < 1e-6, "world's hand {q:?}, target {target:?}");
+    let end = plan.end_pose();
+    let p = w.sim.pose();
+    assert!((p.x_mm - end.x_mm).abs() < 1e-6 && (p.yaw_deg - end.yaw_deg).abs() < 1e-6);
+    // the simulated arm's clock is the motion model's
+    assert!((report.arm_s - plan.arm_duration_s()).abs() < 1e-6, "{report:?}");
+    assert!((w.sim.stats().motion_s - plan.arm_duration_s()).abs() < 1e-6);
+    // sequence numbers go on after a restart of the driver
+    let last = driver.last_seq();
+    drop(driver);
+    let mut again = TcpDriver::connect(&w.sim.addr().to_string(), &w.geom, &w.seq_file).unwrap();
+    again.pose().unwrap();
+    assert_eq!(again.last_seq(), last + 2);
+}
+
+fn raw(addr: &str) -> (BufReader<TcpStream>, TcpStream) {
+    let s = TcpStream::connect(addr).unwrap();
+    (BufReader::new(s.try_clone().unwrap()), s)
+}
+
+fn send(c: &mut (BufReader<TcpStream>, TcpStream), line: &str) -> Reply {
+    c.1.write_all(format!("{line}\n").as_bytes()).unwrap();
+    let mut text = String::new();
+    c.0.read_line(&mut text).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn resends_are_answered_once_stale_numbers_refused_and_collisions_refused() {
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    let w = world(&start, 2000.0);
+    let addr = w.sim.addr().to_string();
+    let mut c = raw(&addr);
+    let mv =
+        r#"{"seq":5,"cmd":"move","pose":{"x_mm":500.0,"y_mm":100.0,"z_mm":450.0,"yaw_deg":10.0},"speed":"travel"}"#;
+    let first = send(&mut c, mv);
+    assert!(first.ok, "{first:?}");
+    assert_eq!(w.sim.stats().moves, 1);
+    let again = send(&mut c, mv);
+    assert_eq!(again.pose, first.pose);
+    assert_eq!(w.sim.stats().moves, 1, "a resend does not move twice");
+    let stale = send(&mut c, &mv.replace("\"seq\":5", "\"seq\":4"));
+    assert!(!stale.ok && stale.error.unwrap().contains("stale"));
+    let reused = send(&mut c, &mv.replace("100.0", "120.0"));
+    assert!(!reused.ok && reused.error.unwrap().contains("another request"));
+    // through the base (a straight line far inside the reach's hole) and into a wall
+    let inner = send(
+        &mut c,
+        r#"{"seq":6,"cmd":"move","pose":{"x_mm":-500.0,"y_mm":100.0,"z_mm":450.0,"yaw_deg":10.0},"speed":"travel"}"#,
+    );
+    assert!(!inner.ok && inner.error.unwrap().contains("base axis"));
+    let wall = send(
+        &mut c,
+        r#"{"seq":7,"cmd":"move","pose":{"x_mm":500.0,"y_mm":-430.0,"z_mm":450.0,"yaw_deg":10.0},"speed":"travel"}"#,
+    );
+    assert!(
+        !wall.ok && wall.error.clone().unwrap().contains("collision"),
+        "{wall:?}"
+    );
+    assert!((w.sim.pose().y_mm - 100.0).abs() < 1e-9, "a refused move does not move");
+    let garbage = send(&mut c, r#"{"seq":8,"cmd":"jump"}"#);
+    assert!(!garbage.ok && garbage.seq == 8);
+}
+
+#[test]
+fn a_stop_cuts_a_running_move_short() {
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    let w = world(&start, 1.0); // real time: the 1.4 s move below is still running
+    let addr = w.sim.addr().to_string();
+    let mut c = raw(&addr);
+    c.1.write_all(
+        br#"{"seq":1,"cmd":"move","pose":{"x_mm":500.0,"y_mm":250.0,"z_mm":450.0,"yaw_deg":0.0},"speed":"travel"}
+"#,
+    )
+    .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let mut other = raw(&addr);
+    let pose = send(&mut other, r#"{"seq":2,"cmd":"pose"}"#);
+    assert!(pose.moving);
+    let stop = send(&mut other, r#"{"seq":3,"cmd":"stop"}"#);
+    assert!(stop.ok);
+    let mut text = String::new();
+    c.0.read_line(&mut text).unwrap();
+    let r: Reply = serde_json::from_str(&text).unwrap();
+    assert!(r.ok && r.stopped, "{r:?}");
+    let y = w.sim.pose().y_mm;
+    assert!(y > 0.0 && y < 250.0, "stopped part way: {y}");
+}
