@@ -5,6 +5,7 @@ pub mod collision;
 pub mod convert;
 pub mod driver;
 pub mod execute;
+pub mod grasp;
 pub mod motion;
 pub mod plan;
 pub mod protocol;
