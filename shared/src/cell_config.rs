@@ -81,6 +81,7 @@ mod tests {
         assert!(cfg.planner.exact_budget_ms > 0);
         assert_eq!(cfg.cell_geometry, CellGeometry::default());
         assert_eq!(cfg.arm, ArmSection::default());
+        assert_eq!(cfg.time_model, TimeModel::default());
     }
 
     #[test]

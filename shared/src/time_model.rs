@@ -42,12 +42,13 @@ pub struct TimeModelError {
 }
 
 impl Default for TimeModel {
-    /// The figures of `config/cell.toml` as shipped (derived from the simulated arm).
+    /// The figures of `config/cell.toml` as shipped, derived from the arm's motion model
+    /// by `cellctl calibrate-time` (the `[arm]` defaults, the 3-digit `hand.toml`).
     fn default() -> Self {
         Self {
-            press_s: 2.0,
-            release_s: 1.5,
-            switch_s: 3.0,
+            press_s: 0.95,
+            release_s: 0.95,
+            switch_s: 2.46,
             motor_mm_s: 10.0,
             rotate_deg_s: 30.0,
         }

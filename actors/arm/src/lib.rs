@@ -1,6 +1,7 @@
 //! The arm actor (issue 6).
 #![deny(missing_docs)]
 
+pub mod calibrate;
 pub mod collision;
 pub mod convert;
 pub mod driver;

@@ -227,3 +227,32 @@ fn a_stop_cuts_a_running_move_short() {
     let y = w.sim.pose().y_mm;
     assert!(y > 0.0 && y < 250.0, "stopped part way: {y}");
 }
+
+#[test]
+fn the_arm_binary_talks_to_the_simulated_arm() {
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    let w = world(&start, 2000.0);
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_arm"))
+            .args(["--controller", &w.sim.addr().to_string(), "--config", config])
+            .args(["--seq-file", w.seq_file.to_str().unwrap()])
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr),
+        )
+    };
+    let (ok, text) = run(&["pose"]);
+    assert!(ok && text.contains("x 500.000 mm"), "{text}");
+    let (ok, text) = run(&["move", "500", "120", "450", "-15"]);
+    assert!(
+        ok && text.contains("y 120.000 mm") && text.contains("yaw -15.000"),
+        "{text}"
+    );
+    let (ok, text) = run(&["move", "5000", "120", "450", "0"]);
+    assert!(!ok && text.contains("arm.reach_mm"), "{text}");
+    assert!((w.sim.pose().y_mm - 120.0).abs() < 1e-9);
+}

@@ -20,12 +20,18 @@ struct Cli {
 enum Command {
     /// Plan an adjustment procedure (report §IV) for a PROBLEM.json.
     Plan(cmd::plan::Args),
+    /// Plan the arm's motions against the cell's faces for a PROBLEM.json (issue 6).
+    Arm(cmd::arm::Args),
+    /// Derive the planner's [time_model] from the arm's motion model and write it.
+    CalibrateTime(cmd::calibrate_time::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
+        Command::Arm(args) => cmd::arm::run(args),
+        Command::CalibrateTime(args) => cmd::calibrate_time::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -4,6 +4,8 @@ use anyhow::Result;
 use shared::{CellConfig, HandConfig};
 use std::path::Path;
 
+pub mod arm;
+pub mod calibrate_time;
 pub mod plan;
 
 /// The cell configuration as shipped, used when no `--config` is given.

@@ -1,0 +1,122 @@
+//! `cellctl calibrate-time`: the planner's `[time_model]` from the arm's motion model.
+
+use anyhow::{Context, Result, bail};
+use arm::calibrate::{calibrate, random_pairs};
+use arm::plan::Cell;
+use clap::Args as ClapArgs;
+use shared::{CellConfig, HandFile};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Derive press_s, release_s, switch_s and rotate_deg_s of [time_model] from the arm's
+/// motion model ([arm], [cell_geometry]) over seeded random procedures of the hand, and
+/// write them into the config file (comments and other tables kept). motor_mm_s is the
+/// hand's motor speed and is kept as it is.
+///
+/// Example: cellctl calibrate-time --config config/cell.toml --hand config/hand.toml
+#[derive(ClapArgs)]
+pub struct Args {
+    /// The cell configuration to read and rewrite.
+    #[arg(long)]
+    config: PathBuf,
+    /// The hand (digits, limits, gamma).
+    #[arg(long, default_value = "config/hand.toml")]
+    hand: PathBuf,
+    /// Random procedures to derive the model from.
+    #[arg(long, default_value_t = 40)]
+    samples: usize,
+    /// Seed of the random procedures.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print the model without writing it.
+    #[arg(long)]
+    dry_run: bool,
+}
+
+/// Run the subcommand.
+pub fn run(args: Args) -> Result<()> {
+    let cfg = CellConfig::load(&args.config)?;
+    let spec = HandFile::load(&args.hand)?.to_spec()?;
+    let options = planner::PlanOptions {
+        time_model: cfg.time_model,
+        budget: Duration::from_millis(cfg.planner.exact_budget_ms.min(100)),
+    };
+    let samples: Vec<_> = random_pairs(&spec, args.samples, args.seed)
+        .into_iter()
+        .filter_map(|(start, target)| {
+            let problem = planner::Problem {
+                hand: spec.clone(),
+                start: start.clone(),
+                target,
+            };
+            planner::plan(&problem, planner::Method::Paper, &options)
+                .or_else(|_| planner::plan(&problem, planner::Method::Exact, &options))
+                .ok()
+                .map(|p| (start, p.instructions))
+        })
+        .collect();
+    if samples.is_empty() {
+        bail!(
+            "the planner found no procedure for any of the {} random problems",
+            args.samples
+        );
+    }
+    let cell = Cell {
+        geom: &cfg.cell_geometry,
+        arm: &cfg.arm,
+        hand: &spec,
+    };
+    let cal = calibrate(
+        &cell,
+        &cfg.cell_geometry.photo_pose,
+        &samples,
+        cfg.time_model.motor_mm_s,
+    )?;
+    let m = cal.model;
+    println!(
+        "press_s = {:.3}, release_s = {:.3}, switch_s = {:.3}, rotate_deg_s = {:.3} (motor_mm_s = {} kept)",
+        m.press_s, m.release_s, m.switch_s, m.rotate_deg_s, m.motor_mm_s
+    );
+    println!(
+        "fit over {} procedures: mean error {:.1} %, worst {:.1} %",
+        cal.samples,
+        100.0 * cal.mean_error,
+        100.0 * cal.worst_error
+    );
+    if args.dry_run {
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(&args.config).with_context(|| args.config.display().to_string())?;
+    let mut doc: toml_edit::DocumentMut = text.parse().with_context(|| args.config.display().to_string())?;
+    let round = |x: f64| (x * 1000.0).round() / 1000.0;
+    let table = doc
+        .entry("time_model")
+        .or_insert(toml_edit::table())
+        .as_table_mut()
+        .context("[time_model] is not a table")?;
+    for (key, value) in [
+        ("press_s", m.press_s),
+        ("release_s", m.release_s),
+        ("switch_s", m.switch_s),
+        ("rotate_deg_s", m.rotate_deg_s),
+        ("motor_mm_s", m.motor_mm_s),
+    ] {
+        match table.get_mut(key).and_then(|i| i.as_value_mut()) {
+            Some(v) => {
+                let decor = v.decor().clone();
+                *v = toml_edit::Value::from(round(value));
+                *v.decor_mut() = decor;
+            }
+            None => {
+                table.insert(key, toml_edit::value(round(value)));
+            }
+        }
+    }
+    let out = doc.to_string();
+    CellConfig::from_toml(&out, &args.config.display().to_string()).context("the rewritten config does not load")?;
+    let tmp = args.config.with_extension("toml.tmp");
+    std::fs::write(&tmp, &out)?;
+    std::fs::rename(&tmp, &args.config)?;
+    println!("wrote [time_model] of {}", args.config.display());
+    Ok(())
+}
