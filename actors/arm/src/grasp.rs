@@ -35,8 +35,10 @@ pub struct GraspRequest {
     pub object_mm: Vec<[f64; 2]>,
     /// The object's height above the table, mm.
     pub object_height_mm: f64,
-    /// How far the motor retracts the fingertips to close on the object, mm.
-    pub close_mm: f64,
+    /// How far the motor retracts the fingertips to close on the object, mm; default
+    /// `arm.grasp_open_mm` (the grasp planner opens the target configuration by that).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub close_mm: Option<f64>,
 }
 
 /// Distance from `p` to the outline, negative inside.
@@ -73,14 +75,18 @@ impl Cell<'_> {
                 "the object needs an outline of 3 or more points and a positive height".into(),
             ));
         }
+        let close_mm = req.close_mm.unwrap_or(self.arm.grasp_open_mm);
+        if !(close_mm.is_finite() && close_mm >= 0.0) {
+            return Err(blocked("close", format!("close_mm = {close_mm}: must be >= 0")));
+        }
         for k in 0..hand.d_mm.len() {
             let l = self.hand.limits(k);
-            if !l.contains(hand.d_mm[k] - req.close_mm) {
+            if !l.contains(hand.d_mm[k] - close_mm) {
                 return Err(blocked(
                     "close",
                     format!(
                         "digit {k} would close to {:.3} mm, outside its limits [{}, {}]",
-                        hand.d_mm[k] - req.close_mm,
+                        hand.d_mm[k] - close_mm,
                         l.lo_mm,
                         l.hi_mm
                     ),
@@ -147,7 +153,7 @@ impl Cell<'_> {
         self.push_motor(
             &mut st,
             &mut out,
-            -req.close_mm,
+            -close_mm,
             motor_mm_s,
             None,
             None,
@@ -160,7 +166,7 @@ impl Cell<'_> {
         self.push_motor(
             &mut st,
             &mut out,
-            req.close_mm,
+            close_mm,
             motor_mm_s,
             None,
             None,
@@ -212,7 +218,7 @@ mod tests {
             yaw_deg: 30.0,
             object_mm: square([500.0, 0.0], 30.0),
             object_height_mm: 80.0,
-            close_mm: 15.0,
+            close_mm: None, // arm.grasp_open_mm = 15
         };
         let plan = cell.plan_grasp(&geom.photo_pose, &hand, &req, 10.0).unwrap();
         let mut steps: Vec<GraspStep> = plan.steps.iter().filter_map(|s| s.grasp).collect();
@@ -241,7 +247,15 @@ mod tests {
             .to_string();
         assert!(e.contains("grasp lower") && e.contains("fingertip"), "{e}");
         let e = cell
-            .plan_grasp(&geom.photo_pose, &hand, &GraspRequest { close_mm: 30.0, ..req }, 10.0)
+            .plan_grasp(
+                &geom.photo_pose,
+                &hand,
+                &GraspRequest {
+                    close_mm: Some(30.0),
+                    ..req
+                },
+                10.0,
+            )
             .unwrap_err()
             .to_string();
         assert!(e.contains("outside its limits"), "{e}");
