@@ -70,6 +70,8 @@ pub struct SimStats {
 struct State {
     pose: PoseMm,
     moving: bool,
+    /// The running move's `(seq, request line)`.
+    running: Option<(u64, String)>,
     last_seq: u64,
     cache: VecDeque<(u64, String, Reply)>,
     stats: SimStats,
@@ -138,6 +140,7 @@ impl SimArm {
             state: Mutex::new(State {
                 pose: opts.start,
                 moving: false,
+                running: None,
                 last_seq: 0,
                 cache: VecDeque::new(),
                 stats: SimStats::default(),
@@ -256,6 +259,15 @@ fn handle(s: &Shared, text: &str) -> Reply {
     let geom = &s.opts.geom;
     {
         let mut st = s.state.lock().expect("sim state");
+        if st
+            .running
+            .as_ref()
+            .is_some_and(|(q, line)| *q == req.seq && line == text)
+        {
+            // a resend of the running move (the connection broke): answer when it ends
+            drop(st);
+            return await_reply(s, req.seq);
+        }
         if let Some((_, line, reply)) = st.cache.iter().find(|(q, _, _)| *q == req.seq) {
             if line == text {
                 return Reply {
@@ -305,6 +317,7 @@ fn handle(s: &Shared, text: &str) -> Reply {
             }
             Command::Move { .. } => {
                 st.moving = true;
+                st.running = Some((req.seq, text.to_string()));
                 st.last_seq = req.seq;
                 s.stop.store(false, Ordering::Relaxed);
             }
@@ -316,6 +329,7 @@ fn handle(s: &Shared, text: &str) -> Reply {
     let result = execute_move(s, &workspace::to_table(geom, &pose), speed);
     let mut st = s.state.lock().expect("sim state");
     st.moving = false;
+    st.running = None;
     let reply = match result {
         Ok((duration_s, stopped)) => {
             st.stats.moves += 1;
@@ -344,6 +358,24 @@ fn handle(s: &Shared, text: &str) -> Reply {
     };
     remember(&mut st, req.seq, text, &reply);
     reply
+}
+
+/// Wait for the running move `seq` to end and return its cached reply.
+fn await_reply(s: &Shared, seq: u64) -> Reply {
+    loop {
+        std::thread::sleep(Duration::from_millis(2));
+        let st = s.state.lock().expect("sim state");
+        if let Some((_, _, reply)) = st.cache.iter().find(|(q, _, _)| *q == seq) {
+            return Reply {
+                last_seq: st.last_seq,
+                ..reply.clone()
+            };
+        }
+        if st.running.is_none() || s.shutdown.load(Ordering::Relaxed) {
+            drop(st);
+            return refuse(s, seq, format!("move {seq} ended without a reply"));
+        }
+    }
 }
 
 /// Keep the last 64 replies for resends.

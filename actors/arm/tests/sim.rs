@@ -256,3 +256,57 @@ fn the_arm_binary_talks_to_the_simulated_arm() {
     assert!(!ok && text.contains("arm.reach_mm"), "{text}");
     assert!((w.sim.pose().y_mm - 120.0).abs() < 1e-9);
 }
+
+/// A proxy that drops its first client connection right after passing a `move` on,
+/// before the reply: the driver must reconnect and resend, and the arm move once.
+fn dropping_proxy(target: String) -> String {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = l.local_addr().unwrap().to_string();
+    std::thread::spawn(move || {
+        for (i, client) in l.incoming().enumerate() {
+            let Ok(client) = client else { return };
+            let upstream = TcpStream::connect(&target).unwrap();
+            let (mut c_w, mut u_w) = (client.try_clone().unwrap(), upstream.try_clone().unwrap());
+            let drop_after_move = i == 0;
+            std::thread::spawn(move || {
+                let mut r = BufReader::new(client);
+                let mut line = String::new();
+                while r.read_line(&mut line).is_ok_and(|n| n > 0) {
+                    u_w.write_all(line.as_bytes()).unwrap();
+                    if drop_after_move && line.contains("\"move\"") {
+                        let _ = r.get_ref().shutdown(std::net::Shutdown::Both);
+                        return;
+                    }
+                    line.clear();
+                }
+            });
+            std::thread::spawn(move || {
+                let mut r = BufReader::new(upstream);
+                let mut line = String::new();
+                while r.read_line(&mut line).is_ok_and(|n| n > 0) {
+                    if c_w.write_all(line.as_bytes()).is_err() {
+                        return;
+                    }
+                    line.clear();
+                }
+            });
+        }
+    });
+    addr
+}
+
+#[test]
+fn a_connection_lost_during_a_move_is_resent_and_moves_once() {
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    let w = world(&start, 20.0); // the 1.4 s move takes 70 ms: still running at the resend
+    let proxy = dropping_proxy(w.sim.addr().to_string());
+    let mut d = TcpDriver::connect(&proxy, &w.geom, &w.seq_file).unwrap();
+    let to = shared::PoseMm {
+        y_mm: 250.0,
+        ..w.geom.photo_pose
+    };
+    let r = d.move_to(&to, arm::motion::Speed::Travel).unwrap();
+    assert!((r.pose.y_mm - 250.0).abs() < 1e-6 && !r.stopped, "{r:?}");
+    assert_eq!(w.sim.stats().moves, 1, "the resend did not move again");
+    assert_eq!(w.sim.stats().refused, 0);
+}
