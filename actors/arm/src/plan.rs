@@ -291,8 +291,9 @@ impl<'a> Cell<'a> {
     }
 
     /// A free move to `to`: up to the higher of the two heights, across (around the base
-    /// axis when the straight line would pass inside the reach annulus's hole, on arcs of
-    /// at most 30° whose chords stay outside it), down. The yaw turns on the way across.
+    /// axis when the straight line would pass inside the reach annulus's hole: radially
+    /// to the smaller of the two radii, on arcs of at most 30° whose chords stay outside
+    /// the hole, radially out), down. The yaw turns on the way across.
     pub(crate) fn push_transit(
         &self,
         st: &mut State,
@@ -310,10 +311,12 @@ impl<'a> Cell<'a> {
         );
         let r_min = self.arm.reach_mm[0];
         if workspace::point_segment_distance([0.0, 0.0], [a.x_mm, a.y_mm], [b.x_mm, b.y_mm]) < r_min {
+            // the smaller of the two radii (walls stand outside), kept so that every
+            // 30° chord stays outside the inner radius
             let r = a
                 .x_mm
                 .hypot(a.y_mm)
-                .max(b.x_mm.hypot(b.y_mm))
+                .min(b.x_mm.hypot(b.y_mm))
                 .max(r_min / 15f64.to_radians().cos() + 1.0);
             let (pa, pb) = (a.y_mm.atan2(a.x_mm), b.y_mm.atan2(b.x_mm));
             let dphi = crate::convert::wrap_deg((pb - pa).to_degrees());

@@ -220,6 +220,9 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
             );
         }
         let to = step.pose;
+        if label.is_none() && to != pose {
+            return fail(si, format!("a motor turn moves the arm from {pose:?} to {to:?}"));
+        }
         let travel = (to.x_mm - pose.x_mm).hypot(to.y_mm - pose.y_mm)
             + (to.z_mm - pose.z_mm).abs()
             + arm.hand_extent_mm() * (to.yaw_deg - pose.yaw_deg).to_radians().abs()

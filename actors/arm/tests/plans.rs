@@ -86,6 +86,8 @@ proptest! {
         alpha in -180.0f64..180.0,
         dist in 520.0f64..750.0,
         with_base in any::<bool>(),
+        start_angle in -150.0f64..150.0,
+        start_r in 0.0f64..1.0,
     ) {
         let spec = hand(n);
         let d = |u: &[f64]| (0..n).map(|k| { let l = spec.limits(k); l.lo_mm + u[k] * (l.hi_mm - l.lo_mm) }).collect::<Vec<_>>();
@@ -101,8 +103,9 @@ proptest! {
         let geom = CellGeometry { faces, ..CellGeometry::default() };
         let arm = ArmSection::default();
         let cell = Cell { geom: &geom, arm: &arm, hand: &spec };
-        let r = dist - 230.0;
-        let (s, c) = (alpha + 10.0).to_radians().sin_cos();
+        // the arm starts anywhere on the free side, often behind the base from the wall
+        let r = 300.0 + start_r * (dist - 530.0);
+        let (s, c) = (alpha + start_angle).to_radians().sin_cos();
         let pose = PoseMm { x_mm: r * c, y_mm: r * s, z_mm: 450.0, yaw_deg: 0.0 };
         let plan = cell.plan_procedure(&pose, &start, &procedure, 10.0).unwrap();
         validate_plan(&cell, &plan, &procedure).unwrap();
@@ -229,4 +232,126 @@ fn an_unreachable_wall_fails_before_anything_moves() {
         .plan_procedure(&geom.photo_pose, &start, &[Instruction::Release { finger: 1 }], 10.0)
         .unwrap_err();
     assert!(matches!(e, PlanError::Procedure(_)), "{e}");
+}
+
+/// The validator is not a rubber stamp: tampered plans are rejected, each for its reason.
+#[test]
+fn the_validator_rejects_tampered_plans() {
+    let (spec, start, procedure) = three_finger_case();
+    let (geom, arm) = (CellGeometry::default(), ArmSection::default());
+    let cell = Cell {
+        geom: &geom,
+        arm: &arm,
+        hand: &spec,
+    };
+    let plan = cell.plan_procedure(&geom.photo_pose, &start, &procedure, 10.0).unwrap();
+    validate_plan(&cell, &plan, &procedure).unwrap();
+    let index = |label: arm::plan::Label| {
+        plan.steps
+            .iter()
+            .position(|s| matches!(s.kind, StepKind::Move { label: l, .. } if l == label))
+            .unwrap()
+    };
+    let press = index(arm::plan::Label::Press);
+    let rotate = index(arm::plan::Label::Rotate);
+    let nudge = |i: usize, f: &dyn Fn(&mut PoseMm)| {
+        let mut p = plan.clone();
+        for s in &mut p.steps[i..] {
+            if s.pose == plan.steps[i].pose {
+                f(&mut s.pose);
+            }
+        }
+        f(&mut p.steps[i].pose);
+        validate_plan(&cell, &p, &procedure).unwrap_err().to_string()
+    };
+    // pushed 3 mm deeper than the press depth (the inward normal is the press's direction)
+    let (dx, dy) = {
+        let (c, p) = (plan.steps[press - 1].pose, plan.steps[press].pose);
+        let l = (p.x_mm - c.x_mm).hypot(p.y_mm - c.y_mm);
+        ((p.x_mm - c.x_mm) / l, (p.y_mm - c.y_mm) / l)
+    };
+    let e = nudge(press, &|p| {
+        p.x_mm += 3.0 * dx;
+        p.y_mm += 3.0 * dy;
+    });
+    assert!(e.contains("beyond press_depth_mm") || e.contains("mm from face"), "{e}");
+    // not pushed in far enough: the finger would not disengage
+    let e = nudge(press, &|p| {
+        p.x_mm -= 1.0 * dx;
+        p.y_mm -= 1.0 * dy;
+    });
+    assert!(e.contains("knobs pushed in"), "{e}");
+    // pressed at a slant: the finger's axis is off the normal
+    let e = nudge(press, &|p| p.yaw_deg += 2.0);
+    assert!(!e.is_empty(), "{e}");
+    // a rotate that ends 5° short leaves the hand away from the procedure
+    let mut p = plan.clone();
+    p.steps[rotate].pose.yaw_deg -= 5.0;
+    assert!(validate_plan(&cell, &p, &procedure).is_err());
+    // a move straight across the base axis, and back
+    let transit = plan
+        .steps
+        .iter()
+        .find(|s| matches!(s.kind, StepKind::Move { .. }))
+        .unwrap();
+    let mut p = plan.clone();
+    let across = arm::plan::Step {
+        pose: PoseMm {
+            x_mm: -300.0,
+            ..geom.photo_pose
+        },
+        instruction: Some(0),
+        ..transit.clone()
+    };
+    let back = arm::plan::Step {
+        pose: geom.photo_pose,
+        ..across.clone()
+    };
+    p.steps.splice(0..0, [across, back]);
+    let e = validate_plan(&cell, &p, &procedure).unwrap_err().to_string();
+    assert!(e.starts_with("step 1") && e.contains("arm.reach_mm"), "{e}");
+    // a motor step that moves the arm
+    let mut p = plan.clone();
+    let motor = p
+        .steps
+        .iter()
+        .position(|s| matches!(s.kind, StepKind::Motor { .. }))
+        .unwrap();
+    p.steps[motor].pose.z_mm += 10.0;
+    let e = validate_plan(&cell, &p, &procedure).unwrap_err().to_string();
+    assert!(e.contains("motor"), "{e}");
+    // a step dropped: an instruction goes missing
+    let mut p = plan.clone();
+    p.steps.retain(|s| !matches!(s.kind, StepKind::Motor { .. }));
+    assert!(validate_plan(&cell, &p, &procedure).is_err());
+}
+
+#[test]
+fn a_configured_press_face_is_used_even_when_another_is_nearer() {
+    let (spec, start, procedure) = three_finger_case();
+    let arm = ArmSection::default();
+    let geom = CellGeometry {
+        press_face: "west_wall".into(),
+        ..CellGeometry::default()
+    };
+    geom.validate().unwrap();
+    let cell = Cell {
+        geom: &geom,
+        arm: &arm,
+        hand: &spec,
+    };
+    let plan = cell.plan_procedure(&geom.photo_pose, &start, &procedure, 10.0).unwrap();
+    let west = geom.faces.iter().position(|f| f.name == "west_wall").unwrap();
+    assert!(plan.steps.iter().all(|s| match s.kind {
+        StepKind::Move {
+            touch: Some((_, f)), ..
+        } => f == west,
+        _ => true,
+    }));
+    assert!(
+        plan.steps
+            .iter()
+            .any(|s| matches!(s.kind, StepKind::Move { touch: Some(_), .. }))
+    );
+    validate_plan(&cell, &plan, &procedure).unwrap();
 }
