@@ -14,6 +14,7 @@ use shared::{CellGeometry, PoseMm};
 use std::io::{BufRead, BufReader, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 /// What a driver can tell or do.
@@ -138,7 +139,7 @@ impl SeqStore {
 pub struct TcpDriver {
     addr: String,
     geom: CellGeometry,
-    seq: SeqStore,
+    seq: Arc<Mutex<SeqStore>>,
     conn: Option<(BufReader<TcpStream>, TcpStream)>,
     /// How long a reply to `pose`/`stop`/`hello` may take.
     pub reply_timeout: Duration,
@@ -153,7 +154,7 @@ impl TcpDriver {
         let mut d = Self {
             addr: addr.to_string(),
             geom: geom.clone(),
-            seq: SeqStore::open(seq_file)?,
+            seq: Arc::new(Mutex::new(SeqStore::open(seq_file)?)),
             conn: None,
             reply_timeout: Duration::from_secs(2),
             move_timeout: Duration::from_secs(120),
@@ -164,7 +165,7 @@ impl TcpDriver {
 
     /// The last sequence number used.
     pub fn last_seq(&self) -> u64 {
-        self.seq.last()
+        self.seq.lock().expect("seq store").last()
     }
 
     fn io(&self, source: std::io::Error) -> DriverError {
@@ -210,7 +211,7 @@ impl TcpDriver {
     /// Send `cmd` with a fresh sequence number; on a broken connection reconnect once
     /// and resend the same line (the controller replays its reply if it had it).
     fn request(&mut self, cmd: Command) -> Result<Reply, DriverError> {
-        let seq = self.seq.next(0)?;
+        let seq = self.seq.lock().expect("seq store").next(0)?;
         let timeout = if matches!(cmd, Command::Move { .. }) {
             self.move_timeout
         } else {
@@ -233,10 +234,12 @@ impl TcpDriver {
                 })?
             }
         };
-        if reply.last_seq > self.seq.last() {
+        let mut store = self.seq.lock().expect("seq store");
+        if reply.last_seq > store.last() {
             // the controller has seen higher numbers (our file was lost): skip above them
-            self.seq.next(reply.last_seq)?;
+            store.next(reply.last_seq)?;
         }
+        drop(store);
         if !reply.ok {
             return Err(DriverError::Refused {
                 seq,
@@ -246,12 +249,61 @@ impl TcpDriver {
         Ok(reply)
     }
 
+    /// A handle that stops the arm from another thread while this driver waits for a
+    /// move: it sends `stop` on its own connection, numbered from the same store.
+    pub fn stopper(&self) -> Stopper {
+        Stopper {
+            addr: self.addr.clone(),
+            seq: self.seq.clone(),
+        }
+    }
+
     fn table_pose(&self, r: &Reply, seq: u64) -> Result<PoseMm, DriverError> {
         let p = r.pose.ok_or_else(|| DriverError::BadReply {
             line: format!("{r:?}"),
             message: format!("reply {seq} carries no pose"),
         })?;
         Ok(workspace::to_table(&self.geom, &p))
+    }
+}
+
+/// Sends `stop` on a connection of its own (see [`TcpDriver::stopper`]).
+#[derive(Debug, Clone)]
+pub struct Stopper {
+    addr: String,
+    seq: Arc<Mutex<SeqStore>>,
+}
+
+impl Stopper {
+    /// Stop the arm now; returns once the controller has acknowledged.
+    pub fn stop(&self) -> Result<(), DriverError> {
+        let io = |source| DriverError::Io {
+            addr: self.addr.clone(),
+            source,
+        };
+        let seq = self.seq.lock().expect("seq store").next(0)?;
+        let mut s = TcpStream::connect(&self.addr).map_err(io)?;
+        s.set_read_timeout(Some(Duration::from_secs(2))).map_err(io)?;
+        let line = serde_json::to_string(&Request {
+            seq,
+            cmd: Command::Stop {},
+        })
+        .expect("requests serialise");
+        s.write_all(format!("{line}\n").as_bytes()).map_err(io)?;
+        let mut text = String::new();
+        BufReader::new(s).read_line(&mut text).map_err(io)?;
+        let reply: Reply = serde_json::from_str(text.trim()).map_err(|e| DriverError::BadReply {
+            line: text.clone(),
+            message: e.to_string(),
+        })?;
+        if reply.ok {
+            Ok(())
+        } else {
+            Err(DriverError::Refused {
+                seq,
+                message: reply.error.unwrap_or_default(),
+            })
+        }
     }
 }
 

@@ -310,3 +310,25 @@ fn a_connection_lost_during_a_move_is_resent_and_moves_once() {
     assert_eq!(w.sim.stats().moves, 1, "the resend did not move again");
     assert_eq!(w.sim.stats().refused, 0);
 }
+
+#[test]
+fn a_stopper_halts_the_move_a_driver_is_waiting_for() {
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    let w = world(&start, 1.0);
+    let mut d = TcpDriver::connect(&w.sim.addr().to_string(), &w.geom, &w.seq_file).unwrap();
+    let stopper = d.stopper();
+    let t = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        stopper.stop().unwrap();
+    });
+    let to = shared::PoseMm {
+        y_mm: 250.0,
+        ..w.geom.photo_pose
+    };
+    let r = d.move_to(&to, arm::motion::Speed::Travel).unwrap();
+    t.join().unwrap();
+    assert!(r.stopped && r.pose.y_mm > 0.0 && r.pose.y_mm < 250.0, "{r:?}");
+    // numbers stayed unique across the two connections
+    d.pose().unwrap();
+    assert_eq!(w.sim.stats().refused, 0);
+}
