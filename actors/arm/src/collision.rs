@@ -24,8 +24,11 @@
 //! [`NonlinearRigidMotion`] with the rotation centre at the hand centre:
 //! `x(t) = x_a + t (x_b - x_a)`, `ψ(t) = ψ_a + t (ψ_b - ψ_a)`, `t ∈ [0, 1]`.
 //! [`query::cast_shapes_nonlinear`] finds the first time of impact of each part with each
-//! capsule (conservative advancement: it does not miss a contact), so the whole sweep is
-//! checked, not samples of it. During a *rotate* the held finger (its module, knob and
+//! capsule, so the whole sweep is checked, not samples of it. Measured on parry2d 0.31:
+//! over one long interval (a 500 mm move turning 100°+) it *misses* a few contacts (6
+//! in 20,000 random ball-past-a-face sweeps, one passing right through the face), so each
+//! move is cast over sub-intervals in which no point of the hand travels more than
+//! [`SWEEP_STEP_MM`] (0 misses in the same 20,000; the regression test below pins one). During a *rotate* the held finger (its module, knob and
 //! tip) stays put in the table frame while the rest turns; its parts get a constant
 //! motion. The one allowed contact is [`Sweep::touch`]: that knob with that face (it
 //! is checked released, i.e. at its largest, against every other face).
@@ -36,6 +39,21 @@ use parry2d::query::{self, NonlinearRigidMotion};
 use parry2d::shape::SharedShape;
 use serde::{Deserialize, Serialize};
 use shared::{ArmSection, CellGeometry, HandConfig, PoseMm};
+
+/// Largest travel of any point of the hand within one parry cast, mm (see the module doc).
+pub const SWEEP_STEP_MM: f64 = 20.0;
+
+/// First time of impact of `shape` under `motion` with the fixed `obstacle` over
+/// `[0, 1]`, cast over `n` equal sub-intervals.
+fn first_hit(motion: &NonlinearRigidMotion, shape: &SharedShape, obstacle: &SharedShape, n: usize) -> Option<f64> {
+    let fixed = NonlinearRigidMotion::constant_position(Pose::IDENTITY);
+    (0..n).find_map(|k| {
+        let (t0, t1) = (k as f32 / n as f32, (k + 1) as f32 / n as f32);
+        query::cast_shapes_nonlinear(motion, shape.as_ref(), &fixed, obstacle.as_ref(), t0, t1, true)
+            .expect("parry supports every pair of ball, cuboid and capsule")
+            .map(|h| h.time_of_impact as f64)
+    })
+}
 
 /// A part of the hand, named in collision reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -165,6 +183,9 @@ pub fn check_sweep(arm: &ArmSection, geom: &CellGeometry, s: &Sweep<'_>) -> Resu
     let angvel = (s.to.yaw_deg - s.from.yaw_deg).to_radians() as f32;
     let moving = NonlinearRigidMotion::new(start, Vector::ZERO, linvel, angvel);
     let reach = arm.hand_extent_mm() + arm.min_gap_mm + 1.0;
+    let travel = (s.to.x_mm - s.from.x_mm).hypot(s.to.y_mm - s.from.y_mm)
+        + arm.hand_extent_mm() * (s.to.yaw_deg - s.from.yaw_deg).to_radians().abs();
+    let pieces = (travel / SWEEP_STEP_MM).ceil().max(1.0) as usize;
     let path = ([s.from.x_mm, s.from.y_mm], [s.to.x_mm, s.to.y_mm]);
     let shapes = parts(arm, s.hand, s.d_to);
     for (fi, face) in geom.faces.iter().enumerate() {
@@ -176,7 +197,6 @@ pub fn check_sweep(arm: &ArmSection, geom: &CellGeometry, s: &Sweep<'_>) -> Resu
             convert::vec(face.to_mm),
             arm.min_gap_mm as f32,
         );
-        let fixed = NonlinearRigidMotion::constant_position(Pose::IDENTITY);
         for p in &shapes {
             if s.touch == Some((p.digit.unwrap_or(usize::MAX), fi)) && matches!(p.part, Part::Knob(_)) {
                 continue;
@@ -194,13 +214,11 @@ pub fn check_sweep(arm: &ArmSection, geom: &CellGeometry, s: &Sweep<'_>) -> Resu
                     ..moving
                 }
             };
-            let hit = query::cast_shapes_nonlinear(&motion, p.shape.as_ref(), &fixed, capsule.as_ref(), 0.0, 1.0, true)
-                .expect("parry supports every pair of ball, cuboid and capsule");
-            if let Some(hit) = hit {
+            if let Some(t) = first_hit(&motion, &p.shape, &capsule, pieces) {
                 return Err(Collision {
                     part: p.part,
                     face: face.name.clone(),
-                    t: hit.time_of_impact as f64,
+                    t,
                 });
             }
         }
@@ -301,6 +319,33 @@ mod tests {
         let s = Sweep { touch: None, ..s };
         let e = check_sweep(&arm, &geom, &s).unwrap_err();
         assert_eq!((e.part, e.t), (Part::Knob(2), 0.0), "{e}");
+    }
+
+    /// Regression: parry2d 0.31 cast this knob-sized ball over one interval and reported
+    /// no contact, though the ball's centre crosses the face (found by a random search).
+    #[test]
+    fn a_long_turning_sweep_across_a_face_is_caught() {
+        // the case as found, in f64, then handed to parry as f32
+        let a = [-279.13250949642196f64, 49.97359401500644].map(|x| x as f32);
+        let b = [-233.03175502488284f64, -445.69036147109534].map(|x| x as f32);
+        let (yaw0, dyaw, th) = (
+            2.4591246870774843f64 as f32,
+            1.827206264176786f64 as f32,
+            3.3792244370405236f64 as f32,
+        );
+        let local = Pose::rotation(th) * Pose::translation(144.0, 0.0);
+        let start = Pose::new(Vector::new(a[0], a[1]), yaw0);
+        let motion = NonlinearRigidMotion {
+            start: start * local,
+            local_center: local.inverse().translation,
+            linvel: Vector::new(b[0] - a[0], b[1] - a[1]),
+            angvel: dyaw,
+        };
+        let face = SharedShape::capsule(Vector::new(-120.0, -120.0), Vector::new(-120.0, 120.0), 2.0);
+        let ball = SharedShape::ball(6.0);
+        let travel = (b[0] - a[0]).hypot(b[1] - a[1]) as f64 + 150.0 * dyaw.abs() as f64;
+        let n = (travel / SWEEP_STEP_MM).ceil() as usize;
+        assert!(first_hit(&motion, &ball, &face, n).is_some());
     }
 
     #[test]
