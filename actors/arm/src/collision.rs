@@ -13,7 +13,8 @@
 //! ```
 //!
 //! The upper layer spans heights `z ± module_height/2`, the lower layer the
-//! `fingertip_length` below it. A face takes part in a query only when its height range
+//! `fingertip_length` below it. A carried object ([`Carried`]) is its outline's convex
+//! hull, fixed in the hand frame, over its own height range. A face takes part in a query only when its height range
 //! overlaps the layer's during the motion (both end heights counted), so a low base
 //! side does not stop a hand passing above it.
 //!
@@ -67,6 +68,8 @@ pub enum Part {
     Knob(usize),
     /// Digit `k`'s fingertip.
     Fingertip(usize),
+    /// The carried object.
+    Object,
 }
 
 impl std::fmt::Display for Part {
@@ -76,6 +79,7 @@ impl std::fmt::Display for Part {
             Part::Module(k) => write!(f, "digit {k}'s module"),
             Part::Knob(k) => write!(f, "digit {k}'s knob"),
             Part::Fingertip(k) => write!(f, "digit {k}'s fingertip"),
+            Part::Object => write!(f, "the carried object"),
         }
     }
 }
@@ -108,22 +112,37 @@ pub struct Sweep<'a> {
     pub held: Option<usize>,
     /// The knob `(finger, face index)` that may touch (and be pushed into) that face.
     pub touch: Option<(usize, usize)>,
+    /// The object held by the fingertips, if any.
+    pub carried: Option<&'a Carried>,
+}
+
+/// An object carried by the hand: its outline in the hand frame (x along the thumb) and
+/// its height range relative to the hand's `z`. Checked as its convex hull.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Carried {
+    /// Outline, hand frame, mm.
+    pub outline_mm: Vec<[f64; 2]>,
+    /// `[bottom, top]` relative to the knobs' plane, mm (negative: below).
+    pub z_rel_mm: [f64; 2],
 }
 
 struct PartShape {
     part: Part,
     digit: Option<usize>,
-    lower: bool,
+    /// Height range relative to the knobs' plane.
+    z_rel: [f64; 2],
     local: Pose,
     shape: SharedShape,
 }
 
-fn parts(arm: &ArmSection, hand: &HandConfig, d_to: Option<&[f64]>) -> Vec<PartShape> {
+fn parts(arm: &ArmSection, hand: &HandConfig, d_to: Option<&[f64]>, carried: Option<&Carried>) -> Vec<PartShape> {
     let g = &arm.hand;
+    let h = g.module_height_mm / 2.0;
+    let (upper, lower) = ([-h, h], [-h - g.fingertip_length_mm, -h]);
     let mut out = vec![PartShape {
         part: Part::Body,
         digit: None,
-        lower: false,
+        z_rel: upper,
         local: Pose::IDENTITY,
         shape: SharedShape::ball(g.body_radius_mm as f32),
     }];
@@ -134,14 +153,14 @@ fn parts(arm: &ArmSection, hand: &HandConfig, d_to: Option<&[f64]>) -> Vec<PartS
         out.push(PartShape {
             part: Part::Module(k),
             digit: Some(k),
-            lower: false,
+            z_rel: upper,
             local: along(g.body_radius_mm + half),
             shape: SharedShape::cuboid(half as f32, (g.module_width_mm / 2.0) as f32),
         });
         out.push(PartShape {
             part: Part::Knob(k),
             digit: Some(k),
-            lower: false,
+            z_rel: upper,
             local: along(g.knob_mm - g.knob_radius_mm),
             shape: SharedShape::ball(g.knob_radius_mm as f32),
         });
@@ -150,7 +169,7 @@ fn parts(arm: &ArmSection, hand: &HandConfig, d_to: Option<&[f64]>) -> Vec<PartS
         out.push(PartShape {
             part: Part::Fingertip(k),
             digit: Some(k),
-            lower: true,
+            z_rel: lower,
             local: rot,
             shape: SharedShape::capsule(
                 convert::vec([d0.min(d1), 0.0]),
@@ -159,18 +178,24 @@ fn parts(arm: &ArmSection, hand: &HandConfig, d_to: Option<&[f64]>) -> Vec<PartS
             ),
         });
     }
+    if let Some(c) = carried {
+        let pts: Vec<_> = c.outline_mm.iter().map(|&p| convert::vec(p)).collect();
+        if let Some(shape) = SharedShape::convex_hull(&pts) {
+            out.push(PartShape {
+                part: Part::Object,
+                digit: None,
+                z_rel: c.z_rel_mm,
+                local: Pose::IDENTITY,
+                shape,
+            });
+        }
+    }
     out
 }
 
-/// Height range of a layer over a motion between heights `z0` and `z1`.
-fn layer_range(arm: &ArmSection, lower: bool, z0: f64, z1: f64) -> [f64; 2] {
-    let h = arm.hand.module_height_mm / 2.0;
-    let (lo, hi) = (z0.min(z1), z0.max(z1));
-    if lower {
-        [lo - h - arm.hand.fingertip_length_mm, hi - h]
-    } else {
-        [lo - h, hi + h]
-    }
+/// Height range of a part over a motion between heights `z0` and `z1`.
+fn layer_range(z_rel: [f64; 2], z0: f64, z1: f64) -> [f64; 2] {
+    [z0.min(z1) + z_rel[0], z0.max(z1) + z_rel[1]]
 }
 
 /// Check one motion against every face of the cell; the first contact found, if any.
@@ -182,12 +207,15 @@ pub fn check_sweep(arm: &ArmSection, geom: &CellGeometry, s: &Sweep<'_>) -> Resu
     let linvel = Vector::new((s.to.x_mm - s.from.x_mm) as f32, (s.to.y_mm - s.from.y_mm) as f32);
     let angvel = (s.to.yaw_deg - s.from.yaw_deg).to_radians() as f32;
     let moving = NonlinearRigidMotion::new(start, Vector::ZERO, linvel, angvel);
-    let reach = arm.hand_extent_mm() + arm.min_gap_mm + 1.0;
+    let object_extent = s.carried.map_or(0.0, |c| {
+        c.outline_mm.iter().map(|p| p[0].hypot(p[1])).fold(0.0, f64::max)
+    });
+    let reach = arm.hand_extent_mm().max(object_extent) + arm.min_gap_mm + 1.0;
     let travel = (s.to.x_mm - s.from.x_mm).hypot(s.to.y_mm - s.from.y_mm)
-        + arm.hand_extent_mm() * (s.to.yaw_deg - s.from.yaw_deg).to_radians().abs();
+        + arm.hand_extent_mm().max(object_extent) * (s.to.yaw_deg - s.from.yaw_deg).to_radians().abs();
     let pieces = (travel / SWEEP_STEP_MM).ceil().max(1.0) as usize;
     let path = ([s.from.x_mm, s.from.y_mm], [s.to.x_mm, s.to.y_mm]);
-    let shapes = parts(arm, s.hand, s.d_to);
+    let shapes = parts(arm, s.hand, s.d_to, s.carried);
     for (fi, face) in geom.faces.iter().enumerate() {
         if segment_distance(path.0, path.1, face.from_mm, face.to_mm) > reach {
             continue;
@@ -201,7 +229,7 @@ pub fn check_sweep(arm: &ArmSection, geom: &CellGeometry, s: &Sweep<'_>) -> Resu
             if s.touch == Some((p.digit.unwrap_or(usize::MAX), fi)) && matches!(p.part, Part::Knob(_)) {
                 continue;
             }
-            let [lo, hi] = layer_range(arm, p.lower, s.from.z_mm, s.to.z_mm);
+            let [lo, hi] = layer_range(p.z_rel, s.from.z_mm, s.to.z_mm);
             if hi <= face.z_mm[0] || lo >= face.z_mm[1] {
                 continue;
             }
@@ -280,6 +308,7 @@ mod tests {
             d_to: None,
             held: None,
             touch: None,
+            carried: None,
         };
         let e = check_sweep(&arm, &geom, &s).unwrap_err();
         assert_eq!(e.part, Part::Knob(2), "{e}");
@@ -313,6 +342,7 @@ mod tests {
             d_to: None,
             held: Some(2),
             touch: Some((2, 0)),
+            carried: None,
         };
         check_sweep(&arm, &geom, &s).unwrap();
         // the held knob is pushed 4 mm into the wall: only the allowance lets it pass

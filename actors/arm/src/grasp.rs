@@ -15,9 +15,13 @@
 //! retreat   up by lift
 //! ```
 //!
-//! `h` is the module height and `L` the fingertip length of `[arm.hand]`. Known gap: the
-//! carried object is not part of the footprint on the way to the drop-off.
+//! `h` is the module height and `L` the fingertip length of `[arm.hand]`. From the close
+//! to the open the object is part of the footprint ([`Carried`]: its outline's convex
+//! hull over its own heights), so a tall object hanging below the fingertips is checked
+//! against low fixtures on the way; its bottom must not be below the table at the
+//! drop-off.
 
+use crate::collision::Carried;
 use crate::motion::Speed;
 use crate::plan::{Cell, GraspStep, Label, MotionPlan, PlanError, State};
 use serde::{Deserialize, Serialize};
@@ -140,7 +144,33 @@ impl Cell<'_> {
             hand: hand.clone(),
             pressed: None,
             site: None,
+            carried: None,
         };
+        // the object in the hand frame, from the close to the open
+        let (sy, cy) = yaw.to_radians().sin_cos();
+        let carried = Carried {
+            outline_mm: req
+                .object_mm
+                .iter()
+                .map(|p| {
+                    let (dx, dy) = (p[0] - req.centre_mm[0], p[1] - req.centre_mm[1]);
+                    [cy * dx + sy * dy, -sy * dx + cy * dy]
+                })
+                .collect(),
+            z_rel_mm: [table - z_grasp, top - z_grasp],
+        };
+        let bottom = self.geom.drop_off.z_mm + carried.z_rel_mm[0];
+        if bottom < table - 1e-6 {
+            return Err(blocked(
+                "place",
+                format!(
+                    "cell_geometry.drop_off.z_mm = {} would push the object's bottom {:.1} mm below the table: it must be at least {:.1} for this object",
+                    self.geom.drop_off.z_mm,
+                    table - bottom,
+                    table - carried.z_rel_mm[0]
+                ),
+            ));
+        }
         let mut out = Vec::new();
         let err = |step: GraspStep| move |reason: String| blocked(&format!("{step:?}").to_lowercase(), reason);
         let travel = |st: &mut State, out: &mut Vec<_>, to: PoseMm, step: GraspStep| {
@@ -160,6 +190,7 @@ impl Cell<'_> {
             Some(GraspStep::Close),
         )
         .map_err(err(GraspStep::Close))?;
+        st.carried = Some(carried);
         travel(&mut st, &mut out, at(z_above), GraspStep::Lift)?;
         self.push_transit(&mut st, &mut out, self.geom.drop_off, None, Some(GraspStep::Place))
             .map_err(err(GraspStep::Place))?;
@@ -173,6 +204,7 @@ impl Cell<'_> {
             Some(GraspStep::Open),
         )
         .map_err(err(GraspStep::Open))?;
+        st.carried = None;
         let up = PoseMm {
             z_mm: self.geom.drop_off.z_mm + self.arm.lift_mm,
             ..self.geom.drop_off
@@ -246,6 +278,58 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("grasp lower") && e.contains("fingertip"), "{e}");
+        // a 150 mm bottle hangs 92 mm below the fingertips: a 150 mm rim across the way
+        // to the drop-off stops it where the fingertips alone would pass
+        let tall = GraspRequest {
+            object_height_mm: 150.0,
+            ..req.clone()
+        };
+        let geom_high_drop = CellGeometry {
+            drop_off: shared::PoseMm {
+                z_mm: 260.0,
+                ..geom.drop_off
+            },
+            ..geom.clone()
+        };
+        let cell2 = Cell {
+            geom: &geom_high_drop,
+            ..cell
+        };
+        cell2.plan_grasp(&geom.photo_pose, &hand, &tall, 10.0).unwrap();
+        let mut rim = geom_high_drop.clone();
+        rim.faces.push(shared::Face {
+            name: "tray_rim".into(),
+            kind: shared::FaceKind::Fixture,
+            from_mm: [500.0, 300.0],
+            to_mm: [-100.0, 300.0],
+            z_mm: [0.0, 150.0],
+            press: false,
+        });
+        let cell3 = Cell { geom: &rim, ..cell };
+        let e = cell3
+            .plan_grasp(&geom.photo_pose, &hand, &tall, 10.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("the carried object") && e.contains("tray_rim"), "{e}");
+        let low_drop = CellGeometry {
+            drop_off: shared::PoseMm {
+                z_mm: 150.0,
+                ..geom.drop_off
+            },
+            ..geom.clone()
+        };
+        let cell4 = Cell {
+            geom: &low_drop,
+            ..cell
+        };
+        let e = cell4
+            .plan_grasp(&geom.photo_pose, &hand, &tall, 10.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("cell_geometry.drop_off.z_mm = 150") && e.contains("172.0"),
+            "{e}"
+        );
         let e = cell
             .plan_grasp(
                 &geom.photo_pose,

@@ -204,6 +204,8 @@ pub(crate) struct State {
     pub pressed: Option<usize>,
     /// The face and contact point of the standoff pose the arm is at, if any.
     pub site: Option<(usize, [f64; 2], f64)>,
+    /// The object in the hand, if any.
+    pub carried: Option<collision::Carried>,
 }
 
 /// Where a press happens on a face.
@@ -265,6 +267,7 @@ impl<'a> Cell<'a> {
                 d_to: None,
                 held,
                 touch,
+                carried: st.carried.as_ref(),
             },
         )
         .map_err(|e| format!("{label:?} move: {e}"))?;
@@ -380,6 +383,7 @@ impl<'a> Cell<'a> {
                 d_to: Some(&d),
                 held: None,
                 touch,
+                carried: st.carried.as_ref(),
             },
         )
         .map_err(|e| format!("motor turn {delta_mm:+.3} mm: {e}"))?;
@@ -416,6 +420,7 @@ impl<'a> Cell<'a> {
             hand: hand.clone(),
             pressed: None,
             site: None,
+            carried: None,
         };
         let mut out = Vec::new();
         let mut i = 0;

@@ -425,6 +425,7 @@ fn execute_move(s: &Shared, to: &PoseMm, speed: Speed) -> Result<(f64, bool), St
             d_to: None,
             held: if rotate { pressed } else { None },
             touch,
+            carried: None,
         },
     )
     .map_err(|e| format!("collision: {e}"))?;
