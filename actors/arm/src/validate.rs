@@ -19,6 +19,9 @@
 //!   sample, and the angles after it are those of the procedure;
 //! * the hand's configuration after each instruction's last step equals
 //!   `shared::simulate`'s.
+//!
+//! Steps of the grasp (no instruction) get the workspace and face-clearance checks; the
+//! object itself is not known here.
 
 use crate::plan::{Cell, Label, MotionPlan, StepKind};
 use shared::{HandConfig, Instruction, PoseMm};
@@ -199,16 +202,17 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
     let mut hand: HandConfig = plan.start_hand.clone();
     let mut episode_finger: Option<usize> = None;
     for (si, step) in plan.steps.iter().enumerate() {
-        let Some(ins_idx) = step.instruction else {
-            // grasp steps are checked by the grasp planner's own tests
-            pose = step.pose;
-            hand = step.hand.clone();
-            continue;
-        };
-        if let Instruction::Press { finger } = procedure[ins_idx] {
-            episode_finger = Some(finger);
+        // grasp steps (no instruction) get the workspace and clearance checks only
+        let ins = step.instruction;
+        match ins.map(|i| procedure[i]) {
+            Some(Instruction::Press { finger }) => episode_finger = Some(finger),
+            None => episode_finger = None,
+            _ => {}
         }
-        let before_pressed = if ins_idx == 0 { None } else { pressed_after[ins_idx - 1] };
+        let before_pressed = match ins {
+            Some(i) if i > 0 => pressed_after[i - 1],
+            _ => None,
+        };
         let (label, held_finger) = match &step.kind {
             StepKind::Move { label, held, .. } => (Some(*label), *held),
             StepKind::Motor { .. } => (None, None),
@@ -314,6 +318,11 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
                 ),
             );
         }
+        let Some(ins_idx) = ins else {
+            pose = to;
+            hand = step.hand.clone();
+            continue;
+        };
         // disengaged fingers: knobs pushed in by the press depth
         let engaged_out: Vec<usize> = knob_depths(cell, &to, &step.hand.theta_deg)
             .into_iter()

@@ -146,6 +146,24 @@ fn a_whole_adjustment_through_the_simulated_arm_reaches_the_target() {
     // the simulated arm's clock is the motion model's
     assert!((report.arm_s - plan.arm_duration_s()).abs() < 1e-6, "{report:?}");
     assert!((w.sim.stats().motion_s - plan.arm_duration_s()).abs() < 1e-6);
+    // then the grasp, from where the adjustment ended, through the same arm
+    let req = arm::grasp::GraspRequest {
+        centre_mm: [500.0, 0.0],
+        yaw_deg: 10.0,
+        object_mm: vec![[470.0, -30.0], [530.0, -30.0], [530.0, 30.0], [470.0, 30.0]],
+        object_height_mm: 80.0,
+        close_mm: Some(10.0),
+    };
+    let grasp = cell.plan_grasp(&plan.end_pose(), &target, &req, 10.0).unwrap();
+    arm::validate::validate_plan(&cell, &grasp, &[]).unwrap();
+    let mut steps = Vec::new();
+    execute(&grasp, &mut driver, &mut motor, &mut |_, s| steps.extend(s.grasp)).unwrap();
+    steps.dedup();
+    use arm::plan::GraspStep::*;
+    assert_eq!(steps, vec![Approach, Lower, Close, Lift, Place, Open, Retreat]);
+    let p = w.sim.pose();
+    assert!((p.y_mm - w.geom.drop_off.y_mm).abs() < 1e-6 && p.z_mm > w.geom.drop_off.z_mm);
+    assert_eq!(w.hand.lock().unwrap().truth().0.d_mm, target.d_mm);
     // sequence numbers go on after a restart of the driver
     let last = driver.last_seq();
     drop(driver);
