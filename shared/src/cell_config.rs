@@ -3,7 +3,7 @@
 //! Every table is optional in the file and falls back to its documented default, but
 //! an unknown table or key is an error that names it, so a typo never passes silently.
 
-use crate::TimeModel;
+use crate::{ArmSection, CellGeometry, TimeModel};
 use crate::cell_graph::CellGraph;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -28,6 +28,10 @@ pub struct CellConfig {
     pub camera: CameraSection,
     /// The polygonization of the object image (`[polygon]`).
     pub polygon: PolygonSection,
+    /// Frames, table, faces, pick-up zone, drop-off (`[cell_geometry]`).
+    pub cell_geometry: CellGeometry,
+    /// The arm's workspace, motion limits and the hand's geometry (`[arm]`).
+    pub arm: ArmSection,
 }
 
 /// Which kind of frame source `[camera]` opens.
@@ -401,6 +405,8 @@ impl CellConfig {
         };
         let cfg: CellConfig = toml::from_str(text).map_err(|e| err(e.to_string()))?;
         cfg.time_model.validate().map_err(|e| err(e.to_string()))?;
+        cfg.cell_geometry.validate().map_err(|e| err(e.to_string()))?;
+        cfg.arm.validate().map_err(|e| err(e.to_string()))?;
         cfg.cell.check().map_err(|e| err(format!("[cell]: {e}")))?;
         cfg.validate_hand().map_err(err)?;
         cfg.grasp.validate().map_err(err)?;
@@ -479,6 +485,9 @@ mod tests {
         let text = include_str!("../../config/cell.toml");
         let cfg = CellConfig::from_toml(text, "config/cell.toml").unwrap();
         assert!(cfg.planner.exact_budget_ms > 0);
+        assert_eq!(cfg.cell_geometry, CellGeometry::default());
+        assert_eq!(cfg.arm, ArmSection::default());
+        assert_eq!(cfg.time_model, TimeModel::default());
         assert!(cfg.cell.actors.len() >= 6, "the shipped cell declares the six actors");
         assert_eq!(cfg.camera.source, CameraKind::Image);
         assert!(cfg.polygon.tolerance_mm > 0.0);
@@ -548,6 +557,10 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("motor_mm_s = -2"), "{e}");
+        let e = CellConfig::from_toml("[arm.hand]\npress_depth_mm = 0.0\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("arm.hand.press_depth_mm"), "{e}");
         let e = CellConfig::from_toml("[hand]\nsteps_per_mm = 0\n", "x.toml")
             .unwrap_err()
             .to_string();

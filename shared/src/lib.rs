@@ -16,6 +16,8 @@
 //! * [`journal`]: the journal's pure core (events, records, fold, verification).
 //! * [`Outline`] and [`offset_outline`]: validated object outlines (simple CCW polygons,
 //!   mm) and their configuration-space offset by the fingertip radius (report §III).
+//! * [`CellGeometry`], [`ArmSection`]: the cell's frames and faces, the arm's workspace
+//!   and the hand's top-view geometry (`[cell_geometry]`, `[arm]` of `config/cell.toml`).
 //!
 //! ```
 //! use shared::{HandSpec, HandConfig, Instruction, simulate};
@@ -35,6 +37,7 @@
 
 mod cell_config;
 pub mod cell_graph;
+mod cell_geometry;
 mod config;
 mod geometry;
 mod hand;
@@ -47,6 +50,9 @@ mod validate;
 pub use cell_config::{
     CameraKind, CameraSection, CellConfig, CellConfigError, FingertipSetSection, GraspSection, HandSection,
     PlannerSection, PolygonSection, RobustSection, WorldSection,
+};
+pub use cell_geometry::{
+    ArmSection, CellGeometry, Face, FaceKind, Frame2, GeometryError, HandGeometry, PoseMm, ZoneMm,
 };
 pub use config::{ConfigError, HandConfig};
 pub use geometry::{ANGLE_TOL_DEG, DIST_TOL_MM, sweep_is_clear};

@@ -31,6 +31,10 @@ enum Command {
     Polygon(cmd::polygon::Args),
     /// Calibrate the camera to the table from chessboard images.
     Calibrate(cmd::calibrate::Args),
+    /// Plan the arm's motions against the cell's faces for a PROBLEM.json (issue 6).
+    Arm(cmd::arm::Args),
+    /// Derive the planner's [time_model] from the arm's motion model and write it.
+    CalibrateTime(cmd::calibrate_time::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -42,6 +46,8 @@ fn main() -> std::process::ExitCode {
         Command::Grasp(args) => cmd::grasp::run(args),
         Command::Polygon(args) => cmd::polygon::run(args),
         Command::Calibrate(args) => cmd::calibrate::run(args),
+        Command::Arm(args) => cmd::arm::run(args),
+        Command::CalibrateTime(args) => cmd::calibrate_time::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

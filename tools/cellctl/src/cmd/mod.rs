@@ -7,6 +7,8 @@ use std::path::Path;
 pub mod calibrate;
 pub mod grasp;
 pub mod journal;
+pub mod arm;
+pub mod calibrate_time;
 pub mod plan;
 pub mod polygon;
 pub mod world;
