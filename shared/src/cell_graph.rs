@@ -156,7 +156,9 @@ impl ActorKind {
             ActorKind::Planner => &[M::Procedure],
             ActorKind::Arm => &[M::ExecuteAck],
             ActorKind::Hand => &[M::ExecuteAck, M::MeasuredConfig],
-            ActorKind::Sequencer => &[M::ObserveRequest, M::PlanRequest, M::ExecuteRequest],
+            // the polygon goes to the grasp search through the sequencer, with the
+            // measured configuration (a resumed job asks again without a new frame)
+            ActorKind::Sequencer => &[M::ObserveRequest, M::Polygon, M::PlanRequest, M::ExecuteRequest],
         }
     }
 

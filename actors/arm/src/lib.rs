@@ -36,6 +36,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod actor;
 pub mod calibrate;
 pub mod collision;
 pub mod convert;

@@ -1,102 +1,82 @@
-//! `arm`: the arm actor's process, a thin shell over the library: talk to an arm
-//! controller (a bridge to the real one, or the simulated arm of `cellctl world`) with
-//! the line protocol of `PROTOCOL.md`.
+//! `arm-actor --config config/cell.toml --actor arm [--controller HOST:PORT]
+//! [--seq-file FILE]`: the arm as a cell actor. It connects to the arm controller (a
+//! bridge to the real one, or the simulated arm), identifies it (`hello`), and only then
+//! prints `ready <actor>`. Each `execute_request` (press, rotate, release) is planned
+//! from the arm's measured pose, executed, and acknowledged with the hand's
+//! configuration afterwards. Exits 0 on SIGTERM or SIGINT. The logic is
+//! [`arm::actor::ArmActor`].
 
-use anyhow::Result;
-use arm::driver::{ArmDriver, TcpDriver};
-use arm::motion::Speed;
-use clap::{Parser, Subcommand};
-use shared::{CellConfig, PoseMm};
-use std::path::PathBuf;
+use anyhow::{Context, Result, anyhow};
+use arm::actor::{ArmActor, RecordFile};
+use arm::driver::TcpDriver;
+use cell_bus::Endpoint;
+use cell_bus::actor::{ActorArgs, serve};
+use cell_bus::messages::{ExecuteAck, ExecuteRequest};
+use shared::{CellConfig, HandFile};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
 
-/// The arm actor. Poses are table-frame millimetres and degrees (the driver converts
-/// to the controller's base frame with [cell_geometry].base).
-#[derive(Parser)]
-#[command(name = "arm", version, about)]
-struct Cli {
-    /// Controller address (host:port).
-    #[arg(long, default_value = "127.0.0.1:7301")]
-    controller: String,
-    /// Cell configuration.
-    #[arg(long, default_value = "config/cell.toml")]
-    config: PathBuf,
-    /// Where the driver persists its sequence number.
-    #[arg(long, default_value = "/tmp/handcell/arm.seq")]
-    seq_file: PathBuf,
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Print the arm's pose.
-    Pose,
-    /// Stop the arm where it is.
-    Stop,
-    /// Move the hand centre to a pose in a straight line.
-    Move {
-        /// x, mm.
-        #[arg(allow_hyphen_values = true)]
-        x_mm: f64,
-        /// y, mm.
-        #[arg(allow_hyphen_values = true)]
-        y_mm: f64,
-        /// Height of the knobs' plane, mm.
-        z_mm: f64,
-        /// Thumb direction, degrees.
-        #[arg(allow_hyphen_values = true)]
-        yaw_deg: f64,
-        /// travel, press or rotate.
-        #[arg(long, default_value = "travel")]
-        speed: String,
-    },
+fn run() -> Result<()> {
+    let Some(args) = ActorArgs::parse_with(
+        "arm-actor",
+        "arm",
+        &["controller", "seq-file"],
+        std::env::args().skip(1),
+    )
+    .map_err(|e| anyhow!(e))?
+    else {
+        return Ok(());
+    };
+    let cell = CellConfig::load(&args.config)?;
+    let hand_path = args.beside_config(&cell.cell.hand);
+    let hand = HandFile::load(&hand_path)
+        .and_then(|f| f.to_spec())
+        .with_context(|| format!("the hand file {}", hand_path.display()))?;
+    let addr = args.options.get("controller").map_or("127.0.0.1:7301", String::as_str);
+    let seq_file = PathBuf::from(
+        args.options
+            .get("seq-file")
+            .map_or("/tmp/handcell/arm.seq", String::as_str),
+    );
+    if let Some(d) = seq_file.parent() {
+        std::fs::create_dir_all(d).with_context(|| format!("{}", d.display()))?;
+    }
+    let driver = TcpDriver::connect(addr, &cell.cell_geometry, &seq_file)
+        .with_context(|| format!("identifying the arm controller at {addr}"))?;
+    let mut actor = ArmActor {
+        geom: cell.cell_geometry.clone(),
+        arm: cell.arm,
+        hand,
+        motor_mm_s: cell.time_model.motor_mm_s,
+        driver,
+        record: RecordFile(Path::new(&seq_file).with_extension("record.json")),
+    };
+    let bus = Endpoint::new(&cell.cell, &args.actor)?;
+    let input = bus.input::<ExecuteRequest>()?;
+    let output = bus.output::<ExecuteAck>()?;
+    serve(
+        &args.actor,
+        &[input.listener()],
+        Duration::from_millis(250),
+        || -> Result<()> {
+            input.drain_events()?;
+            while let Some(req) = input.take()? {
+                if let Some(a) = actor.execute(&req) {
+                    output.send(a)?;
+                }
+            }
+            Ok(())
+        },
+    )?;
+    Ok(())
 }
 
 fn main() -> std::process::ExitCode {
-    match run(Cli::parse()) {
+    match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("arm: error: {e:#}");
+            eprintln!("arm-actor: error: {e:#}");
             std::process::ExitCode::FAILURE
         }
     }
-}
-
-fn run(cli: Cli) -> Result<()> {
-    let cfg = CellConfig::load(&cli.config)?;
-    if let Some(dir) = cli.seq_file.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    let mut d = TcpDriver::connect(&cli.controller, &cfg.cell_geometry, &cli.seq_file)?;
-    let show = |p: PoseMm| {
-        println!(
-            "x {:.3} mm, y {:.3} mm, z {:.3} mm, yaw {:.3}°",
-            p.x_mm, p.y_mm, p.z_mm, p.yaw_deg
-        )
-    };
-    match cli.command {
-        Command::Pose => show(d.pose()?),
-        Command::Stop => show(d.stop()?),
-        Command::Move {
-            x_mm,
-            y_mm,
-            z_mm,
-            yaw_deg,
-            speed,
-        } => {
-            let speed: Speed = serde_json::from_value(serde_json::Value::String(speed.clone()))
-                .map_err(|_| anyhow::anyhow!("--speed {speed:?}: one of travel, press, rotate"))?;
-            let to = PoseMm {
-                x_mm,
-                y_mm,
-                z_mm,
-                yaw_deg,
-            };
-            arm::workspace::check_pose(&cfg.arm, &cfg.cell_geometry, &to)?;
-            let r = d.move_to(&to, speed)?;
-            show(r.pose);
-            println!("{:.3} s{}", r.duration_s, if r.stopped { ", stopped" } else { "" });
-        }
-    }
-    Ok(())
 }

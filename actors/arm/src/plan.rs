@@ -460,6 +460,126 @@ impl<'a> Cell<'a> {
         })
     }
 
+    /// Plan one instruction of a press episode that is under way: finger `j` is held
+    /// pressed against a face at `start` (the press pose, or after rotates), and the
+    /// instruction is a `rotate` of it or its `release` (then the retreat to the
+    /// standoff). The face is found from the pose: the held knob points along `-n` of a
+    /// press face at `knob_mm - press_depth_mm` from the centre. Used by the arm actor,
+    /// which executes a procedure one instruction at a time from the measured pose.
+    pub fn plan_held(
+        &self,
+        start: &PoseMm,
+        hand: &HandConfig,
+        j: usize,
+        instruction: &Instruction,
+        motor_mm_s: f64,
+    ) -> Result<MotionPlan, PlanError> {
+        let g = &self.arm.hand;
+        let press_s = g.knob_mm - g.press_depth_mm;
+        let phi = (start.yaw_deg + hand.theta_deg[j]).to_radians();
+        let n = [-phi.cos(), -phi.sin()];
+        let face = self
+            .geom
+            .faces
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.press)
+            .find(|(_, f)| {
+                let (a, b) = (f.from_mm, f.to_mm);
+                let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+                let nf = [-(b[1] - a[1]) / len, (b[0] - a[0]) / len];
+                let dist = (start.x_mm - a[0]) * nf[0] + (start.y_mm - a[1]) * nf[1];
+                nf[0] * n[0] + nf[1] * n[1] > 0.9999 && (dist - press_s).abs() < 0.5
+            })
+            .map(|(i, _)| i)
+            .ok_or_else(|| PlanError::Blocked {
+                what: format!("{instruction:?}"),
+                reason: format!("finger {j}'s knob is not held against a press face at {start:?}"),
+            })?;
+        let site = Site {
+            p: [start.x_mm - press_s * n[0], start.y_mm - press_s * n[1]],
+            n,
+            z: start.z_mm,
+        };
+        let mut st = State {
+            pose: *start,
+            hand: hand.clone(),
+            pressed: Some(j),
+            site: None,
+            carried: None,
+        };
+        let mut out = Vec::new();
+        let touch = Some((j, face));
+        let blocked = |reason: String| PlanError::Blocked {
+            what: format!("{instruction:?}"),
+            reason,
+        };
+        match *instruction {
+            Instruction::Rotate { finger, to_deg } if finger == j => {
+                let yaw = start.yaw_deg - (to_deg - hand.theta_deg[j]);
+                self.push_move(
+                    &mut st,
+                    &mut out,
+                    site.at(press_s, yaw),
+                    Label::Rotate,
+                    Speed::Rotate,
+                    touch,
+                    Some(j),
+                    Some(0),
+                    None,
+                )
+                .map_err(blocked)?;
+                st.hand.theta_deg[j] = to_deg;
+                if let Some(last) = out.last_mut() {
+                    last.hand.theta_deg[j] = to_deg;
+                }
+            }
+            Instruction::Turn { delta_mm } => {
+                self.push_motor(&mut st, &mut out, delta_mm, motor_mm_s, touch, Some(0), None)
+                    .map_err(blocked)?;
+            }
+            Instruction::Release { finger } if finger == j => {
+                st.pressed = None;
+                let yaw = start.yaw_deg;
+                let approach = g.knob_mm + self.arm.approach_mm;
+                self.push_move(
+                    &mut st,
+                    &mut out,
+                    site.at(approach, yaw),
+                    Label::Release,
+                    Speed::Press,
+                    touch,
+                    None,
+                    Some(0),
+                    None,
+                )
+                .map_err(&blocked)?;
+                self.push_move(
+                    &mut st,
+                    &mut out,
+                    site.at(self.standoff_mm(), yaw),
+                    Label::Retreat,
+                    Speed::Travel,
+                    None,
+                    None,
+                    Some(0),
+                    None,
+                )
+                .map_err(blocked)?;
+            }
+            other => {
+                return Err(PlanError::Procedure(format!("{other:?} while finger {j} is held")));
+            }
+        }
+        let duration_s = out.iter().map(|s| s.duration_s).sum();
+        Ok(MotionPlan {
+            start: *start,
+            start_hand: hand.clone(),
+            steps: out,
+            duration_s,
+        })
+    }
+
     fn check_hand_fits(&self) -> Result<(), PlanError> {
         let g = &self.arm.hand;
         if self.hand.gamma_deg() < g.wedge_deg - 1e-9 {
@@ -695,6 +815,48 @@ mod tests {
 
     pub(crate) fn hand3() -> HandSpec {
         HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap()
+    }
+
+    #[test]
+    fn an_episode_one_instruction_at_a_time_ends_where_the_whole_plan_does() {
+        let (geom, arm, hand) = (CellGeometry::default(), ArmSection::default(), hand3());
+        let cell = Cell {
+            geom: &geom,
+            arm: &arm,
+            hand: &hand,
+        };
+        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let rotate = Rotate {
+            finger: 2,
+            to_deg: 200.0,
+        };
+        let whole = cell
+            .plan_procedure(
+                &geom.photo_pose,
+                &q,
+                &[Press { finger: 2 }, rotate, Release { finger: 2 }],
+                10.0,
+            )
+            .unwrap();
+        let press = cell
+            .plan_procedure(&geom.photo_pose, &q, &[Press { finger: 2 }], 10.0)
+            .unwrap();
+        let rot = cell
+            .plan_held(&press.end_pose(), press.end_hand(), 2, &rotate, 10.0)
+            .unwrap();
+        assert_eq!(rot.end_hand().theta_deg, vec![0.0, 120.0, 200.0]);
+        let rel = cell
+            .plan_held(&rot.end_pose(), rot.end_hand(), 2, &Release { finger: 2 }, 10.0)
+            .unwrap();
+        let (a, b) = (rel.end_pose(), whole.end_pose());
+        assert!(
+            (a.x_mm - b.x_mm).abs() + (a.y_mm - b.y_mm).abs() + (a.yaw_deg - b.yaw_deg).abs() < 1e-6,
+            "{a:?} {b:?}"
+        );
+        assert_eq!(rel.steps.last().unwrap().pressed, None);
+        // not held against a face: refused, naming the finger
+        let e = cell.plan_held(&geom.photo_pose, &q, 2, &rotate, 10.0).unwrap_err();
+        assert!(e.to_string().contains("finger 2"), "{e}");
     }
 
     #[test]

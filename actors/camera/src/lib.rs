@@ -18,6 +18,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod actor;
 mod device;
 mod directory;
 mod error;

@@ -1,53 +1,50 @@
-//! The camera actor as a process: opens the `[camera]` source of the cell configuration and
-//! reports each frame (sequence number, timestamp, source, size) on standard output.
-//!
-//! Usage: `camera [CELL.toml] [--frames N]` (defaults: `config/cell.toml`, all frames of a
-//! finite source, 10 of a device).
+//! `camera-actor --config config/cell.toml --actor camera`: the camera as a cell actor.
+//! It subscribes to its `observe_request` service and answers each request with one
+//! frame on its `frame` service, published zero-copy (a `[u8]` slice of shared memory
+//! with a [`FrameHeader`](cell_bus::messages::FrameHeader) user header). Prints
+//! `ready <actor>` once its ports are open; exits 0 on SIGTERM or SIGINT. The logic is
+//! [`camera::actor::Observer`].
 
-use anyhow::{Context, Result};
-use std::path::PathBuf;
+use anyhow::{Context, Result, anyhow};
+use camera::actor::{OBJECTS_ENV, Observer};
+use cell_bus::Endpoint;
+use cell_bus::actor::{ActorArgs, serve};
+use cell_bus::messages::ObserveRequest;
+use shared::CellConfig;
+use std::time::Duration;
+
+fn run() -> Result<()> {
+    let Some(args) = ActorArgs::parse("camera-actor", "camera", std::env::args().skip(1)).map_err(|e| anyhow!(e))?
+    else {
+        return Ok(());
+    };
+    let cell = CellConfig::load(&args.config)?;
+    let mut observer = Observer::new(cell.camera.clone(), std::env::var_os(OBJECTS_ENV).map(Into::into));
+    let bus = Endpoint::new(&cell.cell, &args.actor)?;
+    let input = bus.input::<ObserveRequest>()?;
+    let output = bus.frame_output().context("the frame output")?;
+    serve(
+        &args.actor,
+        &[input.listener()],
+        Duration::from_secs(1),
+        || -> Result<()> {
+            input.drain_events()?;
+            while let Some(req) = input.take()? {
+                let (header, pixels) = observer.observe(&req);
+                output.send(header, &pixels)?;
+            }
+            Ok(())
+        },
+    )?;
+    Ok(())
+}
 
 fn main() -> std::process::ExitCode {
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("camera: error: {e:#}");
+            eprintln!("camera-actor: error: {e:#}");
             std::process::ExitCode::FAILURE
         }
     }
-}
-
-fn run() -> Result<()> {
-    let mut cfg_path = PathBuf::from("config/cell.toml");
-    let mut frames: Option<u64> = None;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        if a == "--frames" {
-            frames = Some(args.next().context("--frames needs a number")?.parse()?);
-        } else {
-            cfg_path = PathBuf::from(a);
-        }
-    }
-    let cfg = shared::CellConfig::load(&cfg_path)?;
-    let limit = frames.unwrap_or(if cfg.camera.source == shared::CameraKind::Device {
-        10
-    } else {
-        u64::MAX
-    });
-    let mut src = camera::open(&cfg.camera)?;
-    let mut n = 0;
-    while n < limit {
-        let Some(f) = src.next_frame()? else { break };
-        println!(
-            "{} seq={} t_ms={} {}x{}",
-            f.source,
-            f.seq,
-            f.timestamp_ms(),
-            f.width(),
-            f.height()
-        );
-        n += 1;
-    }
-    eprintln!("camera: {n} frame(s) from {}", src.name());
-    Ok(())
 }

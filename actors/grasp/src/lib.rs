@@ -24,6 +24,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod actor;
 pub mod centre;
 pub mod draw;
 mod error;

@@ -19,6 +19,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod actor;
 mod belief;
 pub mod driver;
 pub mod guard;

@@ -1,56 +1,72 @@
-//! The hand actor's process. Until the cell wires it to the journal and the bus, it opens
-//! the configured port, identifies the firmware, says whether the boot id is the persisted
-//! one, settles a turn left in flight by the previous run (from the firmware's memory,
-//! nothing moves), and prints the encoder and buttons.
-//!
-//! Usage: `hand --config config/cell.toml`
+//! `hand-actor --config config/cell.toml --actor hand`: the hand driver as a cell actor.
+//! It opens the `[hand] port` (the simulated world's pseudo-terminal, or the real
+//! Arduino), identifies the firmware, and only then prints `ready <actor>`. Each
+//! `execute_request` on its input is answered on `execute_ack` (the measured
+//! configuration after it) and the measurement also published on `measured_config`.
+//! Exits 0 on SIGTERM or SIGINT. The logic is [`hand::actor::HandActor`].
 
-use anyhow::Context;
+use anyhow::{Context, Result, anyhow};
+use cell_bus::Endpoint;
+use cell_bus::actor::{ActorArgs, serve};
+use cell_bus::messages::{ExecuteAck, ExecuteRequest, MeasuredConfig};
+use hand::actor::{FileStepLog, HandActor, WorldSocketArm};
 use hand::{Driver, DriverConfig, FileMemory};
 use shared::{CellConfig, HandFile};
 use std::path::PathBuf;
+use std::time::Duration;
+
+fn run() -> Result<()> {
+    let Some(args) = ActorArgs::parse("hand-actor", "hand", std::env::args().skip(1)).map_err(|e| anyhow!(e))? else {
+        return Ok(());
+    };
+    let cfg = CellConfig::load(&args.config)?;
+    let hand_path = CellConfig::resolve(&args.config, &cfg.hand.hand_file);
+    let spec = HandFile::load(&hand_path)?.to_spec()?;
+    let memory = FileMemory::new(&cfg.hand.memory_file);
+    let drv = Driver::open(DriverConfig::from_section(&cfg.hand), spec, memory)
+        .with_context(|| format!("opening the hand on {}", cfg.hand.port))?;
+    let socket = PathBuf::from(&cfg.world.control_socket);
+    let mut actor = HandActor {
+        drv,
+        log: FileStepLog(PathBuf::from(format!("{}.steps.json", cfg.hand.memory_file))),
+        arm: socket.exists().then_some(WorldSocketArm(socket)),
+    };
+    let bus = Endpoint::new(&cfg.cell, &args.actor)?;
+    let input = bus.input::<ExecuteRequest>()?;
+    let ack = bus.output::<ExecuteAck>()?;
+    let measured = bus.output::<MeasuredConfig>()?;
+    serve(
+        &args.actor,
+        &[input.listener()],
+        Duration::from_millis(250),
+        || -> Result<()> {
+            input.drain_events()?;
+            while let Some(req) = input.take()? {
+                let Some(a) = actor.execute(&req) else { continue };
+                measured.send(MeasuredConfig {
+                    boot_id: actor.drv.identity().map_or(0, |i| u64::from(i.boot_id)),
+                    t_unix_ns: std::time::SystemTime::now()
+                        .duration_since(std::time::UNIX_EPOCH)
+                        .map_or(0, |d| d.as_nanos() as u64),
+                    known: a.has_measured,
+                    measured: a.measured,
+                    pressed: a.pressed,
+                    encoder_count: 0,
+                })?;
+                ack.send(a)?;
+            }
+            Ok(())
+        },
+    )?;
+    Ok(())
+}
 
 fn main() -> std::process::ExitCode {
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("hand: error: {e:#}");
+            eprintln!("hand-actor: error: {e:#}");
             std::process::ExitCode::FAILURE
         }
     }
-}
-
-fn run() -> anyhow::Result<()> {
-    let mut args = std::env::args().skip(1);
-    let config = match (args.next().as_deref(), args.next()) {
-        (Some("--config"), Some(p)) => PathBuf::from(p),
-        _ => anyhow::bail!("usage: hand --config config/cell.toml"),
-    };
-    let cfg = CellConfig::load(&config)?;
-    let hand_path = CellConfig::resolve(&config, &cfg.hand.hand_file);
-    let spec = HandFile::load(&hand_path)?.to_spec()?;
-    let memory = FileMemory::new(&cfg.hand.memory_file);
-    let mut drv = Driver::open(DriverConfig::from_section(&cfg.hand), spec, memory)
-        .with_context(|| format!("opening the hand on {}", cfg.hand.port))?;
-    let id = drv.identity().cloned().context("no identity")?;
-    println!(
-        "firmware {} boot {:08x} ({}), {} steps/mm, {} counts/mm, watchdog {} ms",
-        id.firmware,
-        id.boot_id,
-        if drv.boot_matched() {
-            "same boot as persisted"
-        } else {
-            "new boot: configuration unknown"
-        },
-        id.steps_per_mm,
-        id.counts_per_mm,
-        id.watchdog_ms
-    );
-    if let Some((seq, answer)) = drv.pending_outcome()? {
-        println!("the turn in flight when the host last stopped (seq {seq}) ended: {answer:?}");
-    }
-    let enc = drv.read_encoder()?;
-    let (lo, hi) = drv.read_buttons()?;
-    println!("encoder {enc} counts; buttons lo {lo:#06b} hi {hi:#06b}");
-    Ok(())
 }

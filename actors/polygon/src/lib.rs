@@ -20,6 +20,7 @@
 //! benchmark's ratio).
 #![deny(missing_docs)]
 
+pub mod actor;
 mod background;
 pub mod baseline;
 pub mod blob;

@@ -14,6 +14,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod actor;
 pub mod messages;
 pub mod ports;
 

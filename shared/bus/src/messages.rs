@@ -221,6 +221,9 @@ pub struct PolygonMsg {
     pub vertices_mm: StaticVec<[f64; 2], MAX_VERTICES>,
     /// What went wrong when `status` is not 0.
     pub error: Text,
+    /// The hand's measured configuration to reconfigure from (set by the sequencer
+    /// when it asks the grasp search; `digits` 0 from the polygon actor).
+    pub current: ConfigMsg,
 }
 
 /// The grasp search's choice: the target configuration (`status` 0 ok).
@@ -242,6 +245,10 @@ pub struct GraspChoice {
     pub target: ConfigMsg,
     /// What went wrong when `status` is not 0.
     pub error: Text,
+    /// The hand centre of the grasp, object frame `[x_mm, y_mm]`.
+    pub centre_mm: [f64; 2],
+    /// The hand's yaw at the grasp (the thumb's direction), degrees.
+    pub yaw_deg: f64,
 }
 
 /// Planning methods on the wire.
@@ -350,6 +357,23 @@ pub struct ExecuteRequest {
     pub step: u32,
     /// The instruction.
     pub instruction: InstructionMsg,
+    /// [`exec_command`]: the instruction, a homing or a measurement.
+    pub command: u32,
+    /// The configuration the journal believes before the instruction (the actors keep
+    /// no belief of their own: a restarted actor takes it from here).
+    pub believed: ConfigMsg,
+    /// The finger the journal believes pressed before it (0: none).
+    pub pressed: u32,
+}
+
+/// What an [`ExecuteRequest`] asks for.
+pub mod exec_command {
+    /// Execute `instruction`.
+    pub const INSTRUCTION: u32 = 0;
+    /// Home the hand (its configuration is unknown); the ack carries the measured one.
+    pub const HOME: u32 = 1;
+    /// Measure and report, moving nothing (reconciliation after a crash).
+    pub const MEASURE: u32 = 2;
 }
 
 /// Status of an [`ExecuteAck`].

@@ -35,6 +35,12 @@ enum Command {
     Arm(cmd::arm::Args),
     /// Derive the planner's [time_model] from the arm's motion model and write it.
     CalibrateTime(cmd::calibrate_time::Args),
+    /// Run the cell: spawn the actors, home the hand, work through one job per object image.
+    Run(cmd::run::Args),
+    /// The cell's state from its journal (`--json`: the documented object).
+    Status(cmd::status::Args),
+    /// Ask the running cell to stop after the instruction under way.
+    Stop(cmd::status::StopArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -48,6 +54,9 @@ fn main() -> std::process::ExitCode {
         Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Arm(args) => cmd::arm::run(args),
         Command::CalibrateTime(args) => cmd::calibrate_time::run(args),
+        Command::Run(args) => cmd::run::run(args),
+        Command::Status(args) => cmd::status::run(args),
+        Command::Stop(args) => cmd::status::stop(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -4,13 +4,15 @@ use anyhow::Result;
 use shared::{CellConfig, HandConfig};
 use std::path::Path;
 
+pub mod arm;
 pub mod calibrate;
+pub mod calibrate_time;
 pub mod grasp;
 pub mod journal;
-pub mod arm;
-pub mod calibrate_time;
 pub mod plan;
 pub mod polygon;
+pub mod run;
+pub mod status;
 pub mod world;
 
 /// The cell configuration as shipped, used when no `--config` is given.

@@ -1,0 +1,373 @@
+//! The arm as a cell actor, as plain data: an [`ExecuteRequest`] in, an
+//! [`ExecuteAck`] out ([`ArmActor::execute`]); the process is `arm-actor`
+//! (`src/main.rs`).
+//!
+//! A procedure arrives one instruction at a time, each with the configuration and the
+//! pressed finger the journal believes before it. The arm plans from its *measured*
+//! pose: a `press` with [`Cell::plan_procedure`] (transit, approach, contact, press), a
+//! `rotate` or `release` of the held finger with [`Cell::plan_held`]. Before the first
+//! move the plan is written to a record file (request number and plan), so that after
+//! a crash `measure` can tell from the arm's pose what the interrupted instruction did:
+//! the pose of the last plan step reached gives the hand's configuration and pressed
+//! finger (a controller finishes a move it has started, so the pose is a step's).
+//! `executed` when it is the last step.
+
+use crate::driver::ArmDriver;
+use crate::execute::execute;
+use crate::plan::{Cell, MotionPlan};
+use cell_bus::messages::{ConfigMsg, ExecuteAck, ExecuteRequest, exec_command, exec_status, text};
+use serde::{Deserialize, Serialize};
+use shared::{ArmSection, CellGeometry, HandConfig, HandSpec, Instruction, PoseMm};
+use std::path::PathBuf;
+
+/// Pose agreement for reconciliation, mm and degrees.
+pub const POSE_TOL: f64 = 0.05;
+
+/// What the actor writes before the first move of an instruction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmRecord {
+    /// The request's number.
+    pub seq: u64,
+    /// The motion plan of the instruction.
+    pub plan: MotionPlan,
+    /// The finger pressed before it.
+    pub pressed_before: Option<usize>,
+}
+
+/// Where the record lives: a JSON file replaced atomically.
+pub struct RecordFile(pub PathBuf);
+
+impl RecordFile {
+    fn last(&self) -> Option<ArmRecord> {
+        serde_json::from_str(&std::fs::read_to_string(&self.0).ok()?).ok()
+    }
+    fn write(&self, r: &ArmRecord) -> Result<(), String> {
+        use std::io::Write;
+        let err = |e: std::io::Error| format!("{}: {e}", self.0.display());
+        let tmp = self.0.with_extension("tmp");
+        let mut f = std::fs::File::create(&tmp).map_err(err)?;
+        f.write_all(serde_json::to_string(r).map_err(|e| e.to_string())?.as_bytes())
+            .map_err(err)?;
+        f.sync_all().map_err(err)?;
+        std::fs::rename(&tmp, &self.0).map_err(err)
+    }
+}
+
+/// The arm actor: the cell's geometry, the driver, the record file.
+pub struct ArmActor<D: ArmDriver> {
+    /// `[cell_geometry]`.
+    pub geom: CellGeometry,
+    /// `[arm]`.
+    pub arm: ArmSection,
+    /// The hand.
+    pub hand: HandSpec,
+    /// `[time_model] motor_mm_s`.
+    pub motor_mm_s: f64,
+    /// The controller's driver (identified: `hello` answered).
+    pub driver: D,
+    /// The record file.
+    pub record: RecordFile,
+}
+
+fn close(a: &PoseMm, b: &PoseMm) -> bool {
+    (a.x_mm - b.x_mm).abs() < POSE_TOL
+        && (a.y_mm - b.y_mm).abs() < POSE_TOL
+        && (a.z_mm - b.z_mm).abs() < POSE_TOL
+        && (a.yaw_deg - b.yaw_deg).abs() < POSE_TOL
+}
+
+fn finish(mut a: ExecuteAck, q: &HandConfig, pressed: Option<usize>) -> ExecuteAck {
+    if let Ok(m) = ConfigMsg::try_from(q) {
+        a.measured = m;
+        a.has_measured = true;
+    }
+    a.pressed = pressed.unwrap_or(0) as u32;
+    a
+}
+
+fn fail(mut a: ExecuteAck, status: u32, why: String) -> ExecuteAck {
+    a.status = status;
+    a.detail = text(&why);
+    a
+}
+
+impl<D: ArmDriver> ArmActor<D> {
+    fn cell(&self) -> Cell<'_> {
+        Cell {
+            geom: &self.geom,
+            arm: &self.arm,
+            hand: &self.hand,
+        }
+    }
+
+    /// Answer one request; `None` for an instruction this actor has already taken (a
+    /// restarted actor is handed the service's history again: nothing runs twice).
+    pub fn execute(&mut self, req: &ExecuteRequest) -> Option<ExecuteAck> {
+        if req.command == exec_command::INSTRUCTION && self.record.last().is_some_and(|r| r.seq >= req.seq) {
+            return None;
+        }
+        Some(self.answer(req))
+    }
+
+    fn answer(&mut self, req: &ExecuteRequest) -> ExecuteAck {
+        let ack = ExecuteAck {
+            seq: req.seq,
+            job: req.job,
+            step: req.step,
+            ..ExecuteAck::default()
+        };
+        let q = req.believed.to_config();
+        if q.d_mm.len() != self.hand.digits() {
+            let why = format!(
+                "the believed configuration has {} digits, the hand {}",
+                q.d_mm.len(),
+                self.hand.digits()
+            );
+            return fail(ack, exec_status::REFUSED, why);
+        }
+        let pressed = (req.pressed != 0).then_some(req.pressed as usize);
+        match req.command {
+            exec_command::INSTRUCTION => {}
+            exec_command::MEASURE => return self.measure(req, ack, &q, pressed),
+            other => {
+                return fail(
+                    ack,
+                    exec_status::REFUSED,
+                    format!("command {other}: the arm executes (0) or measures (2)"),
+                );
+            }
+        }
+        let ins = match Instruction::try_from(req.instruction) {
+            Ok(i) => i,
+            Err(e) => return fail(ack, exec_status::REFUSED, e.to_string()),
+        };
+        let pose = match self.driver.pose() {
+            Ok(p) => p,
+            Err(e) => return fail(ack, exec_status::FAULT, e.to_string()),
+        };
+        let plan = match (ins, pressed) {
+            (Instruction::Press { .. }, None) => self.cell().plan_procedure(&pose, &q, &[ins], self.motor_mm_s),
+            (Instruction::Rotate { .. } | Instruction::Release { .. }, Some(j)) => {
+                self.cell().plan_held(&pose, &q, j, &ins, self.motor_mm_s)
+            }
+            (Instruction::Turn { .. }, _) => {
+                return fail(ack, exec_status::REFUSED, "a turn is the hand's instruction".into());
+            }
+            (i, p) => return fail(ack, exec_status::REFUSED, format!("{i:?} with finger {p:?} pressed")),
+        };
+        let plan = match plan {
+            Ok(p) => p,
+            Err(e) => return fail(ack, exec_status::REFUSED, e.to_string()),
+        };
+        let record = ArmRecord {
+            seq: req.seq,
+            plan: plan.clone(),
+            pressed_before: pressed,
+        };
+        if let Err(e) = self.record.write(&record) {
+            return fail(ack, exec_status::REFUSED, format!("record: {e}"));
+        }
+        let mut no_motor = |_: f64| Err("a motor turn inside an arm instruction".to_string());
+        match execute(&plan, &mut self.driver, &mut no_motor, &mut |_, _| {}) {
+            Ok(_) => {
+                let last = plan.steps.last();
+                finish(ack, plan.end_hand(), last.map_or(pressed, |s| s.pressed))
+            }
+            Err(e) => fail(ack, exec_status::FAULT, e.to_string()),
+        }
+    }
+
+    /// Reconcile request `req` (whose `done` was never journaled) with the arm's pose.
+    fn measure(
+        &mut self,
+        req: &ExecuteRequest,
+        mut ack: ExecuteAck,
+        q: &HandConfig,
+        pressed: Option<usize>,
+    ) -> ExecuteAck {
+        let pose = match self.driver.pose() {
+            Ok(p) => p,
+            Err(e) => return fail(ack, exec_status::FAULT, e.to_string()),
+        };
+        let Some(r) = self.record.last().filter(|r| r.seq == req.seq) else {
+            ack.detail = text("not executed (no motion planned for it)");
+            return finish(ack, q, pressed);
+        };
+        let reached = r.plan.steps.iter().rposition(|s| close(&s.pose, &pose));
+        match reached {
+            Some(k) if k + 1 == r.plan.steps.len() => {
+                ack.detail = text("executed");
+                let s = &r.plan.steps[k];
+                finish(ack, &s.hand, s.pressed)
+            }
+            Some(k) => {
+                let s = &r.plan.steps[k];
+                ack.detail = text(&format!(
+                    "not executed: stopped after move {} of {}",
+                    k + 1,
+                    r.plan.steps.len()
+                ));
+                finish(ack, &s.hand, s.pressed)
+            }
+            None if close(&r.plan.start, &pose) => {
+                ack.detail = text("not executed (the arm never moved)");
+                finish(ack, &r.plan.start_hand, r.pressed_before)
+            }
+            None => fail(
+                ack,
+                exec_status::FAULT,
+                format!("the arm is at {pose:?}, on no pose of the interrupted instruction's plan"),
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::driver::{DriverError, Reached};
+    use crate::motion::Speed;
+
+    /// A controller that goes where it is told (the driver trait's contract), with an
+    /// optional cut after a number of moves (the host died there).
+    struct Obedient {
+        pose: PoseMm,
+        moves: usize,
+        cut_after: Option<usize>,
+    }
+
+    impl ArmDriver for Obedient {
+        fn move_to(&mut self, pose: &PoseMm, _: Speed) -> Result<Reached, DriverError> {
+            if self.cut_after == Some(self.moves) {
+                return Err(DriverError::Refused {
+                    seq: 0,
+                    message: "cut".into(),
+                });
+            }
+            self.moves += 1;
+            self.pose = *pose;
+            Ok(Reached {
+                pose: *pose,
+                duration_s: 0.1,
+                stopped: false,
+            })
+        }
+        fn pose(&mut self) -> Result<PoseMm, DriverError> {
+            Ok(self.pose)
+        }
+        fn stop(&mut self) -> Result<PoseMm, DriverError> {
+            Ok(self.pose)
+        }
+    }
+
+    fn actor(dir: &std::path::Path, cut_after: Option<usize>) -> ArmActor<Obedient> {
+        let geom = CellGeometry::default();
+        ArmActor {
+            driver: Obedient {
+                pose: geom.photo_pose,
+                moves: 0,
+                cut_after,
+            },
+            geom,
+            arm: ArmSection::default(),
+            hand: HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap(),
+            motor_mm_s: 10.0,
+            record: RecordFile(dir.join("arm-record.json")),
+        }
+    }
+
+    fn req(seq: u64, command: u32, ins: Instruction, q: &HandConfig, pressed: u32) -> ExecuteRequest {
+        ExecuteRequest {
+            seq,
+            job: 1,
+            step: seq as u32,
+            instruction: ins.into(),
+            command,
+            believed: ConfigMsg::try_from(q).unwrap(),
+            pressed,
+        }
+    }
+
+    #[test]
+    fn press_rotate_release_one_at_a_time() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut a = actor(dir.path(), None);
+        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let p = a
+            .execute(&req(
+                1,
+                exec_command::INSTRUCTION,
+                Instruction::Press { finger: 2 },
+                &q,
+                0,
+            ))
+            .unwrap();
+        assert_eq!((p.status, p.pressed), (exec_status::DONE, 2), "{}", p.detail);
+        let rot = Instruction::Rotate {
+            finger: 2,
+            to_deg: 200.0,
+        };
+        let r = a
+            .execute(&req(2, exec_command::INSTRUCTION, rot, &p.measured.to_config(), 2))
+            .unwrap();
+        assert_eq!(r.status, exec_status::DONE, "{}", r.detail);
+        assert_eq!(r.measured.to_config().theta_deg, vec![0.0, 120.0, 200.0]);
+        let rel = a
+            .execute(&req(
+                3,
+                exec_command::INSTRUCTION,
+                Instruction::Release { finger: 2 },
+                &r.measured.to_config(),
+                2,
+            ))
+            .unwrap();
+        assert_eq!((rel.status, rel.pressed), (exec_status::DONE, 0), "{}", rel.detail);
+        // a measure of the last request after the fact: executed
+        let m = a
+            .execute(&req(
+                3,
+                exec_command::MEASURE,
+                Instruction::Release { finger: 2 },
+                &r.measured.to_config(),
+                2,
+            ))
+            .unwrap();
+        assert_eq!(
+            (m.status, m.pressed, m.detail.to_string().as_str()),
+            (exec_status::DONE, 0, "executed")
+        );
+        // a turn or a rotate with nothing held is refused, nothing moves
+        let t = a
+            .execute(&req(
+                4,
+                exec_command::INSTRUCTION,
+                Instruction::Turn { delta_mm: 1.0 },
+                &q,
+                0,
+            ))
+            .unwrap();
+        assert_eq!(t.status, exec_status::REFUSED);
+        let t = a.execute(&req(5, exec_command::INSTRUCTION, rot, &q, 0)).unwrap();
+        assert_eq!(t.status, exec_status::REFUSED);
+        // an instruction handed again (a restarted actor sees the service's history): ignored
+        assert!(a.execute(&req(2, exec_command::INSTRUCTION, rot, &q, 2)).is_none());
+    }
+
+    #[test]
+    fn an_interrupted_press_is_reconciled_from_the_pose() {
+        let dir = tempfile::tempdir().unwrap();
+        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let press = Instruction::Press { finger: 1 };
+        // cut after the first move: the press did not happen
+        let mut a = actor(dir.path(), Some(1));
+        let p = a.execute(&req(7, exec_command::INSTRUCTION, press, &q, 0)).unwrap();
+        assert_eq!(p.status, exec_status::FAULT);
+        let m = a.execute(&req(7, exec_command::MEASURE, press, &q, 0)).unwrap();
+        assert_eq!((m.status, m.pressed), (exec_status::DONE, 0));
+        assert!(m.detail.to_string().starts_with("not executed"), "{}", m.detail);
+        // a request the arm never planned: not executed, the belief stands
+        let m = a.execute(&req(8, exec_command::MEASURE, press, &q, 0)).unwrap();
+        assert_eq!(m.measured.to_config(), q);
+        assert!(m.detail.to_string().starts_with("not executed"), "{}", m.detail);
+    }
+}

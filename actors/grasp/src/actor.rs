@@ -1,0 +1,201 @@
+//! The grasp search as a cell actor, as plain data: a [`PolygonMsg`] (the object's
+//! outline and the hand's measured configuration) in, a [`GraspChoice`] out, testable
+//! without processes. The process is `grasp-actor` (`src/main.rs`).
+//!
+//! The settings come from `[grasp]` ([`settings`], [`fingertip_sets`]; `cellctl grasp`
+//! starts from the same two and applies its flags). The choice is by modelled
+//! reconfiguration time from the measured configuration, each candidate planned with
+//! the planner's exact method.
+
+use crate::search::RobustOptions;
+use crate::select::{FingertipSet, GraspSettings, Select, find_grasp};
+use crate::{GraspError, GraspObject, Measure, PlannerReconfigure};
+use cell_bus::messages::{ConfigMsg, GraspChoice, PolygonMsg, text};
+use shared::{GraspSection, HandSpec, Outline};
+
+/// [`GraspChoice::status`] values.
+pub mod status {
+    /// A grasp and its target configuration.
+    pub const OK: u32 = 0;
+    /// No feasible grasp.
+    pub const NO_GRASP: u32 = 1;
+    /// Failed (bad outline, configuration, settings): see `error`.
+    pub const FAILED: u32 = 2;
+}
+
+/// The selection settings of `[grasp]` with rule `select`.
+pub fn settings(g: &GraspSection, select: Select) -> Result<GraspSettings, String> {
+    Ok(GraspSettings {
+        measure: g.measure.parse::<Measure>()?,
+        grasps: g.grasps,
+        spacing_mm: g.spacing_mm,
+        seed: g.seed,
+        clearance_mm: g.pregrasp_clearance_mm,
+        quality_tolerance: g.quality_tolerance,
+        scan_grasps: g.scan_grasps,
+        centres_per_grasp: g.centres_per_grasp,
+        max_candidates: g.max_candidates,
+        region_tol_mm: g.region_tol_mm,
+        robust: g.robust.map(|r| RobustOptions {
+            samples: r.samples,
+            position_sigma_mm: r.position_sigma_mm,
+            mu_sigma: r.mu_sigma,
+        }),
+        select,
+    })
+}
+
+/// The `[[grasp.fingertip_sets]]` as limits for `hand`.
+pub fn fingertip_sets(g: &GraspSection, hand: &HandSpec) -> Result<Vec<FingertipSet>, String> {
+    g.fingertip_sets
+        .iter()
+        .map(|s| {
+            let spec = HandSpec::uniform(hand.digits(), s.thumb_mm, s.finger_mm, hand.gamma_deg())
+                .map_err(|e| format!("grasp.fingertip_sets {}: {e}", s.name))?;
+            Ok(FingertipSet {
+                name: s.name.clone(),
+                limits: spec.all_limits().to_vec(),
+            })
+        })
+        .collect()
+}
+
+/// Everything the grasp actor needs.
+pub struct Chooser {
+    /// The hand.
+    pub hand: HandSpec,
+    /// Fingertip radius, mm.
+    pub fingertip_radius_mm: f64,
+    /// Friction coefficient.
+    pub mu: f64,
+    /// Fingertip sets.
+    pub sets: Vec<FingertipSet>,
+    /// Selection settings.
+    pub settings: GraspSettings,
+    /// How candidates are planned.
+    pub planner: PlannerReconfigure,
+}
+
+impl Chooser {
+    /// The grasp for one request.
+    pub fn answer(&self, req: &PolygonMsg) -> GraspChoice {
+        let mut out = GraspChoice {
+            request_id: req.request_id,
+            job: req.job,
+            ..GraspChoice::default()
+        };
+        let fail = |mut out: GraspChoice, status: u32, why: String| {
+            out.status = status;
+            out.error = text(&why);
+            out
+        };
+        if req.current.digits as usize != self.hand.digits() {
+            let why = format!(
+                "the current configuration has {} digits, the hand {}",
+                req.current.digits,
+                self.hand.digits()
+            );
+            return fail(out, status::FAILED, why);
+        }
+        let outline = match Outline::new(req.vertices_mm.iter().copied().collect()) {
+            Ok(o) => o,
+            Err(e) => return fail(out, status::FAILED, format!("outline: {e}")),
+        };
+        let object = match GraspObject::new(outline, self.fingertip_radius_mm, self.mu) {
+            Ok(o) => o,
+            Err(e) => return fail(out, status::FAILED, e.to_string()),
+        };
+        let current = req.current.to_config();
+        match find_grasp(&object, &self.hand, &current, &self.sets, &self.settings, &self.planner) {
+            Ok(o) => match ConfigMsg::try_from(&o.chosen.target) {
+                Ok(t) => {
+                    out.target = t;
+                    out.quality = o.chosen.quality;
+                    out.fingertip_set = text(&o.fingertip_set);
+                    out.centre_mm = o.chosen.centre;
+                    out.yaw_deg = o.chosen.yaw_deg;
+                    out
+                }
+                Err(e) => fail(out, status::FAILED, e.to_string()),
+            },
+            Err(e @ GraspError::NoGrasp { .. }) => fail(out, status::NO_GRASP, e.to_string()),
+            Err(e) => fail(out, status::FAILED, e.to_string()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iceoryx2_bb_container::vector::Vector;
+    use planner::{Method, PlanOptions};
+    use shared::{HandConfig, simulate};
+
+    fn chooser(grasps: usize) -> Chooser {
+        let g = GraspSection {
+            grasps,
+            ..GraspSection::default()
+        };
+        let hand = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
+        Chooser {
+            sets: fingertip_sets(&g, &hand).unwrap(),
+            settings: settings(&g, Select::Time).unwrap(),
+            hand,
+            fingertip_radius_mm: 8.0,
+            mu: g.mu,
+            planner: PlannerReconfigure {
+                method: Method::Exact,
+                options: PlanOptions::default(),
+            },
+        }
+    }
+
+    fn request(vertices: &[[f64; 2]], current: &HandConfig) -> PolygonMsg {
+        let mut m = PolygonMsg {
+            request_id: 9,
+            job: 4,
+            current: ConfigMsg::try_from(current).unwrap(),
+            ..PolygonMsg::default()
+        };
+        for v in vertices {
+            m.vertices_mm.push(*v).unwrap();
+        }
+        m
+    }
+
+    #[test]
+    fn a_square_gets_a_grasp_whose_target_the_planner_reaches() {
+        let c = chooser(2000);
+        let current = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let sq = [[-30.0, -30.0], [30.0, -30.0], [30.0, 30.0], [-30.0, 30.0]];
+        let g = c.answer(&request(&sq, &current));
+        assert_eq!(g.status, status::OK, "{}", g.error);
+        assert_eq!((g.request_id, g.job, g.target.digits), (9, 4, 3));
+        assert!(g.quality > 0.0);
+        let target = g.target.to_config();
+        let plan = planner::plan(
+            &planner::Problem {
+                hand: c.hand.clone(),
+                start: current.clone(),
+                target: target.clone(),
+            },
+            Method::Exact,
+            &PlanOptions::default(),
+        )
+        .unwrap();
+        simulate(&c.hand, &current, &plan.instructions, Some(&target)).unwrap();
+    }
+
+    #[test]
+    fn bad_requests_fail_saying_why() {
+        let c = chooser(200);
+        let two = HandConfig::new(vec![0.0, 180.0], vec![80.0, 70.0]);
+        let g = c.answer(&request(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], &two));
+        assert_eq!(g.status, status::FAILED);
+        assert!(g.error.to_string().contains("2 digits"), "{}", g.error);
+        let three = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let g = c.answer(&request(&[[0.0, 0.0], [1.0, 0.0]], &three));
+        assert_eq!(g.status, status::FAILED);
+        assert!(g.error.to_string().contains("outline"), "{}", g.error);
+    }
+}

@@ -1,0 +1,68 @@
+//! `grasp-actor --config config/cell.toml --actor grasp`: the grasp search as a cell
+//! actor. Each request on its `polygon` input (the outline with the hand's measured
+//! configuration, sent by the sequencer) is answered with a `grasp_choice`. The hand
+//! model is the `[cell] hand` file. Prints `ready <actor>` once configured; exits 0 on
+//! SIGTERM or SIGINT. The logic is [`grasp::actor::Chooser`].
+
+use anyhow::{Context, Result, anyhow};
+use cell_bus::Endpoint;
+use cell_bus::actor::{ActorArgs, serve};
+use cell_bus::messages::{GraspChoice, PolygonMsg};
+use grasp::PlannerReconfigure;
+use grasp::actor::{Chooser, fingertip_sets, settings};
+use grasp::select::Select;
+use planner::{Method, PlanOptions};
+use shared::{CellConfig, HandFile};
+use std::time::Duration;
+
+fn run() -> Result<()> {
+    let Some(args) = ActorArgs::parse("grasp-actor", "grasp", std::env::args().skip(1)).map_err(|e| anyhow!(e))? else {
+        return Ok(());
+    };
+    let cell = CellConfig::load(&args.config)?;
+    let hand_path = args.beside_config(&cell.cell.hand);
+    let file = HandFile::load(&hand_path).with_context(|| format!("the hand file {}", hand_path.display()))?;
+    let hand = file.to_spec()?;
+    let chooser = Chooser {
+        sets: fingertip_sets(&cell.grasp, &hand).map_err(|e| anyhow!(e))?,
+        settings: settings(&cell.grasp, Select::Time).map_err(|e| anyhow!(e))?,
+        fingertip_radius_mm: file
+            .fingertip_radius()
+            .with_context(|| format!("{}", hand_path.display()))?,
+        mu: cell.grasp.mu,
+        hand,
+        planner: PlannerReconfigure {
+            method: Method::Exact,
+            options: PlanOptions {
+                time_model: cell.time_model,
+                budget: Duration::from_millis(cell.planner.exact_budget_ms),
+            },
+        },
+    };
+    let bus = Endpoint::new(&cell.cell, &args.actor)?;
+    let input = bus.input::<PolygonMsg>()?;
+    let output = bus.output::<GraspChoice>()?;
+    serve(
+        &args.actor,
+        &[input.listener()],
+        Duration::from_secs(1),
+        || -> Result<()> {
+            input.drain_events()?;
+            while let Some(req) = input.take()? {
+                output.send(chooser.answer(&req))?;
+            }
+            Ok(())
+        },
+    )?;
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("grasp-actor: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

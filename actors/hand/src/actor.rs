@@ -1,0 +1,312 @@
+//! The hand driver as a cell actor, as plain data: an [`ExecuteRequest`] in, an
+//! [`ExecuteAck`] out ([`HandActor::execute`]); the process is `hand-actor`
+//! (`src/main.rs`).
+//!
+//! The actor keeps no belief of its own between requests: each request carries the
+//! configuration and pressed finger the journal believes, which the driver assumes
+//! before it moves anything ([`Driver::assume`]). What it does:
+//!
+//! * `turn` (the hand's only instruction; press, rotate and release are the arm's):
+//!   guarded, executed, checked against the encoder; the ack carries the configuration
+//!   measured afterwards. Before the line is sent the actor writes a *step record*
+//!   (request number, boot id, encoder count before, belief) to its record file, so a
+//!   restarted actor can tell what an interrupted turn did.
+//! * `measure` (reconciliation after a crash): settles a turn the firmware may still
+//!   hold ([`Driver::pending_outcome`]), then reads the encoder. If the step record names
+//!   the request and the boot is the same, the thumb's travel since the record is the
+//!   turn's travel (every engaged digit moved by it): `executed` when it is not zero.
+//!   No record of the request: the turn was never sent. A new boot id: unknown.
+//! * `home`: [`homing::home`] with the arm operations given ([`ArmOps`]).
+
+use crate::Belief;
+use crate::driver::{Driver, DriverError};
+use crate::homing::{self, ArmOps, HomingOptions};
+use crate::memory::HandMemory;
+use cell_bus::messages::{ConfigMsg, ExecuteAck, ExecuteRequest, exec_command, exec_status, text};
+use serde::{Deserialize, Serialize};
+use shared::{HandConfig, Instruction};
+use std::path::PathBuf;
+
+/// What the actor writes before it sends a turn.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// The request's number.
+    pub seq: u64,
+    /// The firmware's boot id when it was sent.
+    pub boot_id: u32,
+    /// The encoder count before.
+    pub encoder_before: i64,
+    /// The belief before.
+    pub believed: HandConfig,
+    /// Pressed finger before.
+    pub pressed: Option<usize>,
+}
+
+/// Where step records live: a JSON file, replaced atomically (write, fsync, rename).
+pub trait StepLog {
+    /// The last record, if any.
+    fn last(&self) -> Option<StepRecord>;
+    /// Replace it; durable when this returns.
+    fn write(&mut self, r: &StepRecord) -> Result<(), String>;
+}
+
+/// A [`StepLog`] in a file.
+pub struct FileStepLog(pub PathBuf);
+
+impl StepLog for FileStepLog {
+    fn last(&self) -> Option<StepRecord> {
+        serde_json::from_str(&std::fs::read_to_string(&self.0).ok()?).ok()
+    }
+    fn write(&mut self, r: &StepRecord) -> Result<(), String> {
+        use std::io::Write;
+        let err = |e: std::io::Error| format!("{}: {e}", self.0.display());
+        let tmp = self.0.with_extension("tmp");
+        let mut f = std::fs::File::create(&tmp).map_err(err)?;
+        f.write_all(serde_json::to_string(r).map_err(|e| e.to_string())?.as_bytes())
+            .map_err(err)?;
+        f.sync_all().map_err(err)?;
+        std::fs::rename(&tmp, &self.0).map_err(err)?;
+        if let Some(d) = self.0.parent() {
+            let _ = std::fs::File::open(d).and_then(|d| d.sync_all());
+        }
+        Ok(())
+    }
+}
+
+/// A [`StepLog`] in memory (tests).
+#[derive(Default)]
+pub struct MemStepLog(pub Option<StepRecord>);
+
+impl StepLog for MemStepLog {
+    fn last(&self) -> Option<StepRecord> {
+        self.0.clone()
+    }
+    fn write(&mut self, r: &StepRecord) -> Result<(), String> {
+        self.0 = Some(r.clone());
+        Ok(())
+    }
+}
+
+/// The hand actor: the driver, the step log and the arm operations homing needs.
+pub struct HandActor<M: HandMemory, L: StepLog, A: ArmOps> {
+    /// The driver (identified).
+    pub drv: Driver<M>,
+    /// Step records.
+    pub log: L,
+    /// The arm's operations for homing (`None`: homing is refused).
+    pub arm: Option<A>,
+}
+
+fn ack_for(req: &ExecuteRequest) -> ExecuteAck {
+    ExecuteAck {
+        seq: req.seq,
+        job: req.job,
+        step: req.step,
+        ..ExecuteAck::default()
+    }
+}
+
+fn with_measured(mut a: ExecuteAck, q: Option<HandConfig>, pressed: Option<usize>) -> ExecuteAck {
+    if let Some(m) = q.as_ref().and_then(|q| ConfigMsg::try_from(q).ok()) {
+        a.has_measured = true;
+        a.measured = m;
+    }
+    a.pressed = pressed.unwrap_or(0) as u32;
+    a
+}
+
+fn refused(mut a: ExecuteAck, why: String) -> ExecuteAck {
+    a.status = exec_status::REFUSED;
+    a.detail = text(&why);
+    a
+}
+
+impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
+    fn believed(&self, req: &ExecuteRequest) -> Result<(HandConfig, Option<usize>), String> {
+        let q = req.believed.to_config();
+        if q.d_mm.len() != self.drv.hand().digits() {
+            return Err(format!(
+                "the believed configuration has {} digits, the hand {}",
+                q.d_mm.len(),
+                self.drv.hand().digits()
+            ));
+        }
+        Ok((q, (req.pressed != 0).then_some(req.pressed as usize)))
+    }
+
+    /// Answer one request; `None` for an instruction this actor has already taken (a
+    /// restarted actor is handed the service's history again: nothing runs twice).
+    pub fn execute(&mut self, req: &ExecuteRequest) -> Option<ExecuteAck> {
+        if req.command == exec_command::INSTRUCTION && self.log.last().is_some_and(|r| r.seq >= req.seq) {
+            return None;
+        }
+        Some(self.answer(req))
+    }
+
+    fn answer(&mut self, req: &ExecuteRequest) -> ExecuteAck {
+        let ack = ack_for(req);
+        match req.command {
+            exec_command::HOME => self.home(ack),
+            exec_command::MEASURE => self.measure(req, ack),
+            exec_command::INSTRUCTION => match Instruction::try_from(req.instruction) {
+                Ok(Instruction::Turn { delta_mm }) => self.turn(req, ack, delta_mm),
+                Ok(other) => refused(ack, format!("{other:?} is the arm's instruction, the hand only turns")),
+                Err(e) => refused(ack, e.to_string()),
+            },
+            other => refused(
+                ack,
+                format!("command {other} is not 0 (instruction), 1 (home) or 2 (measure)"),
+            ),
+        }
+    }
+
+    fn fault(&self, mut a: ExecuteAck, e: &DriverError) -> ExecuteAck {
+        a.status = match e {
+            DriverError::Guard(_) => exec_status::REFUSED,
+            _ => exec_status::FAULT,
+        };
+        a.detail = text(&e.to_string());
+        let b = self.drv.belief();
+        with_measured(a, b.config(), b.pressed)
+    }
+
+    fn turn(&mut self, req: &ExecuteRequest, ack: ExecuteAck, delta_mm: f64) -> ExecuteAck {
+        let (q, pressed) = match self.believed(req) {
+            Ok(b) => b,
+            Err(e) => return refused(ack, e),
+        };
+        if let Err(e) = self.drv.assume(Belief::known(&q, pressed)) {
+            return self.fault(ack, &e);
+        }
+        let record = StepRecord {
+            seq: req.seq,
+            boot_id: self.drv.identity().map_or(0, |i| i.boot_id),
+            encoder_before: match self.drv.read_encoder() {
+                Ok(c) => c,
+                Err(e) => return self.fault(ack, &e),
+            },
+            believed: q,
+            pressed,
+        };
+        if let Err(e) = self.log.write(&record) {
+            return refused(ack, format!("step record: {e}"));
+        }
+        match self.drv.turn_mm(delta_mm, false) {
+            Ok(_) => {
+                let b = self.drv.belief();
+                with_measured(ack, b.config(), b.pressed)
+            }
+            Err(e) => self.fault(ack, &e),
+        }
+    }
+
+    fn measure(&mut self, req: &ExecuteRequest, mut ack: ExecuteAck) -> ExecuteAck {
+        let (q, pressed) = match self.believed(req) {
+            Ok(b) => b,
+            Err(e) => return refused(ack, e),
+        };
+        // a turn the firmware may still hold runs (or is answered) now, once
+        if let Err(e) = self.drv.pending_outcome() {
+            return self.fault(ack, &e);
+        }
+        let boot = self.drv.identity().map_or(0, |i| i.boot_id);
+        let now = match self.drv.read_encoder() {
+            Ok(c) => c,
+            Err(e) => return self.fault(ack, &e),
+        };
+        let measured = match self.log.last() {
+            Some(r) if r.seq == req.seq && r.boot_id == boot && self.drv.boot_matched() => {
+                let travel = (now - r.encoder_before) as f64 / self.drv.config().counts_per_mm;
+                let mut m = r.believed.clone();
+                for (k, d) in m.d_mm.iter_mut().enumerate() {
+                    if r.pressed != Some(k) {
+                        *d += travel;
+                    }
+                }
+                // executed: the thumb moved (by at least one count)
+                ack.status = exec_status::DONE;
+                ack.detail = text(if now != r.encoder_before {
+                    "executed"
+                } else {
+                    "not executed"
+                });
+                (m, r.pressed)
+            }
+            Some(r) if r.seq == req.seq => {
+                ack.status = exec_status::FAULT;
+                ack.detail = text("the hand was reset since the step was sent: configuration unknown");
+                return ack;
+            }
+            _ => {
+                ack.detail = text("not executed");
+                (q, pressed)
+            }
+        };
+        if let Err(e) = self.drv.assume(Belief::known(&measured.0, measured.1)) {
+            return self.fault(ack, &e);
+        }
+        with_measured(ack, Some(measured.0), measured.1)
+    }
+
+    fn home(&mut self, ack: ExecuteAck) -> ExecuteAck {
+        let Some(arm) = self.arm.as_mut() else {
+            return refused(ack, "homing needs the arm's operations, none configured".into());
+        };
+        match homing::home(&mut self.drv, arm, &HomingOptions::default()) {
+            Ok(_) => {
+                let b = self.drv.belief();
+                with_measured(ack, b.config(), b.pressed)
+            }
+            Err(e) => {
+                let mut a = ack;
+                a.status = exec_status::FAULT;
+                a.detail = text(&e.to_string());
+                a
+            }
+        }
+    }
+}
+
+/// The arm's operations for homing done through the simulated world's control socket
+/// (`[world] control_socket`): the only way the cell homes the simulated hand until the
+/// simulated arm shares the world's hand (then homing goes through the arm actor). A
+/// real cell has no such socket.
+pub struct WorldSocketArm(pub PathBuf);
+
+impl WorldSocketArm {
+    fn ask(&self, req: serde_json::Value) -> Result<serde_json::Value, String> {
+        use std::io::{BufRead, BufReader, Write};
+        let mut s =
+            std::os::unix::net::UnixStream::connect(&self.0).map_err(|e| format!("{}: {e}", self.0.display()))?;
+        s.write_all(format!("{req}\n").as_bytes()).map_err(|e| e.to_string())?;
+        let mut line = String::new();
+        BufReader::new(s).read_line(&mut line).map_err(|e| e.to_string())?;
+        let v: serde_json::Value = serde_json::from_str(&line).map_err(|e| format!("{line:?}: {e}"))?;
+        match v.get("error") {
+            Some(e) => Err(e.to_string()),
+            None => Ok(v),
+        }
+    }
+}
+
+impl ArmOps for WorldSocketArm {
+    fn press(&mut self, finger: usize) -> Result<(), String> {
+        self.ask(serde_json::json!({"op": "press", "finger": finger}))
+            .map(|_| ())
+    }
+    fn release(&mut self) -> Result<(), String> {
+        self.ask(serde_json::json!({"op": "release"})).map(|_| ())
+    }
+    fn nudge(&mut self, finger: usize) -> Result<bool, String> {
+        let v = self.ask(serde_json::json!({"op": "nudge", "finger": finger}))?;
+        v["engaged"].as_bool().ok_or_else(|| format!("nudge: {v}"))
+    }
+    fn rotate_pressed(&mut self, delta_deg: f64) -> Result<f64, String> {
+        // the finger turns by delta when the body turns by -delta
+        let v = self.ask(serde_json::json!({"op": "turn_body", "deg": -delta_deg}))?;
+        v["achieved_deg"]
+            .as_f64()
+            .map(|a| -a)
+            .ok_or_else(|| format!("turn_body: {v}"))
+    }
+}

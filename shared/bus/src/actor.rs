@@ -1,0 +1,179 @@
+//! The process shell every actor binary shares: its command line
+//! (`--config CELL.toml --actor NAME`), the `ready NAME` line the supervisor waits for,
+//! and the WaitSet loop that sleeps until one of the actor's inputs wakes it (or a
+//! termination request ends it). The actor's own logic is a plain function from request
+//! to reply in its crate's library; this is only the loop around it.
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// An actor's command line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActorArgs {
+    /// The cell config file.
+    pub config: PathBuf,
+    /// The actor's name in the cell graph.
+    pub actor: String,
+    /// The actor's own `--key value` options (from `[[cell.actors]] args`).
+    pub options: std::collections::BTreeMap<String, String>,
+}
+
+impl ActorArgs {
+    /// Parse `--config CELL.toml [--actor NAME]` from `args` (without the program name);
+    /// `default_actor` when `--actor` is absent. `Ok(None)`: `--help` was printed.
+    pub fn parse(
+        program: &str,
+        default_actor: &str,
+        args: impl IntoIterator<Item = String>,
+    ) -> Result<Option<Self>, String> {
+        Self::parse_with(program, default_actor, &[], args)
+    }
+
+    /// [`ActorArgs::parse`], also taking the `--key value` options named in `allowed`
+    /// (without the dashes) into [`ActorArgs::options`].
+    pub fn parse_with(
+        program: &str,
+        default_actor: &str,
+        allowed: &[&str],
+        args: impl IntoIterator<Item = String>,
+    ) -> Result<Option<Self>, String> {
+        let extra: String = allowed.iter().map(|k| format!(" [--{k} VALUE]")).collect();
+        let usage = format!("usage: {program} --config CELL.toml [--actor NAME]{extra}");
+        let (mut config, mut actor, mut options) = (None, None, std::collections::BTreeMap::new());
+        let mut it = args.into_iter();
+        while let Some(a) = it.next() {
+            match a.as_str() {
+                "--config" => config = Some(PathBuf::from(it.next().ok_or("--config needs a file")?)),
+                "--actor" => actor = Some(it.next().ok_or("--actor needs a name")?),
+                k if k.strip_prefix("--").is_some_and(|k| allowed.contains(&k)) => {
+                    let v = it.next().ok_or(format!("{k} needs a value"))?;
+                    options.insert(k[2..].to_string(), v);
+                }
+                "--help" | "-h" => {
+                    println!("{usage}");
+                    return Ok(None);
+                }
+                other => return Err(format!("unknown argument {other:?} ({usage})")),
+            }
+        }
+        Ok(Some(Self {
+            config: config.ok_or(format!("--config CELL.toml is required ({usage})"))?,
+            actor: actor.unwrap_or_else(|| default_actor.to_string()),
+            options,
+        }))
+    }
+
+    /// The file `rel` relative to the config file's folder.
+    pub fn beside_config(&self, rel: &str) -> PathBuf {
+        self.config.parent().unwrap_or(".".as_ref()).join(rel)
+    }
+}
+
+/// Why the loop ended with an error.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ServeError {
+    /// iceoryx2's WaitSet failed.
+    #[error("actor {actor:?}: WaitSet: {message}")]
+    WaitSet {
+        /// The actor.
+        actor: String,
+        /// iceoryx2's error.
+        message: String,
+    },
+    /// The actor's handler failed.
+    #[error("actor {actor:?}: {message}")]
+    Handler {
+        /// The actor.
+        actor: String,
+        /// What failed.
+        message: String,
+    },
+}
+
+/// Print `ready ACTOR`, then call `on_wake` once at once and again whenever one of
+/// `listeners` is notified (or every `tick`), until SIGTERM or SIGINT (then `Ok`), or
+/// until the parent process is gone: a supervisor killed outright cannot stop its
+/// actors, so an orphaned actor ends itself after the request under way (the next
+/// cell's supervisor spawns its own).
+/// `on_wake` drains its inputs and answers; an error from it ends the loop (the
+/// supervisor restarts the actor by its policy).
+pub fn serve<E: std::fmt::Display>(
+    actor: &str,
+    listeners: &[&Listener<ipc::Service>],
+    tick: Duration,
+    mut on_wake: impl FnMut() -> Result<(), E>,
+) -> Result<(), ServeError> {
+    let ws_err = |e: &dyn std::fmt::Display| ServeError::WaitSet {
+        actor: actor.to_string(),
+        message: e.to_string(),
+    };
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(|e| ws_err(&e))?;
+    let mut guards = Vec::new();
+    for l in listeners {
+        guards.push(waitset.attach_notification(*l).map_err(|e| ws_err(&e))?);
+    }
+    let parent = std::os::unix::process::parent_id();
+    println!("ready {actor}");
+    let _ = std::io::stdout().flush();
+    loop {
+        if std::os::unix::process::parent_id() != parent {
+            eprintln!("{actor}: the supervisor (pid {parent}) is gone; exiting");
+            return Ok(());
+        }
+        on_wake().map_err(|e| ServeError::Handler {
+            actor: actor.to_string(),
+            message: e.to_string(),
+        })?;
+        let r = waitset
+            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, tick)
+            .map_err(|e| ws_err(&e))?;
+        if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+            return Ok(());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn the_command_line_is_parsed_and_bad_arguments_are_named() {
+        let a = ActorArgs::parse("x", "camera", args(&["--config", "c/cell.toml"]))
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            (a.actor.as_str(), a.beside_config("hand.toml")),
+            ("camera", PathBuf::from("c/hand.toml"))
+        );
+        let a = ActorArgs::parse("x", "camera", args(&["--config", "c.toml", "--actor", "cam2"]))
+            .unwrap()
+            .unwrap();
+        assert_eq!(a.actor, "cam2");
+        let a = ActorArgs::parse_with(
+            "x",
+            "arm",
+            &["controller"],
+            args(&["--controller", "h:1", "--config", "c"]),
+        )
+        .unwrap()
+        .unwrap();
+        assert_eq!(a.options["controller"], "h:1");
+        let e = ActorArgs::parse("x", "camera", args(&["--bogus"])).unwrap_err();
+        assert!(e.contains("\"--bogus\""), "{e}");
+        let e = ActorArgs::parse("x", "camera", args(&[])).unwrap_err();
+        assert!(e.contains("--config"), "{e}");
+    }
+}
