@@ -101,16 +101,15 @@ impl Observer {
             }
         } else {
             if object.is_empty() || object.contains('/') || object.contains("..") {
-                return Err(format!(
-                    "object {object:?} is not an image name of {}",
-                    self.objects.display()
-                ));
+                return Err(format!("{object:?} is not an image name"));
             }
             let file = format!("{object}.png");
-            (
-                file.clone(),
-                read_image(&self.objects.join(&file)).map_err(|e: CameraError| e.to_string())?,
-            )
+            let path = self.objects.join(&file);
+            if !path.is_file() {
+                // short: the reason travels in the frame header's 64-byte source name
+                return Err(format!("no image {file}"));
+            }
+            (file, read_image(&path).map_err(|e: CameraError| e.to_string())?)
         };
         let (w, h, bytes) = bgr_bytes(&mat)?;
         Ok((source, bytes, w, h))
