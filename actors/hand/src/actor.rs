@@ -95,6 +95,10 @@ pub struct HandActor<M: HandMemory, L: StepLog, A: ArmOps> {
     pub log: L,
     /// The arm's operations for homing (`None`: homing is refused).
     pub arm: Option<A>,
+    /// Whether the journal's belief may be trusted: the firmware's boot id is the one
+    /// the driver's memory persisted ([`Driver::boot_matched`]), or the hand has been
+    /// homed since. A reset hand refuses turns until it is homed.
+    pub trusted: bool,
 }
 
 fn ack_for(req: &ExecuteRequest) -> ExecuteAck {
@@ -170,7 +174,12 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         with_measured(a, b.config(), b.pressed)
     }
 
-    fn turn(&mut self, req: &ExecuteRequest, ack: ExecuteAck, delta_mm: f64) -> ExecuteAck {
+    fn turn(&mut self, req: &ExecuteRequest, mut ack: ExecuteAck, delta_mm: f64) -> ExecuteAck {
+        if !self.trusted {
+            ack.status = exec_status::FAULT;
+            ack.detail = text("the hand was reset (a new boot id): its configuration is unknown, home it");
+            return ack;
+        }
         let (q, pressed) = match self.believed(req) {
             Ok(b) => b,
             Err(e) => return refused(ack, e),
@@ -215,7 +224,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
             Err(e) => return self.fault(ack, &e),
         };
         let measured = match self.log.last() {
-            Some(r) if r.seq == req.seq && r.boot_id == boot && self.drv.boot_matched() => {
+            Some(r) if r.seq == req.seq && r.boot_id == boot => {
                 let travel = (now - r.encoder_before) as f64 / self.drv.config().counts_per_mm;
                 let mut m = r.believed.clone();
                 for (k, d) in m.d_mm.iter_mut().enumerate() {
@@ -254,6 +263,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         };
         match homing::home(&mut self.drv, arm, &HomingOptions::default()) {
             Ok(_) => {
+                self.trusted = true;
                 let b = self.drv.belief();
                 with_measured(ack, b.config(), b.pressed)
             }

@@ -27,6 +27,7 @@ fn run() -> Result<()> {
         .with_context(|| format!("opening the hand on {}", cfg.hand.port))?;
     let socket = PathBuf::from(&cfg.world.control_socket);
     let mut actor = HandActor {
+        trusted: drv.boot_matched(),
         drv,
         log: FileStepLog(PathBuf::from(format!("{}.steps.json", cfg.hand.memory_file))),
         arm: socket.exists().then_some(WorldSocketArm(socket)),
