@@ -276,9 +276,9 @@ fn wait_orphans(config: &Path) {
 fn check_finished(rig: &Rig) -> (usize, usize) {
     let view = rig.view();
     assert!(
-        view.corruption.is_none(),
+        view.finding.is_none(),
         "journal does not verify: {:?}",
-        view.corruption
+        view.finding
     );
     let s = &view.state;
     assert!(
