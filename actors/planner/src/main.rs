@@ -11,11 +11,8 @@
 use anyhow::{Context, Result, bail};
 use cell_bus::Endpoint;
 use cell_bus::messages::{PlanRequest, Procedure, method, plan_status, text};
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use planner::{Method, PlanOptions, Problem};
 use shared::{CellConfig, HandFile, HandSpec, Instruction};
-use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -121,28 +118,16 @@ fn run() -> Result<()> {
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<PlanRequest>()?;
     let output = bus.output::<Procedure>()?;
-    let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<ipc::Service>()
-        .context("creating the WaitSet")?;
-    let _guard = waitset
-        .attach_notification(input.listener())
-        .context("attaching the request listener")?;
-    println!("ready {}", args.actor);
-    std::io::stdout().flush()?;
-    loop {
+    // the shared actor shell: `ready`, the WaitSet loop, SIGTERM/SIGINT, an orphan ends itself
+    cell_bus::actor::serve(&args.actor, &[input.listener()], Duration::from_secs(1), || -> Result<()> {
         // Drain first: requests published before we attached arrive as history.
         input.drain_events()?;
         while let Some(req) = input.take()? {
             output.send(answer(&hand, &options, &req))?;
         }
-        let r = waitset
-            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_secs(1))
-            .context("waiting for requests")?;
-        if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
-            return Ok(());
-        }
-    }
+        Ok(())
+    })?;
+    Ok(())
 }
 
 fn main() -> std::process::ExitCode {

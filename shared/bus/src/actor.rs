@@ -121,8 +121,8 @@ pub fn serve<E: std::fmt::Display>(
         guards.push(waitset.attach_notification(*l).map_err(|e| ws_err(&e))?);
     }
     let parent = std::os::unix::process::parent_id();
-    println!("ready {actor}");
-    let _ = std::io::stdout().flush();
+    // a supervisor gone already leaves a broken pipe: not a panic
+    let _ = writeln!(std::io::stdout(), "ready {actor}").and_then(|()| std::io::stdout().flush());
     loop {
         if std::os::unix::process::parent_id() != parent {
             eprintln!("{actor}: the supervisor (pid {parent}) is gone; exiting");

@@ -203,6 +203,11 @@ impl Rig {
     fn view(&self) -> ReadView {
         ReadView::open(&self.state()).unwrap()
     }
+
+    /// The journal, once the cell has created it.
+    fn try_view(&self) -> Option<ReadView> {
+        ReadView::open(&self.state()).ok()
+    }
 }
 
 /// A running `cellctl run`; killed (and its orphaned actors waited for) on drop.
@@ -365,17 +370,21 @@ fn the_cell_killed_mid_reconfiguration_resumes_and_nothing_is_done_twice() {
         let mut crashes = 0;
         for round in 0..4 {
             let cell = rig.cell();
-            let started_before = rig
-                .view()
-                .records
-                .iter()
-                .filter(|r| matches!(r.event, Event::InstructionStarted { .. }))
-                .count();
+            let started_before = rig.try_view().map_or(0, |v| {
+                v.records
+                    .iter()
+                    .filter(|r| matches!(r.event, Event::InstructionStarted { .. }))
+                    .count()
+            });
             let after = started_before + 1 + next(3) as usize;
             let deadline = Instant::now() + Duration::from_secs(300);
             let mut killed = false;
             loop {
-                let v = rig.view();
+                let Some(v) = rig.try_view() else {
+                    assert!(Instant::now() < deadline, "seed {seed}: no journal");
+                    std::thread::sleep(Duration::from_millis(50));
+                    continue;
+                };
                 if v.state.job.is_none() && v.state.queue.is_empty() && v.state.last_seq > 0 {
                     break;
                 }
