@@ -22,6 +22,8 @@ enum Command {
     Plan(cmd::plan::Args),
     /// Read the cell's journal: list, show, tail -f, verify, export.
     Journal(cmd::journal::Args),
+    /// Check the cell graph (actors, services, connections) and show every actor's ports.
+    Cell(cmd::cell::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -29,6 +31,7 @@ fn main() -> std::process::ExitCode {
     let result: anyhow::Result<()> = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
         Command::Journal(args) => cmd::journal::run(args),
+        Command::Cell(args) => cmd::cell::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

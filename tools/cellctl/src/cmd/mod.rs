@@ -4,6 +4,7 @@ use anyhow::Result;
 use shared::{CellConfig, HandConfig};
 use std::path::Path;
 
+pub mod cell;
 pub mod journal;
 pub mod plan;
 

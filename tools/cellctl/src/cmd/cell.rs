@@ -1,0 +1,69 @@
+//! `cellctl cell [--config CELL.toml] [--json]`: check the cell graph (`[cell]`) as the
+//! supervisor does before spawning anything, and print every actor with the full names
+//! of the services it subscribes to and publishes on.
+
+use anyhow::Result;
+use shared::cell_graph::{CellGraph, Port, SEQUENCER};
+use std::path::PathBuf;
+
+/// Check and show the cell graph.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Cell configuration; the embedded config/cell.toml when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// One JSON object: {"cell", "actors": [{"name", "kind", "program", "inputs", "outputs"}]}.
+    #[arg(long)]
+    json: bool,
+}
+
+fn ports(ps: Vec<Port>) -> Vec<serde_json::Value> {
+    ps.into_iter()
+        .map(|p| serde_json::json!({"service": p.service, "type": p.ty.name()}))
+        .collect()
+}
+
+/// Run the subcommand (loading the config checks the graph; an error names the problem).
+pub fn run(args: Args) -> Result<()> {
+    let cfg = super::load_cell_config(args.config.as_deref())?;
+    let g: &CellGraph = &cfg.cell;
+    let mut actors: Vec<serde_json::Value> = g
+        .actors
+        .iter()
+        .map(|a| {
+            serde_json::json!({
+                "name": a.name, "kind": a.kind, "program": a.program,
+                "inputs": ports(g.inputs_of(&a.name)), "outputs": ports(g.outputs_of(&a.name)),
+            })
+        })
+        .collect();
+    actors.push(serde_json::json!({
+        "name": SEQUENCER, "kind": "sequencer", "program": null,
+        "inputs": ports(g.inputs_of(SEQUENCER)), "outputs": ports(g.outputs_of(SEQUENCER)),
+    }));
+    if args.json {
+        println!("{}", serde_json::json!({"cell": g.name, "actors": actors}));
+        return Ok(());
+    }
+    println!(
+        "cell {:?}: graph checks ({} actors, {} services, {} connections)",
+        g.name,
+        g.actors.len(),
+        g.services.len(),
+        g.connections.len()
+    );
+    for a in &actors {
+        let s = |k: &str| a[k].as_str().unwrap_or("(built in)").to_string();
+        println!("{} ({}), program {}", s("name"), s("kind"), s("program"));
+        for (dir, key) in [("  <-", "inputs"), ("  ->", "outputs")] {
+            for p in a[key].as_array().into_iter().flatten() {
+                println!(
+                    "{dir} {} [{}]",
+                    p["service"].as_str().unwrap_or(""),
+                    p["type"].as_str().unwrap_or("")
+                );
+            }
+        }
+    }
+    Ok(())
+}
