@@ -425,3 +425,61 @@ impl Drop for Supervisor {
         }
     }
 }
+
+impl Notice {
+    /// The journal event that records this notice, if it is a state change of the cell
+    /// (an actor's death or its giving up; readiness and restarts are not).
+    pub fn event(&self) -> Option<shared::journal::Event> {
+        use shared::journal::{Event, FaultKind};
+        let message = match self {
+            Notice::Died { actor, exit, cleaned } => {
+                format!("actor {actor} {exit}; {cleaned} dead iceoryx2 node(s) cleaned")
+            }
+            Notice::GaveUp { actor, restarts } => {
+                format!("actor {actor} given up after {restarts} restarts within the window")
+            }
+            Notice::SpawnFailed { actor, error } => format!("actor {actor} could not be restarted: {error}"),
+            Notice::Ready { .. } | Notice::Restarting { .. } | Notice::Restarted { .. } | Notice::Left { .. } => {
+                return None;
+            }
+        };
+        Some(Event::Fault {
+            fault: FaultKind::ActorDead,
+            message,
+            measured: None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared::journal::{Event, FaultKind};
+
+    #[test]
+    fn deaths_become_actor_dead_faults_and_readiness_does_not() {
+        let died = Notice::Died {
+            actor: "planner".into(),
+            exit: Exit::Signal(9),
+            cleaned: 1,
+        };
+        match died.event() {
+            Some(Event::Fault {
+                fault: FaultKind::ActorDead,
+                message,
+                measured: None,
+            }) => assert_eq!(
+                message,
+                "actor planner was killed by signal 9; 1 dead iceoryx2 node(s) cleaned"
+            ),
+            other => panic!("{other:?}"),
+        }
+        assert!(
+            Notice::Ready {
+                actor: "planner".into()
+            }
+            .event()
+            .is_none()
+        );
+    }
+}
