@@ -58,7 +58,10 @@ service = "planner/procedure"
 
 fn setup() -> (tempfile::TempDir, CellConfig, Options) {
     let dir = tempfile::tempdir().unwrap();
-    let cell = format!("planner-it-{}", std::process::id());
+    // One cell per test: tests run in parallel and must never cross.
+    static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let cell = format!("planner-it-{}-{n}", std::process::id());
     let text = cell_toml(&cell, env!("CARGO_BIN_EXE_planner-actor"));
     let path = dir.path().join("cell.toml");
     std::fs::write(&path, &text).unwrap();
@@ -174,6 +177,79 @@ fn the_planner_actor_answers_survives_a_sigkill_and_stops_cleanly() {
     // SIGTERM: the WaitSet returns, the actor exits 0.
     let exits = sup.stop(Duration::from_secs(10));
     assert_eq!(exits, vec![("planner".to_string(), Exit::Success)]);
+}
+
+/// Journal → next action → plan request over iceoryx2 → planner process → validated
+/// procedure journalled as `plan_made` → the next action is the first step.
+#[test]
+fn a_procedure_is_dispatched_from_the_journal_and_journalled() {
+    use journal_store::{JournalStore, OpenOptions};
+    use shared::journal::{Event, NextAction};
+    let (dir, config, options) = setup();
+    let hand = HandFile::load(&options.config_path.with_file_name("hand.toml"))
+        .unwrap()
+        .to_spec()
+        .unwrap();
+    let (mut journal, _) = JournalStore::open(&dir.path().join("state"), OpenOptions::default()).unwrap();
+    for e in [
+        Event::JobAccepted {
+            job: 1,
+            object: "003_cracker_box".into(),
+            fingertip_set: "soft".into(),
+        },
+        Event::JobStarted { job: 1 },
+        Event::HomingStarted { reason: "fresh".into() },
+        Event::HomingDone { measured: start() },
+        Event::FrameUsed {
+            job: 1,
+            frame: "003_cracker_box.png".into(),
+            width_px: 640,
+            height_px: 480,
+        },
+        Event::PolygonFound {
+            job: 1,
+            vertices_mm: vec![[0.0, 0.0], [40.0, 0.0], [0.0, 30.0]],
+        },
+        Event::GraspChosen {
+            job: 1,
+            target: target(),
+            quality: 0.8,
+        },
+    ] {
+        journal.append(e).unwrap();
+    }
+    let mut sup = Supervisor::new(&config.cell, options).unwrap();
+    sup.start().unwrap();
+    sup.wait_ready(Duration::from_secs(20)).unwrap();
+    let bus = Endpoint::new(&config.cell, "sequencer").unwrap();
+    let mut planning = sequencer::Planning::new(&bus, hand, method::EXACT).unwrap();
+    let action = journal.state().next_action();
+    assert!(matches!(action, NextAction::Plan { replan: false, .. }), "{action:?}");
+    let steps = planning
+        .dispatch(&mut journal, &action, Duration::from_secs(20))
+        .unwrap();
+    let job = journal.state().job.clone().unwrap();
+    assert_eq!(job.plan, steps);
+    match journal.state().next_action() {
+        NextAction::Execute {
+            step: 1,
+            instruction,
+            believed,
+            ..
+        } => {
+            assert_eq!(instruction, steps[0]);
+            assert_eq!(believed, start());
+        }
+        other => panic!("{other:?}"),
+    }
+    // Not a planning action: refused, nothing journalled.
+    let before = journal.state().last_seq;
+    assert!(
+        planning
+            .dispatch(&mut journal, &NextAction::Idle, Duration::from_millis(1))
+            .is_err()
+    );
+    assert_eq!(journal.state().last_seq, before);
 }
 
 #[test]
