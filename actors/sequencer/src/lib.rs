@@ -3,13 +3,26 @@
 //! ([`CellState::next_action`](shared::journal::CellState::next_action)), carries it
 //! out over the bus, and journals the outcome.
 //!
-//! So far one action is carried out here, procedure dispatch ([`Planning`]): the plan
-//! request carries the *measured* configuration the fold holds (never a stale belief),
-//! the answer is checked by the independent validator before it is journalled as
-//! `plan_made`, and an answer to another request (a restarted planner replays its
-//! history) is ignored. The other actions (observe, polygon, grasp, execute,
-//! reconcile, home, grasp motion) need the other actors and are not here yet.
+//! Carried out here so far:
+//!
+//! * procedure dispatch ([`Planning`]): the plan request carries the *measured*
+//!   configuration the fold holds (never a stale belief), the answer is checked by the
+//!   independent validator before it is journalled as `plan_made`, and an answer to
+//!   another request (a restarted planner replays its history) is ignored;
+//! * one instruction ([`Execution`]): a device sequence number is reserved in the
+//!   journal, `instruction_started` is made durable *before* the request goes to the
+//!   arm (press, rotate, release) or the hand (turn), and `instruction_done` carries
+//!   the configuration measured afterwards. A fault, a refusal or no answer leaves the
+//!   step in flight (journalled as a fault when the device said why), so the next
+//!   action is its reconciliation.
+//!
+//! The other actions (observe, polygon, grasp, reconcile, home, grasp motion) need the
+//! other actors and are not here yet.
 #![deny(missing_docs)]
+
+mod execution;
+
+pub use execution::Execution;
 
 use cell_bus::messages::{ConfigMsg, PlanRequest, Procedure, method, plan_status};
 use cell_bus::{BusError, Endpoint, Input, MessageError, Output};
@@ -35,7 +48,7 @@ pub enum SequencerError {
     #[error("{0:?} is not an action of this part of the sequencer")]
     WrongAction(Box<NextAction>),
     /// No answer in time (the planner is down or restarting).
-    #[error("no answer to plan request {request_id} on {service} within {timeout:?}")]
+    #[error("no answer to request {request_id} on {service} within {timeout:?}")]
     Timeout {
         /// The request.
         request_id: u64,
@@ -51,6 +64,31 @@ pub enum SequencerError {
         status: u32,
         /// The planner's message.
         error: String,
+    },
+    /// A device (arm or hand) answered with a fault or a refusal; the step stays in
+    /// flight, to be reconciled.
+    #[error("{device}: step {step} {status}: {detail}")]
+    Device {
+        /// `arm` or `hand`.
+        device: &'static str,
+        /// The step.
+        step: usize,
+        /// `refused`, `fault` or `halted`.
+        status: &'static str,
+        /// The device's detail.
+        detail: String,
+    },
+    /// The device is not identified in the journal (no boot id): no command may be
+    /// numbered for it.
+    #[error("the {0} is not identified (no boot id in the journal)")]
+    Unidentified(&'static str),
+    /// The graph has no service from the sequencer to a device, or back.
+    #[error("the cell graph has no {ty} service between the sequencer and the {device}")]
+    NoDeviceService {
+        /// `arm` or `hand`.
+        device: &'static str,
+        /// The message type.
+        ty: shared::cell_graph::MessageType,
     },
     /// The procedure does not validate from the measured configuration.
     #[error("the planner's procedure does not validate: {0}")]
