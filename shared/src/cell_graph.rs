@@ -56,13 +56,18 @@ pub enum MessageType {
     ExecuteRequest,
     /// An instruction's acknowledgement with the configuration measured afterwards.
     ExecuteAck,
-    /// The hand's measured configuration (encoder, limit buttons), unsolicited.
+    /// The hand's measured configuration (encoder, limit buttons): the answer to a
+    /// measure request, and published after every motion.
     MeasuredConfig,
+    /// The sequencer asks the arm and the hand to measure their state (reconciliation).
+    MeasureRequest,
+    /// The arm's state: which finger it holds pressed against the wall, if any.
+    ArmState,
 }
 
 impl MessageType {
     /// Every type, for listings and tests.
-    pub const ALL: [MessageType; 9] = [
+    pub const ALL: [MessageType; 11] = [
         MessageType::ObserveRequest,
         MessageType::Frame,
         MessageType::Polygon,
@@ -72,6 +77,8 @@ impl MessageType {
         MessageType::ExecuteRequest,
         MessageType::ExecuteAck,
         MessageType::MeasuredConfig,
+        MessageType::MeasureRequest,
+        MessageType::ArmState,
     ];
 
     /// The name in the config (`snake_case`), also the iceoryx2 type name `cell::<name>`.
@@ -86,6 +93,8 @@ impl MessageType {
             MessageType::ExecuteRequest => "execute_request",
             MessageType::ExecuteAck => "execute_ack",
             MessageType::MeasuredConfig => "measured_config",
+            MessageType::MeasureRequest => "measure_request",
+            MessageType::ArmState => "arm_state",
         }
     }
 }
@@ -108,7 +117,7 @@ pub enum ActorKind {
     Grasp,
     /// Adjustment planner: takes plan requests, gives procedures.
     Planner,
-    /// Arm against the wall: executes press/rotate/release.
+    /// Arm against the wall: executes press/rotate/release, reports what it holds.
     Arm,
     /// Hand driver: executes turns, reports measured configurations.
     Hand,
@@ -125,7 +134,7 @@ impl ActorKind {
             ActorKind::Polygon => &[M::Frame],
             ActorKind::Grasp => &[M::Polygon],
             ActorKind::Planner => &[M::PlanRequest],
-            ActorKind::Arm | ActorKind::Hand => &[M::ExecuteRequest],
+            ActorKind::Arm | ActorKind::Hand => &[M::ExecuteRequest, M::MeasureRequest],
             ActorKind::Sequencer => &[],
         }
     }
@@ -141,6 +150,7 @@ impl ActorKind {
                 M::Procedure,
                 M::ExecuteAck,
                 M::MeasuredConfig,
+                M::ArmState,
             ],
             _ => &[],
         }
@@ -154,9 +164,9 @@ impl ActorKind {
             ActorKind::Polygon => &[M::Polygon],
             ActorKind::Grasp => &[M::GraspChoice],
             ActorKind::Planner => &[M::Procedure],
-            ActorKind::Arm => &[M::ExecuteAck],
+            ActorKind::Arm => &[M::ExecuteAck, M::ArmState],
             ActorKind::Hand => &[M::ExecuteAck, M::MeasuredConfig],
-            ActorKind::Sequencer => &[M::ObserveRequest, M::PlanRequest, M::ExecuteRequest],
+            ActorKind::Sequencer => &[M::ObserveRequest, M::PlanRequest, M::ExecuteRequest, M::MeasureRequest],
         }
     }
 

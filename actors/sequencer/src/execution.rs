@@ -22,7 +22,9 @@ pub struct Execution {
     hand: Device,
 }
 
-fn service(graph: &CellGraph, kind: ActorKind, ty: MessageType, to_device: bool) -> Option<String> {
+/// The full name of the service of type `ty` from the sequencer to the actor of kind
+/// `kind` (`to_device`), or from it to the sequencer.
+pub(crate) fn device_service(graph: &CellGraph, kind: ActorKind, ty: MessageType, to_device: bool) -> Option<String> {
     graph.connections.iter().find_map(|c| {
         let (ours, theirs) = if to_device { (&c.from, &c.to) } else { (&c.to, &c.from) };
         let svc = graph.services.iter().find(|s| s.name == c.service)?;
@@ -36,9 +38,10 @@ impl Execution {
     pub fn new(bus: &Endpoint, graph: &CellGraph) -> Result<Self, SequencerError> {
         let device = |name: &'static str, kind| -> Result<Device, SequencerError> {
             let missing = |ty| SequencerError::NoDeviceService { device: name, ty };
-            let req =
-                service(graph, kind, MessageType::ExecuteRequest, true).ok_or(missing(MessageType::ExecuteRequest))?;
-            let ack = service(graph, kind, MessageType::ExecuteAck, false).ok_or(missing(MessageType::ExecuteAck))?;
+            let req = device_service(graph, kind, MessageType::ExecuteRequest, true)
+                .ok_or(missing(MessageType::ExecuteRequest))?;
+            let ack =
+                device_service(graph, kind, MessageType::ExecuteAck, false).ok_or(missing(MessageType::ExecuteAck))?;
             Ok(Device {
                 name,
                 request: bus.output_on(&req)?,

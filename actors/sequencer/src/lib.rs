@@ -16,13 +16,19 @@
 //!   step in flight (journalled as a fault when the device said why), so the next
 //!   action is its reconciliation.
 //!
-//! The other actions (observe, polygon, grasp, reconcile, home, grasp motion) need the
-//! other actors and are not here yet.
+//! * reconciliation ([`Reconciler`]): measure the hand and the arm, decide whether the
+//!   step in flight took effect ([`took_effect`]), journal `instruction_reconciled`; the
+//!   fold then asks for a replan from the measured configuration.
+//!
+//! The other actions (observe, polygon, grasp, home, grasp motion) need the other
+//! actors and are not here yet.
 #![deny(missing_docs)]
 
 mod execution;
+mod reconcile;
 
 pub use execution::Execution;
+pub use reconcile::{Reconciler, took_effect};
 
 use cell_bus::messages::{ConfigMsg, PlanRequest, Procedure, method, plan_status};
 use cell_bus::{BusError, Endpoint, Input, MessageError, Output};

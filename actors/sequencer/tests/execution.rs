@@ -4,9 +4,11 @@
 //! chosen step to exercise the fault path.
 
 use cell_bus::Endpoint;
-use cell_bus::messages::{ConfigMsg, ExecuteAck, ExecuteRequest, exec_status, text};
+use cell_bus::messages::{
+    ArmState, ConfigMsg, ExecuteAck, ExecuteRequest, MeasureRequest, MeasuredConfig, exec_status, text,
+};
 use journal_store::{JournalStore, OpenOptions};
-use sequencer::{Execution, SequencerError};
+use sequencer::{Execution, Reconciler, SequencerError};
 use shared::cell_graph::CellGraph;
 use shared::journal::{Event, NextAction};
 use shared::{HandConfig, HandSpec, Instruction, simulate};
@@ -24,6 +26,11 @@ fn graph() -> CellGraph {
         text += &format!("[[services]]\nname = \"{n}/ack\"\ntype = \"execute_ack\"\n");
         text += &format!("[[connections]]\nfrom = \"sequencer\"\nto = \"{n}\"\nservice = \"{n}/execute\"\n");
         text += &format!("[[connections]]\nfrom = \"{n}\"\nto = \"sequencer\"\nservice = \"{n}/ack\"\n");
+        text += &format!("[[services]]\nname = \"{n}/measure\"\ntype = \"measure_request\"\n");
+        text += &format!("[[connections]]\nfrom = \"sequencer\"\nto = \"{n}\"\nservice = \"{n}/measure\"\n");
+        let state = if n == "arm" { "arm_state" } else { "measured_config" };
+        text += &format!("[[services]]\nname = \"{n}/state\"\ntype = \"{state}\"\n");
+        text += &format!("[[connections]]\nfrom = \"{n}\"\nto = \"sequencer\"\nservice = \"{n}/state\"\n");
     }
     let g: CellGraph = toml::from_str(&text).unwrap();
     g.check().unwrap();
@@ -73,9 +80,41 @@ impl Devices {
                     hand_ep.output::<ExecuteAck>().unwrap(),
                 ),
             ];
+            let arm_measure = arm.input::<MeasureRequest>().unwrap();
+            let arm_state = arm.output::<ArmState>().unwrap();
+            let hand_measure = hand_ep.input::<MeasureRequest>().unwrap();
+            let hand_state = hand_ep.output::<MeasuredConfig>().unwrap();
             ready_tx.send(()).unwrap();
             let mut done: Vec<Instruction> = Vec::new();
             while !flag.load(Ordering::Relaxed) {
+                let now = simulate(&hand(), &start(), &done, None)
+                    .unwrap()
+                    .pop()
+                    .unwrap_or_else(start);
+                let pressed = done.iter().rev().find_map(|i| match i {
+                    Instruction::Press { finger } => Some(*finger as u32),
+                    Instruction::Release { .. } => Some(0),
+                    _ => None,
+                });
+                while let Some(m) = arm_measure.take().unwrap() {
+                    arm_state
+                        .send(ArmState {
+                            request_id: m.request_id,
+                            pressed: pressed.unwrap_or(0),
+                            ..ArmState::default()
+                        })
+                        .unwrap();
+                }
+                while let Some(m) = hand_measure.take().unwrap() {
+                    hand_state
+                        .send(MeasuredConfig {
+                            request_id: m.request_id,
+                            known: true,
+                            measured: ConfigMsg::try_from(&now).unwrap(),
+                            ..MeasuredConfig::default()
+                        })
+                        .unwrap();
+                }
                 for (input, output) in &ports {
                     let _ = input.drain_events();
                     while let Some(r) = input.take().unwrap() {
@@ -209,14 +248,31 @@ fn a_refused_step_stays_in_flight_for_reconciliation() {
         "{e}"
     );
     assert_eq!(j.state().faults, 1);
-    assert!(matches!(
-        j.state().next_action(),
-        NextAction::Reconcile {
-            step: 3,
+    let a = j.state().next_action();
+    assert!(
+        matches!(
+            a,
+            NextAction::Reconcile {
+                step: 3,
+                pressed: Some(1),
+                ..
+            }
+        ),
+        "{a:?}"
+    );
+    // Reconciled against the measurement: the release did not happen, finger 1 is held.
+    let mut rec = Reconciler::new(&bus, &g, 0.5, 0.5).unwrap();
+    assert!(!rec.dispatch(&mut j, &a, Duration::from_secs(10)).unwrap());
+    let after_turn = simulate(&hand(), &start(), &PLAN[..2], None).unwrap().pop().unwrap();
+    match j.state().next_action() {
+        NextAction::Plan {
+            replan: true,
             pressed: Some(1),
+            from,
             ..
-        }
-    ));
+        } => assert_eq!(from, after_turn),
+        other => panic!("{other:?}"),
+    }
 }
 
 #[test]
