@@ -63,11 +63,14 @@ pub enum MessageType {
     MeasureRequest,
     /// The arm's state: which finger it holds pressed against the wall, if any.
     ArmState,
+    /// The sequencer asks the hand to home (find its configuration from the limit
+    /// buttons); the hand answers with a measured configuration.
+    HomeRequest,
 }
 
 impl MessageType {
     /// Every type, for listings and tests.
-    pub const ALL: [MessageType; 11] = [
+    pub const ALL: [MessageType; 12] = [
         MessageType::ObserveRequest,
         MessageType::Frame,
         MessageType::Polygon,
@@ -79,6 +82,7 @@ impl MessageType {
         MessageType::MeasuredConfig,
         MessageType::MeasureRequest,
         MessageType::ArmState,
+        MessageType::HomeRequest,
     ];
 
     /// The name in the config (`snake_case`), also the iceoryx2 type name `cell::<name>`.
@@ -95,6 +99,7 @@ impl MessageType {
             MessageType::MeasuredConfig => "measured_config",
             MessageType::MeasureRequest => "measure_request",
             MessageType::ArmState => "arm_state",
+            MessageType::HomeRequest => "home_request",
         }
     }
 }
@@ -134,7 +139,8 @@ impl ActorKind {
             ActorKind::Polygon => &[M::Frame],
             ActorKind::Grasp => &[M::Polygon],
             ActorKind::Planner => &[M::PlanRequest],
-            ActorKind::Arm | ActorKind::Hand => &[M::ExecuteRequest, M::MeasureRequest],
+            ActorKind::Arm => &[M::ExecuteRequest, M::MeasureRequest],
+            ActorKind::Hand => &[M::ExecuteRequest, M::MeasureRequest, M::HomeRequest],
             ActorKind::Sequencer => &[],
         }
     }
@@ -166,7 +172,13 @@ impl ActorKind {
             ActorKind::Planner => &[M::Procedure],
             ActorKind::Arm => &[M::ExecuteAck, M::ArmState],
             ActorKind::Hand => &[M::ExecuteAck, M::MeasuredConfig],
-            ActorKind::Sequencer => &[M::ObserveRequest, M::PlanRequest, M::ExecuteRequest, M::MeasureRequest],
+            ActorKind::Sequencer => &[
+                M::ObserveRequest,
+                M::PlanRequest,
+                M::ExecuteRequest,
+                M::MeasureRequest,
+                M::HomeRequest,
+            ],
         }
     }
 

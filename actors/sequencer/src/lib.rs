@@ -20,14 +20,19 @@
 //!   step in flight took effect ([`took_effect`]), journal `instruction_reconciled`; the
 //!   fold then asks for a replan from the measured configuration.
 //!
-//! The other actions (observe, polygon, grasp, home, grasp motion) need the other
-//! actors and are not here yet.
+//! * homing ([`Homing`]): `homing_started`, a home request to the hand, `homing_done`
+//!   with the configuration it reports.
+//!
+//! The other actions (observe, polygon, grasp, grasp motion) need the other actors and
+//! are not here yet.
 #![deny(missing_docs)]
 
 mod execution;
+mod homing;
 mod reconcile;
 
 pub use execution::Execution;
+pub use homing::Homing;
 pub use reconcile::{Reconciler, took_effect};
 
 use cell_bus::messages::{ConfigMsg, PlanRequest, Procedure, method, plan_status};

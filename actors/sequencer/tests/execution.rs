@@ -5,10 +5,10 @@
 
 use cell_bus::Endpoint;
 use cell_bus::messages::{
-    ArmState, ConfigMsg, ExecuteAck, ExecuteRequest, MeasureRequest, MeasuredConfig, exec_status, text,
+    ArmState, ConfigMsg, ExecuteAck, ExecuteRequest, HomeRequest, MeasureRequest, MeasuredConfig, exec_status, text,
 };
 use journal_store::{JournalStore, OpenOptions};
-use sequencer::{Execution, Reconciler, SequencerError};
+use sequencer::{Execution, Homing, Reconciler, SequencerError};
 use shared::cell_graph::CellGraph;
 use shared::journal::{Event, NextAction};
 use shared::{HandConfig, HandSpec, Instruction, simulate};
@@ -32,6 +32,8 @@ fn graph() -> CellGraph {
         text += &format!("[[services]]\nname = \"{n}/state\"\ntype = \"{state}\"\n");
         text += &format!("[[connections]]\nfrom = \"{n}\"\nto = \"sequencer\"\nservice = \"{n}/state\"\n");
     }
+    text += "[[services]]\nname = \"hand/home\"\ntype = \"home_request\"\n";
+    text += "[[connections]]\nfrom = \"sequencer\"\nto = \"hand\"\nservice = \"hand/home\"\n";
     let g: CellGraph = toml::from_str(&text).unwrap();
     g.check().unwrap();
     g
@@ -84,6 +86,7 @@ impl Devices {
             let arm_state = arm.output::<ArmState>().unwrap();
             let hand_measure = hand_ep.input::<MeasureRequest>().unwrap();
             let hand_state = hand_ep.output::<MeasuredConfig>().unwrap();
+            let home = hand_ep.input::<HomeRequest>().unwrap();
             ready_tx.send(()).unwrap();
             let mut done: Vec<Instruction> = Vec::new();
             while !flag.load(Ordering::Relaxed) {
@@ -102,6 +105,17 @@ impl Devices {
                             request_id: m.request_id,
                             pressed: pressed.unwrap_or(0),
                             ..ArmState::default()
+                        })
+                        .unwrap();
+                }
+                while let Some(h) = home.take().unwrap() {
+                    // Homing finds the configuration the simulated hand is in.
+                    hand_state
+                        .send(MeasuredConfig {
+                            request_id: h.request_id,
+                            known: true,
+                            measured: ConfigMsg::try_from(&now).unwrap(),
+                            ..MeasuredConfig::default()
                         })
                         .unwrap();
                 }
@@ -292,4 +306,25 @@ fn an_unidentified_device_gets_no_command() {
     let e = exec.dispatch(&mut j, &action, Duration::from_millis(10)).unwrap_err();
     assert!(matches!(e, SequencerError::Unidentified("hand")), "{e}");
     assert_eq!(j.state().last_seq, 0, "nothing journalled");
+}
+
+#[test]
+fn a_fresh_journal_homes_the_hand_first() {
+    let g = graph();
+    let _devices = Devices::start(&g, None);
+    let dir = tempfile::tempdir().unwrap();
+    let (mut j, _) = JournalStore::open(dir.path(), OpenOptions::default()).unwrap();
+    j.append(Event::JobAccepted {
+        job: 1,
+        object: "o".into(),
+        fingertip_set: "soft".into(),
+    })
+    .unwrap();
+    let a = j.state().next_action();
+    assert!(matches!(a, NextAction::Home { .. }), "{a:?}");
+    let bus = Endpoint::new(&g, "sequencer").unwrap();
+    let mut homing = Homing::new(&bus, &g).unwrap();
+    assert_eq!(homing.dispatch(&mut j, &a, Duration::from_secs(10)).unwrap(), start());
+    assert_eq!(j.state().hand.config, Some(start()));
+    assert_eq!(j.state().next_action(), NextAction::StartJob { job: 1 });
 }

@@ -397,6 +397,16 @@ pub struct MeasureRequest {
     pub request_id: u64,
 }
 
+/// The sequencer asks the hand to home: drive to the limit buttons and establish its
+/// configuration; the hand answers with a [`MeasuredConfig`] carrying this request id.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cell::home_request")]
+pub struct HomeRequest {
+    /// Correlates the answer.
+    pub request_id: u64,
+}
+
 /// The arm's state: the finger it holds pressed against the wall.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
@@ -456,4 +466,5 @@ catalogue! {
     MeasuredConfig => MeasuredConfig,
     MeasureRequest => MeasureRequest,
     ArmState => ArmState,
+    HomeRequest => HomeRequest,
 }

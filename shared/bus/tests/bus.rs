@@ -198,6 +198,7 @@ fn every_message_carries_its_catalogue_type_name() {
         name::<MeasuredConfig>(),
         name::<MeasureRequest>(),
         name::<ArmState>(),
+        name::<HomeRequest>(),
     ];
     assert_eq!(all.len(), MessageType::ALL.len());
     for (ty, n) in all {
