@@ -41,6 +41,8 @@ enum Command {
     Status(cmd::status::Args),
     /// Ask the running cell to stop after the instruction under way.
     Stop(cmd::status::StopArgs),
+    /// Check the cell graph (actors, services, connections) and show every actor's ports.
+    Cell(cmd::cell::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -57,6 +59,7 @@ fn main() -> std::process::ExitCode {
         Command::Run(args) => cmd::run::run(args),
         Command::Status(args) => cmd::status::run(args),
         Command::Stop(args) => cmd::status::stop(args),
+        Command::Cell(args) => cmd::cell::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

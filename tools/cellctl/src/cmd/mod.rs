@@ -8,6 +8,7 @@ pub mod arm;
 pub mod calibrate;
 pub mod calibrate_time;
 pub mod grasp;
+pub mod cell;
 pub mod journal;
 pub mod plan;
 pub mod polygon;
