@@ -85,6 +85,10 @@ fn recovers_the_homography_within_half_a_millimetre() {
         }
         x += 4.0;
     }
+    println!(
+        "calibration: RMS {:.3} mm, max {:.3} mm at the corners; worst over the working area {worst:.3} mm",
+        cal.rms_error_mm, cal.max_error_mm
+    );
     assert!(worst < 0.5, "worst disagreement over the working area {worst:.3} mm");
     // The file round-trips.
     let text = cal.to_camera_file("test").to_toml();
