@@ -74,10 +74,8 @@ impl TableModel {
         let mut inliers = vec![true; bw * bh];
         let mut coeffs = [[0.0; TERMS]; 3];
         for _ in 0..6 {
-            for (c, coef) in coeffs.iter_mut().enumerate() {
-                *coef = solve_ls(&bases, &means, &inliers, c)
-                    .ok_or_else(|| PolygonError::NoTable("illumination fit is singular".into()))?;
-            }
+            coeffs = solve_ls(&bases, &means, &inliers)
+                .ok_or_else(|| PolygonError::NoTable("illumination fit is singular".into()))?;
             let dev: Vec<f64> = (0..bw * bh)
                 .map(|i| {
                     (0..3)
@@ -189,19 +187,30 @@ pub(crate) fn median(v: &mut [f64]) -> f64 {
     v[m]
 }
 
-/// Least squares on the kept blocks by the normal equations (Cholesky-free Gauss elimination
-/// with partial pivoting; 15 unknowns).
-fn solve_ls(bases: &[[f64; TERMS]], means: &[[f64; 3]], keep: &[bool], c: usize) -> Option<[f64; TERMS]> {
-    let mut a = [[0.0f64; TERMS + 1]; TERMS];
+/// Least squares on the kept blocks by the normal equations, for the three channels at once
+/// (they share the matrix `AᵀA`; only `Aᵀb_c` differs): Gauss–Jordan elimination with partial
+/// pivoting on `[AᵀA | Aᵀb_B Aᵀb_G Aᵀb_R]`, 15 unknowns. `AᵀA` is accumulated on its upper
+/// triangle and mirrored.
+fn solve_ls(bases: &[[f64; TERMS]], means: &[[f64; 3]], keep: &[bool]) -> Option<[[f64; TERMS]; 3]> {
+    const W: usize = TERMS + 3;
+    let mut a = [[0.0f64; W]; TERMS];
     for ((b, m), k) in bases.iter().zip(means).zip(keep) {
         if !*k {
             continue;
         }
         for i in 0..TERMS {
-            for j in 0..TERMS {
-                a[i][j] += b[i] * b[j];
+            let row = &mut a[i];
+            for j in i..TERMS {
+                row[j] += b[i] * b[j];
             }
-            a[i][TERMS] += b[i] * m[c];
+            for c in 0..3 {
+                row[TERMS + c] += b[i] * m[c];
+            }
+        }
+    }
+    for i in 0..TERMS {
+        for j in 0..i {
+            a[i][j] = a[j][i];
         }
     }
     for col in 0..TERMS {
@@ -220,9 +229,11 @@ fn solve_ls(bases: &[[f64; TERMS]], means: &[[f64; 3]], keep: &[bool], c: usize)
             }
         }
     }
-    let mut x = [0.0; TERMS];
-    for i in 0..TERMS {
-        x[i] = a[i][TERMS] / a[i][i];
+    let mut x = [[0.0; TERMS]; 3];
+    for (c, xc) in x.iter_mut().enumerate() {
+        for (i, v) in xc.iter_mut().enumerate() {
+            *v = a[i][TERMS + c] / a[i][i];
+        }
     }
     Some(x)
 }

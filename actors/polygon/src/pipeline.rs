@@ -159,14 +159,13 @@ pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
     if n == 0.0 {
         return Err(PolygonError::BadImage("empty image".into()));
     }
-    let (mut sum, mut sum2, mut sat) = (0f64, 0f64, 0usize);
+    // Integer sums of the channel sums g3 = B + G + R (grey = g3 / 3), exact for any frame size.
+    let (mut sum, mut sum2, mut sat) = (0u64, 0u64, 0usize);
     for px in img.data.chunks_exact(3) {
-        let g = (px[0] as f64 + px[1] as f64 + px[2] as f64) / 3.0;
-        sum += g;
-        sum2 += g * g;
-        if px.iter().any(|&c| c >= 254) {
-            sat += 1;
-        }
+        let g3 = px[0] as u64 + px[1] as u64 + px[2] as u64;
+        sum += g3;
+        sum2 += g3 * g3;
+        sat += usize::from(px[0] >= 254 || px[1] >= 254 || px[2] >= 254);
     }
     let percent = 100.0 * sat as f64 / n;
     if percent > MAX_SATURATED_PERCENT {
@@ -175,8 +174,8 @@ pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
             max: MAX_SATURATED_PERCENT,
         });
     }
-    let mean = sum / n;
-    let spread = (sum2 / n - mean * mean).max(0.0).sqrt();
+    let mean = sum as f64 / n;
+    let spread = (sum2 as f64 / n - mean * mean).max(0.0).sqrt() / 3.0;
     if spread < MIN_SPREAD {
         return Err(PolygonError::Blank {
             spread,
