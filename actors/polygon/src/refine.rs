@@ -24,9 +24,50 @@ use opencv::prelude::*;
 /// Smallest local contrast `g_in − g_out`, in units of the table's brightness spread, to move an edge.
 const MIN_CONTRAST_SIGMA: f64 = 4.0;
 
+/// Margin of the work window around the blob, pixels: more than the band (2) plus the
+/// averaging window's half-width (5), so the window gives the same result as the whole image.
+const ROI_MARGIN: usize = 12;
+
 /// The refined outer contour of `blob` in sub-pixel image coordinates, and the refined pixel count.
+///
+/// The work is done on the blob's bounding box grown by [`ROI_MARGIN`] (clamped to the image).
 pub fn refine_outline(blob: &[u8], f: &Features) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let (w, h) = (f.width, f.height);
+    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+    for (v, row) in blob.chunks_exact(w).enumerate() {
+        if let (Some(a), Some(b)) = (row.iter().position(|&b| b != 0), row.iter().rposition(|&b| b != 0)) {
+            (x0, x1, y0, y1) = (x0.min(a), x1.max(b), y0.min(v), y1.max(v));
+        }
+    }
+    if x0 > x1 {
+        return Err(PolygonError::Degenerate("empty blob".into()));
+    }
+    let (x0, y0) = (x0.saturating_sub(ROI_MARGIN), y0.saturating_sub(ROI_MARGIN));
+    let (x1, y1) = ((x1 + ROI_MARGIN).min(w - 1), (y1 + ROI_MARGIN).min(h - 1));
+    let (rw, rh) = (x1 - x0 + 1, y1 - y0 + 1);
+    let crop = |p: &[u8]| -> Vec<u8> {
+        (y0..=y1)
+            .flat_map(|v| p[v * w + x0..=v * w + x1].iter().copied())
+            .collect()
+    };
+    let contrast: Vec<f32> = (y0..=y1)
+        .flat_map(|v| f.contrast[v * w + x0..=v * w + x1].iter().copied())
+        .collect();
+    let (ring, count) = refine_in(&crop(blob), &contrast, rw, rh, f.sigma_brightness)?;
+    Ok((
+        ring.into_iter().map(|p| [p[0] + x0 as f64, p[1] + y0 as f64]).collect(),
+        count,
+    ))
+}
+
+/// [`refine_outline`] on a window: `blob` and `contrast` are `w x h`.
+fn refine_in(
+    blob: &[u8],
+    contrast: &[f32],
+    w: usize,
+    h: usize,
+    sigma_brightness: f64,
+) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let filled = fill_holes(blob, w, h)?;
     let fm = mask_to_mat(&filled, w, h)?;
     let k = ellipse(5)?;
@@ -42,16 +83,16 @@ pub fn refine_outline(blob: &[u8], f: &Features) -> Result<(Vec<[f64; 2]>, usize
     let mut no = vec![0f32; w * h];
     for i in 0..w * h {
         if inner_b[i] != 0 {
-            gi[i] = f.contrast[i];
+            gi[i] = contrast[i];
             ni[i] = 1.0;
         }
         if outer_b[i] == 0 {
-            go[i] = f.contrast[i];
+            go[i] = contrast[i];
             no[i] = 1.0;
         }
     }
     let [gi, ni, go, no] = [gi, ni, go, no].map(|p| box_mean(&p, w, h, 11));
-    let min_c = (MIN_CONTRAST_SIGMA * f.sigma_brightness) as f32;
+    let min_c = (MIN_CONTRAST_SIGMA * sigma_brightness) as f32;
     // Threshold map (NaN where undecidable), and the refined mask.
     let mut thr = vec![f32::NAN; w * h];
     let mut refined = filled.clone();
@@ -66,7 +107,7 @@ pub fn refine_outline(blob: &[u8], f: &Features) -> Result<(Vec<[f64; 2]>, usize
         }
         let t = 0.5 * (a + b);
         thr[i] = t;
-        refined[i] = if f.contrast[i] > t { 255 } else { 0 };
+        refined[i] = if contrast[i] > t { 255 } else { 0 };
     }
     // Keep the largest outer contour of the refined mask (the band may split off crumbs).
     let rm = mask_to_mat(&refined, w, h)?;
@@ -89,7 +130,7 @@ pub fn refine_outline(blob: &[u8], f: &Features) -> Result<(Vec<[f64; 2]>, usize
     let (_, contour) = best.ok_or_else(|| PolygonError::Degenerate("refined blob has no contour".into()))?;
     let pts: Vec<[f64; 2]> = contour.iter().map(|p| [p.x as f64, p.y as f64]).collect();
     let count = refined.iter().filter(|&&b| b != 0).count();
-    Ok((subpixel(&pts, f, &thr), count))
+    Ok((subpixel(&pts, contrast, w, h, &thr), count))
 }
 
 /// Fill the holes of a 0/255 mask (everything inside its outer contours).
@@ -151,7 +192,7 @@ fn bilinear(p: &[f32], w: usize, h: usize, x: f64, y: f64) -> f32 {
 }
 
 /// Move each boundary-pixel centre outward to the interpolated half-contrast crossing.
-fn subpixel(pts: &[[f64; 2]], f: &Features, thr: &[f32]) -> Vec<[f64; 2]> {
+fn subpixel(pts: &[[f64; 2]], contrast: &[f32], w: usize, h: usize, thr: &[f32]) -> Vec<[f64; 2]> {
     let n = pts.len();
     if n < 5 {
         return pts.to_vec();
@@ -163,7 +204,6 @@ fn subpixel(pts: &[[f64; 2]], f: &Features, thr: &[f32]) -> Vec<[f64; 2]> {
         })
         .sum();
     let sign = if area2 >= 0.0 { 1.0 } else { -1.0 };
-    let (w, h) = (f.width, f.height);
     (0..n)
         .map(|i| {
             let (a, b) = (pts[(i + n - 2) % n], pts[(i + 2) % n]);
@@ -180,8 +220,8 @@ fn subpixel(pts: &[[f64; 2]], f: &Features, thr: &[f32]) -> Vec<[f64; 2]> {
             let t = if t_here.is_nan() {
                 0.5
             } else {
-                let f0 = f.contrast[v * w + u] - t_here;
-                let f1 = bilinear(&f.contrast, w, h, p[0] + nrm[0], p[1] + nrm[1]) - t_here;
+                let f0 = contrast[v * w + u] - t_here;
+                let f1 = bilinear(contrast, w, h, p[0] + nrm[0], p[1] + nrm[1]) - t_here;
                 if f0 > 0.0 && f1 < 0.0 {
                     (f0 / (f0 - f1)) as f64
                 } else {
