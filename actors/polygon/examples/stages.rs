@@ -10,7 +10,7 @@ fn main() -> anyhow::Result<()> {
     let img = Bgr::from_mat(&camera::read_image(path.as_ref())?)?;
     let h = polygon::CameraFile::load("config/camera.toml".as_ref())?.homography()?;
     let cfg = shared::PolygonSection::default();
-    for _ in 0..3 {
+    for _ in 0..6 {
         let t = Instant::now();
         let lap = |name: &str, t: &mut Instant| {
             println!("{name:>10}: {:6.2} ms", t.elapsed().as_secs_f64() * 1e3);
