@@ -88,16 +88,28 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(());
     }
+    let choice = if out.candidates > 1 {
+        let c = out.blob.centroid_mm;
+        let d = (c[0] - cfg.pickup_centre_mm[0]).hypot(c[1] - cfg.pickup_centre_mm[1]);
+        if d <= cfg.pickup_radius_mm {
+            format!(
+                " (the largest of {} candidate blobs in the pick-up zone)",
+                out.candidates
+            )
+        } else {
+            format!(
+                " (of {} candidate blobs none lies in the pick-up zone: the nearest, {d:.0} mm from its centre)",
+                out.candidates
+            )
+        }
+    } else {
+        String::new()
+    };
     println!(
-        "{name}: {} vertices, {:.0} mm², {} pixels{}",
+        "{name}: {} vertices, {:.0} mm², {} pixels{choice}",
         out.outline_mm.len(),
         out.area_mm2,
-        out.pixels,
-        if out.candidates > 1 {
-            format!(" (largest of {} candidate blobs in the pick-up zone)", out.candidates)
-        } else {
-            String::new()
-        }
+        out.pixels
     );
     for p in &out.outline_mm {
         println!("  {:9.2} {:9.2}", p[0], p[1]);
