@@ -28,7 +28,10 @@ fn calibrate_time_rewrites_the_time_model_and_keeps_the_rest() {
     assert!(text.contains("worst"), "{text}");
     let after = std::fs::read_to_string(&cfg).unwrap();
     // the shipped figures are what the command derives; comments and tables kept
-    assert_eq!(after, shipped);
+    assert_eq!(
+        after, shipped,
+        "config/cell.toml's [time_model] is stale: run cellctl calibrate-time --config config/cell.toml --hand config/hand.toml"
+    );
     // a bad [arm] key is named and the file is left alone
     std::fs::write(&cfg, edited.replace("press_depth_mm = 4.0", "press_depth_mm = -1.0")).unwrap();
     let (ok, text) = cellctl(&["calibrate-time", "--config", cfg.to_str().unwrap(), "--hand", &hand]);

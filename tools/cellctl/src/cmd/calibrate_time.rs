@@ -39,7 +39,7 @@ pub fn run(args: Args) -> Result<()> {
     let spec = HandFile::load(&args.hand)?.to_spec()?;
     let options = planner::PlanOptions {
         time_model: cfg.time_model,
-        budget: Duration::from_millis(cfg.planner.exact_budget_ms.min(100)),
+        budget: Duration::from_millis(cfg.planner.exact_budget_ms),
     };
     let samples: Vec<_> = random_pairs(&spec, args.samples, args.seed)
         .into_iter()
@@ -49,8 +49,9 @@ pub fn run(args: Args) -> Result<()> {
                 start: start.clone(),
                 target,
             };
+            // the report's method only: it is deterministic (the exact one depends on its
+            // time budget), so the same seed always derives the same figures
             planner::plan(&problem, planner::Method::Paper, &options)
-                .or_else(|_| planner::plan(&problem, planner::Method::Exact, &options))
                 .ok()
                 .map(|p| (start, p.instructions))
         })
