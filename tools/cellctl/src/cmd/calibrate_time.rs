@@ -36,7 +36,18 @@ pub struct Args {
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let cfg = CellConfig::load(&args.config)?;
-    let spec = HandFile::load(&args.hand)?.to_spec()?;
+    let hand_file = HandFile::load(&args.hand)?;
+    if let Some(r) = hand_file.fingertip_radius_mm
+        && (r - cfg.arm.hand.fingertip_radius_mm).abs() > 1e-9
+    {
+        bail!(
+            "{}: fingertip_radius_mm = {r} differs from [arm.hand] fingertip_radius_mm = {} of {}",
+            args.hand.display(),
+            cfg.arm.hand.fingertip_radius_mm,
+            args.config.display()
+        );
+    }
+    let spec = hand_file.to_spec()?;
     let options = planner::PlanOptions {
         time_model: cfg.time_model,
         budget: Duration::from_millis(cfg.planner.exact_budget_ms),
