@@ -39,7 +39,27 @@ enum Command {
     Cell(cmd::cell::Args),
 }
 
+/// `cellctl … | head` closes stdout early; Rust ignores SIGPIPE, so the next `println!`
+/// panics with "Broken pipe". Exit as a Unix filter killed by SIGPIPE does (status 141),
+/// without a panic message.
+fn exit_quietly_on_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info)
+    }));
+}
+
 fn main() -> std::process::ExitCode {
+    exit_quietly_on_broken_pipe();
     let cli = Cli::parse();
     let result: anyhow::Result<()> = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
