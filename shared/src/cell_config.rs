@@ -211,6 +211,15 @@ pub struct WorldSection {
     pub faults: String,
     /// Seed of the fault draws and boot ids; `--seed` overrides it.
     pub seed: u64,
+    /// Loopback address the simulated arm serves the arm controller protocol on
+    /// (what `arm --controller` connects to); `""`: no simulated arm.
+    pub arm_controller: String,
+    /// True fingertip-object friction coefficient of the simulated grasp.
+    pub mu: f64,
+    /// Grip force of each digit in contact, N (the report's 5 N).
+    pub grip_force_n: f64,
+    /// Mass of each object by its metadata `name`, g (the images' metadata has none).
+    pub masses_g: std::collections::BTreeMap<String, f64>,
 }
 
 impl Default for WorldSection {
@@ -221,7 +230,49 @@ impl Default for WorldSection {
             start_d_mm: vec![80.0, 70.0, 90.0],
             faults: String::new(),
             seed: 1,
+            arm_controller: "127.0.0.1:7301".into(),
+            mu: 0.5,
+            grip_force_n: 5.0,
+            // the YCB object set's published masses (Calli et al. 2015)
+            masses_g: [
+                ("sugar_box", 514.0),
+                ("mustard_bottle", 603.0),
+                ("tuna_fish_can", 171.0),
+                ("banana", 66.0),
+                ("strawberry", 18.0),
+                ("apple", 68.0),
+                ("bleach_cleanser", 1131.0),
+                ("windex_bottle", 1022.0),
+                ("plate", 279.0),
+                ("spatula", 51.5),
+                ("power_drill", 895.0),
+                ("large_clamp", 125.0),
+                ("extra_large_clamp", 202.0),
+                ("rubiks_cube", 252.0),
+            ]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect(),
         }
+    }
+}
+
+impl WorldSection {
+    /// Check every value; the error names the key.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.mu.is_finite() && self.mu >= 0.0) {
+            return Err(format!("world.mu = {}: must be a finite number >= 0", self.mu));
+        }
+        if !(self.grip_force_n.is_finite() && self.grip_force_n > 0.0) {
+            return Err(format!(
+                "world.grip_force_n = {}: must be a positive number",
+                self.grip_force_n
+            ));
+        }
+        if let Some((k, v)) = self.masses_g.iter().find(|(_, v)| !(v.is_finite() && **v > 0.0)) {
+            return Err(format!("world.masses_g.{k} = {v}: must be a positive number"));
+        }
+        Ok(())
     }
 }
 
@@ -411,6 +462,7 @@ impl CellConfig {
         cfg.validate_hand().map_err(err)?;
         cfg.grasp.validate().map_err(err)?;
         cfg.polygon.validate().map_err(err)?;
+        cfg.world.validate().map_err(err)?;
         if cfg.camera.width == 0 || cfg.camera.height == 0 {
             return Err(err(format!(
                 "camera.width x camera.height = {}x{}: must be positive",

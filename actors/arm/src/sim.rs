@@ -37,6 +37,10 @@ pub trait HandContact: Send {
     fn release(&mut self) -> Option<usize>;
     /// The body turns by `body_deg` about the held finger; returns the turn achieved.
     fn turn_body(&mut self, body_deg: f64) -> Result<f64, String>;
+    /// The arm is at `pose` (table frame): at start and after every move, once the
+    /// contacts above are settled. A world with an object on the table moves a held
+    /// object with the hand here.
+    fn arm_moved(&mut self, _pose: &PoseMm) {}
 }
 
 /// Settings of the simulated arm.
@@ -150,6 +154,7 @@ impl SimArm {
             shutdown: AtomicBool::new(false),
             hand,
         });
+        shared.hand.lock().expect("hand").arm_moved(&shared.opts.start);
         let s = shared.clone();
         let thread = std::thread::spawn(move || {
             while !s.shutdown.load(Ordering::Relaxed) {
@@ -485,6 +490,7 @@ fn execute_move(s: &Shared, to: &PoseMm, speed: Speed) -> Result<(f64, bool), St
     {
         hand_lock.press(k)?;
     }
+    hand_lock.arm_moved(&end);
     if let Some((asked, got)) = felt_stop {
         return Err(format!(
             "the held finger met a stop: the wrist turned {got:.3}° of {asked:.3}°"

@@ -25,6 +25,7 @@ fn world(dir: &std::path::Path, name: &str, baud: u32) -> (World, HandSection) {
         faults: FaultSpec::default(),
         seed: 1,
         motor_mm_s: 10.0,
+        physics: world::object::Physics::default(),
     })
     .unwrap();
     (w, section)

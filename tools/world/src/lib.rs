@@ -11,6 +11,8 @@
 //!   body) for tests and, later, the arm's protocol server.
 //! * [`control`]: the Unix-socket control channel (ground truth for tests).
 //! * [`FaultSpec`]: the fault spec string.
+//! * [`object`]: the object on the table: footprint, pushing, squeezing, friction.
+//! * [`arm_host`]: the simulated arm (`arm::sim`) acting on this world's hand.
 //!
 //! ```no_run
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -24,6 +26,7 @@
 //!     faults: FaultSpec::parse("garble=0.001")?,
 //!     seed: 7,
 //!     motor_mm_s: 10.0,
+//!     physics: world::object::Physics::default(),
 //! })?;
 //! world.press(1)?;
 //! println!("{:?}", world.truth());
@@ -31,10 +34,12 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod arm_host;
 pub mod control;
 mod faults;
 pub mod firmware;
 mod mechanics;
+pub mod object;
 mod world;
 
 pub use faults::{FaultSpec, FaultSpecError};

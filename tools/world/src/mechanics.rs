@@ -4,8 +4,9 @@
 //! cannot pass its travel limits: at a limit the whole gear train jams (the motor
 //! stalls, every engaged digit and the encoder stop) and the limit button is pressed.
 
+use crate::object::{Fingertips, ObjectSpec, ObjectTruth, Physics, Scene};
 use serde::{Deserialize, Serialize};
-use shared::{HandConfig, HandSpec};
+use shared::{HandConfig, HandSpec, PoseMm};
 
 /// Ground truth of the hand, as `cellctl world truth --json` prints it under `"hand"`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -55,6 +56,8 @@ pub struct Mechanics {
     /// A rigid stop below each digit (a grasped object's surface): closing, the digit
     /// cannot go under it, and the train jams there with the buttons free.
     contact_mm: Vec<Option<f64>>,
+    /// The object on the table and the arm's pose.
+    scene: Scene,
 }
 
 impl Mechanics {
@@ -67,6 +70,7 @@ impl Mechanics {
             pressed: None,
             loose: vec![false; n],
             contact_mm: vec![None; n],
+            scene: Scene::new(Physics::default()),
             spec,
         };
         m.set(q, None);
@@ -92,6 +96,43 @@ impl Mechanics {
         for k in 0..self.spec.digits() {
             self.contact_mm[k] = contact_mm.get(k).copied().flatten();
         }
+    }
+
+    /// Replace the grasp's physical constants (the object, if any, is taken away).
+    pub fn set_physics(&mut self, physics: Physics) {
+        self.scene = Scene::new(physics);
+    }
+
+    /// Place the object on the table (see [`Scene::place`]).
+    pub fn place_object(&mut self, spec: &ObjectSpec) -> Result<(), String> {
+        self.scene.place(spec)
+    }
+
+    /// Take the object away.
+    pub fn clear_object(&mut self) {
+        self.scene.clear();
+    }
+
+    /// The arm ended a move at `pose` (see [`Scene::arm_moved`]).
+    pub fn arm_moved(&mut self, pose: &PoseMm) {
+        let f = Fingertips {
+            theta_deg: &self.theta_deg,
+            d_mm: &self.d_mm,
+        };
+        self.scene.arm_moved(pose, f);
+    }
+
+    /// The arm's pose last reported.
+    pub fn arm_pose(&self) -> Option<PoseMm> {
+        self.scene.arm_pose()
+    }
+
+    /// Ground truth of the object (`None`: nothing placed).
+    pub fn object(&self) -> Option<ObjectTruth> {
+        self.scene.truth(Fingertips {
+            theta_deg: &self.theta_deg,
+            d_mm: &self.d_mm,
+        })
     }
 
     /// The lowest extension digit `k` can close to: its lower limit or the object.
@@ -143,6 +184,20 @@ impl Mechanics {
             return 0.0;
         }
         let delta = if dir > 0 { room } else { -room };
+        if dir > 0 {
+            self.scene.open();
+        } else {
+            let next: Vec<f64> = (0..n)
+                .map(|k| self.d_mm[k] + if self.engaged(k) { delta } else { 0.0 })
+                .collect();
+            let f = Fingertips {
+                theta_deg: &self.theta_deg,
+                d_mm: &next,
+            };
+            if self.scene.close(f).is_err() {
+                return 0.0; // the object is squeezed: the train jams, the buttons free
+            }
+        }
         for k in 0..n {
             if self.engaged(k) {
                 self.d_mm[k] += delta;

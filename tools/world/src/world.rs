@@ -7,12 +7,13 @@
 //! the arm's protocol server calls the same functions.
 
 use crate::firmware::{Executed, Firmware, FirmwareConfig};
+use crate::object::{ObjectSpec, ObjectTruth, Physics};
 use crate::{FaultSpec, HandTruth, Mechanics, OpError};
 use hand::protocol::LineBuffer;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serialport::{SerialPort, TTYPort};
-use shared::{HandConfig, HandSection, HandSpec};
+use shared::{HandConfig, HandSection, HandSpec, PoseMm};
 use std::collections::VecDeque;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -38,6 +39,8 @@ pub struct WorldOptions {
     pub seed: u64,
     /// Fingertip speed of the motor, mm/s (the time model's `motor_mm_s`).
     pub motor_mm_s: f64,
+    /// The grasp's physical constants (fingertips, friction, grip force).
+    pub physics: Physics,
 }
 
 /// A world that could not start.
@@ -115,7 +118,8 @@ impl World {
             )));
         }
         let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-        let mech = Mechanics::new(opts.spec.clone(), &opts.start);
+        let mut mech = Mechanics::new(opts.spec.clone(), &opts.start);
+        mech.set_physics(opts.physics);
         let now = Instant::now();
         let fcfg = FirmwareConfig {
             steps_per_mm: opts.hand.steps_per_mm,
@@ -195,6 +199,32 @@ impl World {
     /// see [`Mechanics::set_contact`].
     pub fn set_contact(&self, contact_mm: &[Option<f64>]) {
         self.lock().mech.set_contact(contact_mm);
+    }
+
+    /// Place the object on the table for a job (replacing any), not held.
+    pub fn place_object(&self, spec: &ObjectSpec) -> Result<(), String> {
+        self.lock().mech.place_object(spec)
+    }
+
+    /// Take the object away.
+    pub fn clear_object(&self) {
+        self.lock().mech.clear_object();
+    }
+
+    /// Ground truth of the object (`None`: nothing placed).
+    pub fn object(&self) -> Option<ObjectTruth> {
+        self.lock().mech.object()
+    }
+
+    /// The arm ended a move at `pose` (table frame): a held object follows or slips, a
+    /// lift takes a squeezed object off the table if the friction holds.
+    pub fn arm_moved(&self, pose: &PoseMm) {
+        self.lock().mech.arm_moved(pose);
+    }
+
+    /// The arm's pose last reported by [`World::arm_moved`].
+    pub fn arm_pose(&self) -> Option<PoseMm> {
+        self.lock().mech.arm_pose()
     }
 
     /// Reset the Arduino now.

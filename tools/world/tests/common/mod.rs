@@ -38,6 +38,7 @@ pub fn rig(spec: HandSpec, start: HandConfig, faults: &str, seed: u64, time_scal
         faults: FaultSpec::parse(faults).unwrap(),
         seed,
         motor_mm_s: 10.0,
+        physics: world::object::Physics::default(),
     })
     .unwrap();
     Rig {
