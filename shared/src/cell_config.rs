@@ -3,8 +3,8 @@
 //! Every table is optional in the file and falls back to its documented default, but
 //! an unknown table or key is an error that names it, so a typo never passes silently.
 
-use crate::{ArmSection, CellGeometry, TimeModel};
 use crate::cell_graph::CellGraph;
+use crate::{ArmSection, CellGeometry, TimeModel};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -141,7 +141,6 @@ impl PolygonSection {
         Ok(())
     }
 }
-
 
 /// `[hand]`: the hand's serial line, its firmware constants and the driver's checks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -36,8 +36,8 @@
 #![deny(missing_docs)]
 
 mod cell_config;
-pub mod cell_graph;
 mod cell_geometry;
+pub mod cell_graph;
 mod config;
 mod geometry;
 mod hand;

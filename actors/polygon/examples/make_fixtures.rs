@@ -64,11 +64,14 @@ fn main() -> anyhow::Result<()> {
             "homography_px_to_table_mm": h.rows(),
             "outline_m": e["outline_m"],
             "outline_area_m2": e["outline_area_m2"],
+            "footprint_vertical_m": e["footprint_vertical_m"],
+            "object_pose": {"position_m": e["object_pose"]["position_m"], "yaw_deg": e["object_pose"]["yaw_deg"]},
+            "object_height_m": e["object_height_m"],
             "derived_from": format!("{name}.png of the shared YCB renderings, pixels [{x0}, {y0}] to [{}, {}] (crop)", x0 + cw, y0 + ch),
         }));
     }
     let doc = serde_json::json!({
-        "description": "Test fixtures: 320x240 crops of YCB renderings, ground truth as in the shared objects.json (outline_m in metres, table frame).",
+        "description": "Test fixtures: 320x240 crops of YCB renderings, ground truth as in the shared objects.json (outline_m, footprint_vertical_m in metres, table frame; object_pose position_m and yaw_deg; object_height_m).",
         "images": images,
     });
     std::fs::write(out.join("objects.json"), serde_json::to_string_pretty(&doc)? + "\n")?;

@@ -142,14 +142,20 @@ impl ObjectSpec {
     /// (`position_m`, `yaw_deg`), `object_height_m`, in metres, turned into mm. The
     /// mass comes from the caller (the metadata has none).
     pub fn from_metadata(dir: &Path, image: &str, mass_g: f64) -> Result<Self, ObjectError> {
-        let path = if dir.is_dir() { dir.join("objects.json") } else { dir.to_path_buf() };
+        let path = if dir.is_dir() {
+            dir.join("objects.json")
+        } else {
+            dir.to_path_buf()
+        };
         let err = |message: String| ObjectError::Metadata {
             path: path.display().to_string(),
             message,
         };
         let text = std::fs::read_to_string(&path).map_err(|e| err(e.to_string()))?;
         let doc: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
-        let images = doc["images"].as_array().ok_or_else(|| err("no \"images\" array".into()))?;
+        let images = doc["images"]
+            .as_array()
+            .ok_or_else(|| err("no \"images\" array".into()))?;
         let e = images
             .iter()
             .find(|e| e["file"].as_str() == Some(image) || e["name"].as_str() == Some(image))
@@ -157,9 +163,11 @@ impl ObjectSpec {
         let field = |k: &str| err(format!("image {image:?}: missing or malformed {k}"));
         let ring: Vec<[f64; 2]> =
             serde_json::from_value(e["footprint_vertical_m"].clone()).map_err(|_| field("footprint_vertical_m"))?;
-        let pos: [f64; 2] =
-            serde_json::from_value(e["object_pose"]["position_m"].clone()).map_err(|_| field("object_pose.position_m"))?;
-        let yaw = e["object_pose"]["yaw_deg"].as_f64().ok_or_else(|| field("object_pose.yaw_deg"))?;
+        let pos: [f64; 2] = serde_json::from_value(e["object_pose"]["position_m"].clone())
+            .map_err(|_| field("object_pose.position_m"))?;
+        let yaw = e["object_pose"]["yaw_deg"]
+            .as_f64()
+            .ok_or_else(|| field("object_pose.yaw_deg"))?;
         let h = e["object_height_m"].as_f64().ok_or_else(|| field("object_height_m"))?;
         let spec = Self {
             name: e["name"].as_str().unwrap_or(image).to_string(),
@@ -289,7 +297,11 @@ impl Scene {
         let [x, y, yaw] = spec.pose;
         self.object = Some(Object {
             name: spec.name.clone(),
-            local_mm: spec.footprint_mm.iter().map(|p| rot([p[0] - x, p[1] - y], -yaw)).collect(),
+            local_mm: spec
+                .footprint_mm
+                .iter()
+                .map(|p| rot([p[0] - x, p[1] - y], -yaw))
+                .collect(),
             height_mm: spec.height_mm,
             mass_kg: spec.mass_g / 1000.0,
             pose: spec.pose,
@@ -518,7 +530,11 @@ pub fn penetration(p: [f64; 2], r: f64, poly: &[[f64; 2]]) -> (f64, [f64; 2]) {
             (best, q) = (d, c);
         }
     }
-    let v = if inside { [q[0] - p[0], q[1] - p[1]] } else { [p[0] - q[0], p[1] - q[1]] };
+    let v = if inside {
+        [q[0] - p[0], q[1] - p[1]]
+    } else {
+        [p[0] - q[0], p[1] - q[1]]
+    };
     let l = v[0].hypot(v[1]);
     let normal = if l > 0.0 { [v[0] / l, v[1] / l] } else { [1.0, 0.0] };
     let sd = if inside { -best } else { best };
@@ -593,7 +609,10 @@ mod tests {
     }
 
     fn scene(mu: f64) -> Scene {
-        let mut s = Scene::new(Physics { mu, ..Physics::default() });
+        let mut s = Scene::new(Physics {
+            mu,
+            ..Physics::default()
+        });
         s.place(&square([500.0, 0.0], 20.0)).unwrap();
         s
     }
@@ -612,7 +631,12 @@ mod tests {
         let mut d = d0;
         while d > 10.0 {
             let next = vec![d - 0.01; th.len()];
-            if s.close(Fingertips { theta_deg: th, d_mm: &next }).is_err() {
+            if s.close(Fingertips {
+                theta_deg: th,
+                d_mm: &next,
+            })
+            .is_err()
+            {
                 return d;
             }
             d -= 0.01;
@@ -625,12 +649,24 @@ mod tests {
         let th = [0.0, 180.0];
         let mut s = scene(0.5);
         // the hand 5 mm to the left of the box's centre: the right fingertip meets it first
-        let p = PoseMm { x_mm: 495.0, ..pose(100.0) };
-        s.arm_moved(&p, Fingertips { theta_deg: &th, d_mm: &[45.0, 45.0] });
+        let p = PoseMm {
+            x_mm: 495.0,
+            ..pose(100.0)
+        };
+        s.arm_moved(
+            &p,
+            Fingertips {
+                theta_deg: &th,
+                d_mm: &[45.0, 45.0],
+            },
+        );
         let d = close(&mut s, &th, 45.0);
         // squeezed when both touch: 20 + 8 from the box's centre, which is now the hand's
         assert!((d - 28.0).abs() < 0.02, "{d}");
-        let f = Fingertips { theta_deg: &th, d_mm: &[d, d] };
+        let f = Fingertips {
+            theta_deg: &th,
+            d_mm: &[d, d],
+        };
         let t = s.truth(f).unwrap();
         assert!((t.x_mm - 495.0).abs() < 0.02, "{t:?}");
         assert_eq!(t.contacts, vec![0, 1]);
@@ -638,9 +674,20 @@ mod tests {
         let t = s.truth(f).unwrap();
         assert!(t.held && !t.slipped && (t.z_mm - 60.0).abs() < 1e-9, "{t:?}");
         // carried: it follows the hand, turned with it
-        s.arm_moved(&PoseMm { x_mm: 0.0, y_mm: 550.0, z_mm: 200.0, yaw_deg: 90.0 }, f);
+        s.arm_moved(
+            &PoseMm {
+                x_mm: 0.0,
+                y_mm: 550.0,
+                z_mm: 200.0,
+                yaw_deg: 90.0,
+            },
+            f,
+        );
         let t = s.truth(f).unwrap();
-        assert!((t.x_mm).abs() < 1e-9 && (t.y_mm - 550.0).abs() < 1e-9 && (t.yaw_deg - 90.0).abs() < 1e-9, "{t:?}");
+        assert!(
+            (t.x_mm).abs() < 1e-9 && (t.y_mm - 550.0).abs() < 1e-9 && (t.yaw_deg - 90.0).abs() < 1e-9,
+            "{t:?}"
+        );
         s.open();
         let t = s.truth(f).unwrap();
         assert!(!t.held && t.z_mm == 0.0);
@@ -651,50 +698,120 @@ mod tests {
         // 200 g: m (g + a) = 0.2 × 10.31 = 2.06 N; two digits at 5 N need mu ≥ 0.21
         let th = [0.0, 180.0];
         let mut s = scene(0.15);
-        s.arm_moved(&pose(100.0), Fingertips { theta_deg: &th, d_mm: &[45.0, 45.0] });
+        s.arm_moved(
+            &pose(100.0),
+            Fingertips {
+                theta_deg: &th,
+                d_mm: &[45.0, 45.0],
+            },
+        );
         let d = close(&mut s, &th, 45.0);
-        let f = Fingertips { theta_deg: &th, d_mm: &[d, d] };
+        let f = Fingertips {
+            theta_deg: &th,
+            d_mm: &[d, d],
+        };
         assert!(s.grip_holds(2) == false && s.contacts(f).len() == 2);
         s.arm_moved(&pose(160.0), f);
         let t = s.truth(f).unwrap();
         assert!(!t.held && t.slipped && t.z_mm == 0.0, "{t:?}");
-        assert!(Scene { physics: Physics { mu: 0.25, ..s.physics }, ..s.clone() }.grip_holds(2));
+        assert!(
+            Scene {
+                physics: Physics { mu: 0.25, ..s.physics },
+                ..s.clone()
+            }
+            .grip_holds(2)
+        );
     }
 
     #[test]
     fn three_fingertips_jam_on_the_box_and_a_single_one_only_pushes() {
         let th = [0.0, 120.0, 240.0];
         let mut s = scene(0.0);
-        s.arm_moved(&pose(100.0), Fingertips { theta_deg: &th, d_mm: &[60.0; 3] });
+        s.arm_moved(
+            &pose(100.0),
+            Fingertips {
+                theta_deg: &th,
+                d_mm: &[60.0; 3],
+            },
+        );
         let d = close(&mut s, &th, 60.0);
         // digits 1 and 2 meet the top and bottom faces together (d sin 120° = 20 + 8)
         // and pinch the box between them, exactly opposed
         assert!((d - 28.0 / 120f64.to_radians().sin()).abs() < 0.02, "{d}");
-        assert_eq!(s.contacts(Fingertips { theta_deg: &th, d_mm: &[d; 3] }), vec![1, 2]);
+        assert_eq!(
+            s.contacts(Fingertips {
+                theta_deg: &th,
+                d_mm: &[d; 3]
+            }),
+            vec![1, 2]
+        );
         // turned by 30°, the three meet three faces' normals 120° apart... a triangle
-        let mut s = Scene::new(Physics { mu: 0.0, ..Physics::default() });
+        let mut s = Scene::new(Physics {
+            mu: 0.0,
+            ..Physics::default()
+        });
         let tri: Vec<[f64; 2]> = [90.0f64, 210.0, 330.0]
             .iter()
             .map(|a| [500.0 + 30.0 * a.to_radians().cos(), 30.0 * a.to_radians().sin()])
             .collect();
-        s.place(&ObjectSpec { footprint_mm: tri, ..square([500.0, 0.0], 1.0) }).unwrap();
+        s.place(&ObjectSpec {
+            footprint_mm: tri,
+            ..square([500.0, 0.0], 1.0)
+        })
+        .unwrap();
         // fingertips toward the triangle's edges' midpoints (at 30°, 150°, 270°)
         let th = [0.0, 120.0, 240.0];
-        s.arm_moved(&PoseMm { yaw_deg: 30.0, ..pose(100.0) }, Fingertips { theta_deg: &th, d_mm: &[60.0; 3] });
+        s.arm_moved(
+            &PoseMm {
+                yaw_deg: 30.0,
+                ..pose(100.0)
+            },
+            Fingertips {
+                theta_deg: &th,
+                d_mm: &[60.0; 3],
+            },
+        );
         let d = close(&mut s, &th, 60.0);
         assert!((d - 23.0).abs() < 0.02, "15 mm (the edges' distance) + 8: {d}");
-        assert_eq!(s.contacts(Fingertips { theta_deg: &th, d_mm: &[d; 3] }).len(), 3);
+        assert_eq!(
+            s.contacts(Fingertips {
+                theta_deg: &th,
+                d_mm: &[d; 3]
+            })
+            .len(),
+            3
+        );
         // one fingertip: it pushes the box toward the hand's centre, nothing jams
         let mut s = scene(0.5);
         let one = [0.0];
-        s.arm_moved(&PoseMm { x_mm: 470.0, ..pose(100.0) }, Fingertips { theta_deg: &one, d_mm: &[60.0] });
+        s.arm_moved(
+            &PoseMm {
+                x_mm: 470.0,
+                ..pose(100.0)
+            },
+            Fingertips {
+                theta_deg: &one,
+                d_mm: &[60.0],
+            },
+        );
         assert!(close(&mut s, &one, 60.0) < 10.01);
-        let t = s.truth(Fingertips { theta_deg: &one, d_mm: &[9.99] }).unwrap();
+        let t = s
+            .truth(Fingertips {
+                theta_deg: &one,
+                d_mm: &[9.99],
+            })
+            .unwrap();
         // the fingertip's disc ends at 470 + 9.99 - 8: the box's right face (20 from its centre)
         assert!((t.x_mm - (470.0 + 9.99 - 8.0 - 20.0)).abs() < 1e-6 && !t.held, "{t:?}");
         // above the box the fingertips pass
         let mut s = scene(0.5);
-        s.arm_moved(&pose(300.0), Fingertips { theta_deg: &th, d_mm: &[60.0; 3] });
+        s.arm_moved(
+            &pose(300.0),
+            Fingertips {
+                theta_deg: &th,
+                d_mm: &[60.0; 3],
+            },
+        );
         assert!(close(&mut s, &th, 60.0) < 10.01);
     }
 }

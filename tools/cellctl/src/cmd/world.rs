@@ -3,13 +3,18 @@
 //! ```text
 //! cellctl world --config config/cell.toml [--time-scale K] [--faults SPEC] [--seed S]
 //! cellctl world truth --config config/cell.toml --json
+//! cellctl world place --config config/cell.toml --objects config/objects 011_banana.png [--at X,Y,YAW] [--mass-g M]
+//! cellctl world clear --config config/cell.toml
 //! ```
 //!
-//! The world links its pseudo-terminal at `[hand] port` and listens for its control
-//! channel at `[world] control_socket` (JSON lines, see `world::control`); `truth`
-//! asks that socket for the ground truth.
+//! The world links its pseudo-terminal at `[hand] port`, serves the simulated arm's
+//! controller protocol at `[world] arm_controller` (unless empty) on the same hand, and
+//! listens for its control channel at `[world] control_socket` (JSON lines, see
+//! `world::control`); `truth` asks that socket for the ground truth (hand, arm, object),
+//! `place` puts a job's object on the table, `clear` takes it away.
 
 use anyhow::{Context, bail};
+use arm::sim::SimArmOptions;
 use clap::Subcommand;
 use serde_json::json;
 use shared::{CellConfig, HandConfig, HandFile};
@@ -17,7 +22,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-use world::control::{ControlServer, request};
+use world::arm_host::start_arm;
+use world::control::{self, ControlServer, request};
+use world::object::Physics;
 use world::{FaultSpec, World, WorldOptions};
 
 /// Arguments of `cellctl world`.
@@ -52,21 +59,74 @@ enum Query {
         #[arg(long)]
         json: bool,
     },
+    /// Place a job's object on the table: the true footprint of an image's metadata
+    /// (`footprint_vertical_m` at its `object_pose`), e.g.
+    /// `cellctl world place --objects config/objects 011_banana.png --at 500,0,0`.
+    Place {
+        /// The cell configuration.
+        #[arg(long, default_value = "config/cell.toml")]
+        config: PathBuf,
+        /// Folder of `objects.json` (or the file).
+        #[arg(long, default_value = "config/objects")]
+        objects: PathBuf,
+        /// The image's file or name in `objects.json`.
+        image: String,
+        /// Rigid motion applied to the image's pose: rotate by YAW degrees about the
+        /// table origin, then translate by X, Y mm.
+        #[arg(long, value_parser = parse_at, allow_hyphen_values = true)]
+        at: Option<[f64; 3]>,
+        /// Mass, g (default: `[world] masses_g` under the image's name).
+        #[arg(long)]
+        mass_g: Option<f64>,
+    },
+    /// Take the object off the table.
+    Clear {
+        /// The cell configuration.
+        #[arg(long, default_value = "config/cell.toml")]
+        config: PathBuf,
+    },
+}
+
+fn parse_at(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("--at {s:?}: {e} (expected X,Y,YAW)"))?;
+    <[f64; 3]>::try_from(v).map_err(|v| format!("--at {s:?}: {} numbers, expected X,Y,YAW", v.len()))
 }
 
 /// Run `cellctl world`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.query {
-        Some(Query::Truth { config, json }) => truth(&config, json),
+        Some(Query::Truth { config, json: _ }) => ask(&config, &json!({"op": "truth"})),
+        Some(Query::Place {
+            config,
+            objects,
+            image,
+            at,
+            mass_g,
+        }) => {
+            let objects = std::path::absolute(&objects)?;
+            ask(
+                &config,
+                &json!({"op": "place_object", "objects": objects, "image": image, "at": at, "mass_g": mass_g}),
+            )
+        }
+        Some(Query::Clear { config }) => ask(&config, &json!({"op": "clear_object"})),
         None => serve(&args),
     }
 }
 
-fn truth(config: &Path, _json: bool) -> anyhow::Result<()> {
+/// Send one request to the running world and print its reply; a refusal is an error.
+fn ask(config: &Path, req: &serde_json::Value) -> anyhow::Result<()> {
     let cfg = CellConfig::load(config)?;
     let sock = PathBuf::from(&cfg.world.control_socket);
-    let v = request(&sock, &json!({"op": "truth"}))
+    let v = request(&sock, req)
         .with_context(|| format!("asking the world at {} (is `cellctl world` running?)", sock.display()))?;
+    if let Some(e) = v.get("error").and_then(|e| e.as_str()) {
+        bail!("the world refused: {e}");
+    }
     println!("{v}");
     Ok(())
 }
@@ -92,25 +152,47 @@ fn serve(args: &Args) -> anyhow::Result<()> {
     let faults = FaultSpec::parse(&faults_text).with_context(|| faults_from)?;
     let seed = args.seed.unwrap_or(cfg.world.seed);
     let world = Arc::new(World::start(WorldOptions {
-        spec,
+        spec: spec.clone(),
         hand: cfg.hand.clone(),
         start,
         time_scale: args.time_scale,
         faults,
         seed,
         motor_mm_s: cfg.time_model.motor_mm_s,
+        physics: Physics::from_config(&cfg),
     })?);
+    let sim = if cfg.world.arm_controller.is_empty() {
+        None
+    } else {
+        let opts = SimArmOptions {
+            geom: cfg.cell_geometry.clone(),
+            arm: cfg.arm.clone(),
+            hand: spec.clone(),
+            start: cfg.cell_geometry.photo_pose,
+            time_scale: args.time_scale,
+            bind: cfg.world.arm_controller.clone(),
+        };
+        Some(
+            start_arm(world.clone(), opts)
+                .with_context(|| format!("[world] arm_controller in {}", args.config.display()))?,
+        )
+    };
     let sock = PathBuf::from(&cfg.world.control_socket);
-    let control =
-        ControlServer::start(world.clone(), &sock).with_context(|| format!("control socket {}", sock.display()))?;
+    let ctx = control::Context {
+        masses_g: cfg.world.masses_g.clone(),
+        arm_controller: sim.as_ref().map(|s| s.addr().to_string()),
+    };
+    let control = ControlServer::start(world.clone(), &sock, ctx)
+        .with_context(|| format!("control socket {}", sock.display()))?;
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, stop.clone())?;
     }
     eprintln!(
-        "world: hand on {} ({} baud), control on {}, time scale {}, faults [{}], seed {}; SIGINT/SIGTERM stops",
+        "world: hand on {} ({} baud), arm controller on {}, control on {}, time scale {}, faults [{}], seed {}; SIGINT/SIGTERM stops",
         world.port().display(),
         cfg.hand.baud,
+        sim.as_ref().map_or("(none)".to_string(), |s| s.addr().to_string()),
         sock.display(),
         args.time_scale,
         faults_text,
@@ -120,6 +202,14 @@ fn serve(args: &Args) -> anyhow::Result<()> {
         std::thread::sleep(Duration::from_millis(50));
     }
     drop(control);
+    let arm_stats = sim.as_ref().map(|s| s.stats());
+    drop(sim);
+    if let Some(a) = arm_stats {
+        eprintln!(
+            "world: arm: {} moves, {:.1} s of modelled motion, {} refused",
+            a.moves, a.motion_s, a.refused
+        );
+    }
     let stats = world.stats();
     drop(world);
     eprintln!("world: stopped; {}", serde_json::to_string(&stats)?);

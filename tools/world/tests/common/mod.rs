@@ -19,6 +19,18 @@ pub struct Rig {
 }
 
 pub fn rig(spec: HandSpec, start: HandConfig, faults: &str, seed: u64, time_scale: f64) -> Rig {
+    rig_physics(spec, start, faults, seed, time_scale, world::object::Physics::default())
+}
+
+/// The same with the grasp's physical constants given.
+pub fn rig_physics(
+    spec: HandSpec,
+    start: HandConfig,
+    faults: &str,
+    seed: u64,
+    time_scale: f64,
+    physics: world::object::Physics,
+) -> Rig {
     let dir = tempfile::tempdir().unwrap();
     let section = HandSection {
         port: dir.path().join("ttyHAND").display().to_string(),
@@ -38,7 +50,7 @@ pub fn rig(spec: HandSpec, start: HandConfig, faults: &str, seed: u64, time_scal
         faults: FaultSpec::parse(faults).unwrap(),
         seed,
         motor_mm_s: 10.0,
-        physics: world::object::Physics::default(),
+        physics,
     })
     .unwrap();
     Rig {
