@@ -21,7 +21,7 @@ fn config(dir: &Path) -> std::path::PathBuf {
     std::fs::write(
         &p,
         format!(
-            "[hand]\nport = \"{0}/ttyHAND\"\nmemory_file = \"{0}/mem.json\"\n[world]\ncontrol_socket = \"{0}/world.sock\"\nstart_d_mm = [60.0, 50.0, 100.0]\n",
+            "[hand]\nport = \"{0}/ttyHAND\"\nmemory_file = \"{0}/mem.json\"\n[world]\ncontrol_socket = \"{0}/world.sock\"\narm_controller = \"127.0.0.1:0\"\nstart_d_mm = [60.0, 50.0, 100.0]\n",
             dir.display()
         ),
     )
@@ -63,6 +63,73 @@ fn world_serves_the_port_and_the_truth_until_sigterm() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["hand"]["d_mm"], serde_json::json!([60.0, 50.0, 100.0]));
     assert!(v["hand"]["pressed"].is_null());
+    // the simulated arm at the photo pose, on an ephemeral loopback port
+    let geom = shared::CellGeometry::default();
+    let p = &v["arm"];
+    assert_eq!(
+        [&p["x_mm"], &p["y_mm"], &p["z_mm"], &p["yaw_deg"]].map(|x| x.as_f64().unwrap()),
+        [
+            geom.photo_pose.x_mm,
+            geom.photo_pose.y_mm,
+            geom.photo_pose.z_mm,
+            geom.photo_pose.yaw_deg
+        ]
+    );
+    let addr = p["controller"].as_str().unwrap().to_string();
+    let mut arm = arm::driver::TcpDriver::connect(&addr, &geom, &dir.path().join("arm.seq")).unwrap();
+    use arm::driver::ArmDriver;
+    let up = shared::PoseMm {
+        z_mm: 500.0,
+        ..geom.photo_pose
+    };
+    arm.move_to(&up, arm::motion::Speed::Travel).unwrap();
+    let world_truth = || {
+        let out = Command::new(exe)
+            .args(["world", "truth", "--config", cfg.to_str().unwrap()])
+            .output()
+            .unwrap();
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    assert_eq!(
+        world_truth()["arm"]["z_mm"],
+        serde_json::json!(500.0),
+        "the arm's move reached the world"
+    );
+    // a job's object: the bundled apple's footprint, moved into the pick-up zone
+    let objects = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/objects");
+    let place = |image: &str| {
+        Command::new(exe)
+            .args([
+                "world",
+                "place",
+                "--config",
+                cfg.to_str().unwrap(),
+                "--objects",
+                objects,
+                image,
+                "--at",
+                "400,0,0",
+            ])
+            .output()
+            .unwrap()
+    };
+    let out = place("013_apple.png");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let o = &world_truth()["object"];
+    assert_eq!(o["name"], "apple");
+    assert_eq!(o["held"], false);
+    assert!((o["x_mm"].as_f64().unwrap() - 521.302).abs() < 1e-6, "{o}");
+    assert!((o["y_mm"].as_f64().unwrap() - 70.149).abs() < 1e-6, "{o}");
+    let out = place("999_nothing.png");
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("999_nothing.png") && e.contains("objects.json"), "{e}");
+    let out = Command::new(exe)
+        .args(["world", "clear", "--config", cfg.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert!(world_truth()["object"].is_null());
     // a driver opens the linked port through serialport, as the hand actor does
     let section = shared::HandSection {
         port: dir.path().join("ttyHAND").display().to_string(),
