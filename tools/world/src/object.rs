@@ -710,7 +710,7 @@ mod tests {
             theta_deg: &th,
             d_mm: &[d, d],
         };
-        assert!(s.grip_holds(2) == false && s.contacts(f).len() == 2);
+        assert!(!s.grip_holds(2) && s.contacts(f).len() == 2);
         s.arm_moved(&pose(160.0), f);
         let t = s.truth(f).unwrap();
         assert!(!t.held && t.slipped && t.z_mm == 0.0, "{t:?}");

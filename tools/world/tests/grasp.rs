@@ -66,7 +66,7 @@ fn grasp(mu: f64) -> Run {
         world.clone(),
         SimArmOptions {
             geom: geom.clone(),
-            arm: arm.clone(),
+            arm,
             hand: r.spec.clone(),
             start: geom.photo_pose,
             time_scale: 50.0,

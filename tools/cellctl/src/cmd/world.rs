@@ -166,7 +166,7 @@ fn serve(args: &Args) -> anyhow::Result<()> {
     } else {
         let opts = SimArmOptions {
             geom: cfg.cell_geometry.clone(),
-            arm: cfg.arm.clone(),
+            arm: cfg.arm,
             hand: spec.clone(),
             start: cfg.cell_geometry.photo_pose,
             time_scale: args.time_scale,
