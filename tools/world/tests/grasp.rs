@@ -194,3 +194,76 @@ fn with_low_friction_the_apple_slips_at_the_lift_and_stays_on_the_table() {
         "it never left the pick-up zone: {end:?}"
     );
 }
+
+#[test]
+fn the_hosted_arm_adjusts_the_worlds_hand_press_turn_rotate_release() {
+    // the arm's knob pushes and wrist turns act on the world's fingers; the motor turn
+    // goes through the serial driver and moves every digit but the pressed one
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![60.0, 60.0, 60.0]);
+    let r = rig_physics(spec(), start.clone(), "", 43, 50.0, Physics::default());
+    let world = Arc::new(r.world);
+    let (geom, arm) = (CellGeometry::default(), ArmSection::default());
+    let sim = world::arm_host::start_arm(
+        world.clone(),
+        SimArmOptions {
+            geom: geom.clone(),
+            arm,
+            hand: r.spec.clone(),
+            start: geom.photo_pose,
+            time_scale: 50.0,
+            bind: "127.0.0.1:0".into(),
+        },
+    )
+    .unwrap();
+    let mut hand = hand::Driver::open(
+        hand::DriverConfig::from_section(&r.section),
+        r.spec.clone(),
+        hand::VolatileMemory::default(),
+    )
+    .unwrap();
+    hand.assume(Belief::known(&start, None)).unwrap();
+    let cell = Cell {
+        geom: &geom,
+        arm: &arm,
+        hand: &r.spec,
+    };
+    use shared::Instruction::*;
+    let procedure = [
+        Press { finger: 1 },
+        Turn { delta_mm: 10.0 },
+        Rotate {
+            finger: 1,
+            to_deg: 95.0,
+        },
+        Release { finger: 1 },
+    ];
+    let plan = cell.plan_procedure(&geom.photo_pose, &start, &procedure, 10.0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut arm_driver = TcpDriver::connect(&sim.addr().to_string(), &geom, &dir.path().join("arm.seq")).unwrap();
+    let w = world.clone();
+    let mut pressed_seen = Vec::new();
+    let mut motor = |delta: f64| {
+        // the driver believes finger 1 is pressed, as the world says it is
+        let t = w.truth();
+        hand.assume(Belief::known(&t.to_config(), t.pressed))
+            .map_err(|e| e.to_string())?;
+        hand.turn_mm(delta, false).map(|_| ()).map_err(|e| e.to_string())
+    };
+    execute(&plan, &mut arm_driver, &mut motor, &mut |_, _| {
+        pressed_seen.push(world.truth().pressed)
+    })
+    .unwrap();
+    assert!(
+        pressed_seen.contains(&Some(1)),
+        "the knob pushed into the face pressed finger 1"
+    );
+    let t = world.truth();
+    assert_eq!(t.pressed, None, "let go at the end");
+    let target = HandConfig::new(vec![0.0, 95.0, 240.0], vec![70.0, 60.0, 70.0]);
+    let (dd, dt) = t.to_config().max_difference(&target);
+    assert!(dd < 1e-6 && dt < 1e-6, "world's hand {t:?}, target {target:?}");
+    assert!(world.nudge(1).unwrap(), "finger 1 re-engaged");
+    let p = world.arm_pose().unwrap();
+    let end = plan.end_pose();
+    assert!((p.x_mm - end.x_mm).abs() < 1e-6 && (p.yaw_deg - end.yaw_deg).abs() < 1e-6);
+}
