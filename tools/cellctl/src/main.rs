@@ -35,9 +35,31 @@ enum Command {
     Arm(cmd::arm::Args),
     /// Derive the planner's [time_model] from the arm's motion model and write it.
     CalibrateTime(cmd::calibrate_time::Args),
+    /// Check the cell graph (actors, services, connections) and show every actor's ports.
+    Cell(cmd::cell::Args),
+}
+
+/// `cellctl … | head` closes stdout early; Rust ignores SIGPIPE, so the next `println!`
+/// panics with "Broken pipe". Exit as a Unix filter killed by SIGPIPE does (status 141),
+/// without a panic message.
+fn exit_quietly_on_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info)
+    }));
 }
 
 fn main() -> std::process::ExitCode {
+    exit_quietly_on_broken_pipe();
     let cli = Cli::parse();
     let result: anyhow::Result<()> = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
@@ -48,6 +70,7 @@ fn main() -> std::process::ExitCode {
         Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Arm(args) => cmd::arm::run(args),
         Command::CalibrateTime(args) => cmd::calibrate_time::run(args),
+        Command::Cell(args) => cmd::cell::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
