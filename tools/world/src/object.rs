@@ -724,6 +724,25 @@ mod tests {
     }
 
     #[test]
+    fn the_reports_three_objects_at_5_n_per_digit_the_drill_slips() {
+        // report §V: the tuna can and the mustard bottle were manipulated, the power drill
+        // (895 g) slipped at 5 N per finger. Three digits, mu 0.5: 7.5 N of friction
+        let w = shared::WorldSection::default();
+        let holds = |name: &str| {
+            let mut s = Scene::new(Physics::default());
+            s.place(&ObjectSpec {
+                mass_g: w.masses_g[name],
+                ..square([0.0, 0.0], 10.0)
+            })
+            .unwrap();
+            s.grip_holds(3)
+        };
+        assert!(holds("tuna_fish_can"), "171 g: 1.76 N");
+        assert!(holds("mustard_bottle"), "603 g: 6.22 N");
+        assert!(!holds("power_drill"), "895 g: 9.23 N > 7.5 N");
+    }
+
+    #[test]
     fn three_fingertips_jam_on_the_box_and_a_single_one_only_pushes() {
         let th = [0.0, 120.0, 240.0];
         let mut s = scene(0.0);
