@@ -8,7 +8,7 @@
 //! * [`firmware::Firmware`]: the device end of the protocol (idempotent by sequence number,
 //!   watchdog, limit and stall stops, resets).
 //! * [`World`]: the running world and its operations (press, release, nudge, turn the
-//!   body) for tests and, later, the arm's protocol server.
+//!   body), the object on the table and the arm's pose, for tests and the hosted arm.
 //! * [`control`]: the Unix-socket control channel (ground truth for tests).
 //! * [`FaultSpec`]: the fault spec string.
 //! * [`object`]: the object on the table: footprint, pushing, squeezing, friction.

@@ -4,7 +4,8 @@
 //!
 //! The world's own operations ([`World::press`], [`World::release`], [`World::nudge`],
 //! [`World::turn_body`]) are what the arm does to the hand; tests call them directly and
-//! the arm's protocol server calls the same functions.
+//! the simulated arm ([`crate::arm_host`]) calls the same functions and reports its poses
+//! ([`World::arm_moved`]), which move the object on the table ([`crate::object`]).
 
 use crate::firmware::{Executed, Firmware, FirmwareConfig};
 use crate::object::{ObjectSpec, ObjectTruth, Physics};
@@ -93,7 +94,7 @@ struct Inner {
     reset_at: Option<Instant>,
 }
 
-/// The simulated cell (the hand half; the arm issue adds the arm).
+/// The simulated cell: the hand, the object on the table, the arm's last pose.
 pub struct World {
     inner: Arc<Mutex<Inner>>,
     stop: Arc<AtomicBool>,
