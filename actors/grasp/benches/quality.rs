@@ -9,7 +9,7 @@ use criterion::{BenchmarkId, Criterion, Throughput, black_box, criterion_group};
 use grasp::quality::epsilon::ball_radius_baseline;
 use grasp::quality::epsilon_inf::ball_radius_inf_baseline;
 use grasp::sampling::sample_boundary;
-use grasp::select::{FingertipSet, GraspSettings, Select, find_grasp};
+use grasp::select::{CentreRule, FingertipSet, GraspSettings, Select, find_grasp};
 use grasp::{Contact, EdgeWrenches, GraspObject, Measure, ObjectFile, PlannerReconfigure, WrenchFrame};
 use rand::SeedableRng;
 use shared::{HandConfig, HandSpec, Outline};
@@ -119,6 +119,7 @@ fn selection_inputs() -> (
         region_tol_mm: g.region_tol_mm,
         robust: None,
         select: Select::Time,
+        centres: CentreRule::SpecialThenRandom,
     };
     let planner = PlannerReconfigure {
         method: planner::Method::Exact,

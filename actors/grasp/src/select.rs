@@ -52,6 +52,19 @@ pub enum Select {
     Report,
 }
 
+/// Which centres a (grasp, fingertip set, thumb assignment) offers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CentreRule {
+    /// The special centre (if valid), then random centres of A up to `centres_per_grasp`:
+    /// every one is planned and competes.
+    #[default]
+    SpecialThenRandom,
+    /// The report's §III rule: the special centre alone when it is valid ("try them before
+    /// moving on to other considerations"); random centres of A only when it is not.
+    SpecialFirst,
+}
+
 /// A named set of fingertips: extension limits per digit, thumb first.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FingertipSet {
@@ -88,6 +101,75 @@ pub struct GraspSettings {
     pub robust: Option<RobustOptions>,
     /// Selection rule.
     pub select: Select,
+    /// Which centres are candidates.
+    pub centres: CentreRule,
+}
+
+impl GraspSettings {
+    /// The settings of a `[grasp]` table (robust quality included), chosen by `select`,
+    /// centres by [`CentreRule::SpecialThenRandom`].
+    pub fn from_section(g: &shared::GraspSection, select: Select) -> Result<Self, GraspError> {
+        let measure = g.measure.parse::<Measure>().map_err(|_| GraspError::Setting {
+            name: "measure",
+            value: g.measure.clone(),
+            why: "must be epsilon, epsilon-inf, ellipsoid-volume or ellipsoid-min-sv",
+        })?;
+        Ok(Self {
+            measure,
+            grasps: g.grasps,
+            spacing_mm: g.spacing_mm,
+            seed: g.seed,
+            clearance_mm: g.pregrasp_clearance_mm,
+            quality_tolerance: g.quality_tolerance,
+            scan_grasps: g.scan_grasps,
+            centres_per_grasp: g.centres_per_grasp,
+            max_candidates: g.max_candidates,
+            region_tol_mm: g.region_tol_mm,
+            robust: g.robust.map(|r| RobustOptions {
+                samples: r.samples,
+                position_sigma_mm: r.position_sigma_mm,
+                mu_sigma: r.mu_sigma,
+            }),
+            select,
+            centres: CentreRule::SpecialThenRandom,
+        })
+    }
+
+    /// The report's own policy (§III) on these settings: the first grasp of the sorted list
+    /// that has a valid centre (no quality band), its special centre when valid (random
+    /// centres of A otherwise), the candidate with the fewest presses.
+    pub fn report_policy(mut self) -> Self {
+        self.quality_tolerance = 0.0;
+        self.centres = CentreRule::SpecialFirst;
+        self.select = Select::Report;
+        self
+    }
+}
+
+impl FingertipSet {
+    /// The `[[grasp.fingertip_sets]]` of a cell config as limits for `hand`'s digits.
+    pub fn from_sections(
+        hand: &HandSpec,
+        sections: &[shared::FingertipSetSection],
+    ) -> Result<Vec<FingertipSet>, GraspError> {
+        sections
+            .iter()
+            .map(|s| {
+                let spec =
+                    HandSpec::uniform(hand.digits(), s.thumb_mm, s.finger_mm, hand.gamma_deg()).map_err(|e| {
+                        GraspError::Setting {
+                            name: "fingertip_sets",
+                            value: format!("{} ({e})", s.name),
+                            why: "limits must be valid for the hand",
+                        }
+                    })?;
+                Ok(FingertipSet {
+                    name: s.name.clone(),
+                    limits: spec.all_limits().to_vec(),
+                })
+            })
+            .collect()
+    }
 }
 
 /// How a candidate's centre was found.
@@ -198,7 +280,8 @@ impl CentreSearch<'_> {
                 {
                     centres.push((p, CentreKind::Special));
                 }
-                if centres.len() < settings.centres_per_grasp {
+                let special_only = settings.centres == CentreRule::SpecialFirst && !centres.is_empty();
+                if centres.len() < settings.centres_per_grasp && !special_only {
                     match feasible_region(&problem, settings.region_tol_mm) {
                         Err(r) => farthest = farthest.max(Some(r)),
                         Ok(region) => {

@@ -8,7 +8,7 @@ use grasp::centre::region::feasible_region;
 use grasp::centre::{CentreProblem, cyclic_order, special_centre, target_config};
 use grasp::sampling::sample_boundary;
 use grasp::search::{SearchOptions, search};
-use grasp::select::{FingertipSet, GraspSettings, Select, find_grasp};
+use grasp::select::{CentreRule, FingertipSet, GraspSettings, Select, find_grasp};
 use grasp::{GraspError, GraspObject, Measure, Rejection};
 use rand::SeedableRng;
 use shared::{HandConfig, HandSpec, Limits, Outline};
@@ -37,6 +37,7 @@ fn settings(seed: u64) -> GraspSettings {
         region_tol_mm: 0.05,
         robust: None,
         select: Select::Time,
+        centres: CentreRule::SpecialThenRandom,
     }
 }
 

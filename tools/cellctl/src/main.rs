@@ -35,6 +35,8 @@ enum Command {
     Arm(cmd::arm::Args),
     /// Derive the planner's [time_model] from the arm's motion model and write it.
     CalibrateTime(cmd::calibrate_time::Args),
+    /// The report's grasp-and-planning policy against ours over a queue of objects: presses and modelled time.
+    Compare(cmd::compare::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -48,6 +50,7 @@ fn main() -> std::process::ExitCode {
         Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Arm(args) => cmd::arm::run(args),
         Command::CalibrateTime(args) => cmd::calibrate_time::run(args),
+        Command::Compare(args) => cmd::compare::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -2,12 +2,11 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Args as ClapArgs;
-use grasp::search::RobustOptions;
 use grasp::select::{CentreKind, FingertipSet, GraspSettings, Select, find_grasp};
 use grasp::{GraspError, GraspObject, Measure, ObjectFile, PlannerReconfigure};
 use planner::{Method, PlanOptions};
 use serde_json::json;
-use shared::{HandConfig, HandFile, HandSpec, Outline};
+use shared::{HandConfig, HandFile, Outline};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -89,37 +88,14 @@ pub fn run(args: Args) -> Result<()> {
         Select::Report => Method::Paper,
         Select::Time => Method::Exact,
     });
-    let measure = match args.measure {
-        Some(m) => m,
-        None => g.measure.parse::<Measure>().map_err(anyhow::Error::msg)?,
-    };
-    let settings = GraspSettings {
-        measure,
-        grasps: args.grasps.unwrap_or(g.grasps),
-        spacing_mm: args.spacing_mm.unwrap_or(g.spacing_mm),
-        seed: args.seed.unwrap_or(g.seed),
-        clearance_mm: g.pregrasp_clearance_mm,
-        quality_tolerance: g.quality_tolerance,
-        scan_grasps: g.scan_grasps,
-        centres_per_grasp: g.centres_per_grasp,
-        max_candidates: g.max_candidates,
-        region_tol_mm: g.region_tol_mm,
-        robust: g.robust.map(|r| RobustOptions {
-            samples: r.samples,
-            position_sigma_mm: r.position_sigma_mm,
-            mu_sigma: r.mu_sigma,
-        }),
-        select,
-    };
-    let mut sets = Vec::new();
-    for s in &g.fingertip_sets {
-        let spec = HandSpec::uniform(hand.digits(), s.thumb_mm, s.finger_mm, hand.gamma_deg())
-            .with_context(|| format!("fingertip set {}", s.name))?;
-        sets.push(FingertipSet {
-            name: s.name.clone(),
-            limits: spec.all_limits().to_vec(),
-        });
+    let mut settings = GraspSettings::from_section(g, select)?;
+    if let Some(m) = args.measure {
+        settings.measure = m;
     }
+    settings.grasps = args.grasps.unwrap_or(g.grasps);
+    settings.spacing_mm = args.spacing_mm.unwrap_or(g.spacing_mm);
+    settings.seed = args.seed.unwrap_or(g.seed);
+    let sets = FingertipSet::from_sections(&hand, &g.fingertip_sets)?;
     let planner = PlannerReconfigure {
         method,
         options: PlanOptions {

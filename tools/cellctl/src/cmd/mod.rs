@@ -4,11 +4,12 @@ use anyhow::Result;
 use shared::{CellConfig, HandConfig};
 use std::path::Path;
 
+pub mod arm;
 pub mod calibrate;
+pub mod calibrate_time;
+pub mod compare;
 pub mod grasp;
 pub mod journal;
-pub mod arm;
-pub mod calibrate_time;
 pub mod plan;
 pub mod polygon;
 pub mod world;

@@ -1,0 +1,70 @@
+//! `cellctl compare`: the report's policy against ours over a queue of objects (issue 8).
+
+use anyhow::{Context, Result};
+use clap::Args as ClapArgs;
+use compare::{Policy, Setup, compare, queue::load_objects, table};
+use grasp::select::{FingertipSet, GraspSettings, Select};
+use planner::PlanOptions;
+use shared::{HandConfig, HandFile};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Run the same queue of objects (image -> polygon -> grasp -> adjustment procedure) with
+/// the report's policy (Algorithm 1 and its integration, centre as in §III, fewest
+/// presses) and with ours (least modelled time), from the same start configuration
+/// ([world] start_theta_deg/start_d_mm), each object starting where the same policy's
+/// previous one ended; print presses and modelled reconfiguration time per object and in
+/// total.
+///
+/// Example: cellctl compare --objects ../shared/objects --config config/cell.toml --json
+#[derive(ClapArgs)]
+pub struct Args {
+    /// Directory of object images with an objects.json (file, homography_px_to_table_mm per image).
+    #[arg(long, default_value = "config/objects")]
+    objects: PathBuf,
+    /// The hand (its limits are those of the start configuration; its fingertip radius is used).
+    #[arg(long, default_value = "config/hand.toml")]
+    hand: PathBuf,
+    /// Cell configuration ([grasp], [time_model], [planner], [polygon], [world]); embedded defaults when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print one JSON object: {"objects": [...], "total": {...}, "skipped": [...]}.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Run the subcommand.
+pub fn run(args: Args) -> Result<()> {
+    let cell = super::load_cell_config(args.config.as_deref())?;
+    let hand = HandFile::load(&args.hand)?;
+    let spec = hand.to_spec()?;
+    let base = GraspSettings::from_section(&cell.grasp, Select::Time)?;
+    let jobs = load_objects(&args.objects, &cell.polygon)?;
+    let setup = Setup {
+        sets: FingertipSet::from_sections(&spec, &cell.grasp.fingertip_sets)?,
+        hand,
+        mu: cell.grasp.mu,
+        options: PlanOptions {
+            time_model: cell.time_model,
+            budget: Duration::from_millis(cell.planner.exact_budget_ms),
+        },
+        report: Policy::report(&base),
+        ours: Policy::ours(&base),
+        start: HandConfig::new(cell.world.start_theta_deg.clone(), cell.world.start_d_mm.clone()),
+    };
+    let out = compare(&jobs, &setup).context("[world] start_theta_deg/start_d_mm and the hand")?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        print!("{}", table(&out));
+        println!(
+            "modelled reconfiguration time: report {:.2} s, ours {:.2} s ({:.1}% less); presses: report {}, ours {}",
+            out.total.report.time_s,
+            out.total.ours.time_s,
+            out.cut_percent(),
+            out.total.report.presses,
+            out.total.ours.presses
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,412 @@
+//! The comparison that matters to users (issue 8): the same queue of objects taken through
+//! polygon → grasp choice → adjustment procedure twice, from the same start configuration,
+//! once with the report's own policy and once with ours, counting presses and modelled
+//! reconfiguration time per object and over the queue.
+//!
+//! * **The report's policy** ([`Policy::report`]): §III as written — the first grasp of the
+//!   quality-sorted list that has a valid hand centre, its special centre when that is valid
+//!   (random centres of the region A otherwise), the candidate with the fewest presses
+//!   ([`grasp::select::GraspSettings::report_policy`]); every candidate planned by
+//!   Algorithm 1 and the report's integration policy ([`planner::Method::Paper`]).
+//! * **Ours** ([`Policy::ours`]): every grasp within `quality_tolerance` of that grasp,
+//!   the special and random centres of each, every candidate planned by least modelled time
+//!   ([`planner::Method::Time`]), the candidate with the shortest modelled time.
+//!
+//! Both chains start at [`Setup::start`]; each object then starts from the configuration
+//! the same policy's previous object reached (report §V: "usually the last configuration
+//! used"). Every reported time is [`shared::TimeModel::duration`] of the procedure under the
+//! one time model of [`Setup::options`].
+//!
+//! **Fingertip sets.** The report changed fingertips by object size (§V); one object's
+//! hand must be the same for both policies (it is one `hand` in the JSON), so the set is
+//! chosen once per object: the first set, in configured order, with which the report's
+//! policy finds a grasp. Ours then uses that set too. A fingertip change keeps each digit's
+//! slide position: `d − L_min` of every digit is kept (exact for sets that shift both
+//! limits by the same amount, as the shipped ones do); the change itself is not timed (it
+//! is the same manual step for both policies).
+//!
+//! An object that either policy cannot grasp is listed in [`Comparison::skipped`] with the
+//! stage and the reason; neither hand moves for it, so both chains stay comparable.
+#![deny(missing_docs)]
+
+pub mod queue;
+
+use grasp::select::{CentreRule, FingertipSet, GraspSettings, Select, find_grasp};
+use grasp::{GraspObject, PlannerReconfigure};
+use planner::{Method, Plan, PlanOptions};
+use serde::Serialize;
+use shared::{HandConfig, HandFile, HandSpec, Limits, Outline};
+
+/// One object of the queue: its name and its outline (table mm, counter-clockwise), or
+/// why polygonization gave none.
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// Name (the image's file stem).
+    pub name: String,
+    /// The outline, or the polygonization error.
+    pub outline: Result<Vec<[f64; 2]>, String>,
+}
+
+/// A grasp-and-planning policy.
+#[derive(Debug, Clone)]
+pub struct Policy {
+    /// Planner method of every candidate.
+    pub method: Method,
+    /// Grasp search and selection.
+    pub settings: GraspSettings,
+}
+
+impl Policy {
+    /// The report's policy on `base`'s search settings (see the crate docs).
+    pub fn report(base: &GraspSettings) -> Self {
+        Self {
+            method: Method::Paper,
+            settings: base.clone().report_policy(),
+        }
+    }
+
+    /// Our policy on `base`'s search settings (see the crate docs).
+    pub fn ours(base: &GraspSettings) -> Self {
+        let mut settings = base.clone();
+        settings.select = Select::Time;
+        settings.centres = CentreRule::SpecialThenRandom;
+        Self {
+            method: Method::Time,
+            settings,
+        }
+    }
+}
+
+/// What a comparison run needs.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The hand: digits, gamma, fingertip radius and the limits `start` is given in.
+    pub hand: HandFile,
+    /// Fingertip sets to choose from, in order (empty: the hand's own limits only).
+    pub sets: Vec<FingertipSet>,
+    /// Friction coefficient.
+    pub mu: f64,
+    /// Time model and planner budget of every procedure.
+    pub options: PlanOptions,
+    /// The report's policy.
+    pub report: Policy,
+    /// Ours.
+    pub ours: Policy,
+    /// Where both chains start, in the limits of `hand`.
+    pub start: HandConfig,
+}
+
+/// One object under one policy: the procedure and the configurations it joins.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Leg {
+    /// Presses of the procedure.
+    pub presses: usize,
+    /// Its modelled duration, s.
+    pub time_s: f64,
+    /// The configuration it starts from.
+    pub start: HandConfig,
+    /// The configuration it reaches (the pre-grasp target, fingers in counter-clockwise order).
+    pub target: HandConfig,
+    /// The planner's `--json` object.
+    pub procedure: Plan,
+    /// Quality of the chosen grasp (not in the issue's JSON).
+    #[serde(skip)]
+    pub quality: f64,
+}
+
+/// One object under both policies.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObjectComparison {
+    /// Name.
+    pub name: String,
+    /// The hand with the object's fingertip set (a PROBLEM.json `hand` object).
+    pub hand: HandFile,
+    /// The report's policy.
+    pub report: Leg,
+    /// Ours.
+    pub ours: Leg,
+    /// Name of the fingertip set (not in the issue's JSON; `hand` holds its limits).
+    #[serde(skip)]
+    pub fingertip_set: String,
+}
+
+/// An object left out of the comparison.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Skipped {
+    /// Name.
+    pub name: String,
+    /// `polygon`, `object`, `grasp (report)`, `grasp (ours)` or `fingertip change`.
+    pub stage: String,
+    /// Why.
+    pub error: String,
+}
+
+/// Presses and modelled time summed over the queue.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct Total {
+    /// Presses.
+    pub presses: usize,
+    /// Modelled time, s.
+    pub time_s: f64,
+}
+
+/// Both totals.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct Totals {
+    /// The report's policy.
+    pub report: Total,
+    /// Ours.
+    pub ours: Total,
+}
+
+/// The whole comparison (the `--json` output of `cellctl compare`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    /// Objects both policies grasped, in queue order.
+    pub objects: Vec<ObjectComparison>,
+    /// Sums over `objects`.
+    pub total: Totals,
+    /// Objects left out, with the reason (an addition to the issue's shape).
+    pub skipped: Vec<Skipped>,
+}
+
+impl Comparison {
+    /// Relative cut of the modelled time, percent: `100 (1 − ours / report)`.
+    pub fn cut_percent(&self) -> f64 {
+        cut_percent(self.total.report.time_s, self.total.ours.time_s)
+    }
+}
+
+/// `100 (1 − ours / report)`, 0 when the report's time is 0.
+pub fn cut_percent(report_s: f64, ours_s: f64) -> f64 {
+    if report_s > 0.0 {
+        100.0 * (1.0 - ours_s / report_s)
+    } else {
+        0.0
+    }
+}
+
+/// A setup that cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    /// The hand file is not a valid hand.
+    #[error("hand: {0}")]
+    Hand(#[from] shared::HandError),
+    /// The start configuration does not fit the hand.
+    #[error("start configuration: {0}")]
+    Start(shared::ConfigError),
+}
+
+/// Where one policy's hand is: its configuration and the limits it is in.
+#[derive(Debug, Clone)]
+struct HandState {
+    config: HandConfig,
+    limits: Vec<Limits>,
+}
+
+impl HandState {
+    /// The configuration with fingertip set `limits` fitted: each digit keeps `d − L_min`.
+    fn refit(&self, limits: &[Limits], spec: &HandSpec) -> Result<HandConfig, String> {
+        let d_mm = self
+            .config
+            .d_mm
+            .iter()
+            .zip(self.limits.iter().zip(limits))
+            .map(|(d, (old, new))| d - old.lo_mm + new.lo_mm)
+            .collect();
+        let q = HandConfig::new(self.config.theta_deg.clone(), d_mm);
+        q.validate(spec).map_err(|e| {
+            format!(
+                "after the fingertip change the configuration {:?} does not fit: {e}",
+                q.d_mm
+            )
+        })?;
+        Ok(q)
+    }
+}
+
+/// Run the queue under both policies.
+pub fn compare(jobs: &[Job], setup: &Setup) -> Result<Comparison, CompareError> {
+    let base = setup.hand.to_spec()?;
+    let radius = setup.hand.fingertip_radius()?;
+    setup.start.validate(&base).map_err(CompareError::Start)?;
+    let own = FingertipSet {
+        name: "hand".into(),
+        limits: base.all_limits().to_vec(),
+    };
+    let sets = if setup.sets.is_empty() {
+        vec![own]
+    } else {
+        setup.sets.clone()
+    };
+    let start = HandState {
+        config: setup.start.clone(),
+        limits: base.all_limits().to_vec(),
+    };
+    let (mut report_at, mut ours_at) = (start.clone(), start);
+    let planner = |method| PlannerReconfigure {
+        method,
+        options: setup.options,
+    };
+    let (report_planner, ours_planner) = (planner(setup.report.method), planner(setup.ours.method));
+    let mut out = Comparison {
+        objects: Vec::new(),
+        total: Totals::default(),
+        skipped: Vec::new(),
+    };
+    for job in jobs {
+        let skip = |stage: &str, error: String| Skipped {
+            name: job.name.clone(),
+            stage: stage.into(),
+            error,
+        };
+        let object = match &job.outline {
+            Err(e) => {
+                out.skipped.push(skip("polygon", e.clone()));
+                continue;
+            }
+            Ok(ring) => Outline::new(ring.clone())
+                .map_err(|e| e.to_string())
+                .and_then(|o| GraspObject::new(o, radius, setup.mu).map_err(|e| e.to_string())),
+        };
+        let object = match object {
+            Ok(o) => o,
+            Err(e) => {
+                out.skipped.push(skip("object", e));
+                continue;
+            }
+        };
+        // The report's policy picks the fingertip set: the first that gives it a grasp.
+        let mut why_not = Vec::new();
+        let mut chosen = None;
+        for set in &sets {
+            let spec = HandSpec::new(set.limits.clone(), base.gamma_deg()).expect("validated by FingertipSet");
+            let from = match report_at.refit(&set.limits, &spec) {
+                Ok(q) => q,
+                Err(e) => {
+                    why_not.push(format!("set '{}': {e}", set.name));
+                    continue;
+                }
+            };
+            let one = std::slice::from_ref(set);
+            match find_grasp(&object, &spec, &from, one, &setup.report.settings, &report_planner) {
+                Ok(g) => {
+                    chosen = Some((set, spec, from, g));
+                    break;
+                }
+                Err(e) => why_not.push(format!("set '{}': {e}", set.name)),
+            }
+        }
+        let Some((set, spec, report_from, report)) = chosen else {
+            out.skipped.push(skip("grasp (report)", why_not.join("; ")));
+            continue;
+        };
+        let ours_from = match ours_at.refit(&set.limits, &spec) {
+            Ok(q) => q,
+            Err(e) => {
+                out.skipped
+                    .push(skip("fingertip change", format!("set '{}': {e}", set.name)));
+                continue;
+            }
+        };
+        let ours = match find_grasp(
+            &object,
+            &spec,
+            &ours_from,
+            std::slice::from_ref(set),
+            &setup.ours.settings,
+            &ours_planner,
+        ) {
+            Ok(g) => g,
+            Err(e) => {
+                out.skipped
+                    .push(skip("grasp (ours)", format!("set '{}': {e}", set.name)));
+                continue;
+            }
+        };
+        let leg = |from: HandConfig, c: &grasp::select::Candidate| -> Leg {
+            let procedure: Plan = serde_json::from_value(c.plan.procedure.clone())
+                .expect("PlannerReconfigure serialises a planner::Plan");
+            Leg {
+                presses: procedure.presses,
+                time_s: procedure.time_s,
+                start: from,
+                target: planner::orientation::order_target(&c.target),
+                procedure,
+                quality: c.quality,
+            }
+        };
+        let (report, ours) = (leg(report_from, &report.chosen), leg(ours_from, &ours.chosen));
+        report_at = HandState {
+            config: report.target.clone(),
+            limits: set.limits.clone(),
+        };
+        ours_at = HandState {
+            config: ours.target.clone(),
+            limits: set.limits.clone(),
+        };
+        for (t, l) in [(&mut out.total.report, &report), (&mut out.total.ours, &ours)] {
+            t.presses += l.presses;
+            t.time_s += l.time_s;
+        }
+        out.objects.push(ObjectComparison {
+            name: job.name.clone(),
+            hand: HandFile {
+                digits: spec.digits(),
+                thumb_mm: None,
+                finger_mm: None,
+                gamma_deg: spec.gamma_deg(),
+                limits_mm: Some(set.limits.iter().map(|l| [l.lo_mm, l.hi_mm]).collect()),
+                fingertip_radius_mm: Some(radius),
+            },
+            report,
+            ours,
+            fingertip_set: set.name.clone(),
+        });
+    }
+    Ok(out)
+}
+
+/// The text table `cellctl compare` prints: per object the fingertip set, grasp quality,
+/// presses and modelled time under each policy and the cut; the totals; the skipped objects.
+pub fn table(c: &Comparison) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<24} {:<9} | {:>7} {:>7} {:>8} | {:>7} {:>7} {:>8} | {:>6}",
+        "object", "tips", "report q", "presses", "time s", "ours q", "presses", "time s", "cut"
+    );
+    for o in &c.objects {
+        let _ = writeln!(
+            s,
+            "{:<24} {:<9} | {:>8.3} {:>7} {:>8.2} | {:>7.3} {:>7} {:>8.2} | {:>5.1}%",
+            o.name,
+            o.fingertip_set,
+            o.report.quality,
+            o.report.presses,
+            o.report.time_s,
+            o.ours.quality,
+            o.ours.presses,
+            o.ours.time_s,
+            cut_percent(o.report.time_s, o.ours.time_s)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "{:<24} {:<9} | {:>8} {:>7} {:>8.2} | {:>7} {:>7} {:>8.2} | {:>5.1}%",
+        format!("total ({} objects)", c.objects.len()),
+        "",
+        "",
+        c.total.report.presses,
+        c.total.report.time_s,
+        "",
+        c.total.ours.presses,
+        c.total.ours.time_s,
+        c.cut_percent()
+    );
+    for k in &c.skipped {
+        let _ = writeln!(s, "skipped {} ({}): {}", k.name, k.stage, k.error);
+    }
+    s
+}
