@@ -37,6 +37,8 @@ enum Command {
     CalibrateTime(cmd::calibrate_time::Args),
     /// The report's grasp-and-planning policy against ours over a queue of objects: presses and modelled time.
     Compare(cmd::compare::Args),
+    /// Check the cell graph (actors, services, connections) and show every actor's ports.
+    Cell(cmd::cell::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -51,6 +53,7 @@ fn main() -> std::process::ExitCode {
         Command::Arm(args) => cmd::arm::run(args),
         Command::CalibrateTime(args) => cmd::calibrate_time::run(args),
         Command::Compare(args) => cmd::compare::run(args),
+        Command::Cell(args) => cmd::cell::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

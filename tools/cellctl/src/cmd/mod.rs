@@ -7,6 +7,7 @@ use std::path::Path;
 pub mod arm;
 pub mod calibrate;
 pub mod calibrate_time;
+pub mod cell;
 pub mod compare;
 pub mod grasp;
 pub mod journal;
