@@ -8,7 +8,7 @@ use grasp::centre::region::feasible_region;
 use grasp::centre::{CentreProblem, cyclic_order, special_centre, target_config};
 use grasp::sampling::sample_boundary;
 use grasp::search::{SearchOptions, search};
-use grasp::select::{CentreRule, FingertipSet, GraspSettings, Select, find_grasp};
+use grasp::select::{CentreKind, CentreRule, FingertipSet, GraspSettings, Select, find_grasp};
 use grasp::{GraspError, GraspObject, Measure, Rejection};
 use rand::SeedableRng;
 use shared::{HandConfig, HandSpec, Limits, Outline};
@@ -151,6 +151,43 @@ fn report_selection_minimises_presses() {
     s.select = Select::Report;
     let out = find_grasp(&obj, &hand3(), &current3(), &[], &s, &TravelCost).unwrap();
     assert!(out.reason.contains("fewest presses"), "{}", out.reason);
+}
+
+#[test]
+fn report_policy_takes_one_grasp_and_its_special_centre_when_valid() {
+    // The report's rule: one grasp (no quality band); per thumb assignment the special
+    // centre alone when it is valid, random centres only when it is not.
+    let hexagon: Vec<[f64; 2]> = (0..6)
+        .map(|i| {
+            let a = (60.0 * i as f64).to_radians();
+            [40.0 * a.cos(), 40.0 * a.sin()]
+        })
+        .collect();
+    let hexagon = GraspObject::new(Outline::new(hexagon).unwrap(), 8.0, 0.5).unwrap();
+    let mut specials = 0;
+    for (k, obj) in [box_object(), hexagon].into_iter().enumerate() {
+        let s = settings(5 + k as u64).report_policy();
+        let out = find_grasp(&obj, &hand3(), &current3(), &[], &s, &TravelCost).unwrap();
+        assert_eq!(out.planned_grasps, 1);
+        assert!(out.candidates_considered <= 3 * s.centres_per_grasp);
+        let c = &out.chosen;
+        let hand = hand3();
+        let problem = CentreProblem {
+            fingertips: &c.contacts,
+            thumb: c.thumb,
+            limits: hand.all_limits(),
+            gamma_deg: hand.gamma_deg(),
+            clearance_mm: s.clearance_mm,
+            mu: obj.mu(),
+        };
+        let special_valid = special_centre(&c.contacts).is_some_and(|p| check_centre(&problem, p).is_ok());
+        assert_eq!(c.kind == CentreKind::Special, special_valid, "{:?}", c.kind);
+        if special_valid {
+            assert_eq!(c.centre, special_centre(&c.contacts).unwrap());
+            specials += 1;
+        }
+    }
+    assert!(specials >= 1, "neither object exercised the special-centre branch");
 }
 
 #[test]

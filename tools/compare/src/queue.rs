@@ -18,7 +18,7 @@ pub fn load_objects(dir: &Path, cfg: &PolygonSection) -> Result<Vec<Job>, Polygo
             let outline = camera::read_image(&gt.image)
                 .map_err(|e| e.to_string())
                 .and_then(|img| {
-                    Polygonizer::new(cfg.clone(), gt.homography)
+                    Polygonizer::new(*cfg, gt.homography)
                         .and_then(|p| p.polygonize_mat(&img))
                         .map(|o| o.outline_mm)
                         .map_err(|e| format!("{}: {e}", gt.image.display()))
