@@ -8,6 +8,7 @@ pub mod arm;
 pub mod calibrate;
 pub mod calibrate_time;
 pub mod cell;
+pub mod compare;
 pub mod grasp;
 pub mod journal;
 pub mod plan;
