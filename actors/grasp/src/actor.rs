@@ -2,16 +2,15 @@
 //! outline and the hand's measured configuration) in, a [`GraspChoice`] out, testable
 //! without processes. The process is `grasp-actor` (`src/main.rs`).
 //!
-//! The settings come from `[grasp]` ([`settings`], [`fingertip_sets`]; `cellctl grasp`
-//! starts from the same two and applies its flags). The choice is by modelled
+//! The settings come from `[grasp]` ([`GraspSettings::from_section`],
+//! [`FingertipSet::from_sections`], as for `cellctl grasp`). The choice is by modelled
 //! reconfiguration time from the measured configuration, each candidate planned with
 //! the planner's exact method.
 
-use crate::search::RobustOptions;
-use crate::select::{FingertipSet, GraspSettings, Select, find_grasp};
-use crate::{GraspError, GraspObject, Measure, PlannerReconfigure};
+use crate::select::{FingertipSet, GraspSettings, find_grasp};
+use crate::{GraspError, GraspObject, PlannerReconfigure};
 use cell_bus::messages::{ConfigMsg, GraspChoice, PolygonMsg, text};
-use shared::{GraspSection, HandSpec, Outline};
+use shared::{HandSpec, Outline};
 
 /// [`GraspChoice::status`] values.
 pub mod status {
@@ -21,43 +20,6 @@ pub mod status {
     pub const NO_GRASP: u32 = 1;
     /// Failed (bad outline, configuration, settings): see `error`.
     pub const FAILED: u32 = 2;
-}
-
-/// The selection settings of `[grasp]` with rule `select`.
-pub fn settings(g: &GraspSection, select: Select) -> Result<GraspSettings, String> {
-    Ok(GraspSettings {
-        measure: g.measure.parse::<Measure>()?,
-        grasps: g.grasps,
-        spacing_mm: g.spacing_mm,
-        seed: g.seed,
-        clearance_mm: g.pregrasp_clearance_mm,
-        quality_tolerance: g.quality_tolerance,
-        scan_grasps: g.scan_grasps,
-        centres_per_grasp: g.centres_per_grasp,
-        max_candidates: g.max_candidates,
-        region_tol_mm: g.region_tol_mm,
-        robust: g.robust.map(|r| RobustOptions {
-            samples: r.samples,
-            position_sigma_mm: r.position_sigma_mm,
-            mu_sigma: r.mu_sigma,
-        }),
-        select,
-    })
-}
-
-/// The `[[grasp.fingertip_sets]]` as limits for `hand`.
-pub fn fingertip_sets(g: &GraspSection, hand: &HandSpec) -> Result<Vec<FingertipSet>, String> {
-    g.fingertip_sets
-        .iter()
-        .map(|s| {
-            let spec = HandSpec::uniform(hand.digits(), s.thumb_mm, s.finger_mm, hand.gamma_deg())
-                .map_err(|e| format!("grasp.fingertip_sets {}: {e}", s.name))?;
-            Ok(FingertipSet {
-                name: s.name.clone(),
-                limits: spec.all_limits().to_vec(),
-            })
-        })
-        .collect()
 }
 
 /// Everything the grasp actor needs.
@@ -127,9 +89,10 @@ impl Chooser {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::select::Select;
     use iceoryx2_bb_container::vector::Vector;
     use planner::{Method, PlanOptions};
-    use shared::{HandConfig, simulate};
+    use shared::{GraspSection, HandConfig, simulate};
 
     fn chooser(grasps: usize) -> Chooser {
         let g = GraspSection {
@@ -138,8 +101,8 @@ mod tests {
         };
         let hand = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
         Chooser {
-            sets: fingertip_sets(&g, &hand).unwrap(),
-            settings: settings(&g, Select::Time).unwrap(),
+            sets: FingertipSet::from_sections(&hand, &g.fingertip_sets).unwrap(),
+            settings: GraspSettings::from_section(&g, Select::Time).unwrap(),
             hand,
             fingertip_radius_mm: 8.0,
             mu: g.mu,

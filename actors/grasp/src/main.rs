@@ -9,8 +9,8 @@ use cell_bus::Endpoint;
 use cell_bus::actor::{ActorArgs, serve};
 use cell_bus::messages::{GraspChoice, PolygonMsg};
 use grasp::PlannerReconfigure;
-use grasp::actor::{Chooser, fingertip_sets, settings};
-use grasp::select::Select;
+use grasp::actor::Chooser;
+use grasp::select::{FingertipSet, GraspSettings, Select};
 use planner::{Method, PlanOptions};
 use shared::{CellConfig, HandFile};
 use std::time::Duration;
@@ -24,8 +24,8 @@ fn run() -> Result<()> {
     let file = HandFile::load(&hand_path).with_context(|| format!("the hand file {}", hand_path.display()))?;
     let hand = file.to_spec()?;
     let chooser = Chooser {
-        sets: fingertip_sets(&cell.grasp, &hand).map_err(|e| anyhow!(e))?,
-        settings: settings(&cell.grasp, Select::Time).map_err(|e| anyhow!(e))?,
+        sets: FingertipSet::from_sections(&hand, &cell.grasp.fingertip_sets)?,
+        settings: GraspSettings::from_section(&cell.grasp, Select::Time)?,
         fingertip_radius_mm: file
             .fingertip_radius()
             .with_context(|| format!("{}", hand_path.display()))?,

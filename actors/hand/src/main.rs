@@ -45,6 +45,7 @@ fn run() -> Result<()> {
             while let Some(req) = input.take()? {
                 let Some(a) = actor.execute(&req) else { continue };
                 measured.send(MeasuredConfig {
+                    request_id: 0, // unsolicited: after every request
                     boot_id: actor.drv.identity().map_or(0, |i| u64::from(i.boot_id)),
                     t_unix_ns: std::time::SystemTime::now()
                         .duration_since(std::time::UNIX_EPOCH)

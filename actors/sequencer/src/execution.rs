@@ -63,7 +63,11 @@ impl Execution {
         timeout: Duration,
     ) -> Result<shared::HandConfig, SequencerError> {
         let NextAction::Execute {
-            job, step, instruction, ..
+            job,
+            step,
+            instruction,
+            believed,
+            ..
         } = action
         else {
             return Err(SequencerError::WrongAction(Box::new(action.clone())));
@@ -80,11 +84,15 @@ impl Execution {
         // Write-ahead: durable before anything moves.
         journal.append(Event::InstructionStarted { job, step, instruction })?;
         let device = if to_hand { &self.hand } else { &self.arm };
+        let pressed = journal.state().hand.pressed.unwrap_or(0) as u32;
         device.request.send(ExecuteRequest {
             seq,
             job,
             step: step as u32,
             instruction: instruction.into(),
+            command: cell_bus::messages::exec_command::INSTRUCTION,
+            believed: cell_bus::messages::ConfigMsg::try_from(believed)?,
+            pressed,
         })?;
         let ack = wait(device, seq, timeout)?;
         let status = match ack.status {

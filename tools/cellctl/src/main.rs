@@ -41,11 +41,33 @@ enum Command {
     Status(cmd::status::Args),
     /// Ask the running cell to stop after the instruction under way.
     Stop(cmd::status::StopArgs),
+    /// The report's grasp-and-planning policy against ours over a queue of objects: presses and modelled time.
+    Compare(cmd::compare::Args),
     /// Check the cell graph (actors, services, connections) and show every actor's ports.
     Cell(cmd::cell::Args),
 }
 
+/// `cellctl … | head` closes stdout early; Rust ignores SIGPIPE, so the next `println!`
+/// panics with "Broken pipe". Exit as a Unix filter killed by SIGPIPE does (status 141),
+/// without a panic message.
+fn exit_quietly_on_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info)
+    }));
+}
+
 fn main() -> std::process::ExitCode {
+    exit_quietly_on_broken_pipe();
     let cli = Cli::parse();
     let result: anyhow::Result<()> = match cli.command {
         Command::Plan(args) => cmd::plan::run(args),
@@ -59,6 +81,7 @@ fn main() -> std::process::ExitCode {
         Command::Run(args) => cmd::run::run(args),
         Command::Status(args) => cmd::status::run(args),
         Command::Stop(args) => cmd::status::stop(args),
+        Command::Compare(args) => cmd::compare::run(args),
         Command::Cell(args) => cmd::cell::run(args),
     };
     match result {

@@ -14,15 +14,16 @@
 //!
 //! The actor programs are built first (`cargo build --bins` of their crates).
 
-use arm::sim::{HandContact, SimArm, SimArmOptions};
+use arm::sim::{SimArm, SimArmOptions};
 use journal_store::ReadView;
 use shared::journal::{Event, Outcome};
 use shared::{CellConfig, HandConfig, HandFile};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex, Once};
+use std::sync::{Arc, Once};
 use std::time::{Duration, Instant};
-use world::control::ControlServer;
+use world::control::{Context, ControlServer};
+use world::object::Physics;
 use world::{FaultSpec, World, WorldOptions};
 
 const TIME_SCALE: f64 = 25.0;
@@ -48,25 +49,6 @@ fn build_actors() {
             .success();
         assert!(ok, "building the actor programs failed");
     });
-}
-
-/// The world's hand as the simulated arm touches it.
-struct WorldHand(Arc<World>);
-
-impl HandContact for WorldHand {
-    fn truth(&self) -> (HandConfig, Option<usize>) {
-        let t = self.0.truth();
-        (t.to_config(), t.pressed)
-    }
-    fn press(&mut self, j: usize) -> Result<(), String> {
-        self.0.press(j).map_err(|e| e.to_string())
-    }
-    fn release(&mut self) -> Option<usize> {
-        self.0.release()
-    }
-    fn turn_body(&mut self, d: f64) -> Result<f64, String> {
-        self.0.turn_body(d).map_err(|e| e.to_string())
-    }
 }
 
 /// The hardware and the files of one cell.
@@ -116,11 +98,12 @@ impl Rig {
                 faults: FaultSpec::parse("").unwrap(),
                 seed: 1,
                 motor_mm_s: cfg.time_model.motor_mm_s,
+                physics: Physics::from_config(&cfg),
             })
             .unwrap(),
         );
-        let control = ControlServer::start(world.clone(), &d.join("world.sock")).unwrap();
-        let arm = SimArm::start(
+        let arm = world::arm_host::start_arm(
+            world.clone(),
             SimArmOptions {
                 geom: cfg.cell_geometry.clone(),
                 arm: cfg.arm,
@@ -129,7 +112,15 @@ impl Rig {
                 time_scale: TIME_SCALE,
                 bind: "127.0.0.1:0".into(),
             },
-            Arc::new(Mutex::new(WorldHand(world.clone()))),
+        )
+        .unwrap();
+        let control = ControlServer::start(
+            world.clone(),
+            &d.join("world.sock"),
+            Context {
+                masses_g: cfg.world.masses_g.clone(),
+                arm_controller: Some(arm.addr().to_string()),
+            },
         )
         .unwrap();
         // the arm actor's controller address and sequence file
@@ -280,11 +271,7 @@ fn wait_orphans(config: &Path) {
 /// The checks every run must pass at the end.
 fn check_finished(rig: &Rig) -> (usize, usize) {
     let view = rig.view();
-    assert!(
-        view.finding.is_none(),
-        "journal does not verify: {:?}",
-        view.finding
-    );
+    assert!(view.finding.is_none(), "journal does not verify: {:?}", view.finding);
     let s = &view.state;
     assert!(
         s.job.is_none() && s.queue.is_empty(),

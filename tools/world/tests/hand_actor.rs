@@ -47,7 +47,11 @@ fn home_turn_and_measure_through_the_actor() {
     let h = actor.execute(&req(10, exec_command::HOME, turn, &q)).unwrap();
     assert_eq!(h.status, exec_status::DONE, "{}", h.detail);
     let homed = h.measured.to_config();
-    assert!(near(&homed, &r.world.truth().to_config()), "{homed:?} {:?}", r.world.truth());
+    assert!(
+        near(&homed, &r.world.truth().to_config()),
+        "{homed:?} {:?}",
+        r.world.truth()
+    );
     // a turn from the believed (homed) configuration: every digit moves, measured afterwards
     let up = Instruction::Turn { delta_mm: 5.0 };
     let a = actor.execute(&req(11, exec_command::INSTRUCTION, up, &homed)).unwrap();
@@ -55,19 +59,32 @@ fn home_turn_and_measure_through_the_actor() {
     let m = a.measured.to_config();
     let mut expected = homed.clone();
     expected.d_mm.iter_mut().for_each(|d| *d += 5.0);
-    assert!(near(&m, &expected) && near(&m, &r.world.truth().to_config()), "{m:?} {expected:?}");
+    assert!(
+        near(&m, &expected) && near(&m, &r.world.truth().to_config()),
+        "{m:?} {expected:?}"
+    );
     // handed again (history after a restart): ignored, nothing moves
     assert!(actor.execute(&req(11, exec_command::INSTRUCTION, up, &homed)).is_none());
     assert!(near(&r.world.truth().to_config(), &expected));
     // reconciliation of request 11 after the fact: the encoder says it was executed
     let c = actor.execute(&req(11, exec_command::MEASURE, up, &homed)).unwrap();
-    assert_eq!((c.status, c.detail.to_string().as_str()), (exec_status::DONE, "executed"));
+    assert_eq!(
+        (c.status, c.detail.to_string().as_str()),
+        (exec_status::DONE, "executed")
+    );
     assert!(near(&c.measured.to_config(), &expected));
     // a request the actor never took: not executed, the belief stands
     let c = actor.execute(&req(12, exec_command::MEASURE, up, &m)).unwrap();
     assert_eq!(c.detail.to_string(), "not executed");
     // the arm's instructions are refused, nothing moves
-    let p = actor.execute(&req(13, exec_command::INSTRUCTION, Instruction::Press { finger: 1 }, &m)).unwrap();
+    let p = actor
+        .execute(&req(
+            13,
+            exec_command::INSTRUCTION,
+            Instruction::Press { finger: 1 },
+            &m,
+        ))
+        .unwrap();
     assert_eq!(p.status, exec_status::REFUSED);
     assert!(near(&r.world.truth().to_config(), &expected));
 }
@@ -97,10 +114,18 @@ fn a_turn_interrupted_part_way_is_reconciled_from_the_encoder() {
         arm: None::<WorldArm<'_>>,
     };
     let c = actor
-        .execute(&req(20, exec_command::MEASURE, Instruction::Turn { delta_mm: -10.0 }, &q))
+        .execute(&req(
+            20,
+            exec_command::MEASURE,
+            Instruction::Turn { delta_mm: -10.0 },
+            &q,
+        ))
         .unwrap();
     assert_eq!(c.detail.to_string(), "executed");
     // measured, not believed: 2 mm of the 10 mm
     let m = c.measured.to_config();
-    assert!((m.d_mm[0] - 78.0).abs() < 0.021 && (m.d_mm[1] - 68.0).abs() < 0.021, "{m:?}");
+    assert!(
+        (m.d_mm[0] - 78.0).abs() < 0.021 && (m.d_mm[1] - 68.0).abs() < 0.021,
+        "{m:?}"
+    );
 }

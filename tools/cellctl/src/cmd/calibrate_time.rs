@@ -36,10 +36,21 @@ pub struct Args {
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let cfg = CellConfig::load(&args.config)?;
-    let spec = HandFile::load(&args.hand)?.to_spec()?;
+    let hand_file = HandFile::load(&args.hand)?;
+    if let Some(r) = hand_file.fingertip_radius_mm
+        && (r - cfg.arm.hand.fingertip_radius_mm).abs() > 1e-9
+    {
+        bail!(
+            "{}: fingertip_radius_mm = {r} differs from [arm.hand] fingertip_radius_mm = {} of {}",
+            args.hand.display(),
+            cfg.arm.hand.fingertip_radius_mm,
+            args.config.display()
+        );
+    }
+    let spec = hand_file.to_spec()?;
     let options = planner::PlanOptions {
         time_model: cfg.time_model,
-        budget: Duration::from_millis(cfg.planner.exact_budget_ms.min(100)),
+        budget: Duration::from_millis(cfg.planner.exact_budget_ms),
     };
     let samples: Vec<_> = random_pairs(&spec, args.samples, args.seed)
         .into_iter()
@@ -49,8 +60,9 @@ pub fn run(args: Args) -> Result<()> {
                 start: start.clone(),
                 target,
             };
+            // the report's method only: it is deterministic (the exact one depends on its
+            // time budget), so the same seed always derives the same figures
             planner::plan(&problem, planner::Method::Paper, &options)
-                .or_else(|_| planner::plan(&problem, planner::Method::Exact, &options))
                 .ok()
                 .map(|p| (start, p.instructions))
         })

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Args as ClapArgs;
-use grasp::select::{CentreKind, Select, find_grasp};
+use grasp::select::{CentreKind, FingertipSet, GraspSettings, Select, find_grasp};
 use grasp::{GraspError, GraspObject, Measure, ObjectFile, PlannerReconfigure};
 use planner::{Method, PlanOptions};
 use serde_json::json;
@@ -88,14 +88,14 @@ pub fn run(args: Args) -> Result<()> {
         Select::Report => Method::Paper,
         Select::Time => Method::Exact,
     });
-    let mut settings = grasp::actor::settings(g, select).map_err(anyhow::Error::msg)?;
+    let mut settings = GraspSettings::from_section(g, select)?;
     if let Some(m) = args.measure {
         settings.measure = m;
     }
     settings.grasps = args.grasps.unwrap_or(g.grasps);
     settings.spacing_mm = args.spacing_mm.unwrap_or(g.spacing_mm);
     settings.seed = args.seed.unwrap_or(g.seed);
-    let sets = grasp::actor::fingertip_sets(g, &hand).map_err(anyhow::Error::msg)?;
+    let sets = FingertipSet::from_sections(&hand, &g.fingertip_sets)?;
     let planner = PlannerReconfigure {
         method,
         options: PlanOptions {
