@@ -334,6 +334,31 @@ fn a_fresh_cell_homes_then_runs_a_job_to_the_target() {
     let (started, reconciled) = check_finished(&rig);
     assert!(started > 0);
     assert_eq!(reconciled, 0);
+    // `cellctl status --json`: the shape, read from the journal
+    let out = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args(["status", "--json", "--state"])
+        .arg(rig.state())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (v["state"].as_str(), v["stage"].as_str()),
+        (Some("done"), Some("done")),
+        "{v}"
+    );
+    assert_eq!(v["hand"]["theta_deg"].as_array().map(Vec::len), Some(3), "{v}");
+    assert!(
+        v["actors"].as_object().is_some_and(|a| a.is_empty()),
+        "no cell runs: {v}"
+    );
+    // `cellctl stop` with no cell running says so
+    let out = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args(["stop", "--state"])
+        .arg(rig.state())
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("no cell runs"));
     // a second run on the finished state has nothing to do and exits 0
     let (ok, out) = rig.cell().wait(Duration::from_secs(120));
     assert!(ok && !out.contains("homing"), "{out}");
