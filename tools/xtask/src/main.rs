@@ -101,19 +101,25 @@ fn cargo(args: &[&str]) -> Result<()> {
 fn demo(root: &Path) -> Result<()> {
     cargo(&["build", "--release", "--quiet", "-p", "cellctl"])?;
     let cellctl = root.join("target/release/cellctl");
-    let status = Command::new(&cellctl)
-        .args([
-            "plan",
-            "config/examples/problem-3d.json",
-            "--config",
-            "config/cell.toml",
-        ])
-        .status()
-        .context("running cellctl")?;
-    if !status.success() {
-        bail!("cellctl failed ({status})");
-    }
-    Ok(())
+    // The bundled object images through polygonization, grasp choice and planning, with
+    // the report's policy and with ours, the hand carried from one object to the next.
+    let run = |args: &[&str]| -> Result<()> {
+        println!("$ cellctl {}", args.join(" "));
+        let status = Command::new(&cellctl).args(args).status().context("running cellctl")?;
+        if !status.success() {
+            bail!("cellctl {} failed ({status})", args.join(" "));
+        }
+        Ok(())
+    };
+    run(&["compare", "--objects", "config/objects", "--config", "config/cell.toml"])?;
+    run(&[
+        "plan",
+        "config/examples/problem-3d.json",
+        "--method",
+        "time",
+        "--config",
+        "config/cell.toml",
+    ])
 }
 
 fn test() -> Result<()> {
