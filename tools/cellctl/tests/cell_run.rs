@@ -305,9 +305,14 @@ fn check_finished(rig: &Rig) -> (usize, usize) {
     // the hand is at the target configuration (encoder resolution), in the world
     let target = target.expect("a grasp was chosen");
     let truth = rig.world.truth().to_config();
+    // After a reconciliation the replan starts from the encoder's reading (resolution
+    // 0.02 mm), and every later turn rounds to whole motor steps (half a step, 0.005 mm, each):
+    // the bound grows by that much per turn (counted here as every instruction started, an
+    // upper bound). Seen: 0.0216 mm after four reconciliations.
+    let tolerance = 0.021 + 0.005 * started as f64;
     for k in 0..target.d_mm.len() {
         assert!(
-            (truth.d_mm[k] - target.d_mm[k]).abs() <= 0.021,
+            (truth.d_mm[k] - target.d_mm[k]).abs() <= tolerance,
             "digit {k}: {truth:?} vs target {target:?}"
         );
         assert!(
