@@ -98,19 +98,77 @@ fn cargo(args: &[&str]) -> Result<()> {
     Ok(())
 }
 
+/// The main job on embedded defaults: the simulated world (fake hand on a pseudo-terminal,
+/// simulated arm) in the background, the cell's six actor processes and the sequencer over
+/// a fresh state directory (homing, then one job per bundled object image), then the
+/// report's policy against ours over the same images and the planner on the report's
+/// example.
 fn demo(root: &Path) -> Result<()> {
-    cargo(&["build", "--release", "--quiet", "-p", "cellctl"])?;
+    cargo(&[
+        "build",
+        "--release",
+        "--quiet",
+        "--bins",
+        "-p",
+        "cellctl",
+        "-p",
+        "camera",
+        "-p",
+        "polygon",
+        "-p",
+        "grasp",
+        "-p",
+        "planner",
+        "-p",
+        "arm",
+        "-p",
+        "hand",
+    ])?;
     let cellctl = root.join("target/release/cellctl");
-    // The bundled object images through polygonization, grasp choice and planning, with
-    // the report's policy and with ours, the hand carried from one object to the next.
     let run = |args: &[&str]| -> Result<()> {
         println!("$ cellctl {}", args.join(" "));
-        let status = Command::new(&cellctl).args(args).status().context("running cellctl")?;
+        let status = Command::new(&cellctl)
+            .args(args)
+            .env("IOX2_LOG_LEVEL", "Error")
+            .status()
+            .context("running cellctl")?;
         if !status.success() {
             bail!("cellctl {} failed ({status})", args.join(" "));
         }
         Ok(())
     };
+    // A fresh cell: a new state directory, and a new simulated world whose files (the hand's
+    // and the arm's persisted sequence records, the pty link, the control socket) live under
+    // /tmp/handcell. The actors' records are not yet part of the state directory, so stale
+    // ones from an earlier demo would make the new cell's instructions look already taken.
+    for dir in [root.join("target/demo-state"), PathBuf::from("/tmp/handcell")] {
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;
+        }
+    }
+    let state = root.join("target/demo-state");
+    {
+        // The world stands for hardware: it runs beside the cell, not inside it.
+        println!("$ cellctl world --config config/cell.toml --time-scale 10 &");
+        let _world = Background(
+            Command::new(&cellctl)
+                .args(["world", "--config", "config/cell.toml", "--time-scale", "10"])
+                .env("IOX2_LOG_LEVEL", "Error")
+                .spawn()
+                .context("starting cellctl world")?,
+        );
+        let socket = Path::new("/tmp/handcell/world.sock");
+        for _ in 0..100 {
+            if socket.exists() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let state = state.display().to_string();
+        run(&["run", "--config", "config/cell.toml", "--state", &state])?;
+        run(&["status", "--state", &state])?;
+    }
     run(&["compare", "--objects", "config/objects", "--config", "config/cell.toml"])?;
     run(&[
         "plan",
@@ -120,6 +178,16 @@ fn demo(root: &Path) -> Result<()> {
         "--config",
         "config/cell.toml",
     ])
+}
+
+/// A child process that is stopped (SIGTERM via `kill`, then reaped) when dropped.
+struct Background(std::process::Child);
+
+impl Drop for Background {
+    fn drop(&mut self) {
+        let _ = Command::new("kill").arg(self.0.id().to_string()).status();
+        let _ = self.0.wait();
+    }
 }
 
 fn test() -> Result<()> {
