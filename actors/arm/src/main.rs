@@ -72,11 +72,5 @@ fn run() -> Result<()> {
 }
 
 fn main() -> std::process::ExitCode {
-    match run() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("arm-actor: error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    cell_bus::actor::exit_code("arm-actor", run())
 }

@@ -19,6 +19,7 @@
 #![deny(missing_docs)]
 
 pub mod actor;
+pub mod cli;
 mod device;
 mod directory;
 mod error;

@@ -40,11 +40,5 @@ fn run() -> Result<()> {
 }
 
 fn main() -> std::process::ExitCode {
-    match run() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("camera-actor: error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    cell_bus::actor::exit_code("camera-actor", run())
 }

@@ -64,11 +64,5 @@ fn run() -> Result<()> {
 }
 
 fn main() -> std::process::ExitCode {
-    match run() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("hand-actor: error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    cell_bus::actor::exit_code("hand-actor", run())
 }

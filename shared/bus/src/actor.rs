@@ -141,6 +141,19 @@ pub fn serve<E: std::fmt::Display>(
     }
 }
 
+/// The exit status of an actor process from its `run()`: success, or the error (its whole
+/// chain, `{:#}`) on standard error under `program`'s name, and failure. Every actor's
+/// `main` is `exit_code("NAME", run())`.
+pub fn exit_code<E: std::fmt::Display>(program: &str, result: Result<(), E>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{program}: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

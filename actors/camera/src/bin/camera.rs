@@ -4,36 +4,16 @@
 //! Usage: `camera [CELL.toml] [--frames N]` (defaults: `config/cell.toml`, all frames of a
 //! finite source, 10 of a device).
 
-use anyhow::{Context, Result};
-use std::path::PathBuf;
+use anyhow::Result;
 
 fn main() -> std::process::ExitCode {
-    match run() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("camera: error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    cell_bus::actor::exit_code("camera", run())
 }
 
 fn run() -> Result<()> {
-    let mut cfg_path = PathBuf::from("config/cell.toml");
-    let mut frames: Option<u64> = None;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        if a == "--frames" {
-            frames = Some(args.next().context("--frames needs a number")?.parse()?);
-        } else {
-            cfg_path = PathBuf::from(a);
-        }
-    }
-    let cfg = shared::CellConfig::load(&cfg_path)?;
-    let limit = frames.unwrap_or(if cfg.camera.source == shared::CameraKind::Device {
-        10
-    } else {
-        u64::MAX
-    });
+    let args = camera::cli::FrameArgs::parse(std::env::args().skip(1))?;
+    let cfg = shared::CellConfig::load(&args.config)?;
+    let limit = args.limit(&cfg.camera);
     let mut src = camera::open(&cfg.camera)?;
     let mut n = 0;
     while n < limit {

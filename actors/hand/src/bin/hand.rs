@@ -11,13 +11,7 @@ use shared::{CellConfig, HandFile};
 use std::path::PathBuf;
 
 fn main() -> std::process::ExitCode {
-    match run() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("hand: error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    cell_bus::actor::exit_code("hand", run())
 }
 
 fn run() -> anyhow::Result<()> {
