@@ -123,10 +123,7 @@ fn selection_inputs() -> (
     };
     let planner = PlannerReconfigure {
         method: planner::Method::Exact,
-        options: planner::PlanOptions {
-            time_model: cell.time_model,
-            budget: Duration::from_millis(cell.planner.exact_budget_ms),
-        },
+        options: planner::PlanOptions::from_config(&cell),
     };
     let current: HandConfig =
         serde_json::from_str(&std::fs::read_to_string(repo("config/examples/current-3d.json")).unwrap()).unwrap();

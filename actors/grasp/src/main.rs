@@ -33,10 +33,7 @@ fn run() -> Result<()> {
         hand,
         planner: PlannerReconfigure {
             method: Method::Exact,
-            options: PlanOptions {
-                time_model: cell.time_model,
-                budget: Duration::from_millis(cell.planner.exact_budget_ms),
-            },
+            options: PlanOptions::from_config(&cell),
         },
     };
     let bus = Endpoint::new(&cell.cell, &args.actor)?;

@@ -96,6 +96,17 @@ pub struct PlanOptions {
     pub budget: Duration,
 }
 
+impl PlanOptions {
+    /// The options a cell configuration sets: its `[time_model]` and `[planner]
+    /// exact_budget_ms`.
+    pub fn from_config(cell: &shared::CellConfig) -> Self {
+        Self {
+            time_model: cell.time_model,
+            budget: Duration::from_millis(cell.planner.exact_budget_ms),
+        }
+    }
+}
+
 impl Default for PlanOptions {
     fn default() -> Self {
         Self {

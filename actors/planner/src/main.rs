@@ -111,10 +111,7 @@ fn run() -> Result<()> {
     let hand = HandFile::load(&hand_path)
         .and_then(|f| f.to_spec())
         .with_context(|| format!("the hand file {}", hand_path.display()))?;
-    let options = PlanOptions {
-        time_model: cell.time_model,
-        budget: Duration::from_millis(cell.planner.exact_budget_ms),
-    };
+    let options = PlanOptions::from_config(&cell);
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<PlanRequest>()?;
     let output = bus.output::<Procedure>()?;

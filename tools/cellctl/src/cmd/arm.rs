@@ -5,7 +5,6 @@ use arm::plan::{Cell, StepKind};
 use clap::Args as ClapArgs;
 use planner::{Method, PlanOptions, Problem, ProblemFile};
 use std::path::PathBuf;
-use std::time::Duration;
 
 /// Plan the adjustment procedure of a PROBLEM.json, then the arm's motions against the
 /// cell's faces (press, rotate, release, transitions), collision-checked with parry2d
@@ -31,10 +30,7 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let cfg = super::load_cell_config(args.config.as_deref())?;
     let file = ProblemFile::load(&args.problem)?;
-    let options = PlanOptions {
-        time_model: cfg.time_model,
-        budget: Duration::from_millis(cfg.planner.exact_budget_ms),
-    };
+    let options = PlanOptions::from_config(&cfg);
     let problem = Problem {
         hand: file.spec(),
         start: file.start.clone(),

@@ -6,7 +6,6 @@ use arm::plan::Cell;
 use clap::Args as ClapArgs;
 use shared::{CellConfig, HandFile};
 use std::path::PathBuf;
-use std::time::Duration;
 
 /// Derive press_s, release_s, switch_s and rotate_deg_s of [time_model] from the arm's
 /// motion model ([arm], [cell_geometry]) over seeded random procedures of the hand, and
@@ -48,10 +47,7 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     let spec = hand_file.to_spec()?;
-    let options = planner::PlanOptions {
-        time_model: cfg.time_model,
-        budget: Duration::from_millis(cfg.planner.exact_budget_ms),
-    };
+    let options = planner::PlanOptions::from_config(&cfg);
     let samples: Vec<_> = random_pairs(&spec, args.samples, args.seed)
         .into_iter()
         .filter_map(|(start, target)| {

@@ -7,7 +7,6 @@ use grasp::select::{FingertipSet, GraspSettings, Select};
 use planner::PlanOptions;
 use shared::{HandConfig, HandFile};
 use std::path::PathBuf;
-use std::time::Duration;
 
 /// Run the same queue of objects (image -> polygon -> grasp -> adjustment procedure) with
 /// the report's policy (Algorithm 1 and its integration, centre as in §III, fewest
@@ -44,10 +43,7 @@ pub fn run(args: Args) -> Result<()> {
         sets: FingertipSet::from_sections(&spec, &cell.grasp.fingertip_sets)?,
         hand,
         mu: cell.grasp.mu,
-        options: PlanOptions {
-            time_model: cell.time_model,
-            budget: Duration::from_millis(cell.planner.exact_budget_ms),
-        },
+        options: PlanOptions::from_config(&cell),
         report: Policy::report(&base),
         ours: Policy::ours(&base),
         start: HandConfig::new(cell.world.start_theta_deg.clone(), cell.world.start_d_mm.clone()),

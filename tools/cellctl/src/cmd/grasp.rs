@@ -8,7 +8,6 @@ use planner::{Method, PlanOptions};
 use serde_json::json;
 use shared::{HandConfig, HandFile, Outline};
 use std::path::PathBuf;
-use std::time::Duration;
 
 /// Find a grasp for OBJECT.json and the hand configuration that takes it fastest.
 ///
@@ -98,10 +97,7 @@ pub fn run(args: Args) -> Result<()> {
     let sets = FingertipSet::from_sections(&hand, &g.fingertip_sets)?;
     let planner = PlannerReconfigure {
         method,
-        options: PlanOptions {
-            time_model: cell.time_model,
-            budget: Duration::from_millis(cell.planner.exact_budget_ms),
-        },
+        options: PlanOptions::from_config(&cell),
     };
     let outcome = match find_grasp(&object, &hand, &current, &sets, &settings, &planner) {
         Ok(o) => o,
