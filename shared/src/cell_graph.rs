@@ -59,18 +59,11 @@ pub enum MessageType {
     /// The hand's measured configuration (encoder, limit buttons): the answer to a
     /// measure request, and published after every motion.
     MeasuredConfig,
-    /// The sequencer asks the arm and the hand to measure their state (reconciliation).
-    MeasureRequest,
-    /// The arm's state: which finger it holds pressed against the wall, if any.
-    ArmState,
-    /// The sequencer asks the hand to home (find its configuration from the limit
-    /// buttons); the hand answers with a measured configuration.
-    HomeRequest,
 }
 
 impl MessageType {
     /// Every type, for listings and tests.
-    pub const ALL: [MessageType; 12] = [
+    pub const ALL: [MessageType; 9] = [
         MessageType::ObserveRequest,
         MessageType::Frame,
         MessageType::Polygon,
@@ -80,9 +73,6 @@ impl MessageType {
         MessageType::ExecuteRequest,
         MessageType::ExecuteAck,
         MessageType::MeasuredConfig,
-        MessageType::MeasureRequest,
-        MessageType::ArmState,
-        MessageType::HomeRequest,
     ];
 
     /// The name in the config (`snake_case`), also the iceoryx2 type name `cell::<name>`.
@@ -97,9 +87,6 @@ impl MessageType {
             MessageType::ExecuteRequest => "execute_request",
             MessageType::ExecuteAck => "execute_ack",
             MessageType::MeasuredConfig => "measured_config",
-            MessageType::MeasureRequest => "measure_request",
-            MessageType::ArmState => "arm_state",
-            MessageType::HomeRequest => "home_request",
         }
     }
 }
@@ -139,8 +126,8 @@ impl ActorKind {
             ActorKind::Polygon => &[M::Frame],
             ActorKind::Grasp => &[M::Polygon],
             ActorKind::Planner => &[M::PlanRequest],
-            ActorKind::Arm => &[M::ExecuteRequest, M::MeasureRequest],
-            ActorKind::Hand => &[M::ExecuteRequest, M::MeasureRequest, M::HomeRequest],
+            ActorKind::Arm => &[M::ExecuteRequest],
+            ActorKind::Hand => &[M::ExecuteRequest],
             ActorKind::Sequencer => &[],
         }
     }
@@ -156,7 +143,6 @@ impl ActorKind {
                 M::Procedure,
                 M::ExecuteAck,
                 M::MeasuredConfig,
-                M::ArmState,
             ],
             _ => &[],
         }
@@ -170,18 +156,11 @@ impl ActorKind {
             ActorKind::Polygon => &[M::Polygon],
             ActorKind::Grasp => &[M::GraspChoice],
             ActorKind::Planner => &[M::Procedure],
-            ActorKind::Arm => &[M::ExecuteAck, M::ArmState],
+            ActorKind::Arm => &[M::ExecuteAck],
             ActorKind::Hand => &[M::ExecuteAck, M::MeasuredConfig],
             // the polygon goes to the grasp search through the sequencer, with the
             // measured configuration (a resumed job asks again without a new frame)
-            ActorKind::Sequencer => &[
-                M::ObserveRequest,
-                M::Polygon,
-                M::PlanRequest,
-                M::ExecuteRequest,
-                M::MeasureRequest,
-                M::HomeRequest,
-            ],
+            ActorKind::Sequencer => &[M::ObserveRequest, M::Polygon, M::PlanRequest, M::ExecuteRequest],
         }
     }
 

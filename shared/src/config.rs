@@ -69,6 +69,15 @@ pub enum ConfigError {
     },
 }
 
+/// `(θ_0, …, θ_n-1) | (d_0, …, d_n-1)`, degrees and millimetres to three decimals: how
+/// the operator's tools print a configuration.
+impl std::fmt::Display for HandConfig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = |v: &[f64]| v.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(", ");
+        write!(f, "({}) | ({})", v(&self.theta_deg), v(&self.d_mm))
+    }
+}
+
 impl HandConfig {
     /// A configuration from its two vectors (not validated; see [`HandConfig::validate`]).
     pub fn new(theta_deg: Vec<f64>, d_mm: Vec<f64>) -> Self {

@@ -43,6 +43,18 @@ fn run() -> Result<()> {
     }
     let driver = TcpDriver::connect(addr, &cell.cell_geometry, &seq_file)
         .with_context(|| format!("identifying the arm controller at {addr}"))?;
+    // e-stop (`cellctl estop` → the cell → SIGUSR1): the controller's `stop` on a
+    // connection of its own cuts the running move short, while this thread waits for it
+    let stopper = driver.stopper();
+    let mut signals = signal_hook::iterator::Signals::new([signal_hook::consts::SIGUSR1])?;
+    std::thread::spawn(move || {
+        for _ in signals.forever() {
+            match stopper.stop() {
+                Ok(()) => eprintln!("arm-actor: e-stop: the arm controller stopped"),
+                Err(e) => eprintln!("arm-actor: e-stop: {e}"),
+            }
+        }
+    });
     let mut actor = ArmActor {
         geom: cell.cell_geometry.clone(),
         arm: cell.arm,

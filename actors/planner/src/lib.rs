@@ -25,6 +25,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod actor;
 pub mod exact;
 pub mod integrate;
 pub mod moves;

@@ -381,6 +381,38 @@ impl Supervisor {
             .and_then(|s| s.child.as_ref().map(Child::id))
     }
 
+    /// E-stop: halt every motion at once. The arm actors get SIGUSR1 (they send the
+    /// controller's `stop`, which cuts the running move short); the hand actors are
+    /// SIGKILLed: the serial line falls silent and the firmware's watchdog stops the
+    /// motor within `[hand] watchdog_ms` (the motor is driven by the Arduino, which only
+    /// the hand actor talks to). The restart policy brings the hand actor back; what
+    /// was under way is reconciled when the operator resumes. Returns what was done,
+    /// per actor.
+    pub fn halt_motion(&mut self) -> Vec<String> {
+        use nix::sys::signal::{Signal, kill};
+        use shared::cell_graph::ActorKind;
+        let mut done = Vec::new();
+        for s in &mut self.slots {
+            let Some(c) = &mut s.child else { continue };
+            let pid = nix::unistd::Pid::from_raw(c.id() as i32);
+            match s.decl.kind {
+                ActorKind::Arm => {
+                    let r = kill(pid, Signal::SIGUSR1);
+                    done.push(format!("{}: stop sent ({r:?})", s.decl.name));
+                }
+                ActorKind::Hand => {
+                    let _ = c.kill();
+                    done.push(format!(
+                        "{}: killed, the firmware's watchdog stops the motor",
+                        s.decl.name
+                    ));
+                }
+                _ => {}
+            }
+        }
+        done
+    }
+
     /// Stop every actor: SIGTERM, up to `grace` for them to exit, then SIGKILL; every
     /// process is reaped and the cell's dead nodes cleaned. Returns the exits.
     pub fn stop(&mut self, grace: Duration) -> Vec<(String, Exit)> {

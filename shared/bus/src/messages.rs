@@ -411,50 +411,13 @@ pub struct ExecuteAck {
     pub detail: Text,
 }
 
-/// The sequencer asks the arm and the hand to measure their state (after a crash, to
-/// reconcile a step that was started and never acknowledged).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[repr(C)]
-#[type_name("cell::measure_request")]
-pub struct MeasureRequest {
-    /// Correlates the answers ([`MeasuredConfig`], [`ArmState`]).
-    pub request_id: u64,
-}
-
-/// The sequencer asks the hand to home: drive to the limit buttons and establish its
-/// configuration; the hand answers with a [`MeasuredConfig`] carrying this request id.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[repr(C)]
-#[type_name("cell::home_request")]
-pub struct HomeRequest {
-    /// Correlates the answer.
-    pub request_id: u64,
-}
-
-/// The arm's state: the finger it holds pressed against the wall.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[repr(C)]
-#[type_name("cell::arm_state")]
-pub struct ArmState {
-    /// The measure request answered (0: unsolicited).
-    pub request_id: u64,
-    /// The arm controller's boot (session) id.
-    pub boot_id: u64,
-    /// The finger held pressed (0: none).
-    pub pressed: u32,
-    /// The finger's angle while held, degrees (meaningful when `pressed` is not 0).
-    pub finger_deg: f64,
-    /// Whether the arm is in a fault state.
-    pub fault: bool,
-}
-
 /// The hand's measured configuration, published by the hand driver on request, on
 /// reconnect and after every motion.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("cell::measured_config")]
 pub struct MeasuredConfig {
-    /// The measure request answered (0: unsolicited).
+    /// The request answered (0: unsolicited).
     pub request_id: u64,
     /// The hand firmware's boot id (a new one means the hand was reset).
     pub boot_id: u64,
@@ -488,7 +451,4 @@ catalogue! {
     ExecuteRequest => ExecuteRequest,
     ExecuteAck => ExecuteAck,
     MeasuredConfig => MeasuredConfig,
-    MeasureRequest => MeasureRequest,
-    ArmState => ArmState,
-    HomeRequest => HomeRequest,
 }

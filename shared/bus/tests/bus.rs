@@ -196,9 +196,6 @@ fn every_message_carries_its_catalogue_type_name() {
         name::<ExecuteRequest>(),
         name::<ExecuteAck>(),
         name::<MeasuredConfig>(),
-        name::<MeasureRequest>(),
-        name::<ArmState>(),
-        name::<HomeRequest>(),
     ];
     assert_eq!(all.len(), MessageType::ALL.len());
     for (ty, n) in all {

@@ -41,6 +41,10 @@ enum Command {
     Status(cmd::status::Args),
     /// Ask the running cell to stop after the instruction under way.
     Stop(cmd::status::StopArgs),
+    /// E-stop: halt every motion at once (journaled); nothing moves until `resume`.
+    Estop(cmd::status::EstopArgs),
+    /// Resume after an e-stop (journaled); what was under way is reconciled first.
+    Resume(cmd::status::EstopArgs),
     /// The report's grasp-and-planning policy against ours over a queue of objects: presses and modelled time.
     Compare(cmd::compare::Args),
     /// Check the cell graph (actors, services, connections) and show every actor's ports.
@@ -81,6 +85,8 @@ fn main() -> std::process::ExitCode {
         Command::Run(args) => cmd::run::run(args),
         Command::Status(args) => cmd::status::run(args),
         Command::Stop(args) => cmd::status::stop(args),
+        Command::Estop(args) => cmd::status::estop(args),
+        Command::Resume(args) => cmd::status::resume(args),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Cell(args) => cmd::cell::run(args),
     };

@@ -170,10 +170,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     println!(
         "centre ({:.2}, {:.2}) mm, hand yaw {:.2}°, pre-grasp target {}",
-        c.centre[0],
-        c.centre[1],
-        c.yaw_deg,
-        super::format_config(&c.target)
+        c.centre[0], c.centre[1], c.yaw_deg, &c.target
     );
     println!(
         "procedure ({method}): {} moves, {} presses, {:.1} s modelled",

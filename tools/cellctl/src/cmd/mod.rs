@@ -1,7 +1,7 @@
 //! One module per subcommand: each exposes an `Args` struct (clap) and `run(args)`.
 
 use anyhow::Result;
-use shared::{CellConfig, HandConfig};
+use shared::CellConfig;
 use std::path::Path;
 
 pub mod arm;
@@ -26,10 +26,4 @@ pub fn load_cell_config(path: Option<&Path>) -> Result<CellConfig> {
         Some(p) => CellConfig::load(p)?,
         None => CellConfig::from_toml(EMBEDDED_CELL_CONFIG, "embedded config/cell.toml")?,
     })
-}
-
-/// `theta_deg | d_mm` with three decimals.
-pub fn format_config(q: &HandConfig) -> String {
-    let f = |v: &[f64]| v.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(", ");
-    format!("({}) | ({})", f(&q.theta_deg), f(&q.d_mm))
 }

@@ -54,7 +54,7 @@ pub fn run(args: Args) -> Result<()> {
         "{:>4}  {:<28} configuration after it (theta_deg | d_mm)",
         "step", "instruction"
     );
-    println!("{:>4}  {:<28} {}", 0, "(start)", super::format_config(&problem.start));
+    println!("{:>4}  {:<28} {}", 0, "(start)", problem.start);
     for (k, (ins, q)) in plan.instructions.iter().zip(&plan.configs).enumerate() {
         let text = match ins {
             shared::Instruction::Press { finger } => format!("press finger {finger}"),
@@ -62,7 +62,7 @@ pub fn run(args: Args) -> Result<()> {
             shared::Instruction::Turn { delta_mm } => format!("turn motor {delta_mm:+.3} mm"),
             shared::Instruction::Rotate { finger, to_deg } => format!("rotate finger {finger} to {to_deg:.3}°"),
         };
-        println!("{:>4}  {:<28} {}", k + 1, text, super::format_config(q));
+        println!("{:>4}  {:<28} {}", k + 1, text, q);
     }
     Ok(())
 }

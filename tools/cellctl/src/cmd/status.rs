@@ -2,12 +2,15 @@
 //! journal (the fold; it works while the cell runs) and the actors' states the running
 //! cell writes beside it. `cellctl stop --state DIR`: ask the running cell to stop
 //! (SIGTERM to the pid in `DIR/cell.pid`); it finishes the instruction under way and
-//! journals the stop.
+//! journals the stop. `cellctl estop --state DIR`: halt every motion at once (SIGUSR1
+//! to the cell, which journals `operator estop`; with no cell running, the journal
+//! records it directly); `cellctl resume --state DIR`: the only way out (SIGUSR2).
 
-use super::run::{ACTORS_FILE, PID_FILE, job_summaries};
+use super::run::{ACTORS_FILE, PID_FILE};
 use anyhow::{Context, Result, bail};
 use clap::Args as ClapArgs;
 use journal_store::ReadView;
+use sequencer::job_summaries;
 use std::path::{Path, PathBuf};
 
 /// Print the cell's state.
@@ -86,6 +89,56 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// E-stop or resume the cell.
+#[derive(ClapArgs)]
+pub struct EstopArgs {
+    /// The state directory.
+    #[arg(long)]
+    state: PathBuf,
+}
+
+/// Send `signal` to the running cell, or, with no cell running, journal `command`
+/// itself (the journal's fold refuses a resume with nothing to resume, naming it).
+fn operator(state: &Path, signal: i32, command: shared::journal::OperatorCommand) -> Result<()> {
+    use shared::journal::Event;
+    if let Some(pid) = running_pid(state) {
+        let sig = nix::sys::signal::Signal::try_from(signal)?;
+        nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), sig)
+            .with_context(|| format!("signalling the cell (pid {pid})"))?;
+        println!("sent {command:?} to the cell (pid {pid}); it journals it");
+        return Ok(());
+    }
+    let (mut journal, _) = journal_store::JournalStore::open(state, journal_store::OpenOptions::default())
+        .with_context(|| format!("no cell runs on {}; opening its journal", state.display()))?;
+    let r = journal
+        .append(Event::Operator { command })
+        .with_context(|| format!("journaling {command:?}"))?;
+    println!(
+        "no cell runs on {}: {command:?} journaled (record {}); the next `cellctl run` sees it",
+        state.display(),
+        r.seq
+    );
+    Ok(())
+}
+
+/// Run `estop`: halt every motion at once; nothing moves until `resume`.
+pub fn estop(args: EstopArgs) -> Result<()> {
+    operator(
+        &args.state,
+        super::run::ESTOP_SIGNAL,
+        shared::journal::OperatorCommand::Estop,
+    )
+}
+
+/// Run `resume`: the only way out of an e-stop.
+pub fn resume(args: EstopArgs) -> Result<()> {
+    operator(
+        &args.state,
+        super::run::RESUME_SIGNAL,
+        shared::journal::OperatorCommand::Resume,
+    )
 }
 
 /// Run `stop`.

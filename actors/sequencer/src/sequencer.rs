@@ -1,0 +1,679 @@
+//! [`Sequencer`]: carries out the journal's next action over the bus and journals the
+//! outcome, one action per [`Sequencer::step`].
+
+use crate::ports::Ports;
+use anyhow::{Context, Result, bail};
+use cell_bus::messages::{
+    ConfigMsg, ExecuteAck, ExecuteRequest, InstructionMsg, ObserveRequest, PlanRequest, PolygonMsg, exec_command,
+    exec_status, method, plan_status, text,
+};
+use cell_bus::{Input, Output};
+use journal_store::JournalStore;
+use shared::journal::{CellState, Event, FaultKind, NextAction, OperatorCommand, Stage};
+use shared::{HandConfig, HandSpec, Instruction, simulate};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use supervisor::{ActorState, Notice, Supervisor};
+
+/// Faults within one job after which it fails.
+pub const MAX_FAULTS_PER_JOB: u32 = 5;
+
+/// Who runs the actors: [`Supervisor`] for processes; [`Unsupervised`] when they run
+/// elsewhere (threads of a test).
+pub trait Supervision {
+    /// Reap, clean, restart; what happened since the last poll.
+    fn poll(&mut self) -> Vec<Notice>;
+    /// Every actor's state.
+    fn states(&self) -> Vec<(String, ActorState)>;
+    /// E-stop: halt every motion at once; what was done, per actor.
+    fn halt(&mut self) -> Vec<String>;
+}
+
+impl Supervision for Supervisor {
+    fn poll(&mut self) -> Vec<Notice> {
+        Supervisor::poll(self)
+    }
+    fn states(&self) -> Vec<(String, ActorState)> {
+        Supervisor::states(self)
+    }
+    fn halt(&mut self) -> Vec<String> {
+        self.halt_motion()
+    }
+}
+
+/// No supervised processes: the actors run elsewhere and report nothing.
+pub struct Unsupervised;
+
+impl Supervision for Unsupervised {
+    fn poll(&mut self) -> Vec<Notice> {
+        Vec::new()
+    }
+    fn states(&self) -> Vec<(String, ActorState)> {
+        Vec::new()
+    }
+    fn halt(&mut self) -> Vec<String> {
+        Vec::new()
+    }
+}
+
+/// How the sequencer works.
+pub struct Options {
+    /// The hand (the validator checks every procedure against it).
+    pub hand: HandSpec,
+    /// Planning method of the adjustment procedures ([`method`]).
+    pub method: u32,
+    /// Longest wait for one answer (a motion, a grasp search).
+    pub answer_timeout: Duration,
+    /// Raised by SIGINT/SIGTERM: finish the instruction under way, then stop.
+    pub stop: Arc<AtomicBool>,
+    /// Raised by `cellctl estop` (SIGUSR1): journal the e-stop and halt every motion
+    /// at once; nothing moves until a resume.
+    pub estop: Arc<AtomicBool>,
+    /// Raised by `cellctl resume` (SIGUSR2): the only way out of an e-stop.
+    pub resume: Arc<AtomicBool>,
+    /// Where to write the actors' states for `cellctl status` (none: not written).
+    pub actors_file: Option<PathBuf>,
+}
+
+/// One step of the cell, for the operator: what the sequencer does, with the fold
+/// (job, stage, step k of K) it does it in.
+pub struct Progress<'a> {
+    /// Seconds since the sequencer started.
+    pub elapsed_s: f64,
+    /// The fold of the journal.
+    pub state: &'a CellState,
+    /// What happens.
+    pub message: &'a str,
+}
+
+/// Which request port of [`Ports`].
+type RequestPort = fn(&Ports) -> &Output<ExecuteRequest>;
+/// Which acknowledgement port of [`Ports`].
+type AckPort = fn(&Ports) -> &Input<ExecuteAck>;
+
+/// Why waiting for an answer ended without one.
+enum Wait {
+    /// No answer in time (or the actor died).
+    Timeout,
+    /// A stop or an e-stop was asked for.
+    Stopped,
+}
+
+/// The sequencer: the journal, the actors' supervision and the ports. See the crate
+/// documentation.
+pub struct Sequencer<S: Supervision> {
+    journal: JournalStore,
+    sup: S,
+    ports: Ports,
+    opts: Options,
+    next_id: u64,
+    started: Instant,
+    job_faults: u32,
+    progress: Box<dyn FnMut(&Progress<'_>)>,
+}
+
+impl<S: Supervision> Sequencer<S> {
+    /// A sequencer over an open journal, the actors' supervision and the ports;
+    /// `progress` is called with every step the cell takes (the operator's view).
+    pub fn new(
+        journal: JournalStore,
+        sup: S,
+        ports: Ports,
+        opts: Options,
+        progress: Box<dyn FnMut(&Progress<'_>)>,
+    ) -> Self {
+        Self {
+            journal,
+            sup,
+            ports,
+            opts,
+            // request ids of earlier runs must not match: start from the clock
+            next_id: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(1, |d| d.as_nanos() as u64),
+            started: Instant::now(),
+            job_faults: 0,
+            progress,
+        }
+    }
+
+    /// The journal.
+    pub fn journal(&self) -> &JournalStore {
+        &self.journal
+    }
+
+    /// The stop flag (raised by SIGINT/SIGTERM in `cellctl run`).
+    pub fn stop_flag(&self) -> &Arc<AtomicBool> {
+        &self.opts.stop
+    }
+
+    /// The supervision.
+    pub fn supervision(&mut self) -> &mut S {
+        &mut self.sup
+    }
+
+    /// Carry out the journal's next actions until there is nothing left to do or a
+    /// stop was asked for; a stop is journaled (`operator stop`).
+    pub fn run(&mut self) -> Result<()> {
+        self.report("every actor is ready");
+        while self.step()? {}
+        if self.opts.stop.load(Ordering::Relaxed) {
+            self.append(Event::Operator {
+                command: OperatorCommand::Stop,
+            })?;
+            self.report("stopped by the operator (journaled)");
+        }
+        Ok(())
+    }
+
+    /// Journal an event; its record number.
+    pub fn append(&mut self, e: Event) -> Result<u64> {
+        let r = self
+            .journal
+            .append(e.clone())
+            .with_context(|| format!("journaling {}", e.kind()))?;
+        Ok(r.seq)
+    }
+
+    /// The fold of the journal.
+    pub fn state(&self) -> &CellState {
+        self.journal.state()
+    }
+
+    fn request_id(&mut self) -> u64 {
+        self.next_id += 1;
+        self.next_id
+    }
+
+    /// Poll the supervision: journal deaths, write the actors' states. Returns whether
+    /// an actor died.
+    pub fn supervise(&mut self) -> Result<bool> {
+        let mut died = false;
+        for n in self.sup.poll() {
+            match &n {
+                Notice::Died { actor, exit, cleaned } => {
+                    died = true;
+                    eprintln!("cell: actor {actor} died ({exit:?}); {cleaned} dead node(s) cleaned");
+                    self.append(Event::Fault {
+                        fault: FaultKind::ActorDead,
+                        message: format!("actor {actor}: {exit:?}, {cleaned} dead iceoryx2 node(s) cleaned"),
+                        measured: None,
+                    })?;
+                }
+                Notice::GaveUp { actor, restarts } => {
+                    bail!("actor {actor} given up after {restarts} restarts within the window")
+                }
+                Notice::Restarted { actor, pid } => eprintln!("cell: actor {actor} restarted (pid {pid})"),
+                _ => {}
+            }
+        }
+        let states: serde_json::Map<String, serde_json::Value> = self
+            .sup
+            .states()
+            .into_iter()
+            .map(|(a, s)| (a, s.as_str().into()))
+            .collect();
+        if let Some(path) = &self.opts.actors_file {
+            let tmp = path.with_extension("tmp");
+            if std::fs::write(&tmp, serde_json::Value::Object(states).to_string()).is_ok() {
+                let _ = std::fs::rename(&tmp, path);
+            }
+        }
+        Ok(died)
+    }
+
+    /// Wait for the answer on `input` that `accept` recognises, supervising meanwhile.
+    fn wait<M: cell_bus::CellMessage + Clone>(
+        &mut self,
+        which: fn(&Ports) -> &Input<M>,
+        accept: impl Fn(&M) -> bool,
+        stoppable: bool,
+    ) -> Result<Result<M, Wait>> {
+        let deadline = Instant::now() + self.opts.answer_timeout;
+        loop {
+            while let Some(m) = which(&self.ports).take()? {
+                if accept(&m) {
+                    return Ok(Ok(m));
+                }
+            }
+            if self.estop()? {
+                // the motion under way was halted: its step stays in flight, reconciled on resume
+                return Ok(Err(Wait::Stopped));
+            }
+            if stoppable && self.opts.stop.load(Ordering::Relaxed) {
+                return Ok(Err(Wait::Stopped));
+            }
+            if Instant::now() >= deadline {
+                return Ok(Err(Wait::Timeout));
+            }
+            let _ = which(&self.ports)
+                .listener()
+                .timed_wait(|_| {}, Duration::from_millis(100));
+            if self.supervise()? {
+                // an actor died: its answer may never come; the caller goes on from the journal
+                return Ok(Err(Wait::Timeout));
+            }
+        }
+    }
+
+    fn report(&mut self, what: &str) {
+        let p = Progress {
+            elapsed_s: self.started.elapsed().as_secs_f64(),
+            state: self.journal.state(),
+            message: what,
+        };
+        (self.progress)(&p);
+    }
+
+    fn believed(&self) -> (HandConfig, Option<usize>) {
+        let s = self.state();
+        (
+            s.hand.config.clone().unwrap_or_else(|| HandConfig::new(vec![], vec![])),
+            s.hand.pressed,
+        )
+    }
+
+    /// The journal record number of the last `instruction_started` (the request number
+    /// sent with it).
+    fn started_seq(&self) -> Result<u64> {
+        let mut k = self.state().last_seq;
+        while k > 0 {
+            if let Some(r) = self.journal.get(k)?
+                && matches!(r.event, Event::InstructionStarted { .. })
+            {
+                return Ok(k);
+            }
+            k -= 1;
+        }
+        bail!("the journal has no instruction_started record")
+    }
+
+    fn device(&self, i: &Instruction) -> (RequestPort, AckPort) {
+        match i {
+            Instruction::Turn { .. } => (|p| &p.hand_req, |p| &p.hand_ack),
+            _ => (|p| &p.arm_req, |p| &p.arm_ack),
+        }
+    }
+
+    fn fail_job(&mut self, job: u64, reason: String) -> Result<()> {
+        self.report(&format!("FAILED: {reason}"));
+        self.append(Event::JobFailed { job, reason })?;
+        Ok(())
+    }
+
+    /// An e-stop asked for (the flag) is journaled first, then every motion halted.
+    /// Returns whether the cell is e-stopped.
+    fn estop(&mut self) -> Result<bool> {
+        if self.opts.estop.swap(false, Ordering::Relaxed) && !self.state().estopped {
+            self.append(Event::Operator {
+                command: OperatorCommand::Estop,
+            })?;
+            let halted = self.sup.halt();
+            self.report(&format!(
+                "E-STOP (journaled): {}; `cellctl resume` to go on",
+                if halted.is_empty() {
+                    "nothing to halt".into()
+                } else {
+                    halted.join("; ")
+                }
+            ));
+        }
+        Ok(self.state().estopped)
+    }
+
+    /// E-stopped: wait for a resume (journaled, then the fold reconciles whatever was
+    /// under way) or a stop. Returns whether to go on.
+    fn await_resume(&mut self) -> Result<bool> {
+        self.report("e-stopped: waiting for `cellctl resume`");
+        loop {
+            if self.opts.resume.swap(false, Ordering::Relaxed) {
+                self.append(Event::Operator {
+                    command: OperatorCommand::Resume,
+                })?;
+                self.report("resumed by the operator (journaled)");
+                return Ok(true);
+            }
+            if self.opts.stop.load(Ordering::Relaxed) {
+                return Ok(false);
+            }
+            std::thread::sleep(Duration::from_millis(50));
+            self.supervise()?;
+        }
+    }
+
+    /// One action; `Ok(false)` when there is nothing left to do (or a stop was asked).
+    pub fn step(&mut self) -> Result<bool> {
+        self.supervise()?;
+        self.estop()?;
+        if !self.state().estopped && self.opts.resume.swap(false, Ordering::Relaxed) {
+            self.report("resume asked for, but the cell is not e-stopped: ignored");
+        }
+        let action = self.state().next_action();
+        let stopping = self.opts.stop.load(Ordering::Relaxed);
+        if stopping && !matches!(action, NextAction::Reconcile { .. }) {
+            return Ok(false);
+        }
+        match action {
+            NextAction::Idle => return Ok(false),
+            NextAction::AwaitResume => return self.await_resume(),
+            NextAction::AwaitRun => {
+                self.append(Event::Operator {
+                    command: OperatorCommand::Run,
+                })?;
+            }
+            NextAction::Home { reason } => {
+                self.report(&format!("homing the hand ({reason})"));
+                self.append(Event::HomingStarted { reason: reason.into() })?;
+                let (q, _) = self.believed();
+                let digits = self.opts.hand.digits();
+                let seq = self.request_id();
+                let req = ExecuteRequest {
+                    seq,
+                    command: exec_command::HOME,
+                    believed: ConfigMsg {
+                        digits: digits as u32,
+                        ..ConfigMsg::try_from(&q).unwrap_or_default()
+                    },
+                    ..ExecuteRequest::default()
+                };
+                self.ports.hand_req.send(req)?;
+                match self.wait(|p| &p.hand_ack, |a| a.seq == seq, false)? {
+                    Ok(a) if a.status == exec_status::DONE && a.has_measured => {
+                        let m = a.measured.to_config();
+                        self.report(&format!("homed: {}", m));
+                        self.append(Event::HomingDone { measured: m })?;
+                    }
+                    Ok(a) => bail!("homing failed: {}", a.detail),
+                    Err(_) => bail!("homing: no answer from the hand within {:?}", self.opts.answer_timeout),
+                }
+            }
+            NextAction::StartJob { job } => {
+                self.job_faults = 0;
+                self.append(Event::JobStarted { job })?;
+                self.report("started");
+            }
+            NextAction::Observe { job } | NextAction::Polygonize { job, .. } => {
+                let object = self.state().job.as_ref().map(|j| j.object.clone()).unwrap_or_default();
+                self.report("observe");
+                let id = self.request_id();
+                self.ports.observe.send(ObserveRequest {
+                    request_id: id,
+                    job,
+                    object: text(&object),
+                })?;
+                let p = match self.wait(|p| &p.polygon, |m| m.request_id == id, true)? {
+                    Ok(p) => p,
+                    Err(Wait::Stopped) => return Ok(false),
+                    Err(Wait::Timeout) => {
+                        self.fail_job(job, "no polygon from the camera and polygon actors".into())?;
+                        return Ok(true);
+                    }
+                };
+                if self.state().job.as_ref().is_some_and(|j| j.stage == Stage::Observe) {
+                    self.append(Event::FrameUsed {
+                        job,
+                        frame: format!("{object}.png (frame {})", p.frame_id),
+                        width_px: 0,
+                        height_px: 0,
+                    })?;
+                }
+                if p.status != 0 {
+                    self.fail_job(job, format!("polygon: {}", p.error))?;
+                    return Ok(true);
+                }
+                let vertices_mm: Vec<[f64; 2]> = p.vertices_mm.iter().copied().collect();
+                self.report(&format!("polygon: {} vertices", vertices_mm.len()));
+                self.append(Event::PolygonFound { job, vertices_mm })?;
+            }
+            NextAction::ChooseGrasp { job, polygon_mm } => {
+                self.report("grasp search");
+                let (q, _) = self.believed();
+                let id = self.request_id();
+                let mut req = PolygonMsg {
+                    request_id: id,
+                    job,
+                    current: ConfigMsg::try_from(&q)?,
+                    ..PolygonMsg::default()
+                };
+                for v in &polygon_mm {
+                    use iceoryx2_bb_container::vector::Vector;
+                    if req.vertices_mm.push(*v).is_err() {
+                        bail!(
+                            "the polygon has more than {} vertices",
+                            cell_bus::messages::MAX_VERTICES
+                        );
+                    }
+                }
+                self.ports.grasp_req.send(req)?;
+                let g = match self.wait(|p| &p.grasp, |m| m.request_id == id, true)? {
+                    Ok(g) => g,
+                    Err(Wait::Stopped) => return Ok(false),
+                    Err(Wait::Timeout) => {
+                        self.fail_job(job, "no answer from the grasp search".into())?;
+                        return Ok(true);
+                    }
+                };
+                if g.status != 0 {
+                    self.fail_job(job, format!("grasp: {}", g.error))?;
+                    return Ok(true);
+                }
+                let target = g.target.to_config();
+                self.report(&format!(
+                    "grasp: quality {:.4}, fingertip set {}, target {}",
+                    g.quality, g.fingertip_set, target
+                ));
+                self.append(Event::GraspChosen {
+                    job,
+                    target,
+                    quality: g.quality,
+                })?;
+            }
+            NextAction::Plan {
+                job,
+                from,
+                pressed,
+                target,
+                replan,
+            } => {
+                self.report(&format!(
+                    "{} from the measured configuration {}",
+                    if replan { "replan the rest" } else { "plan" },
+                    from
+                ));
+                let id = self.request_id();
+                self.ports.plan_req.send(PlanRequest {
+                    request_id: id,
+                    job,
+                    method: self.opts.method,
+                    pressed: pressed.unwrap_or(0) as u32,
+                    start: ConfigMsg::try_from(&from)?,
+                    target: ConfigMsg::try_from(&target)?,
+                })?;
+                let p = match self.wait(|p| &p.plan, |m| m.request_id == id, true)? {
+                    Ok(p) => p,
+                    Err(Wait::Stopped) => return Ok(false),
+                    Err(Wait::Timeout) => {
+                        self.fail_job(job, "no answer from the planner".into())?;
+                        return Ok(true);
+                    }
+                };
+                if p.status != plan_status::OK {
+                    self.fail_job(job, format!("planner: {}", p.error))?;
+                    return Ok(true);
+                }
+                let steps = p.to_instructions()?;
+                // a finger still pressed is released first; the validator starts unpressed
+                let rest = match (pressed, steps.first()) {
+                    (Some(f), Some(Instruction::Release { finger })) if *finger == f => &steps[1..],
+                    _ => &steps[..],
+                };
+                if let Err(e) = simulate(&self.opts.hand, &from, rest, Some(&target)) {
+                    self.fail_job(job, format!("the planner's procedure does not validate: {e}"))?;
+                    return Ok(true);
+                }
+                self.report(&format!(
+                    "procedure: {} instructions ({} moves, {} presses, {:.1} s modelled)",
+                    steps.len(),
+                    p.moves,
+                    p.presses,
+                    p.time_s
+                ));
+                let m = match self.opts.method {
+                    method::PAPER => "paper",
+                    method::TIME => "time",
+                    _ => "exact",
+                };
+                self.append(Event::PlanMade {
+                    job,
+                    method: m.into(),
+                    start: from,
+                    instructions: steps,
+                })?;
+            }
+            NextAction::Execute {
+                job,
+                step,
+                steps,
+                instruction,
+                believed,
+            } => {
+                let pressed = self.state().hand.pressed;
+                self.report(&format!("adjust step {step} of {steps}: {instruction:?}"));
+                // write-ahead: durable before the instruction is sent
+                let seq = self.append(Event::InstructionStarted { job, step, instruction })?;
+                let (out, ack) = self.device(&instruction);
+                out(&self.ports).send(ExecuteRequest {
+                    seq,
+                    job,
+                    step: step as u32,
+                    instruction: InstructionMsg::from(instruction),
+                    command: exec_command::INSTRUCTION,
+                    believed: ConfigMsg::try_from(&believed)?,
+                    pressed: pressed.unwrap_or(0) as u32,
+                })?;
+                // not stoppable: an instruction is never cut in half by a stop
+                match self.wait(ack, |a| a.seq == seq, false)? {
+                    Ok(a) if a.status == exec_status::DONE && a.has_measured => {
+                        self.append(Event::InstructionDone {
+                            job,
+                            step,
+                            measured: a.measured.to_config(),
+                        })?;
+                    }
+                    Ok(a) => self.after_fault(job, step, &believed, pressed, &a)?,
+                    // the actor died or hangs: the next action is its reconciliation
+                    Err(_) => self.report(&format!("step {step}: no acknowledgement; reconciling")),
+                }
+            }
+            NextAction::Reconcile {
+                job,
+                step,
+                instruction,
+                believed,
+                pressed,
+            } => {
+                let seq = self.started_seq()?;
+                self.report(&format!(
+                    "reconcile step {step} ({instruction:?}), started and not done, with the measured state"
+                ));
+                let (out, ack) = self.device(&instruction);
+                // acknowledgements still queued (a halted move's, or the history a new
+                // node is handed) carry the same number: they must not pass for the answer
+                while ack(&self.ports).take()?.is_some() {}
+                out(&self.ports).send(ExecuteRequest {
+                    seq,
+                    job,
+                    step: step as u32,
+                    instruction: InstructionMsg::from(instruction),
+                    command: exec_command::MEASURE,
+                    believed: ConfigMsg::try_from(&believed)?,
+                    pressed: pressed.unwrap_or(0) as u32,
+                })?;
+                match self.wait(ack, |a| a.seq == seq, false)? {
+                    Ok(a) if a.status == exec_status::DONE && a.has_measured => {
+                        let executed = a.detail.as_bytes_const() == b"executed";
+                        let measured = a.measured.to_config();
+                        self.report(&format!("step {step} {}: measured {}", a.detail, measured));
+                        self.append(Event::InstructionReconciled {
+                            job,
+                            step,
+                            executed,
+                            measured,
+                            pressed: (a.pressed != 0).then_some(a.pressed as usize),
+                        })?;
+                    }
+                    Ok(a) => {
+                        // the hand was reset (or the arm is lost): the configuration is unknown
+                        self.append(Event::InstructionReconciled {
+                            job,
+                            step,
+                            executed: false,
+                            measured: believed,
+                            pressed,
+                        })?;
+                        self.append(Event::Fault {
+                            fault: FaultKind::HandReset,
+                            message: format!("reconciling step {step}: {}", a.detail),
+                            measured: None,
+                        })?;
+                    }
+                    Err(_) => self.report(&format!("step {step}: no measurement yet; trying again")),
+                }
+            }
+            NextAction::GraspMotion { job } => {
+                // The grasp motion (close, lift, place, open) is not driven yet: the
+                // adjustment ends at the target configuration and the job is done.
+                self.report("adjusted to the target configuration; job done");
+                self.append(Event::JobDone { job })?;
+            }
+        }
+        Ok(true)
+    }
+
+    fn after_fault(
+        &mut self,
+        job: u64,
+        step: usize,
+        believed: &HandConfig,
+        pressed: Option<usize>,
+        a: &ExecuteAck,
+    ) -> Result<()> {
+        let measured = if a.has_measured {
+            a.measured.to_config()
+        } else {
+            believed.clone()
+        };
+        let now_pressed = if a.has_measured {
+            (a.pressed != 0).then_some(a.pressed as usize)
+        } else {
+            pressed
+        };
+        self.append(Event::InstructionReconciled {
+            job,
+            step,
+            executed: false,
+            measured: measured.clone(),
+            pressed: now_pressed,
+        })?;
+        let kind = if a.status == exec_status::REFUSED {
+            FaultKind::Guard
+        } else if !a.has_measured {
+            FaultKind::HandReset
+        } else {
+            FaultKind::Other
+        };
+        self.report(&format!("step {step}: {kind:?}: {}", a.detail));
+        self.append(Event::Fault {
+            fault: kind,
+            message: format!("step {step}: {}", a.detail),
+            measured: a.has_measured.then_some(measured),
+        })?;
+        self.job_faults += 1;
+        if a.status == exec_status::REFUSED || self.job_faults > MAX_FAULTS_PER_JOB {
+            self.fail_job(job, format!("step {step}: {}", a.detail))?;
+        }
+        Ok(())
+    }
+}
