@@ -468,6 +468,8 @@ impl<S: Supervision> Sequencer<S> {
                     job,
                     target,
                     quality: g.quality,
+                    centre_mm: None,
+                    yaw_deg: None,
                 })?;
             }
             NextAction::Plan {

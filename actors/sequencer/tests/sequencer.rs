@@ -243,6 +243,7 @@ fn sequencer_with(
                 job: 1,
                 object: "square".into(),
                 fingertip_set: "standard".into(),
+                object_height_mm: None,
             })
             .unwrap();
     }

@@ -39,6 +39,47 @@ pub enum FaultKind {
     Other,
 }
 
+/// A phase of the grasp motion (report §V), in order. The arm's phases are absolute
+/// (poses of the grasp's motion plan), the hand's are to absolute extensions (closed by
+/// the grasp's closing travel, opened back to the target): a phase interrupted by a
+/// crash is carried out again from where the devices are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspPhase {
+    /// Arm: above the object at the grasp's centre and yaw, then down to the grasp height.
+    Approach,
+    /// Hand: the motor closes the fingertips onto the object (it stops at contact).
+    Close,
+    /// Arm: up with the object, then to the drop-off pose.
+    Carry,
+    /// Hand: the motor opens the fingertips back to the target configuration.
+    Open,
+    /// Arm: up, away from the object.
+    Retreat,
+}
+
+impl GraspPhase {
+    /// Every phase, in order.
+    pub const ALL: [GraspPhase; 5] = [
+        GraspPhase::Approach,
+        GraspPhase::Close,
+        GraspPhase::Carry,
+        GraspPhase::Open,
+        GraspPhase::Retreat,
+    ];
+
+    /// Whether the hand (the motor) carries it out; otherwise the arm.
+    pub fn is_hand(self) -> bool {
+        matches!(self, GraspPhase::Close | GraspPhase::Open)
+    }
+
+    /// The phase after this one.
+    pub fn next(self) -> Option<GraspPhase> {
+        let i = Self::ALL.iter().position(|p| *p == self)?;
+        Self::ALL.get(i + 1).copied()
+    }
+}
+
 /// An operator's command, for [`Event::Operator`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -66,6 +107,10 @@ pub enum Event {
         object: String,
         /// Which fingertip set the hand wears for it.
         fingertip_set: String,
+        /// The object's height above the table, mm (the grasp motion's heights); from the
+        /// job's object description (`objects.json`), `null` when unknown.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        object_height_mm: Option<f64>,
     },
     /// The job at the front of the queue became the current job (stage `observe`).
     JobStarted {
@@ -98,6 +143,12 @@ pub enum Event {
         target: HandConfig,
         /// The grasp's quality measure (larger is better).
         quality: f64,
+        /// Where the hand's centre goes over the object, table frame `[x, y]`, mm.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        centre_mm: Option<[f64; 2]>,
+        /// The hand's yaw (the thumb's direction), table frame, degrees.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        yaw_deg: Option<f64>,
     },
     /// An adjustment procedure from `start` to the job's target (stage `adjust`).
     /// A later `plan_made` in the same job replaces the rest of the procedure (a replan).
@@ -205,6 +256,27 @@ pub enum Event {
         /// Which command.
         command: OperatorCommand,
     },
+    /// Write-ahead: a phase of the grasp motion is about to be sent to the arm or the
+    /// hand (stage `grasp-motion`).
+    GraspStarted {
+        /// The job.
+        job: JobId,
+        /// The phase.
+        phase: GraspPhase,
+    },
+    /// A phase of the grasp motion finished.
+    GraspDone {
+        /// The job.
+        job: JobId,
+        /// The phase.
+        phase: GraspPhase,
+        /// The hand's configuration measured after it (the hand's phases), or `null`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        measured: Option<HandConfig>,
+        /// What the device said (a contact's shortfall, the arm's pose).
+        #[serde(default)]
+        detail: String,
+    },
     /// The current job completed (after the grasp motion).
     JobDone {
         /// The job.
@@ -253,6 +325,8 @@ impl Event {
             Event::ArmIdentified { .. } => "arm_identified",
             Event::ArmSeqReserved { .. } => "arm_seq_reserved",
             Event::Operator { .. } => "operator",
+            Event::GraspStarted { .. } => "grasp_started",
+            Event::GraspDone { .. } => "grasp_done",
             Event::JobDone { .. } => "job_done",
             Event::JobFailed { .. } => "job_failed",
             Event::JournalTruncated { .. } => "journal_truncated",
@@ -308,6 +382,7 @@ mod tests {
                 job: 1,
                 object: "o".into(),
                 fingertip_set: "f".into(),
+                object_height_mm: None,
             },
             Event::JobStarted { job: 1 },
             Event::FrameUsed {
@@ -324,6 +399,8 @@ mod tests {
                 job: 1,
                 target: c.clone(),
                 quality: 1.0,
+                centre_mm: None,
+                yaw_deg: None,
             },
             Event::PlanMade {
                 job: 1,

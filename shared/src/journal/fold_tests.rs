@@ -41,6 +41,7 @@ fn to_adjust() -> Run {
         job: 1,
         object: "003_cracker_box".into(),
         fingertip_set: "soft".into(),
+        object_height_mm: None,
     })
     .ok(Event::JobStarted { job: 1 })
     .ok(Event::HomingStarted { reason: "fresh".into() })
@@ -59,6 +60,8 @@ fn to_adjust() -> Run {
         job: 1,
         target: cfg(80.0),
         quality: 0.5,
+        centre_mm: None,
+        yaw_deg: None,
     })
     .ok(Event::PlanMade {
         job: 1,
@@ -340,17 +343,20 @@ fn jobs_are_unique_and_start_in_queue_order() {
         job: 1,
         object: "a".into(),
         fingertip_set: "s".into(),
+        object_height_mm: None,
     })
     .ok(Event::JobAccepted {
         job: 2,
         object: "b".into(),
         fingertip_set: "s".into(),
+        object_height_mm: None,
     });
     assert_eq!(
         r.err(Event::JobAccepted {
             job: 1,
             object: "c".into(),
-            fingertip_set: "s".into()
+            fingertip_set: "s".into(),
+            object_height_mm: None,
         }),
         TransitionError::DuplicateJob(1)
     );

@@ -5,7 +5,7 @@
 //! ```
 //! use shared::journal::{CellState, Event, Record, verify};
 //! let events = [
-//!     Event::JobAccepted { job: 1, object: "003_cracker_box".into(), fingertip_set: "soft".into() },
+//!     Event::JobAccepted { job: 1, object: "003_cracker_box".into(), fingertip_set: "soft".into(), object_height_mm: None },
 //!     Event::JobStarted { job: 1 },
 //! ];
 //! let stored: Vec<_> = events
@@ -33,7 +33,7 @@ mod verify;
 #[cfg(test)]
 mod fold_tests;
 
-pub use event::{EVENT_VERSION, Event, FaultKind, JobId, OperatorCommand};
+pub use event::{EVENT_VERSION, Event, FaultKind, GraspPhase, JobId, OperatorCommand};
 pub use record::{HEADER_LEN, Record, RecordError};
 pub use resume::NextAction;
 pub use state::{ArmBelief, CellState, HandBelief, JobState, Outcome, QueuedJob, RunState, Stage, TransitionError};

@@ -14,14 +14,15 @@
 //! | stage `observe` / `polygon` / `grasp`              | [`NextAction::Observe`] / [`NextAction::Polygonize`] / [`NextAction::ChooseGrasp`] |
 //! | stage `plan`, or `adjust` after a reconciliation or a replaced belief | [`NextAction::Plan`] |
 //! | stage `adjust`                                     | [`NextAction::Execute`] step `steps_done + 1` |
-//! | stage `grasp-motion`                               | [`NextAction::GraspMotion`] |
+//! | stage `grasp-motion`, a phase in flight or to do   | [`NextAction::GraspMotion`] (`resume` when in flight) |
+//! | stage `grasp-motion`, every phase done             | [`NextAction::FinishJob`] |
 //! | nothing current or queued                          | [`NextAction::Idle`]   |
 //!
 //! Every action proposed is a legal transition of the fold (a property test checks this
 //! on random journals), and every one that moves the hand carries the last known
 //! configuration, so the cell plans from the measured state, never a stale one.
 
-use super::event::JobId;
+use super::event::{GraspPhase, JobId};
 use super::state::{CellState, Stage};
 use crate::{HandConfig, Instruction};
 use serde::Serialize;
@@ -105,9 +106,19 @@ pub enum NextAction {
         /// The configuration believed before it.
         believed: HandConfig,
     },
-    /// The procedure is done: close on the object, lift, place, then measure the hand
-    /// (`hand_measured`) and write `job_done`.
+    /// The procedure is done: the next phase of the grasp motion (`grasp_started`,
+    /// then `grasp_done`), or the phase a crash or an e-stop interrupted (`resume`):
+    /// carried out again from where the devices are.
     GraspMotion {
+        /// The job.
+        job: JobId,
+        /// The phase.
+        phase: GraspPhase,
+        /// It was started and never done.
+        resume: bool,
+    },
+    /// Every phase of the grasp motion is done: write `job_done`.
+    FinishJob {
         /// The job.
         job: JobId,
     },
@@ -123,13 +134,13 @@ impl CellState {
     /// use shared::{HandConfig, Instruction};
     /// let c = HandConfig::new(vec![0.0, 180.0], vec![50.0, 150.0]);
     /// let events = [
-    ///     Event::JobAccepted { job: 1, object: "o".into(), fingertip_set: "soft".into() },
+    ///     Event::JobAccepted { job: 1, object: "o".into(), fingertip_set: "soft".into(), object_height_mm: None },
     ///     Event::JobStarted { job: 1 },
     ///     Event::HomingStarted { reason: "fresh".into() },
     ///     Event::HomingDone { measured: c.clone() },
     ///     Event::FrameUsed { job: 1, frame: "f".into(), width_px: 640, height_px: 480 },
     ///     Event::PolygonFound { job: 1, vertices_mm: vec![] },
-    ///     Event::GraspChosen { job: 1, target: c.clone(), quality: 1.0 },
+    ///     Event::GraspChosen { job: 1, target: c.clone(), quality: 1.0, centre_mm: None, yaw_deg: None },
     ///     Event::PlanMade { job: 1, method: "exact".into(), start: c.clone(),
     ///                       instructions: vec![Instruction::Press { finger: 1 }] },
     ///     Event::InstructionStarted { job: 1, step: 1, instruction: Instruction::Press { finger: 1 } },
@@ -206,7 +217,21 @@ impl CellState {
                     believed: believed.clone(),
                 }
             }
-            Stage::GraspMotion => NextAction::GraspMotion { job },
+            Stage::GraspMotion => match (j.grasp_in_flight, j.grasp_done) {
+                (Some(phase), _) => NextAction::GraspMotion {
+                    job,
+                    phase,
+                    resume: true,
+                },
+                (None, done) => match done.map_or(Some(GraspPhase::Approach), GraspPhase::next) {
+                    Some(phase) => NextAction::GraspMotion {
+                        job,
+                        phase,
+                        resume: false,
+                    },
+                    None => NextAction::FinishJob { job },
+                },
+            },
             Stage::Done => NextAction::Idle,
         }
     }
@@ -238,7 +263,7 @@ mod tests {
 
     /// The event that carries out `action` (with made-up measurements), or `None` for
     /// the actions that wait.
-    fn carry_out(s: &CellState, action: &NextAction) -> Vec<Event> {
+    fn carry_out(_state: &CellState, action: &NextAction) -> Vec<Event> {
         match action.clone() {
             NextAction::Reconcile {
                 job,
@@ -273,6 +298,8 @@ mod tests {
                 job,
                 target: cfg(80.0),
                 quality: 1.0,
+                centre_mm: None,
+                yaw_deg: None,
             }],
             NextAction::Plan { job, from, pressed, .. } => {
                 let mut instructions: Vec<_> = pressed
@@ -301,17 +328,20 @@ mod tests {
                     measured: believed,
                 },
             ],
-            NextAction::GraspMotion { job } => {
+            NextAction::GraspMotion { job, phase, resume } => {
                 let mut v = vec![];
-                if s.hand.config.is_some() {
-                    v.push(Event::HandMeasured {
-                        measured: cfg(70.0),
-                        pressed: None,
-                    });
+                if !resume {
+                    v.push(Event::GraspStarted { job, phase });
                 }
-                v.push(Event::JobDone { job });
+                v.push(Event::GraspDone {
+                    job,
+                    phase,
+                    measured: phase.is_hand().then(|| cfg(70.0)),
+                    detail: String::new(),
+                });
                 v
             }
+            NextAction::FinishJob { job } => vec![Event::JobDone { job }],
         }
     }
 
@@ -341,6 +371,7 @@ mod tests {
                 job: 1,
                 object: "003_cracker_box".into(),
                 fingertip_set: "soft".into(),
+                object_height_mm: None,
             },
         );
         assert!(matches!(s.next_action(), NextAction::Home { .. }));
@@ -361,6 +392,7 @@ mod tests {
                 job: 1,
                 object: "o".into(),
                 fingertip_set: "soft".into(),
+                object_height_mm: None,
             },
             Event::JobStarted { job: 1 },
             Event::HomingStarted { reason: "fresh".into() },
@@ -379,6 +411,8 @@ mod tests {
                 job: 1,
                 target: cfg(80.0),
                 quality: 1.0,
+                centre_mm: None,
+                yaw_deg: None,
             },
         ] {
             ok(&mut s, e);
@@ -503,6 +537,7 @@ mod tests {
                 job: 1,
                 object: "o".into(),
                 fingertip_set: "soft".into(),
+                object_height_mm: None,
             },
         );
         drive_until(&mut s, |a| matches!(a, NextAction::Execute { step: 2, .. }));

@@ -5,7 +5,7 @@
 //! record leaves the state exactly as it was (the store relies on this to validate an
 //! event before making it durable).
 
-use super::event::{Event, FaultKind, JobId, OperatorCommand};
+use super::event::{Event, FaultKind, GraspPhase, JobId, OperatorCommand};
 use super::record::Record;
 use crate::{ANGLE_TOL_DEG, DIST_TOL_MM, HandConfig, Instruction};
 use serde::Serialize;
@@ -58,6 +58,8 @@ pub struct QueuedJob {
     pub object: String,
     /// Fingertip set.
     pub fingertip_set: String,
+    /// The object's height, mm, when known.
+    pub object_height_mm: Option<f64>,
 }
 
 /// The current job.
@@ -89,6 +91,16 @@ pub struct JobState {
     pub needs_replan: bool,
     /// Instructions reconciled after a crash in this job.
     pub reconciled: u32,
+    /// The object's height, mm, when known.
+    pub object_height_mm: Option<f64>,
+    /// The grasp's centre over the object, table frame, mm.
+    pub grasp_centre_mm: Option<[f64; 2]>,
+    /// The grasp's yaw, degrees.
+    pub grasp_yaw_deg: Option<f64>,
+    /// The last phase of the grasp motion done.
+    pub grasp_done: Option<GraspPhase>,
+    /// A phase of the grasp motion started whose `grasp_done` has not been written.
+    pub grasp_in_flight: Option<GraspPhase>,
 }
 
 /// What the journal says about the hand.
@@ -293,6 +305,14 @@ pub enum TransitionError {
     /// `resume` with nothing to resume.
     #[error("resume while neither stopped nor e-stopped")]
     NothingToResume,
+    /// A phase of the grasp motion out of order.
+    #[error("grasp phase {phase:?} out of order: {why}")]
+    GraspOrder {
+        /// The phase.
+        phase: GraspPhase,
+        /// Why.
+        why: String,
+    },
     /// A job ends with an instruction still in flight (neither done nor reconciled).
     #[error("job {job} ends with step {step} in flight")]
     EndsInFlight {
@@ -408,6 +428,7 @@ impl CellState {
                 job,
                 object,
                 fingertip_set,
+                object_height_mm,
             } => {
                 let known = self.finished.contains_key(job)
                     || self.queue.iter().any(|q| q.id == *job)
@@ -419,6 +440,7 @@ impl CellState {
                     id: *job,
                     object: object.clone(),
                     fingertip_set: fingertip_set.clone(),
+                    object_height_mm: *object_height_mm,
                 });
             }
             Event::JobStarted { job } => {
@@ -449,6 +471,11 @@ impl CellState {
                     in_flight: None,
                     needs_replan: false,
                     reconciled: 0,
+                    object_height_mm: q.object_height_mm,
+                    grasp_centre_mm: None,
+                    grasp_yaw_deg: None,
+                    grasp_done: None,
+                    grasp_in_flight: None,
                 });
             }
             Event::FrameUsed { job, frame, .. } => {
@@ -463,10 +490,18 @@ impl CellState {
                 j.polygon_mm = vertices_mm.clone();
                 j.stage = Stage::Grasp;
             }
-            Event::GraspChosen { job, target, .. } => {
+            Event::GraspChosen {
+                job,
+                target,
+                centre_mm,
+                yaw_deg,
+                ..
+            } => {
                 Self::stage_in(kind, self.current(kind, *job)?, &[Stage::Grasp])?;
                 let j = self.job_mut();
                 j.target = Some(target.clone());
+                j.grasp_centre_mm = *centre_mm;
+                j.grasp_yaw_deg = *yaw_deg;
                 j.stage = Stage::Plan;
             }
             Event::PlanMade {
@@ -655,9 +690,51 @@ impl CellState {
                     self.stopped = false;
                 }
             },
+            Event::GraspStarted { job, phase } => {
+                let j = self.current(kind, *job)?;
+                Self::stage_in(kind, j, &[Stage::GraspMotion])?;
+                self.moving(kind)?;
+                if self.hand.config.is_none() || self.hand.homing {
+                    return Err(TransitionError::HandUnknown { kind });
+                }
+                let next = j.grasp_done.map_or(Some(GraspPhase::Approach), GraspPhase::next);
+                if j.grasp_in_flight.is_some() || next != Some(*phase) {
+                    return Err(TransitionError::GraspOrder {
+                        phase: *phase,
+                        why: match j.grasp_in_flight {
+                            Some(p) => format!("{p:?} is in flight"),
+                            None => format!("the next phase is {next:?}"),
+                        },
+                    });
+                }
+                self.job_mut().grasp_in_flight = Some(*phase);
+            }
+            Event::GraspDone {
+                job, phase, measured, ..
+            } => {
+                let j = self.current(kind, *job)?;
+                if j.grasp_in_flight != Some(*phase) {
+                    return Err(TransitionError::GraspOrder {
+                        phase: *phase,
+                        why: format!("in flight: {:?}", j.grasp_in_flight),
+                    });
+                }
+                if let Some(m) = measured {
+                    self.hand.config = Some(m.clone());
+                }
+                let j = self.job_mut();
+                j.grasp_in_flight = None;
+                j.grasp_done = Some(*phase);
+            }
             Event::JobDone { job } => {
                 let j = self.current(kind, *job)?;
                 Self::stage_in(kind, j, &[Stage::GraspMotion])?;
+                if let Some(phase) = j.grasp_in_flight {
+                    return Err(TransitionError::GraspOrder {
+                        phase,
+                        why: "the job ends with it in flight".into(),
+                    });
+                }
                 self.job = None;
                 self.finished.insert(*job, Outcome::Done);
             }

@@ -83,6 +83,7 @@ mod tests {
                 job: 4,
                 object: "011_banana".into(),
                 fingertip_set: "soft".into(),
+                object_height_mm: None,
             },
             Event::JobStarted { job: 4 },
             Event::HomingStarted { reason: "fresh".into() },
@@ -101,6 +102,8 @@ mod tests {
                 job: 4,
                 target: c.clone(),
                 quality: 1.0,
+                centre_mm: None,
+                yaw_deg: None,
             },
             Event::PlanMade {
                 job: 4,

@@ -7,7 +7,7 @@
 //! nothing. Every event emitted is checked with [`CellState::apply`], so the output is
 //! always a valid journal (a property test can therefore feed it arbitrary bytes).
 
-use super::{CellState, Event, FaultKind, OperatorCommand, Record, Stage};
+use super::{CellState, Event, FaultKind, GraspPhase, OperatorCommand, Record, Stage};
 use crate::{HandConfig, Instruction};
 
 /// A valid event sequence chosen by `choices` (any bytes give a valid sequence).
@@ -83,6 +83,7 @@ impl Synth {
                     job: self.next_job,
                     object: format!("object_{}", c % 14),
                     fingertip_set: if c & 0x10 == 0 { "soft" } else { "hard" }.into(),
+                    object_height_mm: None,
                 });
             }
             1 if self.state.job.is_none() => {
@@ -232,6 +233,8 @@ impl Synth {
                 job,
                 target: config(60.0),
                 quality: f64::from(c) / 255.0,
+                centre_mm: None,
+                yaw_deg: None,
             }),
             Stage::Plan if self.state.hand.config.is_none() => {
                 self.home(c);
@@ -256,14 +259,33 @@ impl Synth {
                 }
             }
             Stage::GraspMotion => {
-                // The grasp motion moves the digits: measure them before the job ends.
-                if c & 1 == 0 && self.state.hand.config.is_some() {
-                    self.push(Event::HandMeasured {
-                        measured: config(self.believed_d() + 1.0),
-                        pressed: None,
+                if let Some(phase) = j.grasp_in_flight {
+                    // the hand's phases move the digits: their done carries the measurement
+                    let measured = phase.is_hand().then(|| config(self.believed_d() - 1.0));
+                    self.push(Event::GraspDone {
+                        job,
+                        phase,
+                        measured,
+                        detail: String::new(),
                     });
+                } else if self.state.hand.config.is_none() {
+                    self.home(c);
+                } else {
+                    match j.grasp_done.map_or(Some(GraspPhase::Approach), GraspPhase::next) {
+                        Some(phase) if !self.halted() => self.push(Event::GraspStarted { job, phase }),
+                        Some(_) => {}
+                        None => {
+                            // a measurement after the grasp motion, before the job ends
+                            if c & 1 == 0 {
+                                self.push(Event::HandMeasured {
+                                    measured: config(self.believed_d() + 1.0),
+                                    pressed: None,
+                                });
+                            }
+                            self.push(Event::JobDone { job });
+                        }
+                    }
                 }
-                self.push(Event::JobDone { job });
             }
             Stage::Done => {}
         }
@@ -300,6 +322,8 @@ mod tests {
             "operator",
             "arm_seq_reserved",
             "hand_measured",
+            "grasp_started",
+            "grasp_done",
         ] {
             assert!(kinds.contains(k), "no {k} in {kinds:?}");
         }

@@ -22,7 +22,7 @@
 //! let (mut j, _report) = JournalStore::open(dir.path(), OpenOptions::default()).unwrap();
 //! j.record_hand_boot(0xB007, "hand-fw 1.0").unwrap();
 //! assert_eq!(j.reserve_hand_seq(0xB007).unwrap(), 1);
-//! j.append(Event::JobAccepted { job: 1, object: "003_cracker_box".into(), fingertip_set: "soft".into() }).unwrap();
+//! j.append(Event::JobAccepted { job: 1, object: "003_cracker_box".into(), fingertip_set: "soft".into(), object_height_mm: None }).unwrap();
 //! drop(j);
 //! let (j, report) = JournalStore::open(dir.path(), OpenOptions::default()).unwrap();
 //! assert_eq!(report.records, 3);

@@ -171,6 +171,7 @@ fn tail_follow_prints_new_records_while_the_writer_holds_the_journal() {
         job: 1,
         object: "005_tomato_soup_can".into(),
         fingertip_set: "soft".into(),
+        object_height_mm: None,
     })
     .unwrap();
     let deadline = Instant::now() + Duration::from_secs(20);

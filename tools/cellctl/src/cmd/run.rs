@@ -112,6 +112,7 @@ pub fn run(args: Args) -> Result<()> {
                 job: k as u64 + 1,
                 object,
                 fingertip_set: "chosen by the grasp search".into(),
+                object_height_mm: None,
             })?;
         }
     }
