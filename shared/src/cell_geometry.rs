@@ -339,6 +339,25 @@ fn range(field: &str, r: [f64; 2]) -> Result<(), GeometryError> {
 }
 
 impl CellGeometry {
+    /// A point of the camera's table frame in the cell's table frame. The camera's
+    /// calibration (`cellctl calibrate`, the bundled images' metadata) measures the
+    /// table plane in the camera's own frame: origin under the camera at
+    /// [`photo_pose`](Self::photo_pose), axes turned by its yaw. So
+    /// `p_table = (x, y)_photo + R(yaw_photo) p_camera`, the rigid motion the polygon
+    /// actor applies to every outline and the simulated world to every object it places
+    /// for the camera ([`camera_frame`](Self::camera_frame)).
+    pub fn camera_to_table(&self, p: [f64; 2]) -> [f64; 2] {
+        let [x, y, yaw] = self.camera_frame();
+        let (s, c) = yaw.to_radians().sin_cos();
+        [x + c * p[0] - s * p[1], y + s * p[0] + c * p[1]]
+    }
+
+    /// The camera's table frame in the cell's: `[x_mm, y_mm, yaw_deg]` of its origin and
+    /// axes (see [`camera_to_table`](Self::camera_to_table)).
+    pub fn camera_frame(&self) -> [f64; 3] {
+        [self.photo_pose.x_mm, self.photo_pose.y_mm, self.photo_pose.yaw_deg]
+    }
+
     /// Check every field; the error names the first bad one.
     pub fn validate(&self) -> Result<(), GeometryError> {
         let b = &self.base;

@@ -34,22 +34,55 @@ pub struct ArmRecord {
     pub pressed_before: Option<usize>,
 }
 
-/// Where the record lives: a JSON file replaced atomically.
+/// The grasp motion's plan, written before its first move (the later phases and a
+/// resumed phase take their moves from it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraspRecord {
+    /// The job.
+    pub job: u64,
+    /// The grasp's centre and yaw (a record of another journal's job of the same
+    /// number does not match).
+    pub centre_yaw: [f64; 3],
+    /// The whole grasp (`Cell::plan_grasp`).
+    pub plan: MotionPlan,
+}
+
+/// Where the record lives: a JSON file replaced atomically. The grasp's record is the
+/// file with the extension `grasp.json` beside it.
 pub struct RecordFile(pub PathBuf);
 
 impl RecordFile {
     fn last(&self) -> Option<ArmRecord> {
         serde_json::from_str(&std::fs::read_to_string(&self.0).ok()?).ok()
     }
+    fn grasp_path(&self) -> PathBuf {
+        self.0.with_extension("grasp.json")
+    }
+    fn grasp(&self, job: u64, centre_yaw: [f64; 3]) -> Option<GraspRecord> {
+        let r: GraspRecord = serde_json::from_str(&std::fs::read_to_string(self.grasp_path()).ok()?).ok()?;
+        (r.job == job && r.centre_yaw == centre_yaw).then_some(r)
+    }
+    fn write_grasp(&self, r: &GraspRecord) -> Result<(), String> {
+        write_atomic(
+            &self.grasp_path(),
+            &serde_json::to_string(r).map_err(|e| e.to_string())?,
+        )
+    }
     fn write(&self, r: &ArmRecord) -> Result<(), String> {
+        write_atomic(&self.0, &serde_json::to_string(r).map_err(|e| e.to_string())?)
+    }
+}
+
+/// Write, fsync, rename.
+fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), String> {
+    {
         use std::io::Write;
-        let err = |e: std::io::Error| format!("{}: {e}", self.0.display());
-        let tmp = self.0.with_extension("tmp");
+        let err = |e: std::io::Error| format!("{}: {e}", path.display());
+        let tmp = path.with_extension("tmp");
         let mut f = std::fs::File::create(&tmp).map_err(err)?;
-        f.write_all(serde_json::to_string(r).map_err(|e| e.to_string())?.as_bytes())
-            .map_err(err)?;
+        f.write_all(text.as_bytes()).map_err(err)?;
         f.sync_all().map_err(err)?;
-        std::fs::rename(&tmp, &self.0).map_err(err)
+        std::fs::rename(&tmp, path).map_err(err)
     }
 }
 
@@ -103,7 +136,15 @@ impl<D: ArmDriver> ArmActor<D> {
     /// Answer one request; `None` for an instruction this actor has already taken (a
     /// restarted actor is handed the service's history again: nothing runs twice).
     pub fn execute(&mut self, req: &ExecuteRequest) -> Option<ExecuteAck> {
-        if req.command == exec_command::INSTRUCTION && self.record.last().is_some_and(|r| r.seq >= req.seq) {
+        // a motion runs once: a request number at or below the record's is history
+        // redelivered to a restarted actor; a phase sent again resumes its own number
+        let last = self.record.last().map_or(0, |r| r.seq);
+        let stale = match req.command {
+            exec_command::INSTRUCTION | exec_command::GRASP => req.seq <= last,
+            exec_command::GRASP_RESUME => req.seq < last,
+            _ => false,
+        };
+        if stale {
             return None;
         }
         Some(self.answer(req))
@@ -129,11 +170,12 @@ impl<D: ArmDriver> ArmActor<D> {
         match req.command {
             exec_command::INSTRUCTION => {}
             exec_command::MEASURE => return self.measure(req, ack, &q, pressed),
+            exec_command::GRASP | exec_command::GRASP_RESUME => return self.grasp(req, ack),
             other => {
                 return fail(
                     ack,
                     exec_status::REFUSED,
-                    format!("command {other}: the arm executes (0) or measures (2)"),
+                    format!("command {other}: the arm executes (0), measures (2) or grasps (3)"),
                 );
             }
         }
@@ -172,6 +214,113 @@ impl<D: ArmDriver> ArmActor<D> {
             Ok(_) => {
                 let last = plan.steps.last();
                 finish(ack, plan.end_hand(), last.map_or(pressed, |s| s.pressed))
+            }
+            Err(e) => fail(ack, exec_status::FAULT, e.to_string()),
+        }
+    }
+
+    /// The arm's phases of the grasp motion (approach, carry, retreat). The approach
+    /// plans the whole grasp (`Cell::plan_grasp` from the arm's pose, the hand at the
+    /// target configuration) and records it; every phase carries out its moves of that
+    /// plan from the one the arm is at, so a phase sent again after a crash goes on
+    /// where the arm stopped (and does nothing when it is done).
+    fn grasp(&mut self, req: &ExecuteRequest, ack: ExecuteAck) -> ExecuteAck {
+        use crate::grasp::GraspRequest;
+        use crate::plan::GraspStep as S;
+        use cell_bus::messages::grasp_phase;
+        let g = &req.grasp;
+        let steps: &[S] = match g.phase {
+            grasp_phase::APPROACH => &[S::Approach, S::Lower],
+            grasp_phase::CARRY => &[S::Lift, S::Place],
+            grasp_phase::RETREAT => &[S::Retreat],
+            p => return fail(ack, exec_status::REFUSED, format!("grasp phase {p} is the hand's")),
+        };
+        let pose = match self.driver.pose() {
+            Ok(p) => p,
+            Err(e) => return fail(ack, exec_status::FAULT, e.to_string()),
+        };
+        let centre_yaw = [g.centre_mm[0], g.centre_mm[1], g.yaw_deg];
+        let plan = match self.record.grasp(req.job, centre_yaw) {
+            Some(r) => r.plan,
+            None if g.phase == grasp_phase::APPROACH => {
+                let request = GraspRequest {
+                    centre_mm: g.centre_mm,
+                    yaw_deg: g.yaw_deg,
+                    object_mm: g.outline_mm.iter().copied().collect(),
+                    object_height_mm: g.object_height_mm,
+                    close_mm: Some(g.close_mm),
+                };
+                let plan = match self
+                    .cell()
+                    .plan_grasp(&pose, &g.target.to_config(), &request, self.motor_mm_s)
+                {
+                    Ok(p) => p,
+                    Err(e) => return fail(ack, exec_status::REFUSED, e.to_string()),
+                };
+                let record = GraspRecord {
+                    job: req.job,
+                    centre_yaw,
+                    plan,
+                };
+                if let Err(e) = self.record.write_grasp(&record) {
+                    return fail(ack, exec_status::REFUSED, format!("grasp record: {e}"));
+                }
+                record.plan
+            }
+            None => {
+                return fail(
+                    ack,
+                    exec_status::REFUSED,
+                    format!("no grasp planned for job {} (the approach plans it)", req.job),
+                );
+            }
+        };
+        let idx: Vec<usize> = (0..plan.steps.len())
+            .filter(|&i| plan.steps[i].grasp.is_some_and(|s| steps.contains(&s)))
+            .collect();
+        let (Some(&a), Some(&b)) = (idx.first(), idx.last()) else {
+            return fail(
+                ack,
+                exec_status::REFUSED,
+                "the grasp plan has no moves for this phase".into(),
+            );
+        };
+        let pose_after = |i: Option<usize>| i.map_or(plan.start, |i| plan.steps[i].pose);
+        // the last pose of the phase (or the one before it) the arm is at
+        let Some(from) = (a..=b + 1).rev().find(|&i| close(&pose_after(i.checked_sub(1)), &pose)) else {
+            return fail(
+                ack,
+                exec_status::FAULT,
+                format!("the arm is at {pose:?}, on no pose of the grasp's phase"),
+            );
+        };
+        let sub = MotionPlan {
+            start: pose,
+            start_hand: match from {
+                0 => plan.start_hand.clone(),
+                k => plan.steps[k - 1].hand.clone(),
+            },
+            steps: plan.steps[from..=b].to_vec(),
+            duration_s: plan.steps[from..=b].iter().map(|s| s.duration_s).sum(),
+        };
+        let record = ArmRecord {
+            seq: req.seq,
+            plan: sub.clone(),
+            pressed_before: None,
+        };
+        if let Err(e) = self.record.write(&record) {
+            return fail(ack, exec_status::REFUSED, format!("record: {e}"));
+        }
+        let mut no_motor = |_: f64| Err("the motor is the hand's phase of the grasp".to_string());
+        match execute(&sub, &mut self.driver, &mut no_motor, &mut |_, _| {}) {
+            Ok(r) => {
+                let end = sub.end_pose();
+                let mut a = ack;
+                a.detail = text(&format!(
+                    "{} move(s), {:.1} s: at ({:.1}, {:.1}, {:.1}) mm, yaw {:.1} deg",
+                    r.steps, r.arm_s, end.x_mm, end.y_mm, end.z_mm, end.yaw_deg
+                ));
+                a
             }
             Err(e) => fail(ack, exec_status::FAULT, e.to_string()),
         }
@@ -285,6 +434,7 @@ mod tests {
             command,
             believed: ConfigMsg::try_from(q).unwrap(),
             pressed,
+            ..ExecuteRequest::default()
         }
     }
 

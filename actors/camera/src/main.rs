@@ -20,6 +20,7 @@ fn run() -> Result<()> {
     };
     let cell = CellConfig::load(&args.config)?;
     let mut observer = Observer::new(cell.camera.clone(), std::env::var_os(OBJECTS_ENV).map(Into::into));
+    let world = std::path::PathBuf::from(&cell.world.control_socket);
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<ObserveRequest>()?;
     let output = bus.frame_output().context("the frame output")?;
@@ -31,12 +32,32 @@ fn run() -> Result<()> {
             input.drain_events()?;
             while let Some(req) = input.take()? {
                 let (header, pixels) = observer.observe(&req);
+                if header.width_px > 0 && world.exists() {
+                    place_in_world(&world, &observer, &cell, &req.object.to_string());
+                }
                 output.send(header, &pixels)?;
             }
             Ok(())
         },
     )?;
     Ok(())
+}
+
+/// Simulation only (the world's control socket exists): the image stands for the
+/// scene, so the simulated world gets the object it shows, where it shows it (its true
+/// footprint from the folder's `objects.json`, moved from the camera's frame into the
+/// table's by `[cell_geometry] photo_pose`). A real camera photographs what is there.
+fn place_in_world(socket: &std::path::Path, observer: &Observer, cell: &CellConfig, object: &str) {
+    let objects = std::fs::canonicalize(observer.objects()).unwrap_or_else(|_| observer.objects().to_path_buf());
+    let req = serde_json::json!({
+        "op": "place_object",
+        "objects": objects,
+        "image": format!("{object}.png"),
+        "at": cell.cell_geometry.camera_frame(),
+    });
+    if let Err(e) = cell_bus::sim::ask(socket, &req) {
+        eprintln!("camera-actor: the simulated world could not place {object}: {e}");
+    }
 }
 
 fn main() -> std::process::ExitCode {

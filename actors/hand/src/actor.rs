@@ -141,7 +141,15 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
     /// Answer one request; `None` for an instruction this actor has already taken (a
     /// restarted actor is handed the service's history again: nothing runs twice).
     pub fn execute(&mut self, req: &ExecuteRequest) -> Option<ExecuteAck> {
-        if req.command == exec_command::INSTRUCTION && self.log.last().is_some_and(|r| r.seq >= req.seq) {
+        // a motion runs once: a request number at or below the record's is history
+        // redelivered to a restarted actor; a phase sent again resumes its own number
+        let last = self.log.last().map_or(0, |r| r.seq);
+        let stale = match req.command {
+            exec_command::INSTRUCTION | exec_command::GRASP => req.seq <= last,
+            exec_command::GRASP_RESUME => req.seq < last,
+            _ => false,
+        };
+        if stale {
             return None;
         }
         Some(self.answer(req))
@@ -152,14 +160,15 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         match req.command {
             exec_command::HOME => self.home(ack),
             exec_command::MEASURE => self.measure(req, ack),
+            exec_command::GRASP | exec_command::GRASP_RESUME => self.grasp(req, ack),
             exec_command::INSTRUCTION => match Instruction::try_from(req.instruction) {
-                Ok(Instruction::Turn { delta_mm }) => self.turn(req, ack, delta_mm),
+                Ok(Instruction::Turn { delta_mm }) => self.turn(req, ack, delta_mm, false),
                 Ok(other) => refused(ack, format!("{other:?} is the arm's instruction, the hand only turns")),
                 Err(e) => refused(ack, e.to_string()),
             },
             other => refused(
                 ack,
-                format!("command {other} is not 0 (instruction), 1 (home) or 2 (measure)"),
+                format!("command {other} is not 0 (instruction), 1 (home), 2 (measure) or 3 (grasp)"),
             ),
         }
     }
@@ -174,7 +183,41 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         with_measured(a, b.config(), b.pressed)
     }
 
-    fn turn(&mut self, req: &ExecuteRequest, mut ack: ExecuteAck, delta_mm: f64) -> ExecuteAck {
+    /// The hand's phases of the grasp motion, to absolute extensions (a phase
+    /// interrupted by a crash is sent again from the measured configuration): `close`
+    /// turns the thumb to the target's extension minus `close_mm`, stopping at contact;
+    /// `open` turns it back to the target's.
+    fn grasp(&mut self, req: &ExecuteRequest, ack: ExecuteAck) -> ExecuteAck {
+        use cell_bus::messages::grasp_phase;
+        let g = &req.grasp;
+        let (q, target) = (req.believed.to_config(), g.target.to_config());
+        let (Some(now), Some(t)) = (q.d_mm.first(), target.d_mm.first()) else {
+            return refused(ack, "the grasp needs the believed and the target configurations".into());
+        };
+        match g.phase {
+            grasp_phase::CLOSE => {
+                let mut a = self.turn(req, ack, t - g.close_mm - now, true);
+                if a.status == exec_status::DONE
+                    && let Some(d) = self.drv.belief().config().and_then(|c| c.d_mm.first().copied())
+                {
+                    let short = d - (t - g.close_mm);
+                    a.detail = text(&if short > self.drv.resolution_mm() {
+                        format!("contact: the fingertips stopped {short:.2} mm short of the closing travel")
+                    } else {
+                        "closed the full travel: no contact".to_string()
+                    });
+                }
+                a
+            }
+            grasp_phase::OPEN => self.turn(req, ack, t - now, false),
+            p => refused(
+                ack,
+                format!("grasp phase {p} is the arm's; the hand closes (2) and opens (4)"),
+            ),
+        }
+    }
+
+    fn turn(&mut self, req: &ExecuteRequest, mut ack: ExecuteAck, delta_mm: f64, closing: bool) -> ExecuteAck {
         if !self.trusted {
             ack.status = exec_status::FAULT;
             ack.detail = text("the hand was reset (a new boot id): its configuration is unknown, home it");
@@ -200,7 +243,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         if let Err(e) = self.log.write(&record) {
             return refused(ack, format!("step record: {e}"));
         }
-        match self.drv.turn_mm(delta_mm, false) {
+        match self.drv.turn_mm(delta_mm, closing) {
             Ok(_) => {
                 let b = self.drv.belief();
                 with_measured(ack, b.config(), b.pressed)
@@ -285,17 +328,7 @@ pub struct WorldSocketArm(pub PathBuf);
 
 impl WorldSocketArm {
     fn ask(&self, req: serde_json::Value) -> Result<serde_json::Value, String> {
-        use std::io::{BufRead, BufReader, Write};
-        let mut s =
-            std::os::unix::net::UnixStream::connect(&self.0).map_err(|e| format!("{}: {e}", self.0.display()))?;
-        s.write_all(format!("{req}\n").as_bytes()).map_err(|e| e.to_string())?;
-        let mut line = String::new();
-        BufReader::new(s).read_line(&mut line).map_err(|e| e.to_string())?;
-        let v: serde_json::Value = serde_json::from_str(&line).map_err(|e| format!("{line:?}: {e}"))?;
-        match v.get("error") {
-            Some(e) => Err(e.to_string()),
-            None => Ok(v),
-        }
+        cell_bus::sim::ask(&self.0, &req)
     }
 }
 

@@ -9,7 +9,7 @@
 use crate::{Bgr, CameraFile, PolygonError, Polygonizer};
 use cell_bus::messages::{FrameHeader, MAX_VERTICES, PolygonMsg, text};
 use iceoryx2_bb_container::vector::Vector;
-use shared::PolygonSection;
+use shared::{CellGeometry, PolygonSection};
 use std::path::{Path, PathBuf};
 
 /// [`PolygonMsg::status`] values.
@@ -31,6 +31,9 @@ pub struct Outliner {
     pub calibration: PathBuf,
     /// The objects folder (see `camera::actor::objects_dir`).
     pub objects: PathBuf,
+    /// `[cell_geometry]`: the outline goes out in the cell's table frame
+    /// ([`CellGeometry::camera_to_table`] of the calibration's).
+    pub geometry: CellGeometry,
 }
 
 impl Outliner {
@@ -101,7 +104,8 @@ impl Outliner {
             height: ht,
             data: pixels.to_vec(),
         };
-        Ok(p.polygonize(&img)?.outline_mm)
+        let outline = p.polygonize(&img)?.outline_mm;
+        Ok(outline.into_iter().map(|q| self.geometry.camera_to_table(q)).collect())
     }
 }
 
@@ -120,6 +124,7 @@ mod tests {
             cfg: PolygonSection::default(),
             calibration: objects().join("011_banana.camera.toml"),
             objects: objects(),
+            geometry: CellGeometry::default(),
         }
     }
 

@@ -16,6 +16,8 @@ pub struct GroundTruth {
     pub homography: Homography,
     /// Ground-truth outer ring, table mm.
     pub outline_mm: Vec<[f64; 2]>,
+    /// The object's height (`object_height_m`), mm, when the entry has it.
+    pub object_height_mm: Option<f64>,
 }
 
 /// Read `dir/objects.json`.
@@ -42,6 +44,7 @@ pub fn load(dir: &Path) -> Result<Vec<GroundTruth>, PolygonError> {
                 name: file.trim_end_matches(".png").to_string(),
                 homography: Homography::from_rows(rows).map_err(|e| err(format!("images[{i}]: {e}")))?,
                 outline_mm: ring.iter().map(|p| [p[0] * 1000.0, p[1] * 1000.0]).collect(),
+                object_height_mm: e["object_height_m"].as_f64().map(|h| h * 1000.0),
             })
         })
         .collect()

@@ -23,6 +23,7 @@ fn run() -> Result<()> {
         cfg: cell.polygon,
         calibration: cell.camera.calibration.clone().into(),
         objects: objects_dir(&cell.camera, std::env::var_os(OBJECTS_ENV).map(Into::into)),
+        geometry: cell.cell_geometry.clone(),
     };
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.frame_input()?;

@@ -4,12 +4,12 @@
 use crate::ports::Ports;
 use anyhow::{Context, Result, bail};
 use cell_bus::messages::{
-    ConfigMsg, ExecuteAck, ExecuteRequest, InstructionMsg, ObserveRequest, PlanRequest, PolygonMsg, exec_command,
-    exec_status, method, plan_status, text,
+    ConfigMsg, ExecuteAck, ExecuteRequest, GraspMsg, InstructionMsg, ObserveRequest, PlanRequest, PolygonMsg,
+    exec_command, exec_status, grasp_phase, method, plan_status, text,
 };
 use cell_bus::{Input, Output};
 use journal_store::JournalStore;
-use shared::journal::{CellState, Event, FaultKind, NextAction, OperatorCommand, Stage};
+use shared::journal::{CellState, Event, FaultKind, GraspPhase, NextAction, OperatorCommand, Stage};
 use shared::{HandConfig, HandSpec, Instruction, simulate};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -73,6 +73,9 @@ pub struct Options {
     pub estop: Arc<AtomicBool>,
     /// Raised by `cellctl resume` (SIGUSR2): the only way out of an e-stop.
     pub resume: Arc<AtomicBool>,
+    /// How far the hand closes onto the object from the grasp's target configuration,
+    /// mm (`[arm] grasp_open_mm`: the grasp search opens the target by as much).
+    pub grasp_close_mm: f64,
     /// Where to write the actors' states for `cellctl status` (none: not written).
     pub actors_file: Option<PathBuf>,
 }
@@ -275,19 +278,19 @@ impl<S: Supervision> Sequencer<S> {
         )
     }
 
-    /// The journal record number of the last `instruction_started` (the request number
-    /// sent with it).
+    /// The journal record number of the last `instruction_started` or `grasp_started`
+    /// (the request number sent with it).
     fn started_seq(&self) -> Result<u64> {
         let mut k = self.state().last_seq;
         while k > 0 {
             if let Some(r) = self.journal.get(k)?
-                && matches!(r.event, Event::InstructionStarted { .. })
+                && matches!(r.event, Event::InstructionStarted { .. } | Event::GraspStarted { .. })
             {
                 return Ok(k);
             }
             k -= 1;
         }
-        bail!("the journal has no instruction_started record")
+        bail!("the journal has no instruction_started or grasp_started record")
     }
 
     fn device(&self, i: &Instruction) -> (RequestPort, AckPort) {
@@ -468,8 +471,8 @@ impl<S: Supervision> Sequencer<S> {
                     job,
                     target,
                     quality: g.quality,
-                    centre_mm: None,
-                    yaw_deg: None,
+                    centre_mm: Some(g.centre_mm),
+                    yaw_deg: Some(g.yaw_deg),
                 })?;
             }
             NextAction::Plan {
@@ -554,6 +557,7 @@ impl<S: Supervision> Sequencer<S> {
                     command: exec_command::INSTRUCTION,
                     believed: ConfigMsg::try_from(&believed)?,
                     pressed: pressed.unwrap_or(0) as u32,
+                    ..ExecuteRequest::default()
                 })?;
                 // not stoppable: an instruction is never cut in half by a stop
                 match self.wait(ack, |a| a.seq == seq, false)? {
@@ -592,6 +596,7 @@ impl<S: Supervision> Sequencer<S> {
                     command: exec_command::MEASURE,
                     believed: ConfigMsg::try_from(&believed)?,
                     pressed: pressed.unwrap_or(0) as u32,
+                    ..ExecuteRequest::default()
                 })?;
                 match self.wait(ack, |a| a.seq == seq, false)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
@@ -624,12 +629,143 @@ impl<S: Supervision> Sequencer<S> {
                     Err(_) => self.report(&format!("step {step}: no measurement yet; trying again")),
                 }
             }
-            NextAction::GraspMotion { job } => {
-                // The grasp motion (close, lift, place, open) is not driven yet: the
-                // adjustment ends at the target configuration and the job is done.
-                self.report("adjusted to the target configuration; job done");
+            NextAction::GraspMotion { job, phase, resume } => return self.grasp_motion(job, phase, resume),
+            NextAction::FinishJob { job } => {
+                self.report("delivered at the drop-off; job done");
                 self.append(Event::JobDone { job })?;
             }
+        }
+        Ok(true)
+    }
+
+    /// One phase of the grasp motion (report §V), write-ahead like an instruction:
+    /// `grasp_started` is durable before the request goes to the arm (approach, carry,
+    /// retreat) or the hand (close, open); `grasp_done` carries the hand's measured
+    /// configuration. A phase interrupted (crash, e-stop, no answer) is sent again with
+    /// [`exec_command::GRASP_RESUME`] under its own request number: the arm goes on from
+    /// the pose it is at, the hand (measured first) to the phase's absolute extension.
+    fn grasp_motion(&mut self, job: u64, phase: GraspPhase, resume: bool) -> Result<bool> {
+        let j = self.state().job.clone().context("a grasp motion without a job")?;
+        let missing = |what: &str| format!("the grasp motion needs {what}, which the journal does not have");
+        let (Some(centre), Some(yaw), Some(target)) = (j.grasp_centre_mm, j.grasp_yaw_deg, j.target.clone()) else {
+            self.fail_job(job, missing("the grasp's centre and yaw"))?;
+            return Ok(true);
+        };
+        let Some(height) = j.object_height_mm else {
+            self.fail_job(
+                job,
+                missing("the object's height (`object_height_m` in the objects folder's objects.json)"),
+            )?;
+            return Ok(true);
+        };
+        let (mut believed, pressed) = self.believed();
+        if let Some(f) = pressed {
+            self.fail_job(job, format!("finger {f} is still pressed: the hand cannot grasp"))?;
+            return Ok(true);
+        }
+        let hand = phase.is_hand();
+        let (out, ack): (RequestPort, AckPort) = if hand {
+            (|p| &p.hand_req, |p| &p.hand_ack)
+        } else {
+            (|p| &p.arm_req, |p| &p.arm_ack)
+        };
+        let seq = if resume {
+            self.started_seq()?
+        } else {
+            self.append(Event::GraspStarted { job, phase })?
+        };
+        self.report(&format!(
+            "grasp motion: {phase:?}{}",
+            if resume {
+                " (again, from where the devices are)"
+            } else {
+                ""
+            }
+        ));
+        let mut g = GraspMsg {
+            phase: match phase {
+                GraspPhase::Approach => grasp_phase::APPROACH,
+                GraspPhase::Close => grasp_phase::CLOSE,
+                GraspPhase::Carry => grasp_phase::CARRY,
+                GraspPhase::Open => grasp_phase::OPEN,
+                GraspPhase::Retreat => grasp_phase::RETREAT,
+            },
+            centre_mm: centre,
+            yaw_deg: yaw,
+            object_height_mm: height,
+            close_mm: self.opts.grasp_close_mm,
+            target: ConfigMsg::try_from(&target)?,
+            ..GraspMsg::default()
+        };
+        for v in &j.polygon_mm {
+            use iceoryx2_bb_container::vector::Vector;
+            if g.outline_mm.push(*v).is_err() {
+                bail!(
+                    "the polygon has more than {} vertices",
+                    cell_bus::messages::MAX_VERTICES
+                );
+            }
+        }
+        let request = |command, believed: &HandConfig| -> Result<ExecuteRequest> {
+            Ok(ExecuteRequest {
+                seq,
+                job,
+                command,
+                believed: ConfigMsg::try_from(believed)?,
+                grasp: g.clone(),
+                ..ExecuteRequest::default()
+            })
+        };
+        while ack(&self.ports).take()?.is_some() {}
+        if resume && hand {
+            // the hand may have moved part of the way: measure it first
+            out(&self.ports).send(request(exec_command::MEASURE, &believed)?)?;
+            match self.wait(ack, |a| a.seq == seq, false)? {
+                Ok(a) if a.status == exec_status::DONE && a.has_measured => believed = a.measured.to_config(),
+                Ok(a) => {
+                    self.append(Event::Fault {
+                        fault: FaultKind::HandReset,
+                        message: format!("measuring the hand before {phase:?} again: {}", a.detail),
+                        measured: None,
+                    })?;
+                    self.fail_job(
+                        job,
+                        format!("grasp {phase:?}: the hand's configuration is lost: {}", a.detail),
+                    )?;
+                    return Ok(true);
+                }
+                Err(_) => return Ok(true),
+            }
+        }
+        let command = if resume {
+            exec_command::GRASP_RESUME
+        } else {
+            exec_command::GRASP
+        };
+        out(&self.ports).send(request(command, &believed)?)?;
+        match self.wait(ack, |a| a.seq == seq, false)? {
+            Ok(a) if a.status == exec_status::DONE => {
+                let measured = a.has_measured.then(|| a.measured.to_config());
+                self.report(&format!("grasp motion: {phase:?} done: {}", a.detail));
+                self.append(Event::GraspDone {
+                    job,
+                    phase,
+                    measured,
+                    detail: a.detail.to_string(),
+                })?;
+            }
+            Ok(a) => {
+                self.append(Event::Fault {
+                    fault: if hand { FaultKind::Other } else { FaultKind::Arm },
+                    message: format!("grasp {phase:?}: {}", a.detail),
+                    measured: None,
+                })?;
+                self.fail_job(job, format!("grasp {phase:?}: {}", a.detail))?;
+            }
+            // no answer, a dead actor or an e-stop: the phase stays in flight, sent again
+            Err(_) => self.report(&format!(
+                "grasp {phase:?}: no acknowledgement; it will be carried out again"
+            )),
         }
         Ok(true)
     }

@@ -67,6 +67,11 @@ struct Truth {
     done: Vec<Instruction>,
     /// The request number of the last instruction executed.
     last_seq: u64,
+    /// The grasp motion's phases carried out, in order.
+    grasp: Vec<u32>,
+    /// The hand's configuration after the last grasp phase (the fingertips stop 3 mm
+    /// short of the closing travel: contact).
+    grasp_hand: Option<HandConfig>,
 }
 
 /// The actors, on one thread.
@@ -140,6 +145,8 @@ impl Actors {
                             quality: 0.25,
                             fingertip_set: text("standard"),
                             target: ConfigMsg::try_from(&target(&h)).unwrap(),
+                            centre_mm: [500.0, 0.0],
+                            yaw_deg: 15.0,
                             ..GraspChoice::default()
                         })
                         .unwrap();
@@ -166,6 +173,31 @@ impl Actors {
                             has_measured: true,
                             ..ExecuteAck::default()
                         };
+                        if matches!(r.command, exec_command::GRASP | exec_command::GRASP_RESUME) {
+                            use cell_bus::messages::grasp_phase;
+                            t.grasp.push(r.grasp.phase);
+                            let q = r.believed.to_config();
+                            let moved =
+                                |by: f64| HandConfig::new(q.theta_deg.clone(), q.d_mm.iter().map(|d| d + by).collect());
+                            match r.grasp.phase {
+                                grasp_phase::CLOSE => t.grasp_hand = Some(moved(3.0 - r.grasp.close_mm)),
+                                grasp_phase::OPEN => t.grasp_hand = Some(r.grasp.target.to_config()),
+                                _ => {}
+                            }
+                            let hand_phase = matches!(r.grasp.phase, grasp_phase::CLOSE | grasp_phase::OPEN);
+                            ack.has_measured = hand_phase;
+                            if let Some(m) = t.grasp_hand.as_ref().filter(|_| hand_phase) {
+                                ack.measured = ConfigMsg::try_from(m).unwrap();
+                            }
+                            // `mute` above 100: the grasp phase `mute - 100` is carried out
+                            // and never acknowledged (the cell is killed meanwhile)
+                            if Some(100 + r.grasp.phase) == mute && !muted {
+                                muted = true;
+                                continue;
+                            }
+                            output.send(ack).unwrap();
+                            continue;
+                        }
                         match r.command {
                             exec_command::HOME => {}
                             exec_command::MEASURE => {
@@ -190,7 +222,8 @@ impl Actors {
                                 }
                             }
                         }
-                        ack.measured = ConfigMsg::try_from(&now(&t.done)).unwrap();
+                        let q = t.grasp_hand.clone().unwrap_or_else(|| now(&t.done));
+                        ack.measured = ConfigMsg::try_from(&q).unwrap();
                         ack.pressed = t
                             .done
                             .iter()
@@ -243,7 +276,7 @@ fn sequencer_with(
                 job: 1,
                 object: "square".into(),
                 fingertip_set: "standard".into(),
-                object_height_mm: None,
+                object_height_mm: Some(40.0),
             })
             .unwrap();
     }
@@ -261,6 +294,7 @@ fn sequencer_with(
             stop: Arc::new(AtomicBool::new(false)),
             estop,
             resume,
+            grasp_close_mm: 10.0,
             actors_file: None,
         },
         Box::new(|_| {}),
@@ -318,10 +352,36 @@ fn a_fresh_journal_homes_then_runs_the_job_write_ahead_to_the_target() {
     assert_eq!(from, &start(&h), "planned from the measured configuration");
     let truth = actors.truth.lock().unwrap();
     assert_eq!(&truth.done, instructions, "every instruction executed once, in order");
-    let end = simulate(&h, &start(&h), &truth.done, Some(&target(&h))).unwrap();
-    assert_eq!(seq.journal().state().hand.config.as_ref(), end.last());
+    simulate(&h, &start(&h), &truth.done, Some(&target(&h))).unwrap();
+    // opened back to the target after the grasp
+    assert_eq!(seq.journal().state().hand.config.as_ref(), Some(&target(&h)));
     assert!(matches!(events.last(), Some(Event::JobDone { job: 1 })), "{events:?}");
     assert!(seq.journal().state().job.is_none() && seq.journal().state().queue.is_empty());
+    // the grasp motion, each phase write-ahead, to the right device, in order
+    assert_eq!(truth.grasp, [1, 2, 3, 4, 5], "approach, close, carry, open, retreat");
+    let phases: Vec<_> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::GraspStarted { phase, .. } => Some(format!("started {phase:?}")),
+            Event::GraspDone { phase, measured, .. } => Some(format!("done {phase:?} {}", measured.is_some())),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        phases,
+        [
+            "started Approach",
+            "done Approach false",
+            "started Close",
+            "done Close true",
+            "started Carry",
+            "done Carry false",
+            "started Open",
+            "done Open true",
+            "started Retreat",
+            "done Retreat false"
+        ]
+    );
 }
 
 #[test]
@@ -436,4 +496,31 @@ fn an_estop_during_a_motion_is_journaled_the_step_reconciled_and_nothing_moves_u
     assert!(matches!(events.last(), Some(Event::JobDone { job: 1 })), "{kinds:?}");
     let h = hand();
     simulate(&h, &start(&h), &actors.truth.lock().unwrap().done, Some(&target(&h))).unwrap();
+}
+
+#[test]
+fn a_grasp_phase_never_acknowledged_is_carried_out_again_from_the_measured_hand() {
+    let g = graph();
+    let actors = Actors::start(&g, Some(100 + cell_bus::messages::grasp_phase::CLOSE));
+    let dir = tempfile::tempdir().unwrap();
+    let mut seq = sequencer(&g, dir.path(), Duration::from_secs(2));
+    seq.run().unwrap();
+    let events = records(seq.journal());
+    assert!(matches!(events.last(), Some(Event::JobDone { job: 1 })), "{events:?}");
+    // the close went out twice (the second time to resume), journaled once
+    assert_eq!(actors.truth.lock().unwrap().grasp, [1, 2, 2, 3, 4, 5]);
+    let closes = events
+        .iter()
+        .filter(|e| {
+            matches!(
+                e,
+                Event::GraspStarted {
+                    phase: shared::journal::GraspPhase::Close,
+                    ..
+                }
+            )
+        })
+        .count();
+    assert_eq!(closes, 1);
+    assert_eq!(seq.journal().state().hand.config.as_ref(), Some(&target(&hand())));
 }

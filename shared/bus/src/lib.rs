@@ -17,6 +17,7 @@
 pub mod actor;
 pub mod messages;
 pub mod ports;
+pub mod sim;
 
 pub use messages::{CellMessage, MessageError};
 pub use ports::{BusError, Endpoint, FrameInput, FrameOutput, Input, Output};

@@ -39,11 +39,10 @@ pub type Name = StaticString<NAME_LEN>;
 
 /// Text from `s`, cut to capacity at a character boundary.
 pub fn text<const N: usize>(s: &str) -> StaticString<N> {
-    let mut end = s.len().min(N);
-    while !s.is_char_boundary(end) {
-        end -= 1;
-    }
-    StaticString::from_bytes(&s.as_bytes()[..end]).unwrap_or_default()
+    // iceoryx2's static strings hold ASCII: anything else becomes `?` (never an empty text)
+    let ascii: String = s.chars().map(|c| if c.is_ascii() { c } else { '?' }).collect();
+    let end = ascii.len().min(N);
+    StaticString::from_bytes(&ascii.as_bytes()[..end]).unwrap_or_default()
 }
 
 /// Why a domain value does not fit a message, or a message is not a valid value.
@@ -343,9 +342,10 @@ impl Procedure {
     }
 }
 
-/// Execute one instruction (arm: press, rotate, release; hand: turn). Its `started`
-/// event is durable in the journal before this is sent (write-ahead).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+/// Execute one instruction (arm: press, rotate, release; hand: turn), or a phase of
+/// the grasp motion. Its `started` event is durable in the journal before this is sent
+/// (write-ahead).
+#[derive(Debug, Clone, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("cell::execute_request")]
 pub struct ExecuteRequest {
@@ -364,6 +364,46 @@ pub struct ExecuteRequest {
     pub believed: ConfigMsg,
     /// The finger the journal believes pressed before it (0: none).
     pub pressed: u32,
+    /// The grasp motion's phase ([`exec_command::GRASP`], [`exec_command::CLOSE`]).
+    pub grasp: GraspMsg,
+}
+
+/// A phase of the grasp motion (report §V) and what it needs. The arm plans the whole
+/// grasp (`arm::grasp`) from these and carries out the phase's moves; the hand closes by
+/// `close_mm` (stopping at contact) or opens back to `believed`'s target.
+#[derive(Debug, Clone, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct GraspMsg {
+    /// [`grasp_phase`].
+    pub phase: u32,
+    /// The hand's centre over the object, table frame, mm.
+    pub centre_mm: [f64; 2],
+    /// The hand's yaw, table frame, degrees.
+    pub yaw_deg: f64,
+    /// The object's height above the table, mm.
+    pub object_height_mm: f64,
+    /// How far the motor closes the fingertips from the target (pre-grasp)
+    /// configuration, mm.
+    pub close_mm: f64,
+    /// The grasp's target (pre-grasp) configuration: the hand's configuration at the
+    /// approach, and where the opening returns to.
+    pub target: ConfigMsg,
+    /// The object's outline on the table, table frame, mm.
+    pub outline_mm: StaticVec<[f64; 2], MAX_VERTICES>,
+}
+
+/// [`GraspMsg::phase`], in the order of the motion.
+pub mod grasp_phase {
+    /// Arm: above the object, down to the grasp height.
+    pub const APPROACH: u32 = 1;
+    /// Hand: close onto the object.
+    pub const CLOSE: u32 = 2;
+    /// Arm: lift, to the drop-off pose.
+    pub const CARRY: u32 = 3;
+    /// Hand: open back to the target configuration.
+    pub const OPEN: u32 = 4;
+    /// Arm: up, away.
+    pub const RETREAT: u32 = 5;
 }
 
 /// What an [`ExecuteRequest`] asks for.
@@ -374,6 +414,13 @@ pub mod exec_command {
     pub const HOME: u32 = 1;
     /// Measure and report, moving nothing (reconciliation after a crash).
     pub const MEASURE: u32 = 2;
+    /// A phase of the grasp motion ([`ExecuteRequest::grasp`]): the arm's phases go to
+    /// the arm, the hand's to the hand.
+    pub const GRASP: u32 = 3;
+    /// A phase of the grasp motion interrupted (a crash, an e-stop) and sent again under
+    /// its own request number: carried out from where the device is (a history sample
+    /// of an older request is still ignored).
+    pub const GRASP_RESUME: u32 = 4;
 }
 
 /// Status of an [`ExecuteAck`].

@@ -5,7 +5,9 @@
 //!
 //! * a fresh state directory: the hand is homed first, then the job runs through
 //!   observe → polygon → grasp → plan from the measured configuration → every
-//!   instruction (arm press/rotate/release, hand turn); the hand ends at the target.
+//!   instruction (arm press/rotate/release, hand turn); the hand ends at the target;
+//!   the grasp motion (approach, close, carry, open, retreat) delivers the object,
+//!   placed in the world by the camera actor, at the drop-off pose.
 //! * SIGKILL of the whole cell in the middle of the reconfiguration, at seeded instants:
 //!   the restarted cell resumes the job (reconciling the interrupted instruction and
 //!   replanning the rest), the hand ends at the target, the journal verifies, every
@@ -152,6 +154,8 @@ impl Rig {
                 .unwrap();
             }
         }
+        // the objects' metadata: heights for the grasp motion, footprints for the world
+        std::fs::copy(root.join("config/objects/objects.json"), obj.join("objects.json")).unwrap();
         Rig {
             dir,
             config,
@@ -327,7 +331,46 @@ fn check_finished(rig: &Rig) -> (usize, usize) {
     seqs.sort();
     seqs.dedup();
     assert_eq!(seqs.len(), n, "a turn's sequence number was executed twice");
+    check_delivered(rig, &view.records);
     (started, reconciled)
+}
+
+/// The grasp motion delivered the (last) job's object: it was carried rigidly from
+/// where the camera saw it to the drop-off pose, let go, and lies on the table there.
+fn check_delivered(rig: &Rig, records: &[shared::journal::Record]) {
+    let cfg = CellConfig::load(&rig.config).unwrap();
+    let (mut object, mut grasp) = (None, None);
+    for r in records {
+        match &r.event {
+            Event::JobAccepted { object: o, .. } => object = Some(o.clone()),
+            Event::GraspChosen {
+                centre_mm: Some(c),
+                yaw_deg: Some(y),
+                ..
+            } => grasp = Some((*c, *y)),
+            _ => {}
+        }
+    }
+    let (object, (c, yaw)) = (object.unwrap(), grasp.expect("grasp_chosen with the centre and yaw"));
+    let spec =
+        world::object::ObjectSpec::from_metadata(&rig.dir.path().join("objects"), &format!("{object}.png"), 100.0)
+            .unwrap()
+            .moved(cfg.cell_geometry.camera_frame());
+    let truth = rig.world.object().expect("an object in the world");
+    assert!(!truth.held && !truth.slipped, "{truth:?}");
+    assert!(truth.z_mm.abs() < 1e-6, "on the table: {truth:?}");
+    let d = cfg.cell_geometry.drop_off;
+    let (s, co) = (d.yaw_deg - yaw).to_radians().sin_cos();
+    let (dx, dy) = (spec.pose[0] - c[0], spec.pose[1] - c[1]);
+    let want = [d.x_mm + co * dx - s * dy, d.y_mm + s * dx + co * dy];
+    let off = (truth.x_mm - want[0]).hypot(truth.y_mm - want[1]);
+    // the closing fingertips push the object by a few mm before it is held
+    assert!(
+        off < 5.0,
+        "object at ({}, {}), expected {want:?} ({off:.2} mm off)",
+        truth.x_mm,
+        truth.y_mm
+    );
 }
 
 #[test]

@@ -20,6 +20,7 @@ fn req(seq: u64, command: u32, ins: Instruction, q: &HandConfig) -> ExecuteReque
         command,
         believed: ConfigMsg::try_from(q).unwrap(),
         pressed: 0,
+        ..ExecuteRequest::default()
     }
 }
 

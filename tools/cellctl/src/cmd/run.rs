@@ -107,12 +107,22 @@ pub fn run(args: Args) -> Result<()> {
     let objects = camera::actor::objects_dir(&cfg.camera, args.objects.clone());
     let fresh = report.records == 0;
     if fresh {
+        // the objects' heights (the grasp motion's), from the folder's objects.json
+        let heights: std::collections::BTreeMap<String, f64> = if objects.join("objects.json").is_file() {
+            polygon::dataset::load(&objects)?
+                .into_iter()
+                .filter_map(|g| Some((g.name, g.object_height_mm?)))
+                .collect()
+        } else {
+            Default::default()
+        };
         for (k, object) in object_images(&objects)?.into_iter().enumerate() {
+            let object_height_mm = heights.get(&object).copied();
             journal.append(Event::JobAccepted {
                 job: k as u64 + 1,
                 object,
                 fingertip_set: "chosen by the grasp search".into(),
-                object_height_mm: None,
+                object_height_mm,
             })?;
         }
     }
@@ -172,6 +182,7 @@ pub fn run(args: Args) -> Result<()> {
             stop,
             estop,
             resume,
+            grasp_close_mm: cfg.arm.grasp_open_mm,
             actors_file: Some(args.state.join(ACTORS_FILE)),
         },
         Box::new(print_progress),
