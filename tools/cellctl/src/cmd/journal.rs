@@ -45,11 +45,21 @@ pub enum Action {
     /// on a problem, saying at which sequence number. Also prints the action the cell
     /// would resume with (JSON).
     Verify,
-    /// Every record as JSON: one JSON array with --json, JSON lines without.
+    /// Every record as JSON: one JSON array with --json, JSON lines without; with
+    /// --mcap OUT.mcap, an MCAP file for Foxglove (topics /journal, /hand, /polygon, /camera).
+    #[command(after_help = "Examples:\n  cellctl journal state export --json > journal.json\n  \
+                            cellctl journal state export --mcap run.mcap --objects config/objects")]
     Export {
         /// One JSON array instead of one object per line.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "mcap")]
         json: bool,
+        /// Write an MCAP file instead (the records, measured hand configurations, polygons
+        /// and the job's images as foxglove.CompressedImage); prints what it wrote.
+        #[arg(long, value_name = "OUT.mcap")]
+        mcap: Option<PathBuf>,
+        /// With --mcap: the folder of the object images the journal's frames name.
+        #[arg(long, default_value = "config/objects", requires = "mcap")]
+        objects: PathBuf,
     },
     /// Repair a corrupted journal: keep the records up to the last good one, move every
     /// entry after it to the quarantine tree (nothing is deleted) and append a
@@ -113,7 +123,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             println!("next action on resume: {}", serde_json::to_string(&s.next_action())?);
             Ok(())
         }
-        Action::Export { json } => {
+        Action::Export {
+            mcap: Some(out),
+            objects,
+            ..
+        } => {
+            let view = read(&args.dir)?;
+            fail_if_corrupt(&args.dir, &view)?;
+            let summary = cellctl::export_mcap::export_file(&view.records, &objects, &out)?;
+            let counts: Vec<String> = summary.messages.iter().map(|(t, n)| format!("{t} {n}")).collect();
+            println!("{}: {}", out.display(), counts.join(", "));
+            for m in &summary.missing_images {
+                eprintln!("cellctl: warning: image not exported: {m}");
+            }
+            Ok(())
+        }
+        Action::Export { json, mcap: None, .. } => {
             let view = read(&args.dir)?;
             if json {
                 let all: Vec<_> = view.records.iter().map(Record::to_json).collect();
