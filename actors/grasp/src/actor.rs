@@ -7,10 +7,13 @@
 //! reconfiguration time from the measured configuration, each candidate planned with
 //! the planner's exact method.
 
-use crate::select::{FingertipSet, GraspSettings, find_grasp};
+use crate::select::{FingertipSet, GraspOutcome, GraspSettings, Select, find_grasp};
 use crate::{GraspError, GraspObject, PlannerReconfigure};
+use anyhow::Context;
 use cell_bus::messages::{ConfigMsg, GraspChoice, PolygonMsg, text};
-use shared::{HandSpec, Outline};
+use planner::{Method, PlanOptions};
+use shared::{CellConfig, HandConfig, HandFile, HandSpec, Outline};
+use std::path::Path;
 
 /// [`GraspChoice::status`] values.
 pub mod status {
@@ -20,6 +23,17 @@ pub mod status {
     pub const NO_GRASP: u32 = 1;
     /// Failed (bad outline, configuration, settings): see `error`.
     pub const FAILED: u32 = 2;
+}
+
+/// Why [`Chooser::find`] has no grasp.
+#[derive(Debug, thiserror::Error)]
+pub enum ChooseError {
+    /// The request is unusable (digits, outline).
+    #[error("{0}")]
+    Failed(String),
+    /// The search's own error ([`GraspError::NoGrasp`]: no feasible grasp).
+    #[error(transparent)]
+    Grasp(#[from] GraspError),
 }
 
 /// Everything the grasp actor needs.
@@ -39,6 +53,48 @@ pub struct Chooser {
 }
 
 impl Chooser {
+    /// The chooser of a cell: `[grasp]` of `cell` (selection by modelled time, each
+    /// candidate planned with the exact method and `cell`'s planner options) and the hand
+    /// file `hand_path` (its limits and fingertip radius). The grasp actor and the job
+    /// report (`cellctl report`) both build it here, so they choose alike.
+    pub fn from_config(cell: &CellConfig, hand_path: &Path) -> anyhow::Result<Self> {
+        let file = HandFile::load(hand_path).with_context(|| format!("the hand file {}", hand_path.display()))?;
+        let hand = file.to_spec()?;
+        Ok(Chooser {
+            sets: FingertipSet::from_sections(&hand, &cell.grasp.fingertip_sets)?,
+            settings: GraspSettings::from_section(&cell.grasp, Select::Time)?,
+            fingertip_radius_mm: file
+                .fingertip_radius()
+                .with_context(|| format!("{}", hand_path.display()))?,
+            mu: cell.grasp.mu,
+            hand,
+            planner: PlannerReconfigure {
+                method: Method::Exact,
+                options: PlanOptions::from_config(cell),
+            },
+        })
+    }
+
+    /// The object of an outline (table mm) with this chooser's fingertip radius and mu,
+    /// and the grasp chosen for it from the configuration `current`.
+    pub fn find(
+        &self,
+        outline_mm: Vec<[f64; 2]>,
+        current: &HandConfig,
+    ) -> Result<(GraspObject, GraspOutcome), ChooseError> {
+        if current.digits() != self.hand.digits() {
+            return Err(ChooseError::Failed(format!(
+                "the current configuration has {} digits, the hand {}",
+                current.digits(),
+                self.hand.digits()
+            )));
+        }
+        let outline = Outline::new(outline_mm).map_err(|e| ChooseError::Failed(format!("outline: {e}")))?;
+        let object = GraspObject::new(outline, self.fingertip_radius_mm, self.mu)?;
+        let outcome = find_grasp(&object, &self.hand, current, &self.sets, &self.settings, &self.planner)?;
+        Ok((object, outcome))
+    }
+
     /// The grasp for one request.
     pub fn answer(&self, req: &PolygonMsg) -> GraspChoice {
         let mut out = GraspChoice {
@@ -51,25 +107,8 @@ impl Chooser {
             out.error = text(&why);
             out
         };
-        if req.current.digits as usize != self.hand.digits() {
-            let why = format!(
-                "the current configuration has {} digits, the hand {}",
-                req.current.digits,
-                self.hand.digits()
-            );
-            return fail(out, status::FAILED, why);
-        }
-        let outline = match Outline::new(req.vertices_mm.iter().copied().collect()) {
-            Ok(o) => o,
-            Err(e) => return fail(out, status::FAILED, format!("outline: {e}")),
-        };
-        let object = match GraspObject::new(outline, self.fingertip_radius_mm, self.mu) {
-            Ok(o) => o,
-            Err(e) => return fail(out, status::FAILED, e.to_string()),
-        };
-        let current = req.current.to_config();
-        match find_grasp(&object, &self.hand, &current, &self.sets, &self.settings, &self.planner) {
-            Ok(o) => match ConfigMsg::try_from(&o.chosen.target) {
+        match self.find(req.vertices_mm.iter().copied().collect(), &req.current.to_config()) {
+            Ok((_, o)) => match ConfigMsg::try_from(&o.chosen.target) {
                 Ok(t) => {
                     out.target = t;
                     out.quality = o.chosen.quality;
@@ -80,7 +119,7 @@ impl Chooser {
                 }
                 Err(e) => fail(out, status::FAILED, e.to_string()),
             },
-            Err(e @ GraspError::NoGrasp { .. }) => fail(out, status::NO_GRASP, e.to_string()),
+            Err(e @ ChooseError::Grasp(GraspError::NoGrasp { .. })) => fail(out, status::NO_GRASP, e.to_string()),
             Err(e) => fail(out, status::FAILED, e.to_string()),
         }
     }

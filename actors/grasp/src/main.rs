@@ -4,15 +4,12 @@
 //! model is the `[cell] hand` file. Prints `ready <actor>` once configured; exits 0 on
 //! SIGTERM or SIGINT. The logic is [`grasp::actor::Chooser`].
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Result, anyhow};
 use cell_bus::Endpoint;
 use cell_bus::actor::{ActorArgs, serve};
 use cell_bus::messages::{GraspChoice, PolygonMsg};
-use grasp::PlannerReconfigure;
 use grasp::actor::Chooser;
-use grasp::select::{FingertipSet, GraspSettings, Select};
-use planner::{Method, PlanOptions};
-use shared::{CellConfig, HandFile};
+use shared::CellConfig;
 use std::time::Duration;
 
 fn run() -> Result<()> {
@@ -20,22 +17,7 @@ fn run() -> Result<()> {
         return Ok(());
     };
     let cell = CellConfig::load(&args.config)?;
-    let hand_path = args.beside_config(&cell.cell.hand);
-    let file = HandFile::load(&hand_path).with_context(|| format!("the hand file {}", hand_path.display()))?;
-    let hand = file.to_spec()?;
-    let chooser = Chooser {
-        sets: FingertipSet::from_sections(&hand, &cell.grasp.fingertip_sets)?,
-        settings: GraspSettings::from_section(&cell.grasp, Select::Time)?,
-        fingertip_radius_mm: file
-            .fingertip_radius()
-            .with_context(|| format!("{}", hand_path.display()))?,
-        mu: cell.grasp.mu,
-        hand,
-        planner: PlannerReconfigure {
-            method: Method::Exact,
-            options: PlanOptions::from_config(&cell),
-        },
-    };
+    let chooser = Chooser::from_config(&cell, &args.beside_config(&cell.cell.hand))?;
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<PolygonMsg>()?;
     let output = bus.output::<GraspChoice>()?;

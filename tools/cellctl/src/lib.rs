@@ -2,5 +2,9 @@
 //! can call too (the subcommands themselves live in the binary's `cmd/` modules).
 //!
 //! * [`export_mcap`]: a journal as an MCAP file Foxglove opens.
+//! * [`report`]: the per-job HTML report page ([`report::write_job_report`]).
+//! * [`journal_text`]: a journal record as one line of text.
 
 pub mod export_mcap;
+pub mod journal_text;
+pub mod report;

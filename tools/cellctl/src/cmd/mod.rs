@@ -13,6 +13,7 @@ pub mod grasp;
 pub mod journal;
 pub mod plan;
 pub mod polygon;
+pub mod report;
 pub mod run;
 pub mod status;
 pub mod world;
