@@ -517,15 +517,88 @@ impl CellConfig {
         }
     }
 
-    /// Read and validate `path`.
+    /// Read and validate `path`, then apply the deployment overrides of the process
+    /// environment ([`CellConfig::apply_overrides`]: `HANDCELL_HAND_PORT`,
+    /// `HANDCELL_ARM_CONTROLLER`). The embedded defaults ([`CellConfig::from_toml`]) take
+    /// none: only a cell's own config file is overridden.
     pub fn load(path: &Path) -> Result<Self, CellConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| CellConfigError {
+        let err = |message: String| CellConfigError {
             path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        Self::from_toml(&text, &path.display().to_string())
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+        let mut cfg = Self::from_toml(&text, &path.display().to_string())?;
+        cfg.apply_overrides(|k| std::env::var(k).ok()).map_err(err)?;
+        Ok(cfg)
+    }
+
+    /// Apply the deployment overrides that `var` (the environment, in [`CellConfig::load`])
+    /// gives, so that one config file serves every cell and a unit's `EnvironmentFile`
+    /// holds what differs per cell:
+    ///
+    /// * [`ENV_HAND_PORT`] replaces `[hand] port` (the Arduino's serial device);
+    /// * [`ENV_ARM_CONTROLLER`] (`HOST:PORT`) replaces the `--controller` argument of every
+    ///   `[[cell.actors]]` of kind `arm` (appended when its `args` have none): the arm
+    ///   bridge the arm actor connects to. `[world] arm_controller` is the *simulated* arm's
+    ///   address, never read by a real cell.
+    ///
+    /// Returns what was overridden (`"[hand] port = /dev/handcell (HANDCELL_HAND_PORT)"`);
+    /// an empty or malformed value, or an arm override in a cell without an arm actor, is an
+    /// error naming the variable, and nothing is changed.
+    pub fn apply_overrides(&mut self, var: impl Fn(&str) -> Option<String>) -> Result<Vec<String>, String> {
+        let mut next = self.clone();
+        let mut applied = Vec::new();
+        if let Some(port) = var(ENV_HAND_PORT) {
+            if port.trim().is_empty() {
+                return Err(format!(
+                    "{ENV_HAND_PORT} is set but empty (the hand's serial device, e.g. /dev/handcell)"
+                ));
+            }
+            next.hand.port = port.clone();
+            applied.push(format!("[hand] port = {port} ({ENV_HAND_PORT})"));
+        }
+        if let Some(addr) = var(ENV_ARM_CONTROLLER) {
+            let port_ok = addr
+                .rsplit_once(':')
+                .is_some_and(|(host, port)| !host.is_empty() && port.parse::<u16>().is_ok_and(|p| p > 0));
+            if !port_ok {
+                return Err(format!(
+                    "{ENV_ARM_CONTROLLER} = {addr:?}: expected HOST:PORT (the arm bridge, e.g. 192.168.1.20:7301)"
+                ));
+            }
+            let mut arms = 0;
+            for a in next
+                .cell
+                .actors
+                .iter_mut()
+                .filter(|a| a.kind == crate::cell_graph::ActorKind::Arm)
+            {
+                arms += 1;
+                match a.args.iter().position(|x| x == "--controller") {
+                    Some(i) if i + 1 < a.args.len() => a.args[i + 1] = addr.clone(),
+                    Some(_) => a.args.push(addr.clone()),
+                    None => a.args.extend(["--controller".to_string(), addr.clone()]),
+                }
+                applied.push(format!(
+                    "[[cell.actors]] {} --controller {addr} ({ENV_ARM_CONTROLLER})",
+                    a.name
+                ));
+            }
+            if arms == 0 {
+                return Err(format!(
+                    "{ENV_ARM_CONTROLLER} is set but [cell] declares no actor of kind arm"
+                ));
+            }
+        }
+        *self = next;
+        Ok(applied)
     }
 }
+
+/// Environment variable overriding `[hand] port` at [`CellConfig::load`].
+pub const ENV_HAND_PORT: &str = "HANDCELL_HAND_PORT";
+/// Environment variable overriding the arm actors' `--controller` at [`CellConfig::load`].
+pub const ENV_ARM_CONTROLLER: &str = "HANDCELL_ARM_CONTROLLER";
 
 #[cfg(test)]
 mod tests {
@@ -630,5 +703,77 @@ mod tests {
             CellConfig::resolve(Path::new("config/cell.toml"), "/x/h.toml"),
             Path::new("/x/h.toml")
         );
+    }
+}
+
+#[cfg(test)]
+mod override_tests {
+    use super::*;
+    use std::collections::HashMap;
+
+    const SHIPPED: &str = include_str!("../../config/cell.toml");
+
+    fn env(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
+        let m: HashMap<String, String> = pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+        move |k| m.get(k).cloned()
+    }
+
+    fn arm_args(c: &CellConfig) -> Vec<String> {
+        c.cell
+            .actors
+            .iter()
+            .find(|a| a.kind == crate::cell_graph::ActorKind::Arm)
+            .unwrap()
+            .args
+            .clone()
+    }
+
+    #[test]
+    fn no_variables_change_nothing() {
+        let mut c = CellConfig::from_toml(SHIPPED, "cell.toml").unwrap();
+        let before = c.clone();
+        assert!(c.apply_overrides(env(&[])).unwrap().is_empty());
+        assert_eq!(c, before);
+    }
+
+    #[test]
+    fn hand_port_and_arm_controller_are_overridden() {
+        let mut c = CellConfig::from_toml(SHIPPED, "cell.toml").unwrap();
+        let applied = c
+            .apply_overrides(env(&[
+                (ENV_HAND_PORT, "/dev/handcell"),
+                (ENV_ARM_CONTROLLER, "192.168.1.20:7301"),
+            ]))
+            .unwrap();
+        assert_eq!(c.hand.port, "/dev/handcell");
+        assert_eq!(arm_args(&c), ["--controller", "192.168.1.20:7301"]);
+        assert_eq!(applied.len(), 2, "{applied:?}");
+        assert!(applied[0].contains("HANDCELL_HAND_PORT"));
+        // An existing --controller is replaced, not duplicated.
+        c.apply_overrides(env(&[(ENV_ARM_CONTROLLER, "arm-bridge.local:9000")]))
+            .unwrap();
+        assert_eq!(arm_args(&c), ["--controller", "arm-bridge.local:9000"]);
+    }
+
+    #[test]
+    fn bad_values_are_refused_by_name_and_change_nothing() {
+        let mut c = CellConfig::from_toml(SHIPPED, "cell.toml").unwrap();
+        let before = c.clone();
+        for (k, v) in [
+            (ENV_HAND_PORT, " "),
+            (ENV_ARM_CONTROLLER, "192.168.1.20"),
+            (ENV_ARM_CONTROLLER, ":7301"),
+            (ENV_ARM_CONTROLLER, "host:0"),
+            (ENV_ARM_CONTROLLER, "host:http"),
+        ] {
+            let e = c
+                .apply_overrides(env(&[(ENV_HAND_PORT, "/dev/ok"), (k, v)]))
+                .unwrap_err();
+            assert!(e.contains(k), "{e}");
+            assert_eq!(c, before, "{k}={v:?} changed the config");
+        }
+        c.cell.actors.retain(|a| a.kind != crate::cell_graph::ActorKind::Arm);
+        let e = c.apply_overrides(env(&[(ENV_ARM_CONTROLLER, "h:1")])).unwrap_err();
+        assert!(e.contains("no actor of kind arm"), "{e}");
     }
 }

@@ -44,3 +44,51 @@ fn a_type_mismatch_is_refused_naming_it() {
         "{err}"
     );
 }
+
+/// The deployment overrides of the environment (a systemd unit's `EnvironmentFile`) reach
+/// the loaded config: `[hand] port` and the arm actor's `--controller`; a bad value is
+/// refused naming the variable.
+#[test]
+fn environment_overrides_the_hand_port_and_the_arm_bridge() {
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
+    let run = |vars: &[(&str, &str)]| {
+        Command::new(env!("CARGO_BIN_EXE_cellctl"))
+            .args(["cell", "--json", "--config", config])
+            .env_remove("HANDCELL_HAND_PORT")
+            .env_remove("HANDCELL_ARM_CONTROLLER")
+            .envs(vars.iter().copied())
+            .output()
+            .unwrap()
+    };
+    let arm_args = |v: &serde_json::Value| {
+        v["actors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|a| a["kind"] == "arm")
+            .unwrap()["args"]
+            .clone()
+    };
+    let o = run(&[]);
+    assert!(o.status.success(), "{o:?}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["hand_port"], "/tmp/handcell/ttyHAND");
+    assert_eq!(arm_args(&v), serde_json::json!([]));
+
+    let o = run(&[
+        ("HANDCELL_HAND_PORT", "/dev/handcell"),
+        ("HANDCELL_ARM_CONTROLLER", "192.168.1.20:7301"),
+    ]);
+    assert!(o.status.success(), "{o:?}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["hand_port"], "/dev/handcell");
+    assert_eq!(arm_args(&v), serde_json::json!(["--controller", "192.168.1.20:7301"]));
+
+    let o = run(&[("HANDCELL_ARM_CONTROLLER", "192.168.1.20")]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("HANDCELL_ARM_CONTROLLER") && err.contains("HOST:PORT"),
+        "{err}"
+    );
+}

@@ -1,6 +1,9 @@
 //! `cellctl cell [--config CELL.toml] [--json]`: check the cell graph (`[cell]`) as the
 //! supervisor does before spawning anything, and print every actor with the full names
-//! of the services it subscribes to and publishes on.
+//! of the services it subscribes to and publishes on, its arguments, and the hand's
+//! serial port: with `--config`, after the deployment overrides of the environment
+//! (`HANDCELL_HAND_PORT`, `HANDCELL_ARM_CONTROLLER`), i.e. what a cell started the same
+//! way would use.
 
 use anyhow::Result;
 use shared::cell_graph::{CellGraph, Port, SEQUENCER};
@@ -12,7 +15,7 @@ pub struct Args {
     /// Cell configuration; the embedded config/cell.toml when omitted.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// One JSON object: {"cell", "actors": [{"name", "kind", "program", "inputs", "outputs"}]}.
+    /// One JSON object: {"cell", "hand_port", "actors": [{"name", "kind", "program", "args", "inputs", "outputs"}]}.
     #[arg(long)]
     json: bool,
 }
@@ -32,17 +35,20 @@ pub fn run(args: Args) -> Result<()> {
         .iter()
         .map(|a| {
             serde_json::json!({
-                "name": a.name, "kind": a.kind, "program": a.program,
+                "name": a.name, "kind": a.kind, "program": a.program, "args": a.args,
                 "inputs": ports(g.inputs_of(&a.name)), "outputs": ports(g.outputs_of(&a.name)),
             })
         })
         .collect();
     actors.push(serde_json::json!({
-        "name": SEQUENCER, "kind": "sequencer", "program": null,
+        "name": SEQUENCER, "kind": "sequencer", "program": null, "args": [],
         "inputs": ports(g.inputs_of(SEQUENCER)), "outputs": ports(g.outputs_of(SEQUENCER)),
     }));
     if args.json {
-        println!("{}", serde_json::json!({"cell": g.name, "actors": actors}));
+        println!(
+            "{}",
+            serde_json::json!({"cell": g.name, "hand_port": cfg.hand.port, "actors": actors})
+        );
         return Ok(());
     }
     println!(
@@ -52,9 +58,26 @@ pub fn run(args: Args) -> Result<()> {
         g.services.len(),
         g.connections.len()
     );
+    println!("hand serial port {}", cfg.hand.port);
     for a in &actors {
         let s = |k: &str| a[k].as_str().unwrap_or("(built in)").to_string();
-        println!("{} ({}), program {}", s("name"), s("kind"), s("program"));
+        let extra: Vec<&str> = a["args"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|x| x.as_str())
+            .collect();
+        println!(
+            "{} ({}), program {}{}",
+            s("name"),
+            s("kind"),
+            s("program"),
+            if extra.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", extra.join(" "))
+            }
+        );
         for (dir, key) in [("  <-", "inputs"), ("  ->", "outputs")] {
             for p in a[key].as_array().into_iter().flatten() {
                 println!(
