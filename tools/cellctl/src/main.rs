@@ -5,12 +5,25 @@ use clap::{Parser, Subcommand};
 
 mod cmd;
 
+const AFTER_HELP: &str = "\
+Examples:
+  cellctl world --config config/cell.toml --time-scale 10 &    # the simulated hardware (not part of a real cell)
+  cellctl run --config config/cell.toml --state /tmp/cell      # the cell: one job per object image
+  cellctl status --state /tmp/cell --json                      # where it is
+  cellctl report --state /tmp/cell                             # one HTML page per job
+  cellctl journal /tmp/cell export --mcap run.mcap             # the run for Foxglove
+  cellctl compare                                              # the report's policy against ours
+  cellctl plan config/examples/problem-3d.json                 # one adjustment procedure
+
+Units: mm and degrees. Digit 0 is the thumb; fingers 1..n-1 counter-clockwise.
+`cellctl COMMAND --help` says what each command does, with an example.";
+
 /// The self-adjusting hand cell: plan, grasp, see, run and inspect.
 ///
 /// Units: millimetres and degrees everywhere. Digit 0 is the thumb; fingers 1..n-1
 /// sit counter-clockwise from it.
 #[derive(Parser)]
-#[command(name = "cellctl", version, about, long_about = None)]
+#[command(name = "cellctl", version, about, long_about = None, after_help = AFTER_HELP)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

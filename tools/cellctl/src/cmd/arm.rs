@@ -9,9 +9,10 @@ use std::path::PathBuf;
 /// Plan the adjustment procedure of a PROBLEM.json, then the arm's motions against the
 /// cell's faces (press, rotate, release, transitions), collision-checked with parry2d
 /// and re-checked by the independent validator.
-///
-/// Example: cellctl arm config/examples/arm-3.json
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Examples:\n  cellctl arm config/examples/arm-3.json\n  cellctl arm config/examples/arm-3.json --json"
+)]
 pub struct Args {
     /// PROBLEM.json: {"hand": {...}, "start": {...}, "target": {...}}.
     problem: PathBuf,

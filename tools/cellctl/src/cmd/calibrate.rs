@@ -7,9 +7,10 @@ use polygon::calibrate::{Board, detect_corners, fit};
 use std::path::PathBuf;
 
 /// Calibrate the camera to the table from images of a chessboard lying on it (unmoved).
-///
-/// Example: cellctl calibrate --images calib/ --board 9x6 --square-mm 25 --out config/camera.toml
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Example:\n  cellctl calibrate --images calib/ --board 9x6 --square-mm 25 --out config/camera.toml"
+)]
 pub struct Args {
     /// Directory of board images (every image file in it, in name order).
     #[arg(long)]

@@ -11,9 +11,10 @@ use std::path::PathBuf;
 /// motion model ([arm], [cell_geometry]) over seeded random procedures of the hand, and
 /// write them into the config file (comments and other tables kept). motor_mm_s is the
 /// hand's motor speed and is kept as it is.
-///
-/// Example: cellctl calibrate-time --config config/cell.toml --hand config/hand.toml
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Example:\n  cellctl calibrate-time --config config/cell.toml --hand config/hand.toml --dry-run"
+)]
 pub struct Args {
     /// The cell configuration to read and rewrite.
     #[arg(long)]

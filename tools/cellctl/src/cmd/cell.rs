@@ -11,6 +11,7 @@ use std::path::PathBuf;
 
 /// Check and show the cell graph.
 #[derive(clap::Args)]
+#[command(after_help = "Examples:\n  cellctl cell\n  cellctl cell --config /etc/handcell/cell.toml --json")]
 pub struct Args {
     /// Cell configuration; the embedded config/cell.toml when omitted.
     #[arg(long)]

@@ -14,9 +14,10 @@ use std::path::PathBuf;
 /// ([world] start_theta_deg/start_d_mm), each object starting where the same policy's
 /// previous one ended; print presses and modelled reconfiguration time per object and in
 /// total.
-///
-/// Example: cellctl compare --objects ../shared/objects --config config/cell.toml --json
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Examples:\n  cellctl compare\n  cellctl compare --objects ../shared/objects --config config/cell.toml --json"
+)]
 pub struct Args {
     /// Directory of object images with an objects.json (file, homography_px_to_table_mm per image).
     #[arg(long, default_value = "config/objects")]

@@ -10,10 +10,10 @@ use shared::{HandConfig, HandFile, Outline};
 use std::path::PathBuf;
 
 /// Find a grasp for OBJECT.json and the hand configuration that takes it fastest.
-///
-/// Example: cellctl grasp config/examples/object-box.json --hand config/hand.toml
-///          --current config/examples/current-3d.json --svg grasp.svg
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Example:\n  cellctl grasp config/examples/object-box.json --hand config/hand.toml --current config/examples/current-3d.json --svg grasp.svg"
+)]
 pub struct Args {
     /// OBJECT.json: {"outline_mm": [[x, y], ...], "fingertip_radius_mm": r, "mu": m} (r and mu optional).
     object: PathBuf,

@@ -12,6 +12,9 @@ use std::time::Duration;
 
 /// Read the cell's journal (a sled directory).
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  cellctl journal /tmp/cell list\n  cellctl journal /tmp/cell tail -f\n  cellctl journal /tmp/cell verify\n  cellctl journal /tmp/cell export --mcap run.mcap"
+)]
 pub struct Args {
     /// The journal directory.
     pub dir: PathBuf,
@@ -24,13 +27,16 @@ pub struct Args {
 #[derive(clap::Subcommand)]
 pub enum Action {
     /// One line per record: sequence number, time (UTC), kind, details.
+    #[command(after_help = "Example:\n  cellctl journal /tmp/cell list | grep instruction_")]
     List,
     /// One record in full, as pretty JSON with its checksum.
+    #[command(after_help = "Example:\n  cellctl journal /tmp/cell show 12")]
     Show {
         /// Sequence number of the record.
         seq: u64,
     },
     /// The last records; with -f, keep printing new ones until interrupted.
+    #[command(after_help = "Example:\n  cellctl journal /tmp/cell tail -n 20 -f")]
     Tail {
         /// Follow: poll for new records and print them as they are appended.
         #[arg(short = 'f', long)]
@@ -45,6 +51,7 @@ pub enum Action {
     /// Verify every record (checksum, sequence, decoding) and the fold; exits non-zero
     /// on a problem, saying at which sequence number. Also prints the action the cell
     /// would resume with (JSON).
+    #[command(after_help = "Example:\n  cellctl journal /tmp/cell verify")]
     Verify,
     /// Every record as JSON: one JSON array with --json, JSON lines without; with
     /// --mcap OUT.mcap, an MCAP file for Foxglove (topics /journal, /hand, /polygon, /camera).
@@ -65,6 +72,7 @@ pub enum Action {
     /// Repair a corrupted journal: keep the records up to the last good one, move every
     /// entry after it to the quarantine tree (nothing is deleted) and append a
     /// `journal_truncated` marker. Refused while the cell holds the journal.
+    #[command(after_help = "Example:\n  cellctl journal /tmp/cell truncate   # with the cell stopped")]
     Truncate,
 }
 

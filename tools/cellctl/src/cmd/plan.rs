@@ -7,9 +7,10 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 /// Plan the adjustment procedure from `start` to `target` of a PROBLEM.json.
-///
-/// Example: cellctl plan config/examples/problem-3d.json --method time --json
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Examples:\n  cellctl plan config/examples/problem-3d.json\n  cellctl plan config/examples/problem-3d.json --method paper --json"
+)]
 pub struct Args {
     /// PROBLEM.json: {"hand": {...}, "start": {"theta_deg": [...], "d_mm": [...]}, "target": {...}}.
     problem: PathBuf,

@@ -8,10 +8,10 @@ use std::path::PathBuf;
 
 /// Extract the object's outline (table mm) from IMAGE, and its C-space outline for the hand's
 /// fingertip radius.
-///
-/// Example: cellctl polygon config/objects/011_banana.png --camera config/camera.toml
-///          --hand config/hand.toml --json > banana.json
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Example:\n  cellctl polygon config/objects/011_banana.png --camera config/objects/011_banana.camera.toml --hand config/hand.toml --svg banana.svg"
+)]
 pub struct Args {
     /// The image (PNG, JPEG, ...): one object lying on the table, seen from above.
     image: PathBuf,

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 
 /// Print the cell's state.
 #[derive(ClapArgs)]
+#[command(after_help = "Examples:\n  cellctl status --state /tmp/cell\n  cellctl status --state /tmp/cell --json")]
 pub struct Args {
     /// The state directory.
     #[arg(long)]
@@ -23,6 +24,7 @@ pub struct Args {
 
 /// Ask the running cell to stop.
 #[derive(ClapArgs)]
+#[command(after_help = "Example:\n  cellctl stop --state /tmp/cell")]
 pub struct StopArgs {
     /// The state directory.
     #[arg(long)]

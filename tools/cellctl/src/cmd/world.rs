@@ -29,6 +29,7 @@ use world::{FaultSpec, World, WorldOptions};
 
 /// Arguments of `cellctl world`.
 #[derive(clap::Args)]
+#[command(after_help = "Examples:\n  cellctl world --config config/cell.toml --time-scale 10\n  cellctl world truth")]
 #[command(args_conflicts_with_subcommands = true)]
 pub struct Args {
     #[command(subcommand)]
@@ -51,6 +52,7 @@ pub struct Args {
 #[derive(Subcommand)]
 enum Query {
     /// Print the world's ground truth (for tests; the cell never uses it).
+    #[command(after_help = "Example:\n  cellctl world truth --config config/cell.toml --json")]
     Truth {
         /// The cell configuration.
         #[arg(long, default_value = "config/cell.toml")]
@@ -60,8 +62,8 @@ enum Query {
         json: bool,
     },
     /// Place a job's object on the table: the true footprint of an image's metadata
-    /// (`footprint_vertical_m` at its `object_pose`), e.g.
-    /// `cellctl world place --objects config/objects 011_banana.png --at 500,0,0`.
+    /// (`footprint_vertical_m` at its `object_pose`).
+    #[command(after_help = "Example:\n  cellctl world place --objects config/objects 011_banana.png --at 500,0,0")]
     Place {
         /// The cell configuration.
         #[arg(long, default_value = "config/cell.toml")]
@@ -80,6 +82,7 @@ enum Query {
         mass_g: Option<f64>,
     },
     /// Take the object off the table.
+    #[command(after_help = "Example:\n  cellctl world clear")]
     Clear {
         /// The cell configuration.
         #[arg(long, default_value = "config/cell.toml")]
