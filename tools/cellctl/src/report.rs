@@ -620,7 +620,7 @@ pub fn figures(cell: &CellConfig, config_path: &Path, d: &JobData, objects_dir: 
                     .map_err(|e| e.to_string())
             }),
         (None, _) => Err("the journal has no polygon for this job".into()),
-        (_, None) => Err("the journal has no grasp search for this job".into()),
+        (_, None) => Err(format!("no grasp search was journaled for this job ({})", d.outcome)),
     };
     let grasp_note = match (&recomputed, &d.grasp) {
         (Ok((_, o, _, _)), Some((t, _))) => {
