@@ -55,8 +55,10 @@ enum Command {
     /// Ask the running cell to stop after the instruction under way.
     Stop(cmd::status::StopArgs),
     /// E-stop: halt every motion at once (journaled); nothing moves until `resume`.
+    #[command(after_help = "Example:\n  cellctl estop --state /tmp/cell")]
     Estop(cmd::status::EstopArgs),
     /// Resume after an e-stop (journaled); what was under way is reconciled first.
+    #[command(after_help = "Example:\n  cellctl resume --state /tmp/cell")]
     Resume(cmd::status::EstopArgs),
     /// The report's grasp-and-planning policy against ours over a queue of objects: presses and modelled time.
     Compare(cmd::compare::Args),

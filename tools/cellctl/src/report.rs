@@ -746,6 +746,51 @@ pub fn write_job_report(
     Ok(path)
 }
 
+/// The report pages of a running cell: each job's page written once, when the fold shows
+/// the job finished (done or failed). `cellctl run` calls [`JobReports::write_finished`]
+/// from its progress callback and once more after its last step (the progress line of a
+/// job's end comes before its `job_done` record).
+#[derive(Debug, Clone)]
+pub struct JobReports {
+    config: PathBuf,
+    state_dir: PathBuf,
+    objects_dir: PathBuf,
+    out_dir: PathBuf,
+    written: std::collections::BTreeSet<u64>,
+}
+
+impl JobReports {
+    /// Pages of the jobs of `state_dir` into `state_dir/reports`; the jobs `state` has
+    /// already finished (a resumed cell's earlier jobs) get none.
+    pub fn new(config: &Path, state_dir: &Path, objects_dir: &Path, state: &CellState) -> Self {
+        Self {
+            config: config.to_path_buf(),
+            state_dir: state_dir.to_path_buf(),
+            objects_dir: objects_dir.to_path_buf(),
+            out_dir: state_dir.join("reports"),
+            written: state.finished.keys().copied().collect(),
+        }
+    }
+
+    /// Write the page of every job `state` shows finished that has none yet: per job its
+    /// page's path or why it could not be written (the job is not tried again).
+    pub fn write_finished(&mut self, state: &CellState) -> Vec<(u64, Result<PathBuf>)> {
+        let new: Vec<u64> = state
+            .finished
+            .keys()
+            .copied()
+            .filter(|j| !self.written.contains(j))
+            .collect();
+        new.into_iter()
+            .map(|job| {
+                self.written.insert(job);
+                let r = write_job_report(&self.config, &self.state_dir, job, &self.objects_dir, &self.out_dir);
+                (job, r)
+            })
+            .collect()
+    }
+}
+
 /// The jobs of a journal that have started, in order (what `cellctl report` writes
 /// without `--job`).
 pub fn started_jobs(records: &[Record]) -> Vec<u64> {

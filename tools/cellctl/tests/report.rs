@@ -244,6 +244,24 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
     );
     assert!(html.contains("job_done"));
 
+    // The running cell's writer: the finished job once, the queued one never.
+    let view = journal_store::ReadView::open(&state).unwrap();
+    let mut reports =
+        cellctl::report::JobReports::new(&config, &state, &objects, &shared::journal::CellState::default());
+    let written = reports.write_finished(&view.state);
+    assert_eq!(written.len(), 1, "{written:?}");
+    assert_eq!(written[0].0, 1);
+    assert_eq!(
+        written[0].1.as_ref().unwrap(),
+        &state.join("reports/job-001-011_banana.html")
+    );
+    assert!(reports.write_finished(&view.state).is_empty(), "written once");
+    let mut resumed = cellctl::report::JobReports::new(&config, &state, &objects, &view.state);
+    assert!(
+        resumed.write_finished(&view.state).is_empty(),
+        "a resumed cell's earlier jobs get none"
+    );
+
     // A job the journal does not have: an error naming it.
     let o = Command::new(env!("CARGO_BIN_EXE_cellctl"))
         .current_dir(&repo)
