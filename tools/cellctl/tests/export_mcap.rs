@@ -148,6 +148,7 @@ fn export_mcap_round_trips_the_journal() {
     assert_eq!(topics["/hand"], j("handcell.HandConfiguration"));
     assert_eq!(topics["/polygon"], j("handcell.Polygon"));
     assert_eq!(topics["/camera"], j("foxglove.CompressedImage"));
+    assert_eq!(topics["/camera/annotations"], j("foxglove.ImageAnnotations"));
 
     let mut by_topic: BTreeMap<String, Vec<(u64, serde_json::Value)>> = BTreeMap::new();
     for m in mcap::MessageStream::new(&bytes).unwrap() {
@@ -228,6 +229,37 @@ fn export_mcap_round_trips_the_journal() {
     assert_eq!(img["timestamp"]["sec"], frame.t_unix_ms / 1000);
     let png = std::fs::read(objects().join("011_banana.png")).unwrap();
     assert_eq!(img["data"], polygon::svg::base64(&png));
+
+    // /camera/annotations: the banana job's outline over its image, in pixels through the
+    // image's calibration, stamped with the image's time; the synthetic polygons (frames
+    // without an image) are not drawn.
+    let ann = &by_topic["/camera/annotations"];
+    assert_eq!(ann.len(), 1);
+    let polygon_rec = records
+        .iter()
+        .find(|r| matches!(r.event, Event::PolygonFound { .. }))
+        .unwrap();
+    assert_eq!(ann[0].0, polygon_rec.t_unix_ms * 1_000_000);
+    let p = &ann[0].1["points"][0];
+    assert_eq!(p["timestamp"], img["timestamp"]);
+    assert_eq!(p["type"], 2, "LINE_LOOP");
+    let h = polygon::CameraFile::load(&objects().join("011_banana.camera.toml"))
+        .unwrap()
+        .homography()
+        .unwrap();
+    let pts = p["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 4);
+    for (pt, mm) in pts.iter().zip([[0.0, 0.0], [40.0, 0.0], [40.0, 30.0], [0.0, 30.0]]) {
+        let back = h.apply(pt["x"].as_f64().unwrap(), pt["y"].as_f64().unwrap());
+        assert!(
+            (back[0] - mm[0]).abs() < 1e-6 && (back[1] - mm[1]).abs() < 1e-6,
+            "{back:?} vs {mm:?}"
+        );
+    }
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("not drawn over an image"),
+        "{o:?}"
+    );
 }
 
 #[test]

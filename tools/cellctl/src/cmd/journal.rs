@@ -54,7 +54,8 @@ pub enum Action {
     #[command(after_help = "Example:\n  cellctl journal /tmp/cell verify")]
     Verify,
     /// Every record as JSON: one JSON array with --json, JSON lines without; with
-    /// --mcap OUT.mcap, an MCAP file for Foxglove (topics /journal, /hand, /polygon, /camera).
+    /// --mcap OUT.mcap, an MCAP file for Foxglove (topics /journal, /hand, /polygon, /camera,
+    /// /camera/annotations).
     #[command(after_help = "Examples:\n  cellctl journal state export --json > journal.json\n  \
                             cellctl journal state export --mcap run.mcap --objects config/objects")]
     Export {
@@ -144,6 +145,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             println!("{}: {}", out.display(), counts.join(", "));
             for m in &summary.missing_images {
                 eprintln!("cellctl: warning: image not exported: {m}");
+            }
+            if !summary.missing_annotations.is_empty() {
+                eprintln!(
+                    "cellctl: warning: {} polygon(s) not drawn over an image (first: {})",
+                    summary.missing_annotations.len(),
+                    summary.missing_annotations[0]
+                );
             }
             Ok(())
         }
