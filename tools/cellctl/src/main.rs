@@ -5,12 +5,25 @@ use clap::{Parser, Subcommand};
 
 mod cmd;
 
+const AFTER_HELP: &str = "\
+Examples:
+  cellctl world --config config/cell.toml --time-scale 10 &    # the simulated hardware (not part of a real cell)
+  cellctl run --config config/cell.toml --state /tmp/cell      # the cell: one job per object image
+  cellctl status --state /tmp/cell --json                      # where it is
+  cellctl report --state /tmp/cell                             # one HTML page per job
+  cellctl journal /tmp/cell export --mcap run.mcap             # the run for Foxglove
+  cellctl compare                                              # the report's policy against ours
+  cellctl plan config/examples/problem-3d.json                 # one adjustment procedure
+
+Units: mm and degrees. Digit 0 is the thumb; fingers 1..n-1 counter-clockwise.
+`cellctl COMMAND --help` says what each command does, with an example.";
+
 /// The self-adjusting hand cell: plan, grasp, see, run and inspect.
 ///
 /// Units: millimetres and degrees everywhere. Digit 0 is the thumb; fingers 1..n-1
 /// sit counter-clockwise from it.
 #[derive(Parser)]
-#[command(name = "cellctl", version, about, long_about = None)]
+#[command(name = "cellctl", version, about, long_about = None, after_help = AFTER_HELP)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -42,13 +55,17 @@ enum Command {
     /// Ask the running cell to stop after the instruction under way.
     Stop(cmd::status::StopArgs),
     /// E-stop: halt every motion at once (journaled); nothing moves until `resume`.
+    #[command(after_help = "Example:\n  cellctl estop --state /tmp/cell")]
     Estop(cmd::status::EstopArgs),
     /// Resume after an e-stop (journaled); what was under way is reconciled first.
+    #[command(after_help = "Example:\n  cellctl resume --state /tmp/cell")]
     Resume(cmd::status::EstopArgs),
     /// The report's grasp-and-planning policy against ours over a queue of objects: presses and modelled time.
     Compare(cmd::compare::Args),
     /// Check the cell graph (actors, services, connections) and show every actor's ports.
     Cell(cmd::cell::Args),
+    /// Write one self-contained HTML report page per job of a journal.
+    Report(cmd::report::Args),
 }
 
 /// `cellctl … | head` closes stdout early; Rust ignores SIGPIPE, so the next `println!`
@@ -89,6 +106,7 @@ fn main() -> std::process::ExitCode {
         Command::Resume(args) => cmd::status::resume(args),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Cell(args) => cmd::cell::run(args),
+        Command::Report(args) => cmd::report::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
