@@ -352,6 +352,15 @@ impl CellGeometry {
         [x + c * p[0] - s * p[1], y + s * p[0] + c * p[1]]
     }
 
+    /// The inverse of [`camera_to_table`](Self::camera_to_table): a point of the cell's
+    /// table frame in the camera's (to draw a journaled outline over its image).
+    pub fn table_to_camera(&self, p: [f64; 2]) -> [f64; 2] {
+        let [x, y, yaw] = self.camera_frame();
+        let (s, c) = yaw.to_radians().sin_cos();
+        let (dx, dy) = (p[0] - x, p[1] - y);
+        [c * dx + s * dy, -s * dx + c * dy]
+    }
+
     /// The camera's table frame in the cell's: `[x_mm, y_mm, yaw_deg]` of its origin and
     /// axes (see [`camera_to_table`](Self::camera_to_table)).
     pub fn camera_frame(&self) -> [f64; 3] {

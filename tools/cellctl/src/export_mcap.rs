@@ -155,7 +155,13 @@ fn stamp(t_unix_ms: u64) -> Value {
 
 /// The outline `vertices_mm` over the image `name` of `objects_dir` taken at `frame_ms`,
 /// through the image's calibration `NAME.camera.toml` (table mm → pixels).
-fn annotation(objects_dir: &Path, name: &str, frame_ms: u64, vertices_mm: &[[f64; 2]]) -> Result<Value, String> {
+fn annotation(
+    objects_dir: &Path,
+    geometry: &shared::CellGeometry,
+    name: &str,
+    frame_ms: u64,
+    vertices_mm: &[[f64; 2]],
+) -> Result<Value, String> {
     let stem = name.strip_suffix(".png").unwrap_or(name);
     let cal = objects_dir.join(format!("{stem}.camera.toml"));
     let to_px = polygon::CameraFile::load(&cal)
@@ -165,7 +171,9 @@ fn annotation(objects_dir: &Path, name: &str, frame_ms: u64, vertices_mm: &[[f64
     let points: Vec<Value> = vertices_mm
         .iter()
         .map(|v| {
-            let p = to_px.apply(v[0], v[1]);
+            // the journal's outline is in the cell's table frame, the calibration in the camera's
+            let c = geometry.table_to_camera(*v);
+            let p = to_px.apply(c[0], c[1]);
             json!({"x": p[0], "y": p[1]})
         })
         .collect();
@@ -209,7 +217,12 @@ fn measured(e: &Event) -> Option<(Option<u64>, &shared::HandConfig)> {
 
 /// Write `records` (a verified journal, in order) and the images they name, found in
 /// `objects_dir`, to `out` as MCAP.
-pub fn export<W: Write + Seek>(records: &[Record], objects_dir: &Path, out: W) -> Result<ExportSummary> {
+pub fn export<W: Write + Seek>(
+    records: &[Record],
+    objects_dir: &Path,
+    geometry: &shared::CellGeometry,
+    out: W,
+) -> Result<ExportSummary> {
     let mut w = mcap::WriteOptions::new()
         .compression(None)
         .profile("")
@@ -281,7 +294,7 @@ pub fn export<W: Write + Seek>(records: &[Record], objects_dir: &Path, out: W) -
                         .push(format!("record {}: job {job} has no exported image", r.seq));
                     continue;
                 };
-                match annotation(objects_dir, name, *frame_ms, vertices_mm) {
+                match annotation(objects_dir, geometry, name, *frame_ms, vertices_mm) {
                     Ok(m) => {
                         write(&mut w, annotations_ch, r.t_unix_ms, m.to_string().as_bytes())?;
                         count(&mut summary, ANNOTATIONS_TOPIC);
@@ -329,12 +342,17 @@ pub fn export<W: Write + Seek>(records: &[Record], objects_dir: &Path, out: W) -
 
 /// [`export`] to the file `out`, written beside it first and renamed into place, so a
 /// failed export never leaves a half-written `out`.
-pub fn export_file(records: &[Record], objects_dir: &Path, out: &Path) -> Result<ExportSummary> {
+pub fn export_file(
+    records: &[Record],
+    objects_dir: &Path,
+    geometry: &shared::CellGeometry,
+    out: &Path,
+) -> Result<ExportSummary> {
     let mut tmp_name = out.as_os_str().to_owned();
     tmp_name.push(".partial");
     let tmp = std::path::PathBuf::from(tmp_name);
     let file = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    let result = export(records, objects_dir, std::io::BufWriter::new(file));
+    let result = export(records, objects_dir, geometry, std::io::BufWriter::new(file));
     match result {
         Ok(summary) => {
             std::fs::rename(&tmp, out).with_context(|| format!("renaming {} to {}", tmp.display(), out.display()))?;

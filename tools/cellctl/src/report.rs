@@ -160,6 +160,7 @@ pub fn job_data(records: &[Record], job: u64, time_model: &TimeModel) -> Result<
                 job: j,
                 target,
                 quality,
+                ..
             } if *j == job => d.grasp = Some((target.clone(), *quality)),
             Event::PlanMade {
                 job: j,
@@ -683,13 +684,23 @@ fn image_svg(
         cfg: cell.polygon,
         calibration: cell.camera.calibration.clone().into(),
         objects: objects_dir.to_path_buf(),
+        geometry: cell.cell_geometry.clone(),
     };
     let cal = outliner.calibration_for(name);
     let h = polygon::CameraFile::load(&cal)
         .and_then(|f| f.homography())
         .map_err(|e| e.to_string())?
         .inverse();
-    let to_px = |p: &[[f64; 2]]| p.iter().map(|v| h.apply(v[0], v[1])).collect::<Vec<_>>();
+    // the journal's outlines are in the cell's table frame, the image's calibration in the camera's
+    let geom = &cell.cell_geometry;
+    let to_px = |p: &[[f64; 2]]| {
+        p.iter()
+            .map(|v| {
+                let c = geom.table_to_camera(*v);
+                h.apply(c[0], c[1])
+            })
+            .collect::<Vec<_>>()
+    };
     let outline = to_px(d.polygon_mm.as_deref().unwrap_or_default());
     let cspace = object.map(|o| to_px(o.cspace().vertices())).unwrap_or_default();
     let mut rings: Vec<(&[[f64; 2]], &str)> = Vec::new();
@@ -826,11 +837,13 @@ mod tests {
                 job: 1,
                 object: "o".into(),
                 fingertip_set: "s".into(),
+                object_height_mm: None,
             },
             Event::JobAccepted {
                 job: 2,
                 object: "p".into(),
                 fingertip_set: "s".into(),
+                object_height_mm: None,
             },
             Event::HomingStarted { reason: "r".into() },
             Event::HomingDone { measured: q(50.0) },
@@ -849,6 +862,8 @@ mod tests {
                 job: 1,
                 target: q(50.0),
                 quality: 0.5,
+                centre_mm: None,
+                yaw_deg: None,
             },
             Event::PlanMade {
                 job: 1,

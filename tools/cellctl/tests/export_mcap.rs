@@ -25,6 +25,7 @@ fn job() -> Vec<Event> {
             job: 1,
             object: "011_banana".into(),
             fingertip_set: "standard".into(),
+            object_height_mm: None,
         },
         Event::HomingStarted { reason: "fresh".into() },
         Event::HomingDone { measured: q(60.0) },
@@ -43,6 +44,8 @@ fn job() -> Vec<Event> {
             job: 1,
             target: q(65.0),
             quality: 0.2,
+            centre_mm: None,
+            yaw_deg: None,
         },
         Event::PlanMade {
             job: 1,
@@ -76,6 +79,7 @@ fn job() -> Vec<Event> {
             job: 2,
             object: "missing".into(),
             fingertip_set: "standard".into(),
+            object_height_mm: None,
         },
         Event::JobStarted { job: 2 },
         Event::FrameUsed {
@@ -121,6 +125,8 @@ fn export_mcap_round_trips_the_journal() {
         .arg(&out)
         .arg("--objects")
         .arg(objects())
+        .arg("--config")
+        .arg(objects().join("../cell.toml"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{o:?}");
@@ -249,8 +255,12 @@ fn export_mcap_round_trips_the_journal() {
         .unwrap();
     let pts = p["points"].as_array().unwrap();
     assert_eq!(pts.len(), 4);
+    // the journal's outline is in the cell's table frame; the calibration in the camera's
+    let geom = shared::CellConfig::load(&objects().join("../cell.toml"))
+        .unwrap()
+        .cell_geometry;
     for (pt, mm) in pts.iter().zip([[0.0, 0.0], [40.0, 0.0], [40.0, 30.0], [0.0, 30.0]]) {
-        let back = h.apply(pt["x"].as_f64().unwrap(), pt["y"].as_f64().unwrap());
+        let back = geom.camera_to_table(h.apply(pt["x"].as_f64().unwrap(), pt["y"].as_f64().unwrap()));
         assert!(
             (back[0] - mm[0]).abs() < 1e-6 && (back[1] - mm[1]).abs() < 1e-6,
             "{back:?} vs {mm:?}"

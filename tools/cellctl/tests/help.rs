@@ -32,8 +32,6 @@ fn every_command_says_what_it_does_with_an_example() {
     assert!(top.contains("Examples:\n  cellctl "), "{top}");
     let cmds = commands(&top);
     assert!(cmds.len() >= 14, "{cmds:?}");
-    // `run` is written by the lead (tools/cellctl/src/cmd/run.rs); it gets its example there.
-    let pending = ["run"];
     let mut missing = Vec::new();
     for c in &cmds {
         let text = help(&[c.as_str()]);
@@ -42,7 +40,7 @@ fn every_command_says_what_it_does_with_an_example() {
             !first.is_empty() && !first.starts_with("Usage"),
             "{c}: no description line"
         );
-        if !text.contains("Example") && !pending.contains(&c.as_str()) {
+        if !text.contains("Example") {
             missing.push(c.clone());
         }
         // Nested subcommands (journal list/show/…, world truth/place/clear).

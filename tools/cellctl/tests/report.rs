@@ -55,7 +55,10 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
         .unwrap()
         .polygonize_mat(&img)
         .unwrap()
-        .outline_mm;
+        .outline_mm
+        .into_iter()
+        .map(|p| cell.cell_geometry.camera_to_table(p)) // the actor's output frame
+        .collect::<Vec<_>>();
     // The grasp, as the grasp actor chooses it from the homed configuration.
     let home = HandConfig::new(cell.world.start_theta_deg.clone(), cell.world.start_d_mm.clone());
     let chooser = grasp::actor::Chooser::from_config(&cell, &CellConfig::resolve(&config, &cell.cell.hand)).unwrap();
@@ -88,6 +91,7 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
             job: 1,
             object: "011_banana".into(),
             fingertip_set: "chosen by the grasp search".into(),
+            object_height_mm: None,
         },
         Event::HomingStarted { reason: "fresh".into() },
         Event::HomingDone { measured: home.clone() },
@@ -106,6 +110,8 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
             job: 1,
             target: target.clone(),
             quality: outcome.chosen.quality,
+            centre_mm: None,
+            yaw_deg: None,
         },
         Event::PlanMade {
             job: 1,
@@ -162,6 +168,7 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
         job: 2,
         object: "013_apple".into(),
         fingertip_set: "chosen by the grasp search".into(),
+        object_height_mm: None,
     });
 
     let dir = tempfile::tempdir().unwrap();

@@ -69,6 +69,10 @@ pub enum Action {
         /// With --mcap: the folder of the object images the journal's frames name.
         #[arg(long, default_value = "config/objects", requires = "mcap")]
         objects: PathBuf,
+        /// With --mcap: the cell config (its `[cell_geometry]` puts the journal's outlines,
+        /// in the cell's table frame, back into the camera's to draw them on the images).
+        #[arg(long, default_value = "config/cell.toml", requires = "mcap")]
+        config: PathBuf,
     },
     /// Repair a corrupted journal: keep the records up to the last good one, move every
     /// entry after it to the quarantine tree (nothing is deleted) and append a
@@ -136,11 +140,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Action::Export {
             mcap: Some(out),
             objects,
+            config,
             ..
         } => {
             let view = read(&args.dir)?;
             fail_if_corrupt(&args.dir, &view)?;
-            let summary = cellctl::export_mcap::export_file(&view.records, &objects, &out)?;
+            let geometry = shared::CellConfig::load(&config)?.cell_geometry;
+            let summary = cellctl::export_mcap::export_file(&view.records, &objects, &geometry, &out)?;
             let counts: Vec<String> = summary.messages.iter().map(|(t, n)| format!("{t} {n}")).collect();
             println!("{}: {}", out.display(), counts.join(", "));
             for m in &summary.missing_images {

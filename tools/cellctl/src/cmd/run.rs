@@ -29,6 +29,10 @@ use supervisor::{Options, Supervisor};
 
 /// Run the cell: one journaled job per object image, homing first on a fresh state.
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Examples:\n  cellctl run --config config/cell.toml --state /tmp/cell\n  \
+                        cellctl run --config /etc/handcell/cell.toml --state /var/lib/handcell --objects /var/lib/handcell/objects"
+)]
 pub struct Args {
     /// The cell configuration.
     #[arg(long, default_value = "config/cell.toml")]
@@ -79,14 +83,51 @@ pub fn object_images(dir: &Path) -> Result<Vec<String>> {
     Ok(v)
 }
 
-/// One line per step of the cell: `[  12.3 s] job 1 (011_banana): adjust step 3 of 8: …`.
+/// One line per step of the cell, with the job's progress bar: the stage, and step k of
+/// K of the adjustment or phase p of the grasp motion's 5:
+/// `[  12.3 s] job 1/4 011_banana  adjust       [#######.............]  7/20  adjust step 7 of 20: …`.
 fn print_progress(p: &Progress<'_>) {
-    let job = p
-        .state
-        .job
-        .as_ref()
-        .map_or(String::from("-"), |j| format!("job {} ({})", j.id, j.object));
-    println!("[{:7.1} s] {job}: {}", p.elapsed_s, p.message);
+    use shared::journal::{GraspPhase, Stage};
+    let s = p.state;
+    let Some(j) = &s.job else {
+        println!("[{:7.1} s] {}", p.elapsed_s, p.message);
+        return;
+    };
+    let total = j.id as usize + s.queue.len();
+    let (done, of) = match j.stage {
+        Stage::Adjust => (j.steps_done, j.plan.len()),
+        Stage::GraspMotion => (
+            j.grasp_done
+                .and_then(|d| GraspPhase::ALL.iter().position(|p| *p == d))
+                .map_or(0, |i| i + 1),
+            GraspPhase::ALL.len(),
+        ),
+        _ => (0, 0),
+    };
+    let bar = if of > 0 {
+        let n = (20 * done).div_ceil(of).min(20);
+        format!("[{}{}] {done:>2}/{of:<2}", "#".repeat(n), ".".repeat(20 - n))
+    } else {
+        format!("{:28}", "")
+    };
+    let stage = serde_json::to_value(j.stage)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_default();
+    println!(
+        "[{:7.1} s] job {}/{total} {:<20} {stage:<12} {bar}  {}",
+        p.elapsed_s, j.id, j.object, p.message
+    );
+}
+
+/// `job N: report PATH`, or a warning saying why a job has no page.
+fn print_reports(written: Vec<(u64, Result<PathBuf>)>) {
+    for (job, r) in written {
+        match r {
+            Ok(path) => println!("job {job}: report {}", path.display()),
+            Err(e) => eprintln!("cellctl: warning: job {job}: no report page: {e:#}"),
+        }
+    }
 }
 
 /// Run the subcommand.
@@ -171,6 +212,18 @@ pub fn run(args: Args) -> Result<()> {
     sup.wait_ready(Duration::from_secs_f64(args.ready_timeout_s))?;
     let bus = Endpoint::new(&cfg.cell, SEQUENCER)?;
     let ports = Ports::open(&bus, &cfg.cell)?;
+    // a report page per job as it ends (HTML, readable offline), its path printed
+    let reports = std::rc::Rc::new(std::cell::RefCell::new(cellctl::report::JobReports::new(
+        &args.config,
+        &args.state,
+        &objects,
+        journal.state(),
+    )));
+    let pages = reports.clone();
+    let progress = move |p: &Progress<'_>| {
+        print_progress(p);
+        print_reports(pages.borrow_mut().write_finished(p.state));
+    };
     let mut seq = Sequencer::new(
         journal,
         sup,
@@ -185,9 +238,10 @@ pub fn run(args: Args) -> Result<()> {
             grasp_close_mm: cfg.arm.grasp_open_mm,
             actors_file: Some(args.state.join(ACTORS_FILE)),
         },
-        Box::new(print_progress),
+        Box::new(progress),
     );
     let result = seq.run();
+    print_reports(reports.borrow_mut().write_finished(seq.journal().state()));
     let exits = seq.supervision().stop(Duration::from_secs(3));
     seq.supervise().ok();
     let _ = std::fs::remove_file(args.state.join(PID_FILE));
