@@ -5,7 +5,8 @@
 //! z_grasp = max(table + min_gap + h/2 + L,           fingertips' bottom min_gap above the table
 //!               table + object_height + min_gap + h/2)  modules' bottom min_gap above the object
 //! z_above = table + object_height + lift + h/2 + L     fingertips lift above the object's top
-//! approach  transit (up, across, down) to (centre, z_above, yaw)
+//! approach  straight up to the rest (photo) pose's height, then transit (up, across,
+//!           down) to (centre, z_above, yaw)
 //! lower     to (centre, z_grasp): every fingertip at the pre-grasp extension min_gap
 //!           outside the object's outline (when they reach down beside it)
 //! close     motor turn -close_mm (the fingertips retract onto the object)
@@ -177,6 +178,16 @@ impl Cell<'_> {
             self.push_move(st, out, to, Label::Grasp, Speed::Travel, None, None, None, Some(step))
                 .map_err(err(step))
         };
+        // from wherever the adjustment left the arm (a face's standoff, low beside the
+        // walls), straight up to the rest pose's height first: the transit across then
+        // clears the walls and the base
+        let up = PoseMm {
+            z_mm: from.z_mm.max(self.geom.photo_pose.z_mm),
+            ..*from
+        };
+        if up.z_mm > from.z_mm + 1e-9 {
+            travel(&mut st, &mut out, up, GraspStep::Approach)?;
+        }
         self.push_transit(&mut st, &mut out, at(z_above), None, Some(GraspStep::Approach))
             .map_err(err(GraspStep::Approach))?;
         travel(&mut st, &mut out, at(z_grasp), GraspStep::Lower)?;

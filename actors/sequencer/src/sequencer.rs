@@ -73,8 +73,9 @@ pub struct Options {
     pub estop: Arc<AtomicBool>,
     /// Raised by `cellctl resume` (SIGUSR2): the only way out of an e-stop.
     pub resume: Arc<AtomicBool>,
-    /// How far the hand closes onto the object from the grasp's target configuration,
-    /// mm (`[arm] grasp_open_mm`: the grasp search opens the target by as much).
+    /// How far at most the hand closes onto the object from the grasp's target
+    /// configuration, mm (`[arm] grasp_open_mm`); less when a digit's lower limit is
+    /// nearer.
     pub grasp_close_mm: f64,
     /// Where to write the actors' states for `cellctl status` (none: not written).
     pub actors_file: Option<PathBuf>,
@@ -95,6 +96,29 @@ pub struct Progress<'a> {
 type RequestPort = fn(&Ports) -> &Output<ExecuteRequest>;
 /// Which acknowledgement port of [`Ports`].
 type AckPort = fn(&Ports) -> &Input<ExecuteAck>;
+
+/// The request for step `step` (its `instruction`, with the journal's belief before it)
+/// under request number `seq`: `command` carries it out or measures what it did.
+fn step_request(
+    seq: u64,
+    job: u64,
+    step: usize,
+    instruction: Instruction,
+    command: u32,
+    believed: &HandConfig,
+    pressed: Option<usize>,
+) -> Result<ExecuteRequest> {
+    Ok(ExecuteRequest {
+        seq,
+        job,
+        step: step as u32,
+        instruction: InstructionMsg::from(instruction),
+        command,
+        believed: ConfigMsg::try_from(believed)?,
+        pressed: pressed.unwrap_or(0) as u32,
+        ..ExecuteRequest::default()
+    })
+}
 
 /// Why waiting for an answer ended without one.
 enum Wait {
@@ -549,16 +573,16 @@ impl<S: Supervision> Sequencer<S> {
                 // write-ahead: durable before the instruction is sent
                 let seq = self.append(Event::InstructionStarted { job, step, instruction })?;
                 let (out, ack) = self.device(&instruction);
-                out(&self.ports).send(ExecuteRequest {
+                let req = step_request(
                     seq,
                     job,
-                    step: step as u32,
-                    instruction: InstructionMsg::from(instruction),
-                    command: exec_command::INSTRUCTION,
-                    believed: ConfigMsg::try_from(&believed)?,
-                    pressed: pressed.unwrap_or(0) as u32,
-                    ..ExecuteRequest::default()
-                })?;
+                    step,
+                    instruction,
+                    exec_command::INSTRUCTION,
+                    &believed,
+                    pressed,
+                )?;
+                out(&self.ports).send(req)?;
                 // not stoppable: an instruction is never cut in half by a stop
                 match self.wait(ack, |a| a.seq == seq, false)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
@@ -588,16 +612,8 @@ impl<S: Supervision> Sequencer<S> {
                 // acknowledgements still queued (a halted move's, or the history a new
                 // node is handed) carry the same number: they must not pass for the answer
                 while ack(&self.ports).take()?.is_some() {}
-                out(&self.ports).send(ExecuteRequest {
-                    seq,
-                    job,
-                    step: step as u32,
-                    instruction: InstructionMsg::from(instruction),
-                    command: exec_command::MEASURE,
-                    believed: ConfigMsg::try_from(&believed)?,
-                    pressed: pressed.unwrap_or(0) as u32,
-                    ..ExecuteRequest::default()
-                })?;
+                let req = step_request(seq, job, step, instruction, exec_command::MEASURE, &believed, pressed)?;
+                out(&self.ports).send(req)?;
                 match self.wait(ack, |a| a.seq == seq, false)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
                         let executed = a.detail.as_bytes_const() == b"executed";
@@ -663,6 +679,13 @@ impl<S: Supervision> Sequencer<S> {
             self.fail_job(job, format!("finger {f} is still pressed: the hand cannot grasp"))?;
             return Ok(true);
         }
+        // Close as far as `[arm] grasp_open_mm`, but never so far that a digit would pass
+        // its lower limit if nothing were there (the fingertips stop at contact anyway;
+        // the vision outline, a perspective silhouette, is larger than the footprint).
+        let room = (0..target.d_mm.len())
+            .map(|k| target.d_mm[k] - self.opts.hand.limits(k).lo_mm)
+            .fold(f64::INFINITY, f64::min);
+        let close_mm = self.opts.grasp_close_mm.min(room - 0.05).max(0.0);
         let hand = phase.is_hand();
         let (out, ack): (RequestPort, AckPort) = if hand {
             (|p| &p.hand_req, |p| &p.hand_ack)
@@ -693,7 +716,7 @@ impl<S: Supervision> Sequencer<S> {
             centre_mm: centre,
             yaw_deg: yaw,
             object_height_mm: height,
-            close_mm: self.opts.grasp_close_mm,
+            close_mm,
             target: ConfigMsg::try_from(&target)?,
             ..GraspMsg::default()
         };
