@@ -1,9 +1,10 @@
 //! Developer aid: write the coarse mask and an overlay (truth green, extracted red) of one
-//! image of an `objects.json` set to /tmp. Usage: `--example debug DIR NAME`.
+//! image of an `objects.json` set to /tmp (feature planes at the working, half resolution). Usage: `--example debug DIR NAME`.
 
 use opencv::core::{Point, Scalar, Vector};
 use opencv::imgcodecs;
 use opencv::imgproc;
+use opencv::prelude::*;
 use polygon::{Bgr, Features, Polygonizer, TableModel, dataset};
 use std::path::PathBuf;
 
@@ -15,15 +16,10 @@ fn main() -> anyhow::Result<()> {
         .find(|g| g.name.contains(&name))
         .unwrap();
     let mut img = camera::read_image(&gt.image)?;
+    // The pipeline's working image: the frame reduced 2x by block averages.
     let mut sm = opencv::core::Mat::default();
-    imgproc::gaussian_blur(
-        &img,
-        &mut sm,
-        opencv::core::Size::new(3, 3),
-        0.0,
-        0.0,
-        opencv::core::BORDER_REPLICATE,
-    )?;
+    let size = opencv::core::Size::new(img.cols() / 2, img.rows() / 2);
+    imgproc::resize(&img, &mut sm, size, 0.0, 0.0, imgproc::INTER_AREA)?;
     let bgr = Bgr::from_mat(&sm)?;
     let model = TableModel::fit(&bgr.data, bgr.width, bgr.height)?;
     let f = Features::compute(&bgr.data, &model);
@@ -39,12 +35,12 @@ fn main() -> anyhow::Result<()> {
         })
         .collect();
     for (u, v) in pts {
-        let i = v * bgr.width + u;
+        let i = v / 2 * bgr.width + u / 2;
+        let (s, k) = (f.brightness[i], f.chroma[i]);
         println!(
-            "({u},{v}) s={:.3} k={:.4} g={:.3} bgr={:?}",
-            f.brightness[i],
-            f.chroma[i],
-            f.contrast[i],
+            "({u},{v}) s={s:.3} k={k:.4} g={:.3} t={:.4} bgr={:?}",
+            (k * k + 3.0 * (s - 1.0).powi(2)).sqrt(),
+            f.texture[i],
             &bgr.data[i * 3..i * 3 + 3]
         );
     }

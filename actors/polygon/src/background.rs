@@ -17,11 +17,16 @@ const DEGREE: usize = 4;
 
 /// Monomials at normalised `(x, y)`.
 fn basis(x: f64, y: f64) -> [f64; TERMS] {
+    let (mut xp, mut yp) = ([1.0; DEGREE + 1], [1.0; DEGREE + 1]);
+    for i in 1..=DEGREE {
+        xp[i] = xp[i - 1] * x;
+        yp[i] = yp[i - 1] * y;
+    }
     let mut out = [0.0; TERMS];
     let mut k = 0;
     for d in 0..=DEGREE {
         for j in 0..=d {
-            out[k] = x.powi((d - j) as i32) * y.powi(j as i32);
+            out[k] = xp[d - j] * yp[j];
             k += 1;
         }
     }
@@ -71,10 +76,11 @@ impl TableModel {
             }
         }
         let bases: Vec<[f64; TERMS]> = pos.iter().map(|p| basis(p[0], p[1])).collect();
+        let all = normal_all(&bases, &means);
         let mut inliers = vec![true; bw * bh];
         let mut coeffs = [[0.0; TERMS]; 3];
         for _ in 0..6 {
-            coeffs = solve_ls(&bases, &means, &inliers)
+            coeffs = solve_ls(&all, &bases, &means, &inliers)
                 .ok_or_else(|| PolygonError::NoTable("illumination fit is singular".into()))?;
             let dev: Vec<f64> = (0..bw * bh)
                 .map(|i| {
@@ -154,6 +160,19 @@ impl TableModel {
         out
     }
 
+    /// The same illumination for the image `factor` times larger in each direction, of which
+    /// the fitted image is the block-average reduction (OpenCV `INTER_AREA`). The pixel `u` of
+    /// the large image lies at `(u + 0.5) / factor − 0.5` of the small one, so both have the
+    /// same normalised coordinate `2 (u + 0.5) / n − 1`: the coefficients carry over unchanged.
+    pub fn upscaled(&self, factor: usize) -> Self {
+        Self {
+            width: self.width * factor,
+            height: self.height * factor,
+            block: self.block * factor,
+            ..self.clone()
+        }
+    }
+
     /// Image width, pixels.
     pub fn width(&self) -> usize {
         self.width
@@ -187,25 +206,47 @@ pub(crate) fn median(v: &mut [f64]) -> f64 {
     v[m]
 }
 
+/// Width of the augmented normal matrix `[AᵀA | Aᵀb_B Aᵀb_G Aᵀb_R]`.
+const W: usize = TERMS + 3;
+
+/// Add `sign` times block `(b, m)`'s terms to the upper triangle of the augmented normal matrix.
+fn accumulate(a: &mut [[f64; W]; TERMS], b: &[f64; TERMS], m: &[f64; 3], sign: f64) {
+    for i in 0..TERMS {
+        let bi = sign * b[i];
+        let row = &mut a[i];
+        for j in i..TERMS {
+            row[j] += bi * b[j];
+        }
+        for c in 0..3 {
+            row[TERMS + c] += bi * m[c];
+        }
+    }
+}
+
+/// The normal equations of all blocks, from which [`solve_ls`] subtracts the rejected ones (a
+/// fraction of the image), so that each reweighting pass costs in the rejected blocks only.
+fn normal_all(bases: &[[f64; TERMS]], means: &[[f64; 3]]) -> [[f64; W]; TERMS] {
+    let mut a = [[0.0f64; W]; TERMS];
+    for (b, m) in bases.iter().zip(means) {
+        accumulate(&mut a, b, m, 1.0);
+    }
+    a
+}
+
 /// Least squares on the kept blocks by the normal equations, for the three channels at once
 /// (they share the matrix `AᵀA`; only `Aᵀb_c` differs): Gauss–Jordan elimination with partial
-/// pivoting on `[AᵀA | Aᵀb_B Aᵀb_G Aᵀb_R]`, 15 unknowns. `AᵀA` is accumulated on its upper
-/// triangle and mirrored.
-fn solve_ls(bases: &[[f64; TERMS]], means: &[[f64; 3]], keep: &[bool]) -> Option<[[f64; TERMS]; 3]> {
-    const W: usize = TERMS + 3;
-    let mut a = [[0.0f64; W]; TERMS];
+/// pivoting on `[AᵀA | Aᵀb_B Aᵀb_G Aᵀb_R]`, 15 unknowns. `all` holds the upper triangle summed
+/// over every block ([`normal_all`]); the blocks not kept are subtracted, then it is mirrored.
+fn solve_ls(
+    all: &[[f64; W]; TERMS],
+    bases: &[[f64; TERMS]],
+    means: &[[f64; 3]],
+    keep: &[bool],
+) -> Option<[[f64; TERMS]; 3]> {
+    let mut a = *all;
     for ((b, m), k) in bases.iter().zip(means).zip(keep) {
         if !*k {
-            continue;
-        }
-        for i in 0..TERMS {
-            let row = &mut a[i];
-            for j in i..TERMS {
-                row[j] += b[i] * b[j];
-            }
-            for c in 0..3 {
-                row[TERMS + c] += b[i] * m[c];
-            }
+            accumulate(&mut a, b, m, -1.0);
         }
     }
     for i in 0..TERMS {

@@ -3,10 +3,12 @@
 //! With `r_c = I_c / B_c` (see [`crate::TableModel`]), for each pixel:
 //! * brightness `s = (r_B + r_G + r_R) / 3` (1 on the table, < 1 in a shadow),
 //! * chroma `k = ‖r − s·1‖₂` (0 on the table *and* in a neutral shadow),
-//! * contrast `g = ‖r − 1‖₂` (0 on the table; used to place the edge, see [`crate::refine`]).
-//!
 //! * texture `t = |∇s|`, the Sobel gradient magnitude of `s` (per pixel; the Sobel sum is
 //!   divided by 8 so that a ramp of slope `a` per pixel gives `a`).
+//!
+//! The contrast to the table `g = ‖r − 1‖₂`, which places the edge ([`crate::refine`]), is
+//! computed only where it is needed, at full resolution ([`contrast_window`]). Since `r − s·1`
+//! is orthogonal to `1`, `g² = k² + 3 (s − 1)²`.
 //!
 //! The table's own spread of `s`, `k` and `t` (texture and sensor noise) is measured on pixels
 //! of the blocks the illumination fit kept, so the thresholds adapt to each image.
@@ -25,8 +27,6 @@ pub struct Features {
     pub brightness: Vec<f32>,
     /// Chroma `k`.
     pub chroma: Vec<f32>,
-    /// Contrast `g`.
-    pub contrast: Vec<f32>,
     /// Texture `t = |∇s|`.
     pub texture: Vec<f32>,
     /// Median of `t` on the table.
@@ -41,6 +41,25 @@ pub struct Features {
     pub sigma_chroma: f64,
 }
 
+/// `1 / B_c` for the pixels `x0 .. x0 + out.len()` of row `v` (f32 Horner on the row's polynomial).
+fn inverse_table_row(model: &TableModel, v: usize, x0: usize, out: &mut [[f32; 3]]) {
+    let p = model.row_poly(v).map(|q| q.map(|a| a as f32));
+    for (i, ib) in out.iter_mut().enumerate() {
+        let x = model.norm_u((x0 + i) as f64) as f32;
+        for c in 0..3 {
+            let q = &p[c];
+            let b = (((q[4] * x + q[3]) * x + q[2]) * x + q[1]) * x + q[0];
+            ib[c] = 1.0 / b.max(1.0);
+        }
+    }
+}
+
+/// The ratio `r = I / B` of one pixel.
+#[inline]
+fn ratio(px: &[u8], ib: &[f32; 3]) -> [f32; 3] {
+    [px[0] as f32 * ib[0], px[1] as f32 * ib[1], px[2] as f32 * ib[2]]
+}
+
 impl Features {
     /// Compute the features of an 8-bit BGR image (ideally lightly denoised) under `model`.
     pub fn compute(bgr: &[u8], model: &TableModel) -> Self {
@@ -48,33 +67,16 @@ impl Features {
         let n = w * h;
         let mut brightness = vec![0f32; n];
         let mut chroma = vec![0f32; n];
-        let mut contrast = vec![0f32; n];
-        let xs: Vec<f64> = (0..w).map(|u| model.norm_u(u as f64)).collect();
         let mut inv_b = vec![[0f32; 3]; w];
         for v in 0..h {
-            let p = model.row_poly(v);
-            for (u, ib) in inv_b.iter_mut().enumerate() {
-                let x = xs[u];
-                for c in 0..3 {
-                    let q = &p[c];
-                    let b = (((q[4] * x + q[3]) * x + q[2]) * x + q[1]) * x + q[0];
-                    ib[c] = 1.0 / b.max(1.0) as f32;
-                }
-            }
+            inverse_table_row(model, v, 0, &mut inv_b);
             let row = &bgr[v * w * 3..(v + 1) * w * 3];
-            for (u, px) in row.chunks_exact(3).enumerate() {
-                let r = [
-                    px[0] as f32 * inv_b[u][0],
-                    px[1] as f32 * inv_b[u][1],
-                    px[2] as f32 * inv_b[u][2],
-                ];
-                let s = (r[0] + r[1] + r[2]) / 3.0;
-                let k = ((r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2)).sqrt();
-                let g = ((r[0] - 1.0).powi(2) + (r[1] - 1.0).powi(2) + (r[2] - 1.0).powi(2)).sqrt();
-                let i = v * w + u;
-                brightness[i] = s;
-                chroma[i] = k;
-                contrast[i] = g;
+            let (bs, ks) = (&mut brightness[v * w..(v + 1) * w], &mut chroma[v * w..(v + 1) * w]);
+            for (((px, ib), s_out), k_out) in row.chunks_exact(3).zip(&inv_b).zip(bs).zip(ks) {
+                let r = ratio(px, ib);
+                let s = (r[0] + r[1] + r[2]) * (1.0 / 3.0);
+                *s_out = s;
+                *k_out = ((r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2)).sqrt();
             }
         }
         let texture = sobel_magnitude(&brightness, w, h);
@@ -101,7 +103,6 @@ impl Features {
             height: h,
             brightness,
             chroma,
-            contrast,
             texture,
             texture_median: t_med,
             sigma_texture: (1.4826 * median(&mut t_dev)).max(1e-3),
@@ -112,18 +113,46 @@ impl Features {
     }
 }
 
+/// The contrast `g = ‖I / B − 1‖₂` on a window of `rw x rh` pixels whose top-left pixel is
+/// `(x0, y0)` of the image `model` was fitted to; `bgr` holds the window's pixels, row-major.
+pub fn contrast_window(bgr: &[u8], model: &TableModel, x0: usize, y0: usize, rw: usize, rh: usize) -> Vec<f32> {
+    let mut out = vec![0f32; rw * rh];
+    let mut inv_b = vec![[0f32; 3]; rw];
+    for v in 0..rh {
+        inverse_table_row(model, y0 + v, x0, &mut inv_b);
+        let row = &bgr[v * rw * 3..(v + 1) * rw * 3];
+        for ((px, ib), g) in row.chunks_exact(3).zip(&inv_b).zip(&mut out[v * rw..(v + 1) * rw]) {
+            let r = ratio(px, ib);
+            *g = ((r[0] - 1.0).powi(2) + (r[1] - 1.0).powi(2) + (r[2] - 1.0).powi(2)).sqrt();
+        }
+    }
+    out
+}
+
 /// `|∇p|` by the 3x3 Sobel operator (divided by 8), borders replicated.
 fn sobel_magnitude(p: &[f32], w: usize, h: usize) -> Vec<f32> {
-    let at = |u: usize, v: usize| p[v * w + u];
     let mut out = vec![0f32; w * h];
+    if w < 3 || h < 3 {
+        return out;
+    }
     for v in 0..h {
         let (vm, vp) = (v.saturating_sub(1), (v + 1).min(h - 1));
-        for u in 0..w {
-            let (um, up) = (u.saturating_sub(1), (u + 1).min(w - 1));
-            let gx = (at(up, vm) + 2.0 * at(up, v) + at(up, vp)) - (at(um, vm) + 2.0 * at(um, v) + at(um, vp));
-            let gy = (at(um, vp) + 2.0 * at(u, vp) + at(up, vp)) - (at(um, vm) + 2.0 * at(u, vm) + at(up, vm));
-            out[v * w + u] = (gx * gx + gy * gy).sqrt() / 8.0;
+        let (a, b, c) = (
+            &p[vm * w..(vm + 1) * w],
+            &p[v * w..(v + 1) * w],
+            &p[vp * w..(vp + 1) * w],
+        );
+        let o = &mut out[v * w..(v + 1) * w];
+        let at = |u: usize, um: usize, up: usize| {
+            let gx = (a[up] + 2.0 * b[up] + c[up]) - (a[um] + 2.0 * b[um] + c[um]);
+            let gy = (c[um] + 2.0 * c[u] + c[up]) - (a[um] + 2.0 * a[u] + a[up]);
+            (gx * gx + gy * gy).sqrt() * 0.125
+        };
+        o[0] = at(0, 0, 1);
+        for u in 1..w - 1 {
+            o[u] = at(u, u - 1, u + 1);
         }
+        o[w - 1] = at(w - 1, w - 2, w - 1);
     }
     out
 }

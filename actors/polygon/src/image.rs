@@ -2,7 +2,8 @@
 
 use crate::PolygonError;
 use crate::error::cv;
-use opencv::core::{CV_8UC1, Mat, Scalar};
+use opencv::boxed_ref::BoxedRef;
+use opencv::core::{CV_8UC1, Mat, Rect, Scalar, Size, Vec3b};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -47,13 +48,31 @@ impl Bgr {
 
     /// As an OpenCV `Mat` (a copy).
     pub fn to_mat(&self) -> Result<Mat, PolygonError> {
-        let m = Mat::new_rows_cols_with_data(self.height as i32, self.width as i32 * 3, &self.data)
-            .map_err(cv("to Mat"))?;
-        m.reshape(3, self.height as i32)
-            .map_err(cv("to Mat"))?
-            .try_clone()
-            .map_err(cv("to Mat"))
+        self.as_mat()?.try_clone().map_err(cv("to Mat"))
     }
+
+    /// As an OpenCV `Mat` borrowing the pixels (no copy).
+    pub fn as_mat(&self) -> Result<BoxedRef<'_, Mat>, PolygonError> {
+        Mat::new_rows_cols_with_bytes::<Vec3b>(self.height as i32, self.width as i32, &self.data).map_err(cv("to Mat"))
+    }
+}
+
+/// The image reduced by 2 in each direction: each pixel the mean of a 2x2 block (OpenCV
+/// `INTER_AREA`) of the top-left `2⌊w/2⌋ x 2⌊h/2⌋` part (an odd last row or column is dropped).
+/// Pixel `(u, v)` of the result is centred on `(2u + 0.5, 2v + 0.5)` of the original.
+pub(crate) fn half(m: &impl MatTraitConst) -> Result<Mat, PolygonError> {
+    let (w, h) = (m.cols() / 2, m.rows() / 2);
+    if w == 0 || h == 0 {
+        return Err(PolygonError::BadImage(format!(
+            "{}x{} is too small",
+            m.cols(),
+            m.rows()
+        )));
+    }
+    let part = Mat::roi(m, Rect::new(0, 0, 2 * w, 2 * h)).map_err(cv("half"))?;
+    let mut out = Mat::default();
+    imgproc::resize(&part, &mut out, Size::new(w, h), 0.0, 0.0, imgproc::INTER_AREA).map_err(cv("half"))?;
+    Ok(out)
 }
 
 /// A one-channel 8-bit mask as a `Mat` from bytes (0 or 255).

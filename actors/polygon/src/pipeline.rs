@@ -1,19 +1,18 @@
 //! The whole polygonization (report §V-A), made robust:
 //!
 //! 1. sanity of the frame (blank or saturated → error);
-//! 2. light 3x3 Gaussian denoising;
+//! 2. the *working image*: the frame reduced 2x by 2x2 block averages (which also denoises);
 //! 3. contrast balancing: flat-field by the fitted table illumination ([`crate::TableModel`]);
 //! 4. thresholding against that background model, close and open ([`crate::segment`]);
 //! 5. blob choice: specks and border-cut objects rejected, largest in the pick-up zone ([`crate::blob`]);
-//! 6. hole filling and sub-pixel edge placement ([`crate::refine`]);
+//! 6. back at full resolution, in a window around the blob only: hole filling and sub-pixel
+//!    edge placement ([`crate::refine`]);
 //! 7. pixels → table mm by the homography, then Douglas–Peucker with `tolerance_mm` on the table,
 //!    counter-clockwise, checked simple.
 
 use crate::error::cv;
 use crate::geometry::{douglas_peucker, is_simple, signed_area, to_ccw};
 use crate::{Bgr, Blob, Features, Homography, PolygonError, TableModel};
-use opencv::core::{BORDER_REPLICATE, Size};
-use opencv::imgproc;
 use opencv::prelude::*;
 use serde::Serialize;
 use shared::PolygonSection;
@@ -104,17 +103,19 @@ impl Polygonizer {
     /// Polygonize an 8-bit BGR image.
     pub fn polygonize(&self, img: &Bgr) -> Result<ObjectOutline, PolygonError> {
         check_exposure(img)?;
-        let src = img.to_mat()?;
-        let mut smooth = Mat::default();
-        imgproc::gaussian_blur(&src, &mut smooth, Size::new(3, 3), 0.0, 0.0, BORDER_REPLICATE)
-            .map_err(cv("denoise"))?;
-        let data = smooth.data_bytes().map_err(cv("denoise"))?;
-        let (w, h) = (img.width, img.height);
+        let full = img.as_mat()?;
+        let small = crate::image::half(&full)?;
+        let data = small.data_bytes().map_err(cv("working image"))?;
+        let (w, h) = (small.cols() as usize, small.rows() as usize);
         let model = TableModel::fit(data, w, h)?;
         let feats = Features::compute(data, &model);
         let coarse = crate::segment::coarse_mask(&feats, self.cfg.shadow_floor)?;
-        let (blob_mask, blob, all) = crate::blob::choose(&coarse, w, h, &self.h, &self.cfg)?;
-        let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats)?;
+        // Working pixel (u, v) is centred on (2u + 0.5, 2v + 0.5) of the frame.
+        let to_full = Homography([2.0, 0.0, 0.5, 0.0, 2.0, 0.5, 0.0, 0.0, 1.0]);
+        let (blob_mask, mut blob, all) = crate::blob::choose(&coarse, w, h, &self.h.compose(&to_full), &self.cfg)?;
+        blob.bbox = blob.bbox.map(|x| 2 * x);
+        blob.area_px *= 4;
+        let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats, 2, &full, &model.upscaled(2))?;
         let ring_mm: Vec<[f64; 2]> = ring_px.iter().map(|p| self.h.apply(p[0], p[1])).collect();
         if !ring_mm.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
             return Err(PolygonError::Homography("maps part of the object to infinity".into()));

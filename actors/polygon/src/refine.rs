@@ -14,25 +14,51 @@
 //! interpolated (half a pixel when undecidable).
 
 use crate::error::cv;
+use crate::features::contrast_window;
 use crate::image::{mask_to_mat, mat_bytes};
 use crate::segment::{ellipse, morph};
-use crate::{Features, PolygonError};
-use opencv::core::{BORDER_REPLICATE, CV_32F, Mat, Point, Scalar, Size, Vector};
+use crate::{Features, PolygonError, TableModel};
+use opencv::core::{BORDER_REPLICATE, CV_32F, Mat, Point, Rect, Scalar, Size, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
 
 /// Smallest local contrast `g_in − g_out`, in units of the table's brightness spread, to move an edge.
 const MIN_CONTRAST_SIGMA: f64 = 4.0;
 
-/// Margin of the work window around the blob, pixels: more than the band (2) plus the
-/// averaging window's half-width (5), so the window gives the same result as the whole image.
+/// Margin of the work window around the blob, full-resolution pixels: more than the band's
+/// half-width plus the averaging window's half-width, so the window gives the same result as
+/// the whole image.
 const ROI_MARGIN: usize = 12;
 
-/// The refined outer contour of `blob` in sub-pixel image coordinates, and the refined pixel count.
+/// Half-width of the band of pixels re-decided around the coarse edge.
+const BAND_PX: i32 = 2;
+
+/// Side of the window over which the inner and outer contrast are averaged.
+const WINDOW_PX: i32 = 11;
+
+/// The refined outer contour of `blob` in sub-pixel coordinates of the full-resolution image,
+/// and the refined pixel count.
 ///
-/// The work is done on the blob's bounding box grown by [`ROI_MARGIN`] (clamped to the image).
-pub fn refine_outline(blob: &[u8], f: &Features) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
+/// `blob` (0/255) and `f` are at the working resolution, `scale` (1 or more) times coarser
+/// than `full` (8-bit BGR) in each direction, pixel `(u, v)` of the working image centred on
+/// `(scale·u + (scale − 1)/2, …)` of the full one; `model` is the table model of the full
+/// image ([`TableModel::upscaled`]). The blob is upsampled (bilinear, cut at half) to the
+/// full-resolution window of its bounding box grown by [`ROI_MARGIN`], and only that window is
+/// denoised (3x3 Gaussian) and turned into contrast `g` ([`crate::features::contrast_window`]).
+pub fn refine_outline(
+    blob: &[u8],
+    f: &Features,
+    scale: usize,
+    full: &impl MatTraitConst,
+    model: &TableModel,
+) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let (w, h) = (f.width, f.height);
+    let (fw, fh) = (full.cols() as usize, full.rows() as usize);
+    if scale == 0 || w * scale > fw || h * scale > fh || model.width() != w * scale {
+        return Err(PolygonError::BadImage(format!(
+            "refinement: working image {w}x{h} x{scale} does not match {fw}x{fh}"
+        )));
+    }
     let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
     for (v, row) in blob.chunks_exact(w).enumerate() {
         if let (Some(a), Some(b)) = (row.iter().position(|&b| b != 0), row.iter().rposition(|&b| b != 0)) {
@@ -42,25 +68,54 @@ pub fn refine_outline(blob: &[u8], f: &Features) -> Result<(Vec<[f64; 2]>, usize
     if x0 > x1 {
         return Err(PolygonError::Degenerate("empty blob".into()));
     }
-    let (x0, y0) = (x0.saturating_sub(ROI_MARGIN), y0.saturating_sub(ROI_MARGIN));
-    let (x1, y1) = ((x1 + ROI_MARGIN).min(w - 1), (y1 + ROI_MARGIN).min(h - 1));
-    let (rw, rh) = (x1 - x0 + 1, y1 - y0 + 1);
-    let crop = |p: &[u8]| -> Vec<u8> {
-        (y0..=y1)
-            .flat_map(|v| p[v * w + x0..=v * w + x1].iter().copied())
+    let m = ROI_MARGIN.div_ceil(scale);
+    let (x0, y0) = (x0.saturating_sub(m), y0.saturating_sub(m));
+    let (x1, y1) = ((x1 + m).min(w - 1), (y1 + m).min(h - 1));
+    let (sw, sh) = (x1 - x0 + 1, y1 - y0 + 1);
+    let crop: Vec<u8> = (y0..=y1)
+        .flat_map(|v| blob[v * w + x0..=v * w + x1].iter().copied())
+        .collect();
+    let (rw, rh) = (sw * scale, sh * scale);
+    let (fx0, fy0) = (x0 * scale, y0 * scale);
+    let mask = if scale == 1 {
+        crop
+    } else {
+        let small = mask_to_mat(&crop, sw, sh)?;
+        let mut big = Mat::default();
+        imgproc::resize(
+            &small,
+            &mut big,
+            Size::new(rw as i32, rh as i32),
+            0.0,
+            0.0,
+            imgproc::INTER_LINEAR,
+        )
+        .map_err(cv("upsample"))?;
+        mat_bytes(&big)?
+            .into_iter()
+            .map(|b| if b >= 128 { 255 } else { 0 })
             .collect()
     };
-    let contrast: Vec<f32> = (y0..=y1)
-        .flat_map(|v| f.contrast[v * w + x0..=v * w + x1].iter().copied())
-        .collect();
-    let (ring, count) = refine_in(&crop(blob), &contrast, rw, rh, f.sigma_brightness)?;
+    let window = Mat::roi(full, Rect::new(fx0 as i32, fy0 as i32, rw as i32, rh as i32)).map_err(cv("window"))?;
+    let mut smooth = Mat::default();
+    imgproc::gaussian_blur(&window, &mut smooth, Size::new(3, 3), 0.0, 0.0, BORDER_REPLICATE).map_err(cv("denoise"))?;
+    let bgr = smooth.data_bytes().map_err(cv("denoise"))?;
+    let contrast = contrast_window(bgr, model, fx0, fy0, rw, rh);
+    let (ring, count) = refine_in(&mask, &contrast, rw, rh, f.sigma_brightness)?;
     Ok((
-        ring.into_iter().map(|p| [p[0] + x0 as f64, p[1] + y0 as f64]).collect(),
+        ring.into_iter()
+            .map(|p| [p[0] + fx0 as f64, p[1] + fy0 as f64])
+            .collect(),
         count,
     ))
 }
 
 /// [`refine_outline`] on a window: `blob` and `contrast` are `w x h`.
+///
+/// One pass over the band `±2` pixels around the coarse edge (window 11), even when the coarse
+/// edge came from the half-resolution image: a wider band, or a second pass, reaches into the
+/// shadow beside the object, where the half-contrast level is wrong (measured on the YCB
+/// renderings: Hausdorff up to 2x worse).
 fn refine_in(
     blob: &[u8],
     contrast: &[f32],
@@ -68,47 +123,9 @@ fn refine_in(
     h: usize,
     sigma_brightness: f64,
 ) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
-    let filled = fill_holes(blob, w, h)?;
-    let fm = mask_to_mat(&filled, w, h)?;
-    let k = ellipse(5)?;
-    let (mut inner, mut outer_d) = (Mat::default(), Mat::default());
-    morph(&fm, &mut inner, imgproc::MORPH_ERODE, &k)?;
-    morph(&fm, &mut outer_d, imgproc::MORPH_DILATE, &k)?;
-    let inner_b = mat_bytes(&inner)?;
-    let outer_b = mat_bytes(&outer_d)?;
-    // Window sums of g over inner/outer pixels and their counts.
-    let mut gi = vec![0f32; w * h];
-    let mut ni = vec![0f32; w * h];
-    let mut go = vec![0f32; w * h];
-    let mut no = vec![0f32; w * h];
-    for i in 0..w * h {
-        if inner_b[i] != 0 {
-            gi[i] = contrast[i];
-            ni[i] = 1.0;
-        }
-        if outer_b[i] == 0 {
-            go[i] = contrast[i];
-            no[i] = 1.0;
-        }
-    }
-    let [gi, ni, go, no] = [gi, ni, go, no].map(|p| box_mean(&p, w, h, 11));
     let min_c = (MIN_CONTRAST_SIGMA * sigma_brightness) as f32;
-    // Threshold map (NaN where undecidable), and the refined mask.
-    let mut thr = vec![f32::NAN; w * h];
-    let mut refined = filled.clone();
-    for i in 0..w * h {
-        let band = outer_b[i] != 0 && inner_b[i] == 0;
-        if !band || ni[i] < 1e-3 || no[i] < 1e-3 {
-            continue;
-        }
-        let (a, b) = (gi[i] / ni[i], go[i] / no[i]);
-        if a - b < min_c {
-            continue;
-        }
-        let t = 0.5 * (a + b);
-        thr[i] = t;
-        refined[i] = if contrast[i] > t { 255 } else { 0 };
-    }
+    let filled = fill_holes(blob, w, h)?;
+    let (refined, thr) = half_contrast(&filled, contrast, w, h, BAND_PX, WINDOW_PX, min_c)?;
     // Keep the largest outer contour of the refined mask (the band may split off crumbs).
     let rm = mask_to_mat(&refined, w, h)?;
     let mut contours: Vector<Vector<Point>> = Vector::new();
@@ -131,6 +148,59 @@ fn refine_in(
     let pts: Vec<[f64; 2]> = contour.iter().map(|p| [p.x as f64, p.y as f64]).collect();
     let count = refined.iter().filter(|&&b| b != 0).count();
     Ok((subpixel(&pts, contrast, w, h, &thr), count))
+}
+
+/// One re-decision of the band `±radius` around the edge of the hole-free mask `filled`: each
+/// band pixel is object iff `g` exceeds the half-contrast level of the `win x win` window
+/// (`NaN` in the returned threshold map where undecidable, the label then kept).
+fn half_contrast(
+    filled: &[u8],
+    contrast: &[f32],
+    w: usize,
+    h: usize,
+    radius: i32,
+    win: i32,
+    min_c: f32,
+) -> Result<(Vec<u8>, Vec<f32>), PolygonError> {
+    let fm = mask_to_mat(filled, w, h)?;
+    let k = ellipse(2 * radius + 1)?;
+    let (mut inner, mut outer_d) = (Mat::default(), Mat::default());
+    morph(&fm, &mut inner, imgproc::MORPH_ERODE, &k)?;
+    morph(&fm, &mut outer_d, imgproc::MORPH_DILATE, &k)?;
+    let inner_b = mat_bytes(&inner)?;
+    let outer_b = mat_bytes(&outer_d)?;
+    // Window sums of g over inner/outer pixels and their counts.
+    let mut gi = vec![0f32; w * h];
+    let mut ni = vec![0f32; w * h];
+    let mut go = vec![0f32; w * h];
+    let mut no = vec![0f32; w * h];
+    for i in 0..w * h {
+        if inner_b[i] != 0 {
+            gi[i] = contrast[i];
+            ni[i] = 1.0;
+        }
+        if outer_b[i] == 0 {
+            go[i] = contrast[i];
+            no[i] = 1.0;
+        }
+    }
+    let [gi, ni, go, no] = [gi, ni, go, no].map(|p| box_mean(&p, w, h, win));
+    let mut thr = vec![f32::NAN; w * h];
+    let mut refined = filled.to_vec();
+    for i in 0..w * h {
+        let band = outer_b[i] != 0 && inner_b[i] == 0;
+        if !band || ni[i] < 1e-3 || no[i] < 1e-3 {
+            continue;
+        }
+        let (a, b) = (gi[i] / ni[i], go[i] / no[i]);
+        if a - b < min_c {
+            continue;
+        }
+        let t = 0.5 * (a + b);
+        thr[i] = t;
+        refined[i] = if contrast[i] > t { 255 } else { 0 };
+    }
+    Ok((refined, thr))
 }
 
 /// Fill the holes of a 0/255 mask (everything inside its outer contours).

@@ -17,8 +17,12 @@
 //! grey parts enclosed by the object (a can's lid) are recovered by hole filling, and strong
 //! edges next to the mask with a highlight nearby (a metal rim) are added ([`add_texture`]).
 //!
-//! Then a morphological *close* (11x11 ellipse) bridges small gaps on the object's edge and an
-//! *open* (3x3) removes isolated noise pixels; specks are rejected later by area ([`crate::blob`]).
+//! Then a morphological *close* ([`CLOSE_PX`] ellipse) bridges small gaps on the object's edge and
+//! an *open* (3x3 cross) removes isolated noise pixels; specks are rejected later by area
+//! ([`crate::blob`]).
+//!
+//! All of this runs on the working image, the frame reduced 2x by block averages (see
+//! [`crate::Polygonizer`]); sizes in pixels below are of that image (one is two of the frame).
 
 use crate::Features;
 use crate::PolygonError;
@@ -35,8 +39,8 @@ pub const K_SIGMA: f64 = 6.0;
 /// whose colour differs slightly from the key light's (measured ≈ 0.07 on the YCB renderings).
 pub const SHADOW_TINT: f32 = 0.12;
 
-/// Diameter of the closing's elliptic kernel, pixels.
-pub const CLOSE_PX: i32 = 11;
+/// Diameter of the closing's elliptic kernel, pixels (of the working image: 10 of the frame).
+pub const CLOSE_PX: i32 = 5;
 
 /// The coarse mask (0 or 255), row-major.
 pub fn coarse_mask(f: &Features, shadow_floor: f64) -> Result<Vec<u8>, PolygonError> {
@@ -68,7 +72,7 @@ pub fn coarse_mask(f: &Features, shadow_floor: f64) -> Result<Vec<u8>, PolygonEr
 ///
 /// * its texture `t > median_t + K_TEXTURE·σ_t` (a strong edge, far above the table's grain),
 /// * it lies within [`TEXTURE_REACH_PX`] of the mask (farther away it is a mark on the table),
-/// * and it is not a shadow's edge: somewhere in its 9x9 neighbourhood `s > 1 + K_HIGHLIGHT·σ_s`
+/// * and it is not a shadow's edge: somewhere in its [`HIGHLIGHT_PX`]² neighbourhood `s > 1 + K_HIGHLIGHT·σ_s`
 ///   (brighter than the table: a highlight, which no shadow has). A shadow's edge, hard or
 ///   soft, runs between the table (`s ≈ 1`) and a darkening, and is never added.
 ///
@@ -88,8 +92,12 @@ fn add_texture(mut raw: Vec<u8>, f: &Features) -> Result<Vec<u8>, PolygonError> 
     )?;
     let near = mat_bytes(&near)?;
     let s = Mat::new_rows_cols_with_data(h as i32, w as i32, &f.brightness).map_err(cv("brightness"))?;
-    let k9 = imgproc::get_structuring_element(imgproc::MORPH_RECT, Size::new(9, 9), Point::new(-1, -1))
-        .map_err(cv("structuring element"))?;
+    let k9 = imgproc::get_structuring_element(
+        imgproc::MORPH_RECT,
+        Size::new(HIGHLIGHT_PX, HIGHLIGHT_PX),
+        Point::new(-1, -1),
+    )
+    .map_err(cv("structuring element"))?;
     let mut smax = Mat::default();
     let border = imgproc::morphology_default_border_value().map_err(cv("border"))?;
     let anchor = Point::new(-1, -1);
@@ -109,8 +117,11 @@ pub const K_HIGHLIGHT: f64 = 6.0;
 /// Threshold factor on the table's texture spread.
 pub const K_TEXTURE: f64 = 40.0;
 
-/// How far (pixels) textured pixels may extend the colour/brightness mask.
-pub const TEXTURE_REACH_PX: i32 = 12;
+/// How far (pixels of the working image) textured pixels may extend the colour/brightness mask.
+pub const TEXTURE_REACH_PX: i32 = 6;
+
+/// Side of the square in which a highlight must lie next to a textured pixel (working pixels).
+pub const HIGHLIGHT_PX: i32 = 5;
 
 /// An elliptic structuring element of `n x n` pixels.
 pub(crate) fn ellipse(n: i32) -> Result<Mat, PolygonError> {
