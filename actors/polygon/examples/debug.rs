@@ -47,7 +47,7 @@ fn main() -> anyhow::Result<()> {
     let t: Vec<u8> = f.texture.iter().map(|v| (v * 1000.0).clamp(0.0, 255.0) as u8).collect();
     let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &t)?;
     imgcodecs::imwrite(format!("/tmp/dbg_{name}_t.png").as_str(), &m, &Vector::new())?;
-    let coarse = polygon::segment::coarse_mask(&f, 0.45)?;
+    let coarse = polygon::segment::coarse_mask(&f, &polygon::segment::PixelRule::new(&f, 0.45))?;
     let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &coarse)?;
     imgcodecs::imwrite(format!("/tmp/dbg_{name}_coarse.png"), &m, &Vector::new())?;
     let s: Vec<u8> = f

@@ -31,12 +31,13 @@ fn main() -> anyhow::Result<()> {
         lap("table", &mut t0);
         let feats = Features::compute(data, &model);
         lap("features", &mut t0);
-        let coarse = polygon::segment::coarse_mask(&feats, cfg.shadow_floor)?;
+        let rule = polygon::segment::PixelRule::new(&feats, cfg.shadow_floor);
+        let coarse = polygon::segment::coarse_mask(&feats, &rule)?;
         lap("segment", &mut t0);
         let to_full = polygon::Homography([2.0, 0.0, 0.5, 0.0, 2.0, 0.5, 0.0, 0.0, 1.0]);
         let (blob_mask, _, _) = polygon::blob::choose(&coarse, w, h2, &h.compose(&to_full), &cfg)?;
         lap("blob", &mut t0);
-        let _ = polygon::refine::refine_outline(&blob_mask, &feats, 2, &full, &model.upscaled(2))?;
+        let _ = polygon::refine::refine_outline(&blob_mask, &feats, &rule, 2, &full, &model.upscaled(2))?;
         lap("refine", &mut t0);
         let p = polygon::Polygonizer::new(cfg, h)?;
         let t1 = Instant::now();

@@ -15,6 +15,7 @@
 
 use crate::TableModel;
 use crate::background::median;
+use crate::segment::PixelRule;
 
 /// Feature planes, row-major `width x height`.
 #[derive(Debug, Clone)]
@@ -114,19 +115,30 @@ impl Features {
 }
 
 /// The contrast `g = ‖I / B − 1‖₂` on a window of `rw x rh` pixels whose top-left pixel is
-/// `(x0, y0)` of the image `model` was fitted to; `bgr` holds the window's pixels, row-major.
-pub fn contrast_window(bgr: &[u8], model: &TableModel, x0: usize, y0: usize, rw: usize, rh: usize) -> Vec<f32> {
+/// `(x0, y0)` of the image `model` was fitted to, and whether each pixel is object by `rule`
+/// (see [`crate::segment`]); `bgr` holds the window's pixels, row-major.
+pub fn contrast_window(
+    bgr: &[u8],
+    model: &TableModel,
+    rule: &PixelRule,
+    (x0, y0, rw, rh): (usize, usize, usize, usize),
+) -> (Vec<f32>, Vec<bool>) {
     let mut out = vec![0f32; rw * rh];
+    let mut object = vec![false; rw * rh];
     let mut inv_b = vec![[0f32; 3]; rw];
     for v in 0..rh {
         inverse_table_row(model, y0 + v, x0, &mut inv_b);
         let row = &bgr[v * rw * 3..(v + 1) * rw * 3];
-        for ((px, ib), g) in row.chunks_exact(3).zip(&inv_b).zip(&mut out[v * rw..(v + 1) * rw]) {
+        let (gs, os) = (&mut out[v * rw..(v + 1) * rw], &mut object[v * rw..(v + 1) * rw]);
+        for (((px, ib), g), o) in row.chunks_exact(3).zip(&inv_b).zip(gs).zip(os) {
             let r = ratio(px, ib);
-            *g = ((r[0] - 1.0).powi(2) + (r[1] - 1.0).powi(2) + (r[2] - 1.0).powi(2)).sqrt();
+            let s = (r[0] + r[1] + r[2]) * (1.0 / 3.0);
+            let k2 = (r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2);
+            *g = (k2 + 3.0 * (s - 1.0).powi(2)).sqrt();
+            *o = rule.is_object(s, k2.sqrt());
         }
     }
-    out
+    (out, object)
 }
 
 /// `|∇p|` by the 3x3 Sobel operator (divided by 8), borders replicated.

@@ -109,13 +109,14 @@ impl Polygonizer {
         let (w, h) = (small.cols() as usize, small.rows() as usize);
         let model = TableModel::fit(data, w, h)?;
         let feats = Features::compute(data, &model);
-        let coarse = crate::segment::coarse_mask(&feats, self.cfg.shadow_floor)?;
+        let rule = crate::segment::PixelRule::new(&feats, self.cfg.shadow_floor);
+        let coarse = crate::segment::coarse_mask(&feats, &rule)?;
         // Working pixel (u, v) is centred on (2u + 0.5, 2v + 0.5) of the frame.
         let to_full = Homography([2.0, 0.0, 0.5, 0.0, 2.0, 0.5, 0.0, 0.0, 1.0]);
         let (blob_mask, mut blob, all) = crate::blob::choose(&coarse, w, h, &self.h.compose(&to_full), &self.cfg)?;
         blob.bbox = blob.bbox.map(|x| 2 * x);
         blob.area_px *= 4;
-        let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats, 2, &full, &model.upscaled(2))?;
+        let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats, &rule, 2, &full, &model.upscaled(2))?;
         let ring_mm: Vec<[f64; 2]> = ring_px.iter().map(|p| self.h.apply(p[0], p[1])).collect();
         if !ring_mm.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
             return Err(PolygonError::Homography("maps part of the object to infinity".into()));

@@ -16,6 +16,7 @@
 use crate::error::cv;
 use crate::features::contrast_window;
 use crate::image::{mask_to_mat, mat_bytes};
+use crate::segment::PixelRule;
 use crate::segment::{ellipse, morph};
 use crate::{Features, PolygonError, TableModel};
 use opencv::core::{BORDER_REPLICATE, CV_32F, Mat, Point, Rect, Scalar, Size, Vector};
@@ -29,6 +30,10 @@ const MIN_CONTRAST_SIGMA: f64 = 4.0;
 /// half-width plus the averaging window's half-width, so the window gives the same result as
 /// the whole image.
 const ROI_MARGIN: usize = 12;
+
+/// Mean outer contrast, in units of the smallest decidable contrast, above which the outside
+/// is taken for shadow (see [`half_contrast`]).
+const SHADOW_OUTSIDE_SIGMA: f32 = 2.0;
 
 /// Half-width of the band of pixels re-decided around the coarse edge.
 const BAND_PX: i32 = 2;
@@ -48,6 +53,7 @@ const WINDOW_PX: i32 = 11;
 pub fn refine_outline(
     blob: &[u8],
     f: &Features,
+    rule: &PixelRule,
     scale: usize,
     full: &impl MatTraitConst,
     model: &TableModel,
@@ -100,8 +106,8 @@ pub fn refine_outline(
     let mut smooth = Mat::default();
     imgproc::gaussian_blur(&window, &mut smooth, Size::new(3, 3), 0.0, 0.0, BORDER_REPLICATE).map_err(cv("denoise"))?;
     let bgr = smooth.data_bytes().map_err(cv("denoise"))?;
-    let contrast = contrast_window(bgr, model, fx0, fy0, rw, rh);
-    let (ring, count) = refine_in(&mask, &contrast, rw, rh, f.sigma_brightness)?;
+    let (contrast, object) = contrast_window(bgr, model, rule, (fx0, fy0, rw, rh));
+    let (ring, count) = refine_in(&mask, &contrast, &object, rw, rh, f.sigma_brightness)?;
     Ok((
         ring.into_iter()
             .map(|p| [p[0] + fx0 as f64, p[1] + fy0 as f64])
@@ -119,13 +125,14 @@ pub fn refine_outline(
 fn refine_in(
     blob: &[u8],
     contrast: &[f32],
+    object: &[bool],
     w: usize,
     h: usize,
     sigma_brightness: f64,
 ) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let min_c = (MIN_CONTRAST_SIGMA * sigma_brightness) as f32;
     let filled = fill_holes(blob, w, h)?;
-    let (refined, thr) = half_contrast(&filled, contrast, w, h, BAND_PX, WINDOW_PX, min_c)?;
+    let (refined, thr) = half_contrast(&filled, contrast, object, w, h, min_c)?;
     // Keep the largest outer contour of the refined mask (the band may split off crumbs).
     let rm = mask_to_mat(&refined, w, h)?;
     let mut contours: Vector<Vector<Point>> = Vector::new();
@@ -156,14 +163,13 @@ fn refine_in(
 fn half_contrast(
     filled: &[u8],
     contrast: &[f32],
+    object: &[bool],
     w: usize,
     h: usize,
-    radius: i32,
-    win: i32,
     min_c: f32,
 ) -> Result<(Vec<u8>, Vec<f32>), PolygonError> {
     let fm = mask_to_mat(filled, w, h)?;
-    let k = ellipse(2 * radius + 1)?;
+    let k = ellipse(2 * BAND_PX + 1)?;
     let (mut inner, mut outer_d) = (Mat::default(), Mat::default());
     morph(&fm, &mut inner, imgproc::MORPH_ERODE, &k)?;
     morph(&fm, &mut outer_d, imgproc::MORPH_DILATE, &k)?;
@@ -184,7 +190,7 @@ fn half_contrast(
             no[i] = 1.0;
         }
     }
-    let [gi, ni, go, no] = [gi, ni, go, no].map(|p| box_mean(&p, w, h, win));
+    let [gi, ni, go, no] = [gi, ni, go, no].map(|p| box_mean(&p, w, h, WINDOW_PX));
     let mut thr = vec![f32::NAN; w * h];
     let mut refined = filled.to_vec();
     for i in 0..w * h {
@@ -198,7 +204,11 @@ fn half_contrast(
         }
         let t = 0.5 * (a + b);
         thr[i] = t;
-        refined[i] = if contrast[i] > t { 255 } else { 0 };
+        // Above the half-contrast level, a pixel the coarse mask left out joins only if it is not
+        // a neutral darkening while a shadow lies outside (a shadow has contrast too; with
+        // plain table outside, a neutral darkening is the blurred edge of a dark object).
+        let joins = filled[i] != 0 || object[i] || b < SHADOW_OUTSIDE_SIGMA * min_c;
+        refined[i] = if contrast[i] > t && joins { 255 } else { 0 };
     }
     Ok((refined, thr))
 }

@@ -42,19 +42,41 @@ pub const SHADOW_TINT: f32 = 0.12;
 /// Diameter of the closing's elliptic kernel, pixels (of the working image: 10 of the frame).
 pub const CLOSE_PX: i32 = 5;
 
+/// The per-pixel thresholds of one image (see the module's documentation).
+#[derive(Debug, Clone, Copy)]
+pub struct PixelRule {
+    /// Chroma threshold `median_k + K·σ_k` of a lit pixel.
+    pub chroma: f32,
+    /// Brightness above which a pixel is object.
+    pub bright: f32,
+    /// Brightness below which a pixel is object (`shadow_floor`).
+    pub dark: f32,
+}
+
+impl PixelRule {
+    /// The thresholds measured on the table of `f`, with the configured `shadow_floor`.
+    pub fn new(f: &Features, shadow_floor: f64) -> Self {
+        Self {
+            chroma: (f.chroma_median + K_SIGMA * f.sigma_chroma) as f32,
+            bright: (1.0 + K_SIGMA * f.sigma_brightness) as f32,
+            dark: shadow_floor as f32,
+        }
+    }
+
+    /// Whether a pixel of brightness `s` and chroma `k` differs from the table (and from a shadow).
+    #[inline]
+    pub fn is_object(&self, s: f32, k: f32) -> bool {
+        k > self.chroma + SHADOW_TINT * (1.0 - s).max(0.0) || s > self.bright || s < self.dark
+    }
+}
+
 /// The coarse mask (0 or 255), row-major.
-pub fn coarse_mask(f: &Features, shadow_floor: f64) -> Result<Vec<u8>, PolygonError> {
-    let kt = (f.chroma_median + K_SIGMA * f.sigma_chroma) as f32;
-    let bt = (1.0 + K_SIGMA * f.sigma_brightness) as f32;
-    let dt = shadow_floor as f32;
+pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonError> {
     let raw: Vec<u8> = f
         .chroma
         .iter()
         .zip(&f.brightness)
-        .map(|(&k, &s)| {
-            let kt_s = kt + SHADOW_TINT * (1.0 - s).max(0.0);
-            if k > kt_s || s > bt || s < dt { 255 } else { 0 }
-        })
+        .map(|(&k, &s)| if rule.is_object(s, k) { 255 } else { 0 })
         .collect();
     let raw = add_texture(raw, f)?;
     let m = mask_to_mat(&raw, f.width, f.height)?;
