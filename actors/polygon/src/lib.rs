@@ -35,6 +35,7 @@ pub mod metrics;
 mod pipeline;
 pub mod refine;
 pub mod segment;
+pub mod shadow;
 pub mod svg;
 
 pub use background::TableModel;

@@ -4,7 +4,9 @@
 //! 2. the *working image*: the frame reduced 2x by 2x2 block averages (which also denoises);
 //! 3. contrast balancing: flat-field by the fitted table illumination ([`crate::TableModel`]);
 //! 4. thresholding against that background model, close and open ([`crate::segment`]);
-//! 5. blob choice: specks and border-cut objects rejected, largest in the pick-up zone ([`crate::blob`]);
+//! 5. blob choice: specks and border-cut objects rejected, largest in the pick-up zone
+//!    ([`crate::blob`]); grey parts on the side of the object away from its shadow joined
+//!    ([`crate::shadow`]);
 //! 6. back at full resolution, in a window around the blob only: hole filling and sub-pixel
 //!    edge placement ([`crate::refine`]);
 //! 7. pixels → table mm by the homography, then Douglas–Peucker with `tolerance_mm` on the table,
@@ -40,6 +42,9 @@ pub struct ObjectOutline {
     /// Number of non-speck candidate blobs seen.
     #[serde(skip)]
     pub candidates: usize,
+    /// The shadow side found and the grey pixels joined on the lit side ([`crate::shadow`]).
+    #[serde(skip)]
+    pub lit_side: crate::shadow::LitSide,
 }
 
 impl ObjectOutline {
@@ -113,7 +118,8 @@ impl Polygonizer {
         let coarse = crate::segment::coarse_mask(&feats, &rule)?;
         // Working pixel (u, v) is centred on (2u + 0.5, 2v + 0.5) of the frame.
         let to_full = Homography([2.0, 0.0, 0.5, 0.0, 2.0, 0.5, 0.0, 0.0, 1.0]);
-        let (blob_mask, mut blob, all) = crate::blob::choose(&coarse, w, h, &self.h.compose(&to_full), &self.cfg)?;
+        let (mut blob_mask, mut blob, all) = crate::blob::choose(&coarse, w, h, &self.h.compose(&to_full), &self.cfg)?;
+        let lit_side = crate::shadow::join_lit_side(&mut blob_mask, &feats, &rule)?;
         blob.bbox = blob.bbox.map(|x| 2 * x);
         blob.area_px *= 4;
         let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats, &rule, 2, &full, &model.upscaled(2))?;
@@ -151,6 +157,7 @@ impl Polygonizer {
             outline_px,
             blob,
             candidates: all.len(),
+            lit_side,
         })
     }
 }
