@@ -82,16 +82,21 @@ impl TableModel {
         for _ in 0..6 {
             coeffs = solve_ls(&all, &bases, &means, &inliers)
                 .ok_or_else(|| PolygonError::NoTable("illumination fit is singular".into()))?;
-            let dev: Vec<f64> = (0..bw * bh)
-                .map(|i| {
-                    (0..3)
+            // max_c |m_c / B_c − 1| per block, B evaluated by rows (Horner in x on each row's polynomial).
+            let mut dev = vec![0.0f64; bw * bh];
+            for by in 0..bh {
+                let p = row_poly_at(&coeffs, pos[by * bw][1]);
+                for bx in 0..bw {
+                    let (i, x) = (by * bw + bx, pos[by * bw + bx][0]);
+                    dev[i] = (0..3)
                         .map(|c| {
-                            let f = dot(&coeffs[c], &bases[i]).max(1.0);
+                            let q = &p[c];
+                            let f = ((((q[4] * x + q[3]) * x + q[2]) * x + q[1]) * x + q[0]).max(1.0);
                             (means[i][c] / f - 1.0).abs()
                         })
-                        .fold(0.0, f64::max)
-                })
-                .collect();
+                        .fold(0.0, f64::max);
+                }
+            }
             let mut kept: Vec<f64> = dev.iter().zip(&inliers).filter(|(_, k)| **k).map(|(d, _)| *d).collect();
             let sigma = 1.4826 * median(&mut kept);
             let limit = (3.0 * sigma).max(0.02);
@@ -146,18 +151,7 @@ impl TableModel {
     /// The polynomial of row `v` as coefficients in powers of the normalised column,
     /// `B_c(x) = Σ_i p_i x^i` (Horner-friendly), for each channel.
     pub(crate) fn row_poly(&self, v: usize) -> [[f64; DEGREE + 1]; 3] {
-        let y = norm(v as f64, self.height);
-        let mut out = [[0.0; DEGREE + 1]; 3];
-        for (c, o) in out.iter_mut().enumerate() {
-            let mut k = 0;
-            for d in 0..=DEGREE {
-                for j in 0..=d {
-                    o[d - j] += self.coeffs[c][k] * y.powi(j as i32);
-                    k += 1;
-                }
-            }
-        }
-        out
+        row_poly_at(&self.coeffs, norm(v as f64, self.height))
     }
 
     /// The same illumination for the image `factor` times larger in each direction, of which
@@ -187,6 +181,25 @@ impl TableModel {
     pub(crate) fn norm_u(&self, u: f64) -> f64 {
         norm(u, self.width)
     }
+}
+
+/// The polynomials of `coeffs` on the row at normalised `y`, as coefficients in powers of `x`.
+fn row_poly_at(coeffs: &[[f64; TERMS]; 3], y: f64) -> [[f64; DEGREE + 1]; 3] {
+    let mut yp = [1.0; DEGREE + 1];
+    for j in 1..=DEGREE {
+        yp[j] = yp[j - 1] * y;
+    }
+    let mut out = [[0.0; DEGREE + 1]; 3];
+    for (c, o) in out.iter_mut().enumerate() {
+        let mut k = 0;
+        for d in 0..=DEGREE {
+            for j in 0..=d {
+                o[d - j] += coeffs[c][k] * yp[j];
+                k += 1;
+            }
+        }
+    }
+    out
 }
 
 fn norm(p: f64, n: usize) -> f64 {

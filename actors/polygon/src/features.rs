@@ -45,8 +45,12 @@ pub struct Features {
 /// `1 / B_c` for the pixels `x0 .. x0 + out.len()` of row `v` (f32 Horner on the row's polynomial).
 fn inverse_table_row(model: &TableModel, v: usize, x0: usize, out: &mut [[f32; 3]]) {
     let p = model.row_poly(v).map(|q| q.map(|a| a as f32));
+    let (xa, dx) = (
+        model.norm_u(x0 as f64),
+        model.norm_u(x0 as f64 + 1.0) - model.norm_u(x0 as f64),
+    );
     for (i, ib) in out.iter_mut().enumerate() {
-        let x = model.norm_u((x0 + i) as f64) as f32;
+        let x = (xa + i as f64 * dx) as f32;
         for c in 0..3 {
             let q = &p[c];
             let b = (((q[4] * x + q[3]) * x + q[2]) * x + q[1]) * x + q[0];

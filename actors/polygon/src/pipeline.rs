@@ -168,9 +168,12 @@ pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
     if n == 0.0 {
         return Err(PolygonError::BadImage("empty image".into()));
     }
-    // Integer sums of the channel sums g3 = B + G + R (grey = g3 / 3), exact for any frame size.
+    // Integer sums of the channel sums g3 = B + G + R (grey = g3 / 3), exact for any frame size,
+    // over every other row (statistics of the frame, not of each pixel, are wanted).
     let (mut sum, mut sum2, mut sat) = (0u64, 0u64, 0usize);
-    for px in img.data.chunks_exact(3) {
+    let rows = img.data.chunks_exact(img.width * 3).step_by(2);
+    let n = (img.height.div_ceil(2) * img.width) as f64;
+    for px in rows.flat_map(|r| r.chunks_exact(3)) {
         let g3 = px[0] as u64 + px[1] as u64 + px[2] as u64;
         sum += g3;
         sum2 += g3 * g3;
