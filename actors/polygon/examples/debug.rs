@@ -40,11 +40,13 @@ fn main() -> anyhow::Result<()> {
         println!(
             "({u},{v}) s={s:.3} k={k:.4} g={:.3} t={:.4} bgr={:?}",
             (k * k + 3.0 * (s - 1.0).powi(2)).sqrt(),
-            f.texture[i],
+            f.texture(u / 2, v / 2),
             &bgr.data[i * 3..i * 3 + 3]
         );
     }
-    let t: Vec<u8> = f.texture.iter().map(|v| (v * 1000.0).clamp(0.0, 255.0) as u8).collect();
+    let t: Vec<u8> = (0..f.width * f.height)
+        .map(|i| (f.texture(i % f.width, i / f.width) * 1000.0).clamp(0.0, 255.0) as u8)
+        .collect();
     let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &t)?;
     imgcodecs::imwrite(format!("/tmp/dbg_{name}_t.png").as_str(), &m, &Vector::new())?;
     let coarse = polygon::segment::coarse_mask(&f, &polygon::segment::PixelRule::new(&f, 0.45))?;

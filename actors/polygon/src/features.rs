@@ -3,8 +3,9 @@
 //! With `r_c = I_c / B_c` (see [`crate::TableModel`]), for each pixel:
 //! * brightness `s = (r_B + r_G + r_R) / 3` (1 on the table, < 1 in a shadow),
 //! * chroma `k = ‖r − s·1‖₂` (0 on the table *and* in a neutral shadow),
-//! * texture `t = |∇s|`, the Sobel gradient magnitude of `s` (per pixel; the Sobel sum is
-//!   divided by 8 so that a ramp of slope `a` per pixel gives `a`).
+//! * texture `t = |∇s|`, the Sobel gradient magnitude of `s` (computed per pixel where asked,
+//!   [`Features::texture`]; the Sobel sum is divided by 8 so that a ramp of slope `a` per pixel
+//!   gives `a`).
 //!
 //! The contrast to the table `g = ‖r − 1‖₂`, which places the edge ([`crate::refine`]), is
 //! computed only where it is needed, at full resolution ([`contrast_window`]). Since `r − s·1`
@@ -28,8 +29,6 @@ pub struct Features {
     pub brightness: Vec<f32>,
     /// Chroma `k`.
     pub chroma: Vec<f32>,
-    /// Texture `t = |∇s|`.
-    pub texture: Vec<f32>,
     /// Median of `t` on the table.
     pub texture_median: f64,
     /// Robust spread of `t` on the table.
@@ -84,7 +83,6 @@ impl Features {
                 *k_out = ((r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2)).sqrt();
             }
         }
-        let texture = sobel_magnitude(&brightness, w, h);
         let mut ss = Vec::new();
         let mut ks = Vec::new();
         let mut ts = Vec::new();
@@ -93,7 +91,7 @@ impl Features {
                 if model.is_table(u, v) {
                     ss.push(brightness[v * w + u] as f64);
                     ks.push(chroma[v * w + u] as f64);
-                    ts.push(texture[v * w + u] as f64);
+                    ts.push(sobel_at(&brightness, w, h, u, v) as f64);
                 }
             }
         }
@@ -108,7 +106,6 @@ impl Features {
             height: h,
             brightness,
             chroma,
-            texture,
             texture_median: t_med,
             sigma_texture: (1.4826 * median(&mut t_dev)).max(1e-3),
             sigma_brightness: (1.4826 * median(&mut s_dev)).max(1e-3),
@@ -145,30 +142,24 @@ pub fn contrast_window(
     (out, object)
 }
 
-/// `|∇p|` by the 3x3 Sobel operator (divided by 8), borders replicated.
-fn sobel_magnitude(p: &[f32], w: usize, h: usize) -> Vec<f32> {
-    let mut out = vec![0f32; w * h];
-    if w < 3 || h < 3 {
-        return out;
+impl Features {
+    /// Texture `t = |∇s|` at pixel `(u, v)` (computed where asked: most of the frame never is).
+    #[inline]
+    pub fn texture(&self, u: usize, v: usize) -> f32 {
+        sobel_at(&self.brightness, self.width, self.height, u, v)
     }
-    for v in 0..h {
-        let (vm, vp) = (v.saturating_sub(1), (v + 1).min(h - 1));
-        let (a, b, c) = (
-            &p[vm * w..(vm + 1) * w],
-            &p[v * w..(v + 1) * w],
-            &p[vp * w..(vp + 1) * w],
-        );
-        let o = &mut out[v * w..(v + 1) * w];
-        let at = |u: usize, um: usize, up: usize| {
-            let gx = (a[up] + 2.0 * b[up] + c[up]) - (a[um] + 2.0 * b[um] + c[um]);
-            let gy = (c[um] + 2.0 * c[u] + c[up]) - (a[um] + 2.0 * a[u] + a[up]);
-            (gx * gx + gy * gy).sqrt() * 0.125
-        };
-        o[0] = at(0, 0, 1);
-        for u in 1..w - 1 {
-            o[u] = at(u, u - 1, u + 1);
-        }
-        o[w - 1] = at(w - 1, w - 2, w - 1);
-    }
-    out
+}
+
+/// `|∇p|` at `(u, v)` by the 3x3 Sobel operator (divided by 8), borders replicated.
+#[inline]
+fn sobel_at(p: &[f32], w: usize, h: usize, u: usize, v: usize) -> f32 {
+    let (um, up) = (u.saturating_sub(1), (u + 1).min(w - 1));
+    let (a, b, c) = (
+        &p[v.saturating_sub(1) * w..][..w],
+        &p[v * w..][..w],
+        &p[(v + 1).min(h - 1) * w..][..w],
+    );
+    let gx = (a[up] + 2.0 * b[up] + c[up]) - (a[um] + 2.0 * b[um] + c[um]);
+    let gy = (c[um] + 2.0 * c[u] + c[up]) - (a[um] + 2.0 * a[u] + a[up]);
+    (gx * gx + gy * gy).sqrt() * 0.125
 }

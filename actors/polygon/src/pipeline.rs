@@ -171,13 +171,23 @@ pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
     // Integer sums of the channel sums g3 = B + G + R (grey = g3 / 3), exact for any frame size,
     // over every other row (statistics of the frame, not of each pixel, are wanted).
     let (mut sum, mut sum2, mut sat) = (0u64, 0u64, 0usize);
-    let rows = img.data.chunks_exact(img.width * 3).step_by(2);
     let n = (img.height.div_ceil(2) * img.width) as f64;
-    for px in rows.flat_map(|r| r.chunks_exact(3)) {
-        let g3 = px[0] as u64 + px[1] as u64 + px[2] as u64;
-        sum += g3;
-        sum2 += g3 * g3;
-        sat += usize::from(px[0] >= 254 || px[1] >= 254 || px[2] >= 254);
+    for row in img.data.chunks_exact(img.width * 3).step_by(2) {
+        // u32 sums over runs of 4096 pixels vectorise and cannot overflow (g3² ≤ 585 225).
+        let (mut rs, mut rs2, mut rsat) = (0u64, 0u64, 0usize);
+        for part in row.chunks(3 * 4096) {
+            let (mut s1, mut s2, mut st) = (0u32, 0u32, 0u32);
+            for px in part.chunks_exact(3) {
+                let g3 = px[0] as u32 + px[1] as u32 + px[2] as u32;
+                s1 += g3;
+                s2 += g3 * g3;
+                st += u32::from(px[0].max(px[1]).max(px[2]) >= 254);
+            }
+            (rs, rs2, rsat) = (rs + s1 as u64, rs2 + s2 as u64, rsat + st as usize);
+        }
+        sum += rs;
+        sum2 += rs2;
+        sat += rsat;
     }
     let percent = 100.0 * sat as f64 / n;
     if percent > MAX_SATURATED_PERCENT {

@@ -4,7 +4,8 @@
 //! outward on coloured objects and inward on dark ones. Near the edge of the (hole-filled)
 //! chosen blob, each pixel is re-decided against the *local* contrast: with `g` the contrast
 //! to the table ([`crate::Features`]), `g_in` its mean over object pixels well inside the blob
-//! and `g_out` over pixels well outside (a shadow included), within an 11x11 window,
+//! and `g_out` over pixels well outside (a shadow included), within an 11x11 window (summed-area
+//! table, looked up for band pixels only),
 //! the pixel is object iff `g > (g_in + g_out) / 2` — the half-contrast level, where an edge
 //! covering half the pixel lies. Where `g_in − g_out` is too small to decide, the coarse label stays.
 //!
@@ -19,7 +20,7 @@ use crate::image::{mask_to_mat, mat_bytes};
 use crate::segment::PixelRule;
 use crate::segment::{ellipse, morph};
 use crate::{Features, PolygonError, TableModel};
-use opencv::core::{BORDER_REPLICATE, CV_32F, Mat, Point, Rect, Scalar, Size, Vector};
+use opencv::core::{BORDER_REPLICATE, Mat, Point, Rect, Scalar, Size, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -175,30 +176,50 @@ fn half_contrast(
     morph(&fm, &mut outer_d, imgproc::MORPH_DILATE, &k)?;
     let inner_b = mat_bytes(&inner)?;
     let outer_b = mat_bytes(&outer_d)?;
-    // Window sums of g over inner/outer pixels and their counts.
-    let mut gi = vec![0f32; w * h];
-    let mut ni = vec![0f32; w * h];
-    let mut go = vec![0f32; w * h];
-    let mut no = vec![0f32; w * h];
-    for i in 0..w * h {
-        if inner_b[i] != 0 {
-            gi[i] = contrast[i];
-            ni[i] = 1.0;
-        }
-        if outer_b[i] == 0 {
-            go[i] = contrast[i];
-            no[i] = 1.0;
+    // Summed-area table of (g over inner pixels, inner count, g over outer pixels, outer count),
+    // `(w + 1) x (h + 1)`; only band pixels look up their window in it.
+    let w1 = w + 1;
+    let mut sat = vec![[0f64; 4]; w1 * (h + 1)];
+    for v in 0..h {
+        let mut row = [0f64; 4];
+        for u in 0..w {
+            let i = v * w + u;
+            let g = contrast[i] as f64;
+            if inner_b[i] != 0 {
+                row[0] += g;
+                row[1] += 1.0;
+            }
+            if outer_b[i] == 0 {
+                row[2] += g;
+                row[3] += 1.0;
+            }
+            let (up, out) = (sat[v * w1 + u + 1], &mut sat[(v + 1) * w1 + u + 1]);
+            *out = [up[0] + row[0], up[1] + row[1], up[2] + row[2], up[3] + row[3]];
         }
     }
-    let [gi, ni, go, no] = [gi, ni, go, no].map(|p| box_mean(&p, w, h, WINDOW_PX));
+    let half = (WINDOW_PX / 2) as usize;
+    let window = |u: usize, v: usize| {
+        let (ua, ub) = (u.saturating_sub(half), (u + half + 1).min(w));
+        let (va, vb) = (v.saturating_sub(half), (v + half + 1).min(h));
+        let (a, b, c, d) = (
+            sat[va * w1 + ua],
+            sat[va * w1 + ub],
+            sat[vb * w1 + ua],
+            sat[vb * w1 + ub],
+        );
+        [0, 1, 2, 3].map(|k| d[k] - b[k] - c[k] + a[k])
+    };
     let mut thr = vec![f32::NAN; w * h];
     let mut refined = filled.to_vec();
     for i in 0..w * h {
-        let band = outer_b[i] != 0 && inner_b[i] == 0;
-        if !band || ni[i] < 1e-3 || no[i] < 1e-3 {
+        if outer_b[i] == 0 || inner_b[i] != 0 {
             continue;
         }
-        let (a, b) = (gi[i] / ni[i], go[i] / no[i]);
+        let [gi, ni, go, no] = window(i % w, i / w);
+        if ni < 0.5 || no < 0.5 {
+            continue;
+        }
+        let (a, b) = ((gi / ni) as f32, (go / no) as f32);
         if a - b < min_c {
             continue;
         }
@@ -240,24 +261,6 @@ pub fn fill_holes(mask: &[u8], w: usize, h: usize) -> Result<Vec<u8>, PolygonErr
     )
     .map_err(cv("fill"))?;
     mat_bytes(&out)
-}
-
-fn box_mean(p: &[f32], w: usize, h: usize, k: i32) -> Vec<f32> {
-    let run = || -> opencv::Result<Vec<f32>> {
-        let src = Mat::new_rows_cols_with_data(h as i32, w as i32, p)?;
-        let mut dst = Mat::default();
-        imgproc::box_filter(
-            &src,
-            &mut dst,
-            CV_32F,
-            Size::new(k, k),
-            Point::new(-1, -1),
-            true,
-            BORDER_REPLICATE,
-        )?;
-        Ok(dst.data_typed::<f32>()?.to_vec())
-    };
-    run().unwrap_or_else(|_| p.to_vec())
 }
 
 fn bilinear(p: &[f32], w: usize, h: usize, x: f64, y: f64) -> f32 {

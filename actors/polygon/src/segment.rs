@@ -126,7 +126,7 @@ fn add_texture(mut raw: Vec<u8>, f: &Features) -> Result<Vec<u8>, PolygonError> 
     imgproc::dilate(&s, &mut smax, &k9, anchor, 1, BORDER_REPLICATE, border).map_err(cv("local max"))?;
     let smax = smax.data_typed::<f32>().map_err(cv("local max"))?;
     for (i, r) in raw.iter_mut().enumerate() {
-        if *r == 0 && near[i] != 0 && f.texture[i] > tt && smax[i] > bright {
+        if *r == 0 && near[i] != 0 && smax[i] > bright && f.texture(i % w, i / w) > tt {
             *r = 255;
         }
     }
