@@ -15,7 +15,8 @@
 //!
 //! A neutral darkening between `shadow_floor` and the table is shadow and stays table. Dark
 //! grey parts enclosed by the object (a can's lid) are recovered by hole filling, and strong
-//! edges next to the mask with a highlight nearby (a metal rim) are added ([`add_texture`]).
+//! edges next to the mask with a highlight nearby (a metal rim), or darkened creased relief (a
+//! can's ringed wall), are added ([`add_texture`]).
 //!
 //! Then a morphological *close* ([`CLOSE_PX`] ellipse) bridges small gaps on the object's edge and
 //! an *open* (3x3 cross) removes isolated noise pixels; specks are rejected later by area
@@ -28,7 +29,7 @@ use crate::Features;
 use crate::PolygonError;
 use crate::error::cv;
 use crate::image::{mask_to_mat, mat_bytes};
-use opencv::core::{BORDER_CONSTANT, BORDER_REPLICATE, Mat, Point, Size};
+use opencv::core::{BORDER_CONSTANT, BORDER_REPLICATE, Mat, Point, Size, Vec2f};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -98,8 +99,12 @@ pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonErr
 ///   (brighter than the table: a highlight, which no shadow has). A shadow's edge, hard or
 ///   soft, runs between the table (`s ≈ 1`) and a darkening, and is never added.
 ///
-/// The price: a grey part lit darker than the table with no highlight near its edge (the
-/// under-side of a black handle) is told from a shadow neither here nor by the thresholds.
+/// A pixel is also added when it lies in *relief* ([`relief`]: darkened and creased, like a
+/// can's ringed wall).
+///
+/// The price: a smooth grey part lit darker than the table with no highlight near its edge
+/// (the under-side of a black handle) is told from a shadow neither here nor by the thresholds
+/// (the blob's lit side is tried later, [`crate::shadow`]).
 fn add_texture(mut raw: Vec<u8>, f: &Features) -> Result<Vec<u8>, PolygonError> {
     let (w, h) = (f.width, f.height);
     let tt = (f.texture_median + K_TEXTURE * f.sigma_texture) as f32;
@@ -125,13 +130,85 @@ fn add_texture(mut raw: Vec<u8>, f: &Features) -> Result<Vec<u8>, PolygonError> 
     let anchor = Point::new(-1, -1);
     imgproc::dilate(&s, &mut smax, &k9, anchor, 1, BORDER_REPLICATE, border).map_err(cv("local max"))?;
     let smax = smax.data_typed::<f32>().map_err(cv("local max"))?;
+    let relief = relief(&raw, &near, f)?;
     for (i, r) in raw.iter_mut().enumerate() {
-        if *r == 0 && near[i] != 0 && smax[i] > bright && f.texture(i % w, i / w) > tt {
+        if *r == 0 && near[i] != 0 && (relief[i] || (smax[i] > bright && f.texture(i % w, i / w) > tt)) {
             *r = 255;
         }
     }
     Ok(raw)
 }
+
+/// The darkened pixels near the mask that lie in *relief*: grey object parts such as a can's
+/// ringed metal wall are darker than the table but not smooth. Of the pixels not yet object,
+/// within reach of the mask and darkened (`s < 1 − K·σ_s`), those with a strong 4-neighbour
+/// Laplacian `|Δs| > K_RELIEF·σ_s` are *creases*, valleys (`Δs > 0`) or ridges (`Δs < 0`); a
+/// pixel is relief when its [`RELIEF_PX`]² window holds creases on at least [`RELIEF_SHARE`] of
+/// its pixels, with valleys and ridges each on at least [`RELIEF_EACH`]. A shadow, soft or hard,
+/// is smooth inside; its edges are valleys only (the darkened side of a step), so a strip of
+/// shadow between two edges is not relief.
+///
+/// Measured margin (YCB renderings and the hard-shadow variant, see docs/vision.md): with
+/// `K_RELIEF` 8 instead of 10, or windows of 9 px with a share of 0.15, the hard shadow beside
+/// the fixtures' large clamp or apple becomes relief; with a share of 0.3, the can's wall stops
+/// connecting to it.
+fn relief(raw: &[u8], near: &[u8], f: &Features) -> Result<Vec<bool>, PolygonError> {
+    let (w, h) = (f.width, f.height);
+    let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
+    let lt = (K_RELIEF * f.sigma_brightness) as f32;
+    let sb = &f.brightness;
+    let mut creases = vec![Vec2f::from([0.0, 0.0]); w * h];
+    for v in 1..h.saturating_sub(1) {
+        for u in 1..w - 1 {
+            let i = v * w + u;
+            if raw[i] != 0 || near[i] == 0 || sb[i] >= dark {
+                continue;
+            }
+            let lap = sb[i - 1] + sb[i + 1] + sb[i - w] + sb[i + w] - 4.0 * sb[i];
+            if lap > lt {
+                creases[i].0[0] = 1.0;
+            } else if lap < -lt {
+                creases[i].0[1] = 1.0;
+            }
+        }
+    }
+    let cm = Mat::new_rows_cols_with_data(h as i32, w as i32, &creases).map_err(cv("relief"))?;
+    let mut share = Mat::default();
+    imgproc::box_filter(
+        &cm,
+        &mut share,
+        opencv::core::CV_32F,
+        Size::new(RELIEF_PX, RELIEF_PX),
+        Point::new(-1, -1),
+        true,
+        BORDER_REPLICATE,
+    )
+    .map_err(cv("relief"))?;
+    let share = share.data_typed::<Vec2f>().map_err(cv("relief"))?;
+    Ok((0..w * h)
+        .map(|i| {
+            let [valleys, ridges] = share[i].0;
+            raw[i] == 0
+                && near[i] != 0
+                && sb[i] < dark
+                && valleys + ridges >= RELIEF_SHARE
+                && valleys >= RELIEF_EACH
+                && ridges >= RELIEF_EACH
+        })
+        .collect())
+}
+
+/// Laplacian threshold of a crease, in units of the table's brightness spread (see [`relief`]).
+pub const K_RELIEF: f64 = 10.0;
+
+/// Side of the window of the relief test (working pixels).
+pub const RELIEF_PX: i32 = 9;
+
+/// Share of a window's pixels that must be creases for relief.
+pub const RELIEF_SHARE: f32 = 0.2;
+
+/// Share of a window's pixels that must be valleys, and ridges, for relief.
+pub const RELIEF_EACH: f32 = 0.06;
 
 /// Brightness above the table, in units of its spread, that marks a highlight (see [`add_texture`]).
 pub const K_HIGHLIGHT: f64 = 6.0;
