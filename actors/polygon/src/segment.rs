@@ -29,7 +29,7 @@ use crate::Features;
 use crate::PolygonError;
 use crate::error::cv;
 use crate::image::{mask_to_mat, mat_bytes};
-use opencv::core::{BORDER_CONSTANT, BORDER_REPLICATE, Mat, Point, Size, Vec2f};
+use opencv::core::{BORDER_CONSTANT, BORDER_REPLICATE, Mat, Point, Size};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -157,7 +157,9 @@ fn relief(raw: &[u8], near: &[u8], f: &Features) -> Result<Vec<bool>, PolygonErr
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
     let lt = (K_RELIEF * f.sigma_brightness) as f32;
     let sb = &f.brightness;
-    let mut creases = vec![Vec2f::from([0.0, 0.0]); w * h];
+    // +1 valley, −1 ridge; and the creases' bounding box (relief can only lie near it).
+    let mut creases = vec![0i8; w * h];
+    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
     for v in 1..h.saturating_sub(1) {
         for u in 1..w - 1 {
             let i = v * w + u;
@@ -165,37 +167,60 @@ fn relief(raw: &[u8], near: &[u8], f: &Features) -> Result<Vec<bool>, PolygonErr
                 continue;
             }
             let lap = sb[i - 1] + sb[i + 1] + sb[i - w] + sb[i + w] - 4.0 * sb[i];
-            if lap > lt {
-                creases[i].0[0] = 1.0;
-            } else if lap < -lt {
-                creases[i].0[1] = 1.0;
+            if lap.abs() > lt {
+                creases[i] = if lap > 0.0 { 1 } else { -1 };
+                (x0, y0, x1, y1) = (x0.min(u), y0.min(v), x1.max(u), y1.max(v));
             }
         }
     }
-    let cm = Mat::new_rows_cols_with_data(h as i32, w as i32, &creases).map_err(cv("relief"))?;
-    let mut share = Mat::default();
-    imgproc::box_filter(
-        &cm,
-        &mut share,
-        opencv::core::CV_32F,
-        Size::new(RELIEF_PX, RELIEF_PX),
-        Point::new(-1, -1),
-        true,
-        BORDER_REPLICATE,
-    )
-    .map_err(cv("relief"))?;
-    let share = share.data_typed::<Vec2f>().map_err(cv("relief"))?;
-    Ok((0..w * h)
-        .map(|i| {
-            let [valleys, ridges] = share[i].0;
-            raw[i] == 0
-                && near[i] != 0
-                && sb[i] < dark
-                && valleys + ridges >= RELIEF_SHARE
-                && valleys >= RELIEF_EACH
-                && ridges >= RELIEF_EACH
-        })
-        .collect())
+    let mut out = vec![false; w * h];
+    if x0 > x1 {
+        return Ok(out);
+    }
+    // Summed-area table of (valleys, ridges) over the box grown by half a window.
+    let r = (RELIEF_PX / 2) as usize;
+    let (x0, y0, x1, y1) = (
+        x0.saturating_sub(r),
+        y0.saturating_sub(r),
+        (x1 + r).min(w - 1),
+        (y1 + r).min(h - 1),
+    );
+    let (bw, bh) = (x1 - x0 + 1, y1 - y0 + 1);
+    let mut sat = vec![[0u32; 2]; (bw + 1) * (bh + 1)];
+    for v in 0..bh {
+        let mut row = [0u32; 2];
+        for u in 0..bw {
+            match creases[(y0 + v) * w + x0 + u] {
+                1 => row[0] += 1,
+                -1 => row[1] += 1,
+                _ => {}
+            }
+            let up = sat[v * (bw + 1) + u + 1];
+            sat[(v + 1) * (bw + 1) + u + 1] = [up[0] + row[0], up[1] + row[1]];
+        }
+    }
+    let area = (RELIEF_PX * RELIEF_PX) as f32;
+    let (need, each) = (RELIEF_SHARE * area, RELIEF_EACH * area);
+    for v in 0..bh {
+        for u in 0..bw {
+            let i = (y0 + v) * w + x0 + u;
+            if raw[i] != 0 || near[i] == 0 || sb[i] >= dark {
+                continue;
+            }
+            let (ua, ub, va, vb) = (
+                u.saturating_sub(r),
+                (u + r + 1).min(bw),
+                v.saturating_sub(r),
+                (v + r + 1).min(bh),
+            );
+            let at = |x: usize, y: usize| sat[y * (bw + 1) + x];
+            let (a, b, c, d) = (at(ua, va), at(ub, va), at(ua, vb), at(ub, vb));
+            let valleys = (d[0] + a[0] - b[0] - c[0]) as f32;
+            let ridges = (d[1] + a[1] - b[1] - c[1]) as f32;
+            out[i] = valleys + ridges >= need && valleys >= each && ridges >= each;
+        }
+    }
+    Ok(out)
 }
 
 /// Laplacian threshold of a crease, in units of the table's brightness spread (see [`relief`]).
