@@ -4,6 +4,7 @@
 //! never writes to it. `truncate` is the explicit repair: it needs the cell stopped.
 
 use anyhow::{Context, bail};
+use cellctl::journal_text::line;
 use journal_store::{JournalStore, OpenOptions, ReadView, Recovery};
 use shared::journal::Record;
 use std::path::{Path, PathBuf};
@@ -11,6 +12,9 @@ use std::time::Duration;
 
 /// Read the cell's journal (a sled directory).
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  cellctl journal /tmp/cell list\n  cellctl journal /tmp/cell tail -f\n  cellctl journal /tmp/cell verify\n  cellctl journal /tmp/cell export --mcap run.mcap"
+)]
 pub struct Args {
     /// The journal directory.
     pub dir: PathBuf,
@@ -23,13 +27,16 @@ pub struct Args {
 #[derive(clap::Subcommand)]
 pub enum Action {
     /// One line per record: sequence number, time (UTC), kind, details.
+    #[command(after_help = "Example:\n  cellctl journal /tmp/cell list | grep instruction_")]
     List,
     /// One record in full, as pretty JSON with its checksum.
+    #[command(after_help = "Example:\n  cellctl journal /tmp/cell show 12")]
     Show {
         /// Sequence number of the record.
         seq: u64,
     },
     /// The last records; with -f, keep printing new ones until interrupted.
+    #[command(after_help = "Example:\n  cellctl journal /tmp/cell tail -n 20 -f")]
     Tail {
         /// Follow: poll for new records and print them as they are appended.
         #[arg(short = 'f', long)]
@@ -44,16 +51,33 @@ pub enum Action {
     /// Verify every record (checksum, sequence, decoding) and the fold; exits non-zero
     /// on a problem, saying at which sequence number. Also prints the action the cell
     /// would resume with (JSON).
+    #[command(after_help = "Example:\n  cellctl journal /tmp/cell verify")]
     Verify,
-    /// Every record as JSON: one JSON array with --json, JSON lines without.
+    /// Every record as JSON: one JSON array with --json, JSON lines without; with
+    /// --mcap OUT.mcap, an MCAP file for Foxglove (topics /journal, /hand, /polygon, /camera,
+    /// /camera/annotations).
+    #[command(after_help = "Examples:\n  cellctl journal state export --json > journal.json\n  \
+                            cellctl journal state export --mcap run.mcap --objects config/objects")]
     Export {
         /// One JSON array instead of one object per line.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "mcap")]
         json: bool,
+        /// Write an MCAP file instead (the records, measured hand configurations, polygons
+        /// and the job's images as foxglove.CompressedImage); prints what it wrote.
+        #[arg(long, value_name = "OUT.mcap")]
+        mcap: Option<PathBuf>,
+        /// With --mcap: the folder of the object images the journal's frames name.
+        #[arg(long, default_value = "config/objects", requires = "mcap")]
+        objects: PathBuf,
+        /// With --mcap: the cell config (its `[cell_geometry]` puts the journal's outlines,
+        /// in the cell's table frame, back into the camera's to draw them on the images).
+        #[arg(long, default_value = "config/cell.toml", requires = "mcap")]
+        config: PathBuf,
     },
     /// Repair a corrupted journal: keep the records up to the last good one, move every
     /// entry after it to the quarantine tree (nothing is deleted) and append a
     /// `journal_truncated` marker. Refused while the cell holds the journal.
+    #[command(after_help = "Example:\n  cellctl journal /tmp/cell truncate   # with the cell stopped")]
     Truncate,
 }
 
@@ -113,7 +137,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             println!("next action on resume: {}", serde_json::to_string(&s.next_action())?);
             Ok(())
         }
-        Action::Export { json } => {
+        Action::Export {
+            mcap: Some(out),
+            objects,
+            config,
+            ..
+        } => {
+            let view = read(&args.dir)?;
+            fail_if_corrupt(&args.dir, &view)?;
+            let geometry = shared::CellConfig::load(&config)?.cell_geometry;
+            let summary = cellctl::export_mcap::export_file(&view.records, &objects, &geometry, &out)?;
+            let counts: Vec<String> = summary.messages.iter().map(|(t, n)| format!("{t} {n}")).collect();
+            println!("{}: {}", out.display(), counts.join(", "));
+            for m in &summary.missing_images {
+                eprintln!("cellctl: warning: image not exported: {m}");
+            }
+            if !summary.missing_annotations.is_empty() {
+                eprintln!(
+                    "cellctl: warning: {} polygon(s) not drawn over an image (first: {})",
+                    summary.missing_annotations.len(),
+                    summary.missing_annotations[0]
+                );
+            }
+            Ok(())
+        }
+        Action::Export { json, mcap: None, .. } => {
             let view = read(&args.dir)?;
             if json {
                 let all: Vec<_> = view.records.iter().map(Record::to_json).collect();
@@ -168,16 +216,6 @@ fn fail_if_corrupt(dir: &Path, view: &ReadView) -> anyhow::Result<()> {
     }
 }
 
-/// `seq  time  kind  details` on one line.
-fn line(r: &Record) -> String {
-    let mut v = r.to_json()["event"].take();
-    if let Some(o) = v.as_object_mut() {
-        o.remove("version");
-        o.remove("kind");
-    }
-    format!("{:>8}  {}  {:<22} {}", r.seq, utc(r.t_unix_ms), r.event.kind(), v)
-}
-
 fn tail(dir: &Path, follow: bool, lines: usize, poll: Duration) -> anyhow::Result<()> {
     let view = read(dir)?;
     let skip = view.records.len().saturating_sub(lines);
@@ -223,48 +261,5 @@ fn tail(dir: &Path, follow: bool, lines: usize, poll: Duration) -> anyhow::Resul
             }
             warned = view.finding;
         }
-    }
-}
-
-/// `YYYY-MM-DDTHH:MM:SS.mmmZ` from milliseconds since the Unix epoch (proleptic
-/// Gregorian calendar; Howard Hinnant's days-to-civil algorithm).
-fn utc(t_unix_ms: u64) -> String {
-    let secs = t_unix_ms / 1000;
-    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{:03}Z",
-        rem / 3600,
-        rem / 60 % 60,
-        rem % 60,
-        t_unix_ms % 1000
-    )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn utc_formats_known_instants() {
-        assert_eq!(utc(0), "1970-01-01T00:00:00.000Z");
-        assert_eq!(utc(951_782_400_000), "2000-02-29T00:00:00.000Z");
-        assert_eq!(utc(1_765_543_095_123), "2025-12-12T12:38:15.123Z");
-    }
-
-    #[test]
-    fn list_line_has_seq_kind_and_fields_without_the_envelope() {
-        let r = Record::new(12, 0, shared::journal::Event::JobStarted { job: 3 });
-        let l = line(&r);
-        assert!(l.starts_with("      12  1970-01-01T00:00:00.000Z  job_started"), "{l}");
-        assert!(l.ends_with(r#"{"job":3}"#), "{l}");
     }
 }
