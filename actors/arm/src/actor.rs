@@ -201,13 +201,33 @@ impl<D: ArmDriver> ArmActor<D> {
                 finish(ack, &s.hand, s.pressed)
             }
             Some(k) => {
-                let s = &r.plan.steps[k];
-                ack.detail = text(&format!(
-                    "not executed: stopped after move {} of {}",
-                    k + 1,
-                    r.plan.steps.len()
-                ));
-                finish(ack, &s.hand, s.pressed)
+                // Stopped between two steps of its plan (the host died mid-instruction): the
+                // arm may stand where no new plan may start (a knob at its contact pose,
+                // within `min_gap_mm` of the face). The rest of the plan was checked with
+                // the whole and starts exactly here: finish it, once (a second `measure`
+                // finds the arm at the last step: executed).
+                let n = r.plan.steps.len();
+                let rest = MotionPlan {
+                    start: r.plan.steps[k].pose,
+                    start_hand: r.plan.steps[k].hand.clone(),
+                    steps: r.plan.steps[k + 1..].to_vec(),
+                    duration_s: r.plan.steps[k + 1..].iter().map(|s| s.duration_s).sum(),
+                };
+                let mut no_motor = |_: f64| Err("a motor turn inside an arm instruction".to_string());
+                match execute(&rest, &mut self.driver, &mut no_motor, &mut |_, _| {}) {
+                    Ok(_) => {
+                        ack.detail = text(&format!(
+                            "executed: the interrupted motion finished from move {} of {n}",
+                            k + 2
+                        ));
+                        finish(ack, rest.end_hand(), rest.steps.last().and_then(|s| s.pressed))
+                    }
+                    Err(e) => fail(
+                        ack,
+                        exec_status::FAULT,
+                        format!("stopped after move {} of {n}; finishing it failed: {e}", k + 1),
+                    ),
+                }
             }
             None if close(&r.plan.start, &pose) => {
                 ack.detail = text("not executed (the arm never moved)");
@@ -362,9 +382,19 @@ mod tests {
         let mut a = actor(dir.path(), Some(1));
         let p = a.execute(&req(7, exec_command::INSTRUCTION, press, &q, 0)).unwrap();
         assert_eq!(p.status, exec_status::FAULT);
+        // the controller still refuses: the interrupted motion cannot be finished
         let m = a.execute(&req(7, exec_command::MEASURE, press, &q, 0)).unwrap();
-        assert_eq!((m.status, m.pressed), (exec_status::DONE, 0));
-        assert!(m.detail.to_string().starts_with("not executed"), "{}", m.detail);
+        assert_eq!(m.status, exec_status::FAULT);
+        assert!(m.detail.to_string().contains("stopped after move 1"), "{}", m.detail);
+        // it obeys again: the rest of the plan runs from where the arm stopped, once
+        a.driver.cut_after = None;
+        let m = a.execute(&req(7, exec_command::MEASURE, press, &q, 0)).unwrap();
+        assert_eq!((m.status, m.pressed), (exec_status::DONE, 1), "{}", m.detail);
+        assert!(m.detail.to_string().starts_with("executed"), "{}", m.detail);
+        let moves = a.driver.moves;
+        let m = a.execute(&req(7, exec_command::MEASURE, press, &q, 0)).unwrap();
+        assert_eq!((m.pressed, m.detail.to_string().as_str()), (1, "executed"));
+        assert_eq!(a.driver.moves, moves, "measured again: nothing moves");
         // a request the arm never planned: not executed, the belief stands
         let m = a.execute(&req(8, exec_command::MEASURE, press, &q, 0)).unwrap();
         assert_eq!(m.measured.to_config(), q);

@@ -49,7 +49,11 @@ fn run() -> Result<()> {
         hand,
         motor_mm_s: cell.time_model.motor_mm_s,
         driver,
-        record: RecordFile(Path::new(&seq_file).with_extension("record.json")),
+        record: RecordFile(cell_bus::actor::record_path(
+            &args.actor,
+            "arm.record.json",
+            Path::new(&seq_file).with_extension("record.json"),
+        )),
     };
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<ExecuteRequest>()?;

@@ -29,7 +29,11 @@ fn run() -> Result<()> {
     let mut actor = HandActor {
         trusted: drv.boot_matched(),
         drv,
-        log: FileStepLog(PathBuf::from(format!("{}.steps.json", cfg.hand.memory_file))),
+        log: FileStepLog(cell_bus::actor::record_path(
+            &args.actor,
+            "hand.steps.json",
+            PathBuf::from(format!("{}.steps.json", cfg.hand.memory_file)),
+        )),
         arm: socket.exists().then_some(WorldSocketArm(socket)),
     };
     let bus = Endpoint::new(&cfg.cell, &args.actor)?;

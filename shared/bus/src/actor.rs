@@ -73,6 +73,31 @@ impl ActorArgs {
     }
 }
 
+/// The environment variable through which the cell hands every actor its state
+/// directory (the journal's folder; `cellctl run` sets it via `supervisor::Options::env`).
+pub const STATE_ENV: &str = "HANDCELL_STATE";
+
+/// Where an actor keeps its per-instruction record `file` (the hand's step record, the
+/// arm's motion record): in the cell's state directory ([`STATE_ENV`]), so the records
+/// belong to the journal whose request numbers they hold. A fresh state directory
+/// starts with no records: a record left by another journal, whose numbers are
+/// unrelated, would make the actor take a new request for one it has already done.
+/// Without [`STATE_ENV`] (an actor run outside a cell) it is `fallback`, and a warning
+/// says so on standard error.
+pub fn record_path(actor: &str, file: &str, fallback: PathBuf) -> PathBuf {
+    match std::env::var_os(STATE_ENV) {
+        Some(dir) if !dir.is_empty() => PathBuf::from(dir).join(file),
+        _ => {
+            eprintln!(
+                "{actor}: {STATE_ENV} is not set: records in {} (not tied to a journal; stale records of another \
+                 journal would be taken for this one's)",
+                fallback.display()
+            );
+            fallback
+        }
+    }
+}
+
 /// Why the loop ended with an error.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]

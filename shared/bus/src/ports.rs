@@ -343,6 +343,20 @@ impl<M: CellMessage> Output<M> {
         Ok(())
     }
 
+    /// Connect the receivers that appeared since the last send and hand them the
+    /// service's history: a restarted actor's new subscriber gets the request sent while
+    /// it was down. iceoryx2 does this only inside a send, so a request sent to an actor
+    /// that is restarting waits for the next send unless the sender calls this while it
+    /// waits for the answer. Cheap when nothing changed (one comparison of the service's
+    /// subscriber list state). No one is woken: an actor's loop ([`crate::actor::serve`])
+    /// looks at its inputs every tick anyway.
+    pub fn update_connections(&self) -> Result<(), BusError> {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        self.publisher
+            .update_connections()
+            .map_err(|e| bus_err(&self.actor, "update connections", &self.service, e))
+    }
+
     /// The full service name.
     pub fn service(&self) -> &str {
         &self.service

@@ -205,3 +205,31 @@ fn every_message_carries_its_catalogue_type_name() {
         assert_eq!(n, format!("cell::{}", ty.name()));
     }
 }
+
+/// A request sent while its receiver is down (an actor being restarted) reaches the new
+/// receiver only once the sender updates its connections: iceoryx2 hands the history
+/// to a new subscriber inside a send or `update_connections`, never by itself.
+#[test]
+fn a_request_sent_while_the_receiver_restarts_arrives_once_the_sender_updates() {
+    let g = planner_graph(&unique("bus-late"));
+    let seq = Endpoint::new(&g, "sequencer").unwrap();
+    let req_out = seq.output::<PlanRequest>().unwrap();
+    let sent = PlanRequest {
+        request_id: 77,
+        ..PlanRequest::default()
+    };
+    req_out.send(sent).unwrap();
+    // the receiver comes up after the send
+    let planner = Endpoint::new(&g, "planner").unwrap();
+    let req_in = planner.input::<PlanRequest>().unwrap();
+    assert_eq!(
+        req_in.take().unwrap().map(|r| r.request_id),
+        None,
+        "not delivered by itself"
+    );
+    req_out.update_connections().unwrap();
+    assert_eq!(req_in.take().unwrap().map(|r| r.request_id), Some(77));
+    // nothing changed since: an update delivers nothing again
+    req_out.update_connections().unwrap();
+    assert_eq!(req_in.take().unwrap().map(|r| r.request_id), None);
+}

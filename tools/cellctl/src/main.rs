@@ -45,6 +45,8 @@ enum Command {
     Compare(cmd::compare::Args),
     /// Check the cell graph (actors, services, connections) and show every actor's ports.
     Cell(cmd::cell::Args),
+    /// Kill the running cell (or one actor) at seeded instants and check it recovers.
+    Soak(cmd::soak::Args),
 }
 
 /// `cellctl … | head` closes stdout early; Rust ignores SIGPIPE, so the next `println!`
@@ -83,6 +85,7 @@ fn main() -> std::process::ExitCode {
         Command::Stop(args) => cmd::status::stop(args),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Cell(args) => cmd::cell::run(args),
+        Command::Soak(args) => cmd::soak::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

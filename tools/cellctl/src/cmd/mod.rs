@@ -14,6 +14,7 @@ pub mod journal;
 pub mod plan;
 pub mod polygon;
 pub mod run;
+pub mod soak;
 pub mod status;
 pub mod world;
 

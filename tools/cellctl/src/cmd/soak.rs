@@ -1,0 +1,175 @@
+//! `cellctl soak --crashes N --seed S [--json] [--config CELL.toml] [--objects DIR]
+//! [--kill cell|actors|mixed]`: fault injection. Hosts the simulated hardware in this
+//! process (one world for the whole soak), runs `cellctl run` as a child on a fresh state
+//! directory, SIGKILLs the whole cell or one actor at seeded instants of its
+//! reconfigurations, restarts a killed cell, and checks the end state as the tests do
+//! ([`cellctl::soak`]). Prints the tally (`--json`: `{"crashes", "resumed", "failures",
+//! "seed", …}`); every failure names the seed and the crash point. Exit 1 on a failure.
+
+use anyhow::{Context, Result, bail};
+use cellctl::soak::{KillMode, RigOptions, SoakOptions, object_images, soak};
+use clap::Args as ClapArgs;
+use shared::CellConfig;
+use std::path::PathBuf;
+
+/// Inject crashes into a running cell and check it recovers.
+#[derive(ClapArgs)]
+pub struct Args {
+    /// Crash points to inject.
+    #[arg(long, default_value_t = 20)]
+    crashes: usize,
+    /// Seed of the crash points (what, after how many instructions, how long after).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print the tally as one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// The cell configuration the soak's cell is made from (its own ports, files, sockets).
+    #[arg(long, default_value = "config/cell.toml")]
+    config: PathBuf,
+    /// Object images the jobs cycle through (default: the folder of `[camera] path`).
+    #[arg(long)]
+    objects: Option<PathBuf>,
+    /// The images of the objects folder the jobs cycle through, by name (default: all).
+    #[arg(long, value_delimiter = ',')]
+    images: Vec<String>,
+    /// What is killed: the whole cell, one actor at a time in turn, or either (drawn).
+    #[arg(long, default_value = "mixed")]
+    kill: String,
+    /// Crashes per job at most.
+    #[arg(long, default_value_t = 4)]
+    per_job: usize,
+    /// Jobs (default: enough for the crashes at `--per-job` each, plus one).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// The seeded delay after the chosen instruction begins is at most this, ms.
+    #[arg(long, default_value_t = 300)]
+    max_delay_ms: u64,
+    /// The world's and the simulated arm's time scale.
+    #[arg(long, default_value_t = 100.0)]
+    time_scale: f64,
+    /// Grasp search placements (`[grasp] grasps`).
+    #[arg(long, default_value_t = 2000)]
+    grasps: u32,
+    /// Grasp candidates planned at most (`[grasp] max_candidates`).
+    #[arg(long, default_value_t = 8)]
+    candidates: u32,
+    /// `cellctl run --answer-timeout-s`.
+    #[arg(long, default_value_t = 30.0)]
+    answer_timeout_s: f64,
+    /// Where the actor programs are (default: beside cellctl).
+    #[arg(long)]
+    programs: Option<PathBuf>,
+    /// Echo the cell's output.
+    #[arg(long)]
+    verbose: bool,
+}
+
+/// Run the subcommand.
+pub fn run(args: Args) -> Result<()> {
+    let kill: KillMode = args.kill.parse().map_err(anyhow::Error::msg)?;
+    if args.crashes == 0 || args.per_job == 0 {
+        bail!("--crashes and --per-job must be at least 1");
+    }
+    let cfg = CellConfig::load(&args.config)?;
+    let dir = camera::actor::objects_dir(&cfg.camera, args.objects.clone());
+    let mut images = object_images(&dir)?;
+    if !args.images.is_empty() {
+        for name in &args.images {
+            if !images.iter().any(|p| p.file_stem().is_some_and(|s| s == name.as_str())) {
+                bail!("--images: no {name}.png in {}", dir.display());
+            }
+        }
+        images.retain(|p| {
+            args.images
+                .iter()
+                .any(|n| p.file_stem().is_some_and(|s| s == n.as_str()))
+        });
+    }
+    let jobs = args.jobs.unwrap_or(args.crashes.div_ceil(args.per_job) + 1);
+    let tally_jobs: Vec<PathBuf> = (0..jobs).map(|k| images[k % images.len()].clone()).collect();
+    if images.len() < 2 && jobs > 1 {
+        eprintln!("soak: one object image only: every job after the first has the same target (nothing to adjust)");
+    }
+    let rig = cellctl::soak::Rig::new(RigOptions {
+        config: args.config.clone(),
+        jobs: tally_jobs,
+        time_scale: args.time_scale,
+        grasps: Some((args.grasps, args.candidates)),
+        fast_restarts: true,
+        cellctl: std::env::current_exe().context("the cellctl program")?,
+        programs: args.programs.clone(),
+        answer_timeout_s: args.answer_timeout_s,
+        verbose: args.verbose,
+    })?;
+    if !args.json {
+        println!(
+            "soak: {} crash(es), seed {}, kill {}, {} job(s) over {} image(s) of {}, time scale {}, rig {}",
+            args.crashes,
+            args.seed,
+            args.kill,
+            jobs,
+            images.len(),
+            dir.display(),
+            args.time_scale,
+            rig.dir().display()
+        );
+    }
+    let state = rig.state("state");
+    let t = soak(
+        &rig,
+        &state,
+        &SoakOptions {
+            crashes: args.crashes,
+            seed: args.seed,
+            kill,
+            per_job: args.per_job,
+            max_delay_ms: args.max_delay_ms,
+            silence_s: (args.answer_timeout_s * 3.0).max(30.0),
+        },
+    )?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "crashes": t.crashes, "resumed": t.resumed, "failures": t.failures, "seed": t.seed,
+                "jobs": t.jobs, "started": t.started, "reconciled": t.reconciled,
+                "seconds": (t.seconds * 10.0).round() / 10.0,
+                "failed": t.failed,
+            })
+        );
+    } else {
+        for p in &t.points {
+            println!(
+                "crash {:>3}: SIGKILL {:<8} job {:?}, {} instruction(s) after the last crash + {} ms, after \"{}\"",
+                p.index, p.target, p.job, p.after_instructions, p.delay_ms, p.after_line
+            );
+        }
+        println!(
+            "soak: {} crash(es), {} resumed, {} failure(s), seed {}; {} job(s), {} instructions started, {} reconciled; {:.1} s ({:.2} s per crash)",
+            t.crashes,
+            t.resumed,
+            t.failures,
+            t.seed,
+            t.jobs,
+            t.started,
+            t.reconciled,
+            t.seconds,
+            t.seconds / t.crashes.max(1) as f64
+        );
+        for f in &t.failed {
+            println!("FAILED: {f}");
+        }
+    }
+    if t.failures > 0 {
+        bail!("{} failure(s); seed {}", t.failures, t.seed);
+    }
+    if t.crashes < args.crashes {
+        bail!(
+            "only {} of {} crash points were injected (the jobs ended first: more --jobs or --per-job)",
+            t.crashes,
+            args.crashes
+        );
+    }
+    Ok(())
+}
