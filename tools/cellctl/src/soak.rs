@@ -678,6 +678,8 @@ pub struct SoakOptions {
     pub max_delay_ms: u64,
     /// A cell silent this long has failed, s.
     pub silence_s: f64,
+    /// The actors that may be killed, in turn (empty: every actor of the graph).
+    pub actors: Vec<String>,
 }
 
 /// The outcome of a soak.
@@ -710,7 +712,15 @@ pub struct Tally {
 /// crash points, restart a killed cell, let the last run finish its queue, check.
 pub fn soak(rig: &Rig, state: &Path, opts: &SoakOptions) -> Result<Tally> {
     let t0 = Instant::now();
-    let plan = crash_plan(opts.crashes, opts.seed, opts.kill, &rig.actors, opts.max_delay_ms);
+    if let Some(a) = opts.actors.iter().find(|a| !rig.actors.contains(a)) {
+        bail!("no actor {a:?} in the cell graph ({})", rig.actors.join(", "));
+    }
+    let actors = if opts.actors.is_empty() {
+        &rig.actors
+    } else {
+        &opts.actors
+    };
+    let plan = crash_plan(opts.crashes, opts.seed, opts.kill, actors, opts.max_delay_ms);
     let mut tally = Tally {
         seed: opts.seed,
         ..Tally::default()

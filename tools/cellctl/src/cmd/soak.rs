@@ -36,6 +36,9 @@ pub struct Args {
     /// What is killed: the whole cell, one actor at a time in turn, or either (drawn).
     #[arg(long, default_value = "mixed")]
     kill: String,
+    /// The actors `--kill actors|mixed` kills, in turn (default: every actor of the graph).
+    #[arg(long, value_delimiter = ',')]
+    actors: Vec<String>,
     /// Crashes per job at most.
     #[arg(long, default_value_t = 4)]
     per_job: usize,
@@ -126,6 +129,7 @@ pub fn run(args: Args) -> Result<()> {
             per_job: args.per_job,
             max_delay_ms: args.max_delay_ms,
             silence_s: (args.answer_timeout_s * 3.0).max(30.0),
+            actors: args.actors.clone(),
         },
     )?;
     if args.json {
