@@ -680,6 +680,19 @@ pub struct SoakOptions {
     pub silence_s: f64,
     /// The actors that may be killed, in turn (empty: every actor of the graph).
     pub actors: Vec<String>,
+    /// Kill no actor during the last instruction of a procedure: the next job's first
+    /// request (observe) would go to an actor that is restarting, which `cellctl run`
+    /// does not re-send yet (docs/cell.md, "Fault injection"). Whole-cell kills are not
+    /// affected.
+    pub spare_last_step: bool,
+}
+
+/// `adjust step k of K: …` → (k, K).
+fn step_of(what: &str) -> Option<(usize, usize)> {
+    let rest = what.strip_prefix("adjust step ")?;
+    let (k, rest) = rest.split_once(" of ")?;
+    let n = rest.split(':').next()?;
+    Some((k.parse().ok()?, n.parse().ok()?))
 }
 
 /// The outcome of a soak.
@@ -735,16 +748,37 @@ pub fn soak(rig: &Rig, state: &Path, opts: &SoakOptions) -> Result<Tally> {
     // a crash waiting to be seen resumed: (index, actor restart still to be seen)
     let mut awaiting: Option<(usize, Option<String>)> = None;
     let fail = |tally: &mut Tally, what: String| {
-        let at = tally
-            .points
-            .last()
-            .map_or("before any crash".to_string(), |p| format!("{p:?}"));
+        // the crash points that reproduce it: those of the job it names (and the one
+        // before that job), else the last one
+        let job: Option<u64> = what
+            .split("job ")
+            .nth(1)
+            .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok());
+        let first = job.and_then(|j| tally.points.iter().position(|p| p.job == Some(j)));
+        let points: Vec<String> = match (job, first) {
+            (Some(j), Some(i)) => tally.points[i.saturating_sub(1)..]
+                .iter()
+                .filter(|p| p.job == Some(j) || p.index == i)
+                .map(|p| format!("{p:?}"))
+                .collect(),
+            _ => tally.points.last().map(|p| format!("{p:?}")).into_iter().collect(),
+        };
         tally.failed.push(format!(
-            "seed {}: {what}; last crash point {at} (reproduce: cellctl soak --crashes {} --seed {} --kill {})",
-            opts.seed, opts.crashes, opts.seed, opts.kill
+            "seed {}: {what}; crash point(s) {} (reproduce: cellctl soak --crashes {} --seed {} --kill {})",
+            opts.seed,
+            if points.is_empty() {
+                "none".into()
+            } else {
+                points.join(", ")
+            },
+            opts.crashes,
+            opts.seed,
+            opts.kill
         ));
         tally.failures += 1;
     };
+    // the last line that shows the cell getting on (a retry loop prints lines too)
+    let mut progressed = Instant::now();
     loop {
         let line = match cell.next(silence)? {
             Next::Line(l) => l,
@@ -771,7 +805,30 @@ pub fn soak(rig: &Rig, state: &Path, opts: &SoakOptions) -> Result<Tally> {
         {
             awaiting = awaiting.map(|(i, _)| (i, None));
         }
+        if progressed.elapsed() > silence {
+            fail(
+                &mut tally,
+                format!("no progress for {silence:?}; last line: {}", line.text),
+            );
+            cell.kill_all()?;
+            break;
+        }
         let Some((id, what)) = line.progress() else { continue };
+        if [
+            "adjust step ",
+            "homed:",
+            "polygon:",
+            "grasp:",
+            "procedure:",
+            "started",
+            "FAILED",
+        ]
+        .iter()
+        .any(|p| what.starts_with(p))
+            || what.ends_with("job done")
+        {
+            progressed = Instant::now();
+        }
         if awaiting.as_ref().is_some_and(|(_, a)| a.is_none()) && what != "every actor is ready" {
             awaiting = None;
             tally.resumed += 1;
@@ -792,6 +849,9 @@ pub fn soak(rig: &Rig, state: &Path, opts: &SoakOptions) -> Result<Tally> {
         since += 1;
         let mut p = plan[next].clone();
         if since < p.after_instructions {
+            continue;
+        }
+        if opts.spare_last_step && p.target != "cell" && step_of(what).is_some_and(|(k, n)| k == n) {
             continue;
         }
         std::thread::sleep(Duration::from_millis(p.delay_ms));
@@ -881,6 +941,12 @@ mod tests {
             text: "   1  011_banana  1 10 10 0  done".into(),
         };
         assert_eq!(table.progress(), None);
+    }
+
+    #[test]
+    fn step_lines_parse() {
+        assert_eq!(step_of("adjust step 3 of 9: Press { finger: 1 }"), Some((3, 9)));
+        assert_eq!(step_of("grasp search"), None);
     }
 
     #[test]

@@ -247,8 +247,11 @@ impl Firmware {
                 });
                 self.last_rx = now;
                 if steps == 0 {
-                    let done = self.finish(TurnEnd::Complete, mech);
+                    // accepted and done at once: the memory keeps the `DONE` (a host that
+                    // asks again for this number, after a crash, must learn the outcome,
+                    // not an `ACK` of a turn that no longer runs)
                     self.remember(seq, Answer::Accepted);
+                    let done = self.finish(TurnEnd::Complete, mech);
                     out.push(FirmwareLine::Reply {
                         seq,
                         answer: Answer::Accepted,
@@ -390,6 +393,38 @@ mod tests {
                 ..
             }
         ));
+    }
+
+    #[test]
+    fn a_zero_step_turn_asked_again_is_answered_done() {
+        let (mut fw, mut m, t0) = setup();
+        fw.handle(&line(1, Command::Identify), &mut m, None, t0);
+        let first = fw.handle(&line(2, Command::Turn(0)), &mut m, None, t0);
+        assert!(
+            matches!(
+                first[0],
+                FirmwareLine::Reply {
+                    answer: Answer::Accepted,
+                    ..
+                }
+            ),
+            "{first:?}"
+        );
+        let done = first[1].clone();
+        assert!(
+            matches!(
+                done,
+                FirmwareLine::Reply {
+                    seq: 2,
+                    answer: Answer::Done { steps: 0, .. }
+                }
+            ),
+            "{first:?}"
+        );
+        // a restarted host asks for its pending turn under the same number
+        let again = fw.handle(&line(2, Command::Turn(0)), &mut m, None, t0 + Duration::from_millis(5));
+        assert_eq!(again, vec![done]);
+        assert_eq!(fw.log().len(), 1);
     }
 
     #[test]

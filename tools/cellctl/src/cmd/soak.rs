@@ -39,6 +39,10 @@ pub struct Args {
     /// The actors `--kill actors|mixed` kills, in turn (default: every actor of the graph).
     #[arg(long, value_delimiter = ',')]
     actors: Vec<String>,
+    /// Kill no actor during a procedure's last instruction (a known gap of `cellctl run`:
+    /// the next job's first request to a restarting actor is not re-sent).
+    #[arg(long)]
+    spare_last_step: bool,
     /// Crashes per job at most.
     #[arg(long, default_value_t = 4)]
     per_job: usize,
@@ -89,7 +93,8 @@ pub fn run(args: Args) -> Result<()> {
                 .any(|n| p.file_stem().is_some_and(|s| s == n.as_str()))
         });
     }
-    let jobs = args.jobs.unwrap_or(args.crashes.div_ceil(args.per_job) + 1);
+    // about three crash points land in a job (each crash replans the rest)
+    let jobs = args.jobs.unwrap_or(args.crashes.div_ceil(args.per_job.min(3)) + 1);
     let tally_jobs: Vec<PathBuf> = (0..jobs).map(|k| images[k % images.len()].clone()).collect();
     if images.len() < 2 && jobs > 1 {
         eprintln!("soak: one object image only: every job after the first has the same target (nothing to adjust)");
@@ -130,6 +135,7 @@ pub fn run(args: Args) -> Result<()> {
             max_delay_ms: args.max_delay_ms,
             silence_s: (args.answer_timeout_s * 3.0).max(30.0),
             actors: args.actors.clone(),
+            spare_last_step: args.spare_last_step,
         },
     )?;
     if args.json {
