@@ -680,11 +680,12 @@ pub struct SoakOptions {
     pub silence_s: f64,
     /// The actors that may be killed, in turn (empty: every actor of the graph).
     pub actors: Vec<String>,
-    /// Kill no actor during the last instruction of a procedure: the next job's first
-    /// request (observe) would go to an actor that is restarting, which `cellctl run`
-    /// does not re-send yet (docs/cell.md, "Fault injection"). Whole-cell kills are not
-    /// affected.
-    pub spare_last_step: bool,
+    /// Kill no actor during the last `spare_tail` instructions of a procedure. A death
+    /// noticed only after the last acknowledgement is not reconciled (nothing was
+    /// waiting for the dead actor), so the next job's first requests (observe, grasp) may
+    /// go to an actor that is still restarting, which `cellctl run` does not re-send yet
+    /// (docs/cell.md, "Fault injection"). Whole-cell kills are not affected.
+    pub spare_tail: usize,
 }
 
 /// `adjust step k of K: …` → (k, K).
@@ -733,7 +734,7 @@ pub fn soak(rig: &Rig, state: &Path, opts: &SoakOptions) -> Result<Tally> {
     } else {
         &opts.actors
     };
-    let plan = crash_plan(opts.crashes, opts.seed, opts.kill, actors, opts.max_delay_ms);
+    let mut plan = crash_plan(opts.crashes, opts.seed, opts.kill, actors, opts.max_delay_ms);
     let mut tally = Tally {
         seed: opts.seed,
         ..Tally::default()
@@ -754,14 +755,15 @@ pub fn soak(rig: &Rig, state: &Path, opts: &SoakOptions) -> Result<Tally> {
             .split("job ")
             .nth(1)
             .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok());
-        let first = job.and_then(|j| tally.points.iter().position(|p| p.job == Some(j)));
-        let points: Vec<String> = match (job, first) {
-            (Some(j), Some(i)) => tally.points[i.saturating_sub(1)..]
-                .iter()
-                .filter(|p| p.job == Some(j) || p.index == i)
+        let before = |j: u64| tally.points.iter().rposition(|p| p.job.is_some_and(|pj| pj < j));
+        let points: Vec<String> = match job {
+            Some(j) => before(j)
+                .into_iter()
+                .map(|i| &tally.points[i])
+                .chain(tally.points.iter().filter(|p| p.job == Some(j)))
                 .map(|p| format!("{p:?}"))
                 .collect(),
-            _ => tally.points.last().map(|p| format!("{p:?}")).into_iter().collect(),
+            None => tally.points.last().map(|p| format!("{p:?}")).into_iter().collect(),
         };
         tally.failed.push(format!(
             "seed {}: {what}; crash point(s) {} (reproduce: cellctl soak --crashes {} --seed {} --kill {})",
@@ -851,14 +853,15 @@ pub fn soak(rig: &Rig, state: &Path, opts: &SoakOptions) -> Result<Tally> {
         if since < p.after_instructions {
             continue;
         }
-        if opts.spare_last_step && p.target != "cell" && step_of(what).is_some_and(|(k, n)| k == n) {
+        if p.target != "cell" && step_of(what).is_some_and(|(k, n)| k + opts.spare_tail > n) {
             continue;
         }
         std::thread::sleep(Duration::from_millis(p.delay_ms));
         // still the same job's reconfiguration? (lines that came meanwhile)
+        let spare = |w: &str| p.target != "cell" && step_of(w).is_some_and(|(k, n)| k + opts.spare_tail > n);
         for l in cell.ready_lines() {
             if let Some((i, w)) = l.progress() {
-                adjusting = i == job && (w.starts_with("adjust step ") || w.starts_with("reconcile "));
+                adjusting = i == job && (w.starts_with("adjust step ") || w.starts_with("reconcile ")) && !spare(w);
                 if w.ends_with("job done")
                     && let Some(j) = i
                 {
@@ -867,7 +870,10 @@ pub fn soak(rig: &Rig, state: &Path, opts: &SoakOptions) -> Result<Tally> {
             }
         }
         if !adjusting {
+            // the reconfiguration ended during the delay: the same point, half as late, at
+            // the next instruction
             since = 0;
+            plan[next].delay_ms /= 2;
             continue;
         }
         p.job = job;

@@ -39,10 +39,10 @@ pub struct Args {
     /// The actors `--kill actors|mixed` kills, in turn (default: every actor of the graph).
     #[arg(long, value_delimiter = ',')]
     actors: Vec<String>,
-    /// Kill no actor during a procedure's last instruction (a known gap of `cellctl run`:
-    /// the next job's first request to a restarting actor is not re-sent).
-    #[arg(long)]
-    spare_last_step: bool,
+    /// Kill no actor during the last N instructions of a procedure (a known gap of
+    /// `cellctl run`: the next job's first request to a restarting actor is not re-sent).
+    #[arg(long, default_value_t = 0)]
+    spare_tail: usize,
     /// Crashes per job at most.
     #[arg(long, default_value_t = 4)]
     per_job: usize,
@@ -135,7 +135,7 @@ pub fn run(args: Args) -> Result<()> {
             max_delay_ms: args.max_delay_ms,
             silence_s: (args.answer_timeout_s * 3.0).max(30.0),
             actors: args.actors.clone(),
-            spare_last_step: args.spare_last_step,
+            spare_tail: args.spare_tail,
         },
     )?;
     if args.json {
