@@ -119,6 +119,28 @@ impl Rig {
             first.get_or_insert(name);
         }
         let first = first.expect("one job at least");
+        // their metadata (heights for the grasp motion, footprints for the world), under
+        // the new names
+        let mut meta = Vec::new();
+        for (k, png) in opts.jobs.iter().enumerate() {
+            let file = png.file_name().and_then(|f| f.to_str()).unwrap_or_default();
+            let src = png.with_file_name("objects.json");
+            let Ok(text) = std::fs::read_to_string(&src) else {
+                continue;
+            };
+            let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}", src.display()))?;
+            if let Some(mut e) = v["images"]
+                .as_array()
+                .and_then(|a| a.iter().find(|e| e["file"].as_str() == Some(file)).cloned())
+            {
+                e["file"] = format!("{:03}_{file}", k + 1).into();
+                meta.push(e);
+            }
+        }
+        std::fs::write(
+            obj.join("objects.json"),
+            serde_json::json!({"description": "the soak's jobs (renamed copies)", "images": meta}).to_string(),
+        )?;
         // the given config with this rig's ports, files and settings
         let text = std::fs::read_to_string(&opts.config).with_context(|| format!("{}", opts.config.display()))?;
         let mut doc: toml_edit::DocumentMut = text.parse()?;
@@ -278,17 +300,34 @@ pub struct Line {
 }
 
 impl Line {
-    /// A progress line of `cellctl run` (`[   1.2 s] job 1 (NAME): what`): the job and what.
+    /// A progress line of `cellctl run` (`[   1.2 s] job 1/4 NAME  adjust  [###…] 3/9  what`,
+    /// or `[   0.0 s] what` outside a job): the job and what.
     pub fn progress(&self) -> Option<(Option<u64>, &str)> {
         if self.stderr {
             return None;
         }
         let rest = self.text.strip_prefix('[')?;
         let (_, rest) = rest.split_once(" s] ")?;
-        let (job, what) = rest.split_once(": ")?;
-        let id = job.strip_prefix("job ").and_then(|j| j.split(' ').next()?.parse().ok());
-        Some((id, what))
+        let Some(r) = rest.strip_prefix("job ") else {
+            return Some((None, rest.trim_start()));
+        };
+        let id = r.split_once('/')?.0.parse().ok()?;
+        // job N/T, object, stage, then the bar and its count if any
+        let mut what = skip_words(r, 3);
+        if what.starts_with('[') {
+            what = skip_words(what, 2);
+        }
+        Some((Some(id), what))
     }
+}
+
+/// `s` after its first `n` whitespace-separated words.
+fn skip_words(s: &str, n: usize) -> &str {
+    let mut s = s.trim_start();
+    for _ in 0..n {
+        s = s[s.find(char::is_whitespace).unwrap_or(s.len())..].trim_start();
+    }
+    s
 }
 
 /// What came of waiting for a line.
@@ -442,6 +481,27 @@ pub struct JobCheck {
     pub started: usize,
     /// Instructions reconciled (after a crash or a fault).
     pub reconciled: usize,
+    /// The grasp's hand centre (table frame, mm) and yaw, degrees.
+    pub grasp: Option<([f64; 2], f64)>,
+}
+
+/// The world when a job reported itself done: the hand and the object.
+#[derive(Debug, Clone)]
+pub struct Seen {
+    /// The hand's true configuration.
+    pub hand: HandConfig,
+    /// The object's.
+    pub object: Option<world::object::ObjectTruth>,
+}
+
+impl Seen {
+    /// The world now.
+    pub fn now(world: &World) -> Self {
+        Self {
+            hand: world.truth().to_config(),
+            object: world.object(),
+        }
+    }
 }
 
 /// Check a finished journal: it verifies, the queue is done, every job is done, and every
@@ -485,7 +545,17 @@ pub fn check_journal(view: &ReadView) -> Result<BTreeMap<u64, JobCheck>, String>
                     jobs.entry(*job).or_default().reconciled += 1;
                 }
             }
-            Event::GraspChosen { job, target, .. } => jobs.entry(*job).or_default().target = Some(target.clone()),
+            Event::GraspChosen {
+                job,
+                target,
+                centre_mm,
+                yaw_deg,
+                ..
+            } => {
+                let j = jobs.entry(*job).or_default();
+                j.target = Some(target.clone());
+                j.grasp = centre_mm.zip(*yaw_deg);
+            }
             _ => {}
         }
     }
@@ -541,25 +611,61 @@ pub fn check_turns_once(log: &[Executed]) -> Result<(), String> {
     Ok(())
 }
 
-/// Every end check of a finished cell on `state`: the journal's, then each job's hand
-/// (`truth`: the world's hand when the job reported done, by job id; `None`: the hand now,
-/// for the last job only), then the firmware's turn numbers. The jobs' figures.
-pub fn check_finished(
+/// Check that the grasp motion delivered a job's object (image `image` of the rig's
+/// objects): carried rigidly from where the camera saw it (its metadata's pose) to the
+/// drop-off pose (`grasp`: the hand centre and yaw it was gripped at), let go, lying on
+/// the table there, not slipped. The closing fingertips push it by a few mm before it is
+/// held: 5 mm.
+pub fn check_delivered(
     rig: &Rig,
-    state: &Path,
-    truth: &BTreeMap<u64, HandConfig>,
-) -> Result<BTreeMap<u64, JobCheck>, String> {
+    image: &str,
+    grasp: ([f64; 2], f64),
+    object: Option<&world::object::ObjectTruth>,
+) -> Result<(), String> {
+    let cfg = CellConfig::load(&rig.config).map_err(|e| e.to_string())?;
+    let (c, yaw) = grasp;
+    let spec = world::object::ObjectSpec::from_metadata(&rig.dir.path().join("objects"), image, 100.0)
+        .map_err(|e| format!("{image}: {e}"))?
+        .moved(cfg.cell_geometry.camera_frame());
+    let truth = object.ok_or("no object in the world")?;
+    if truth.held || truth.slipped || truth.z_mm.abs() > 1e-6 {
+        return Err(format!("the object is not lying on the table, let go: {truth:?}"));
+    }
+    let d = cfg.cell_geometry.drop_off;
+    let (s, co) = (d.yaw_deg - yaw).to_radians().sin_cos();
+    let (dx, dy) = (spec.pose[0] - c[0], spec.pose[1] - c[1]);
+    let want = [d.x_mm + co * dx - s * dy, d.y_mm + s * dx + co * dy];
+    let off = (truth.x_mm - want[0]).hypot(truth.y_mm - want[1]);
+    if off >= 5.0 {
+        return Err(format!(
+            "the object is at ({:.2}, {:.2}), the drop-off puts it at ({:.2}, {:.2}): {off:.2} mm off",
+            truth.x_mm, truth.y_mm, want[0], want[1]
+        ));
+    }
+    Ok(())
+}
+
+/// Every end check of a finished cell on `state`: the journal's, then each job's hand
+/// and delivered object (`seen`: the world when the job reported done, by job id; the
+/// last job's may be missing: the world now), then the firmware's turn numbers. The
+/// jobs' figures.
+pub fn check_finished(rig: &Rig, state: &Path, seen: &BTreeMap<u64, Seen>) -> Result<BTreeMap<u64, JobCheck>, String> {
     let view = ReadView::open(state).map_err(|e| format!("the journal: {e}"))?;
     let jobs = check_journal(&view)?;
     let last = jobs.keys().next_back().copied();
     for (id, j) in &jobs {
         let target = j.target.as_ref().ok_or(format!("job {id}: no grasp chosen"))?;
-        let hand = match truth.get(id) {
-            Some(h) => h.clone(),
-            None if Some(*id) == last => rig.world.truth().to_config(),
-            None => return Err(format!("job {id}: the hand was not seen when it was done")),
+        let w = match seen.get(id) {
+            Some(w) => w.clone(),
+            None if Some(*id) == last => Seen::now(&rig.world),
+            None => return Err(format!("job {id}: the world was not seen when it was done")),
         };
-        check_hand(&hand, target, j.started).map_err(|e| format!("job {id} ({}): {e}", j.object))?;
+        check_hand(&w.hand, target, j.started).map_err(|e| format!("job {id} ({}): {e}", j.object))?;
+        let grasp = j
+            .grasp
+            .ok_or(format!("job {id}: grasp_chosen without the centre and yaw"))?;
+        check_delivered(rig, &format!("{}.png", j.object), grasp, w.object.as_ref())
+            .map_err(|e| format!("job {id} ({}): {e}", j.object))?;
     }
     check_turns_once(&rig.world.command_log())?;
     Ok(jobs)
@@ -609,7 +715,11 @@ pub struct CrashPoint {
     pub after_instructions: usize,
     /// Then this long, ms.
     pub delay_ms: u64,
-    /// The job it hit and the line it followed (filled when injected).
+    /// The state directory it hit (1-based: a soak goes on with a fresh state directory
+    /// next to the last one when the jobs of one are done) and its job (filled when
+    /// injected).
+    pub state: usize,
+    /// The job it hit.
     pub job: Option<u64>,
     /// The progress line it followed.
     pub after_line: String,
@@ -656,6 +766,7 @@ pub fn crash_plan(crashes: usize, seed: u64, mode: KillMode, actors: &[String], 
                 target,
                 after_instructions: 1 + r.below(3) as usize,
                 delay_ms: r.below(max_delay_ms + 1),
+                state: 0,
                 job: None,
                 after_line: String::new(),
             }
@@ -708,6 +819,8 @@ pub struct Tally {
     pub failures: usize,
     /// The seed.
     pub seed: u64,
+    /// State directories (journals) used, one after the other.
+    pub states: usize,
     /// Jobs run.
     pub jobs: usize,
     /// Instructions started, all jobs.
@@ -722,51 +835,71 @@ pub struct Tally {
     pub points: Vec<CrashPoint>,
 }
 
-/// Run a soak on a fresh state directory of `rig` (`state`): start the cell, inject the
-/// crash points, restart a killed cell, let the last run finish its queue, check.
-pub fn soak(rig: &Rig, state: &Path, opts: &SoakOptions) -> Result<Tally> {
+/// Run a soak: a rig (`rig`: one world, the cell's files) and a fresh state directory,
+/// the cell started on it, the crash points injected, a killed cell restarted, the last
+/// run left to finish its queue, the end checks; then the same with a fresh rig until
+/// every crash point is injected. (One world per journal: a fresh journal homes the
+/// hand, and homing a hand another journal left at its target measures the thumb at
+/// 120.01 mm, past its 120 mm limit by the encoder's resolution, which the planner
+/// refuses as a start: docs/cell.md, "Fault injection".)
+pub fn soak(rig_opts: &RigOptions, opts: &SoakOptions) -> Result<Tally> {
     let t0 = Instant::now();
-    if let Some(a) = opts.actors.iter().find(|a| !rig.actors.contains(a)) {
-        bail!("no actor {a:?} in the cell graph ({})", rig.actors.join(", "));
+    let graph: Vec<String> = CellConfig::load(&rig_opts.config)?
+        .cell
+        .actors
+        .iter()
+        .map(|a| a.name.clone())
+        .collect();
+    if let Some(a) = opts.actors.iter().find(|a| !graph.contains(a)) {
+        bail!("no actor {a:?} in the cell graph ({})", graph.join(", "));
     }
-    let actors = if opts.actors.is_empty() {
-        &rig.actors
-    } else {
-        &opts.actors
-    };
+    let actors = if opts.actors.is_empty() { &graph } else { &opts.actors };
     let mut plan = crash_plan(opts.crashes, opts.seed, opts.kill, actors, opts.max_delay_ms);
     let mut tally = Tally {
         seed: opts.seed,
         ..Tally::default()
     };
     let silence = Duration::from_secs_f64(opts.silence_s);
-    let mut truth: BTreeMap<u64, HandConfig> = BTreeMap::new();
-    let mut cell = rig.cell(state)?;
     let mut next = 0; // the next crash point
-    let mut since = 0; // instructions begun since the last crash (or the job's start)
-    let mut in_job = 0; // crashes in the current job
-    let mut job: Option<u64> = None;
-    // a crash waiting to be seen resumed: (index, actor restart still to be seen)
-    let mut awaiting: Option<(usize, Option<String>)> = None;
-    let fail = |tally: &mut Tally, what: String| {
-        // the crash points that reproduce it: those of the job it names (and the one
-        // before that job), else the last one
-        let job: Option<u64> = what
-            .split("job ")
-            .nth(1)
-            .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok());
-        let before = |j: u64| tally.points.iter().rposition(|p| p.job.is_some_and(|pj| pj < j));
-        let points: Vec<String> = match job {
-            Some(j) => before(j)
-                .into_iter()
-                .map(|i| &tally.points[i])
-                .chain(tally.points.iter().filter(|p| p.job == Some(j)))
-                .map(|p| format!("{p:?}"))
-                .collect(),
-            None => tally.points.last().map(|p| format!("{p:?}")).into_iter().collect(),
-        };
-        tally.failed.push(format!(
-            "seed {}: {what}; crash point(s) {} (reproduce: cellctl soak --crashes {} --seed {} --kill {})",
+    let mut round = 0;
+    while next < plan.len() && tally.failures == 0 {
+        round += 1;
+        let rig = &Rig::new(rig_opts.clone())?;
+        if rig_opts.verbose {
+            eprintln!("soak: state directory {round}: rig {}", rig.dir().display());
+        }
+        let state = &rig.state("state");
+        let mut truth: BTreeMap<u64, Seen> = BTreeMap::new();
+        let mut cell = rig.cell(state)?;
+        let mut since = 0; // instructions begun since the last crash (or the job's start)
+        let mut in_job = 0; // crashes in the current job
+        let mut job: Option<u64> = None;
+        // a crash waiting to be seen resumed: (index, actor restart still to be seen)
+        let mut awaiting: Option<(usize, Option<String>)> = None;
+        let fail = |tally: &mut Tally, what: String| {
+            // the crash points that reproduce it: those of the job it names (and the one
+            // before that job), else the last one
+            let job: Option<u64> = what
+                .split("job ")
+                .nth(1)
+                .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok());
+            let before = |j: u64| {
+                tally
+                    .points
+                    .iter()
+                    .rposition(|p| p.state < round || p.job.is_some_and(|pj| pj < j))
+            };
+            let points: Vec<String> = match job {
+                Some(j) => before(j)
+                    .into_iter()
+                    .map(|i| &tally.points[i])
+                    .chain(tally.points.iter().filter(|p| p.state == round && p.job == Some(j)))
+                    .map(|p| format!("{p:?}"))
+                    .collect(),
+                None => tally.points.last().map(|p| format!("{p:?}")).into_iter().collect(),
+            };
+            tally.failed.push(format!(
+            "seed {}: state {round}: {what}; crash point(s) {} (reproduce: cellctl soak --crashes {} --seed {} --kill {})",
             opts.seed,
             if points.is_empty() {
                 "none".into()
@@ -777,137 +910,146 @@ pub fn soak(rig: &Rig, state: &Path, opts: &SoakOptions) -> Result<Tally> {
             opts.seed,
             opts.kill
         ));
-        tally.failures += 1;
-    };
-    // the last line that shows the cell getting on (a retry loop prints lines too)
-    let mut progressed = Instant::now();
-    loop {
-        let line = match cell.next(silence)? {
-            Next::Line(l) => l,
-            Next::Silent => {
-                fail(&mut tally, format!("the cell was silent for {silence:?}"));
+            tally.failures += 1;
+        };
+        // the last line that shows the cell getting on (a retry loop prints lines too)
+        let mut progressed = Instant::now();
+        loop {
+            let line = match cell.next(silence)? {
+                Next::Line(l) => l,
+                Next::Silent => {
+                    fail(&mut tally, format!("the cell was silent for {silence:?}"));
+                    cell.kill_all()?;
+                    break;
+                }
+                Next::Exited(st) => {
+                    if st.success() {
+                        if awaiting.take().is_some() {
+                            tally.resumed += 1;
+                        }
+                    } else {
+                        let tail: Vec<_> = cell.log.iter().rev().take(12).rev().map(|l| l.text.clone()).collect();
+                        fail(&mut tally, format!("cellctl run exited {st}: …{}", tail.join(" / ")));
+                    }
+                    break;
+                }
+            };
+            if let Some((_, Some(actor))) = &awaiting
+                && line.stderr
+                && line.text.starts_with(&format!("cell: actor {actor} restarted"))
+            {
+                awaiting = awaiting.map(|(i, _)| (i, None));
+            }
+            if progressed.elapsed() > silence {
+                fail(
+                    &mut tally,
+                    format!("no progress for {silence:?}; last line: {}", line.text),
+                );
                 cell.kill_all()?;
                 break;
             }
-            Next::Exited(st) => {
-                if st.success() {
-                    if awaiting.take().is_some() {
-                        tally.resumed += 1;
-                    }
-                } else {
-                    let tail: Vec<_> = cell.log.iter().rev().take(12).rev().map(|l| l.text.clone()).collect();
-                    fail(&mut tally, format!("cellctl run exited {st}: …{}", tail.join(" / ")));
-                }
-                break;
+            let Some((id, what)) = line.progress() else { continue };
+            if [
+                "adjust step ",
+                "homed:",
+                "polygon:",
+                "grasp:",
+                "procedure:",
+                "started",
+                "FAILED",
+            ]
+            .iter()
+            .any(|p| what.starts_with(p))
+                || what.ends_with("job done")
+            {
+                progressed = Instant::now();
             }
-        };
-        if let Some((_, Some(actor))) = &awaiting
-            && line.stderr
-            && line.text.starts_with(&format!("cell: actor {actor} restarted"))
-        {
-            awaiting = awaiting.map(|(i, _)| (i, None));
-        }
-        if progressed.elapsed() > silence {
-            fail(
-                &mut tally,
-                format!("no progress for {silence:?}; last line: {}", line.text),
-            );
-            cell.kill_all()?;
-            break;
-        }
-        let Some((id, what)) = line.progress() else { continue };
-        if [
-            "adjust step ",
-            "homed:",
-            "polygon:",
-            "grasp:",
-            "procedure:",
-            "started",
-            "FAILED",
-        ]
-        .iter()
-        .any(|p| what.starts_with(p))
-            || what.ends_with("job done")
-        {
-            progressed = Instant::now();
-        }
-        if awaiting.as_ref().is_some_and(|(_, a)| a.is_none()) && what != "every actor is ready" {
-            awaiting = None;
-            tally.resumed += 1;
-        }
-        if id != job {
-            (job, since, in_job) = (id, 0, 0);
-        }
-        if what.ends_with("job done")
-            && let Some(j) = id
-        {
-            truth.insert(j, rig.world.truth().to_config());
-        }
-        // the last progress line is an instruction of `job`
-        let mut adjusting = what.starts_with("adjust step ");
-        if !adjusting || next >= plan.len() || in_job >= opts.per_job || awaiting.is_some() {
-            continue;
-        }
-        since += 1;
-        let mut p = plan[next].clone();
-        if since < p.after_instructions {
-            continue;
-        }
-        if p.target != "cell" && step_of(what).is_some_and(|(k, n)| k + opts.spare_tail > n) {
-            continue;
-        }
-        std::thread::sleep(Duration::from_millis(p.delay_ms));
-        // still the same job's reconfiguration? (lines that came meanwhile)
-        let spare = |w: &str| p.target != "cell" && step_of(w).is_some_and(|(k, n)| k + opts.spare_tail > n);
-        for l in cell.ready_lines() {
-            if let Some((i, w)) = l.progress() {
-                adjusting = i == job && (w.starts_with("adjust step ") || w.starts_with("reconcile ")) && !spare(w);
-                if w.ends_with("job done")
-                    && let Some(j) = i
-                {
-                    truth.insert(j, rig.world.truth().to_config());
-                }
+            if awaiting.as_ref().is_some_and(|(_, a)| a.is_none()) && what != "every actor is ready" {
+                awaiting = None;
+                tally.resumed += 1;
             }
-        }
-        if !adjusting {
-            // the reconfiguration ended during the delay: the same point, half as late, at
-            // the next instruction
-            since = 0;
-            plan[next].delay_ms /= 2;
-            continue;
-        }
-        p.job = job;
-        p.after_line = what.to_string();
-        if p.target == "cell" {
-            cell.kill_all()?;
-            cell = rig.cell(state)?;
-            awaiting = Some((p.index, None));
-        } else {
-            if cell.kill_actor(&p.target).is_none() {
-                // being restarted already: not a crash point; try at the next instruction
+            if id != job {
+                (job, since, in_job) = (id, 0, 0);
+            }
+            if what.ends_with("job done")
+                && let Some(j) = id
+            {
+                truth.insert(j, Seen::now(&rig.world));
+            }
+            // the last progress line is an instruction of `job`
+            let mut adjusting = what.starts_with("adjust step ");
+            if !adjusting || next >= plan.len() || in_job >= opts.per_job || awaiting.is_some() {
                 continue;
             }
-            awaiting = Some((p.index, Some(p.target.clone())));
-        }
-        tally.points.push(p);
-        tally.crashes += 1;
-        (next, since, in_job) = (next + 1, 0, in_job + 1);
-    }
-    if tally.failures == 0 {
-        match check_finished(rig, state, &truth) {
-            Ok(jobs) => {
-                tally.jobs = jobs.len();
-                tally.started = jobs.values().map(|j| j.started).sum();
-                tally.reconciled = jobs.values().map(|j| j.reconciled).sum();
+            since += 1;
+            let mut p = plan[next].clone();
+            if since < p.after_instructions {
+                continue;
             }
-            Err(e) => fail(&mut tally, e),
+            if p.target != "cell" && step_of(what).is_some_and(|(k, n)| k + opts.spare_tail > n) {
+                continue;
+            }
+            std::thread::sleep(Duration::from_millis(p.delay_ms));
+            // still the same job's reconfiguration? (lines that came meanwhile)
+            let spare = |w: &str| p.target != "cell" && step_of(w).is_some_and(|(k, n)| k + opts.spare_tail > n);
+            for l in cell.ready_lines() {
+                if let Some((i, w)) = l.progress() {
+                    adjusting = i == job && (w.starts_with("adjust step ") || w.starts_with("reconcile ")) && !spare(w);
+                    if w.ends_with("job done")
+                        && let Some(j) = i
+                    {
+                        truth.insert(j, Seen::now(&rig.world));
+                    }
+                }
+            }
+            if !adjusting {
+                // the reconfiguration ended during the delay: the same point, half as late, at
+                // the next instruction
+                since = 0;
+                plan[next].delay_ms /= 2;
+                continue;
+            }
+            p.state = round;
+            p.job = job;
+            p.after_line = what.to_string();
+            if p.target == "cell" {
+                cell.kill_all()?;
+                cell = rig.cell(state)?;
+                awaiting = Some((p.index, None));
+            } else {
+                if cell.kill_actor(&p.target).is_none() {
+                    // being restarted already: not a crash point; try at the next instruction
+                    continue;
+                }
+                awaiting = Some((p.index, Some(p.target.clone())));
+            }
+            tally.points.push(p);
+            tally.crashes += 1;
+            (next, since, in_job) = (next + 1, 0, in_job + 1);
+        }
+        if tally.failures == 0 {
+            match check_finished(rig, state, &truth) {
+                Ok(jobs) => {
+                    tally.jobs += jobs.len();
+                    tally.started += jobs.values().map(|j| j.started).sum::<usize>();
+                    tally.reconciled += jobs.values().map(|j| j.reconciled).sum::<usize>();
+                }
+                Err(e) => fail(&mut tally, e),
+            }
+        }
+        if let Some((i, _)) = awaiting
+            && tally.failures == 0
+        {
+            fail(&mut tally, format!("crash point {i}: the cell did not go on after it"));
+        }
+        if round > 10 * opts.crashes {
+            bail!(
+                "{} state directories and only {next} crash points: the jobs end before any",
+                round
+            );
         }
     }
-    if let Some((i, _)) = awaiting
-        && tally.failures == 0
-    {
-        fail(&mut tally, format!("crash point {i}: the cell did not go on after it"));
-    }
+    tally.states = round;
     tally.seconds = t0.elapsed().as_secs_f64();
     Ok(tally)
 }
@@ -934,12 +1076,23 @@ mod tests {
     fn progress_lines_parse() {
         let l = Line {
             stderr: false,
-            text: "[   12.3 s] job 1 (011_banana): adjust step 3 of 8: Press { finger: 1 }".into(),
+            text: "[   12.3 s] job 1/4 011_banana           adjust       [#######.............]  7/20  adjust step 7 of 20: Press { finger: 1 }".into(),
         };
-        assert_eq!(l.progress(), Some((Some(1), "adjust step 3 of 8: Press { finger: 1 }")));
+        assert_eq!(
+            l.progress(),
+            Some((Some(1), "adjust step 7 of 20: Press { finger: 1 }"))
+        );
         let l = Line {
             stderr: false,
-            text: "[    0.0 s] -: homing the hand (fresh)".into(),
+            text: format!(
+                "[    0.4 s] job 12/13 012_051_large_clamp  grasp        {:28}  grasp search",
+                ""
+            ),
+        };
+        assert_eq!(l.progress(), Some((Some(12), "grasp search")));
+        let l = Line {
+            stderr: false,
+            text: "[    0.0 s] homing the hand (fresh)".into(),
         };
         assert_eq!(l.progress(), Some((None, "homing the hand (fresh)")));
         let table = Line {

@@ -16,7 +16,7 @@
 
 mod common;
 
-use cellctl::soak::check_finished;
+use cellctl::soak::{Next, check_finished};
 use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::Duration;
@@ -63,15 +63,29 @@ fn a_fresh_cell_homes_then_runs_a_job_to_the_target() {
 
 /// `cargo xtask demo` used to wipe /tmp/handcell because of this: the hand's step record
 /// and the arm's motion record of an earlier journal made the actors take the first
-/// instruction of a fresh journal (request number 5, say) for one they had done (the old
-/// record's number was higher), and the cell waited for an answer that never came.
+/// instructions of a fresh journal (request number 9, say) for ones they had done (the
+/// old records' numbers were higher), and the cell waited for answers that never came.
+/// The earlier journal's cell is killed in the middle of its procedure (its records are
+/// as fresh as can be; the arm stands where a crash leaves it), then a fresh journal runs
+/// beside it on the same hardware.
 #[test]
 fn a_fresh_state_next_to_stale_records_runs_its_job() {
-    let rig = common::rig(&["013_apple"], 100.0, 20.0);
+    let rig = common::rig(&["011_banana"], 100.0, 20.0);
     let old = rig.state("old");
-    let (st, out) = rig.cell(&old).unwrap().wait(Duration::from_secs(300)).unwrap();
-    assert!(st.success(), "the first journal's run failed:\n{out}");
-    check_finished(&rig, &old, &BTreeMap::new()).unwrap();
+    let mut cell = rig.cell(&old).unwrap();
+    let mut begun = 0;
+    while begun < 6 {
+        match cell.next(Duration::from_secs(120)).unwrap() {
+            Next::Line(l) => {
+                if l.progress().is_some_and(|(_, w)| w.starts_with("adjust step ")) {
+                    begun += 1;
+                }
+            }
+            Next::Silent => panic!("the first journal's cell is silent:\n{}", cell.output()),
+            Next::Exited(st) => panic!("the first journal's cell exited {st}:\n{}", cell.output()),
+        }
+    }
+    cell.kill_all().unwrap();
     for f in ["hand.steps.json", "arm.record.json"] {
         assert!(old.join(f).is_file(), "no {f} in the state directory");
     }

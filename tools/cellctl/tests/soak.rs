@@ -29,8 +29,7 @@ fn crashes(default: usize) -> usize {
 /// answers waited for, s.
 struct Targets<'a>(&'a [&'a str], usize, f64);
 
-/// One soak per seed on a fresh rig: apple and clamp jobs in turn (quick grasp searches,
-/// different targets), at most `per_job` crashes each.
+/// One soak per seed on a fresh rig.
 fn run(
     kill: KillMode,
     Targets(actors, spare_tail, answer_s): Targets<'_>,
@@ -38,15 +37,10 @@ fn run(
     crashes: usize,
     per_job: usize,
 ) -> Tally {
-    let names = ["013_apple", "051_large_clamp"];
-    // two to three crash points land in a job of ~9 instructions (each crash replans the rest)
-    let jobs: Vec<&str> = (0..crashes.div_ceil(per_job.min(2)) + 1)
-        .map(|k| names[k % 2])
-        .collect();
-    let rig = common::rig(&jobs, 100.0, answer_s);
+    // one banana job per state directory (the bundled object whose grasp motion
+    // delivers it), up to `per_job` crashes each, then a fresh rig and state directory
     let t = soak(
-        &rig,
-        &rig.state("state"),
+        &common::rig_options(&["011_banana"], 100.0, answer_s),
         &SoakOptions {
             crashes,
             seed,

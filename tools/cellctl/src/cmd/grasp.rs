@@ -10,10 +10,10 @@ use shared::{HandConfig, HandFile, Outline};
 use std::path::PathBuf;
 
 /// Find a grasp for OBJECT.json and the hand configuration that takes it fastest.
-///
-/// Example: cellctl grasp config/examples/object-box.json --hand config/hand.toml
-///          --current config/examples/current-3d.json --svg grasp.svg
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Example:\n  cellctl grasp config/examples/object-box.json --hand config/hand.toml --current config/examples/current-3d.json --svg grasp.svg"
+)]
 pub struct Args {
     /// OBJECT.json: {"outline_mm": [[x, y], ...], "fingertip_radius_mm": r, "mu": m} (r and mu optional).
     object: PathBuf,
@@ -170,10 +170,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     println!(
         "centre ({:.2}, {:.2}) mm, hand yaw {:.2}°, pre-grasp target {}",
-        c.centre[0],
-        c.centre[1],
-        c.yaw_deg,
-        super::format_config(&c.target)
+        c.centre[0], c.centre[1], c.yaw_deg, &c.target
     );
     println!(
         "procedure ({method}): {} moves, {} presses, {:.1} s modelled",

@@ -27,10 +27,11 @@ pub struct Args {
     /// The cell configuration the soak's cell is made from (its own ports, files, sockets).
     #[arg(long, default_value = "config/cell.toml")]
     config: PathBuf,
-    /// Object images the jobs cycle through (default: the folder of `[camera] path`).
+    /// The folder of the object images (default: the folder of `[camera] path`).
     #[arg(long)]
     objects: Option<PathBuf>,
-    /// The images of the objects folder the jobs cycle through, by name (default: all).
+    /// The images of the objects folder the jobs cycle through, by name (default: the
+    /// `[camera] path` image; the bundled banana is the one whose grasp motion delivers it).
     #[arg(long, value_delimiter = ',')]
     images: Vec<String>,
     /// What is killed: the whole cell, one actor at a time in turn, or either (drawn).
@@ -46,9 +47,10 @@ pub struct Args {
     /// Crashes per job at most.
     #[arg(long, default_value_t = 4)]
     per_job: usize,
-    /// Jobs (default: enough for the crashes at `--per-job` each, plus one).
-    #[arg(long)]
-    jobs: Option<usize>,
+    /// Jobs per state directory (the soak goes on with a fresh state directory, homing
+    /// the same hand again, until every crash point is injected).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
     /// The seeded delay after the chosen instruction begins is at most this, ms.
     #[arg(long, default_value_t = 300)]
     max_delay_ms: u64,
@@ -81,25 +83,34 @@ pub fn run(args: Args) -> Result<()> {
     let cfg = CellConfig::load(&args.config)?;
     let dir = camera::actor::objects_dir(&cfg.camera, args.objects.clone());
     let mut images = object_images(&dir)?;
-    if !args.images.is_empty() {
-        for name in &args.images {
+    let images_wanted: Vec<String> = if args.images.is_empty() {
+        let p = std::path::Path::new(&cfg.camera.path);
+        p.file_stem()
+            .and_then(|s| s.to_str())
+            .map(String::from)
+            .into_iter()
+            .collect()
+    } else {
+        args.images.clone()
+    };
+    if !images_wanted.is_empty() {
+        for name in &images_wanted {
             if !images.iter().any(|p| p.file_stem().is_some_and(|s| s == name.as_str())) {
                 bail!("--images: no {name}.png in {}", dir.display());
             }
         }
         images.retain(|p| {
-            args.images
+            images_wanted
                 .iter()
                 .any(|n| p.file_stem().is_some_and(|s| s == n.as_str()))
         });
     }
-    // about three crash points land in a job (each crash replans the rest)
-    let jobs = args.jobs.unwrap_or(args.crashes.div_ceil(args.per_job.min(3)) + 1);
+    let jobs = args.jobs.max(1);
     let tally_jobs: Vec<PathBuf> = (0..jobs).map(|k| images[k % images.len()].clone()).collect();
     if images.len() < 2 && jobs > 1 {
         eprintln!("soak: one object image only: every job after the first has the same target (nothing to adjust)");
     }
-    let rig = cellctl::soak::Rig::new(RigOptions {
+    let rig_opts = RigOptions {
         config: args.config.clone(),
         jobs: tally_jobs,
         time_scale: args.time_scale,
@@ -109,10 +120,10 @@ pub fn run(args: Args) -> Result<()> {
         programs: args.programs.clone(),
         answer_timeout_s: args.answer_timeout_s,
         verbose: args.verbose,
-    })?;
+    };
     if !args.json {
         println!(
-            "soak: {} crash(es), seed {}, kill {}, {} job(s) over {} image(s) of {}, time scale {}, rig {}",
+            "soak: {} crash(es), seed {}, kill {}, {} job(s) per state directory over {} image(s) of {}, time scale {}",
             args.crashes,
             args.seed,
             args.kill,
@@ -120,13 +131,10 @@ pub fn run(args: Args) -> Result<()> {
             images.len(),
             dir.display(),
             args.time_scale,
-            rig.dir().display()
         );
     }
-    let state = rig.state("state");
     let t = soak(
-        &rig,
-        &state,
+        &rig_opts,
         &SoakOptions {
             crashes: args.crashes,
             seed: args.seed,
@@ -143,7 +151,7 @@ pub fn run(args: Args) -> Result<()> {
             "{}",
             serde_json::json!({
                 "crashes": t.crashes, "resumed": t.resumed, "failures": t.failures, "seed": t.seed,
-                "jobs": t.jobs, "started": t.started, "reconciled": t.reconciled,
+                "states": t.states, "jobs": t.jobs, "started": t.started, "reconciled": t.reconciled,
                 "seconds": (t.seconds * 10.0).round() / 10.0,
                 "failed": t.failed,
             })
@@ -156,11 +164,12 @@ pub fn run(args: Args) -> Result<()> {
             );
         }
         println!(
-            "soak: {} crash(es), {} resumed, {} failure(s), seed {}; {} job(s), {} instructions started, {} reconciled; {:.1} s ({:.2} s per crash)",
+            "soak: {} crash(es), {} resumed, {} failure(s), seed {}; {} state dir(s), {} job(s), {} instructions started, {} reconciled; {:.1} s ({:.2} s per crash)",
             t.crashes,
             t.resumed,
             t.failures,
             t.seed,
+            t.states,
             t.jobs,
             t.started,
             t.reconciled,
@@ -175,11 +184,7 @@ pub fn run(args: Args) -> Result<()> {
         bail!("{} failure(s); seed {}", t.failures, t.seed);
     }
     if t.crashes < args.crashes {
-        bail!(
-            "only {} of {} crash points were injected (the jobs ended first: more --jobs or --per-job)",
-            t.crashes,
-            args.crashes
-        );
+        bail!("only {} of {} crash points were injected", t.crashes, args.crashes);
     }
     Ok(())
 }

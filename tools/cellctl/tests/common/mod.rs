@@ -31,14 +31,14 @@ pub fn build_actors() {
     });
 }
 
-/// A rig on the shipped config with one job per bundled object named (`config/objects/NAME.png`),
-/// the world at `time_scale`, the quicker grasp search of the tests, answers waited for
-/// `answer_timeout_s`.
-pub fn rig(jobs: &[&str], time_scale: f64, answer_timeout_s: f64) -> Rig {
+/// A rig's options on the shipped config with one job per bundled object named
+/// (`config/objects/NAME.png`), the world at `time_scale`, the quicker grasp search of
+/// the tests, answers waited for `answer_timeout_s`.
+pub fn rig_options(jobs: &[&str], time_scale: f64, answer_timeout_s: f64) -> RigOptions {
     build_actors();
     let root = repo();
     let cellctl = PathBuf::from(env!("CARGO_BIN_EXE_cellctl"));
-    Rig::new(RigOptions {
+    RigOptions {
         config: root.join("config/cell.toml"),
         jobs: jobs
             .iter()
@@ -51,6 +51,11 @@ pub fn rig(jobs: &[&str], time_scale: f64, answer_timeout_s: f64) -> Rig {
         cellctl,
         answer_timeout_s,
         verbose: std::env::var_os("CELL_VERBOSE").is_some(),
-    })
-    .unwrap()
+    }
+}
+
+/// That rig, started.
+#[allow(dead_code)] // used by cell_run.rs, not soak.rs
+pub fn rig(jobs: &[&str], time_scale: f64, answer_timeout_s: f64) -> Rig {
+    Rig::new(rig_options(jobs, time_scale, answer_timeout_s)).unwrap()
 }

@@ -1,0 +1,393 @@
+//! The journal as an MCAP file that Foxglove opens (`cellctl journal DIR export --mcap OUT.mcap`).
+//!
+//! Every message is JSON (the well-known `json` message encoding) described by a JSON
+//! Schema (`jsonschema` schema encoding); log and publish times are the records' times
+//! (`t_unix_ms`, in nanoseconds), so Foxglove's timeline is the cell's wall clock.
+//!
+//! | topic | schema | one message per |
+//! |---|---|---|
+//! | `/journal` | `handcell.JournalRecord` | record: `{"seq","t_unix_ms","crc32","event":{…}}`, exactly `cellctl journal DIR export` |
+//! | `/hand` | `handcell.HandConfiguration` | record carrying a measured configuration (`homing_done`, `instruction_done`, `instruction_reconciled`, `hand_measured`, a `fault` with one): `{"seq","job","event","theta_deg","d_mm","pressed"}`, `pressed` the finger the arm holds after the record (the fold's belief), or `null` |
+//! | `/polygon` | `handcell.Polygon` | `polygon_found`: `{"seq","job","vertices_mm":[[x,y],…]}` (table frame, mm, counter-clockwise) |
+//! | `/camera` | `foxglove.CompressedImage` | `frame_used` whose frame names an image `NAME.png` found in the objects folder: the file's bytes, `format: "png"` |
+//! | `/camera/annotations` | `foxglove.ImageAnnotations` | `polygon_found` of a job whose image was exported and has its calibration `NAME.camera.toml` beside it: the outline projected into the image (pixels, a red line loop), stamped with the image's timestamp so Foxglove's Image panel draws it over that image |
+//!
+//! The `/journal` messages round-trip: each one is the record's export JSON, from which
+//! [`shared::journal::Record`] is rebuilt with the same checksum. Chunks are stored
+//! uncompressed (the crate is built without its zstd/lz4 C libraries); Foxglove reads them.
+
+use anyhow::{Context, Result, bail};
+use mcap::records::MessageHeader;
+use serde_json::{Value, json};
+use shared::journal::{CellState, Event, Record};
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+use std::path::Path;
+
+/// Topic of every record.
+pub const JOURNAL_TOPIC: &str = "/journal";
+/// Topic of the measured hand configurations.
+pub const HAND_TOPIC: &str = "/hand";
+/// Topic of the object polygons.
+pub const POLYGON_TOPIC: &str = "/polygon";
+/// Topic of the job's images.
+pub const CAMERA_TOPIC: &str = "/camera";
+/// Topic of the outlines drawn over the images.
+pub const ANNOTATIONS_TOPIC: &str = "/camera/annotations";
+
+/// What an export wrote.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ExportSummary {
+    /// Messages written per topic.
+    pub messages: BTreeMap<String, u64>,
+    /// Frames the journal names that were not written, with why (no `NAME.png` in the
+    /// frame's name, or no such file in the objects folder).
+    pub missing_images: Vec<String>,
+    /// Polygons not drawn over their image, with why (no image, no calibration).
+    pub missing_annotations: Vec<String>,
+}
+
+const RECORD_SCHEMA: &str = r#"{
+  "title": "handcell.JournalRecord",
+  "description": "One record of the cell's journal (docs/journal.md): sequence number, wall time, checksum of the stored payload, and the typed, versioned event.",
+  "type": "object",
+  "properties": {
+    "seq": {"type": "integer", "minimum": 1},
+    "t_unix_ms": {"type": "integer", "minimum": 0},
+    "crc32": {"type": "string", "description": "CRC-32 of the stored value, hex"},
+    "event": {
+      "type": "object",
+      "properties": {
+        "version": {"type": "integer"},
+        "kind": {"type": "string"}
+      },
+      "required": ["version", "kind"]
+    }
+  },
+  "required": ["seq", "t_unix_ms", "crc32", "event"]
+}"#;
+
+const HAND_SCHEMA: &str = r#"{
+  "title": "handcell.HandConfiguration",
+  "description": "The hand's measured configuration after a journal record that carries one. Digit 0 is the thumb; fingers 1..n-1 counter-clockwise.",
+  "type": "object",
+  "properties": {
+    "seq": {"type": "integer"},
+    "job": {"type": ["integer", "null"]},
+    "event": {"type": "string"},
+    "theta_deg": {"type": "array", "items": {"type": "number"}},
+    "d_mm": {"type": "array", "items": {"type": "number"}},
+    "pressed": {"type": ["integer", "null"], "description": "finger held pressed by the arm"}
+  },
+  "required": ["seq", "event", "theta_deg", "d_mm", "pressed"]
+}"#;
+
+const POLYGON_SCHEMA: &str = r#"{
+  "title": "handcell.Polygon",
+  "description": "The object's outline on the table (mm, table frame, counter-clockwise), as the polygon stage found it.",
+  "type": "object",
+  "properties": {
+    "seq": {"type": "integer"},
+    "job": {"type": "integer"},
+    "vertices_mm": {"type": "array", "items": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}}
+  },
+  "required": ["seq", "job", "vertices_mm"]
+}"#;
+
+/// Foxglove's own JSON schema of `foxglove.CompressedImage` (github.com/foxglove/schemas).
+const COMPRESSED_IMAGE_SCHEMA: &str = r#"{
+  "title": "foxglove.CompressedImage",
+  "description": "A compressed image",
+  "$comment": "Generated by https://github.com/foxglove/schemas",
+  "type": "object",
+  "properties": {
+    "timestamp": {
+      "type": "object",
+      "title": "time",
+      "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}
+      },
+      "description": "Timestamp of image"
+    },
+    "frame_id": {"type": "string", "description": "Frame of reference for the image. The origin of the frame is the optical center of the camera. +x points to the right in the image, +y points down, and +z points into the plane of the image."},
+    "data": {"type": "string", "contentEncoding": "base64", "description": "Compressed image data"},
+    "format": {"type": "string", "description": "Image format"}
+  }
+}"#;
+
+/// Foxglove's `foxglove.ImageAnnotations`, the parts written here (points annotations;
+/// circles and texts empty), as in github.com/foxglove/schemas.
+const IMAGE_ANNOTATIONS_SCHEMA: &str = r#"{
+  "title": "foxglove.ImageAnnotations",
+  "description": "Array of annotations for a 2D image",
+  "$comment": "Generated by https://github.com/foxglove/schemas",
+  "type": "object",
+  "properties": {
+    "circles": {"type": "array", "items": {"type": "object"}, "description": "Circle annotations"},
+    "points": {
+      "type": "array",
+      "description": "Points annotations",
+      "items": {
+        "type": "object",
+        "title": "foxglove.PointsAnnotation",
+        "properties": {
+          "timestamp": {"type": "object", "title": "time", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}},
+          "type": {"title": "foxglove.PointsAnnotationType", "description": "Type of points annotation to draw", "oneOf": [
+            {"title": "UNKNOWN", "const": 0}, {"title": "POINTS", "const": 1}, {"title": "LINE_LOOP", "const": 2},
+            {"title": "LINE_STRIP", "const": 3}, {"title": "LINE_LIST", "const": 4}]},
+          "points": {"type": "array", "items": {"type": "object", "title": "foxglove.Point2", "properties": {"x": {"type": "number"}, "y": {"type": "number"}}}},
+          "outline_color": {"type": "object", "title": "foxglove.Color", "properties": {"r": {"type": "number"}, "g": {"type": "number"}, "b": {"type": "number"}, "a": {"type": "number"}}},
+          "outline_colors": {"type": "array", "items": {"type": "object"}},
+          "fill_color": {"type": "object", "title": "foxglove.Color", "properties": {"r": {"type": "number"}, "g": {"type": "number"}, "b": {"type": "number"}, "a": {"type": "number"}}},
+          "thickness": {"type": "number"}
+        }
+      }
+    },
+    "texts": {"type": "array", "items": {"type": "object"}, "description": "Text annotations"}
+  }
+}"#;
+
+/// `{"sec","nsec"}` of a time in ms.
+fn stamp(t_unix_ms: u64) -> Value {
+    json!({"sec": t_unix_ms / 1000, "nsec": (t_unix_ms % 1000) * 1_000_000})
+}
+
+/// The outline `vertices_mm` over the image `name` of `objects_dir` taken at `frame_ms`,
+/// through the image's calibration `NAME.camera.toml` (table mm → pixels).
+fn annotation(
+    objects_dir: &Path,
+    geometry: &shared::CellGeometry,
+    name: &str,
+    frame_ms: u64,
+    vertices_mm: &[[f64; 2]],
+) -> Result<Value, String> {
+    let stem = name.strip_suffix(".png").unwrap_or(name);
+    let cal = objects_dir.join(format!("{stem}.camera.toml"));
+    let to_px = polygon::CameraFile::load(&cal)
+        .and_then(|f| f.homography())
+        .map_err(|e| e.to_string())?
+        .inverse();
+    let points: Vec<Value> = vertices_mm
+        .iter()
+        .map(|v| {
+            // the journal's outline is in the cell's table frame, the calibration in the camera's
+            let c = geometry.table_to_camera(*v);
+            let p = to_px.apply(c[0], c[1]);
+            json!({"x": p[0], "y": p[1]})
+        })
+        .collect();
+    Ok(json!({
+        "circles": [],
+        "points": [{
+            "timestamp": stamp(frame_ms),
+            "type": 2,
+            "points": points,
+            "outline_color": {"r": 1.0, "g": 0.0, "b": 0.0, "a": 1.0},
+            "outline_colors": [],
+            "fill_color": {"r": 1.0, "g": 0.0, "b": 0.0, "a": 0.15},
+            "thickness": 2.0,
+        }],
+        "texts": [],
+    }))
+}
+
+/// The image file a `frame_used` names: `NAME.png` at the start of the frame's name
+/// (the cell writes `NAME.png (frame N)`), if any.
+pub fn frame_image(frame: &str) -> Option<&str> {
+    let end = frame.find(".png")? + ".png".len();
+    let name = &frame[..end];
+    (!name.contains('/') && !name.starts_with('.')).then_some(name)
+}
+
+/// The configuration a record measures, if it carries one.
+fn measured(e: &Event) -> Option<(Option<u64>, &shared::HandConfig)> {
+    match e {
+        Event::HomingDone { measured } | Event::HandMeasured { measured, .. } => Some((None, measured)),
+        Event::InstructionDone { job, measured, .. } | Event::InstructionReconciled { job, measured, .. } => {
+            Some((Some(*job), measured))
+        }
+        Event::Fault {
+            measured: Some(measured),
+            ..
+        } => Some((None, measured)),
+        _ => None,
+    }
+}
+
+/// Write `records` (a verified journal, in order) and the images they name, found in
+/// `objects_dir`, to `out` as MCAP.
+pub fn export<W: Write + Seek>(
+    records: &[Record],
+    objects_dir: &Path,
+    geometry: &shared::CellGeometry,
+    out: W,
+) -> Result<ExportSummary> {
+    let mut w = mcap::WriteOptions::new()
+        .compression(None)
+        .profile("")
+        .library(concat!("cellctl ", env!("CARGO_PKG_VERSION")))
+        .create(out)?;
+    let channel = |w: &mut mcap::Writer<W>, topic: &str, schema: &str| -> Result<u16> {
+        let title: Value = serde_json::from_str(schema).expect("own schema is JSON");
+        let name = title["title"].as_str().expect("own schema has a title");
+        let id = w.add_schema(name, "jsonschema", schema.as_bytes())?;
+        Ok(w.add_channel(id, topic, "json", &BTreeMap::new())?)
+    };
+    let journal_ch = channel(&mut w, JOURNAL_TOPIC, RECORD_SCHEMA)?;
+    let hand_ch = channel(&mut w, HAND_TOPIC, HAND_SCHEMA)?;
+    let polygon_ch = channel(&mut w, POLYGON_TOPIC, POLYGON_SCHEMA)?;
+    let camera_ch = channel(&mut w, CAMERA_TOPIC, COMPRESSED_IMAGE_SCHEMA)?;
+    let annotations_ch = channel(&mut w, ANNOTATIONS_TOPIC, IMAGE_ANNOTATIONS_SCHEMA)?;
+    // The image each job's frame exported: its name and time.
+    let mut frames: BTreeMap<u64, (String, u64)> = BTreeMap::new();
+
+    let mut summary = ExportSummary::default();
+    let mut counters: BTreeMap<u16, u32> = BTreeMap::new();
+    let mut write = |w: &mut mcap::Writer<W>, ch: u16, t_unix_ms: u64, data: &[u8]| -> Result<()> {
+        let seq = counters.entry(ch).or_insert(0);
+        *seq += 1;
+        let t_ns = t_unix_ms
+            .checked_mul(1_000_000)
+            .with_context(|| format!("record time {t_unix_ms} ms does not fit in u64 nanoseconds"))?;
+        w.write_to_known_channel(
+            &MessageHeader {
+                channel_id: ch,
+                sequence: *seq,
+                log_time: t_ns,
+                publish_time: t_ns,
+            },
+            data,
+        )?;
+        Ok(())
+    };
+    let count = |summary: &mut ExportSummary, topic: &str| *summary.messages.entry(topic.to_string()).or_insert(0) += 1;
+
+    let mut state = CellState::default();
+    for r in records {
+        state
+            .apply(r)
+            .map_err(|e| anyhow::anyhow!("record {}: the fold refuses it: {e}", r.seq))?;
+        write(&mut w, journal_ch, r.t_unix_ms, r.to_json().to_string().as_bytes())?;
+        count(&mut summary, JOURNAL_TOPIC);
+        if let Some((job, q)) = measured(&r.event) {
+            let job = job.or(state.job.as_ref().map(|j| j.id));
+            let m = json!({
+                "seq": r.seq,
+                "job": job,
+                "event": r.event.kind(),
+                "theta_deg": q.theta_deg,
+                "d_mm": q.d_mm,
+                "pressed": state.hand.pressed,
+            });
+            write(&mut w, hand_ch, r.t_unix_ms, m.to_string().as_bytes())?;
+            count(&mut summary, HAND_TOPIC);
+        }
+        match &r.event {
+            Event::PolygonFound { job, vertices_mm } => {
+                let m = json!({"seq": r.seq, "job": job, "vertices_mm": vertices_mm});
+                write(&mut w, polygon_ch, r.t_unix_ms, m.to_string().as_bytes())?;
+                count(&mut summary, POLYGON_TOPIC);
+                let Some((name, frame_ms)) = frames.get(job) else {
+                    summary
+                        .missing_annotations
+                        .push(format!("record {}: job {job} has no exported image", r.seq));
+                    continue;
+                };
+                match annotation(objects_dir, geometry, name, *frame_ms, vertices_mm) {
+                    Ok(m) => {
+                        write(&mut w, annotations_ch, r.t_unix_ms, m.to_string().as_bytes())?;
+                        count(&mut summary, ANNOTATIONS_TOPIC);
+                    }
+                    Err(e) => summary.missing_annotations.push(format!("record {}: {e}", r.seq)),
+                }
+            }
+            Event::FrameUsed { job, frame, .. } => {
+                let Some(name) = frame_image(frame) else {
+                    summary
+                        .missing_images
+                        .push(format!("record {}: frame {frame:?} names no NAME.png", r.seq));
+                    continue;
+                };
+                let path = objects_dir.join(name);
+                let bytes = match std::fs::read(&path) {
+                    Ok(b) => b,
+                    Err(e) => {
+                        summary
+                            .missing_images
+                            .push(format!("record {}: {}: {e}", r.seq, path.display()));
+                        continue;
+                    }
+                };
+                if !bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+                    bail!("{}: not a PNG file (frame of record {})", path.display(), r.seq);
+                }
+                frames.insert(*job, (name.to_string(), r.t_unix_ms));
+                let m = json!({
+                    "timestamp": stamp(r.t_unix_ms),
+                    "frame_id": "camera",
+                    "data": polygon::svg::base64(&bytes),
+                    "format": "png",
+                });
+                write(&mut w, camera_ch, r.t_unix_ms, m.to_string().as_bytes())?;
+                count(&mut summary, CAMERA_TOPIC);
+            }
+            _ => {}
+        }
+    }
+    w.finish()?;
+    w.into_inner().flush()?;
+    Ok(summary)
+}
+
+/// [`export`] to the file `out`, written beside it first and renamed into place, so a
+/// failed export never leaves a half-written `out`.
+pub fn export_file(
+    records: &[Record],
+    objects_dir: &Path,
+    geometry: &shared::CellGeometry,
+    out: &Path,
+) -> Result<ExportSummary> {
+    let mut tmp_name = out.as_os_str().to_owned();
+    tmp_name.push(".partial");
+    let tmp = std::path::PathBuf::from(tmp_name);
+    let file = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    let result = export(records, objects_dir, geometry, std::io::BufWriter::new(file));
+    match result {
+        Ok(summary) => {
+            std::fs::rename(&tmp, out).with_context(|| format!("renaming {} to {}", tmp.display(), out.display()))?;
+            Ok(summary)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e.context(format!("writing {}", out.display())))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_image_takes_the_png_name() {
+        assert_eq!(frame_image("011_banana.png (frame 3)"), Some("011_banana.png"));
+        assert_eq!(frame_image("013_apple.png"), Some("013_apple.png"));
+        assert_eq!(frame_image("frame-12"), None);
+        assert_eq!(frame_image("../etc/x.png"), None);
+    }
+
+    #[test]
+    fn own_schemas_are_json_with_a_title() {
+        for s in [
+            RECORD_SCHEMA,
+            HAND_SCHEMA,
+            POLYGON_SCHEMA,
+            COMPRESSED_IMAGE_SCHEMA,
+            IMAGE_ANNOTATIONS_SCHEMA,
+        ] {
+            let v: Value = serde_json::from_str(s).unwrap();
+            assert!(v["title"].is_string());
+        }
+    }
+}
