@@ -66,6 +66,8 @@ enum Command {
     Cell(cmd::cell::Args),
     /// Write one self-contained HTML report page per job of a journal.
     Report(cmd::report::Args),
+    /// Kill the running cell (or one actor) at seeded instants and check it recovers.
+    Soak(cmd::soak::Args),
 }
 
 /// `cellctl … | head` closes stdout early; Rust ignores SIGPIPE, so the next `println!`
@@ -107,6 +109,7 @@ fn main() -> std::process::ExitCode {
         Command::Compare(args) => cmd::compare::run(args),
         Command::Cell(args) => cmd::cell::run(args),
         Command::Report(args) => cmd::report::run(args),
+        Command::Soak(args) => cmd::soak::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -15,6 +15,7 @@ pub mod plan;
 pub mod polygon;
 pub mod report;
 pub mod run;
+pub mod soak;
 pub mod status;
 pub mod world;
 
