@@ -151,12 +151,7 @@ impl<D: ArmDriver> ArmActor<D> {
     }
 
     fn answer(&mut self, req: &ExecuteRequest) -> ExecuteAck {
-        let ack = ExecuteAck {
-            seq: req.seq,
-            job: req.job,
-            step: req.step,
-            ..ExecuteAck::default()
-        };
+        let ack = ExecuteAck::for_request(req);
         let q = req.believed.to_config();
         if q.d_mm.len() != self.hand.digits() {
             let why = format!(

@@ -101,15 +101,6 @@ pub struct HandActor<M: HandMemory, L: StepLog, A: ArmOps> {
     pub trusted: bool,
 }
 
-fn ack_for(req: &ExecuteRequest) -> ExecuteAck {
-    ExecuteAck {
-        seq: req.seq,
-        job: req.job,
-        step: req.step,
-        ..ExecuteAck::default()
-    }
-}
-
 fn with_measured(mut a: ExecuteAck, q: Option<HandConfig>, pressed: Option<usize>) -> ExecuteAck {
     if let Some(m) = q.as_ref().and_then(|q| ConfigMsg::try_from(q).ok()) {
         a.has_measured = true;
@@ -156,7 +147,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
     }
 
     fn answer(&mut self, req: &ExecuteRequest) -> ExecuteAck {
-        let ack = ack_for(req);
+        let ack = ExecuteAck::for_request(req);
         match req.command {
             exec_command::HOME => self.home(ack),
             exec_command::MEASURE => self.measure(req, ack),

@@ -55,6 +55,18 @@ pub fn service(graph: &CellGraph, kind: ActorKind, ty: MessageType, to_actor: bo
 }
 
 impl Ports {
+    /// Connect every output to receivers that appeared since the last send (a restarted
+    /// actor): iceoryx2 does this only inside a send, so the sequencer calls it while it
+    /// waits for an answer.
+    pub fn update_connections(&self) -> Result<()> {
+        self.observe.update_connections()?;
+        self.grasp_req.update_connections()?;
+        self.plan_req.update_connections()?;
+        self.arm_req.update_connections()?;
+        self.hand_req.update_connections()?;
+        Ok(())
+    }
+
     /// Open every port on the sequencer's node `bus`.
     pub fn open(bus: &Endpoint, g: &CellGraph) -> Result<Self> {
         use ActorKind as K;

@@ -122,8 +122,10 @@ fn step_request(
 
 /// Why waiting for an answer ended without one.
 enum Wait {
-    /// No answer in time (or the actor died).
+    /// No answer in time.
     Timeout,
+    /// An actor died meanwhile (its answer may never come): ask again once it is back.
+    Died,
     /// A stop or an e-stop was asked for.
     Stopped,
 }
@@ -265,6 +267,9 @@ impl<S: Supervision> Sequencer<S> {
                     return Ok(Ok(m));
                 }
             }
+            // a restarted actor's input is connected only when a sender looks: a request
+            // sent while it was down reaches it now (from the service's history)
+            self.ports.update_connections()?;
             if self.estop()? {
                 // the motion under way was halted: its step stays in flight, reconciled on resume
                 return Ok(Err(Wait::Stopped));
@@ -280,7 +285,7 @@ impl<S: Supervision> Sequencer<S> {
                 .timed_wait(|_| {}, Duration::from_millis(100));
             if self.supervise()? {
                 // an actor died: its answer may never come; the caller goes on from the journal
-                return Ok(Err(Wait::Timeout));
+                return Ok(Err(Wait::Died));
             }
         }
     }
@@ -406,14 +411,18 @@ impl<S: Supervision> Sequencer<S> {
                     ..ExecuteRequest::default()
                 };
                 self.ports.hand_req.send(req)?;
-                match self.wait(|p| &p.hand_ack, |a| a.seq == seq, false)? {
+                match self.wait(|p| &p.hand_ack, |a| a.answers(seq, exec_command::HOME), false)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
                         let m = a.measured.to_config();
                         self.report(&format!("homed: {}", m));
                         self.append(Event::HomingDone { measured: m })?;
                     }
                     Ok(a) => bail!("homing failed: {}", a.detail),
-                    Err(_) => bail!("homing: no answer from the hand within {:?}", self.opts.answer_timeout),
+                    // the hand actor died: homing is under way in the journal, and asked again
+                    Err(Wait::Died | Wait::Stopped) => return Ok(true),
+                    Err(Wait::Timeout) => {
+                        bail!("homing: no answer from the hand within {:?}", self.opts.answer_timeout)
+                    }
                 }
             }
             NextAction::StartJob { job } => {
@@ -433,6 +442,8 @@ impl<S: Supervision> Sequencer<S> {
                 let p = match self.wait(|p| &p.polygon, |m| m.request_id == id, true)? {
                     Ok(p) => p,
                     Err(Wait::Stopped) => return Ok(false),
+                    // the actor died: the fold is unchanged, the next step asks again
+                    Err(Wait::Died) => return Ok(true),
                     Err(Wait::Timeout) => {
                         self.fail_job(job, "no polygon from the camera and polygon actors".into())?;
                         return Ok(true);
@@ -477,6 +488,8 @@ impl<S: Supervision> Sequencer<S> {
                 let g = match self.wait(|p| &p.grasp, |m| m.request_id == id, true)? {
                     Ok(g) => g,
                     Err(Wait::Stopped) => return Ok(false),
+                    // the actor died: the fold is unchanged, the next step asks again
+                    Err(Wait::Died) => return Ok(true),
                     Err(Wait::Timeout) => {
                         self.fail_job(job, "no answer from the grasp search".into())?;
                         return Ok(true);
@@ -523,6 +536,8 @@ impl<S: Supervision> Sequencer<S> {
                 let p = match self.wait(|p| &p.plan, |m| m.request_id == id, true)? {
                     Ok(p) => p,
                     Err(Wait::Stopped) => return Ok(false),
+                    // the actor died: the fold is unchanged, the next step asks again
+                    Err(Wait::Died) => return Ok(true),
                     Err(Wait::Timeout) => {
                         self.fail_job(job, "no answer from the planner".into())?;
                         return Ok(true);
@@ -584,7 +599,7 @@ impl<S: Supervision> Sequencer<S> {
                 )?;
                 out(&self.ports).send(req)?;
                 // not stoppable: an instruction is never cut in half by a stop
-                match self.wait(ack, |a| a.seq == seq, false)? {
+                match self.wait(ack, |a| a.answers(seq, exec_command::INSTRUCTION), false)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
                         self.append(Event::InstructionDone {
                             job,
@@ -614,7 +629,7 @@ impl<S: Supervision> Sequencer<S> {
                 while ack(&self.ports).take()?.is_some() {}
                 let req = step_request(seq, job, step, instruction, exec_command::MEASURE, &believed, pressed)?;
                 out(&self.ports).send(req)?;
-                match self.wait(ack, |a| a.seq == seq, false)? {
+                match self.wait(ack, |a| a.answers(seq, exec_command::MEASURE), false)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
                         let executed = a.detail.as_bytes_const() == b"executed";
                         let measured = a.measured.to_config();
@@ -743,7 +758,7 @@ impl<S: Supervision> Sequencer<S> {
         if resume && hand {
             // the hand may have moved part of the way: measure it first
             out(&self.ports).send(request(exec_command::MEASURE, &believed)?)?;
-            match self.wait(ack, |a| a.seq == seq, false)? {
+            match self.wait(ack, |a| a.answers(seq, exec_command::MEASURE), false)? {
                 Ok(a) if a.status == exec_status::DONE && a.has_measured => believed = a.measured.to_config(),
                 Ok(a) => {
                     self.append(Event::Fault {
@@ -766,7 +781,7 @@ impl<S: Supervision> Sequencer<S> {
             exec_command::GRASP
         };
         out(&self.ports).send(request(command, &believed)?)?;
-        match self.wait(ack, |a| a.seq == seq, false)? {
+        match self.wait(ack, |a| a.answers(seq, command), false)? {
             Ok(a) if a.status == exec_status::DONE => {
                 let measured = a.has_measured.then(|| a.measured.to_config());
                 self.report(&format!("grasp motion: {phase:?} done: {}", a.detail));

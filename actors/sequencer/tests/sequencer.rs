@@ -166,12 +166,9 @@ impl Actors {
                                 .unwrap_or_else(|| start(&h))
                         };
                         let mut ack = ExecuteAck {
-                            seq: r.seq,
-                            job: r.job,
-                            step: r.step,
                             status: exec_status::DONE,
                             has_measured: true,
-                            ..ExecuteAck::default()
+                            ..ExecuteAck::for_request(&r)
                         };
                         if matches!(r.command, exec_command::GRASP | exec_command::GRASP_RESUME) {
                             use cell_bus::messages::grasp_phase;

@@ -446,6 +446,9 @@ pub struct ExecuteAck {
     pub job: u64,
     /// The step.
     pub step: u32,
+    /// The request's [`exec_command`]: the answer to a measurement is never mistaken for
+    /// the late answer to the instruction of the same number.
+    pub command: u32,
     /// [`exec_status`].
     pub status: u32,
     /// Whether `measured` holds a measurement.
@@ -456,6 +459,25 @@ pub struct ExecuteAck {
     pub pressed: u32,
     /// Detail of a refusal or a fault.
     pub detail: Text,
+}
+
+impl ExecuteAck {
+    /// The answer to `req` (its number, job, step and command), `done` until said
+    /// otherwise.
+    pub fn for_request(req: &ExecuteRequest) -> Self {
+        Self {
+            seq: req.seq,
+            job: req.job,
+            step: req.step,
+            command: req.command,
+            ..Self::default()
+        }
+    }
+
+    /// Whether this answers request `seq` of command `command`.
+    pub fn answers(&self, seq: u64, command: u32) -> bool {
+        self.seq == seq && self.command == command
+    }
 }
 
 /// The hand's measured configuration, published by the hand driver on request, on

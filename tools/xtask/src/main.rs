@@ -137,10 +137,9 @@ fn demo(root: &Path) -> Result<()> {
         }
         Ok(())
     };
-    // A fresh cell: a new state directory, and a new simulated world whose files (the hand's
-    // and the arm's persisted sequence records, the pty link, the control socket) live under
-    // /tmp/handcell. The actors' records are not yet part of the state directory, so stale
-    // ones from an earlier demo would make the new cell's instructions look already taken.
+    // A fresh cell: a new state directory (the journal and the actors' records), and a new
+    // simulated world whose files (the pty link, the control socket, the drivers' sequence
+    // memories) live under /tmp/handcell.
     for dir in [root.join("target/demo-state"), PathBuf::from("/tmp/handcell")] {
         if dir.exists() {
             std::fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;

@@ -202,10 +202,17 @@ pub fn run(args: Args) -> Result<()> {
         Options {
             config_path,
             program_dir: args.programs.clone(),
-            env: vec![(
-                camera::actor::OBJECTS_ENV.into(),
-                std::fs::canonicalize(&objects)?.display().to_string(),
-            )],
+            env: vec![
+                (
+                    camera::actor::OBJECTS_ENV.into(),
+                    std::fs::canonicalize(&objects)?.display().to_string(),
+                ),
+                // the actors' per-instruction records live with the journal they belong to
+                (
+                    cell_bus::actor::STATE_ENV.into(),
+                    std::fs::canonicalize(&args.state)?.display().to_string(),
+                ),
+            ],
         },
     )?;
     sup.start()?;
