@@ -117,6 +117,28 @@ fn refused(mut a: ExecuteAck, why: String) -> ExecuteAck {
 }
 
 impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
+    /// The ack with the measured configuration, each extension that reads beyond its
+    /// digit's limit by no more than two encoder counts put on the limit: the limit
+    /// button stops the digit there, the reading is within the encoder's resolution of it
+    /// (the planner refuses a start outside the limits, and so would the journal's next
+    /// plan).
+    fn report_measured(&self, a: ExecuteAck, q: Option<HandConfig>, pressed: Option<usize>) -> ExecuteAck {
+        let tol = 2.0 * self.drv.resolution_mm();
+        let hand = self.drv.hand();
+        let q = q.map(|mut q| {
+            for (k, d) in q.d_mm.iter_mut().enumerate().take(hand.digits()) {
+                let l = hand.limits(k);
+                if *d > l.hi_mm && *d <= l.hi_mm + tol {
+                    *d = l.hi_mm;
+                } else if *d < l.lo_mm && *d >= l.lo_mm - tol {
+                    *d = l.lo_mm;
+                }
+            }
+            q
+        });
+        with_measured(a, q, pressed)
+    }
+
     fn believed(&self, req: &ExecuteRequest) -> Result<(HandConfig, Option<usize>), String> {
         let q = req.believed.to_config();
         if q.d_mm.len() != self.drv.hand().digits() {
@@ -171,7 +193,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         };
         a.detail = text(&e.to_string());
         let b = self.drv.belief();
-        with_measured(a, b.config(), b.pressed)
+        self.report_measured(a, b.config(), b.pressed)
     }
 
     /// The hand's phases of the grasp motion, to absolute extensions (a phase
@@ -237,7 +259,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         match self.drv.turn_mm(delta_mm, closing) {
             Ok(_) => {
                 let b = self.drv.belief();
-                with_measured(ack, b.config(), b.pressed)
+                self.report_measured(ack, b.config(), b.pressed)
             }
             Err(e) => self.fault(ack, &e),
         }
@@ -288,7 +310,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         if let Err(e) = self.drv.assume(Belief::known(&measured.0, measured.1)) {
             return self.fault(ack, &e);
         }
-        with_measured(ack, Some(measured.0), measured.1)
+        self.report_measured(ack, Some(measured.0), measured.1)
     }
 
     fn home(&mut self, ack: ExecuteAck) -> ExecuteAck {
@@ -299,7 +321,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
             Ok(_) => {
                 self.trusted = true;
                 let b = self.drv.belief();
-                with_measured(ack, b.config(), b.pressed)
+                self.report_measured(ack, b.config(), b.pressed)
             }
             Err(e) => {
                 let mut a = ack;
