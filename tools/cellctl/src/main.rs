@@ -14,6 +14,7 @@ Examples:
   cellctl journal /tmp/cell export --mcap run.mcap             # the run for Foxglove
   cellctl compare                                              # the report's policy against ours
   cellctl plan config/examples/problem-3d.json                 # one adjustment procedure
+  cellctl soak --crashes 20 --seed 7                           # SIGKILLs mid-reconfiguration, then the checks
 
 Units: mm and degrees. Digit 0 is the thumb; fingers 1..n-1 counter-clockwise.
 `cellctl COMMAND --help` says what each command does, with an example.";

@@ -77,7 +77,7 @@ fn run(
 #[test]
 fn the_whole_cell_killed_at_seeded_instants_resumes_every_job() {
     for seed in seeds(&[1, 2, 3, 4, 5]) {
-        run(KillMode::Cell, Targets(&[], 0, 5.0), seed, crashes(40), 6);
+        run(KillMode::Cell, Targets(&[], 0, 5.0), seed, crashes(40), 8);
     }
 }
 

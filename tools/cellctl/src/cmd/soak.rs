@@ -14,6 +14,11 @@ use std::path::PathBuf;
 
 /// Inject crashes into a running cell and check it recovers.
 #[derive(ClapArgs)]
+#[command(
+    after_help = "Examples:\n  cellctl soak --crashes 20 --seed 7                 # whole-cell and actor kills, drawn\n  \
+                  cellctl soak --crashes 40 --seed 3 --kill cell --json\n  \
+                  cellctl soak --crashes 10 --kill actors --actors hand --answer-timeout-s 3"
+)]
 pub struct Args {
     /// Crash points to inject.
     #[arg(long, default_value_t = 20)]
@@ -45,10 +50,10 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     spare_tail: usize,
     /// Crashes per job at most.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 8)]
     per_job: usize,
-    /// Jobs per state directory (the soak goes on with a fresh state directory, homing
-    /// the same hand again, until every crash point is injected).
+    /// Jobs per state directory (the soak goes on with a fresh world and state directory
+    /// until every crash point is injected).
     #[arg(long, default_value_t = 1)]
     jobs: usize,
     /// The seeded delay after the chosen instruction begins is at most this, ms.
