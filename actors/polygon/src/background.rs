@@ -1,7 +1,7 @@
 //! The table model: a smooth illumination surface fitted to the table, used to flat-field
 //! the image (this is the pipeline's *contrast balancing*, report §V-A).
 //!
-//! The image is cut into blocks of `b x b` pixels; each channel `c` of the block means is fitted
+//! The image is cut into blocks of `b x b` pixels ([`BLOCKS_ACROSS`] along its longer side); each channel `c` of the block means is fitted
 //! by a bivariate polynomial of total degree 4 in normalised coordinates,
 //! `B_c(x, y) = Σ_{i+j≤4} a_cij x^i y^j`, by iteratively reweighted least squares: blocks whose
 //! relative residual `max_c |m_c / B_c − 1|` exceeds `max(3σ, 2 %)` (σ from the median absolute
@@ -11,17 +11,27 @@
 
 use crate::PolygonError;
 
+/// Blocks across the longer side of the image (at least 4 pixels each): 6 pixels of the
+/// 320-pixel working image of a 640x480 frame, 53x40 blocks. (80x60 blocks gave the same
+/// outlines within 0.03 mm at 1.6x the fitting time; 40x30 lost 0.5 mm on the sugar box.)
+pub const BLOCKS_ACROSS: usize = 53;
+
 /// Number of monomials `x^i y^j` with `i + j ≤ 4`.
 pub const TERMS: usize = 15;
 const DEGREE: usize = 4;
 
 /// Monomials at normalised `(x, y)`.
 fn basis(x: f64, y: f64) -> [f64; TERMS] {
+    let (mut xp, mut yp) = ([1.0; DEGREE + 1], [1.0; DEGREE + 1]);
+    for i in 1..=DEGREE {
+        xp[i] = xp[i - 1] * x;
+        yp[i] = yp[i - 1] * y;
+    }
     let mut out = [0.0; TERMS];
     let mut k = 0;
     for d in 0..=DEGREE {
         for j in 0..=d {
-            out[k] = x.powi((d - j) as i32) * y.powi(j as i32);
+            out[k] = xp[d - j] * yp[j];
             k += 1;
         }
     }
@@ -45,7 +55,7 @@ pub struct TableModel {
 impl TableModel {
     /// Fit the table illumination to an 8-bit BGR image.
     pub fn fit(bgr: &[u8], width: usize, height: usize) -> Result<Self, PolygonError> {
-        let block = (width.max(height) / 80).max(4);
+        let block = (width.max(height) / BLOCKS_ACROSS).max(4);
         let (bw, bh) = (width / block, height / block);
         if bw < 8 || bh < 6 {
             return Err(PolygonError::BadImage(format!("{width}x{height} is too small")));
@@ -71,21 +81,27 @@ impl TableModel {
             }
         }
         let bases: Vec<[f64; TERMS]> = pos.iter().map(|p| basis(p[0], p[1])).collect();
+        let all = normal_all(&bases, &means);
         let mut inliers = vec![true; bw * bh];
         let mut coeffs = [[0.0; TERMS]; 3];
         for _ in 0..6 {
-            coeffs = solve_ls(&bases, &means, &inliers)
+            coeffs = solve_ls(&all, &bases, &means, &inliers)
                 .ok_or_else(|| PolygonError::NoTable("illumination fit is singular".into()))?;
-            let dev: Vec<f64> = (0..bw * bh)
-                .map(|i| {
-                    (0..3)
+            // max_c |m_c / B_c − 1| per block, B evaluated by rows (Horner in x on each row's polynomial).
+            let mut dev = vec![0.0f64; bw * bh];
+            for by in 0..bh {
+                let p = row_poly_at(&coeffs, pos[by * bw][1]);
+                for bx in 0..bw {
+                    let (i, x) = (by * bw + bx, pos[by * bw + bx][0]);
+                    dev[i] = (0..3)
                         .map(|c| {
-                            let f = dot(&coeffs[c], &bases[i]).max(1.0);
+                            let q = &p[c];
+                            let f = ((((q[4] * x + q[3]) * x + q[2]) * x + q[1]) * x + q[0]).max(1.0);
                             (means[i][c] / f - 1.0).abs()
                         })
-                        .fold(0.0, f64::max)
-                })
-                .collect();
+                        .fold(0.0, f64::max);
+                }
+            }
             let mut kept: Vec<f64> = dev.iter().zip(&inliers).filter(|(_, k)| **k).map(|(d, _)| *d).collect();
             let sigma = 1.4826 * median(&mut kept);
             let limit = (3.0 * sigma).max(0.02);
@@ -140,18 +156,20 @@ impl TableModel {
     /// The polynomial of row `v` as coefficients in powers of the normalised column,
     /// `B_c(x) = Σ_i p_i x^i` (Horner-friendly), for each channel.
     pub(crate) fn row_poly(&self, v: usize) -> [[f64; DEGREE + 1]; 3] {
-        let y = norm(v as f64, self.height);
-        let mut out = [[0.0; DEGREE + 1]; 3];
-        for (c, o) in out.iter_mut().enumerate() {
-            let mut k = 0;
-            for d in 0..=DEGREE {
-                for j in 0..=d {
-                    o[d - j] += self.coeffs[c][k] * y.powi(j as i32);
-                    k += 1;
-                }
-            }
+        row_poly_at(&self.coeffs, norm(v as f64, self.height))
+    }
+
+    /// The same illumination for the image `factor` times larger in each direction, of which
+    /// the fitted image is the block-average reduction (OpenCV `INTER_AREA`). The pixel `u` of
+    /// the large image lies at `(u + 0.5) / factor − 0.5` of the small one, so both have the
+    /// same normalised coordinate `2 (u + 0.5) / n − 1`: the coefficients carry over unchanged.
+    pub fn upscaled(&self, factor: usize) -> Self {
+        Self {
+            width: self.width * factor,
+            height: self.height * factor,
+            block: self.block * factor,
+            ..self.clone()
         }
-        out
     }
 
     /// Image width, pixels.
@@ -168,6 +186,25 @@ impl TableModel {
     pub(crate) fn norm_u(&self, u: f64) -> f64 {
         norm(u, self.width)
     }
+}
+
+/// The polynomials of `coeffs` on the row at normalised `y`, as coefficients in powers of `x`.
+fn row_poly_at(coeffs: &[[f64; TERMS]; 3], y: f64) -> [[f64; DEGREE + 1]; 3] {
+    let mut yp = [1.0; DEGREE + 1];
+    for j in 1..=DEGREE {
+        yp[j] = yp[j - 1] * y;
+    }
+    let mut out = [[0.0; DEGREE + 1]; 3];
+    for (c, o) in out.iter_mut().enumerate() {
+        let mut k = 0;
+        for d in 0..=DEGREE {
+            for j in 0..=d {
+                o[d - j] += coeffs[c][k] * yp[j];
+                k += 1;
+            }
+        }
+    }
+    out
 }
 
 fn norm(p: f64, n: usize) -> f64 {
@@ -187,25 +224,47 @@ pub(crate) fn median(v: &mut [f64]) -> f64 {
     v[m]
 }
 
+/// Width of the augmented normal matrix `[AᵀA | Aᵀb_B Aᵀb_G Aᵀb_R]`.
+const W: usize = TERMS + 3;
+
+/// Add `sign` times block `(b, m)`'s terms to the upper triangle of the augmented normal matrix.
+fn accumulate(a: &mut [[f64; W]; TERMS], b: &[f64; TERMS], m: &[f64; 3], sign: f64) {
+    for i in 0..TERMS {
+        let bi = sign * b[i];
+        let row = &mut a[i];
+        for j in i..TERMS {
+            row[j] += bi * b[j];
+        }
+        for c in 0..3 {
+            row[TERMS + c] += bi * m[c];
+        }
+    }
+}
+
+/// The normal equations of all blocks, from which [`solve_ls`] subtracts the rejected ones (a
+/// fraction of the image), so that each reweighting pass costs in the rejected blocks only.
+fn normal_all(bases: &[[f64; TERMS]], means: &[[f64; 3]]) -> [[f64; W]; TERMS] {
+    let mut a = [[0.0f64; W]; TERMS];
+    for (b, m) in bases.iter().zip(means) {
+        accumulate(&mut a, b, m, 1.0);
+    }
+    a
+}
+
 /// Least squares on the kept blocks by the normal equations, for the three channels at once
 /// (they share the matrix `AᵀA`; only `Aᵀb_c` differs): Gauss–Jordan elimination with partial
-/// pivoting on `[AᵀA | Aᵀb_B Aᵀb_G Aᵀb_R]`, 15 unknowns. `AᵀA` is accumulated on its upper
-/// triangle and mirrored.
-fn solve_ls(bases: &[[f64; TERMS]], means: &[[f64; 3]], keep: &[bool]) -> Option<[[f64; TERMS]; 3]> {
-    const W: usize = TERMS + 3;
-    let mut a = [[0.0f64; W]; TERMS];
+/// pivoting on `[AᵀA | Aᵀb_B Aᵀb_G Aᵀb_R]`, 15 unknowns. `all` holds the upper triangle summed
+/// over every block ([`normal_all`]); the blocks not kept are subtracted, then it is mirrored.
+fn solve_ls(
+    all: &[[f64; W]; TERMS],
+    bases: &[[f64; TERMS]],
+    means: &[[f64; 3]],
+    keep: &[bool],
+) -> Option<[[f64; TERMS]; 3]> {
+    let mut a = *all;
     for ((b, m), k) in bases.iter().zip(means).zip(keep) {
         if !*k {
-            continue;
-        }
-        for i in 0..TERMS {
-            let row = &mut a[i];
-            for j in i..TERMS {
-                row[j] += b[i] * b[j];
-            }
-            for c in 0..3 {
-                row[TERMS + c] += b[i] * m[c];
-            }
+            accumulate(&mut a, b, m, -1.0);
         }
     }
     for i in 0..TERMS {

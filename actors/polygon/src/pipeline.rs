@@ -1,19 +1,20 @@
 //! The whole polygonization (report §V-A), made robust:
 //!
 //! 1. sanity of the frame (blank or saturated → error);
-//! 2. light 3x3 Gaussian denoising;
+//! 2. the *working image*: the frame reduced 2x by 2x2 block averages (which also denoises);
 //! 3. contrast balancing: flat-field by the fitted table illumination ([`crate::TableModel`]);
 //! 4. thresholding against that background model, close and open ([`crate::segment`]);
-//! 5. blob choice: specks and border-cut objects rejected, largest in the pick-up zone ([`crate::blob`]);
-//! 6. hole filling and sub-pixel edge placement ([`crate::refine`]);
+//! 5. blob choice: specks and border-cut objects rejected, largest in the pick-up zone
+//!    ([`crate::blob`]); grey parts on the side of the object away from its shadow joined
+//!    ([`crate::shadow`]);
+//! 6. back at full resolution, in a window around the blob only: hole filling and sub-pixel
+//!    edge placement ([`crate::refine`]);
 //! 7. pixels → table mm by the homography, then Douglas–Peucker with `tolerance_mm` on the table,
 //!    counter-clockwise, checked simple.
 
 use crate::error::cv;
 use crate::geometry::{douglas_peucker, is_simple, signed_area, to_ccw};
 use crate::{Bgr, Blob, Features, Homography, PolygonError, TableModel};
-use opencv::core::{BORDER_REPLICATE, Size};
-use opencv::imgproc;
 use opencv::prelude::*;
 use serde::Serialize;
 use shared::PolygonSection;
@@ -41,6 +42,9 @@ pub struct ObjectOutline {
     /// Number of non-speck candidate blobs seen.
     #[serde(skip)]
     pub candidates: usize,
+    /// The shadow side found and the grey pixels joined on the lit side ([`crate::shadow`]).
+    #[serde(skip)]
+    pub lit_side: crate::shadow::LitSide,
 }
 
 impl ObjectOutline {
@@ -104,17 +108,21 @@ impl Polygonizer {
     /// Polygonize an 8-bit BGR image.
     pub fn polygonize(&self, img: &Bgr) -> Result<ObjectOutline, PolygonError> {
         check_exposure(img)?;
-        let src = img.to_mat()?;
-        let mut smooth = Mat::default();
-        imgproc::gaussian_blur(&src, &mut smooth, Size::new(3, 3), 0.0, 0.0, BORDER_REPLICATE)
-            .map_err(cv("denoise"))?;
-        let data = smooth.data_bytes().map_err(cv("denoise"))?;
-        let (w, h) = (img.width, img.height);
+        let full = img.as_mat()?;
+        let small = crate::image::half(&full)?;
+        let data = small.data_bytes().map_err(cv("working image"))?;
+        let (w, h) = (small.cols() as usize, small.rows() as usize);
         let model = TableModel::fit(data, w, h)?;
         let feats = Features::compute(data, &model);
-        let coarse = crate::segment::coarse_mask(&feats, self.cfg.shadow_floor)?;
-        let (blob_mask, blob, all) = crate::blob::choose(&coarse, w, h, &self.h, &self.cfg)?;
-        let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats)?;
+        let rule = crate::segment::PixelRule::new(&feats, self.cfg.shadow_floor);
+        let coarse = crate::segment::coarse_mask(&feats, &rule)?;
+        // Working pixel (u, v) is centred on (2u + 0.5, 2v + 0.5) of the frame.
+        let to_full = Homography([2.0, 0.0, 0.5, 0.0, 2.0, 0.5, 0.0, 0.0, 1.0]);
+        let (mut blob_mask, mut blob, all) = crate::blob::choose(&coarse, w, h, &self.h.compose(&to_full), &self.cfg)?;
+        let lit_side = crate::shadow::join_lit_side(&mut blob_mask, &feats, &rule)?;
+        blob.bbox = blob.bbox.map(|x| 2 * x);
+        blob.area_px *= 4;
+        let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats, &rule, 2, &full, &model.upscaled(2))?;
         let ring_mm: Vec<[f64; 2]> = ring_px.iter().map(|p| self.h.apply(p[0], p[1])).collect();
         if !ring_mm.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
             return Err(PolygonError::Homography("maps part of the object to infinity".into()));
@@ -149,6 +157,7 @@ impl Polygonizer {
             outline_px,
             blob,
             candidates: all.len(),
+            lit_side,
         })
     }
 }
@@ -159,13 +168,26 @@ pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
     if n == 0.0 {
         return Err(PolygonError::BadImage("empty image".into()));
     }
-    // Integer sums of the channel sums g3 = B + G + R (grey = g3 / 3), exact for any frame size.
+    // Integer sums of the channel sums g3 = B + G + R (grey = g3 / 3), exact for any frame size,
+    // over every other row (statistics of the frame, not of each pixel, are wanted).
     let (mut sum, mut sum2, mut sat) = (0u64, 0u64, 0usize);
-    for px in img.data.chunks_exact(3) {
-        let g3 = px[0] as u64 + px[1] as u64 + px[2] as u64;
-        sum += g3;
-        sum2 += g3 * g3;
-        sat += usize::from(px[0] >= 254 || px[1] >= 254 || px[2] >= 254);
+    let n = (img.height.div_ceil(2) * img.width) as f64;
+    for row in img.data.chunks_exact(img.width * 3).step_by(2) {
+        // u32 sums over runs of 4096 pixels vectorise and cannot overflow (g3² ≤ 585 225).
+        let (mut rs, mut rs2, mut rsat) = (0u64, 0u64, 0usize);
+        for part in row.chunks(3 * 4096) {
+            let (mut s1, mut s2, mut st) = (0u32, 0u32, 0u32);
+            for px in part.chunks_exact(3) {
+                let g3 = px[0] as u32 + px[1] as u32 + px[2] as u32;
+                s1 += g3;
+                s2 += g3 * g3;
+                st += u32::from(px[0].max(px[1]).max(px[2]) >= 254);
+            }
+            (rs, rs2, rsat) = (rs + s1 as u64, rs2 + s2 as u64, rsat + st as usize);
+        }
+        sum += rs;
+        sum2 += rs2;
+        sat += rsat;
     }
     let percent = 100.0 * sat as f64 / n;
     if percent > MAX_SATURATED_PERCENT {

@@ -15,10 +15,15 @@
 //!
 //! A neutral darkening between `shadow_floor` and the table is shadow and stays table. Dark
 //! grey parts enclosed by the object (a can's lid) are recovered by hole filling, and strong
-//! edges next to the mask with a highlight nearby (a metal rim) are added ([`add_texture`]).
+//! edges next to the mask with a highlight nearby (a metal rim), or darkened creased relief (a
+//! can's ringed wall), are added ([`add_texture`]).
 //!
-//! Then a morphological *close* (11x11 ellipse) bridges small gaps on the object's edge and an
-//! *open* (3x3) removes isolated noise pixels; specks are rejected later by area ([`crate::blob`]).
+//! Then a morphological *close* ([`CLOSE_PX`] ellipse) bridges small gaps on the object's edge and
+//! an *open* (3x3 cross) removes isolated noise pixels; specks are rejected later by area
+//! ([`crate::blob`]).
+//!
+//! All of this runs on the working image, the frame reduced 2x by block averages (see
+//! [`crate::Polygonizer`]); sizes in pixels below are of that image (one is two of the frame).
 
 use crate::Features;
 use crate::PolygonError;
@@ -35,22 +40,44 @@ pub const K_SIGMA: f64 = 6.0;
 /// whose colour differs slightly from the key light's (measured ≈ 0.07 on the YCB renderings).
 pub const SHADOW_TINT: f32 = 0.12;
 
-/// Diameter of the closing's elliptic kernel, pixels.
-pub const CLOSE_PX: i32 = 11;
+/// Diameter of the closing's elliptic kernel, pixels (of the working image: 10 of the frame).
+pub const CLOSE_PX: i32 = 5;
+
+/// The per-pixel thresholds of one image (see the module's documentation).
+#[derive(Debug, Clone, Copy)]
+pub struct PixelRule {
+    /// Chroma threshold `median_k + K·σ_k` of a lit pixel.
+    pub chroma: f32,
+    /// Brightness above which a pixel is object.
+    pub bright: f32,
+    /// Brightness below which a pixel is object (`shadow_floor`).
+    pub dark: f32,
+}
+
+impl PixelRule {
+    /// The thresholds measured on the table of `f`, with the configured `shadow_floor`.
+    pub fn new(f: &Features, shadow_floor: f64) -> Self {
+        Self {
+            chroma: (f.chroma_median + K_SIGMA * f.sigma_chroma) as f32,
+            bright: (1.0 + K_SIGMA * f.sigma_brightness) as f32,
+            dark: shadow_floor as f32,
+        }
+    }
+
+    /// Whether a pixel of brightness `s` and chroma `k` differs from the table (and from a shadow).
+    #[inline]
+    pub fn is_object(&self, s: f32, k: f32) -> bool {
+        k > self.chroma + SHADOW_TINT * (1.0 - s).max(0.0) || s > self.bright || s < self.dark
+    }
+}
 
 /// The coarse mask (0 or 255), row-major.
-pub fn coarse_mask(f: &Features, shadow_floor: f64) -> Result<Vec<u8>, PolygonError> {
-    let kt = (f.chroma_median + K_SIGMA * f.sigma_chroma) as f32;
-    let bt = (1.0 + K_SIGMA * f.sigma_brightness) as f32;
-    let dt = shadow_floor as f32;
+pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonError> {
     let raw: Vec<u8> = f
         .chroma
         .iter()
         .zip(&f.brightness)
-        .map(|(&k, &s)| {
-            let kt_s = kt + SHADOW_TINT * (1.0 - s).max(0.0);
-            if k > kt_s || s > bt || s < dt { 255 } else { 0 }
-        })
+        .map(|(&k, &s)| if rule.is_object(s, k) { 255 } else { 0 })
         .collect();
     let raw = add_texture(raw, f)?;
     let m = mask_to_mat(&raw, f.width, f.height)?;
@@ -68,12 +95,16 @@ pub fn coarse_mask(f: &Features, shadow_floor: f64) -> Result<Vec<u8>, PolygonEr
 ///
 /// * its texture `t > median_t + K_TEXTURE·σ_t` (a strong edge, far above the table's grain),
 /// * it lies within [`TEXTURE_REACH_PX`] of the mask (farther away it is a mark on the table),
-/// * and it is not a shadow's edge: somewhere in its 9x9 neighbourhood `s > 1 + K_HIGHLIGHT·σ_s`
+/// * and it is not a shadow's edge: somewhere in its [`HIGHLIGHT_PX`]² neighbourhood `s > 1 + K_HIGHLIGHT·σ_s`
 ///   (brighter than the table: a highlight, which no shadow has). A shadow's edge, hard or
 ///   soft, runs between the table (`s ≈ 1`) and a darkening, and is never added.
 ///
-/// The price: a grey part lit darker than the table with no highlight near its edge (the
-/// under-side of a black handle) is told from a shadow neither here nor by the thresholds.
+/// A pixel is also added when it lies in *relief* ([`relief`]: darkened and creased, like a
+/// can's ringed wall).
+///
+/// The price: a smooth grey part lit darker than the table with no highlight near its edge
+/// (the under-side of a black handle) is told from a shadow neither here nor by the thresholds
+/// (the blob's lit side is tried later, [`crate::shadow`]).
 fn add_texture(mut raw: Vec<u8>, f: &Features) -> Result<Vec<u8>, PolygonError> {
     let (w, h) = (f.width, f.height);
     let tt = (f.texture_median + K_TEXTURE * f.sigma_texture) as f32;
@@ -88,20 +119,121 @@ fn add_texture(mut raw: Vec<u8>, f: &Features) -> Result<Vec<u8>, PolygonError> 
     )?;
     let near = mat_bytes(&near)?;
     let s = Mat::new_rows_cols_with_data(h as i32, w as i32, &f.brightness).map_err(cv("brightness"))?;
-    let k9 = imgproc::get_structuring_element(imgproc::MORPH_RECT, Size::new(9, 9), Point::new(-1, -1))
-        .map_err(cv("structuring element"))?;
+    let k9 = imgproc::get_structuring_element(
+        imgproc::MORPH_RECT,
+        Size::new(HIGHLIGHT_PX, HIGHLIGHT_PX),
+        Point::new(-1, -1),
+    )
+    .map_err(cv("structuring element"))?;
     let mut smax = Mat::default();
     let border = imgproc::morphology_default_border_value().map_err(cv("border"))?;
     let anchor = Point::new(-1, -1);
     imgproc::dilate(&s, &mut smax, &k9, anchor, 1, BORDER_REPLICATE, border).map_err(cv("local max"))?;
     let smax = smax.data_typed::<f32>().map_err(cv("local max"))?;
+    let relief = relief(&raw, &near, f)?;
     for (i, r) in raw.iter_mut().enumerate() {
-        if *r == 0 && near[i] != 0 && f.texture[i] > tt && smax[i] > bright {
+        if *r == 0 && near[i] != 0 && (relief[i] || (smax[i] > bright && f.texture(i % w, i / w) > tt)) {
             *r = 255;
         }
     }
     Ok(raw)
 }
+
+/// The darkened pixels near the mask that lie in *relief*: grey object parts such as a can's
+/// ringed metal wall are darker than the table but not smooth. Of the pixels not yet object,
+/// within reach of the mask and darkened (`s < 1 − K·σ_s`), those with a strong 4-neighbour
+/// Laplacian `|Δs| > K_RELIEF·σ_s` are *creases*, valleys (`Δs > 0`) or ridges (`Δs < 0`); a
+/// pixel is relief when its [`RELIEF_PX`]² window holds creases on at least [`RELIEF_SHARE`] of
+/// its pixels, with valleys and ridges each on at least [`RELIEF_EACH`]. A shadow, soft or hard,
+/// is smooth inside; its edges are valleys only (the darkened side of a step), so a strip of
+/// shadow between two edges is not relief.
+///
+/// Measured margin (YCB renderings and the hard-shadow variant, see docs/vision.md): with
+/// `K_RELIEF` 8 instead of 10, or windows of 9 px with a share of 0.15, the hard shadow beside
+/// the fixtures' large clamp or apple becomes relief; with a share of 0.3, the can's wall stops
+/// connecting to it.
+fn relief(raw: &[u8], near: &[u8], f: &Features) -> Result<Vec<bool>, PolygonError> {
+    let (w, h) = (f.width, f.height);
+    let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
+    let lt = (K_RELIEF * f.sigma_brightness) as f32;
+    let sb = &f.brightness;
+    // +1 valley, −1 ridge; and the creases' bounding box (relief can only lie near it).
+    let mut creases = vec![0i8; w * h];
+    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+    for v in 1..h.saturating_sub(1) {
+        for u in 1..w - 1 {
+            let i = v * w + u;
+            if raw[i] != 0 || near[i] == 0 || sb[i] >= dark {
+                continue;
+            }
+            let lap = sb[i - 1] + sb[i + 1] + sb[i - w] + sb[i + w] - 4.0 * sb[i];
+            if lap.abs() > lt {
+                creases[i] = if lap > 0.0 { 1 } else { -1 };
+                (x0, y0, x1, y1) = (x0.min(u), y0.min(v), x1.max(u), y1.max(v));
+            }
+        }
+    }
+    let mut out = vec![false; w * h];
+    if x0 > x1 {
+        return Ok(out);
+    }
+    // Summed-area table of (valleys, ridges) over the box grown by half a window.
+    let r = (RELIEF_PX / 2) as usize;
+    let (x0, y0, x1, y1) = (
+        x0.saturating_sub(r),
+        y0.saturating_sub(r),
+        (x1 + r).min(w - 1),
+        (y1 + r).min(h - 1),
+    );
+    let (bw, bh) = (x1 - x0 + 1, y1 - y0 + 1);
+    let mut sat = vec![[0u32; 2]; (bw + 1) * (bh + 1)];
+    for v in 0..bh {
+        let mut row = [0u32; 2];
+        for u in 0..bw {
+            match creases[(y0 + v) * w + x0 + u] {
+                1 => row[0] += 1,
+                -1 => row[1] += 1,
+                _ => {}
+            }
+            let up = sat[v * (bw + 1) + u + 1];
+            sat[(v + 1) * (bw + 1) + u + 1] = [up[0] + row[0], up[1] + row[1]];
+        }
+    }
+    let area = (RELIEF_PX * RELIEF_PX) as f32;
+    let (need, each) = (RELIEF_SHARE * area, RELIEF_EACH * area);
+    for v in 0..bh {
+        for u in 0..bw {
+            let i = (y0 + v) * w + x0 + u;
+            if raw[i] != 0 || near[i] == 0 || sb[i] >= dark {
+                continue;
+            }
+            let (ua, ub, va, vb) = (
+                u.saturating_sub(r),
+                (u + r + 1).min(bw),
+                v.saturating_sub(r),
+                (v + r + 1).min(bh),
+            );
+            let at = |x: usize, y: usize| sat[y * (bw + 1) + x];
+            let (a, b, c, d) = (at(ua, va), at(ub, va), at(ua, vb), at(ub, vb));
+            let valleys = (d[0] + a[0] - b[0] - c[0]) as f32;
+            let ridges = (d[1] + a[1] - b[1] - c[1]) as f32;
+            out[i] = valleys + ridges >= need && valleys >= each && ridges >= each;
+        }
+    }
+    Ok(out)
+}
+
+/// Laplacian threshold of a crease, in units of the table's brightness spread (see [`relief`]).
+pub const K_RELIEF: f64 = 10.0;
+
+/// Side of the window of the relief test (working pixels).
+pub const RELIEF_PX: i32 = 9;
+
+/// Share of a window's pixels that must be creases for relief.
+pub const RELIEF_SHARE: f32 = 0.2;
+
+/// Share of a window's pixels that must be valleys, and ridges, for relief.
+pub const RELIEF_EACH: f32 = 0.06;
 
 /// Brightness above the table, in units of its spread, that marks a highlight (see [`add_texture`]).
 pub const K_HIGHLIGHT: f64 = 6.0;
@@ -109,8 +241,11 @@ pub const K_HIGHLIGHT: f64 = 6.0;
 /// Threshold factor on the table's texture spread.
 pub const K_TEXTURE: f64 = 40.0;
 
-/// How far (pixels) textured pixels may extend the colour/brightness mask.
-pub const TEXTURE_REACH_PX: i32 = 12;
+/// How far (pixels of the working image) textured pixels may extend the colour/brightness mask.
+pub const TEXTURE_REACH_PX: i32 = 6;
+
+/// Side of the square in which a highlight must lie next to a textured pixel (working pixels).
+pub const HIGHLIGHT_PX: i32 = 5;
 
 /// An elliptic structuring element of `n x n` pixels.
 pub(crate) fn ellipse(n: i32) -> Result<Mat, PolygonError> {
