@@ -119,6 +119,21 @@ fn with_measured(mut a: ExecuteAck, q: Option<HandConfig>, pressed: Option<usize
     a
 }
 
+/// An extension measured by the encoder, `d_mm`, on the digit's limits when it lies past
+/// one by at most one encoder count (`1 / counts_per_mm`): a turn that ran into a limit
+/// (its button) reads up to a count beyond it, and a configuration outside the limits
+/// is refused by the planner as a start. Farther out it is returned as measured.
+fn within_a_count(d_mm: f64, limits: shared::Limits, counts_per_mm: f64) -> f64 {
+    let count = 1.0 / counts_per_mm + 1e-9;
+    if d_mm > limits.hi_mm && d_mm - limits.hi_mm <= count {
+        limits.hi_mm
+    } else if d_mm < limits.lo_mm && limits.lo_mm - d_mm <= count {
+        limits.lo_mm
+    } else {
+        d_mm
+    }
+}
+
 fn refused(mut a: ExecuteAck, why: String) -> ExecuteAck {
     a.status = exec_status::REFUSED;
     a.detail = text(&why);
@@ -268,11 +283,12 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         };
         let measured = match self.log.last() {
             Some(r) if r.seq == req.seq && r.boot_id == boot => {
-                let travel = (now - r.encoder_before) as f64 / self.drv.config().counts_per_mm;
+                let counts_per_mm = self.drv.config().counts_per_mm;
+                let travel = (now - r.encoder_before) as f64 / counts_per_mm;
                 let mut m = r.believed.clone();
                 for (k, d) in m.d_mm.iter_mut().enumerate() {
                     if r.pressed != Some(k) {
-                        *d += travel;
+                        *d = within_a_count(*d + travel, self.drv.hand().limits(k), counts_per_mm);
                     }
                 }
                 // executed: the thumb moved (by at least one count)
@@ -351,5 +367,22 @@ impl ArmOps for WorldSocketArm {
             .as_f64()
             .map(|a| -a)
             .ok_or_else(|| format!("turn_body: {v}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_reading_one_count_past_a_limit_is_the_limit() {
+        let l = shared::Limits {
+            lo_mm: 40.0,
+            hi_mm: 120.0,
+        };
+        assert_eq!(within_a_count(120.02, l, 50.0), 120.0);
+        assert_eq!(within_a_count(39.98, l, 50.0), 40.0);
+        assert_eq!(within_a_count(119.5, l, 50.0), 119.5);
+        assert_eq!(within_a_count(120.05, l, 50.0), 120.05, "farther out: as measured");
     }
 }
