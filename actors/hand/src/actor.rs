@@ -132,22 +132,15 @@ fn refused(mut a: ExecuteAck, why: String) -> ExecuteAck {
 }
 
 impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
-    /// The ack with the measured configuration, each extension that reads beyond its
-    /// digit's limit by no more than two encoder counts put on the limit: the limit
-    /// button stops the digit there, the reading is within the encoder's resolution of it
-    /// (the planner refuses a start outside the limits, and so would the journal's next
-    /// plan).
+    /// The ack with the measured configuration, every extension on its digit's limit
+    /// when it reads past it by at most one encoder count ([`within_a_count`]): every
+    /// measurement the hand reports (a turn's, a reconciliation's, homing's) goes
+    /// through here.
     fn report_measured(&self, a: ExecuteAck, q: Option<HandConfig>, pressed: Option<usize>) -> ExecuteAck {
-        let tol = 2.0 * self.drv.resolution_mm();
-        let hand = self.drv.hand();
+        let (hand, counts_per_mm) = (self.drv.hand(), self.drv.config().counts_per_mm);
         let q = q.map(|mut q| {
             for (k, d) in q.d_mm.iter_mut().enumerate().take(hand.digits()) {
-                let l = hand.limits(k);
-                if *d > l.hi_mm && *d <= l.hi_mm + tol {
-                    *d = l.hi_mm;
-                } else if *d < l.lo_mm && *d >= l.lo_mm - tol {
-                    *d = l.lo_mm;
-                }
+                *d = within_a_count(*d, hand.limits(k), counts_per_mm);
             }
             q
         });
@@ -173,7 +166,8 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         // redelivered to a restarted actor; a phase sent again resumes its own number
         let last = self.log.last().map_or(0, |r| r.seq);
         let stale = match req.command {
-            exec_command::INSTRUCTION | exec_command::GRASP => req.seq <= last,
+            // homing moves the hand too: a homing redelivered from the history must not run again
+            exec_command::INSTRUCTION | exec_command::GRASP | exec_command::HOME => req.seq <= last,
             exec_command::GRASP_RESUME => req.seq < last,
             _ => false,
         };
@@ -186,7 +180,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
     fn answer(&mut self, req: &ExecuteRequest) -> ExecuteAck {
         let ack = ExecuteAck::for_request(req);
         match req.command {
-            exec_command::HOME => self.home(ack),
+            exec_command::HOME => self.home(req, ack),
             exec_command::MEASURE => self.measure(req, ack),
             exec_command::GRASP | exec_command::GRASP_RESUME => self.grasp(req, ack),
             exec_command::INSTRUCTION => match Instruction::try_from(req.instruction) {
@@ -301,7 +295,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
                 let mut m = r.believed.clone();
                 for (k, d) in m.d_mm.iter_mut().enumerate() {
                     if r.pressed != Some(k) {
-                        *d = within_a_count(*d + travel, self.drv.hand().limits(k), counts_per_mm);
+                        *d += travel; // put on a limit it passes by a count in `report_measured`
                     }
                 }
                 // executed: the thumb moved (by at least one count)
@@ -329,7 +323,22 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         self.report_measured(ack, Some(measured.0), measured.1)
     }
 
-    fn home(&mut self, ack: ExecuteAck) -> ExecuteAck {
+    fn home(&mut self, req: &ExecuteRequest, ack: ExecuteAck) -> ExecuteAck {
+        if self.arm.is_none() {
+            return refused(ack, "homing needs the arm's operations, none configured".into());
+        }
+        // the request's number is recorded first, like a turn's: the same homing handed
+        // again to a restarted actor (the service's history) is ignored
+        let record = StepRecord {
+            seq: req.seq,
+            boot_id: self.drv.identity().map_or(0, |i| i.boot_id),
+            encoder_before: self.drv.read_encoder().unwrap_or(0),
+            believed: req.believed.to_config(),
+            pressed: None,
+        };
+        if let Err(e) = self.log.write(&record) {
+            return refused(ack, format!("step record: {e}"));
+        }
         let Some(arm) = self.arm.as_mut() else {
             return refused(ack, "homing needs the arm's operations, none configured".into());
         };

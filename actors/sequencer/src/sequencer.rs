@@ -397,10 +397,11 @@ impl<S: Supervision> Sequencer<S> {
             }
             NextAction::Home { reason } => {
                 self.report(&format!("homing the hand ({reason})"));
-                self.append(Event::HomingStarted { reason: reason.into() })?;
+                // the record's number is the request's (as an instruction's): a restarted
+                // hand actor handed the request again from the history ignores it
+                let seq = self.append(Event::HomingStarted { reason: reason.into() })?;
                 let (q, _) = self.believed();
                 let digits = self.opts.hand.digits();
-                let seq = self.request_id();
                 let req = ExecuteRequest {
                     seq,
                     command: exec_command::HOME,

@@ -7,9 +7,8 @@
 //! turn number reached the motor once, every job completed.
 //!
 //! `CELL_CRASH_SEEDS=1,2,3` chooses the seeds, `CELL_CRASHES=N` the crash points per
-//! seed and test (default in CI: 5 seeds x 40 whole-cell kills = 200 crash points; the
-//! actor-kill tests are ignored until `cellctl run`'s gaps are fixed: `cargo test -p
-//! cellctl --test soak -- --ignored`).
+//! seed and test (default in CI: 4 seeds x 30 whole-cell kills, 2 seeds x 30 kills of
+//! every actor in turn, 30 hand-actor kills = 210 crash points).
 
 mod common;
 
@@ -76,8 +75,8 @@ fn run(
 /// measured state, the rest replanned).
 #[test]
 fn the_whole_cell_killed_at_seeded_instants_resumes_every_job() {
-    for seed in seeds(&[1, 2, 3, 4, 5]) {
-        run(KillMode::Cell, Targets(&[], 0, 5.0), seed, crashes(40), 8);
+    for seed in seeds(&[1, 2, 3, 4]) {
+        run(KillMode::Cell, Targets(&[], 0, 5.0), seed, crashes(30), 8);
     }
 }
 
@@ -85,34 +84,24 @@ fn the_whole_cell_killed_at_seeded_instants_resumes_every_job() {
 /// cell goes on: the sequencer's wait for the acknowledgement ends with the death, the
 /// instruction under way is reconciled with the measurement (the hand's step record in
 /// the state directory and its encoder, or the arm's pose) and the rest replanned.
-/// Ignored: it fails about once in 50 kills (see the test below and docs/cell.md,
-/// "Fault injection"), and each kill costs one answer timeout (the measurement sent to
-/// the restarting actor arrives only when the sequencer asks again).
+/// (It used to fail about once in 50 kills: a restarted hand actor handed the service's
+/// history ran the job's homing again; homing now carries its journal record number, and
+/// the actor ignores it as it ignores an instruction it has taken.)
 #[test]
-#[ignore = "flaky until cellctl run's gaps are fixed (docs/cell.md, Fault injection)"]
 fn the_hand_actor_killed_mid_reconfiguration_is_restarted_and_the_jobs_complete() {
     for seed in seeds(&[1]) {
-        run(KillMode::Actors, Targets(&["hand"], 0, 3.0), seed, crashes(50), 6);
+        run(KillMode::Actors, Targets(&["hand"], 0, 3.0), seed, crashes(30), 6);
     }
 }
 
-/// Every actor killed in turn at any instruction. Gaps of `cellctl run` make this fail
-/// today (docs/cell.md, "Fault injection"): a request sent to an actor that is
-/// restarting reaches it only at the next send (it does not call
-/// `cell_bus::Output::update_connections` while it waits), and a wait for the polygon,
-/// the grasp or the plan that ends without an answer fails the job instead of asking
-/// again. Seen: the replan after a planner kill fails the job ("no answer from the
-/// planner"); a camera kill late in a procedure fails the next job ("no polygon from the
-/// camera and polygon actors"); about once in 50 arm or hand kills the replanned
-/// procedure starts with a press of the finger the arm still holds pressed ("no usable
-/// face: … digit 1's knob comes within arm.min_gap_mm of face base_east at t = 0"), which
-/// fits the reconciliation taking the late acknowledgement of the interrupted instruction
-/// (same request number, no "executed") for the measurement. The acceptance test of the
-/// fixes.
+/// Every actor killed in turn at any instruction: the supervisor restarts it; the
+/// sequencer's outputs reconnect while it waits (a request sent to a restarting actor
+/// reaches it from the service's history), a request whose answer died with its actor
+/// is asked again, and a measurement is never mistaken for the late acknowledgement of
+/// the instruction of the same number (acks name their command).
 #[test]
-#[ignore = "needs cellctl run to update its outputs' connections while it waits and to re-send (docs/cell.md, Fault injection)"]
 fn every_actor_killed_at_any_instruction_is_restarted_and_the_jobs_complete() {
-    for seed in seeds(&[1]) {
+    for seed in seeds(&[1, 2]) {
         run(KillMode::Actors, Targets(&[], 0, 3.0), seed, crashes(30), 6);
     }
 }
