@@ -253,20 +253,33 @@ pub fn run(args: Args) -> Result<()> {
     seq.supervise().ok();
     let _ = std::fs::remove_file(args.state.join(PID_FILE));
     result?;
-    summary(seq.journal(), &exits)
+    summary(seq.journal(), &cfg.time_model, &exits)
 }
 
-fn summary(journal: &JournalStore, exits: &[(String, supervisor::Exit)]) -> Result<()> {
+fn summary(journal: &JournalStore, time: &shared::TimeModel, exits: &[(String, supervisor::Exit)]) -> Result<()> {
     let s = journal.state();
     let records: Vec<_> = (1..=s.last_seq).filter_map(|k| journal.get(k).ok().flatten()).collect();
+    // the report's §V table: object, grasp quality, presses, modelled and executed
+    // reconfiguration time, success; then the journal's counts
     println!(
-        "\n{:>4}  {:<22} {:>6} {:>8} {:>6} {:>11}  outcome",
-        "job", "object", "plans", "started", "done", "reconciled"
+        "\n{:>4}  {:<22} {:>7} {:>7} {:>10} {:>10} {:>7}  {:>5} {:>7} {:>10}  outcome",
+        "job", "object", "quality", "presses", "modelled s", "executed s", "contact", "plans", "started", "reconciled"
     );
-    for j in sequencer::job_summaries(&records) {
+    let f = |x: Option<f64>, p: usize| x.map_or("-".to_string(), |x| format!("{x:.p$}"));
+    for j in sequencer::job_summaries(&records, time) {
         println!(
-            "{:>4}  {:<22} {:>6} {:>8} {:>6} {:>11}  {}",
-            j.job, j.object, j.plans, j.started, j.done, j.reconciled, j.outcome
+            "{:>4}  {:<22} {:>7} {:>7} {:>10} {:>10} {:>7}  {:>5} {:>7} {:>10}  {}",
+            j.job,
+            j.object,
+            f(j.quality, 3),
+            j.presses,
+            f(j.modelled_s, 1),
+            f(j.executed_s, 1),
+            j.contact.map_or("-", |c| if c { "yes" } else { "no" }),
+            j.plans,
+            j.started,
+            j.reconciled,
+            j.outcome
         );
     }
     println!(

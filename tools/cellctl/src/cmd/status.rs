@@ -84,7 +84,7 @@ pub fn run(args: Args) -> Result<()> {
     println!("target {}", v["target"]);
     println!("actors {}", v["actors"]);
     let view = ReadView::open(&args.state)?;
-    for j in job_summaries(&view.records) {
+    for j in job_summaries(&view.records, &shared::TimeModel::default()) {
         println!(
             "  job {:>3} {:<22} plans {} started {} done {} reconciled {}: {}",
             j.job, j.object, j.plans, j.started, j.done, j.reconciled, j.outcome
