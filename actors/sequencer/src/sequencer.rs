@@ -336,9 +336,11 @@ impl<S: Supervision> Sequencer<S> {
     }
 
     /// An e-stop asked for (the flag) is journaled first, then every motion halted.
-    /// Returns whether the cell is e-stopped.
+    /// Returns whether it happened now (a wait for a motion's answer ends then; a
+    /// measurement, which moves nothing, is still waited for while e-stopped).
     fn estop(&mut self) -> Result<bool> {
-        if self.opts.estop.swap(false, Ordering::Relaxed) && !self.state().estopped {
+        let now = self.opts.estop.swap(false, Ordering::Relaxed) && !self.state().estopped;
+        if now {
             self.append(Event::Operator {
                 command: OperatorCommand::Estop,
             })?;
@@ -352,7 +354,7 @@ impl<S: Supervision> Sequencer<S> {
                 }
             ));
         }
-        Ok(self.state().estopped)
+        Ok(now)
     }
 
     /// E-stopped: wait for a resume (journaled, then the fold reconciles whatever was

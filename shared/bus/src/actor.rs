@@ -160,7 +160,9 @@ pub fn serve<E: std::fmt::Display>(
         let r = waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, tick)
             .map_err(|e| ws_err(&e))?;
-        if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+        // SIGTERM/SIGINT end the actor; any other signal (the arm's e-stop, SIGUSR1) only
+        // interrupts the wait
+        if matches!(r, WaitSetRunResult::TerminationRequest) {
             return Ok(());
         }
     }

@@ -99,3 +99,77 @@ fn a_fresh_state_next_to_stale_records_runs_its_job() {
         assert!(new.join(f).is_file(), "no {f} in the new state directory");
     }
 }
+
+/// `cellctl estop` while the cell adjusts: the e-stop is journaled, the arm stops
+/// through its controller, the hand actor is killed (the firmware's watchdog stops the
+/// motor) and restarted, and no instruction starts until `cellctl resume`; then the job
+/// completes, the interrupted step reconciled, every end check holding.
+#[test]
+fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
+    let rig = common::rig(&["011_banana"], 25.0, 30.0);
+    let state = rig.state("state");
+    let mut cell = rig.cell(&state).unwrap();
+    let ctl = |what: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+            .args([what, "--state"])
+            .arg(&state)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "cellctl {what}: {out:?}");
+    };
+    // wait for the third instruction to begin, then e-stop
+    let mut begun = 0;
+    while begun < 3 {
+        match cell.next(Duration::from_secs(300)).unwrap() {
+            Next::Line(l) if l.progress().is_some_and(|(_, w)| w.starts_with("adjust step ")) => begun += 1,
+            Next::Line(_) => {}
+            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
+            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
+        }
+    }
+    ctl("estop");
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    let mut estopped = false;
+    while !estopped {
+        assert!(std::time::Instant::now() < deadline, "no e-stop:\n{}", cell.output());
+        if let Next::Line(l) = cell.next(Duration::from_secs(30)).unwrap() {
+            estopped = l.progress().is_some_and(|(_, w)| w.starts_with("E-STOP"));
+        }
+    }
+    // e-stopped: for two seconds nothing may start (the step under way is only measured)
+    let quiet = std::time::Instant::now() + Duration::from_secs(2);
+    while std::time::Instant::now() < quiet {
+        match cell.next(Duration::from_millis(200)).unwrap() {
+            Next::Line(l) => assert!(
+                !l.progress().is_some_and(|(_, w)| w.starts_with("adjust step ")),
+                "an instruction started while e-stopped: {}\n{}",
+                l.text,
+                cell.output()
+            ),
+            Next::Silent => {}
+            Next::Exited(st) => panic!("the cell exited {st} while e-stopped:\n{}", cell.output()),
+        }
+    }
+    let status = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args(["status", "--json", "--state"])
+        .arg(&state)
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&status.stdout).unwrap();
+    assert_eq!(v["state"].as_str(), Some("estopped"), "{v}");
+    ctl("resume");
+    let (st, out) = cell.wait(Duration::from_secs(300)).unwrap();
+    assert!(st.success(), "cellctl run after the resume:\n{out}");
+    let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
+    assert!(jobs[&1].started > 0, "{jobs:?}");
+    let view = journal_store::ReadView::open(&state).unwrap();
+    let ops: Vec<String> = view
+        .records
+        .iter()
+        .filter_map(|r| match &r.event {
+            shared::journal::Event::Operator { command } => Some(format!("{command:?}")),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(ops, ["Estop", "Resume"], "the journal says what happened");
+}
