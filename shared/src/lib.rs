@@ -58,6 +58,8 @@ pub use config::{ConfigError, HandConfig};
 pub use geometry::{ANGLE_TOL_DEG, DIST_TOL_MM, sweep_is_clear};
 pub use hand::{HandError, HandFile, HandSpec, Limits};
 pub use instruction::Instruction;
-pub use outline::{MIN_EDGE_MM, MIN_OUTLINE_AREA_MM2, OFFSET_TOL_MM, Outline, OutlineError, offset_outline};
+pub use outline::{
+    MIN_EDGE_MM, MIN_OUTLINE_AREA_MM2, OFFSET_TOL_MM, Outline, OutlineError, offset_outline, point_segment_distance,
+};
 pub use time_model::{TimeModel, TimeModelError};
 pub use validate::{ProcedureError, ProcedureErrorKind, simulate};

@@ -297,8 +297,9 @@ fn signed_area(v: &[[f64; 2]]) -> f64 {
     0.5 * s
 }
 
-/// Distance from `p` to the segment `[a, b]`.
-pub(crate) fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+/// Distance from `p` to the segment `[a, b]`: to the foot of the perpendicular when it
+/// falls inside the segment, else to the nearer end (a degenerate segment is its point).
+pub fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
     let len2 = ex * ex + ey * ey;
     let t = if len2 > 0.0 {

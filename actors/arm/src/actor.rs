@@ -138,13 +138,7 @@ impl<D: ArmDriver> ArmActor<D> {
     pub fn execute(&mut self, req: &ExecuteRequest) -> Option<ExecuteAck> {
         // a motion runs once: a request number at or below the record's is history
         // redelivered to a restarted actor; a phase sent again resumes its own number
-        let last = self.record.last().map_or(0, |r| r.seq);
-        let stale = match req.command {
-            exec_command::INSTRUCTION | exec_command::GRASP => req.seq <= last,
-            exec_command::GRASP_RESUME => req.seq < last,
-            _ => false,
-        };
-        if stale {
+        if req.is_redelivery(self.record.last().map_or(0, |r| r.seq)) {
             return None;
         }
         Some(self.answer(req))

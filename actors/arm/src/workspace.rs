@@ -118,17 +118,8 @@ pub fn check_move(arm: &ArmSection, geom: &CellGeometry, a: &PoseMm, b: &PoseMm)
     Ok(())
 }
 
-/// Distance from `p` to the segment `a b`, mm.
-pub fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let l2 = dx * dx + dy * dy;
-    let t = if l2 > 0.0 {
-        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
-}
+/// Distance from `p` to the segment `a b`, mm (the shared geometry's).
+pub use shared::point_segment_distance;
 
 #[cfg(test)]
 mod tests {

@@ -164,14 +164,7 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
     pub fn execute(&mut self, req: &ExecuteRequest) -> Option<ExecuteAck> {
         // a motion runs once: a request number at or below the record's is history
         // redelivered to a restarted actor; a phase sent again resumes its own number
-        let last = self.log.last().map_or(0, |r| r.seq);
-        let stale = match req.command {
-            // homing moves the hand too: a homing redelivered from the history must not run again
-            exec_command::INSTRUCTION | exec_command::GRASP | exec_command::HOME => req.seq <= last,
-            exec_command::GRASP_RESUME => req.seq < last,
-            _ => false,
-        };
-        if stale {
+        if req.is_redelivery(self.log.last().map_or(0, |r| r.seq)) {
             return None;
         }
         Some(self.answer(req))

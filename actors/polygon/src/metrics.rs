@@ -24,18 +24,6 @@ pub fn iou(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     if union > 0.0 { inter / union } else { 0.0 }
 }
 
-fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let l2 = dx * dx + dy * dy;
-    let t = if l2 > 0.0 {
-        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let (x, y) = (a[0] + t * dx - p[0], a[1] + t * dy - p[1]);
-    (x * x + y * y).sqrt()
-}
-
 /// Largest distance from a point of ring `a`'s boundary (sampled every `step`) to ring `b`'s boundary.
 pub fn directed_hausdorff(a: &[[f64; 2]], b: &[[f64; 2]], step: f64) -> f64 {
     let (na, nb) = (a.len(), b.len());
@@ -48,7 +36,7 @@ pub fn directed_hausdorff(a: &[[f64; 2]], b: &[[f64; 2]], step: f64) -> f64 {
             let t = s as f64 / k as f64;
             let x = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
             let d = (0..nb)
-                .map(|j| point_segment(x, b[j], b[(j + 1) % nb]))
+                .map(|j| shared::point_segment_distance(x, b[j], b[(j + 1) % nb]))
                 .fold(f64::INFINITY, f64::min);
             worst = worst.max(d);
         }

@@ -368,6 +368,22 @@ pub struct ExecuteRequest {
     pub grasp: GraspMsg,
 }
 
+impl ExecuteRequest {
+    /// Whether this request was already taken by a device actor whose record of the last
+    /// motion it began carries number `last`: the history an iceoryx2 service hands a
+    /// restarted receiver again. A motion (an instruction, a grasp phase, a homing) runs
+    /// once, so its number must be above the record's; a phase sent again to resume
+    /// ([`exec_command::GRASP_RESUME`]) keeps its own number; a measurement moves nothing
+    /// and is always answered.
+    pub fn is_redelivery(&self, last: u64) -> bool {
+        match self.command {
+            exec_command::INSTRUCTION | exec_command::GRASP | exec_command::HOME => self.seq <= last,
+            exec_command::GRASP_RESUME => self.seq < last,
+            _ => false,
+        }
+    }
+}
+
 /// A phase of the grasp motion (report §V) and what it needs. The arm plans the whole
 /// grasp (`arm::grasp`) from these and carries out the phase's moves; the hand closes by
 /// `close_mm` (stopping at contact) or opens back to `believed`'s target.

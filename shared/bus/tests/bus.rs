@@ -230,3 +230,18 @@ fn a_request_sent_while_the_receiver_restarts_arrives_once_the_sender_updates() 
     req_out.update_connections().unwrap();
     assert_eq!(req_in.take().unwrap().map(|r| r.request_id), None);
 }
+
+#[test]
+fn a_motion_is_a_redelivery_at_or_below_the_record_a_resume_or_a_measurement_never_is() {
+    use cell_bus::messages::{ExecuteRequest, exec_command};
+    let r = |command, seq| ExecuteRequest {
+        seq,
+        command,
+        ..ExecuteRequest::default()
+    };
+    for c in [exec_command::INSTRUCTION, exec_command::GRASP, exec_command::HOME] {
+        assert!(r(c, 7).is_redelivery(7) && r(c, 6).is_redelivery(7) && !r(c, 8).is_redelivery(7));
+    }
+    assert!(!r(exec_command::GRASP_RESUME, 7).is_redelivery(7) && r(exec_command::GRASP_RESUME, 6).is_redelivery(7));
+    assert!(!r(exec_command::MEASURE, 1).is_redelivery(7));
+}
