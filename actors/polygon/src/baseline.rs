@@ -27,23 +27,7 @@ pub fn otsu_contour(img: &Bgr, tolerance_px: f64) -> Result<Vec<[f64; 2]>, Polyg
         opencv::core::bitwise_not_def(&bin, &mut inv).map_err(cv("invert"))?;
         bin = inv;
     }
-    let mut contours: Vector<Vector<Point>> = Vector::new();
-    imgproc::find_contours(
-        &bin,
-        &mut contours,
-        imgproc::RETR_EXTERNAL,
-        imgproc::CHAIN_APPROX_NONE,
-        Point::new(0, 0),
-    )
-    .map_err(cv("contours"))?;
-    let mut best: Option<(f64, Vector<Point>)> = None;
-    for c in contours {
-        let a = imgproc::contour_area(&c, false).map_err(cv("area"))?;
-        if best.as_ref().is_none_or(|(b, _)| a > *b) {
-            best = Some((a, c));
-        }
-    }
-    let (_, c) = best.ok_or_else(|| PolygonError::Degenerate("no contour".into()))?;
+    let c = crate::image::largest_contour(&bin, "the thresholded image")?;
     let mut approx: Vector<Point> = Vector::new();
     imgproc::approx_poly_dp(&c, &mut approx, tolerance_px, true).map_err(cv("DP"))?;
     Ok(approx.iter().map(|p| [p.x as f64, p.y as f64]).collect())

@@ -3,7 +3,7 @@
 use crate::PolygonError;
 use crate::error::cv;
 use opencv::boxed_ref::BoxedRef;
-use opencv::core::{CV_8UC1, Mat, Rect, Scalar, Size, Vec3b};
+use opencv::core::{CV_8UC1, Mat, Point, Rect, Scalar, Size, Vec3b, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -76,6 +76,29 @@ pub(crate) fn half(m: &impl MatTraitConst) -> Result<Mat, PolygonError> {
 }
 
 /// A one-channel 8-bit mask as a `Mat` from bytes (0 or 255).
+/// The largest external contour of a binary image, every pixel of it (no chain
+/// approximation), or `Degenerate` with `what` when the image has none.
+pub(crate) fn largest_contour(bin: &Mat, what: &str) -> Result<Vector<Point>, PolygonError> {
+    let mut contours: Vector<Vector<Point>> = Vector::new();
+    imgproc::find_contours(
+        bin,
+        &mut contours,
+        imgproc::RETR_EXTERNAL,
+        imgproc::CHAIN_APPROX_NONE,
+        Point::new(0, 0),
+    )
+    .map_err(cv("contours"))?;
+    let mut best: Option<(f64, Vector<Point>)> = None;
+    for c in contours {
+        let a = imgproc::contour_area(&c, false).map_err(cv("contour area"))?;
+        if best.as_ref().is_none_or(|(b, _)| a > *b) {
+            best = Some((a, c));
+        }
+    }
+    best.map(|(_, c)| c)
+        .ok_or_else(|| PolygonError::Degenerate(format!("{what} has no contour")))
+}
+
 pub(crate) fn mask_to_mat(mask: &[u8], width: usize, height: usize) -> Result<Mat, PolygonError> {
     let mut m =
         Mat::new_rows_cols_with_default(height as i32, width as i32, CV_8UC1, Scalar::all(0.0)).map_err(cv("mask"))?;

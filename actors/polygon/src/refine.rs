@@ -136,23 +136,7 @@ fn refine_in(
     let (refined, thr) = half_contrast(&filled, contrast, object, w, h, min_c)?;
     // Keep the largest outer contour of the refined mask (the band may split off crumbs).
     let rm = mask_to_mat(&refined, w, h)?;
-    let mut contours: Vector<Vector<Point>> = Vector::new();
-    imgproc::find_contours(
-        &rm,
-        &mut contours,
-        imgproc::RETR_EXTERNAL,
-        imgproc::CHAIN_APPROX_NONE,
-        Point::new(0, 0),
-    )
-    .map_err(cv("contours"))?;
-    let mut best: Option<(f64, Vector<Point>)> = None;
-    for c in contours {
-        let a = imgproc::contour_area(&c, false).map_err(cv("contour area"))?;
-        if best.as_ref().is_none_or(|(b, _)| a > *b) {
-            best = Some((a, c));
-        }
-    }
-    let (_, contour) = best.ok_or_else(|| PolygonError::Degenerate("refined blob has no contour".into()))?;
+    let contour = crate::image::largest_contour(&rm, "refined blob")?;
     let pts: Vec<[f64; 2]> = contour.iter().map(|p| [p.x as f64, p.y as f64]).collect();
     let count = refined.iter().filter(|&&b| b != 0).count();
     Ok((subpixel(&pts, contrast, w, h, &thr), count))

@@ -306,6 +306,24 @@ impl Pty {
 }
 
 /// The serial thread: read, throttle, decode, execute, advance the motor, write.
+impl Inner {
+    /// A byte as the line delivers it, in either direction: dropped with probability
+    /// `faults.drop`, else one of its low seven bits flipped with probability
+    /// `faults.garble` (seeded, counted in the stats).
+    fn on_the_line(&mut self, b: u8) -> Option<u8> {
+        let (drop, flip) = (self.faults.drop, self.faults.garble);
+        if drop > 0.0 && self.rng.gen_bool(drop) {
+            self.stats.dropped += 1;
+            return None;
+        }
+        if flip > 0.0 && self.rng.gen_bool(flip) {
+            self.stats.garbled += 1;
+            return Some(b ^ (1 << self.rng.gen_range(0..7)));
+        }
+        Some(b)
+    }
+}
+
 fn serve(inner: Arc<Mutex<Inner>>, stop: Arc<AtomicBool>, link: PathBuf, pty: Pty, byte_time: Duration) {
     let mut pty = Some(pty);
     let mut unplugged_until: Option<Instant> = None;
@@ -362,16 +380,7 @@ fn serve(inner: Arc<Mutex<Inner>>, stop: Arc<AtomicBool>, link: PathBuf, pty: Pt
             let mut g = inner.lock().unwrap_or_else(|e| e.into_inner());
             g.stats.bytes_in += n as u64;
             for &b0 in &buf[..n] {
-                let (drop, flip) = (g.faults.drop, g.faults.garble);
-                if drop > 0.0 && g.rng.gen_bool(drop) {
-                    g.stats.dropped += 1;
-                    continue;
-                }
-                let mut b = b0;
-                if flip > 0.0 && g.rng.gen_bool(flip) {
-                    b ^= 1 << g.rng.gen_range(0..7);
-                    g.stats.garbled += 1;
-                }
+                let Some(b) = g.on_the_line(b0) else { continue };
                 // the byte's last bit arrives one byte time after the previous one
                 last_in = last_in.max(t_read) + byte_time;
                 incoming.push_back((last_in, b));
@@ -420,16 +429,7 @@ fn serve(inner: Arc<Mutex<Inner>>, stop: Arc<AtomicBool>, link: PathBuf, pty: Pt
             for l in replies {
                 let mut bytes = Vec::new();
                 for b0 in l.encode().into_bytes() {
-                    let (drop, flip) = (g.faults.drop, g.faults.garble);
-                    if drop > 0.0 && g.rng.gen_bool(drop) {
-                        g.stats.dropped += 1;
-                        continue;
-                    }
-                    let mut b = b0;
-                    if flip > 0.0 && g.rng.gen_bool(flip) {
-                        b ^= 1 << g.rng.gen_range(0..7);
-                        g.stats.garbled += 1;
-                    }
+                    let Some(b) = g.on_the_line(b0) else { continue };
                     bytes.push(b);
                 }
                 let t = Instant::now();
