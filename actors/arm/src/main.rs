@@ -70,20 +70,9 @@ fn run() -> Result<()> {
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<ExecuteRequest>()?;
     let output = bus.output::<ExecuteAck>()?;
-    serve(
-        &args.actor,
-        &[input.listener()],
-        Duration::from_millis(250),
-        || -> Result<()> {
-            input.drain_events()?;
-            while let Some(req) = input.take()? {
-                if let Some(a) = actor.execute(&req) {
-                    output.send(a)?;
-                }
-            }
-            Ok(())
-        },
-    )?;
+    serve(&args.actor, &[input.listener()], Duration::from_millis(250), || {
+        cell_bus::actor::answer_each(&input, &output, |req| actor.execute(req))
+    })?;
     Ok(())
 }
 

@@ -21,18 +21,9 @@ fn run() -> Result<()> {
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<PolygonMsg>()?;
     let output = bus.output::<GraspChoice>()?;
-    serve(
-        &args.actor,
-        &[input.listener()],
-        Duration::from_secs(1),
-        || -> Result<()> {
-            input.drain_events()?;
-            while let Some(req) = input.take()? {
-                output.send(chooser.answer(&req))?;
-            }
-            Ok(())
-        },
-    )?;
+    serve(&args.actor, &[input.listener()], Duration::from_secs(1), || {
+        cell_bus::actor::answer_each(&input, &output, |req| Some(chooser.answer(req)))
+    })?;
     Ok(())
 }
 

@@ -4,6 +4,8 @@
 //! termination request ends it). The actor's own logic is a plain function from request
 //! to reply in its crate's library; this is only the loop around it.
 
+use crate::messages::CellMessage;
+use crate::{BusError, Input, Output};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
@@ -166,6 +168,24 @@ pub fn serve<E: std::fmt::Display>(
             return Ok(());
         }
     }
+}
+
+/// One wake of a request-answer actor: clear `input`'s notifications, then take every
+/// request waiting (those published before the actor attached arrive as history) and
+/// publish `answer`'s reply to each; `None` sends nothing (a redelivered request the
+/// actor has already taken). The body of [`serve`]'s `on_wake` for such actors.
+pub fn answer_each<Q: CellMessage + Clone, A: CellMessage>(
+    input: &Input<Q>,
+    output: &Output<A>,
+    mut answer: impl FnMut(&Q) -> Option<A>,
+) -> Result<(), BusError> {
+    input.drain_events()?;
+    while let Some(req) = input.take()? {
+        if let Some(a) = answer(&req) {
+            output.send(a)?;
+        }
+    }
+    Ok(())
 }
 
 /// The exit status of an actor process from its `run()`: success, or the error (its whole
