@@ -20,6 +20,32 @@ use crate::plan::{Cell, Label, PlanError, StepKind};
 use rand::{Rng, SeedableRng};
 use shared::{HandConfig, HandSpec, Instruction, PoseMm, TimeModel};
 
+/// The calibration's sample procedures: `count` seeded random pairs
+/// ([`random_pairs`]) planned with the report's method, each with the configuration it
+/// starts from (pairs without a plan are left out). The report's method is
+/// deterministic (the exact one depends on its time budget), so a seed always gives the
+/// same samples.
+pub fn sample_procedures(
+    hand: &HandSpec,
+    count: usize,
+    seed: u64,
+    options: &planner::PlanOptions,
+) -> Vec<(HandConfig, Vec<Instruction>)> {
+    random_pairs(hand, count, seed)
+        .into_iter()
+        .filter_map(|(start, target)| {
+            let problem = planner::Problem {
+                hand: hand.clone(),
+                start: start.clone(),
+                target,
+            };
+            planner::plan(&problem, planner::Method::Paper, options)
+                .ok()
+                .map(|p| (start, p.instructions))
+        })
+        .collect()
+}
+
 /// `count` seeded random pairs of valid configurations (start, target) of `hand`: angles
 /// with every gap at least gamma, extensions uniform within the limits.
 pub fn random_pairs(hand: &HandSpec, count: usize, seed: u64) -> Vec<(HandConfig, HandConfig)> {

@@ -2,7 +2,7 @@
 //! modelled (and, since the simulated arm runs the motion model, simulated) durations of
 //! whole procedures it was not derived from.
 
-use arm::calibrate::{calibrate, errors, random_pairs};
+use arm::calibrate::{calibrate, errors, sample_procedures};
 use arm::plan::Cell;
 use shared::{ArmSection, CellGeometry, HandConfig, HandSpec, Instruction};
 
@@ -11,19 +11,7 @@ fn samples(spec: &HandSpec, count: usize, seed: u64) -> Vec<(HandConfig, Vec<Ins
         budget: std::time::Duration::from_millis(50),
         ..planner::PlanOptions::default()
     };
-    random_pairs(spec, count, seed)
-        .into_iter()
-        .filter_map(|(start, target)| {
-            let problem = planner::Problem {
-                hand: spec.clone(),
-                start: start.clone(),
-                target,
-            };
-            planner::plan(&problem, planner::Method::Paper, &options)
-                .ok()
-                .map(|p| (start, p.instructions))
-        })
-        .collect()
+    sample_procedures(spec, count, seed, &options)
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! `cellctl calibrate-time`: the planner's `[time_model]` from the arm's motion model.
 
 use anyhow::{Context, Result, bail};
-use arm::calibrate::{calibrate, random_pairs};
+use arm::calibrate::{calibrate, sample_procedures};
 use arm::plan::Cell;
 use clap::Args as ClapArgs;
 use shared::{CellConfig, HandFile};
@@ -49,21 +49,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let spec = hand_file.to_spec()?;
     let options = planner::PlanOptions::from_config(&cfg);
-    let samples: Vec<_> = random_pairs(&spec, args.samples, args.seed)
-        .into_iter()
-        .filter_map(|(start, target)| {
-            let problem = planner::Problem {
-                hand: spec.clone(),
-                start: start.clone(),
-                target,
-            };
-            // the report's method only: it is deterministic (the exact one depends on its
-            // time budget), so the same seed always derives the same figures
-            planner::plan(&problem, planner::Method::Paper, &options)
-                .ok()
-                .map(|p| (start, p.instructions))
-        })
-        .collect();
+    let samples = sample_procedures(&spec, args.samples, args.seed, &options);
     if samples.is_empty() {
         bail!(
             "the planner found no procedure for any of the {} random problems",
