@@ -5,8 +5,8 @@
 //! 3. contrast balancing: flat-field by the fitted table illumination ([`crate::TableModel`]);
 //! 4. thresholding against that background model, close and open ([`crate::segment`]);
 //! 5. blob choice: specks and border-cut objects rejected, largest in the pick-up zone
-//!    ([`crate::blob`]); grey parts on the side of the object away from its shadow joined
-//!    ([`crate::shadow`]);
+//!    ([`crate::blob`]); grey parts between the object and the darkest line of a shadow, and
+//!    on the side of the object away from its shadow, joined ([`crate::shadow`]), then closed;
 //! 6. back at full resolution, in a window around the blob only: hole filling and sub-pixel
 //!    edge placement ([`crate::refine`]);
 //! 7. pixels → table mm by the homography, then Douglas–Peucker with `tolerance_mm` on the table,
@@ -119,7 +119,11 @@ impl Polygonizer {
         // Working pixel (u, v) is centred on (2u + 0.5, 2v + 0.5) of the frame.
         let to_full = Homography([2.0, 0.0, 0.5, 0.0, 2.0, 0.5, 0.0, 0.0, 1.0]);
         let (mut blob_mask, mut blob, all) = crate::blob::choose(&coarse, w, h, &self.h.compose(&to_full), &self.cfg)?;
+        crate::shadow::join_before_valley(&mut blob_mask, &feats, &rule)?;
         let lit_side = crate::shadow::join_lit_side(&mut blob_mask, &feats, &rule)?;
+        // The joins may leave cracks one or two pixels wide between what they added and the
+        // blob; the same close as the coarse mask's bridges them.
+        let blob_mask = crate::segment::close(&blob_mask, w, h)?;
         blob.bbox = blob.bbox.map(|x| 2 * x);
         blob.area_px *= 4;
         let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats, &rule, 2, &full, &model.upscaled(2))?;

@@ -80,13 +80,19 @@ pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonErr
         .map(|(&k, &s)| if rule.is_object(s, k) { 255 } else { 0 })
         .collect();
     let raw = add_texture(raw, f)?;
-    let m = mask_to_mat(&raw, f.width, f.height)?;
-    let close = ellipse(CLOSE_PX)?;
-    let mut closed = Mat::default();
-    morph(&m, &mut closed, imgproc::MORPH_CLOSE, &close)?;
+    let closed = mask_to_mat(&close(&raw, f.width, f.height)?, f.width, f.height)?;
     let mut opened = Mat::default();
     morph(&closed, &mut opened, imgproc::MORPH_OPEN, &ellipse(3)?)?;
     mat_bytes(&opened)
+}
+
+/// The morphological close of a 0/255 mask (`w x h`) by the [`CLOSE_PX`] ellipse (OpenCV's
+/// neutral border): bridges gaps and cracks up to about two pixels wide.
+pub fn close(mask: &[u8], w: usize, h: usize) -> Result<Vec<u8>, PolygonError> {
+    let m = mask_to_mat(mask, w, h)?;
+    let mut closed = Mat::default();
+    morph(&m, &mut closed, imgproc::MORPH_CLOSE, &ellipse(CLOSE_PX)?)?;
+    mat_bytes(&closed)
 }
 
 /// Add the textured pixels near the colour/brightness mask: grey parts of an object (a can's

@@ -1,10 +1,16 @@
-//! Grey object parts told from shadows by the side of the object they lie on.
+//! Grey object parts told from shadows.
 //!
 //! The pixel rule ([`crate::segment::PixelRule`]) takes a neutral darkening of the table
-//! above `shadow_floor` for shadow. Object parts of that kind — the grey-lit under-side of a
-//! black handle, the recess at the bottom of a white bottle — are then lost. But a cell is lit
-//! by one key light: every shadow the object casts lies on the *same* side of it, away from the
-//! light, while grey object parts lie on any side. So:
+//! above `shadow_floor` for shadow. Object parts of that kind — the shaded flank of a white
+//! bottle, the grey-lit under-side of a black handle, the recess at the bottom of a bottle — are
+//! then lost. Two facts of how shadows look tell many of them apart, one rule each:
+//!
+//! * **A shadow is darkest at its caster** ([`join_before_valley`]): going outward from an
+//!   object resting on the table, a cast shadow brightens across its penumbra and never darkens;
+//!   a grey part darkens *into* the valley where the shadow begins. Pixels between the blob and
+//!   such a valley are object.
+//! * **One key light, one side** ([`join_lit_side`]): every shadow the object casts lies on the
+//!   *same* side of it, away from the light, while grey object parts lie on any side:
 //!
 //! 1. the candidates are the pixels within [`REACH_PX`] of the chosen blob that are darkened
 //!    (`s < 1 − K·σ_s`) but not object by the pixel rule;
@@ -16,11 +22,16 @@
 //!    darkening all round, explain less and nothing is changed), the candidates it does not
 //!    explain, which no shadow of this light can cover, join the blob where they connect to it.
 //!
-//! Measured on the YCB renderings: the grey-lit lower half of the extra-large clamp's handle
-//! joins (Hausdorff 8.5 → 3.6 mm); the grey strip along its lower arm, which a light from the
-//! other side *could* shadow, is not recovered.
+//! Measured on the YCB renderings: the valley rule recovers the bleach bottle's shaded top flank
+//! and most of its bottom recess (IoU 0.931 → 0.963, Hausdorff 7.32 → 4.43 mm) and part of the
+//! tuna can's wall (IoU 0.949 → 0.957), and changes no other object by more than 0.15 mm; the
+//! lit-side rule joins the grey-lit lower half of the extra-large clamp's handle (Hausdorff
+//! 8.5 → 3.6 mm). The grey strip along that clamp's lower arm, which a light from the other
+//! side *could* shadow and which ends in a sharp step to the table rather than in a valley, is
+//! recovered by neither.
 //!
-//! Runs on the working (half-resolution) image after the blob choice, on the blob's window.
+//! Both run on the working (half-resolution) image after the blob choice, on the blob's window,
+//! the valley rule first (what it joins is then no candidate of the lit-side rule).
 
 use crate::error::cv;
 use crate::image::mask_to_mat;
@@ -53,38 +64,107 @@ pub struct LitSide {
     pub added: usize,
 }
 
+/// The blob's bounding box grown by `margin` working pixels, with the distance of every pixel of
+/// it to the blob (zero on the blob): the ground both rules of this module work on.
+struct Window {
+    x0: usize,
+    y0: usize,
+    w: usize,
+    h: usize,
+    /// 255 off the blob, 0 on it, `w x h`.
+    outside: Vec<u8>,
+    /// Euclidean distance to the nearest blob pixel, `w x h`.
+    dist: Vec<f32>,
+}
+
+impl Window {
+    /// `None` for an empty blob.
+    fn around(blob: &[u8], w: usize, h: usize, margin: usize) -> Result<Option<Self>, PolygonError> {
+        let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+        for (v, row) in blob.chunks_exact(w).enumerate() {
+            if let (Some(a), Some(b)) = (row.iter().position(|&b| b != 0), row.iter().rposition(|&b| b != 0)) {
+                (x0, x1, y0, y1) = (x0.min(a), x1.max(b), y0.min(v), y1.max(v));
+            }
+        }
+        if x0 > x1 {
+            return Ok(None);
+        }
+        let (x0, y0) = (x0.saturating_sub(margin), y0.saturating_sub(margin));
+        let (x1, y1) = ((x1 + margin).min(w - 1), (y1 + margin).min(h - 1));
+        let (rw, rh) = (x1 - x0 + 1, y1 - y0 + 1);
+        let outside: Vec<u8> = (0..rw * rh)
+            .map(|i| {
+                if blob[(y0 + i / rw) * w + x0 + i % rw] != 0 {
+                    0
+                } else {
+                    255
+                }
+            })
+            .collect();
+        let mut dist = Mat::default();
+        imgproc::distance_transform(
+            &mask_to_mat(&outside, rw, rh)?,
+            &mut dist,
+            imgproc::DIST_L2,
+            imgproc::DIST_MASK_5,
+            opencv::core::CV_32F,
+        )
+        .map_err(cv("distance"))?;
+        let dist = dist.data_typed::<f32>().map_err(cv("distance"))?.to_vec();
+        Ok(Some(Self {
+            x0,
+            y0,
+            w: rw,
+            h: rh,
+            outside,
+            dist,
+        }))
+    }
+
+    /// Index in the whole image (of width `width`) of window pixel `(u, v)`.
+    fn at(&self, u: usize, v: usize, width: usize) -> usize {
+        (self.y0 + v) * width + self.x0 + u
+    }
+
+    /// Add to `blob` the window pixels marked in `grown` (`w x h`, non-zero = candidate)
+    /// that connect to the blob through candidates (8-connected); how many were added.
+    fn join_connected(&self, blob: &mut [u8], width: usize, mut grown: Vec<u8>) -> Result<usize, PolygonError> {
+        for (g, &o) in grown.iter_mut().zip(&self.outside) {
+            if o == 0 {
+                *g = 255;
+            }
+        }
+        let gm = mask_to_mat(&grown, self.w, self.h)?;
+        let mut labels = Mat::default();
+        imgproc::connected_components(&gm, &mut labels, 8, opencv::core::CV_32S).map_err(cv("components"))?;
+        let lab = labels.data_typed::<i32>().map_err(cv("components"))?;
+        // The blob is one 8-connected component: any of its pixels names it.
+        let Some(blob_label) = self.outside.iter().position(|&o| o == 0).map(|i| lab[i]) else {
+            return Ok(0);
+        };
+        let mut added = 0;
+        for v in 0..self.h {
+            for u in 0..self.w {
+                let j = v * self.w + u;
+                if self.outside[j] != 0 && grown[j] != 0 && lab[j] == blob_label {
+                    blob[self.at(u, v, width)] = 255;
+                    added += 1;
+                }
+            }
+        }
+        Ok(added)
+    }
+}
+
 /// Add to `blob` (0/255, `f.width x f.height`) the darkened pixels on its lit side (see the
 /// module's documentation).
 pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<LitSide, PolygonError> {
-    let (w, h) = (f.width, f.height);
-    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
-    for (v, row) in blob.chunks_exact(w).enumerate() {
-        if let (Some(a), Some(b)) = (row.iter().position(|&b| b != 0), row.iter().rposition(|&b| b != 0)) {
-            (x0, x1, y0, y1) = (x0.min(a), x1.max(b), y0.min(v), y1.max(v));
-        }
-    }
-    if x0 > x1 {
+    let w = f.width;
+    let Some(win) = Window::around(blob, f.width, f.height, REACH_PX + 1)? else {
         return Ok(LitSide::default());
-    }
-    let m = REACH_PX + 1;
-    let (x0, y0) = (x0.saturating_sub(m), y0.saturating_sub(m));
-    let (x1, y1) = ((x1 + m).min(w - 1), (y1 + m).min(h - 1));
-    let (rw, rh) = (x1 - x0 + 1, y1 - y0 + 1);
-    let at = |u: usize, v: usize| (y0 + v) * w + x0 + u;
-    // Distance to the blob (zero on it).
-    let outside: Vec<u8> = (0..rw * rh)
-        .map(|i| if blob[at(i % rw, i / rw)] != 0 { 0 } else { 255 })
-        .collect();
-    let mut dist = Mat::default();
-    imgproc::distance_transform(
-        &mask_to_mat(&outside, rw, rh)?,
-        &mut dist,
-        imgproc::DIST_L2,
-        imgproc::DIST_MASK_5,
-        opencv::core::CV_32F,
-    )
-    .map_err(cv("distance"))?;
-    let dist = dist.data_typed::<f32>().map_err(cv("distance"))?;
+    };
+    let (rw, rh, outside, dist) = (win.w, win.h, &win.outside, &win.dist);
+    let at = |u: usize, v: usize| win.at(u, v, w);
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
     let inside = |u: f64, v: f64| {
         let (ui, vi) = (u.round(), v.round());
@@ -137,34 +217,203 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
             added: 0,
         });
     }
-    // Blob plus lit-side candidates, in the window; keep what connects to the blob.
-    let mut grown: Vec<u8> = outside.iter().map(|&o| if o == 0 { 255 } else { 0 }).collect();
+    // Lit-side candidates, in the window; keep what connects to the blob.
+    let mut grown = vec![0u8; rw * rh];
     for &(u, v, _) in &cands {
         if !hits(dx, dy, u, v) {
             grown[v * rw + u] = 255;
         }
     }
-    let gm = mask_to_mat(&grown, rw, rh)?;
-    let mut labels = Mat::default();
-    imgproc::connected_components(&gm, &mut labels, 8, opencv::core::CV_32S).map_err(cv("components"))?;
-    let lab = labels.data_typed::<i32>().map_err(cv("components"))?;
-    // The blob is one 8-connected component: any of its pixels names it.
-    let Some(blob_label) = outside.iter().position(|&o| o == 0).map(|i| lab[i]) else {
-        return Ok(LitSide::default());
-    };
-    let mut added = 0;
-    for v in 0..rh {
-        for u in 0..rw {
-            let j = v * rw + u;
-            if outside[j] != 0 && grown[j] != 0 && lab[j] == blob_label {
-                blob[at(u, v)] = 255;
-                added += 1;
-            }
-        }
-    }
+    let added = win.join_connected(blob, w, grown)?;
     Ok(LitSide {
         shadow_dir: Some([dx, dy]),
         concentration: conc,
         added,
     })
+}
+
+/// How far beyond a pixel (working pixels, along the outward normal of the blob) the valley of
+/// a shadow is looked for.
+pub const VALLEY_LOOKOUT_PX: usize = 6;
+
+/// How much darker than the pixel (in units of the table's brightness spread) the valley must be.
+pub const VALLEY_DEPTH_SIGMA: f64 = 4.0;
+
+/// How far beyond the valley (working pixels) the shadow must brighten again by the same depth.
+pub const VALLEY_RISE_PX: usize = 4;
+
+/// Add to `blob` the pixels that lie between it and the darkest line of a shadow beside it
+/// ("before the valley"), and return how many.
+///
+/// A shadow cast on the table by an object resting on it is darkest where it meets its caster
+/// and brightens outward, across its penumbra, to the table: along the outward normal `n` of the
+/// object, its brightness `s(t)` never decreases. A grey part of the object (the shaded flank of
+/// a white bottle, the lit rail beside a black handle) that the pixel rule left out breaks this:
+/// going outward, it *darkens* into the valley where the shadow, or the object's dark rim, begins.
+/// So a pixel `p` within [`REACH_PX`] of the blob, not object by the pixel rule, is object when
+/// some point `p + t·n`, `1 ≤ t ≤` [`VALLEY_LOOKOUT_PX`], is darker than `p` by
+/// [`VALLEY_DEPTH_SIGMA`]` · σ_s` and darkened itself (`s < 1 − K·σ_s`), and the shadow brightens
+/// again beyond it by as much within [`VALLEY_RISE_PX`] (a dark band running into another part of
+/// the object is no valley); the walk stops at the blob or at a pixel the rule calls object. The
+/// brightness of `p` is the 3x3 mean of the pixels off the blob, so single noisy pixels decide
+/// nothing. Such pixels join where they connect to the blob.
+/// `n` is the gradient of the distance to the blob; where it is ill-defined (a concavity's
+/// medial line, `|∇d| < 0.5`) nothing is decided.
+///
+/// Within a shadow's umbra, on the table beyond it and on a lit side nothing darker lies
+/// further out, and nothing changes.
+pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<usize, PolygonError> {
+    let w = f.width;
+    let margin = REACH_PX + VALLEY_LOOKOUT_PX + 1;
+    let Some(win) = Window::around(blob, f.width, f.height, margin)? else {
+        return Ok(0);
+    };
+    let (rw, rh) = (win.w, win.h);
+    // 3x3 mean brightness of the pixels off the blob (a bright object would lift the pixels
+    // beside it), window edges clamped.
+    let mut mean = vec![0f32; rw * rh];
+    for v in 0..rh {
+        for u in 0..rw {
+            let (mut acc, mut n) = (0.0, 0.0);
+            for dv in -1i64..=1 {
+                for du in -1i64..=1 {
+                    let uu = (u as i64 + du).clamp(0, rw as i64 - 1) as usize;
+                    let vv = (v as i64 + dv).clamp(0, rh as i64 - 1) as usize;
+                    if win.outside[vv * rw + uu] != 0 {
+                        acc += f.brightness[win.at(uu, vv, w)];
+                        n += 1.0;
+                    }
+                }
+            }
+            mean[v * rw + u] = if n > 0.0 { acc / n } else { 0.0 };
+        }
+    }
+    let depth = (VALLEY_DEPTH_SIGMA * f.sigma_brightness) as f32;
+    let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
+    // Brightness of the window pixel nearest (x, y), or None off the window, on the blob, or on
+    // a pixel the rule calls object: a valley is on open table, not between two parts of the object.
+    let open = |x: f64, y: f64| -> Option<f32> {
+        let (u, v) = (x.round(), y.round());
+        if u < 0.0 || v < 0.0 || u as usize >= rw || v as usize >= rh {
+            return None;
+        }
+        let j = v as usize * rw + u as usize;
+        let i = win.at(u as usize, v as usize, w);
+        (win.outside[j] != 0 && !rule.is_object(f.brightness[i], f.chroma[i])).then_some(f.brightness[i])
+    };
+    let mut grown = vec![0u8; rw * rh];
+    for v in 1..rh - 1 {
+        for u in 1..rw - 1 {
+            let j = v * rw + u;
+            let d = win.dist[j];
+            let i = win.at(u, v, w);
+            if d <= 0.0 || d > REACH_PX as f32 || rule.is_object(f.brightness[i], f.chroma[i]) {
+                continue;
+            }
+            let gx = 0.5 * (win.dist[j + 1] - win.dist[j - 1]);
+            let gy = 0.5 * (win.dist[j + rw] - win.dist[j - rw]);
+            let norm = (gx * gx + gy * gy).sqrt();
+            if norm < 0.5 {
+                continue;
+            }
+            let (nx, ny) = ((gx / norm) as f64, (gy / norm) as f64);
+            let here = mean[j];
+            // Walk out: the darkest point within the look-out, then a rise beyond it.
+            let (mut low, mut low_t, mut valley) = (here, 0, false);
+            for t in 1..=VALLEY_LOOKOUT_PX + VALLEY_RISE_PX {
+                let Some(s) = open(u as f64 + t as f64 * nx, v as f64 + t as f64 * ny) else {
+                    break;
+                };
+                if t <= VALLEY_LOOKOUT_PX && s < low {
+                    (low, low_t) = (s, t);
+                }
+                if low_t > 0 && t > low_t && low < dark && low < here - depth && s > low + depth {
+                    valley = true;
+                    break;
+                }
+            }
+            if valley {
+                grown[j] = 255;
+            }
+        }
+    }
+    win.join_connected(blob, w, grown)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Features of a `w x h` image whose brightness is `s(u)` along every row (no chroma), with
+    /// the table's spread of a typical frame, and a blob on the columns `u < 10`.
+    fn scene(w: usize, h: usize, s: impl Fn(usize) -> f32) -> (Vec<u8>, Features) {
+        let brightness: Vec<f32> = (0..w * h).map(|i| s(i % w)).collect();
+        let blob = (0..w * h).map(|i| if i % w < 10 { 255 } else { 0 }).collect();
+        let f = Features {
+            width: w,
+            height: h,
+            brightness,
+            chroma: vec![0.0; w * h],
+            texture_median: 0.01,
+            sigma_texture: 0.005,
+            sigma_brightness: 0.025,
+            chroma_median: 0.005,
+            sigma_chroma: 0.003,
+        };
+        (blob, f)
+    }
+
+    fn joined_columns(blob: &[u8], w: usize, row: usize) -> usize {
+        blob[row * w..(row + 1) * w].iter().filter(|&&b| b != 0).count() - 10
+    }
+
+    #[test]
+    fn a_grey_flank_before_a_shadow_valley_joins() {
+        // Bright object (u < 10), a flank darkening 0.95 → 0.75 over u = 10..13, the shadow's
+        // darkest line at u = 14 (0.55), its penumbra brightening to the table by u = 20.
+        let s = |u: usize| match u {
+            0..=9 => 1.4,
+            10..=13 => 0.95 - 0.05 * (u - 10) as f32,
+            14 => 0.55,
+            15..=19 => 0.55 + 0.09 * (u - 14) as f32,
+            _ => 1.0,
+        };
+        let (w, h) = (40, 20);
+        let (mut blob, f) = scene(w, h, s);
+        let rule = PixelRule::new(&f, 0.45);
+        let added = join_before_valley(&mut blob, &f, &rule).unwrap();
+        assert!(added > 0);
+        // The flank joins up to the valley, not beyond it.
+        let cols = joined_columns(&blob, w, h / 2);
+        assert!((3..=4).contains(&cols), "joined {cols} columns");
+    }
+
+    #[test]
+    fn a_shadow_brightening_outward_stays_table() {
+        // The same object with only a penumbra beside it: darkest at the object, brighter outward.
+        let s = |u: usize| match u {
+            0..=9 => 1.4,
+            10..=15 => 0.55 + 0.075 * (u - 10) as f32,
+            _ => 1.0,
+        };
+        let (w, h) = (40, 20);
+        let (mut blob, f) = scene(w, h, s);
+        let rule = PixelRule::new(&f, 0.45);
+        assert_eq!(join_before_valley(&mut blob, &f, &rule).unwrap(), 0);
+    }
+
+    #[test]
+    fn a_dark_band_running_into_another_object_part_is_no_valley() {
+        // Between two parts of the object (u < 10 and u ≥ 16) the table darkens towards the
+        // second part (occlusion), with no brightening after it: nothing joins.
+        let s = |u: usize| match u {
+            0..=9 => 1.4,
+            10..=15 => 0.95 - 0.06 * (u - 10) as f32,
+            _ => 0.2,
+        };
+        let (w, h) = (40, 20);
+        let (mut blob, f) = scene(w, h, s);
+        let rule = PixelRule::new(&f, 0.45);
+        assert_eq!(join_before_valley(&mut blob, &f, &rule).unwrap(), 0);
+    }
 }

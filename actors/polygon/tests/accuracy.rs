@@ -33,8 +33,8 @@ fn fixtures_meet_the_accuracy_targets() {
 /// along a clamp's arm that a shadow could cover; see docs/vision.md). They must still give an
 /// outline no worse than these bounds, so a regression is caught; the rest must meet the targets.
 const KNOWN_GAPS: &[(&str, f64, f64)] = &[
-    ("007_tuna_fish_can", 0.945, 4.0),
-    ("021_bleach_cleanser", 0.93, 7.6),
+    ("007_tuna_fish_can", 0.95, 4.0),
+    ("021_bleach_cleanser", 0.955, 5.3),
     ("052_extra_large_clamp", 0.975, 3.8),
 ];
 

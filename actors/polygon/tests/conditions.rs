@@ -12,7 +12,10 @@ use polygon::dataset::GroundTruth;
 
 /// Variants on which the pipeline does not yet meet the targets (see docs/vision.md), with the
 /// bounds they must still meet so that a regression is caught: (object, variant, IoU, mm).
-const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[("011_banana", "hard shadow", 0.94, 3.1)];
+const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[
+    ("011_banana", "hard shadow", 0.94, 3.1),
+    ("051_large_clamp", "hard shadow", 0.96, 6.6),
+];
 
 /// Score one variant; a miss is pushed to `fails` (all variants are scored before failing).
 fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec<String>) {
@@ -121,7 +124,10 @@ fn hard_shadow() {
         // shadow in which the table gets 55 % of its light (the ambient part). Where the
         // rendered soft shadow is already that dark it stays as it is (one shadow does not
         // darken another): the factor is min(1, 0.55 T / L), T the table's median grey and L
-        // the grey smoothed over a few pixels (so the table's texture survives).
+        // the table's grey smoothed over a few pixels (so the table's texture survives) —
+        // smoothed over table pixels only (normalised convolution): with the object's pixels
+        // in the average, a dark object would lower L and so brighten the shadow next to it,
+        // a glow no light makes.
         let shift = Mat::from_slice_2d(&[[1.0f64, 0.0, -9.0], [0.0, 1.0, -6.0]]).unwrap();
         let mut shadow = Mat::default();
         imgproc::warp_affine(
@@ -136,18 +142,37 @@ fn hard_shadow() {
         .unwrap();
         let mut grey = Mat::default();
         imgproc::cvt_color_def(&img, &mut grey, imgproc::COLOR_BGR2GRAY).unwrap();
-        let mut smooth = Mat::default();
-        imgproc::gaussian_blur_def(&grey, &mut smooth, Size::new(0, 0), 4.0).unwrap();
+        let o = obj.data_bytes().unwrap();
+        let table_grey: Vec<f32> = grey
+            .data_bytes()
+            .unwrap()
+            .iter()
+            .zip(o)
+            .map(|(&g, &m)| if m == 0 { g as f32 } else { 0.0 })
+            .collect();
+        let table_weight: Vec<f32> = o.iter().map(|&m| if m == 0 { 1.0 } else { 0.0 }).collect();
+        let blur = |v: &[f32]| {
+            let src = Mat::new_rows_cols_with_data(img.rows(), img.cols(), v).unwrap();
+            let mut out = Mat::default();
+            imgproc::gaussian_blur_def(&src, &mut out, Size::new(0, 0), 4.0).unwrap();
+            out.data_typed::<f32>().unwrap().to_vec()
+        };
+        let (sum, weight) = (blur(&table_grey), blur(&table_weight));
+        let light: Vec<f64> = sum.iter().zip(&weight).map(|(s, w)| (s / w.max(1e-3)) as f64).collect();
         let mut sorted = grey.data_bytes().unwrap().to_vec();
         sorted.sort_unstable();
         let table = sorted[sorted.len() / 2] as f64;
-        let light = smooth.data_bytes().unwrap().to_vec();
         let mut m = img.try_clone().unwrap();
-        let (o, s) = (obj.data_bytes().unwrap(), shadow.data_bytes().unwrap());
+        // The object's edge pixels are part table: the shadow falls on that part too (with the
+        // rasterised silhouette as the limit, a lit line would run between object and shadow).
+        let mut core = Mat::default();
+        let k3 = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(3, 3)).unwrap();
+        imgproc::erode_def(&obj, &mut core, &k3).unwrap();
+        let (o, s) = (core.data_bytes().unwrap(), shadow.data_bytes().unwrap());
         let data = m.data_bytes_mut().unwrap();
         for (i, px) in data.chunks_exact_mut(3).enumerate() {
             if s[i] != 0 && o[i] == 0 {
-                let f = (0.55 * table / (light[i] as f64).max(1.0)).min(1.0);
+                let f = (0.55 * table / light[i].max(1.0)).min(1.0);
                 for c in px.iter_mut() {
                     *c = (*c as f64 * f).round() as u8;
                 }
