@@ -37,8 +37,12 @@ fn main() -> anyhow::Result<()> {
         let to_full = polygon::Homography([2.0, 0.0, 0.5, 0.0, 2.0, 0.5, 0.0, 0.0, 1.0]);
         let (mut blob_mask, _, _) = polygon::blob::choose(&coarse, w, h2, &h.compose(&to_full), &cfg)?;
         lap("blob", &mut t0);
+        polygon::shadow::join_before_valley(&mut blob_mask, &feats, &rule)?;
+        lap("valley", &mut t0);
         polygon::shadow::join_lit_side(&mut blob_mask, &feats, &rule)?;
         lap("lit side", &mut t0);
+        let blob_mask = polygon::segment::close(&blob_mask, w, h2)?;
+        lap("close", &mut t0);
         let _ = polygon::refine::refine_outline(&blob_mask, &feats, &rule, 2, &full, &model.upscaled(2))?;
         lap("refine", &mut t0);
         let p = polygon::Polygonizer::new(cfg, h)?;

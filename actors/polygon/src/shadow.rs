@@ -269,45 +269,57 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
         return Ok(0);
     };
     let (rw, rh) = (win.w, win.h);
-    // 3x3 mean brightness of the pixels off the blob (a bright object would lift the pixels
-    // beside it), window edges clamped.
-    let mut mean = vec![0f32; rw * rh];
-    for v in 0..rh {
-        for u in 0..rw {
-            let (mut acc, mut n) = (0.0, 0.0);
-            for dv in -1i64..=1 {
-                for du in -1i64..=1 {
-                    let uu = (u as i64 + du).clamp(0, rw as i64 - 1) as usize;
-                    let vv = (v as i64 + dv).clamp(0, rh as i64 - 1) as usize;
-                    if win.outside[vv * rw + uu] != 0 {
-                        acc += f.brightness[win.at(uu, vv, w)];
-                        n += 1.0;
-                    }
+    // 3x3 mean brightness of the pixels off the blob around window pixel (u, v), not on the
+    // window's edge (a bright object would lift the pixels beside it).
+    let mean = |u: usize, v: usize| {
+        let (mut acc, mut n) = (0.0f32, 0.0f32);
+        for vv in v - 1..=v + 1 {
+            for uu in u - 1..=u + 1 {
+                if win.outside[vv * rw + uu] != 0 {
+                    acc += f.brightness[win.at(uu, vv, w)];
+                    n += 1.0;
                 }
             }
-            mean[v * rw + u] = if n > 0.0 { acc / n } else { 0.0 };
         }
-    }
+        acc / n.max(1.0)
+    };
     let depth = (VALLEY_DEPTH_SIGMA * f.sigma_brightness) as f32;
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
-    // Brightness of the window pixel nearest (x, y), or None off the window, on the blob, or on
-    // a pixel the rule calls object: a valley is on open table, not between two parts of the object.
-    let open = |x: f64, y: f64| -> Option<f32> {
+    // Brightness of each window pixel, NaN on the blob and on pixels the rule calls object: a
+    // valley is on open table, not between two parts of the object.
+    let open: Vec<f32> = (0..rw * rh)
+        .map(|j| {
+            let i = win.at(j % rw, j / rw, w);
+            let (s, k) = (f.brightness[i], f.chroma[i]);
+            if win.outside[j] != 0 && !rule.is_object(s, k) { s } else { f32::NAN }
+        })
+        .collect();
+    // Only pixels with a darkened open pixel within the look-out can have a valley ahead.
+    let darkened: Vec<u8> = open.iter().map(|&s| if s < dark { 255 } else { 0 }).collect();
+    let mut near_dark = Mat::default();
+    let side = 2 * VALLEY_LOOKOUT_PX as i32 + 1;
+    let k = imgproc::get_structuring_element(
+        imgproc::MORPH_RECT,
+        opencv::core::Size::new(side, side),
+        opencv::core::Point::new(-1, -1),
+    )
+    .map_err(cv("structuring element"))?;
+    crate::segment::morph(&mask_to_mat(&darkened, rw, rh)?, &mut near_dark, imgproc::MORPH_DILATE, &k)?;
+    let near_dark = crate::image::mat_bytes(&near_dark)?;
+    let open_at = |x: f64, y: f64| -> Option<f32> {
         let (u, v) = (x.round(), y.round());
         if u < 0.0 || v < 0.0 || u as usize >= rw || v as usize >= rh {
             return None;
         }
-        let j = v as usize * rw + u as usize;
-        let i = win.at(u as usize, v as usize, w);
-        (win.outside[j] != 0 && !rule.is_object(f.brightness[i], f.chroma[i])).then_some(f.brightness[i])
+        let s = open[v as usize * rw + u as usize];
+        (!s.is_nan()).then_some(s)
     };
     let mut grown = vec![0u8; rw * rh];
     for v in 1..rh - 1 {
         for u in 1..rw - 1 {
             let j = v * rw + u;
             let d = win.dist[j];
-            let i = win.at(u, v, w);
-            if d <= 0.0 || d > REACH_PX as f32 || rule.is_object(f.brightness[i], f.chroma[i]) {
+            if d > REACH_PX as f32 || open[j].is_nan() || near_dark[j] == 0 {
                 continue;
             }
             let gx = 0.5 * (win.dist[j + 1] - win.dist[j - 1]);
@@ -317,11 +329,11 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
                 continue;
             }
             let (nx, ny) = ((gx / norm) as f64, (gy / norm) as f64);
-            let here = mean[j];
+            let here = mean(u, v);
             // Walk out: the darkest point within the look-out, then a rise beyond it.
             let (mut low, mut low_t, mut valley) = (here, 0, false);
             for t in 1..=VALLEY_LOOKOUT_PX + VALLEY_RISE_PX {
-                let Some(s) = open(u as f64 + t as f64 * nx, v as f64 + t as f64 * ny) else {
+                let Some(s) = open_at(u as f64 + t as f64 * nx, v as f64 + t as f64 * ny) else {
                     break;
                 };
                 if t <= VALLEY_LOOKOUT_PX && s < low {
