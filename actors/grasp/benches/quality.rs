@@ -112,6 +112,7 @@ fn selection_inputs() -> (
         spacing_mm: g.spacing_mm,
         seed: g.seed,
         clearance_mm: g.pregrasp_clearance_mm,
+        squeeze_mm: 0.0,
         quality_tolerance: g.quality_tolerance,
         scan_grasps: g.scan_grasps,
         centres_per_grasp: g.centres_per_grasp,

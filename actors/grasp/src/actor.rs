@@ -62,7 +62,7 @@ impl Chooser {
         let hand = file.to_spec()?;
         Ok(Chooser {
             sets: FingertipSet::from_sections(&hand, &cell.grasp.fingertip_sets)?,
-            settings: GraspSettings::from_section(&cell.grasp, Select::Time)?,
+            settings: GraspSettings::from_config(cell, Select::Time)?,
             fingertip_radius_mm: file
                 .fingertip_radius()
                 .with_context(|| format!("{}", hand_path.display()))?,
@@ -131,17 +131,16 @@ mod tests {
     use crate::select::Select;
     use iceoryx2_bb_container::vector::Vector;
     use planner::{Method, PlanOptions};
-    use shared::{GraspSection, HandConfig, simulate};
+    use shared::{HandConfig, simulate};
 
     fn chooser(grasps: usize) -> Chooser {
-        let g = GraspSection {
-            grasps,
-            ..GraspSection::default()
-        };
+        let mut cell = shared::CellConfig::default();
+        cell.grasp.grasps = grasps;
+        let g = &cell.grasp;
         let hand = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
         Chooser {
             sets: FingertipSet::from_sections(&hand, &g.fingertip_sets).unwrap(),
-            settings: GraspSettings::from_section(&g, Select::Time).unwrap(),
+            settings: GraspSettings::from_config(&cell, Select::Time).unwrap(),
             hand,
             fingertip_radius_mm: 8.0,
             mu: g.mu,

@@ -87,6 +87,9 @@ pub struct GraspSettings {
     pub seed: u64,
     /// Pre-grasp clearance c, mm.
     pub clearance_mm: f64,
+    /// Squeeze s: how far past the planned contact every fingertip must be able to close, mm
+    /// (constraint (2) of [`crate::centre`]).
+    pub squeeze_mm: f64,
     /// Relative quality tolerance: grasps with `q ≥ (1 − tol) q_best` are considered.
     pub quality_tolerance: f64,
     /// Grasps (best first) examined for centres at most.
@@ -106,9 +109,13 @@ pub struct GraspSettings {
 }
 
 impl GraspSettings {
-    /// The settings of a `[grasp]` table (robust quality included), chosen by `select`,
-    /// centres by [`CentreRule::SpecialThenRandom`].
-    pub fn from_section(g: &shared::GraspSection, select: Select) -> Result<Self, GraspError> {
+    /// The settings of a cell: its `[grasp]` table (robust quality included), chosen by
+    /// `select`, centres by [`CentreRule::SpecialThenRandom`], and the squeeze its grasp motion
+    /// closes by: `[arm] grasp_open_mm` of travel from the pre-grasp configuration, of which
+    /// the clearance `c` brings the fingertips to the planned contact and the rest,
+    /// `s = max(0, grasp_open_mm − c)`, goes past it.
+    pub fn from_config(cell: &shared::CellConfig, select: Select) -> Result<Self, GraspError> {
+        let g = &cell.grasp;
         let measure = g.measure.parse::<Measure>().map_err(|_| GraspError::Setting {
             name: "measure",
             value: g.measure.clone(),
@@ -120,6 +127,7 @@ impl GraspSettings {
             spacing_mm: g.spacing_mm,
             seed: g.seed,
             clearance_mm: g.pregrasp_clearance_mm,
+            squeeze_mm: (cell.arm.grasp_open_mm - g.pregrasp_clearance_mm).max(0.0),
             quality_tolerance: g.quality_tolerance,
             scan_grasps: g.scan_grasps,
             centres_per_grasp: g.centres_per_grasp,
@@ -143,6 +151,29 @@ impl GraspSettings {
         self.centres = CentreRule::SpecialFirst;
         self.select = Select::Report;
         self
+    }
+}
+
+impl GraspSettings {
+    /// The centre problem of fingertips `fingertips` (cyclic order) with the thumb at contact
+    /// `thumb`, under `limits`, these settings' clearance and squeeze.
+    pub fn centre_problem<'a>(
+        &self,
+        fingertips: &'a [Contact],
+        thumb: usize,
+        limits: &'a [Limits],
+        gamma_deg: f64,
+        mu: f64,
+    ) -> CentreProblem<'a> {
+        CentreProblem {
+            fingertips,
+            thumb,
+            limits,
+            gamma_deg,
+            clearance_mm: self.clearance_mm,
+            squeeze_mm: self.squeeze_mm,
+            mu,
+        }
     }
 }
 
@@ -266,14 +297,8 @@ impl CentreSearch<'_> {
         let mut farthest: Option<Rejection> = None;
         for (si, set) in self.sets.iter().enumerate() {
             for thumb in 0..n {
-                let problem = CentreProblem {
-                    fingertips: &contacts,
-                    thumb,
-                    limits: &set.limits,
-                    gamma_deg: self.hand.gamma_deg(),
-                    clearance_mm: settings.clearance_mm,
-                    mu: self.object.mu(),
-                };
+                let problem =
+                    settings.centre_problem(&contacts, thumb, &set.limits, self.hand.gamma_deg(), self.object.mu());
                 let mut centres = Vec::new();
                 if let Some(p) = special_centre(&contacts)
                     && check_centre(&problem, p).is_ok()
@@ -445,14 +470,7 @@ pub fn find_grasp(
             let set = &sets[p.set];
             let hand_set =
                 HandSpec::new(set.limits.clone(), hand.gamma_deg()).map_err(|_| Rejection::UnreachableLimits)?;
-            let problem = CentreProblem {
-                fingertips: &p.contacts,
-                thumb: p.thumb,
-                limits: &set.limits,
-                gamma_deg: hand.gamma_deg(),
-                clearance_mm: settings.clearance_mm,
-                mu: object.mu(),
-            };
+            let problem = settings.centre_problem(&p.contacts, p.thumb, &set.limits, hand.gamma_deg(), object.mu());
             let (target, yaw_deg) = target_config(&problem, p.centre);
             target.validate(&hand_set).map_err(|_| Rejection::UnreachableLimits)?;
             let plan = planner
@@ -518,14 +536,13 @@ pub fn find_grasp(
         .fold(f64::INFINITY, f64::min);
     let chosen = ok.swap_remove(best_idx);
     let set = &sets[chosen.set];
-    let problem = CentreProblem {
-        fingertips: &chosen.contacts,
-        thumb: chosen.thumb,
-        limits: &set.limits,
-        gamma_deg: hand.gamma_deg(),
-        clearance_mm: settings.clearance_mm,
-        mu: object.mu(),
-    };
+    let problem = settings.centre_problem(
+        &chosen.contacts,
+        chosen.thumb,
+        &set.limits,
+        hand.gamma_deg(),
+        object.mu(),
+    );
     let region = feasible_region(&problem, settings.region_tol_mm).ok();
     let what = match settings.select {
         Select::Time => format!(
@@ -582,6 +599,9 @@ fn check_settings(s: &GraspSettings) -> Result<(), GraspError> {
             s.clearance_mm.to_string(),
             "must be a finite number >= 0",
         );
+    }
+    if !(s.squeeze_mm.is_finite() && s.squeeze_mm >= 0.0) {
+        return bad("squeeze_mm", s.squeeze_mm.to_string(), "must be a finite number >= 0");
     }
     if !(0.0..1.0).contains(&s.quality_tolerance) {
         return bad(

@@ -30,6 +30,7 @@ fn settings(seed: u64) -> GraspSettings {
         spacing_mm: 2.0,
         seed,
         clearance_mm: 5.0,
+        squeeze_mm: 0.0,
         quality_tolerance: 0.1,
         scan_grasps: 100,
         centres_per_grasp: 4,
@@ -70,6 +71,7 @@ fn every_sampled_centre_passes_the_independent_check() {
                 limits: hand.all_limits(),
                 gamma_deg: 45.0,
                 clearance_mm: 5.0,
+                squeeze_mm: 0.0,
                 mu: 0.5,
             };
             let mut centres = Vec::new();
@@ -172,14 +174,7 @@ fn report_policy_takes_one_grasp_and_its_special_centre_when_valid() {
         assert!(out.candidates_considered <= 3 * s.centres_per_grasp);
         let c = &out.chosen;
         let hand = hand3();
-        let problem = CentreProblem {
-            fingertips: &c.contacts,
-            thumb: c.thumb,
-            limits: hand.all_limits(),
-            gamma_deg: hand.gamma_deg(),
-            clearance_mm: s.clearance_mm,
-            mu: obj.mu(),
-        };
+        let problem = s.centre_problem(&c.contacts, c.thumb, hand.all_limits(), hand.gamma_deg(), obj.mu());
         let special_valid = special_centre(&c.contacts).is_some_and(|p| check_centre(&problem, p).is_ok());
         assert_eq!(c.kind == CentreKind::Special, special_valid, "{:?}", c.kind);
         if special_valid {
@@ -370,4 +365,59 @@ fn selection_is_the_same_whatever_the_thread_count() {
     assert_eq!(one.rejections, three.rejections);
     assert_eq!(one.candidates_considered, three.candidates_considered);
     assert_eq!(one.reason, three.reason);
+}
+
+#[test]
+fn a_squeeze_leaves_every_digit_room_to_close_past_the_contact() {
+    const R: f64 = 42.0;
+    // A round object (an octagon of circumradius R = 42 mm, fingertips of 8 mm), for a hand
+    // whose lower limits (40/35 mm) lie near its contacts (measured: the plain search leaves
+    // 2.1 mm of room past the contact, the squeezed one 10.7 mm). With a squeeze of 10 mm every digit of the chosen target must be
+    // able to close its clearance plus 10 mm and stay within its lower limit; without one the
+    // unconstrained search picks a target some digit of which has less room.
+    let octagon: Vec<[f64; 2]> = (0..8)
+        .map(|i| {
+            let a = (45.0 * i as f64 + 22.5).to_radians();
+            [R * a.cos(), R * a.sin()]
+        })
+        .collect();
+    let obj = GraspObject::new(Outline::new(octagon).unwrap(), 8.0, 0.5).unwrap();
+    let hand = hand3();
+    let room = |s: &GraspSettings| {
+        let out = find_grasp(&obj, &hand, &current3(), &[], s, &TravelCost).unwrap();
+        let c = &out.chosen;
+        // The chosen centre passes the exact check with the squeeze.
+        let problem = s.centre_problem(&c.contacts, c.thumb, hand.all_limits(), hand.gamma_deg(), obj.mu());
+        assert_eq!(check_centre(&problem, c.centre), Ok(()));
+        (0..3)
+            .map(|k| c.target.d_mm[k] - s.clearance_mm - hand.limits(k).lo_mm)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let plain = settings(11);
+    let squeezed = GraspSettings {
+        squeeze_mm: 10.0,
+        ..settings(11)
+    };
+    let (r0, r10) = (room(&plain), room(&squeezed));
+    assert!(
+        r10 >= 10.0 - 1e-6,
+        "room past the contact {r10:.3} mm < the 10 mm squeeze"
+    );
+    assert!(
+        r0 < 10.0,
+        "the plain search already left {r0:.3} mm: the test shows nothing"
+    );
+}
+
+#[test]
+fn the_squeeze_comes_from_the_cells_closing_travel() {
+    let mut cell = shared::CellConfig::default();
+    cell.arm.grasp_open_mm = 15.0;
+    cell.grasp.pregrasp_clearance_mm = 5.0;
+    assert_eq!(
+        GraspSettings::from_config(&cell, Select::Time).unwrap().squeeze_mm,
+        10.0
+    );
+    cell.arm.grasp_open_mm = 3.0;
+    assert_eq!(GraspSettings::from_config(&cell, Select::Time).unwrap().squeeze_mm, 0.0);
 }

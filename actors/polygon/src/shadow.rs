@@ -291,7 +291,11 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
         .map(|j| {
             let i = win.at(j % rw, j / rw, w);
             let (s, k) = (f.brightness[i], f.chroma[i]);
-            if win.outside[j] != 0 && !rule.is_object(s, k) { s } else { f32::NAN }
+            if win.outside[j] != 0 && !rule.is_object(s, k) {
+                s
+            } else {
+                f32::NAN
+            }
         })
         .collect();
     // Only pixels with a darkened open pixel within the look-out can have a valley ahead.
@@ -304,7 +308,12 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
         opencv::core::Point::new(-1, -1),
     )
     .map_err(cv("structuring element"))?;
-    crate::segment::morph(&mask_to_mat(&darkened, rw, rh)?, &mut near_dark, imgproc::MORPH_DILATE, &k)?;
+    crate::segment::morph(
+        &mask_to_mat(&darkened, rw, rh)?,
+        &mut near_dark,
+        imgproc::MORPH_DILATE,
+        &k,
+    )?;
     let near_dark = crate::image::mat_bytes(&near_dark)?;
     let open_at = |x: f64, y: f64| -> Option<f32> {
         let (u, v) = (x.round(), y.round());

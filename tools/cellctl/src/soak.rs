@@ -612,16 +612,17 @@ pub fn check_turns_once(log: &[Executed]) -> Result<(), String> {
 }
 
 /// Check that the grasp motion delivered a job's object (image `image` of the rig's
-/// objects): carried rigidly from where the camera saw it (its metadata's pose) to the
-/// drop-off pose (`grasp`: the hand centre and yaw it was gripped at), let go, lying on
-/// the table there, not slipped. The closing fingertips push it by a few mm before it is
-/// held: 5 mm.
+/// objects): gripped near where the camera saw it (its metadata's pose; the closing
+/// fingertips push it until all touch, by no more than their closing travel
+/// `[arm] grasp_open_mm`), carried rigidly from where it was gripped (the world's
+/// `gripped_at`) to the drop-off pose (`grasp`: the hand centre and yaw it was gripped at),
+/// within 0.5 mm, let go, lying on the table there, not slipped. The push, mm.
 pub fn check_delivered(
     rig: &Rig,
     image: &str,
     grasp: ([f64; 2], f64),
     object: Option<&world::object::ObjectTruth>,
-) -> Result<(), String> {
+) -> Result<f64, String> {
     let cfg = CellConfig::load(&rig.config).map_err(|e| e.to_string())?;
     let (c, yaw) = grasp;
     let spec = world::object::ObjectSpec::from_metadata(&rig.dir.path().join("objects"), image, 100.0)
@@ -631,18 +632,28 @@ pub fn check_delivered(
     if truth.held || truth.slipped || truth.z_mm.abs() > 1e-6 {
         return Err(format!("the object is not lying on the table, let go: {truth:?}"));
     }
+    let g = truth.gripped_at.ok_or("the object was never lifted in the hand")?;
+    let push = (g[0] - spec.pose[0]).hypot(g[1] - spec.pose[1]);
+    if push > cfg.arm.grasp_open_mm {
+        return Err(format!(
+            "the object was gripped at ({:.2}, {:.2}), {push:.2} mm from where the camera saw it \
+             (more than the fingertips' closing travel, {} mm)",
+            g[0], g[1], cfg.arm.grasp_open_mm
+        ));
+    }
     let d = cfg.cell_geometry.drop_off;
     let (s, co) = (d.yaw_deg - yaw).to_radians().sin_cos();
-    let (dx, dy) = (spec.pose[0] - c[0], spec.pose[1] - c[1]);
+    let (dx, dy) = (g[0] - c[0], g[1] - c[1]);
     let want = [d.x_mm + co * dx - s * dy, d.y_mm + s * dx + co * dy];
     let off = (truth.x_mm - want[0]).hypot(truth.y_mm - want[1]);
-    if off >= 5.0 {
+    if off >= 0.5 {
         return Err(format!(
-            "the object is at ({:.2}, {:.2}), the drop-off puts it at ({:.2}, {:.2}): {off:.2} mm off",
+            "the object is at ({:.2}, {:.2}), carried rigidly from where it was gripped the drop-off \
+             puts it at ({:.2}, {:.2}): {off:.2} mm off",
             truth.x_mm, truth.y_mm, want[0], want[1]
         ));
     }
-    Ok(())
+    Ok(push)
 }
 
 /// Every end check of a finished cell on `state`: the journal's, then each job's hand

@@ -1,5 +1,5 @@
-//! The report's experiment (§V) end to end (issue 8): a queue of three jobs over the
-//! bundled objects (banana, large clamp, banana again) through the whole cell in the simulated world — `cellctl
+//! The report's experiment (§V) end to end (issue 8): a queue of four jobs over the
+//! bundled objects (banana, large clamp, apple, banana again) through the whole cell in the simulated world — `cellctl
 //! run` and its six actor processes, the journal, the drivers, the world hosted by this
 //! test (`cellctl::soak::Rig`). For each job the camera photographs the object (and the
 //! simulated camera puts its true footprint on the table), the polygon, the grasp, the
@@ -20,11 +20,12 @@ use cellctl::soak::{Next, Seen, check_finished};
 use std::collections::BTreeMap;
 use std::time::Duration;
 
-/// The bundled apple is not in the queue: its grasp puts digit 2 within 10 mm of its
-/// lower limit, so the hand cannot close past the camera's silhouette onto the smaller
-/// true footprint, one digit touches, and the world lets it slip at the lift (the cell
-/// has no sensor that sees it: docs/cell.md, gaps). The strawberry finds no grasp.
-const QUEUE: [&str; 3] = ["011_banana", "051_large_clamp", "011_banana"];
+/// The bundled objects the cell grasps (the strawberry, 30 mm across, is smaller than the
+/// hand's fingertips can close on with room to squeeze: the grasp search finds none). The
+/// apple is pushed by the closing fingertips (its true footprint is smaller than, and off the
+/// centre of, the camera's perspective silhouette) before it is held: the delivery check
+/// follows it from where it was gripped.
+const QUEUE: [&str; 4] = ["011_banana", "051_large_clamp", "013_apple", "011_banana"];
 
 /// Run the queue; with `crash_at`, SIGKILL the whole cell once, when the second job has
 /// begun that many instructions (plus 40 ms), and start it again. The jobs' figures.
@@ -76,7 +77,7 @@ fn run_queue(crash_at: Option<usize>) -> BTreeMap<u64, cellctl::soak::JobCheck> 
 }
 
 #[test]
-fn three_objects_are_adjusted_for_grasped_and_delivered_at_the_drop_off() {
+fn four_jobs_are_adjusted_for_grasped_and_delivered_at_the_drop_off() {
     let jobs = run_queue(None);
     assert!(jobs.values().all(|j| j.started > 0 && j.reconciled == 0), "{jobs:?}");
 }
@@ -86,6 +87,10 @@ fn a_crash_of_the_whole_cell_in_the_second_objects_reconfiguration_completes_the
     let jobs = run_queue(Some(3));
     // the second job resumed: its interrupted instruction reconciled (or the kill fell
     // between two: a clean restart), nothing before it done again
-    assert_eq!((jobs[&1].reconciled, jobs[&3].reconciled), (0, 0), "{jobs:?}");
+    assert_eq!(
+        (jobs[&1].reconciled, jobs[&3].reconciled, jobs[&4].reconciled),
+        (0, 0, 0),
+        "{jobs:?}"
+    );
     assert!(jobs[&2].reconciled <= 1, "{jobs:?}");
 }

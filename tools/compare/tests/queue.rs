@@ -17,7 +17,7 @@ fn cell() -> CellConfig {
 /// The shipped settings with a smaller search, so that the test stays fast unoptimised.
 fn setup(cell: &CellConfig, sets: Vec<FingertipSet>) -> Setup {
     let hand = HandFile::load(&Path::new(ROOT).join("config/hand.toml")).unwrap();
-    let mut base = GraspSettings::from_section(&cell.grasp, Select::Time).unwrap();
+    let mut base = GraspSettings::from_config(cell, Select::Time).unwrap();
     base.grasps = 2000;
     base.spacing_mm = 2.0;
     base.scan_grasps = 300;

@@ -227,6 +227,10 @@ pub struct ObjectTruth {
     pub held: bool,
     /// It slipped out of a grasp (since it was placed).
     pub slipped: bool,
+    /// Its pose `(x, y, yaw)` (table frame, mm and degrees) when it was last lifted off the
+    /// table in the hand (`None`: never since it was placed): where the closing fingertips had
+    /// pushed it to.
+    pub gripped_at: Option<[f64; 3]>,
     /// Digits touching it.
     pub contacts: Vec<usize>,
     /// The footprint now, table frame, mm.
@@ -246,6 +250,7 @@ struct Object {
     /// hand's `z`.
     held: Option<([f64; 3], f64)>,
     slipped: bool,
+    gripped_at: Option<[f64; 3]>,
 }
 
 impl Object {
@@ -308,6 +313,7 @@ impl Scene {
             bottom_mm: self.physics.table_mm,
             held: None,
             slipped: false,
+            gripped_at: None,
         });
         Ok(())
     }
@@ -465,6 +471,7 @@ impl Scene {
                 let d = rot([o.pose[0] - b.x_mm, o.pose[1] - b.y_mm], -b.yaw_deg);
                 let rel = [d[0], d[1], o.pose[2] - b.yaw_deg];
                 let below = b.z_mm - o.bottom_mm;
+                o.gripped_at = Some(o.pose);
                 let c = rot([rel[0], rel[1]], pose.yaw_deg);
                 o.pose = [pose.x_mm + c[0], pose.y_mm + c[1], pose.yaw_deg + rel[2]];
                 o.bottom_mm = pose.z_mm - below;
@@ -488,6 +495,7 @@ impl Scene {
             yaw_deg: o.pose[2],
             held: o.held.is_some(),
             slipped: o.slipped,
+            gripped_at: o.gripped_at,
             contacts: self.contacts(f),
             footprint_mm: o.outline(),
         })

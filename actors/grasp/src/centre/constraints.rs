@@ -18,7 +18,9 @@ pub fn check_centre(problem: &CentreProblem, p: [f64; 2]) -> Result<(), Rejectio
     for (j, c) in f.iter().enumerate() {
         let l = problem.limits_at(j);
         let d = (c.x - p[0]).hypot(c.y - p[1]);
-        if d + problem.clearance_mm > l.hi_mm + shared::DIST_TOL_MM || d < l.lo_mm - shared::DIST_TOL_MM {
+        if d + problem.clearance_mm > l.hi_mm + shared::DIST_TOL_MM
+            || d - problem.squeeze_mm < l.lo_mm - shared::DIST_TOL_MM
+        {
             return Err(Rejection::UnreachableLimits);
         }
     }

@@ -10,7 +10,11 @@
 //! by polygons in [`region::feasible_region`]:
 //! * (1) `|f_i − P| + c ≤ L_max(i)`: the pre-grasp configuration, every fingertip a
 //!   clearance c farther out than at contact, is reachable;
-//! * (2) `|f_i − P| ≥ L_min(i)`: the contact configuration is reachable;
+//! * (2) `|f_i − P| − s ≥ L_min(i)`: the contact configuration is reachable, and from it
+//!   every fingertip can close a squeeze `s` farther (the grasp closes past the contact it
+//!   planned on: the outline a camera sees is a perspective silhouette, larger than the
+//!   object's footprint, and the fingertips must still reach the footprint; `s = 0` is the
+//!   report's constraint);
 //! * (3)–(6) `∠ f_i P f_{i+1} ≥ γ` for neighbouring digits: the locus of P seeing the
 //!   chord `f_i f_{i+1}` under at least γ from its left is a disc through `f_i`, `f_{i+1}`
 //!   of radius `|f_i f_{i+1}| / (2 sin γ)` (inscribed-angle theorem);
@@ -42,6 +46,8 @@ pub struct CentreProblem<'a> {
     pub gamma_deg: f64,
     /// Pre-grasp clearance c, mm.
     pub clearance_mm: f64,
+    /// Squeeze s: how far past the planned contact every fingertip must be able to close, mm.
+    pub squeeze_mm: f64,
     /// Friction coefficient.
     pub mu: f64,
 }
@@ -159,6 +165,7 @@ mod tests {
             limits: &lim,
             gamma_deg: 45.0,
             clearance_mm: 5.0,
+            squeeze_mm: 0.0,
             mu: 0.5,
         };
         let (q, yaw) = target_config(&prob, [0.0, 0.0]);

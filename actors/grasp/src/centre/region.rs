@@ -129,9 +129,10 @@ pub fn feasible_region(problem: &CentreProblem, tol_mm: f64) -> Result<Region, R
         if j > 0 {
             a = intersect(&a, &disc(c.pos(), outer, tol_mm, true));
         }
-        if l.lo_mm > 0.0 {
+        let inner = l.lo_mm + problem.squeeze_mm;
+        if inner > 0.0 {
             a = a.overlay(
-                &disc(c.pos(), l.lo_mm, tol_mm, false),
+                &disc(c.pos(), inner, tol_mm, false),
                 OverlayRule::Difference,
                 FillRule::NonZero,
             );

@@ -38,7 +38,7 @@ pub fn run(args: Args) -> Result<()> {
     let cell = super::load_cell_config(args.config.as_deref())?;
     let hand = HandFile::load(&args.hand)?;
     let spec = hand.to_spec()?;
-    let base = GraspSettings::from_section(&cell.grasp, Select::Time)?;
+    let base = GraspSettings::from_config(&cell, Select::Time)?;
     let jobs = load_objects(&args.objects, &cell.polygon)?;
     let setup = Setup {
         sets: FingertipSet::from_sections(&spec, &cell.grasp.fingertip_sets)?,

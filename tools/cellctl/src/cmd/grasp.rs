@@ -87,7 +87,7 @@ pub fn run(args: Args) -> Result<()> {
         Select::Report => Method::Paper,
         Select::Time => Method::Exact,
     });
-    let mut settings = GraspSettings::from_section(g, select)?;
+    let mut settings = GraspSettings::from_config(&cell, select)?;
     if let Some(m) = args.measure {
         settings.measure = m;
     }
