@@ -372,6 +372,16 @@ impl Cell {
         self.child.as_ref().map(Child::id)
     }
 
+    /// The last `n` lines the cell printed (its actors' standard error included), joined by " / ".
+    pub fn tail(&self, n: usize) -> String {
+        let from = self.log.len().saturating_sub(n);
+        self.log[from..]
+            .iter()
+            .map(|l| l.text.as_str())
+            .collect::<Vec<_>>()
+            .join(" / ")
+    }
+
     /// The next line, up to `timeout`.
     pub fn next(&mut self, timeout: Duration) -> Result<Next> {
         match self.lines.recv_timeout(timeout) {
@@ -929,7 +939,10 @@ pub fn soak(rig_opts: &RigOptions, opts: &SoakOptions) -> Result<Tally> {
             let line = match cell.next(silence)? {
                 Next::Line(l) => l,
                 Next::Silent => {
-                    fail(&mut tally, format!("the cell was silent for {silence:?}"));
+                    fail(
+                        &mut tally,
+                        format!("the cell was silent for {silence:?}: …{}", cell.tail(12)),
+                    );
                     cell.kill_all()?;
                     break;
                 }
@@ -939,8 +952,7 @@ pub fn soak(rig_opts: &RigOptions, opts: &SoakOptions) -> Result<Tally> {
                             tally.resumed += 1;
                         }
                     } else {
-                        let tail: Vec<_> = cell.log.iter().rev().take(12).rev().map(|l| l.text.clone()).collect();
-                        fail(&mut tally, format!("cellctl run exited {st}: …{}", tail.join(" / ")));
+                        fail(&mut tally, format!("cellctl run exited {st}: …{}", cell.tail(12)));
                     }
                     break;
                 }
@@ -954,7 +966,7 @@ pub fn soak(rig_opts: &RigOptions, opts: &SoakOptions) -> Result<Tally> {
             if progressed.elapsed() > silence {
                 fail(
                     &mut tally,
-                    format!("no progress for {silence:?}; last line: {}", line.text),
+                    format!("no progress for {silence:?}; last lines: …{}", cell.tail(24)),
                 );
                 cell.kill_all()?;
                 break;
