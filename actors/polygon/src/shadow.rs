@@ -23,8 +23,8 @@
 //!    explain, which no shadow of this light can cover, join the blob where they connect to it.
 //!
 //! Measured on the YCB renderings: the valley rule recovers the bleach bottle's shaded top flank
-//! and most of its bottom recess (IoU 0.931 → 0.963, Hausdorff 7.32 → 4.43 mm) and part of the
-//! tuna can's wall (IoU 0.949 → 0.957), and changes no other object by more than 0.15 mm; the
+//! and most of its bottom recess (IoU 0.931 → 0.963, Hausdorff 7.32 → 4.98 mm) and part of the
+//! tuna can's wall (IoU 0.949 → 0.958), and moves no other object by more than 0.0001 IoU; the
 //! lit-side rule joins the grey-lit lower half of the extra-large clamp's handle (Hausdorff
 //! 8.5 → 3.6 mm). The grey strip along that clamp's lower arm, which a light from the other
 //! side *could* shadow and which ends in a sharp step to the table rather than in a valley, is
