@@ -513,6 +513,7 @@ impl<S: Supervision> Sequencer<S> {
                     quality: g.quality,
                     centre_mm: Some(g.centre_mm),
                     yaw_deg: Some(g.yaw_deg),
+                    fingertip_set: Some(g.fingertip_set.to_string()),
                 })?;
             }
             NextAction::Plan {

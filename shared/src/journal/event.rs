@@ -149,6 +149,10 @@ pub enum Event {
         /// The hand's yaw (the thumb's direction), table frame, degrees.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         yaw_deg: Option<f64>,
+        /// The fingertip set the grasp was chosen for (`[[grasp.fingertip_sets]]` name);
+        /// `null` in journals written before it was recorded.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        fingertip_set: Option<String>,
     },
     /// An adjustment procedure from `start` to the job's target (stage `adjust`).
     /// A later `plan_made` in the same job replaces the rest of the procedure (a replan).
@@ -401,6 +405,7 @@ mod tests {
                 quality: 1.0,
                 centre_mm: None,
                 yaw_deg: None,
+                fingertip_set: None,
             },
             Event::PlanMade {
                 job: 1,

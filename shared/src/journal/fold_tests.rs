@@ -62,6 +62,7 @@ fn to_adjust() -> Run {
         quality: 0.5,
         centre_mm: None,
         yaw_deg: None,
+        fingertip_set: Some("long".into()),
     })
     .ok(Event::PlanMade {
         job: 1,
@@ -76,6 +77,8 @@ fn to_adjust() -> Run {
 fn a_whole_job_folds_to_done() {
     let mut r = to_adjust();
     assert_eq!(r.s.job.as_ref().unwrap().stage, Stage::Adjust);
+    // the grasp's fingertip set replaces the job's
+    assert_eq!(r.s.job.as_ref().unwrap().fingertip_set, "long");
     for (k, i) in PLAN.iter().enumerate() {
         r.ok(Event::InstructionStarted {
             job: 1,

@@ -140,7 +140,8 @@ impl CellState {
     ///     Event::HomingDone { measured: c.clone() },
     ///     Event::FrameUsed { job: 1, frame: "f".into(), width_px: 640, height_px: 480 },
     ///     Event::PolygonFound { job: 1, vertices_mm: vec![] },
-    ///     Event::GraspChosen { job: 1, target: c.clone(), quality: 1.0, centre_mm: None, yaw_deg: None },
+    ///     Event::GraspChosen { job: 1, target: c.clone(), quality: 1.0, centre_mm: None, yaw_deg: None,
+    ///                          fingertip_set: None },
     ///     Event::PlanMade { job: 1, method: "exact".into(), start: c.clone(),
     ///                       instructions: vec![Instruction::Press { finger: 1 }] },
     ///     Event::InstructionStarted { job: 1, step: 1, instruction: Instruction::Press { finger: 1 } },
@@ -300,6 +301,7 @@ mod tests {
                 quality: 1.0,
                 centre_mm: None,
                 yaw_deg: None,
+                fingertip_set: None,
             }],
             NextAction::Plan { job, from, pressed, .. } => {
                 let mut instructions: Vec<_> = pressed
@@ -413,6 +415,7 @@ mod tests {
                 quality: 1.0,
                 centre_mm: None,
                 yaw_deg: None,
+                fingertip_set: None,
             },
         ] {
             ok(&mut s, e);

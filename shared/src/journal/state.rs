@@ -69,7 +69,7 @@ pub struct JobState {
     pub id: JobId,
     /// Object.
     pub object: String,
-    /// Fingertip set.
+    /// Fingertip set: the job's (`job_accepted`), then the grasp's (`grasp_chosen`).
     pub fingertip_set: String,
     /// Stage.
     pub stage: Stage,
@@ -495,11 +495,15 @@ impl CellState {
                 target,
                 centre_mm,
                 yaw_deg,
+                fingertip_set,
                 ..
             } => {
                 Self::stage_in(kind, self.current(kind, *job)?, &[Stage::Grasp])?;
                 let j = self.job_mut();
                 j.target = Some(target.clone());
+                if let Some(set) = fingertip_set {
+                    j.fingertip_set = set.clone();
+                }
                 j.grasp_centre_mm = *centre_mm;
                 j.grasp_yaw_deg = *yaw_deg;
                 j.stage = Stage::Plan;

@@ -104,6 +104,7 @@ mod tests {
                 quality: 1.0,
                 centre_mm: None,
                 yaw_deg: None,
+                fingertip_set: None,
             },
             Event::PlanMade {
                 job: 4,

@@ -235,6 +235,7 @@ impl Synth {
                 quality: f64::from(c) / 255.0,
                 centre_mm: None,
                 yaw_deg: None,
+                fingertip_set: None,
             }),
             Stage::Plan if self.state.hand.config.is_none() => {
                 self.home(c);

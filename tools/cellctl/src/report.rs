@@ -96,6 +96,8 @@ pub struct JobData {
     pub grasp_from: Option<HandConfig>,
     /// `grasp_chosen`: target configuration and quality.
     pub grasp: Option<(HandConfig, f64)>,
+    /// `grasp_chosen`'s fingertip set (journals before it was recorded have none).
+    pub fingertip_set: Option<String>,
     /// Every plan, in order.
     pub plans: Vec<PlanData>,
     /// The hand configuration believed after the job's last record.
@@ -116,6 +118,7 @@ pub fn job_data(records: &[Record], job: u64, time_model: &TimeModel) -> Result<
         polygon_mm: None,
         grasp_from: None,
         grasp: None,
+        fingertip_set: None,
         plans: Vec::new(),
         final_hand: None,
         excerpt: Vec::new(),
@@ -160,8 +163,12 @@ pub fn job_data(records: &[Record], job: u64, time_model: &TimeModel) -> Result<
                 job: j,
                 target,
                 quality,
+                fingertip_set,
                 ..
-            } if *j == job => d.grasp = Some((target.clone(), *quality)),
+            } if *j == job => {
+                d.grasp = Some((target.clone(), *quality));
+                d.fingertip_set = fingertip_set.clone();
+            }
             Event::PlanMade {
                 job: j,
                 method,
@@ -462,6 +469,9 @@ pub fn render(d: &JobData, figures: &Figures) -> String {
     }
     if let Some((t, quality)) = &d.grasp {
         row("grasp quality", format!("{quality:.4}"));
+        if let Some(set) = &d.fingertip_set {
+            row("fingertip set", set.clone());
+        }
         row("target", cfg_text(t));
     }
     if let Some(q) = &d.grasp_from {
@@ -864,6 +874,7 @@ mod tests {
                 quality: 0.5,
                 centre_mm: None,
                 yaw_deg: None,
+                fingertip_set: None,
             },
             Event::PlanMade {
                 job: 1,

@@ -46,6 +46,7 @@ fn job() -> Vec<Event> {
             quality: 0.2,
             centre_mm: None,
             yaw_deg: None,
+            fingertip_set: None,
         },
         Event::PlanMade {
             job: 1,

@@ -112,6 +112,7 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
             quality: outcome.chosen.quality,
             centre_mm: None,
             yaw_deg: None,
+            fingertip_set: None,
         },
         Event::PlanMade {
             job: 1,
