@@ -248,7 +248,7 @@ pub const VALLEY_RISE_PX: usize = 4;
 /// A shadow cast on the table by an object resting on it is darkest where it meets its caster
 /// and brightens outward, across its penumbra, to the table: along the outward normal `n` of the
 /// object, its brightness `s(t)` never decreases. A grey part of the object (the shaded flank of
-/// a white bottle, the lit rail beside a black handle) that the pixel rule left out breaks this:
+/// a white bottle, the recess at its bottom) that the pixel rule left out breaks this:
 /// going outward, it *darkens* into the valley where the shadow, or the object's dark rim, begins.
 /// So a pixel `p` within [`REACH_PX`] of the blob, not object by the pixel rule, is object when
 /// some point `p + t·n`, `1 ≤ t ≤` [`VALLEY_LOOKOUT_PX`], is darker than `p` by
