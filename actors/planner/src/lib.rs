@@ -95,15 +95,20 @@ pub struct PlanOptions {
     pub time_model: TimeModel,
     /// Budget of [`Method::Exact`] and [`Method::Time`].
     pub budget: Duration,
+    /// A finger whose extension relative to the thumb's is within this of the target's,
+    /// and whose angle is the target's, is left where it is ([`snap_target`]): the motor
+    /// cannot correct less than a step. `0` plans to the target exactly.
+    pub snap_mm: f64,
 }
 
 impl PlanOptions {
-    /// The options a cell configuration sets: its `[time_model]` and `[planner]
-    /// exact_budget_ms`.
+    /// The options a cell configuration sets: its `[time_model]`, `[planner]
+    /// exact_budget_ms`, and half a motor step (`[hand] steps_per_mm`) as the snap.
     pub fn from_config(cell: &shared::CellConfig) -> Self {
         Self {
             time_model: cell.time_model,
             budget: Duration::from_millis(cell.planner.exact_budget_ms),
+            snap_mm: half_step_mm(cell),
         }
     }
 }
@@ -113,6 +118,7 @@ impl Default for PlanOptions {
         Self {
             time_model: TimeModel::default(),
             budget: Duration::from_millis(200),
+            snap_mm: 0.0,
         }
     }
 }
@@ -182,6 +188,7 @@ pub fn plan(problem: &Problem, method: Method, options: &PlanOptions) -> Result<
     problem.start.validate(hand).map_err(PlanError::Start)?;
     let target = orientation::order_target(&problem.target);
     target.validate(hand).map_err(PlanError::Target)?;
+    let target = snap_target(hand, start, &target, options.snap_mm);
     let deadline = Instant::now() + options.budget;
     let gamma = hand.gamma_deg();
     let same_d = start.max_difference(&target).0 <= moves::ZERO_MOVE_MM;
@@ -267,6 +274,41 @@ pub fn plan(problem: &Problem, method: Method, options: &PlanOptions) -> Result<
     )
 }
 
+/// Half a motor step of a cell's hand, mm (`0.5 / [hand] steps_per_mm`): the largest error a
+/// turn cannot correct, since the driver rounds every turn to whole steps.
+pub fn half_step_mm(cell: &shared::CellConfig) -> f64 {
+    0.5 / cell.hand.steps_per_mm
+}
+
+/// The target with every finger that needs no rotation (its angle already the target's) and
+/// whose extension relative to the thumb's is within `snap_mm` of the target's moved onto the
+/// start's relative extension: `d'_i = s_i + (t_0 − s_0)`. Such a finger would otherwise cost a
+/// press, a turn of less than `snap_mm` and a release. The result differs from `target` by at
+/// most `snap_mm` per digit; if it would leave a limit, `target` is returned unchanged.
+///
+/// The thumb (digit 0) is never pressed, so it moves with every turn: its travel `t_0 − s_0` is
+/// what the procedure's turns add up to, and a finger never pressed moves by the same.
+pub fn snap_target(hand: &HandSpec, start: &HandConfig, target: &HandConfig, snap_mm: f64) -> HandConfig {
+    let n = target.d_mm.len();
+    if snap_mm <= 0.0 || n < 2 || start.d_mm.len() != n {
+        return target.clone();
+    }
+    let travel = target.d_mm[0] - start.d_mm[0];
+    let mut out = target.clone();
+    for i in 1..n {
+        let same_angle = (target.theta_deg[i] - start.theta_deg[i]).abs() <= shared::ANGLE_TOL_DEG;
+        let relative = target.d_mm[i] - start.d_mm[i] - travel;
+        if same_angle && relative != 0.0 && relative.abs() <= snap_mm {
+            out.d_mm[i] = start.d_mm[i] + travel;
+        }
+    }
+    if out.validate(hand).is_ok() {
+        out
+    } else {
+        target.clone()
+    }
+}
+
 /// Validate a procedure and compute its figures.
 fn finish(
     problem: &Problem,
@@ -296,4 +338,63 @@ fn finish(
         time_s,
         proven_minimal,
     })
+}
+
+#[cfg(test)]
+mod snap_tests {
+    use super::*;
+
+    fn hand() -> HandSpec {
+        HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap()
+    }
+
+    /// A start whose finger 1 already has the target's angle and, relative to the thumb,
+    /// its extension to 0.0024 mm (a replan after a crash, from a measured configuration).
+    fn problem() -> Problem {
+        Problem {
+            hand: hand(),
+            start: HandConfig::new(vec![0.0, 177.109, 240.0], vec![80.0, 90.9976, 70.0]),
+            target: HandConfig::new(vec![0.0, 177.109, 304.448], vec![100.0, 111.0, 90.213]),
+        }
+    }
+
+    #[test]
+    fn a_relative_error_below_half_a_step_costs_no_press() {
+        let p = problem();
+        let exact = PlanOptions::default();
+        let snapped = PlanOptions {
+            snap_mm: 0.005,
+            ..PlanOptions::default()
+        };
+        let a = plan(&p, Method::Exact, &exact).unwrap();
+        let b = plan(&p, Method::Exact, &snapped).unwrap();
+        // exactly: finger 1 is pressed for a 0.0024 mm turn; snapped: only finger 2 is
+        assert_eq!(
+            (a.presses, b.presses),
+            (2, 1),
+            "{:?}\n{:?}",
+            a.instructions,
+            b.instructions
+        );
+        assert!(b.time_s < a.time_s);
+        // the end is within the snap of the target, digit by digit, angles exact
+        let end = b.configs.last().unwrap();
+        let (mm, deg) = end.max_difference(&p.target);
+        assert!(mm <= 0.005 && deg <= shared::ANGLE_TOL_DEG, "{mm} mm, {deg} deg");
+    }
+
+    #[test]
+    fn the_snap_leaves_rotated_fingers_larger_errors_and_limits_alone() {
+        let (h, p) = (hand(), problem());
+        let t = snap_target(&h, &p.start, &p.target, 0.005);
+        // finger 1 moved onto the thumb's travel; finger 2 (to be rotated) untouched
+        assert!((t.d_mm[1] - (90.9976 + 20.0)).abs() < 1e-12, "{t:?}");
+        assert_eq!((t.d_mm[0], t.d_mm[2]), (100.0, 90.213));
+        // an error above the snap stays
+        assert_eq!(snap_target(&h, &p.start, &p.target, 0.002), p.target);
+        // a snap that would pass a limit is not made
+        let start = HandConfig::new(vec![0.0, 177.109, 304.448], vec![80.0, 34.999, 70.0]);
+        let target = HandConfig::new(vec![0.0, 177.109, 304.448], vec![80.0, 35.0, 70.0]);
+        assert_eq!(snap_target(&h, &start, &target, 0.005), target);
+    }
 }

@@ -29,6 +29,7 @@ fn setup(cell: &CellConfig, sets: Vec<FingertipSet>) -> Setup {
         options: PlanOptions {
             time_model: cell.time_model,
             budget: std::time::Duration::from_millis(100),
+            snap_mm: planner::half_step_mm(cell),
         },
         report: Policy::report(&base),
         ours: Policy::ours(&base),

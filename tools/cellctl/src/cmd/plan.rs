@@ -32,6 +32,7 @@ pub fn run(args: Args) -> Result<()> {
     let options = PlanOptions {
         time_model: file.time_model.unwrap_or(cell.time_model),
         budget: Duration::from_millis(cell.planner.exact_budget_ms),
+        snap_mm: planner::half_step_mm(&cell),
     };
     let problem = Problem {
         hand: file.spec(),
