@@ -256,7 +256,7 @@ pub fn check_sweep(arm: &ArmSection, geom: &CellGeometry, s: &Sweep<'_>) -> Resu
 
 /// Smallest distance between segments `a b` and `c d`, mm.
 pub fn segment_distance(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> f64 {
-    use crate::workspace::point_segment_distance as psd;
+    use shared::point_segment_distance as psd;
     let cross = |o: [f64; 2], p: [f64; 2], q: [f64; 2]| (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]);
     let (d1, d2) = (cross(a, b, c), cross(a, b, d));
     let (d3, d4) = (cross(c, d, a), cross(c, d, b));

@@ -56,7 +56,7 @@ fn signed_distance(p: [f64; 2], poly: &[[f64; 2]]) -> f64 {
         if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]) {
             inside = !inside;
         }
-        d = d.min(crate::workspace::point_segment_distance(p, a, b));
+        d = d.min(shared::point_segment_distance(p, a, b));
     }
     if inside { -d } else { d }
 }

@@ -313,7 +313,7 @@ impl<'a> Cell<'a> {
             workspace::to_base(self.geom, &PoseMm { z_mm: z, ..to }),
         );
         let r_min = self.arm.reach_mm[0];
-        if workspace::point_segment_distance([0.0, 0.0], [a.x_mm, a.y_mm], [b.x_mm, b.y_mm]) < r_min {
+        if shared::point_segment_distance([0.0, 0.0], [a.x_mm, a.y_mm], [b.x_mm, b.y_mm]) < r_min {
             // the smaller of the two radii (walls stand outside), kept so that every
             // 30° chord stays outside the inner radius
             let r = a
@@ -617,7 +617,7 @@ impl<'a> Cell<'a> {
             .iter()
             .enumerate()
             .filter(|(_, f)| f.press)
-            .map(|(i, f)| (workspace::point_segment_distance(c, f.from_mm, f.to_mm), i))
+            .map(|(i, f)| (shared::point_segment_distance(c, f.from_mm, f.to_mm), i))
             .collect();
         v.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         v.into_iter().map(|(_, i)| i).collect()

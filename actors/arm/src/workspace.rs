@@ -8,7 +8,7 @@
 //! base axis is at least the inner reach radius.
 
 use crate::convert;
-use shared::{ArmSection, CellGeometry, PoseMm};
+use shared::{ArmSection, CellGeometry, PoseMm, point_segment_distance};
 
 /// A pose outside the arm's workspace.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -117,9 +117,6 @@ pub fn check_move(arm: &ArmSection, geom: &CellGeometry, a: &PoseMm, b: &PoseMm)
     }
     Ok(())
 }
-
-/// Distance from `p` to the segment `a b`, mm (the shared geometry's).
-pub use shared::point_segment_distance;
 
 #[cfg(test)]
 mod tests {

@@ -317,9 +317,9 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
     }
 
     fn home(&mut self, req: &ExecuteRequest, ack: ExecuteAck) -> ExecuteAck {
-        if self.arm.is_none() {
+        let Some(arm) = self.arm.as_mut() else {
             return refused(ack, "homing needs the arm's operations, none configured".into());
-        }
+        };
         // the request's number is recorded first, like a turn's: the same homing handed
         // again to a restarted actor (the service's history) is ignored
         let record = StepRecord {
@@ -332,9 +332,6 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
         if let Err(e) = self.log.write(&record) {
             return refused(ack, format!("step record: {e}"));
         }
-        let Some(arm) = self.arm.as_mut() else {
-            return refused(ack, "homing needs the arm's operations, none configured".into());
-        };
         match homing::home(&mut self.drv, arm, &HomingOptions::default()) {
             Ok(_) => {
                 self.trusted = true;

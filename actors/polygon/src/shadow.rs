@@ -121,6 +121,13 @@ impl Window {
         }))
     }
 
+    /// Index in the window of the pixel nearest `(x, y)` (window coordinates), if inside it.
+    fn nearest(&self, x: f64, y: f64) -> Option<usize> {
+        let (u, v) = (x.round(), y.round());
+        (u >= 0.0 && v >= 0.0 && (u as usize) < self.w && (v as usize) < self.h)
+            .then(|| v as usize * self.w + u as usize)
+    }
+
     /// Index in the whole image (of width `width`) of window pixel `(u, v)`.
     fn at(&self, u: usize, v: usize, width: usize) -> usize {
         (self.y0 + v) * width + self.x0 + u
@@ -166,14 +173,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     let (rw, rh, outside, dist) = (win.w, win.h, &win.outside, &win.dist);
     let at = |u: usize, v: usize| win.at(u, v, w);
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
-    let inside = |u: f64, v: f64| {
-        let (ui, vi) = (u.round(), v.round());
-        ui >= 0.0
-            && vi >= 0.0
-            && (ui as usize) < rw
-            && (vi as usize) < rh
-            && outside[vi as usize * rw + ui as usize] == 0
-    };
+    let inside = |u: f64, v: f64| win.nearest(u, v).is_some_and(|j| outside[j] == 0);
     let mut cands = Vec::new();
     let mut wsum = 0.0f64;
     for v in 1..rh - 1 {
@@ -315,14 +315,7 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
         &k,
     )?;
     let near_dark = crate::image::mat_bytes(&near_dark)?;
-    let open_at = |x: f64, y: f64| -> Option<f32> {
-        let (u, v) = (x.round(), y.round());
-        if u < 0.0 || v < 0.0 || u as usize >= rw || v as usize >= rh {
-            return None;
-        }
-        let s = open[v as usize * rw + u as usize];
-        (!s.is_nan()).then_some(s)
-    };
+    let open_at = |x: f64, y: f64| win.nearest(x, y).map(|j| open[j]).filter(|s| !s.is_nan());
     let mut grown = vec![0u8; rw * rh];
     for v in 1..rh - 1 {
         for u in 1..rw - 1 {

@@ -10,7 +10,7 @@ use cell_bus::messages::{
 use cell_bus::{Input, Output};
 use journal_store::JournalStore;
 use shared::journal::{CellState, Event, FaultKind, GraspPhase, NextAction, OperatorCommand, Stage};
-use shared::{HandConfig, HandSpec, Instruction, ProcedureErrorKind, simulate};
+use shared::{HandConfig, HandSpec, Instruction, simulate};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -77,10 +77,11 @@ pub struct Options {
     /// configuration, mm (`[arm] grasp_open_mm`); less when a digit's lower limit is
     /// nearer.
     pub grasp_close_mm: f64,
-    /// How far a procedure may end from the job's target, mm: the planner leaves a finger
-    /// whose relative error is below half a motor step (`planner::half_step_mm`), which
-    /// no turn can correct.
-    pub target_tolerance_mm: f64,
+    /// The planner's snap, mm ([`planner::PlanOptions::snap_mm`], half a motor step in a
+    /// cell): a procedure is checked against the target as the planner snaps it
+    /// ([`planner::snap_target`]), a finger whose relative error no turn can correct left
+    /// where it is.
+    pub snap_mm: f64,
     /// Where to write the actors' states for `cellctl status` (none: not written).
     pub actors_file: Option<PathBuf>,
 }
@@ -561,15 +562,10 @@ impl<S: Supervision> Sequencer<S> {
                     (Some(f), Some(Instruction::Release { finger })) if *finger == f => &steps[1..],
                     _ => &steps[..],
                 };
-                match simulate(&self.opts.hand, &from, rest, Some(&target)) {
-                    Ok(_) => {}
-                    Err(e)
-                        if matches!(e.kind, ProcedureErrorKind::MissesTarget { mm, deg }
-                            if mm <= self.opts.target_tolerance_mm && deg <= shared::ANGLE_TOL_DEG) => {}
-                    Err(e) => {
-                        self.fail_job(job, format!("the planner's procedure does not validate: {e}"))?;
-                        return Ok(true);
-                    }
+                let snapped = planner::snap_target(&self.opts.hand, &from, &target, self.opts.snap_mm);
+                if let Err(e) = simulate(&self.opts.hand, &from, rest, Some(&snapped)) {
+                    self.fail_job(job, format!("the planner's procedure does not validate: {e}"))?;
+                    return Ok(true);
                 }
                 self.report(&format!(
                     "procedure: {} instructions ({} moves, {} presses, {:.1} s modelled)",

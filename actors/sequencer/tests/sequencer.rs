@@ -292,7 +292,7 @@ fn sequencer_with(
             estop,
             resume,
             grasp_close_mm: 10.0,
-            target_tolerance_mm: 0.005,
+            snap_mm: 0.005,
             actors_file: None,
         },
         Box::new(|_| {}),

@@ -243,7 +243,7 @@ pub fn run(args: Args) -> Result<()> {
             estop,
             resume,
             grasp_close_mm: cfg.arm.grasp_open_mm,
-            target_tolerance_mm: planner::half_step_mm(&cfg),
+            snap_mm: planner::half_step_mm(&cfg),
             actors_file: Some(args.state.join(ACTORS_FILE)),
         },
         Box::new(progress),
