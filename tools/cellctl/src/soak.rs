@@ -1077,7 +1077,8 @@ pub fn soak(rig_opts: &RigOptions, opts: &SoakOptions) -> Result<Tally> {
     Ok(tally)
 }
 
-/// The object images of `dir` (`*.png` with a `NAME.camera.toml` beside), by name.
+/// The object images of `dir` (`*.png`, a `NAME.camera.toml` beside each), by name: the
+/// queue `cellctl run` fills and the images a soak may draw.
 pub fn object_images(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("objects folder {}", dir.display()))?

@@ -21,7 +21,7 @@ use sequencer::{Ports, Progress, Sequencer};
 use shared::cell_graph::SEQUENCER;
 use shared::journal::Event;
 use shared::{CellConfig, HandFile};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
@@ -65,23 +65,6 @@ pub const ESTOP_SIGNAL: i32 = signal_hook::consts::SIGUSR1;
 pub const RESUME_SIGNAL: i32 = signal_hook::consts::SIGUSR2;
 /// The file holding the actors' states (for `cellctl status`).
 pub const ACTORS_FILE: &str = "actors.json";
-
-/// The bundled object images of a folder: `*.png`, by name.
-pub fn object_images(dir: &Path) -> Result<Vec<String>> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .with_context(|| format!("objects folder {}", dir.display()))?
-        .filter_map(|e| e.ok())
-        .filter_map(|e| {
-            let p = e.path();
-            (p.extension().is_some_and(|x| x == "png")).then(|| p.file_stem()?.to_str().map(String::from))?
-        })
-        .collect();
-    v.sort();
-    if v.is_empty() {
-        bail!("objects folder {}: no .png image", dir.display());
-    }
-    Ok(v)
-}
 
 /// One line per step of the cell, with the job's progress bar: the stage, and step k of
 /// K of the adjustment or phase p of the grasp motion's 5:
@@ -157,7 +140,10 @@ pub fn run(args: Args) -> Result<()> {
         } else {
             Default::default()
         };
-        for (k, object) in object_images(&objects)?.into_iter().enumerate() {
+        let names = cellctl::soak::object_images(&objects)?
+            .into_iter()
+            .filter_map(|p| p.file_stem()?.to_str().map(String::from));
+        for (k, object) in names.enumerate() {
             let object_height_mm = heights.get(&object).copied();
             journal.append(Event::JobAccepted {
                 job: k as u64 + 1,
