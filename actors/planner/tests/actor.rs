@@ -166,7 +166,7 @@ fn the_planner_actor_answers_survives_a_sigkill_and_stops_cleanly() {
     let seen = until(&mut sup, "restart", |n| matches!(n, Notice::Ready { .. }));
     assert!(
         seen.iter()
-            .any(|n| matches!(n, Notice::Died { exit: Exit::Signal(9), cleaned, .. } if *cleaned >= 1)),
+            .any(|n| matches!(n, Notice::Died { exit: Exit::Signal(9), cleaned, .. } if cleaned.nodes >= 1)),
         "{seen:?}"
     );
     assert!(seen.iter().any(|n| matches!(n, Notice::Restarted { .. })), "{seen:?}");

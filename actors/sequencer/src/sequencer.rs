@@ -229,12 +229,10 @@ impl<S: Supervision> Sequencer<S> {
             match &n {
                 Notice::Died { actor, exit, cleaned } => {
                     died = true;
-                    eprintln!("cell: actor {actor} died ({exit:?}); {cleaned} dead node(s) cleaned");
-                    self.append(Event::Fault {
-                        fault: FaultKind::ActorDead,
-                        message: format!("actor {actor}: {exit:?}, {cleaned} dead iceoryx2 node(s) cleaned"),
-                        measured: None,
-                    })?;
+                    eprintln!("cell: actor {actor} died ({exit:?}); {cleaned}");
+                    if let Some(fault) = n.event() {
+                        self.append(fault)?;
+                    }
                 }
                 Notice::GaveUp { actor, restarts } => {
                     bail!("actor {actor} given up after {restarts} restarts within the window")

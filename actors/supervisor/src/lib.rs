@@ -7,7 +7,8 @@
 //!   an actor is ready once it prints `ready NAME` on stdout ([`Supervisor::wait_ready`]).
 //! * [`Supervisor::poll`] reaps dead processes (an unreaped zombie would keep its
 //!   iceoryx2 resources alive), removes the stale iceoryx2 resources of the cell's dead
-//!   nodes ([`clean_dead_nodes`]) before a restart, and restarts by the actor's
+//!   nodes and the services a killed actor left half created ([`stale`]) before a
+//!   restart, and restarts by the actor's
 //!   [`RestartPolicy`](shared::cell_graph::RestartPolicy) (never / on-failure /
 //!   always, at most `max_restarts` within `window_s`, exponential backoff:
 //!   [`policy`]).
@@ -16,7 +17,9 @@
 #![deny(missing_docs)]
 
 pub mod policy;
+pub mod stale;
 mod supervisor;
 
 pub use policy::{Decision, Exit, Tracker};
-pub use supervisor::{ActorState, Notice, Options, Supervisor, SupervisorError, clean_dead_nodes};
+pub use stale::{Cleaned, clean_stale_resources};
+pub use supervisor::{ActorState, Notice, Options, Supervisor, SupervisorError};

@@ -1,9 +1,7 @@
 //! The supervisor proper: spawn, watch, reap, clean, restart, stop.
 
 use crate::policy::{Decision, Exit, Tracker};
-use iceoryx2::config::Config;
-use iceoryx2::node::{Node, NodeState, NodeView};
-use iceoryx2::prelude::{CallbackProgression, ipc};
+use crate::stale::{Cleaned, clean_stale_resources};
 use shared::cell_graph::{ActorDecl, CellGraph, GraphError};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -44,15 +42,15 @@ pub enum Notice {
         /// The actor.
         actor: String,
     },
-    /// The actor's process ended; its process was reaped and `cleaned` dead iceoryx2
-    /// nodes of the cell had their stale resources removed.
+    /// The actor's process ended; its process was reaped and the cell's stale iceoryx2
+    /// resources removed (`cleaned`).
     Died {
         /// The actor.
         actor: String,
         /// How it ended.
         exit: Exit,
-        /// Dead nodes cleaned.
-        cleaned: u64,
+        /// What the cleaning removed.
+        cleaned: Cleaned,
     },
     /// A restart is scheduled after `after`.
     Restarting {
@@ -156,28 +154,6 @@ pub struct Supervisor {
     rx: Receiver<(usize, u64, String)>,
 }
 
-/// Remove the stale iceoryx2 resources of every dead node of `cell` (nodes are named
-/// `<cell>.<actor>`); returns how many nodes were cleaned. A node SIGKILLed leaves its
-/// shared memory and static service configs behind, and a restarted actor could
-/// otherwise not open its services again.
-pub fn clean_dead_nodes(cell: &CellGraph) -> u64 {
-    let prefix = format!("{}.", cell.name);
-    let mut cleaned = 0;
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
-        if let NodeState::Dead(view) = state {
-            let ours = view
-                .details()
-                .as_ref()
-                .is_some_and(|d| d.name().as_str().starts_with(&prefix));
-            if ours && view.blocking_remove_stale_resources(Duration::from_millis(500)).is_ok() {
-                cleaned += 1;
-            }
-        }
-        CallbackProgression::Continue
-    });
-    cleaned
-}
-
 fn resolve(decl: &ActorDecl, dir: &Path) -> Result<PathBuf, SupervisorError> {
     let p = Path::new(&decl.program);
     let candidate = if p.components().count() > 1 || p.is_absolute() {
@@ -231,7 +207,7 @@ impl Supervisor {
 
     /// Spawn every actor (after cleaning the cell's dead nodes of an earlier run).
     pub fn start(&mut self) -> Result<(), SupervisorError> {
-        clean_dead_nodes(&self.cell);
+        clean_stale_resources(&self.cell);
         for i in 0..self.slots.len() {
             self.spawn(i)?;
         }
@@ -301,7 +277,7 @@ impl Supervisor {
             };
             if let Some(exit) = exited {
                 self.slots[i].child = None;
-                let cleaned = clean_dead_nodes(&self.cell);
+                let cleaned = clean_stale_resources(&self.cell);
                 let slot = &mut self.slots[i];
                 let actor = slot.decl.name.clone();
                 notices.push(Notice::Died {
@@ -442,7 +418,7 @@ impl Supervisor {
             s.state = ActorState::Dead;
             exits.push((s.decl.name.clone(), status.map_or(Exit::Code(-1), Exit::from_status)));
         }
-        clean_dead_nodes(&self.cell);
+        clean_stale_resources(&self.cell);
         exits
     }
 }
@@ -465,7 +441,7 @@ impl Notice {
         use shared::journal::{Event, FaultKind};
         let message = match self {
             Notice::Died { actor, exit, cleaned } => {
-                format!("actor {actor} {exit}; {cleaned} dead iceoryx2 node(s) cleaned")
+                format!("actor {actor} {exit}; {cleaned}")
             }
             Notice::GaveUp { actor, restarts } => {
                 format!("actor {actor} given up after {restarts} restarts within the window")
@@ -493,7 +469,10 @@ mod tests {
         let died = Notice::Died {
             actor: "planner".into(),
             exit: Exit::Signal(9),
-            cleaned: 1,
+            cleaned: Cleaned {
+                nodes: 1,
+                abandoned_services: vec![],
+            },
         };
         match died.event() {
             Some(Event::Fault {
