@@ -21,5 +21,5 @@ pub mod stale;
 mod supervisor;
 
 pub use policy::{Decision, Exit, Tracker};
-pub use stale::{Cleaned, clean_stale_resources};
+pub use stale::{ABANDONED_MARK, Cleaned, clean_stale_resources};
 pub use supervisor::{ActorState, Notice, Options, Supervisor, SupervisorError};

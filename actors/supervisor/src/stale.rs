@@ -42,6 +42,10 @@ use std::time::Duration;
 /// being created (`INIT_PERMISSIONS`: owner read-write).
 const BEING_CREATED_MODE: u32 = 0o600;
 
+/// What [`Cleaned`]'s text says before the services it removed (for tools that count them
+/// in a cell's output).
+pub const ABANDONED_MARK: &str = "half-created service(s)";
+
 /// What one cleaning removed.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Cleaned {
@@ -56,11 +60,7 @@ impl fmt::Display for Cleaned {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{} dead iceoryx2 node(s) cleaned", self.nodes)?;
         if !self.abandoned_services.is_empty() {
-            write!(
-                f,
-                ", half-created service(s) {} removed",
-                self.abandoned_services.join(", ")
-            )?;
+            write!(f, ", {ABANDONED_MARK} {} removed", self.abandoned_services.join(", "))?;
         }
         Ok(())
     }
@@ -114,6 +114,13 @@ impl ServiceFiles {
             tag: file(&g.node.service_tag_suffix),
         })
     }
+}
+
+/// Where iceoryx2 keeps the static config of the service named `full_name` (`<cell>/…`)
+/// of `pattern`, on this host's global iceoryx2 config (for diagnostics and for tests that
+/// make the state a killed creator leaves).
+pub fn static_config_file(full_name: &str, pattern: MessagingPattern) -> Option<PathBuf> {
+    ServiceFiles::of(Config::global_config(), full_name, pattern).map(|s| s.static_config)
 }
 
 /// Every service of `cell`, publish-subscribe and event.

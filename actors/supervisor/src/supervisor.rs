@@ -205,13 +205,14 @@ impl Supervisor {
         })
     }
 
-    /// Spawn every actor (after cleaning the cell's dead nodes of an earlier run).
-    pub fn start(&mut self) -> Result<(), SupervisorError> {
-        clean_stale_resources(&self.cell);
+    /// Spawn every actor, after cleaning the stale resources an earlier run of the cell
+    /// left (a cell killed whole); returns what was cleaned.
+    pub fn start(&mut self) -> Result<Cleaned, SupervisorError> {
+        let cleaned = clean_stale_resources(&self.cell);
         for i in 0..self.slots.len() {
             self.spawn(i)?;
         }
-        Ok(())
+        Ok(cleaned)
     }
 
     fn spawn(&mut self, i: usize) -> Result<u32, SupervisorError> {

@@ -229,6 +229,11 @@ impl Rig {
         self.dir.path()
     }
 
+    /// The rig's cell config.
+    pub fn config(&self) -> &Path {
+        &self.config
+    }
+
     /// The state directory `name` in the rig's folder.
     pub fn state(&self, name: &str) -> PathBuf {
         self.dir.path().join(name)
@@ -848,6 +853,9 @@ pub struct Tally {
     pub started: usize,
     /// Instructions reconciled, all jobs.
     pub reconciled: usize,
+    /// Deaths after which the supervisor removed a service the killed actor had left half
+    /// created ([`supervisor::stale`]): each a restart that would otherwise have failed for good.
+    pub abandoned_services: usize,
     /// Wall time, s.
     pub seconds: f64,
     /// Each failure, with the crash point that reproduces it (`--seed` and its index).
@@ -957,6 +965,9 @@ pub fn soak(rig_opts: &RigOptions, opts: &SoakOptions) -> Result<Tally> {
                     break;
                 }
             };
+            if line.stderr && line.text.contains(supervisor::ABANDONED_MARK) {
+                tally.abandoned_services += 1;
+            }
             if let Some((_, Some(actor))) = &awaiting
                 && line.stderr
                 && line.text.starts_with(&format!("cell: actor {actor} restarted"))

@@ -100,6 +100,33 @@ fn a_fresh_state_next_to_stale_records_runs_its_job() {
     }
 }
 
+/// An actor SIGKILLed while it was creating a service leaves the service's static config
+/// half created (mode 0600, iceoryx2 0.10): every later open waited 1 s and failed
+/// `HangsInCreation`, so the hand actor died at every restart and the cell never became
+/// ready (the soak's hand-kill flake). That state is made here for the hand's first
+/// output before the cell starts; the supervisor removes it and the job completes.
+#[test]
+fn a_service_a_killed_actor_left_half_created_is_removed_and_the_job_completes() {
+    use iceoryx2::service::messaging_pattern::MessagingPattern;
+    use std::os::unix::fs::PermissionsExt;
+    let rig = common::rig(&["011_banana"], 25.0, 60.0);
+    let cell = shared::CellConfig::load(rig.config()).unwrap().cell;
+    let service = cell.service_name("hand/measured");
+    let file = supervisor::stale::static_config_file(&service, MessagingPattern::PublishSubscribe).unwrap();
+    std::fs::write(&file, format!("service_name = \"{service}\"\n")).unwrap();
+    std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o600)).unwrap();
+
+    let state = rig.state("state");
+    let (st, out) = rig.cell(&state).unwrap().wait(Duration::from_secs(600)).unwrap();
+    assert!(st.success(), "cellctl run failed:\n{out}");
+    assert!(
+        out.contains(&format!("{} {service} removed", supervisor::ABANDONED_MARK)),
+        "{out}"
+    );
+    let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
+    assert!(jobs[&1].started > 0);
+}
+
 /// `cellctl estop` while the cell adjusts: the e-stop is journaled, the arm stops
 /// through its controller, the hand actor is killed (the firmware's watchdog stops the
 /// motor) and restarted, and no instruction starts until `cellctl resume`; then the job

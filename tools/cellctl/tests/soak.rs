@@ -53,13 +53,14 @@ fn run(
     )
     .unwrap();
     println!(
-        "seed {seed} {kill}: {} crashes, {} resumed, {} failures; {} jobs, {} started, {} reconciled; {:.1} s ({:.2} s per crash)",
+        "seed {seed} {kill}: {} crashes, {} resumed, {} failures; {} jobs, {} started, {} reconciled, {} half-created service(s) removed; {:.1} s ({:.2} s per crash)",
         t.crashes,
         t.resumed,
         t.failures,
         t.jobs,
         t.started,
         t.reconciled,
+        t.abandoned_services,
         t.seconds,
         t.seconds / t.crashes.max(1) as f64
     );

@@ -201,7 +201,10 @@ pub fn run(args: Args) -> Result<()> {
             ],
         },
     )?;
-    sup.start()?;
+    let cleaned = sup.start()?;
+    if cleaned != supervisor::Cleaned::default() {
+        eprintln!("cell: an earlier run's stale resources: {cleaned}");
+    }
     sup.wait_ready(Duration::from_secs_f64(args.ready_timeout_s))?;
     let bus = Endpoint::new(&cfg.cell, SEQUENCER)?;
     let ports = Ports::open(&bus, &cfg.cell)?;

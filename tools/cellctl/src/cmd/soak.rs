@@ -169,7 +169,7 @@ pub fn run(args: Args) -> Result<()> {
             );
         }
         println!(
-            "soak: {} crash(es), {} resumed, {} failure(s), seed {}; {} state dir(s), {} job(s), {} instructions started, {} reconciled; {:.1} s ({:.2} s per crash)",
+            "soak: {} crash(es), {} resumed, {} failure(s), seed {}; {} state dir(s), {} job(s), {} instructions started, {} reconciled, {} half-created service(s) removed; {:.1} s ({:.2} s per crash)",
             t.crashes,
             t.resumed,
             t.failures,
@@ -178,6 +178,7 @@ pub fn run(args: Args) -> Result<()> {
             t.jobs,
             t.started,
             t.reconciled,
+            t.abandoned_services,
             t.seconds,
             t.seconds / t.crashes.max(1) as f64
         );
