@@ -123,6 +123,30 @@ pub fn static_config_file(full_name: &str, pattern: MessagingPattern) -> Option<
     ServiceFiles::of(Config::global_config(), full_name, pattern).map(|s| s.static_config)
 }
 
+/// Make the state a creator killed mid-creation leaves, for fault-injection tests: the
+/// static config of `full_name` (publish-subscribe) written and left at mode 0600. The
+/// service directory is made by iceoryx2 itself first (a throwaway service is created and
+/// dropped), as on a fresh host it does not exist yet. Returns the file.
+pub fn make_half_created(full_name: &str) -> std::io::Result<PathBuf> {
+    let io = |e: String| std::io::Error::other(format!("half-created {full_name}: {e}"));
+    let node = iceoryx2::prelude::NodeBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| io(e.to_string()))?;
+    let scratch =
+        ServiceName::new(&format!("{full_name}.scratch{}", std::process::id())).map_err(|e| io(format!("{e:?}")))?;
+    drop(
+        node.service_builder(&scratch)
+            .publish_subscribe::<u64>()
+            .open_or_create()
+            .map_err(|e| io(e.to_string()))?,
+    );
+    let file = static_config_file(full_name, MessagingPattern::PublishSubscribe)
+        .ok_or_else(|| io("not a service name".into()))?;
+    std::fs::write(&file, format!("service_name = \"{full_name}\"\n"))?;
+    std::fs::set_permissions(&file, std::fs::Permissions::from_mode(BEING_CREATED_MODE))?;
+    Ok(file)
+}
+
 /// Every service of `cell`, publish-subscribe and event.
 fn cell_services(config: &Config, cell: &CellGraph) -> Vec<ServiceFiles> {
     cell.services
@@ -252,15 +276,13 @@ mod tests {
     fn a_creation_abandoned_by_a_dead_node_is_removed_and_the_service_opens_again() {
         let graph = cell(&unique("dead"));
         let name = graph.service_name("hand/measured");
-        let files = ServiceFiles::of(Config::global_config(), &name, MessagingPattern::PublishSubscribe).unwrap();
-        std::fs::write(&files.static_config, b"service_name = \"half written\"\n").unwrap();
-        std::fs::set_permissions(&files.static_config, std::fs::Permissions::from_mode(0o600)).unwrap();
+        let file = make_half_created(&name).unwrap();
         let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
         let refused = open_or_create(&node, &name).unwrap_err();
         assert!(refused.contains("HangsInCreation"), "{refused}");
 
         assert_eq!(remove_abandoned_creations(&graph), vec![name.clone()]);
-        assert!(!files.static_config.exists());
+        assert!(!file.exists());
         open_or_create(&node, &name).unwrap();
         assert!(
             remove_abandoned_creations(&graph).is_empty(),
@@ -277,11 +299,10 @@ mod tests {
         let config = Config::global_config();
         let files = ServiceFiles::of(config, &name, MessagingPattern::PublishSubscribe).unwrap();
         let creator = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        make_half_created(&name).unwrap();
         let node_dir = PathBuf::from(config.global.node_dir().to_string());
         let tag = node_dir.join(creator.id().value().to_string()).join(&files.tag);
         std::fs::write(&tag, b"").unwrap();
-        std::fs::write(&files.static_config, b"").unwrap();
-        std::fs::set_permissions(&files.static_config, std::fs::Permissions::from_mode(0o600)).unwrap();
 
         assert!(remove_abandoned_creations(&graph).is_empty());
         assert!(files.static_config.exists());

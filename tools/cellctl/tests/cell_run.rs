@@ -107,14 +107,10 @@ fn a_fresh_state_next_to_stale_records_runs_its_job() {
 /// output before the cell starts; the supervisor removes it and the job completes.
 #[test]
 fn a_service_a_killed_actor_left_half_created_is_removed_and_the_job_completes() {
-    use iceoryx2::service::messaging_pattern::MessagingPattern;
-    use std::os::unix::fs::PermissionsExt;
     let rig = common::rig(&["011_banana"], 25.0, 60.0);
     let cell = shared::CellConfig::load(rig.config()).unwrap().cell;
     let service = cell.service_name("hand/measured");
-    let file = supervisor::stale::static_config_file(&service, MessagingPattern::PublishSubscribe).unwrap();
-    std::fs::write(&file, format!("service_name = \"{service}\"\n")).unwrap();
-    std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o600)).unwrap();
+    supervisor::stale::make_half_created(&service).unwrap();
 
     let state = rig.state("state");
     let (st, out) = rig.cell(&state).unwrap().wait(Duration::from_secs(600)).unwrap();
