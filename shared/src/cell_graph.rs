@@ -452,6 +452,38 @@ impl CellGraph {
         self.ports(actor, false)
     }
 
+    /// The actors that must work for the sequencer to get a message on `service` (its
+    /// short name): its publishers, and upstream of them every actor feeding one of them,
+    /// up to the sequencer's own requests. For the polygon the sequencer waits for these
+    /// are the polygon actor and the camera whose frame it needs; for an acknowledgement,
+    /// the one device actor. In the graph's order of actors, each once.
+    pub fn answerers_of(&self, service: &str) -> Vec<String> {
+        let mut found: Vec<&str> = Vec::new();
+        let mut todo: Vec<&str> = self
+            .connections
+            .iter()
+            .filter(|c| c.service == service && c.to == SEQUENCER && c.from != SEQUENCER)
+            .map(|c| c.from.as_str())
+            .collect();
+        while let Some(a) = todo.pop() {
+            if found.contains(&a) {
+                continue;
+            }
+            found.push(a);
+            todo.extend(
+                self.connections
+                    .iter()
+                    .filter(|c| c.to == a && c.from != SEQUENCER)
+                    .map(|c| c.from.as_str()),
+            );
+        }
+        self.actors
+            .iter()
+            .filter(|d| found.contains(&d.name.as_str()))
+            .map(|d| d.name.clone())
+            .collect()
+    }
+
     /// Check the whole graph (see the module documentation); the first problem found
     /// is returned.
     pub fn check(&self) -> Result<(), GraphError> {
@@ -613,6 +645,22 @@ service = "plan/procedure"
         let mut g = graph(PLANNER_ONLY);
         edit(&mut g);
         g.check().unwrap_err()
+    }
+
+    #[test]
+    fn the_answerers_of_a_service_are_its_publishers_and_what_feeds_them() {
+        let cell = crate::CellConfig::from_toml(include_str!("../../config/cell.toml"), "config/cell.toml")
+            .unwrap()
+            .cell;
+        assert_eq!(cell.answerers_of("polygon/polygon"), ["camera", "polygon"]);
+        assert_eq!(cell.answerers_of("grasp/choice"), ["grasp"]);
+        assert_eq!(cell.answerers_of("hand/ack"), ["hand"]);
+        assert_eq!(cell.answerers_of("arm/ack"), ["arm"]);
+        assert!(
+            cell.answerers_of("camera/observe").is_empty(),
+            "the sequencer's own request"
+        );
+        assert!(graph(PLANNER_ONLY).answerers_of("nothing").is_empty());
     }
 
     #[test]

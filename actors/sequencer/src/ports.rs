@@ -29,6 +29,9 @@ pub struct Ports {
     pub hand_req: Output<ExecuteRequest>,
     /// From the hand.
     pub hand_ack: Input<ExecuteAck>,
+    /// Per service the sequencer receives on (full name), the actors that must work for
+    /// a message to come ([`CellGraph::answerers_of`]): the ones killed when none comes.
+    answerers: std::collections::HashMap<String, Vec<String>>,
 }
 
 /// The full name of the service between the sequencer and the actor of `kind`, of type
@@ -67,6 +70,11 @@ impl Ports {
         Ok(())
     }
 
+    /// The actors that answer on `input` (see [`CellGraph::answerers_of`]).
+    pub fn answerers<M: cell_bus::CellMessage>(&self, input: &Input<M>) -> &[String] {
+        self.answerers.get(input.service()).map_or(&[], Vec::as_slice)
+    }
+
     /// Open every port on the sequencer's node `bus`.
     pub fn open(bus: &Endpoint, g: &CellGraph) -> Result<Self> {
         use ActorKind as K;
@@ -82,6 +90,12 @@ impl Ports {
             arm_ack: bus.input_on(&service(g, K::Arm, M::ExecuteAck, false)?)?,
             hand_req: bus.output_on(&service(g, K::Hand, M::ExecuteRequest, true)?)?,
             hand_ack: bus.input_on(&service(g, K::Hand, M::ExecuteAck, false)?)?,
+            answerers: g
+                .connections
+                .iter()
+                .filter(|c| c.to == SEQUENCER)
+                .map(|c| (g.service_name(&c.service), g.answerers_of(&c.service)))
+                .collect(),
         })
     }
 }

@@ -29,6 +29,9 @@ pub trait Supervision {
     fn states(&self) -> Vec<(String, ActorState)>;
     /// E-stop: halt every motion at once; what was done, per actor.
     fn halt(&mut self) -> Vec<String>;
+    /// Kill those of `actors` that run (hung: no answer within the deadline), to be
+    /// restarted; the names killed.
+    fn kill_hung(&mut self, actors: &[String]) -> Vec<String>;
 }
 
 impl Supervision for Supervisor {
@@ -40,6 +43,9 @@ impl Supervision for Supervisor {
     }
     fn halt(&mut self) -> Vec<String> {
         self.halt_motion()
+    }
+    fn kill_hung(&mut self, actors: &[String]) -> Vec<String> {
+        Supervisor::kill_hung(self, actors)
     }
 }
 
@@ -54,6 +60,9 @@ impl Supervision for Unsupervised {
         Vec::new()
     }
     fn halt(&mut self) -> Vec<String> {
+        Vec::new()
+    }
+    fn kill_hung(&mut self, _actors: &[String]) -> Vec<String> {
         Vec::new()
     }
 }
@@ -125,10 +134,19 @@ fn step_request(
     })
 }
 
+/// Waits in a row that may end with hung actors killed before the cell stops: a
+/// restarted actor that again gives no answer is not hung but cannot do what is asked
+/// within the answer timeout (or is restarted into the same hang), and killing it again
+/// would loop for ever.
+pub const MAX_HANGS_IN_A_ROW: u32 = 3;
+
 /// Why waiting for an answer ended without one.
 enum Wait {
-    /// No answer in time.
+    /// No answer in time, and no actor to blame runs (nothing was killed).
     Timeout,
+    /// No answer in time: the actors that answer were alive but silent (hung); they were
+    /// killed, journaled, and the supervisor restarts them. Ask again once they are back.
+    Hung,
     /// An actor died meanwhile (its answer may never come): ask again once it is back.
     Died,
     /// A stop or an e-stop was asked for.
@@ -145,6 +163,8 @@ pub struct Sequencer<S: Supervision> {
     next_id: u64,
     started: Instant,
     job_faults: u32,
+    /// Waits in a row that ended with hung actors killed ([`MAX_HANGS_IN_A_ROW`]).
+    hangs_in_a_row: u32,
     progress: Box<dyn FnMut(&Progress<'_>)>,
 }
 
@@ -169,6 +189,7 @@ impl<S: Supervision> Sequencer<S> {
                 .map_or(1, |d| d.as_nanos() as u64),
             started: Instant::now(),
             job_faults: 0,
+            hangs_in_a_row: 0,
             progress,
         }
     }
@@ -267,6 +288,7 @@ impl<S: Supervision> Sequencer<S> {
         loop {
             while let Some(m) = which(&self.ports).take()? {
                 if accept(&m) {
+                    self.hangs_in_a_row = 0;
                     return Ok(Ok(m));
                 }
             }
@@ -281,7 +303,7 @@ impl<S: Supervision> Sequencer<S> {
                 return Ok(Err(Wait::Stopped));
             }
             if Instant::now() >= deadline {
-                return Ok(Err(Wait::Timeout));
+                return self.kill_hung(self.ports.answerers(which(&self.ports)).to_vec());
             }
             let _ = which(&self.ports)
                 .listener()
@@ -291,6 +313,37 @@ impl<S: Supervision> Sequencer<S> {
                 return Ok(Err(Wait::Died));
             }
         }
+    }
+
+    /// No answer came within the deadline from `actors`: kill the running ones (alive
+    /// and silent: hung; a slow one is killed too, the deadline being the longest an
+    /// answer may take), journal each as a fault, and say which [`Wait`] it was.
+    fn kill_hung<M>(&mut self, actors: Vec<String>) -> Result<Result<M, Wait>> {
+        let killed = self.sup.kill_hung(&actors);
+        if !killed.is_empty() {
+            self.hangs_in_a_row += 1;
+        }
+        for actor in &killed {
+            let message = format!(
+                "actor {actor} gave no answer within {:?}: killed, to be restarted",
+                self.opts.answer_timeout
+            );
+            eprintln!("cell: {message}");
+            self.append(Event::Fault {
+                fault: FaultKind::ActorHung,
+                message,
+                measured: None,
+            })?;
+        }
+        if self.hangs_in_a_row >= MAX_HANGS_IN_A_ROW {
+            bail!(
+                "no answer from {} {} times in a row (answer timeout {:?}): the cell stops; the journal resumes it",
+                killed.join(", "),
+                self.hangs_in_a_row,
+                self.opts.answer_timeout
+            );
+        }
+        Ok(Err(if killed.is_empty() { Wait::Timeout } else { Wait::Hung }))
     }
 
     fn report(&mut self, what: &str) {
@@ -425,7 +478,9 @@ impl<S: Supervision> Sequencer<S> {
                     }
                     Ok(a) => bail!("homing failed: {}", a.detail),
                     // the hand actor died: homing is under way in the journal, and asked again
-                    Err(Wait::Died | Wait::Stopped) => return Ok(true),
+                    // the hand actor died or hung (killed): homing is under way in the
+                    // journal, and asked again
+                    Err(Wait::Died | Wait::Hung | Wait::Stopped) => return Ok(true),
                     Err(Wait::Timeout) => {
                         bail!("homing: no answer from the hand within {:?}", self.opts.answer_timeout)
                     }
@@ -448,8 +503,9 @@ impl<S: Supervision> Sequencer<S> {
                 let p = match self.wait(|p| &p.polygon, |m| m.request_id == id, true)? {
                     Ok(p) => p,
                     Err(Wait::Stopped) => return Ok(false),
-                    // the actor died: the fold is unchanged, the next step asks again
-                    Err(Wait::Died) => return Ok(true),
+                    // the actor died or hung (killed): the fold is unchanged, the next
+                    // step asks again
+                    Err(Wait::Died | Wait::Hung) => return Ok(true),
                     Err(Wait::Timeout) => {
                         self.fail_job(job, "no polygon from the camera and polygon actors".into())?;
                         return Ok(true);
@@ -494,8 +550,9 @@ impl<S: Supervision> Sequencer<S> {
                 let g = match self.wait(|p| &p.grasp, |m| m.request_id == id, true)? {
                     Ok(g) => g,
                     Err(Wait::Stopped) => return Ok(false),
-                    // the actor died: the fold is unchanged, the next step asks again
-                    Err(Wait::Died) => return Ok(true),
+                    // the actor died or hung (killed): the fold is unchanged, the next
+                    // step asks again
+                    Err(Wait::Died | Wait::Hung) => return Ok(true),
                     Err(Wait::Timeout) => {
                         self.fail_job(job, "no answer from the grasp search".into())?;
                         return Ok(true);
@@ -543,8 +600,9 @@ impl<S: Supervision> Sequencer<S> {
                 let p = match self.wait(|p| &p.plan, |m| m.request_id == id, true)? {
                     Ok(p) => p,
                     Err(Wait::Stopped) => return Ok(false),
-                    // the actor died: the fold is unchanged, the next step asks again
-                    Err(Wait::Died) => return Ok(true),
+                    // the actor died or hung (killed): the fold is unchanged, the next
+                    // step asks again
+                    Err(Wait::Died | Wait::Hung) => return Ok(true),
                     Err(Wait::Timeout) => {
                         self.fail_job(job, "no answer from the planner".into())?;
                         return Ok(true);

@@ -358,6 +358,25 @@ impl Supervisor {
             .and_then(|s| s.child.as_ref().map(Child::id))
     }
 
+    /// SIGKILL those of `actors` that run (actors that gave no answer within their
+    /// deadline: alive but hung); the next [`Supervisor::poll`] reaps them, cleans their
+    /// resources and restarts them by their policy, like any other death. SIGKILL ends a
+    /// stopped (SIGSTOPped) process too. Returns the names of the actors killed.
+    pub fn kill_hung(&mut self, actors: &[String]) -> Vec<String> {
+        let mut killed = Vec::new();
+        for s in &mut self.slots {
+            if !actors.contains(&s.decl.name) {
+                continue;
+            }
+            if let Some(c) = &mut s.child
+                && c.kill().is_ok()
+            {
+                killed.push(s.decl.name.clone());
+            }
+        }
+        killed
+    }
+
     /// E-stop: halt every motion at once. The arm actors get SIGUSR1 (they send the
     /// controller's `stop`, which cuts the running move short); the hand actors are
     /// SIGKILLed: the serial line falls silent and the firmware's watchdog stops the

@@ -33,6 +33,8 @@ pub enum FaultKind {
     Guard,
     /// An actor process died.
     ActorDead,
+    /// An actor gave no answer within the answer timeout: it was killed, to be restarted.
+    ActorHung,
     /// The arm reported an error.
     Arm,
     /// Anything else (the message says what).

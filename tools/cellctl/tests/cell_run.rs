@@ -123,6 +123,50 @@ fn a_service_a_killed_actor_left_half_created_is_removed_and_the_job_completes()
     assert!(jobs[&1].started > 0);
 }
 
+/// A hung actor (alive, silent: SIGSTOPped here) is found by the answer timeout: the
+/// sequencer kills it (journaled as an `actor_hung` fault), the supervisor restarts it,
+/// the step it left is reconciled and the job completes. Before, the cell asked the
+/// same stopped process again and waited for ever.
+#[test]
+fn a_hung_actor_is_killed_at_the_answer_timeout_and_the_job_completes() {
+    let rig = common::rig(&["011_banana"], 100.0, 15.0);
+    let state = rig.state("state");
+    let mut cell = rig.cell(&state).unwrap();
+    let mut begun = 0;
+    while begun < 3 {
+        match cell.next(Duration::from_secs(120)).unwrap() {
+            Next::Line(l) if l.progress().is_some_and(|(_, w)| w.starts_with("adjust step ")) => begun += 1,
+            Next::Line(_) => {}
+            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
+            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
+        }
+    }
+    let pid = cell.actor_pid("hand").expect("the hand actor runs");
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(pid as i32),
+        nix::sys::signal::Signal::SIGSTOP,
+    )
+    .unwrap();
+    let (st, out) = cell.wait(Duration::from_secs(300)).unwrap();
+    assert!(st.success(), "cellctl run failed:\n{out}");
+    assert!(
+        out.contains("cell: actor hand gave no answer within 15s: killed"),
+        "{out}"
+    );
+    let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
+    assert!(jobs[&1].reconciled >= 1, "{jobs:?}");
+    let journal = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .arg("journal")
+        .arg(&state)
+        .arg("list")
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&journal.stdout).contains("actor_hung"),
+        "{journal:?}"
+    );
+}
+
 /// `cellctl estop` while the cell adjusts: the e-stop is journaled, the arm stops
 /// through its controller, the hand actor is killed (the firmware's watchdog stops the
 /// motor) and restarted, and no instruction starts until `cellctl resume`; then the job
