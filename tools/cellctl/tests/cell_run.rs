@@ -21,6 +21,20 @@ use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::Duration;
 
+/// Read the cell's lines until `n` adjustment steps have begun (each line waited for at
+/// most `timeout`); a silent or ended cell fails the test with its output.
+fn until_steps_begun(cell: &mut cellctl::soak::Cell, n: usize, timeout: Duration) {
+    let mut begun = 0;
+    while begun < n {
+        match cell.next(timeout).unwrap() {
+            Next::Line(l) if l.progress().is_some_and(|(_, w)| w.starts_with("adjust step ")) => begun += 1,
+            Next::Line(_) => {}
+            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
+            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
+        }
+    }
+}
+
 #[test]
 fn a_fresh_cell_homes_then_runs_a_job_to_the_target() {
     let rig = common::rig(&["011_banana"], 25.0, 300.0);
@@ -73,18 +87,7 @@ fn a_fresh_state_next_to_stale_records_runs_its_job() {
     let rig = common::rig(&["011_banana"], 100.0, 20.0);
     let old = rig.state("old");
     let mut cell = rig.cell(&old).unwrap();
-    let mut begun = 0;
-    while begun < 6 {
-        match cell.next(Duration::from_secs(120)).unwrap() {
-            Next::Line(l) => {
-                if l.progress().is_some_and(|(_, w)| w.starts_with("adjust step ")) {
-                    begun += 1;
-                }
-            }
-            Next::Silent => panic!("the first journal's cell is silent:\n{}", cell.output()),
-            Next::Exited(st) => panic!("the first journal's cell exited {st}:\n{}", cell.output()),
-        }
-    }
+    until_steps_begun(&mut cell, 6, Duration::from_secs(120));
     cell.kill_all().unwrap();
     for f in ["hand.steps.json", "arm.record.json"] {
         assert!(old.join(f).is_file(), "no {f} in the state directory");
@@ -132,15 +135,7 @@ fn a_hung_actor_is_killed_at_the_answer_timeout_and_the_job_completes() {
     let rig = common::rig(&["011_banana"], 100.0, 15.0);
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
-    let mut begun = 0;
-    while begun < 3 {
-        match cell.next(Duration::from_secs(120)).unwrap() {
-            Next::Line(l) if l.progress().is_some_and(|(_, w)| w.starts_with("adjust step ")) => begun += 1,
-            Next::Line(_) => {}
-            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
-            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
-        }
-    }
+    until_steps_begun(&mut cell, 3, Duration::from_secs(120));
     let pid = cell.actor_pid("hand").expect("the hand actor runs");
     nix::sys::signal::kill(
         nix::unistd::Pid::from_raw(pid as i32),
@@ -185,15 +180,7 @@ fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
         assert!(out.status.success(), "cellctl {what}: {out:?}");
     };
     // wait for the third instruction to begin, then e-stop
-    let mut begun = 0;
-    while begun < 3 {
-        match cell.next(Duration::from_secs(300)).unwrap() {
-            Next::Line(l) if l.progress().is_some_and(|(_, w)| w.starts_with("adjust step ")) => begun += 1,
-            Next::Line(_) => {}
-            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
-            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
-        }
-    }
+    until_steps_begun(&mut cell, 3, Duration::from_secs(300));
     ctl("estop");
     let deadline = std::time::Instant::now() + Duration::from_secs(30);
     let mut estopped = false;
