@@ -6,7 +6,8 @@
 //! 4. thresholding against that background model, close and open ([`crate::segment`]);
 //! 5. blob choice: specks and border-cut objects rejected, largest in the pick-up zone
 //!    ([`crate::blob`]); grey parts between the object and the darkest line of a shadow, and
-//!    on the side of the object away from its shadow, joined ([`crate::shadow`]), then closed;
+//!    on the side of the object away from its shadow, and thin grey rims with a sharp outer edge,
+//!    joined ([`crate::shadow`]), then closed;
 //! 6. back at full resolution, in a window around the blob only: hole filling and sub-pixel
 //!    edge placement ([`crate::refine`]);
 //! 7. pixels → table mm by the homography, then Douglas–Peucker with `tolerance_mm` on the table,
@@ -121,6 +122,7 @@ impl Polygonizer {
         let (mut blob_mask, mut blob, all) = crate::blob::choose(&coarse, w, h, &self.h.compose(&to_full), &self.cfg)?;
         crate::shadow::join_before_valley(&mut blob_mask, &feats, &rule)?;
         let lit_side = crate::shadow::join_lit_side(&mut blob_mask, &feats, &rule)?;
+        crate::shadow::join_thin_rim(&mut blob_mask, &feats, &rule)?;
         // The joins may leave cracks one or two pixels wide between what they added and the
         // blob; the same close as the coarse mask's bridges them.
         let blob_mask = crate::segment::close(&blob_mask, w, h)?;

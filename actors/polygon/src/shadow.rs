@@ -30,8 +30,13 @@
 //! side *could* shadow and which ends in a sharp step to the table rather than in a valley, is
 //! recovered by neither.
 //!
-//! Both run on the working (half-resolution) image after the blob choice, on the blob's window,
-//! the valley rule first (what it joins is then no candidate of the lit-side rule).
+//! A third rule takes **thin grey rims** ([`join_thin_rim`]): a band at most two pixels wide that
+//! ends in a sharp step to the table and is thin everywhere (a hard shadow is thin only where it
+//! tapers, as part of its wide body); it recovers that strip of the extra-large clamp.
+//!
+//! All run on the working (half-resolution) image after the blob choice, on the blob's window,
+//! the valley rule first (what it joins is then no candidate of the lit-side rule), the rim rule
+//! last.
 
 use crate::error::cv;
 use crate::image::mask_to_mat;
@@ -354,6 +359,112 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
     win.join_connected(blob, w, grown)
 }
 
+/// How far from the blob (working pixels) a thin grey rim may reach ([`join_thin_rim`]).
+pub const RIM_PX: usize = 2;
+
+/// Smallest rise of brightness (a fraction of the table's) from a rim's last pixel to the
+/// table's next one ([`join_thin_rim`]): a sharp outer edge.
+pub const RIM_STEP: f32 = 0.35;
+
+/// Add to `blob` the pixels of thin grey rims and return how many: a band at most [`RIM_PX`]
+/// wide along the blob, darkened (`s < 1 − K·σ_s`) and not object by the pixel rule, that ends
+/// in a *sharp* step up to the table (by at least [`RIM_STEP`] within one pixel, the table
+/// going on beyond it), and is *thin everywhere*: the connected darkened pixels it belongs to
+/// reach no farther than `RIM_PX + 1` from the blob (and stay inside the work window).
+///
+/// Such a band is a facet of the object seen at a grazing angle (the grey side of the
+/// extra-large clamp's lower arm, lit darker than the table, ending in the arm's sharp edge).
+/// A soft shadow has no sharp step (its penumbra brightens over several pixels); a hard shadow
+/// has one, but is thin only where it tapers, and there it is part of its wide body, which
+/// the thinness test rejects. Along the outward normal `n` of the blob (as in
+/// [`join_before_valley`]) the walk from a candidate stops at the first table-bright pixel.
+///
+/// Measured (docs/vision.md): the extra-large clamp 0.9799 / 3.58 mm → 0.9892 / 1.48 mm; no
+/// other YCB rendering moves by more than 0.0002 IoU; of the harder-condition variants over
+/// the 14 renderings, the extra-large clamp's hard shadow loses IoU (0.9753 → 0.9597, its
+/// Hausdorff 6.26 mm unchanged) and its coloured-light, speck and tilted variants gain
+/// (3.58 → 1.63, 1.48 and 1.07 mm). With a reach of 3 px the Windex bottle's hard shadow
+/// went from 3.41 to 6.94 mm (thin shadows of its nozzle parts).
+pub fn join_thin_rim(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<usize, PolygonError> {
+    let w = f.width;
+    let Some(win) = Window::around(blob, f.width, f.height, RIM_PX + 4)? else {
+        return Ok(0);
+    };
+    let (rw, rh) = (win.w, win.h);
+    let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
+    // Brightness off the blob where the rule does not call it object, NaN elsewhere.
+    let open: Vec<f32> = (0..rw * rh)
+        .map(|j| {
+            let i = win.at(j % rw, j / rw, w);
+            let (s, k) = (f.brightness[i], f.chroma[i]);
+            if win.outside[j] != 0 && !rule.is_object(s, k) {
+                s
+            } else {
+                f32::NAN
+            }
+        })
+        .collect();
+    let open_at = |x: f64, y: f64| win.nearest(x, y).map(|j| open[j]).filter(|s| !s.is_nan());
+    let darkened: Vec<u8> = open.iter().map(|&s| if s < dark { 255 } else { 0 }).collect();
+    let thin = (RIM_PX + 1) as f32;
+    // First the candidates with a sharp step ahead (few, or none on most frames).
+    let mut grown = vec![0u8; rw * rh];
+    let mut any = false;
+    for v in 1..rh - 1 {
+        for u in 1..rw - 1 {
+            let j = v * rw + u;
+            let d = win.dist[j];
+            if d > RIM_PX as f32 || darkened[j] == 0 {
+                continue;
+            }
+            let gx = 0.5 * (win.dist[j + 1] - win.dist[j - 1]);
+            let gy = 0.5 * (win.dist[j + rw] - win.dist[j - rw]);
+            let norm = (gx * gx + gy * gy).sqrt();
+            if norm < 0.5 {
+                continue;
+            }
+            let (nx, ny) = ((gx / norm) as f64, (gy / norm) as f64);
+            let along = |t: usize| open_at(u as f64 + t as f64 * nx, v as f64 + t as f64 * ny);
+            let mut last = open[j];
+            for t in 1..=RIM_PX + 1 {
+                let Some(s) = along(t) else { break };
+                if s >= dark {
+                    if s - last >= RIM_STEP && along(t + 1).is_some_and(|b| b >= dark) && d + t as f32 <= thin {
+                        grown[j] = 255;
+                        any = true;
+                    }
+                    break;
+                }
+                last = s;
+            }
+        }
+    }
+    if !any {
+        return Ok(0);
+    }
+    // Then thinness: the darkened open pixels' components, each with its farthest distance
+    // from the blob (one touching the window's edge may go on beyond it: wide).
+    let mut labels = Mat::default();
+    let n = imgproc::connected_components(&mask_to_mat(&darkened, rw, rh)?, &mut labels, 8, opencv::core::CV_32S)
+        .map_err(cv("components"))? as usize;
+    let lab = labels.data_typed::<i32>().map_err(cv("components"))?;
+    let mut reach = vec![0f32; n];
+    for (j, _) in darkened.iter().enumerate().filter(|(_, d)| **d != 0) {
+        let (u, v, l) = (j % rw, j / rw, lab[j] as usize);
+        reach[l] = if u == 0 || v == 0 || u == rw - 1 || v == rh - 1 {
+            f32::INFINITY
+        } else {
+            reach[l].max(win.dist[j])
+        };
+    }
+    for (g, &l) in grown.iter_mut().zip(lab) {
+        if *g != 0 && reach[l as usize] > thin {
+            *g = 0;
+        }
+    }
+    win.join_connected(blob, w, grown)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -375,6 +486,51 @@ mod tests {
             sigma_chroma: 0.003,
         };
         (blob, f)
+    }
+
+    /// A 40 x 30 scene: table, a bright blob on `u < 10` for rows `10..20`, and beside it on
+    /// those rows the brightness `s(u, v)` for `u ≥ 10` (the table elsewhere).
+    fn rim_scene(s: impl Fn(usize, usize) -> f32) -> (Vec<u8>, Features) {
+        let (w, h) = (40, 30);
+        let (_, mut f) = scene(w, h, |_| 1.0);
+        let rows = 10..20;
+        for v in rows.clone() {
+            for u in 0..w {
+                f.brightness[v * w + u] = if u < 10 { 1.4 } else { s(u, v) };
+            }
+        }
+        let blob = (0..w * h)
+            .map(|i| if i % w < 10 && rows.contains(&(i / w)) { 255 } else { 0 })
+            .collect();
+        (blob, f)
+    }
+
+    #[test]
+    fn a_thin_grey_rim_with_a_sharp_outer_edge_joins() {
+        let (mut blob, f) = rim_scene(|u, _| if u < 12 { 0.5 } else { 1.0 });
+        let rule = PixelRule::new(&f, 0.45);
+        assert!(join_thin_rim(&mut blob, &f, &rule).unwrap() > 0);
+        assert_eq!(joined_columns(&blob, 40, 15), 2);
+    }
+
+    #[test]
+    fn a_wide_hard_shadow_and_a_soft_edge_stay_table() {
+        let rule_of = |f: &Features| PixelRule::new(f, 0.45);
+        // A hard shadow six pixels wide: sharp, but not thin.
+        let (mut blob, f) = rim_scene(|u, _| if u < 16 { 0.55 } else { 1.0 });
+        assert_eq!(join_thin_rim(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
+        // A hard shadow tapering to two pixels on rows 10..15, eight wide on rows 15..20: its
+        // thin part belongs to its wide body.
+        let (mut blob, f) = rim_scene(|u, v| if u < if v < 15 { 12 } else { 18 } { 0.55 } else { 1.0 });
+        assert_eq!(join_thin_rim(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
+        // A thin band whose outer edge brightens over three pixels: no sharp step.
+        let (mut blob, f) = rim_scene(|u, _| match u {
+            10 | 11 => 0.5,
+            12 => 0.7,
+            13 => 0.85,
+            _ => 1.0,
+        });
+        assert_eq!(join_thin_rim(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
     }
 
     fn joined_columns(blob: &[u8], w: usize, row: usize) -> usize {
