@@ -477,7 +477,6 @@ impl<S: Supervision> Sequencer<S> {
                         self.append(Event::HomingDone { measured: m })?;
                     }
                     Ok(a) => bail!("homing failed: {}", a.detail),
-                    // the hand actor died: homing is under way in the journal, and asked again
                     // the hand actor died or hung (killed): homing is under way in the
                     // journal, and asked again
                     Err(Wait::Died | Wait::Hung | Wait::Stopped) => return Ok(true),
