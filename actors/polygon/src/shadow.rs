@@ -133,6 +133,32 @@ impl Window {
             .then(|| v as usize * self.w + u as usize)
     }
 
+    /// Brightness of each window pixel off the blob that the pixel rule does not call object
+    /// (open table, a shadow, a grey part), NaN on the blob and on object pixels.
+    fn open_brightness(&self, f: &Features, rule: &PixelRule) -> Vec<f32> {
+        (0..self.w * self.h)
+            .map(|j| {
+                let i = self.at(j % self.w, j / self.w, f.width);
+                let (s, k) = (f.brightness[i], f.chroma[i]);
+                if self.outside[j] != 0 && !rule.is_object(s, k) {
+                    s
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect()
+    }
+
+    /// The blob's outward normal at window pixel `j` (not on the window's edge): the gradient
+    /// of the distance to the blob, `None` where it is ill-defined (`|∇d| < 0.5`, a
+    /// concavity's medial line).
+    fn outward_normal(&self, j: usize) -> Option<(f64, f64)> {
+        let gx = 0.5 * (self.dist[j + 1] - self.dist[j - 1]);
+        let gy = 0.5 * (self.dist[j + self.w] - self.dist[j - self.w]);
+        let norm = (gx * gx + gy * gy).sqrt();
+        (norm >= 0.5).then(|| ((gx / norm) as f64, (gy / norm) as f64))
+    }
+
     /// Index in the whole image (of width `width`) of window pixel `(u, v)`.
     fn at(&self, u: usize, v: usize, width: usize) -> usize {
         (self.y0 + v) * width + self.x0 + u
@@ -290,19 +316,9 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
     };
     let depth = (VALLEY_DEPTH_SIGMA * f.sigma_brightness) as f32;
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
-    // Brightness of each window pixel, NaN on the blob and on pixels the rule calls object: a
-    // valley is on open table, not between two parts of the object.
-    let open: Vec<f32> = (0..rw * rh)
-        .map(|j| {
-            let i = win.at(j % rw, j / rw, w);
-            let (s, k) = (f.brightness[i], f.chroma[i]);
-            if win.outside[j] != 0 && !rule.is_object(s, k) {
-                s
-            } else {
-                f32::NAN
-            }
-        })
-        .collect();
+    // NaN on the blob and on pixels the rule calls object: a valley is on open table, not
+    // between two parts of the object.
+    let open = win.open_brightness(f, rule);
     // Only pixels with a darkened open pixel within the look-out can have a valley ahead.
     let darkened: Vec<u8> = open.iter().map(|&s| if s < dark { 255 } else { 0 }).collect();
     let mut near_dark = Mat::default();
@@ -329,13 +345,9 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
             if d > REACH_PX as f32 || open[j].is_nan() || near_dark[j] == 0 {
                 continue;
             }
-            let gx = 0.5 * (win.dist[j + 1] - win.dist[j - 1]);
-            let gy = 0.5 * (win.dist[j + rw] - win.dist[j - rw]);
-            let norm = (gx * gx + gy * gy).sqrt();
-            if norm < 0.5 {
+            let Some((nx, ny)) = win.outward_normal(j) else {
                 continue;
-            }
-            let (nx, ny) = ((gx / norm) as f64, (gy / norm) as f64);
+            };
             let here = mean(u, v);
             // Walk out: the darkest point within the look-out, then a rise beyond it.
             let (mut low, mut low_t, mut valley) = (here, 0, false);
@@ -392,18 +404,7 @@ pub fn join_thin_rim(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     };
     let (rw, rh) = (win.w, win.h);
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
-    // Brightness off the blob where the rule does not call it object, NaN elsewhere.
-    let open: Vec<f32> = (0..rw * rh)
-        .map(|j| {
-            let i = win.at(j % rw, j / rw, w);
-            let (s, k) = (f.brightness[i], f.chroma[i]);
-            if win.outside[j] != 0 && !rule.is_object(s, k) {
-                s
-            } else {
-                f32::NAN
-            }
-        })
-        .collect();
+    let open = win.open_brightness(f, rule);
     let open_at = |x: f64, y: f64| win.nearest(x, y).map(|j| open[j]).filter(|s| !s.is_nan());
     let darkened: Vec<u8> = open.iter().map(|&s| if s < dark { 255 } else { 0 }).collect();
     let thin = (RIM_PX + 1) as f32;
@@ -417,13 +418,9 @@ pub fn join_thin_rim(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
             if d > RIM_PX as f32 || darkened[j] == 0 {
                 continue;
             }
-            let gx = 0.5 * (win.dist[j + 1] - win.dist[j - 1]);
-            let gy = 0.5 * (win.dist[j + rw] - win.dist[j - rw]);
-            let norm = (gx * gx + gy * gy).sqrt();
-            if norm < 0.5 {
+            let Some((nx, ny)) = win.outward_normal(j) else {
                 continue;
-            }
-            let (nx, ny) = ((gx / norm) as f64, (gy / norm) as f64);
+            };
             let along = |t: usize| open_at(u as f64 + t as f64 * nx, v as f64 + t as f64 * ny);
             let mut last = open[j];
             for t in 1..=RIM_PX + 1 {
