@@ -1068,7 +1068,7 @@ pub fn soak(rig_opts: &RigOptions, opts: &SoakOptions) -> Result<Tally> {
                     tally.started += jobs.values().map(|j| j.started).sum::<usize>();
                     tally.reconciled += jobs.values().map(|j| j.reconciled).sum::<usize>();
                 }
-                Err(e) => fail(&mut tally, e),
+                Err(e) => fail(&mut tally, format!("{e}; last lines: …{}", cell.tail(40))),
             }
         }
         if let Some((i, _)) = awaiting
