@@ -140,9 +140,82 @@ fn bgr_bytes(m: &Mat) -> Result<(u32, u32, Vec<u8>), String> {
     Ok((w, h, bytes))
 }
 
+/// The highest [`ObserveRequest::request_id`] the camera has handled, kept in a file of
+/// the cell's state directory ([`cell_bus::actor::record_path`]).
+///
+/// A restarted camera is handed its service's history (the last few requests), so that a
+/// request sent while it was down reaches it. Requests it had already handled must not be
+/// handled again: in the simulated cell each handled request places the photographed
+/// object in the world, and a restarted camera re-placing it after the grasp had begun put
+/// a fresh, never-lifted object back on the table while the cell went on and reported the
+/// job delivered (the soak's "never lifted" failure). The sequencer's request ids only
+/// grow (they start from the clock), so "handled" is "not above the record".
+#[derive(Debug)]
+pub struct HandledRecord {
+    path: PathBuf,
+    last: Option<u64>,
+}
+
+impl HandledRecord {
+    /// The record at `path`; none yet (or unreadable, which is said on standard error and
+    /// then treated as none: a request may be handled twice, never lost).
+    pub fn load(path: PathBuf) -> Self {
+        let last = match std::fs::read_to_string(&path) {
+            Ok(text) => match text.trim().parse::<u64>() {
+                Ok(id) => Some(id),
+                Err(e) => {
+                    eprintln!(
+                        "camera: the record {} is not a request id ({e}): starting without one",
+                        path.display()
+                    );
+                    None
+                }
+            },
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => {
+                eprintln!(
+                    "camera: the record {} cannot be read ({e}): starting without one",
+                    path.display()
+                );
+                None
+            }
+        };
+        Self { path, last }
+    }
+
+    /// Whether `request_id` is above every request handled so far.
+    pub fn is_new(&self, request_id: u64) -> bool {
+        self.last.is_none_or(|last| request_id > last)
+    }
+
+    /// Record `request_id` as handled (written to a temporary file, then renamed over the
+    /// record: a crash leaves the old record or the new one).
+    pub fn mark(&mut self, request_id: u64) -> std::io::Result<()> {
+        let tmp = self.path.with_extension("tmp");
+        std::fs::write(&tmp, request_id.to_string())?;
+        std::fs::rename(&tmp, &self.path)?;
+        self.last = Some(request_id);
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_request_handled_before_a_restart_is_not_new_after_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("camera.handled");
+        let mut r = HandledRecord::load(path.clone());
+        assert!(r.is_new(7));
+        r.mark(7).unwrap();
+        assert!(!r.is_new(7) && !r.is_new(3) && r.is_new(8));
+        let again = HandledRecord::load(path.clone());
+        assert!(!again.is_new(7) && again.is_new(8), "the record outlives the process");
+        std::fs::write(&path, "garbled").unwrap();
+        assert!(HandledRecord::load(path).is_new(1), "an unreadable record is none");
+    }
 
     fn objects() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/objects")

@@ -6,7 +6,7 @@
 //! [`camera::actor::Observer`].
 
 use anyhow::{Context, Result, anyhow};
-use camera::actor::{OBJECTS_ENV, Observer};
+use camera::actor::{HandledRecord, OBJECTS_ENV, Observer};
 use cell_bus::Endpoint;
 use cell_bus::actor::{ActorArgs, serve};
 use cell_bus::messages::ObserveRequest;
@@ -21,6 +21,11 @@ fn run() -> Result<()> {
     let cell = CellConfig::load(&args.config)?;
     let mut observer = Observer::new(cell.camera.clone(), std::env::var_os(OBJECTS_ENV).map(Into::into));
     let world = std::path::PathBuf::from(&cell.world.control_socket);
+    let mut handled = HandledRecord::load(cell_bus::actor::record_path(
+        "camera-actor",
+        "camera.handled",
+        std::env::temp_dir().join(format!("{}.camera.handled", cell.cell.name)),
+    ));
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<ObserveRequest>()?;
     let output = bus.frame_output().context("the frame output")?;
@@ -31,11 +36,18 @@ fn run() -> Result<()> {
         || -> Result<()> {
             input.drain_events()?;
             while let Some(req) = input.take()? {
+                // a request of the history handed to a restarted camera, handled before
+                if !handled.is_new(req.request_id) {
+                    continue;
+                }
                 let (header, pixels) = observer.observe(&req);
                 if header.width_px > 0 && world.exists() {
                     place_in_world(&world, &observer, &cell, &req.object.to_string());
                 }
                 output.send(header, &pixels)?;
+                handled
+                    .mark(req.request_id)
+                    .context("the camera's record of handled requests")?;
             }
             Ok(())
         },
