@@ -73,18 +73,7 @@ impl RecordFile {
     }
 }
 
-/// Write, fsync, rename.
-fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), String> {
-    {
-        use std::io::Write;
-        let err = |e: std::io::Error| format!("{}: {e}", path.display());
-        let tmp = path.with_extension("tmp");
-        let mut f = std::fs::File::create(&tmp).map_err(err)?;
-        f.write_all(text.as_bytes()).map_err(err)?;
-        f.sync_all().map_err(err)?;
-        std::fs::rename(&tmp, path).map_err(err)
-    }
-}
+use cell_bus::actor::write_atomic;
 
 /// The arm actor: the cell's geometry, the driver, the record file.
 pub struct ArmActor<D: ArmDriver> {

@@ -188,12 +188,10 @@ impl HandledRecord {
         self.last.is_none_or(|last| request_id > last)
     }
 
-    /// Record `request_id` as handled (written to a temporary file, then renamed over the
-    /// record: a crash leaves the old record or the new one).
-    pub fn mark(&mut self, request_id: u64) -> std::io::Result<()> {
-        let tmp = self.path.with_extension("tmp");
-        std::fs::write(&tmp, request_id.to_string())?;
-        std::fs::rename(&tmp, &self.path)?;
+    /// Record `request_id` as handled ([`cell_bus::actor::write_atomic`]: a crash leaves the
+    /// old record or the new one).
+    pub fn mark(&mut self, request_id: u64) -> Result<(), String> {
+        cell_bus::actor::write_atomic(&self.path, &request_id.to_string())?;
         self.last = Some(request_id);
         Ok(())
     }

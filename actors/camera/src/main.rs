@@ -47,7 +47,7 @@ fn run() -> Result<()> {
                 output.send(header, &pixels)?;
                 handled
                     .mark(req.request_id)
-                    .context("the camera's record of handled requests")?;
+                    .map_err(|e| anyhow!("the camera's record of handled requests: {e}"))?;
             }
             Ok(())
         },

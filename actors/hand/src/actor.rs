@@ -58,18 +58,7 @@ impl StepLog for FileStepLog {
         serde_json::from_str(&std::fs::read_to_string(&self.0).ok()?).ok()
     }
     fn write(&mut self, r: &StepRecord) -> Result<(), String> {
-        use std::io::Write;
-        let err = |e: std::io::Error| format!("{}: {e}", self.0.display());
-        let tmp = self.0.with_extension("tmp");
-        let mut f = std::fs::File::create(&tmp).map_err(err)?;
-        f.write_all(serde_json::to_string(r).map_err(|e| e.to_string())?.as_bytes())
-            .map_err(err)?;
-        f.sync_all().map_err(err)?;
-        std::fs::rename(&tmp, &self.0).map_err(err)?;
-        if let Some(d) = self.0.parent() {
-            let _ = std::fs::File::open(d).and_then(|d| d.sync_all());
-        }
-        Ok(())
+        cell_bus::actor::write_atomic(&self.0, &serde_json::to_string(r).map_err(|e| e.to_string())?)
     }
 }
 

@@ -79,6 +79,23 @@ impl ActorArgs {
 /// directory (the journal's folder; `cellctl run` sets it via `supervisor::Options::env`).
 pub const STATE_ENV: &str = "HANDCELL_STATE";
 
+/// Replace the record file `path` by `text` atomically: write a temporary file beside it,
+/// fsync it, rename it over `path`, fsync the directory. A crash or a power cut leaves the
+/// old record or the new one, never a torn one. The error names the file.
+pub fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), String> {
+    use std::io::Write;
+    let err = |e: std::io::Error| format!("{}: {e}", path.display());
+    let tmp = path.with_extension("tmp");
+    let mut f = std::fs::File::create(&tmp).map_err(err)?;
+    f.write_all(text.as_bytes()).map_err(err)?;
+    f.sync_all().map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(err)?;
+    if let Some(d) = path.parent() {
+        let _ = std::fs::File::open(d).and_then(|d| d.sync_all());
+    }
+    Ok(())
+}
+
 /// Where an actor keeps its per-instruction record `file` (the hand's step record, the
 /// arm's motion record): in the cell's state directory ([`STATE_ENV`]), so the records
 /// belong to the journal whose request numbers they hold. A fresh state directory
