@@ -61,6 +61,7 @@ fn main() -> anyhow::Result<()> {
     imgcodecs::imwrite(format!("/tmp/dbg_{name}_s.png"), &m, &Vector::new())?;
     let p = Polygonizer::new(shared::PolygonSection::default(), gt.homography)?;
     let out = p.polygonize_mat(&img)?;
+    println!("lit side {:?}", out.lit_side);
     let inv = gt.homography.inverse();
     let draw = |img: &mut opencv::core::Mat, ring: &[[f64; 2]], c: Scalar| {
         let pts: Vector<Point> = ring

@@ -115,31 +115,51 @@ impl Features {
     }
 }
 
-/// The contrast `g = ‖I / B − 1‖₂` on a window of `rw x rh` pixels whose top-left pixel is
-/// `(x0, y0)` of the image `model` was fitted to, and whether each pixel is object by `rule`
-/// (see [`crate::segment`]); `bgr` holds the window's pixels, row-major.
+/// Per-pixel planes of a full-resolution window ([`contrast_window`]).
+#[derive(Debug, Clone, Default)]
+pub struct ContrastWindow {
+    /// The contrast `g = ‖I / B − 1‖₂`.
+    pub contrast: Vec<f32>,
+    /// The ratio `r = I / B` (B, G, R).
+    pub ratio: Vec<[f32; 3]>,
+    /// Whether the pixel is object by the pixel rule.
+    pub object: Vec<bool>,
+}
+
+/// The contrast `g = ‖I / B − 1‖₂`, the ratio `r = I / B` and whether each pixel is object by
+/// `rule` (see [`crate::segment`]) on a window of `rw x rh` pixels whose top-left pixel is
+/// `(x0, y0)` of the image `model` was fitted to; `bgr` holds the window's pixels, row-major.
 pub fn contrast_window(
     bgr: &[u8],
     model: &TableModel,
     rule: &PixelRule,
     (x0, y0, rw, rh): (usize, usize, usize, usize),
-) -> (Vec<f32>, Vec<bool>) {
-    let mut out = vec![0f32; rw * rh];
-    let mut object = vec![false; rw * rh];
+) -> ContrastWindow {
+    let mut out = ContrastWindow {
+        contrast: vec![0f32; rw * rh],
+        ratio: vec![[0f32; 3]; rw * rh],
+        object: vec![false; rw * rh],
+    };
     let mut inv_b = vec![[0f32; 3]; rw];
     for v in 0..rh {
         inverse_table_row(model, y0 + v, x0, &mut inv_b);
         let row = &bgr[v * rw * 3..(v + 1) * rw * 3];
-        let (gs, os) = (&mut out[v * rw..(v + 1) * rw], &mut object[v * rw..(v + 1) * rw]);
-        for (((px, ib), g), o) in row.chunks_exact(3).zip(&inv_b).zip(gs).zip(os) {
+        let span = v * rw..(v + 1) * rw;
+        let (gs, rs, os) = (
+            &mut out.contrast[span.clone()],
+            &mut out.ratio[span.clone()],
+            &mut out.object[span],
+        );
+        for ((((px, ib), g), rr), o) in row.chunks_exact(3).zip(&inv_b).zip(gs).zip(rs).zip(os) {
             let r = ratio(px, ib);
             let s = (r[0] + r[1] + r[2]) * (1.0 / 3.0);
             let k2 = (r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2);
             *g = (k2 + 3.0 * (s - 1.0).powi(2)).sqrt();
+            *rr = r;
             *o = rule.is_object(s, k2.sqrt());
         }
     }
-    (out, object)
+    out
 }
 
 impl Features {

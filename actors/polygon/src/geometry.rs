@@ -1,4 +1,5 @@
-//! Small polygon helpers in table millimetres: area, orientation, simplicity, Douglas–Peucker.
+//! Small polygon helpers in table millimetres: area, orientation, simplicity, repair of a
+//! self-crossing ring, Douglas–Peucker.
 
 use crate::PolygonError;
 use crate::error::cv;
@@ -51,6 +52,25 @@ pub fn is_simple(p: &[[f64; 2]]) -> bool {
     true
 }
 
+/// The largest part of a ring that crosses itself: the ring resolved by the non-zero fill rule
+/// (exact overlay by `i_overlay`: every crossing becomes a vertex, loops wound the other way
+/// drop out) and, of the outer rings that result, the one of largest area, counter-clockwise.
+/// A contour moved to sub-pixel edges can cross itself where the object narrows to a pixel or
+/// two (two points of a one-pixel neck moved past each other); this keeps the body and drops
+/// the pinched-off crumb. `None` when nothing of positive area is left.
+pub fn largest_simple_part(p: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
+    use i_overlay::core::fill_rule::FillRule;
+    use i_overlay::float::simplify::SimplifyShape;
+    let shapes = p.to_vec().simplify_shape(FillRule::NonZero);
+    shapes
+        .into_iter()
+        .filter_map(|shape| shape.into_iter().next())
+        .map(|outer| (signed_area(&outer).abs(), outer))
+        .filter(|(a, _)| *a > 0.0)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, outer)| to_ccw(outer))
+}
+
 /// Douglas–Peucker simplification of a closed ring with tolerance `eps` (same units as `p`),
 /// by OpenCV's `approxPolyDP`.
 pub fn douglas_peucker(p: &[[f64; 2]], eps: f64) -> Result<Vec<[f64; 2]>, PolygonError> {
@@ -78,6 +98,31 @@ mod tests {
         assert!(is_simple(&ccw));
         let bow = vec![[0.0, 0.0], [10.0, 10.0], [10.0, 0.0], [0.0, 10.0]];
         assert!(!is_simple(&bow));
+    }
+
+    #[test]
+    fn a_self_crossing_ring_keeps_its_largest_simple_part() {
+        // A 10 x 10 square with a thin loop out of its right side that crosses itself: the
+        // loop's two edges swap over before its tip (a 1 mm crumb beyond the crossing).
+        let ring = vec![
+            [0.0, 0.0],
+            [10.0, 0.0],
+            [10.0, 4.0],
+            [12.0, 6.0],
+            [13.0, 6.0],
+            [13.0, 4.0],
+            [12.0, 4.0],
+            [10.0, 6.0],
+            [10.0, 10.0],
+            [0.0, 10.0],
+        ];
+        assert!(!is_simple(&ring));
+        let part = largest_simple_part(&ring).unwrap();
+        assert!(is_simple(&part), "{part:?}");
+        assert!(signed_area(&part) > 0.0);
+        // The square plus the triangle up to the crossing at (11, 5): 100 + 1.
+        assert!((signed_area(&part) - 101.0).abs() < 1e-9, "{}", signed_area(&part));
+        assert!(largest_simple_part(&[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]).is_none());
     }
 
     #[test]

@@ -123,6 +123,7 @@ impl Polygonizer {
         crate::shadow::join_before_valley(&mut blob_mask, &feats, &rule)?;
         let lit_side = crate::shadow::join_lit_side(&mut blob_mask, &feats, &rule)?;
         crate::shadow::join_thin_rim(&mut blob_mask, &feats, &rule)?;
+        crate::shadow::trim_penumbra(&mut blob_mask, &feats, &rule)?;
         // The joins may leave cracks one or two pixels wide between what they added and the
         // blob; the same close as the coarse mask's bridges them.
         let blob_mask = crate::segment::close(&blob_mask, w, h)?;
@@ -133,20 +134,7 @@ impl Polygonizer {
         if !ring_mm.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
             return Err(PolygonError::Homography("maps part of the object to infinity".into()));
         }
-        let mut tol = self.cfg.tolerance_mm;
-        let outline = loop {
-            let s = to_ccw(douglas_peucker(&ring_mm, tol)?);
-            if s.len() >= 3 && is_simple(&s) {
-                break s;
-            }
-            if tol < 0.05 {
-                return Err(PolygonError::Degenerate(format!(
-                    "simplified ring of {} vertices is not simple even at tolerance {tol:.3} mm",
-                    s.len()
-                )));
-            }
-            tol *= 0.5;
-        };
+        let outline = simplify(ring_mm, self.cfg.tolerance_mm)?;
         let area_mm2 = signed_area(&outline);
         if area_mm2 < self.cfg.min_blob_mm2 {
             return Err(PolygonError::Degenerate(format!(
@@ -165,6 +153,34 @@ impl Polygonizer {
             candidates: all.len(),
             lit_side,
         })
+    }
+}
+
+/// Douglas–Peucker with `tolerance_mm` on the table, counter-clockwise, halving the tolerance
+/// until the result is simple; a contour that crosses itself even so (a one-pixel neck whose
+/// sides the sub-pixel step moved past each other) is resolved to its largest simple part
+/// ([`crate::geometry::largest_simple_part`]) once, then simplified again.
+fn simplify(mut ring_mm: Vec<[f64; 2]>, tolerance_mm: f64) -> Result<Vec<[f64; 2]>, PolygonError> {
+    let mut repaired = false;
+    let mut tol = tolerance_mm;
+    loop {
+        let s = to_ccw(douglas_peucker(&ring_mm, tol)?);
+        if s.len() >= 3 && is_simple(&s) {
+            return Ok(s);
+        }
+        if tol < 0.05 {
+            if repaired {
+                return Err(PolygonError::Degenerate(format!(
+                    "simplified ring of {} vertices is not simple even at tolerance {tol:.3} mm",
+                    s.len()
+                )));
+            }
+            ring_mm = crate::geometry::largest_simple_part(&ring_mm)
+                .ok_or_else(|| PolygonError::Degenerate("the outline encloses no area".into()))?;
+            (repaired, tol) = (true, tolerance_mm);
+            continue;
+        }
+        tol *= 0.5;
     }
 }
 

@@ -15,7 +15,7 @@
 //! interpolated (half a pixel when undecidable).
 
 use crate::error::cv;
-use crate::features::contrast_window;
+use crate::features::{ContrastWindow, contrast_window};
 use crate::image::{mask_to_mat, mat_bytes};
 use crate::segment::PixelRule;
 use crate::segment::{ellipse, morph};
@@ -107,8 +107,8 @@ pub fn refine_outline(
     let mut smooth = Mat::default();
     imgproc::gaussian_blur(&window, &mut smooth, Size::new(3, 3), 0.0, 0.0, BORDER_REPLICATE).map_err(cv("denoise"))?;
     let bgr = smooth.data_bytes().map_err(cv("denoise"))?;
-    let (contrast, object) = contrast_window(bgr, model, rule, (fx0, fy0, rw, rh));
-    let (ring, count) = refine_in(&mask, &contrast, &object, rw, rh, f.sigma_brightness)?;
+    let planes = contrast_window(bgr, model, rule, (fx0, fy0, rw, rh));
+    let (ring, count) = refine_in(&mask, &planes, rw, rh, f.sigma_brightness)?;
     Ok((
         ring.into_iter()
             .map(|p| [p[0] + fx0 as f64, p[1] + fy0 as f64])
@@ -125,34 +125,75 @@ pub fn refine_outline(
 /// renderings: Hausdorff up to 2x worse).
 fn refine_in(
     blob: &[u8],
-    contrast: &[f32],
-    object: &[bool],
+    planes: &ContrastWindow,
     w: usize,
     h: usize,
     sigma_brightness: f64,
 ) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let min_c = (MIN_CONTRAST_SIGMA * sigma_brightness) as f32;
     let filled = fill_holes(blob, w, h)?;
-    let (refined, thr) = half_contrast(&filled, contrast, object, w, h, min_c)?;
+    let (refined, edges) = half_contrast(&filled, planes, w, h, min_c)?;
     // Keep the largest outer contour of the refined mask (the band may split off crumbs).
     let rm = mask_to_mat(&refined, w, h)?;
     let contour = crate::image::largest_contour(&rm, "refined blob")?;
     let pts: Vec<[f64; 2]> = contour.iter().map(|p| [p.x as f64, p.y as f64]).collect();
     let count = refined.iter().filter(|&&b| b != 0).count();
-    Ok((subpixel(&pts, contrast, w, h, &thr), count))
+    Ok((subpixel(&pts, planes, w, h, &edges), count))
+}
+
+/// The edge test of one band pixel: where its function `f` is positive the pixel is object,
+/// and the edge lies where `f` crosses zero.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Edge {
+    /// Too little local contrast to decide: the label stays.
+    Undecided,
+    /// Table outside: `f = g − t`, `t` the half-contrast level.
+    Level(f32),
+    /// A shadow outside: `f = (r − o)·e − ½` with `o` the outside's mean ratio and
+    /// `e = d / ‖d‖²`, `d` the inside's mean ratio minus `o` — the linear mixing model, `½`
+    /// where an edge covers half the pixel.
+    /// Either test passes: `f = max(g − t, (r − o)·e − ½)`; `level` is `None` where the
+    /// contrast levels are too close to decide (`f` is then the mixing test's alone).
+    Mix {
+        level: Option<f32>,
+        outside: [f32; 3],
+        e: [f32; 3],
+    },
+}
+
+impl Edge {
+    /// `f` at a pixel of contrast `g` and ratio `r` (`NaN` when undecided).
+    fn at(&self, g: f32, r: [f32; 3]) -> f32 {
+        match *self {
+            Edge::Undecided => f32::NAN,
+            Edge::Level(t) => g - t,
+            Edge::Mix { level, outside: o, e } => {
+                let mix = (r[0] - o[0]) * e[0] + (r[1] - o[1]) * e[1] + (r[2] - o[2]) * e[2] - 0.5;
+                level.map_or(mix, |t| mix.max(g - t))
+            }
+        }
+    }
 }
 
 /// One re-decision of the band `±radius` around the edge of the hole-free mask `filled`: each
-/// band pixel is object iff `g` exceeds the half-contrast level of the `win x win` window
-/// (`NaN` in the returned threshold map where undecidable, the label then kept).
+/// band pixel is object iff it is past the half-way point between the means of the object and
+/// of the outside in its `win x win` window ([`Edge`]; [`Edge::Undecided`] where the two means
+/// differ too little, the label then kept).
+///
+/// With table outside the half-way point is a contrast level `(g_in + g_out) / 2`. With a
+/// shadow outside (mean outer contrast at least [`SHADOW_OUTSIDE_SIGMA`] times the smallest
+/// decidable contrast) a contrast level no longer tells object from shadow, both differing from
+/// the table by as much: the pixel's ratio is projected on the line from the outside's mean
+/// ratio to the inside's instead (a mixed pixel lies on it), and a pixel the coarse mask left
+/// out joins only if the pixel rule calls it object.
 fn half_contrast(
     filled: &[u8],
-    contrast: &[f32],
-    object: &[bool],
+    planes: &ContrastWindow,
     w: usize,
     h: usize,
     min_c: f32,
-) -> Result<(Vec<u8>, Vec<f32>), PolygonError> {
+) -> Result<(Vec<u8>, Vec<Edge>), PolygonError> {
+    let (contrast, ratio, object) = (&planes.contrast, &planes.ratio, &planes.object);
     let fm = mask_to_mat(filled, w, h)?;
     let k = ellipse(2 * BAND_PX + 1)?;
     let (mut inner, mut outer_d) = (Mat::default(), Mat::default());
@@ -160,25 +201,34 @@ fn half_contrast(
     morph(&fm, &mut outer_d, imgproc::MORPH_DILATE, &k)?;
     let inner_b = mat_bytes(&inner)?;
     let outer_b = mat_bytes(&outer_d)?;
-    // Summed-area table of (g over inner pixels, inner count, g over outer pixels, outer count),
+    // Summed-area table of (g, count, r) over inner pixels, then the same over outer pixels,
     // `(w + 1) x (h + 1)`; only band pixels look up their window in it.
+    const N: usize = 10;
     let w1 = w + 1;
-    let mut sat = vec![[0f64; 4]; w1 * (h + 1)];
+    let mut sat = vec![[0f64; N]; w1 * (h + 1)];
     for v in 0..h {
-        let mut row = [0f64; 4];
+        let mut row = [0f64; N];
         for u in 0..w {
             let i = v * w + u;
-            let g = contrast[i] as f64;
-            if inner_b[i] != 0 {
-                row[0] += g;
-                row[1] += 1.0;
-            }
-            if outer_b[i] == 0 {
-                row[2] += g;
-                row[3] += 1.0;
+            let (g, r) = (contrast[i] as f64, ratio[i]);
+            let part = if inner_b[i] != 0 {
+                Some(0)
+            } else if outer_b[i] == 0 {
+                Some(5)
+            } else {
+                None
+            };
+            if let Some(o) = part {
+                row[o] += g;
+                row[o + 1] += 1.0;
+                for c in 0..3 {
+                    row[o + 2 + c] += r[c] as f64;
+                }
             }
             let (up, out) = (sat[v * w1 + u + 1], &mut sat[(v + 1) * w1 + u + 1]);
-            *out = [up[0] + row[0], up[1] + row[1], up[2] + row[2], up[3] + row[3]];
+            for k in 0..N {
+                out[k] = up[k] + row[k];
+            }
         }
     }
     let half = (WINDOW_PX / 2) as usize;
@@ -191,31 +241,53 @@ fn half_contrast(
             sat[vb * w1 + ua],
             sat[vb * w1 + ub],
         );
-        [0, 1, 2, 3].map(|k| d[k] - b[k] - c[k] + a[k])
+        std::array::from_fn::<f64, N, _>(|k| d[k] - b[k] - c[k] + a[k])
     };
-    let mut thr = vec![f32::NAN; w * h];
+    let mut edges = vec![Edge::Undecided; w * h];
     let mut refined = filled.to_vec();
     for i in 0..w * h {
         if outer_b[i] == 0 || inner_b[i] != 0 {
             continue;
         }
-        let [gi, ni, go, no] = window(i % w, i / w);
+        let m = window(i % w, i / w);
+        let (ni, no) = (m[1], m[6]);
         if ni < 0.5 || no < 0.5 {
             continue;
         }
-        let (a, b) = ((gi / ni) as f32, (go / no) as f32);
-        if a - b < min_c {
-            continue;
-        }
-        let t = 0.5 * (a + b);
-        thr[i] = t;
-        // Above the half-contrast level, a pixel the coarse mask left out joins only if it is not
-        // a neutral darkening while a shadow lies outside (a shadow has contrast too; with
+        let (a, b) = ((m[0] / ni) as f32, (m[5] / no) as f32);
+        let shadow_outside = b >= SHADOW_OUTSIDE_SIGMA * min_c;
+        let edge = if shadow_outside {
+            let o: [f32; 3] = std::array::from_fn(|c| (m[7 + c] / no) as f32);
+            let d: [f32; 3] = std::array::from_fn(|c| (m[2 + c] / ni) as f32 - o[c]);
+            let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            if d2.sqrt() < min_c {
+                continue;
+            }
+            Edge::Mix {
+                level: (a - b >= min_c).then_some(0.5 * (a + b)),
+                outside: o,
+                e: d.map(|x| x / d2),
+            }
+        } else {
+            if a - b < min_c {
+                continue;
+            }
+            Edge::Level(0.5 * (a + b))
+        };
+        edges[i] = edge;
+        // Past the half-way point, a pixel the coarse mask left out joins only if it is not a
+        // neutral darkening while a shadow lies outside (a shadow has contrast too; with
         // plain table outside, a neutral darkening is the blurred edge of a dark object).
-        let joins = filled[i] != 0 || object[i] || b < SHADOW_OUTSIDE_SIGMA * min_c;
-        refined[i] = if contrast[i] > t && joins { 255 } else { 0 };
+        let joins = filled[i] != 0 || object[i] || !shadow_outside;
+        // Where the contrast levels are too close to decide, the coarse label stands unless
+        // the mixing test says object.
+        let past = match edge {
+            Edge::Mix { level: None, .. } => filled[i] != 0 || edge.at(contrast[i], ratio[i]) > 0.0,
+            _ => edge.at(contrast[i], ratio[i]) > 0.0,
+        };
+        refined[i] = if past && joins { 255 } else { 0 };
     }
-    Ok((refined, thr))
+    Ok((refined, edges))
 }
 
 /// Fill the holes of a 0/255 mask (everything inside its outer contours).
@@ -247,19 +319,21 @@ pub fn fill_holes(mask: &[u8], w: usize, h: usize) -> Result<Vec<u8>, PolygonErr
     mat_bytes(&out)
 }
 
-fn bilinear(p: &[f32], w: usize, h: usize, x: f64, y: f64) -> f32 {
+/// Bilinear interpolation of the plane `p` (`w x h`, any value type combined by `mix`) at
+/// `(x, y)`, clamped to the plane.
+fn bilinear<T: Copy>(p: &[T], w: usize, h: usize, x: f64, y: f64, mix: impl Fn(T, T, f32) -> T) -> T {
     let x = x.clamp(0.0, (w - 1) as f64);
     let y = y.clamp(0.0, (h - 1) as f64);
     let (x0, y0) = (x.floor() as usize, y.floor() as usize);
     let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
     let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
-    let a = p[y0 * w + x0] * (1.0 - fx) + p[y0 * w + x1] * fx;
-    let b = p[y1 * w + x0] * (1.0 - fx) + p[y1 * w + x1] * fx;
-    a * (1.0 - fy) + b * fy
+    let a = mix(p[y0 * w + x0], p[y0 * w + x1], fx);
+    let b = mix(p[y1 * w + x0], p[y1 * w + x1], fx);
+    mix(a, b, fy)
 }
 
-/// Move each boundary-pixel centre outward to the interpolated half-contrast crossing.
-fn subpixel(pts: &[[f64; 2]], contrast: &[f32], w: usize, h: usize, thr: &[f32]) -> Vec<[f64; 2]> {
+/// Move each boundary-pixel centre outward to the interpolated crossing of its edge function.
+fn subpixel(pts: &[[f64; 2]], planes: &ContrastWindow, w: usize, h: usize, edges: &[Edge]) -> Vec<[f64; 2]> {
     let n = pts.len();
     if n < 5 {
         return pts.to_vec();
@@ -271,6 +345,8 @@ fn subpixel(pts: &[[f64; 2]], contrast: &[f32], w: usize, h: usize, thr: &[f32])
         })
         .sum();
     let sign = if area2 >= 0.0 { 1.0 } else { -1.0 };
+    let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+    let lerp3 = |a: [f32; 3], b: [f32; 3], t: f32| std::array::from_fn(|c| a[c] + (b[c] - a[c]) * t);
     (0..n)
         .map(|i| {
             let (a, b) = (pts[(i + n - 2) % n], pts[(i + 2) % n]);
@@ -282,20 +358,86 @@ fn subpixel(pts: &[[f64; 2]], contrast: &[f32], w: usize, h: usize, thr: &[f32])
             }
             // Outward normal of a positively oriented ring is (ty, -tx).
             let nrm = [sign * ty / len, -sign * tx / len];
-            let (u, v) = (p[0] as usize, p[1] as usize);
-            let t_here = thr[v * w + u];
-            let t = if t_here.is_nan() {
-                0.5
+            let j = p[1] as usize * w + p[0] as usize;
+            let edge = edges[j];
+            let f0 = edge.at(planes.contrast[j], planes.ratio[j]);
+            let (x1, y1) = (p[0] + nrm[0], p[1] + nrm[1]);
+            let f1 = edge.at(
+                bilinear(&planes.contrast, w, h, x1, y1, lerp),
+                bilinear(&planes.ratio, w, h, x1, y1, lerp3),
+            );
+            let t = if f0 > 0.0 && f1 < 0.0 {
+                (f0 / (f0 - f1)) as f64
             } else {
-                let f0 = contrast[v * w + u] - t_here;
-                let f1 = bilinear(contrast, w, h, p[0] + nrm[0], p[1] + nrm[1]) - t_here;
-                if f0 > 0.0 && f1 < 0.0 {
-                    (f0 / (f0 - f1)) as f64
-                } else {
-                    0.5
-                }
+                0.5
             };
             [p[0] + t * nrm[0], p[1] + t * nrm[1]]
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 40 x 30 window: a yellow object (ratio B 0.6, G 1.2, R 1.4) on columns 5..10 of rows
+    /// 5..25, a neutral shadow (0.55) beside it on columns 11..30 of those rows, the table (1)
+    /// elsewhere, and on column 10 a pixel mixed from the two, `alpha` of it object. The coarse
+    /// blob is the object's columns 5..10.
+    fn shadow_scene(alpha: f32) -> (Vec<u8>, ContrastWindow, usize, usize) {
+        let (w, h) = (40, 30);
+        let obj = [0.6f32, 1.2, 1.4];
+        let ratio_at = |u: usize, v: usize| -> [f32; 3] {
+            if !(5..25).contains(&v) {
+                return [1.0; 3];
+            }
+            match u {
+                5..=9 => obj,
+                10 => obj.map(|c| alpha * c + (1.0 - alpha) * 0.55),
+                11..=30 => [0.55; 3],
+                _ => [1.0; 3],
+            }
+        };
+        let mut planes = ContrastWindow::default();
+        let mut blob = vec![0u8; w * h];
+        for v in 0..h {
+            for u in 0..w {
+                let r = ratio_at(u, v);
+                let s = (r[0] + r[1] + r[2]) / 3.0;
+                let k = r.iter().map(|c| (c - s).powi(2)).sum::<f32>().sqrt();
+                planes
+                    .contrast
+                    .push(r.iter().map(|c| (c - 1.0).powi(2)).sum::<f32>().sqrt());
+                planes.ratio.push(r);
+                planes.object.push(k > 0.05);
+                if (5..10).contains(&u) && (5..25).contains(&v) {
+                    blob[v * w + u] = 255;
+                }
+            }
+        }
+        (blob, planes, w, h)
+    }
+
+    /// The largest x of the refined ring on the rows 10..20 (the object's right edge).
+    fn right_edge(alpha: f32) -> f64 {
+        let (blob, planes, w, h) = shadow_scene(alpha);
+        let (ring, _) = refine_in(&blob, &planes, w, h, 0.025).unwrap();
+        ring.iter()
+            .filter(|p| (10.0..20.0).contains(&p[1]))
+            .map(|p| p[0])
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    #[test]
+    fn beside_a_shadow_the_edge_lies_where_the_mixed_pixel_is_half_object() {
+        // Object and shadow differ from the table by about as much (contrast 0.60 against
+        // 0.78): a contrast level cannot place this edge, the mixing line can. The mixed
+        // pixel's centre is at x = 10: with 70 % object the edge is 0.2 / 0.7 px beyond it.
+        let x = right_edge(0.7);
+        assert!((x - (10.0 + 0.2 / 0.7)).abs() < 0.05, "edge at {x}");
+        // With 30 % object the mixed pixel stays out, and the edge is interpolated between the
+        // object's last pixel (f = ½) and it (f = −0.2).
+        let x = right_edge(0.3);
+        assert!((x - (9.0 + 0.5 / 0.7)).abs() < 0.05, "edge at {x}");
+    }
 }

@@ -462,6 +462,121 @@ pub fn join_thin_rim(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     win.join_connected(blob, w, grown)
 }
 
+/// Longest climb (working pixels) from a shadow's darkest line to the table ([`trim_penumbra`]).
+pub const PENUMBRA_PX: usize = 4;
+
+/// Pixels beyond a penumbra's end that must stay at the table's level ([`trim_penumbra`]).
+pub const PENUMBRA_TABLE_PX: usize = 2;
+
+/// Brightness below the table (units of its spread) at which a climb has reached the table.
+pub const PENUMBRA_TABLE_SIGMA: f64 = 2.0;
+
+/// Remove from `blob` the pixels on a shadow's darkest line and outward of it, and return how
+/// many: the inverse of [`join_before_valley`].
+///
+/// Along the blob's outward normal `n` a cast shadow is darkest where it meets its caster and
+/// climbs across its penumbra to the table, over a width set by the light's angular size times
+/// the caster's height (for the renderings' 0.13 rad and a 33 mm can, about 2.5 working px);
+/// an object's own edge is a step within the lens blur. So a boundary pixel `p` of the blob
+/// that the pixel rule does not call object (a grey part joined by texture or relief) is
+/// shadow when
+///
+/// * going out from `p`, the brightness climbs at every step, is still darkened one step out
+///   (`s < 1 − K·σ_s`: no sharp step) and reaches the table (`s ≥ 1 −`
+///   [`PENUMBRA_TABLE_SIGMA`]` · σ_s`, and so for [`PENUMBRA_TABLE_PX`] more pixels) after two
+///   to [`PENUMBRA_PX`] steps — a penumbra;
+/// * and the darkest line `q` (`p` itself or its inward neighbour, whichever is darker while the
+///   brightness falls inward) has a brighter part of the object *right* inside it, by
+///   [`VALLEY_DEPTH_SIGMA`]` · σ_s`: a valley between the object and its shadow, not the
+///   object's own darkening towards its edge.
+///
+/// Then `q` and the pixels out to `p` are removed. This is what keeps the shadow's darkest line
+/// beside a ringed can wall (a valley like the wall's own creases, taken by the relief rule)
+/// out of the outline.
+pub fn trim_penumbra(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<usize, PolygonError> {
+    let w = f.width;
+    let margin = PENUMBRA_PX + PENUMBRA_TABLE_PX + 2;
+    let Some(win) = Window::around(blob, f.width, f.height, margin)? else {
+        return Ok(0);
+    };
+    let (rw, rh) = (win.w, win.h);
+    // Distance of each blob pixel to the nearest pixel off the blob: its negative gradient is
+    // the outward normal at the blob's boundary.
+    let inside: Vec<u8> = win.outside.iter().map(|&o| 255 - o).collect();
+    let mut din = Mat::default();
+    imgproc::distance_transform(
+        &mask_to_mat(&inside, rw, rh)?,
+        &mut din,
+        imgproc::DIST_L2,
+        imgproc::DIST_MASK_5,
+        opencv::core::CV_32F,
+    )
+    .map_err(cv("distance"))?;
+    let din = din.data_typed::<f32>().map_err(cv("distance"))?;
+    let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
+    let table = (1.0 - PENUMBRA_TABLE_SIGMA * f.sigma_brightness) as f32;
+    let depth = (VALLEY_DEPTH_SIGMA * f.sigma_brightness) as f32;
+    let grey = |i: usize| !rule.is_object(f.brightness[i], f.chroma[i]);
+    let mut cut = Vec::new();
+    for v in 1..rh - 1 {
+        for u in 1..rw - 1 {
+            let j = v * rw + u;
+            if win.outside[j] != 0 || din[j] > 1.0 || !grey(win.at(u, v, w)) {
+                continue;
+            }
+            let gx = 0.5 * (din[j + 1] - din[j - 1]);
+            let gy = 0.5 * (din[j + rw] - din[j - rw]);
+            let norm = (gx * gx + gy * gy).sqrt();
+            if norm < 0.5 {
+                continue;
+            }
+            let (nx, ny) = ((-gx / norm) as f64, (-gy / norm) as f64);
+            // Window pixel at t steps along n (negative t: inward), with whether it is blob.
+            let along = |t: isize| {
+                win.nearest(u as f64 + t as f64 * nx, v as f64 + t as f64 * ny)
+                    .map(|k| (win.at(k % rw, k / rw, w), win.outside[k] == 0))
+            };
+            let here = f.brightness[win.at(u, v, w)];
+            // Out: a penumbra's climb to the table.
+            let mut last = here;
+            let mut penumbra = false;
+            for t in 1..=PENUMBRA_PX as isize {
+                let Some((i, false)) = along(t) else { break };
+                let s = f.brightness[i];
+                if s <= last || !grey(i) || (t == 1 && s >= dark) {
+                    break;
+                }
+                if s >= table {
+                    penumbra = t >= 2
+                        && (1..=PENUMBRA_TABLE_PX as isize)
+                            .all(|k| along(t + k).is_some_and(|(i, on)| !on && f.brightness[i] >= table));
+                    break;
+                }
+                last = s;
+            }
+            if !penumbra {
+                continue;
+            }
+            // In: the darkest line (here or one step in), with brighter object right inside it.
+            let (mut low, mut low_t) = (here, 0isize);
+            if let Some((i, true)) = along(-1)
+                && grey(i)
+                && f.brightness[i] < here
+            {
+                (low, low_t) = (f.brightness[i], 1);
+            }
+            let Some((i, true)) = along(-(low_t + 1)) else { continue };
+            if f.brightness[i] > low + depth {
+                cut.extend((0..=low_t).filter_map(|t| along(-t).map(|(i, _)| i)));
+            }
+        }
+    }
+    for &i in &cut {
+        blob[i] = 0;
+    }
+    Ok(cut.len())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -528,6 +643,70 @@ mod tests {
             _ => 1.0,
         });
         assert_eq!(join_thin_rim(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
+    }
+
+    /// A 40 x 20 scene whose rows all have the brightness `s(u)`, with the blob on `u < 13`
+    /// (a bright object on `u < 10` and three grey pixels beside it, as if joined by relief).
+    fn edge_scene(s: impl Fn(usize) -> f32) -> (Vec<u8>, Features) {
+        let (w, h) = (40, 20);
+        let (_, f) = scene(w, h, s);
+        let blob = (0..w * h).map(|i| if i % w < 13 { 255 } else { 0 }).collect();
+        (blob, f)
+    }
+
+    #[test]
+    fn a_shadows_darkest_line_and_its_penumbra_are_trimmed() {
+        // The object's last bright ring (0.72) at u = 10, the shadow's darkest line (0.54) at
+        // u = 11, its penumbra climbing over u = 12..14 to the table.
+        let (mut blob, f) = edge_scene(|u| match u {
+            0..=9 => 1.4,
+            10 => 0.72,
+            11 => 0.54,
+            12 => 0.65,
+            13 => 0.84,
+            14 => 0.97,
+            _ => 1.0,
+        });
+        let rule = PixelRule::new(&f, 0.45);
+        assert!(trim_penumbra(&mut blob, &f, &rule).unwrap() > 0);
+        assert_eq!(joined_columns(&blob, 40, 10), 1, "the object keeps u = 10 only");
+    }
+
+    #[test]
+    fn an_object_darkening_to_its_edge_or_ending_in_a_step_is_not_trimmed() {
+        let rule_of = |f: &Features| PixelRule::new(f, 0.45);
+        // A grey band darkening outward into a soft edge: no brighter part right inside the
+        // darkest line, so no valley between the object and a shadow.
+        let (mut blob, f) = edge_scene(|u| match u {
+            0..=9 => 1.4,
+            10 => 0.53,
+            11 => 0.55,
+            12 => 0.59,
+            13 => 0.76,
+            14 => 0.95,
+            _ => 1.0,
+        });
+        assert_eq!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
+        // A valley right at the edge, but a sharp step to the table beyond it: the object's edge.
+        let (mut blob, f) = edge_scene(|u| match u {
+            0..=9 => 1.4,
+            10 | 11 => 0.72,
+            12 => 0.55,
+            _ => 1.0,
+        });
+        assert_eq!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
+        // A ramp beyond the valley that ends on a bright ring, not on the table.
+        let (mut blob, f) = edge_scene(|u| match u {
+            0..=9 => 1.4,
+            10 => 0.72,
+            11 => 0.54,
+            12 => 0.65,
+            13 => 0.84,
+            14 => 0.97,
+            15 => 0.7,
+            _ => 1.0,
+        });
+        assert_eq!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
     }
 
     fn joined_columns(blob: &[u8], w: usize, row: usize) -> usize {

@@ -32,7 +32,7 @@ fn fixtures_meet_the_accuracy_targets() {
 /// like table or shadow: the top of a can's wall, the recess at a bottle's bottom; see
 /// docs/vision.md). They must still give an
 /// outline no worse than these bounds, so a regression is caught; the rest must meet the targets.
-const KNOWN_GAPS: &[(&str, f64, f64)] = &[("007_tuna_fish_can", 0.95, 4.0), ("021_bleach_cleanser", 0.955, 5.3)];
+const KNOWN_GAPS: &[(&str, f64, f64)] = &[("007_tuna_fish_can", 0.95, 4.0), ("021_bleach_cleanser", 0.955, 4.7)];
 
 #[test]
 fn shared_ycb_renderings_meet_the_accuracy_targets() {
