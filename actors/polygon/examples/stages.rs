@@ -41,6 +41,10 @@ fn main() -> anyhow::Result<()> {
         lap("valley", &mut t0);
         polygon::shadow::join_lit_side(&mut blob_mask, &feats, &rule)?;
         lap("lit side", &mut t0);
+        polygon::shadow::join_thin_rim(&mut blob_mask, &feats, &rule)?;
+        lap("thin rim", &mut t0);
+        polygon::shadow::trim_penumbra(&mut blob_mask, &feats, &rule)?;
+        lap("penumbra", &mut t0);
         let blob_mask = polygon::segment::close(&blob_mask, w, h2)?;
         lap("close", &mut t0);
         let _ = polygon::refine::refine_outline(&blob_mask, &feats, &rule, 2, &full, &model.upscaled(2))?;

@@ -161,6 +161,22 @@ enum Edge {
     },
 }
 
+/// The edge tests of the band pixels that have one.
+struct Edges {
+    /// Per pixel of the window, the index of its test in `decided` (`u32::MAX`: undecided).
+    of: Vec<u32>,
+    decided: Vec<Edge>,
+}
+
+impl Edges {
+    fn at(&self, i: usize) -> Edge {
+        self.decided
+            .get(self.of[i] as usize)
+            .copied()
+            .unwrap_or(Edge::Undecided)
+    }
+}
+
 impl Edge {
     /// `f` at a pixel of contrast `g` and ratio `r` (`NaN` when undecided).
     fn at(&self, g: f32, r: [f32; 3]) -> f32 {
@@ -192,7 +208,7 @@ fn half_contrast(
     w: usize,
     h: usize,
     min_c: f32,
-) -> Result<(Vec<u8>, Vec<Edge>), PolygonError> {
+) -> Result<(Vec<u8>, Edges), PolygonError> {
     let (contrast, ratio, object) = (&planes.contrast, &planes.ratio, &planes.object);
     let fm = mask_to_mat(filled, w, h)?;
     let k = ellipse(2 * BAND_PX + 1)?;
@@ -201,91 +217,98 @@ fn half_contrast(
     morph(&fm, &mut outer_d, imgproc::MORPH_DILATE, &k)?;
     let inner_b = mat_bytes(&inner)?;
     let outer_b = mat_bytes(&outer_d)?;
-    // Summed-area table of (g, count, r) over inner pixels, then the same over outer pixels,
-    // `(w + 1) x (h + 1)`; only band pixels look up their window in it.
-    const N: usize = 10;
-    let w1 = w + 1;
-    let mut sat = vec![[0f64; N]; w1 * (h + 1)];
-    for v in 0..h {
-        let mut row = [0f64; N];
-        for u in 0..w {
-            let i = v * w + u;
-            let (g, r) = (contrast[i] as f64, ratio[i]);
-            let part = if inner_b[i] != 0 {
-                Some(0)
-            } else if outer_b[i] == 0 {
-                Some(5)
-            } else {
-                None
-            };
-            if let Some(o) = part {
-                row[o] += g;
-                row[o + 1] += 1.0;
-                for c in 0..3 {
-                    row[o + 2 + c] += r[c] as f64;
+    // Window sums by sliding column sums: `cols[u]` holds, for the rows of the current
+    // window, the sums over column u of (g, count, r) for inner pixels, then for outer pixels.
+    // Rows enter and leave as the window moves down; band pixels sum WINDOW_PX columns of it.
+    // (A full summed-area table costs more in fresh memory than in arithmetic.)
+    const C: usize = 10;
+    let value = |i: usize| -> Option<(usize, f64, [f32; 3])> {
+        let at = if inner_b[i] != 0 {
+            0
+        } else if outer_b[i] == 0 {
+            5
+        } else {
+            return None;
+        };
+        Some((at, contrast[i] as f64, ratio[i]))
+    };
+    let mut cols = vec![[0f64; C]; w];
+    let add_row = |cols: &mut [[f64; C]], v: usize, sign: f64| {
+        for (u, c) in cols.iter_mut().enumerate() {
+            if let Some((at, g, r)) = value(v * w + u) {
+                c[at] += sign * g;
+                c[at + 1] += sign;
+                for k in 0..3 {
+                    c[at + 2 + k] += sign * r[k] as f64;
                 }
             }
-            let (up, out) = (sat[v * w1 + u + 1], &mut sat[(v + 1) * w1 + u + 1]);
-            for k in 0..N {
-                out[k] = up[k] + row[k];
-            }
         }
-    }
-    let half = (WINDOW_PX / 2) as usize;
-    let window = |u: usize, v: usize| {
-        let (ua, ub) = (u.saturating_sub(half), (u + half + 1).min(w));
-        let (va, vb) = (v.saturating_sub(half), (v + half + 1).min(h));
-        let (a, b, c, d) = (
-            sat[va * w1 + ua],
-            sat[va * w1 + ub],
-            sat[vb * w1 + ua],
-            sat[vb * w1 + ub],
-        );
-        std::array::from_fn::<f64, N, _>(|k| d[k] - b[k] - c[k] + a[k])
     };
-    let mut edges = vec![Edge::Undecided; w * h];
+    let half = (WINDOW_PX / 2) as usize;
+    for v in 0..half.min(h) {
+        add_row(&mut cols, v, 1.0);
+    }
+    let mut edges = Edges {
+        of: vec![u32::MAX; w * h],
+        decided: Vec::new(),
+    };
     let mut refined = filled.to_vec();
-    for i in 0..w * h {
-        if outer_b[i] == 0 || inner_b[i] != 0 {
-            continue;
+    for v in 0..h {
+        if v + half < h {
+            add_row(&mut cols, v + half, 1.0);
         }
-        let m = window(i % w, i / w);
-        let (ni, no) = (m[1], m[6]);
-        if ni < 0.5 || no < 0.5 {
-            continue;
+        if v > half {
+            add_row(&mut cols, v - half - 1, -1.0);
         }
-        let (a, b) = ((m[0] / ni) as f32, (m[5] / no) as f32);
-        let shadow_outside = b >= SHADOW_OUTSIDE_SIGMA * min_c;
-        let edge = if shadow_outside {
-            let o: [f32; 3] = std::array::from_fn(|c| (m[7 + c] / no) as f32);
-            let d: [f32; 3] = std::array::from_fn(|c| (m[2 + c] / ni) as f32 - o[c]);
-            let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            if d2.sqrt() < min_c {
+        for u in 0..w {
+            let i = v * w + u;
+            if outer_b[i] == 0 || inner_b[i] != 0 {
                 continue;
             }
-            Edge::Mix {
-                level: (a - b >= min_c).then_some(0.5 * (a + b)),
-                outside: o,
-                e: d.map(|x| x / d2),
+            let mut m = [0f64; C];
+            for c in &cols[u.saturating_sub(half)..(u + half + 1).min(w)] {
+                for k in 0..C {
+                    m[k] += c[k];
+                }
             }
-        } else {
-            if a - b < min_c {
+            let (ni, no) = (m[1], m[6]);
+            if ni < 0.5 || no < 0.5 {
                 continue;
             }
-            Edge::Level(0.5 * (a + b))
-        };
-        edges[i] = edge;
-        // Past the half-way point, a pixel the coarse mask left out joins only if it is not a
-        // neutral darkening while a shadow lies outside (a shadow has contrast too; with
-        // plain table outside, a neutral darkening is the blurred edge of a dark object).
-        let joins = filled[i] != 0 || object[i] || !shadow_outside;
-        // Where the contrast levels are too close to decide, the coarse label stands unless
-        // the mixing test says object.
-        let past = match edge {
-            Edge::Mix { level: None, .. } => filled[i] != 0 || edge.at(contrast[i], ratio[i]) > 0.0,
-            _ => edge.at(contrast[i], ratio[i]) > 0.0,
-        };
-        refined[i] = if past && joins { 255 } else { 0 };
+            let (a, b) = ((m[0] / ni) as f32, (m[5] / no) as f32);
+            let shadow_outside = b >= SHADOW_OUTSIDE_SIGMA * min_c;
+            let edge = if shadow_outside {
+                let o: [f32; 3] = std::array::from_fn(|k| (m[7 + k] / no) as f32);
+                let d: [f32; 3] = std::array::from_fn(|k| (m[2 + k] / ni) as f32 - o[k]);
+                let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                if d2.sqrt() < min_c {
+                    continue;
+                }
+                Edge::Mix {
+                    level: (a - b >= min_c).then_some(0.5 * (a + b)),
+                    outside: o,
+                    e: d.map(|x| x / d2),
+                }
+            } else {
+                if a - b < min_c {
+                    continue;
+                }
+                Edge::Level(0.5 * (a + b))
+            };
+            edges.of[i] = edges.decided.len() as u32;
+            edges.decided.push(edge);
+            // Past the half-way point, a pixel the coarse mask left out joins only if it is not
+            // a neutral darkening while a shadow lies outside (a shadow has contrast too; with
+            // plain table outside, a neutral darkening is the blurred edge of a dark object).
+            let joins = filled[i] != 0 || object[i] || !shadow_outside;
+            // Where the contrast levels are too close to decide, the coarse label stands
+            // unless the mixing test says object.
+            let past = match edge {
+                Edge::Mix { level: None, .. } => filled[i] != 0 || edge.at(contrast[i], ratio[i]) > 0.0,
+                _ => edge.at(contrast[i], ratio[i]) > 0.0,
+            };
+            refined[i] = if past && joins { 255 } else { 0 };
+        }
     }
     Ok((refined, edges))
 }
@@ -333,7 +356,7 @@ fn bilinear<T: Copy>(p: &[T], w: usize, h: usize, x: f64, y: f64, mix: impl Fn(T
 }
 
 /// Move each boundary-pixel centre outward to the interpolated crossing of its edge function.
-fn subpixel(pts: &[[f64; 2]], planes: &ContrastWindow, w: usize, h: usize, edges: &[Edge]) -> Vec<[f64; 2]> {
+fn subpixel(pts: &[[f64; 2]], planes: &ContrastWindow, w: usize, h: usize, edges: &Edges) -> Vec<[f64; 2]> {
     let n = pts.len();
     if n < 5 {
         return pts.to_vec();
@@ -359,7 +382,7 @@ fn subpixel(pts: &[[f64; 2]], planes: &ContrastWindow, w: usize, h: usize, edges
             // Outward normal of a positively oriented ring is (ty, -tx).
             let nrm = [sign * ty / len, -sign * tx / len];
             let j = p[1] as usize * w + p[0] as usize;
-            let edge = edges[j];
+            let edge = edges.at(j);
             let f0 = edge.at(planes.contrast[j], planes.ratio[j]);
             let (x1, y1) = (p[0] + nrm[0], p[1] + nrm[1]);
             let f1 = edge.at(
