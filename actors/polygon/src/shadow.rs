@@ -19,8 +19,12 @@
 //!    is blob. Of [`DIRECTIONS`] directions, the shadow's is the one explaining the largest
 //!    share of the candidates' darkness `Σ (1 − s)`;
 //! 3. only if that share is at least [`MIN_CONCENTRATION`] (two lights from opposite sides, or
-//!    darkening all round, explain less and nothing is changed), the candidates it does not
-//!    explain, which no shadow of this light can cover, join the blob where they connect to it.
+//!    darkening all round, explain less and nothing is changed), the candidates that neither it
+//!    nor its two neighbouring directions explain, which no shadow of this light can cover, join
+//!    the blob where they connect to it. (The light is known to one step of the directions
+//!    tried; with the shadow's direction alone, a second light 34° from the first — the
+//!    hard-shadow variant of the Rubik's cube — left the edge of its shadow unexplained, and it
+//!    joined: 14.3 mm.)
 //!
 //! Measured on the YCB renderings: the valley rule recovers the bleach bottle's shaded top flank
 //! and most of its bottom recess (IoU 0.931 → 0.963, Hausdorff 7.32 → 4.98 mm) and part of the
@@ -249,9 +253,14 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         });
     }
     // Lit-side candidates, in the window; keep what connects to the blob.
+    // Explained by the shadow's direction or one of its two neighbours among the directions
+    // tried: the light is known to one step, and a second light close to it (the hard-shadow
+    // variant beside a rendered soft shadow) casts its shadow within that cone.
+    let step = std::f64::consts::TAU / DIRECTIONS as f64;
+    let cone = [-step, 0.0, step].map(|a| (dx * a.cos() - dy * a.sin(), dx * a.sin() + dy * a.cos()));
     let mut grown = vec![0u8; rw * rh];
     for &(u, v, _) in &cands {
-        if !hits(dx, dy, u, v) {
+        if !cone.iter().any(|&(cx, cy)| hits(cx, cy, u, v)) {
             grown[v * rw + u] = 255;
         }
     }

@@ -12,7 +12,12 @@ use polygon::dataset::GroundTruth;
 
 /// Variants on which the pipeline does not yet meet the targets (see docs/vision.md), with the
 /// bounds they must still meet so that a regression is caught: (object, variant, IoU, mm).
-const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[("051_large_clamp", "hard shadow", 0.96, 6.6)];
+const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[
+    ("051_large_clamp", "hard shadow", 0.96, 6.6),
+    // Two lights 34° apart (the rendered one and the variant's): 15 mm when only the shadow's
+    // own direction explained shadow pixels, 4.1 mm with its neighbours (polygon::shadow).
+    ("077_rubiks_cube", "hard shadow", 0.965, 4.5),
+];
 
 /// Score one variant; a miss is pushed to `fails` (all variants are scored before failing).
 fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec<String>) {

@@ -11,9 +11,16 @@ pub const MIN_IOU: f64 = 0.95;
 /// Largest symmetric Hausdorff distance accepted, mm (issue 4).
 pub const MAX_HAUSDORFF_MM: f64 = 3.0;
 
-/// The repository's fixtures, `config/objects/`.
+/// The repository's fixtures: the cell's bundled images, `config/objects/`, and this crate's
+/// own, `actors/polygon/tests/fixtures/` (crops the cell does not run jobs on: the Rubik's cube,
+/// whose hard-shadow variant tests two lights close together).
 pub fn fixtures() -> Vec<GroundTruth> {
-    dataset::load(&workspace().join("config/objects")).expect("config/objects/objects.json")
+    let mut set = dataset::load(&workspace().join("config/objects")).expect("config/objects/objects.json");
+    set.extend(
+        dataset::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures"))
+            .expect("tests/fixtures/objects.json"),
+    );
+    set
 }
 
 /// The shared YCB renderings, when this machine has them (`../shared/objects` next to the
