@@ -89,6 +89,15 @@ struct Window {
 impl Window {
     /// `None` for an empty blob.
     fn around(blob: &[u8], w: usize, h: usize, margin: usize) -> Result<Option<Self>, PolygonError> {
+        let Some(mut win) = Self::bare(blob, w, h, margin) else {
+            return Ok(None);
+        };
+        win.dist = distance_to_zero(&win.outside, win.w, win.h)?;
+        Ok(Some(win))
+    }
+
+    /// The window without its distances (`dist` empty), `None` for an empty blob.
+    fn bare(blob: &[u8], w: usize, h: usize, margin: usize) -> Option<Self> {
         let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
         for (v, row) in blob.chunks_exact(w).enumerate() {
             if let (Some(a), Some(b)) = (row.iter().position(|&b| b != 0), row.iter().rposition(|&b| b != 0)) {
@@ -96,7 +105,7 @@ impl Window {
             }
         }
         if x0 > x1 {
-            return Ok(None);
+            return None;
         }
         let (x0, y0) = (x0.saturating_sub(margin), y0.saturating_sub(margin));
         let (x1, y1) = ((x1 + margin).min(w - 1), (y1 + margin).min(h - 1));
@@ -110,24 +119,14 @@ impl Window {
                 }
             })
             .collect();
-        let mut dist = Mat::default();
-        imgproc::distance_transform(
-            &mask_to_mat(&outside, rw, rh)?,
-            &mut dist,
-            imgproc::DIST_L2,
-            imgproc::DIST_MASK_5,
-            opencv::core::CV_32F,
-        )
-        .map_err(cv("distance"))?;
-        let dist = dist.data_typed::<f32>().map_err(cv("distance"))?.to_vec();
-        Ok(Some(Self {
+        Some(Self {
             x0,
             y0,
             w: rw,
             h: rh,
             outside,
-            dist,
-        }))
+            dist: Vec::new(),
+        })
     }
 
     /// Index in the window of the pixel nearest `(x, y)` (window coordinates), if inside it.
@@ -196,6 +195,21 @@ impl Window {
         }
         Ok(added)
     }
+}
+
+/// Euclidean distance (OpenCV's 5x5 mask) of every pixel of a `w x h` 0/255 mask to the nearest
+/// zero pixel.
+fn distance_to_zero(mask: &[u8], w: usize, h: usize) -> Result<Vec<f32>, PolygonError> {
+    let mut dist = Mat::default();
+    imgproc::distance_transform(
+        &mask_to_mat(mask, w, h)?,
+        &mut dist,
+        imgproc::DIST_L2,
+        imgproc::DIST_MASK_5,
+        opencv::core::CV_32F,
+    )
+    .map_err(cv("distance"))?;
+    Ok(dist.data_typed::<f32>().map_err(cv("distance"))?.to_vec())
 }
 
 /// Add to `blob` (0/255, `f.width x f.height`) the darkened pixels on its lit side (see the
@@ -505,79 +519,78 @@ pub const PENUMBRA_TABLE_SIGMA: f64 = 2.0;
 pub fn trim_penumbra(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<usize, PolygonError> {
     let w = f.width;
     let margin = PENUMBRA_PX + PENUMBRA_TABLE_PX + 2;
-    let Some(win) = Window::around(blob, f.width, f.height, margin)? else {
+    let Some(win) = Window::bare(blob, f.width, f.height, margin) else {
         return Ok(0);
     };
     let (rw, rh) = (win.w, win.h);
+    let grey = |i: usize| !rule.is_object(f.brightness[i], f.chroma[i]);
+    // The candidates: grey pixels of the blob with a pixel off it beside them (on most frames
+    // few or none, and then nothing more is computed).
+    let candidates: Vec<(usize, usize)> = (1..rh - 1)
+        .flat_map(|v| (1..rw - 1).map(move |u| (u, v)))
+        .filter(|&(u, v)| {
+            let j = v * rw + u;
+            let o = &win.outside;
+            o[j] == 0 && (o[j - 1] | o[j + 1] | o[j - rw] | o[j + rw]) != 0 && grey(win.at(u, v, w))
+        })
+        .collect();
+    if candidates.is_empty() {
+        return Ok(0);
+    }
     // Distance of each blob pixel to the nearest pixel off the blob: its negative gradient is
     // the outward normal at the blob's boundary.
     let inside: Vec<u8> = win.outside.iter().map(|&o| 255 - o).collect();
-    let mut din = Mat::default();
-    imgproc::distance_transform(
-        &mask_to_mat(&inside, rw, rh)?,
-        &mut din,
-        imgproc::DIST_L2,
-        imgproc::DIST_MASK_5,
-        opencv::core::CV_32F,
-    )
-    .map_err(cv("distance"))?;
-    let din = din.data_typed::<f32>().map_err(cv("distance"))?;
+    let din = distance_to_zero(&inside, rw, rh)?;
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
     let table = (1.0 - PENUMBRA_TABLE_SIGMA * f.sigma_brightness) as f32;
     let depth = (VALLEY_DEPTH_SIGMA * f.sigma_brightness) as f32;
-    let grey = |i: usize| !rule.is_object(f.brightness[i], f.chroma[i]);
     let mut cut = Vec::new();
-    for v in 1..rh - 1 {
-        for u in 1..rw - 1 {
-            let j = v * rw + u;
-            if win.outside[j] != 0 || din[j] > 1.0 || !grey(win.at(u, v, w)) {
-                continue;
+    for &(u, v) in &candidates {
+        let j = v * rw + u;
+        let gx = 0.5 * (din[j + 1] - din[j - 1]);
+        let gy = 0.5 * (din[j + rw] - din[j - rw]);
+        let norm = (gx * gx + gy * gy).sqrt();
+        if norm < 0.5 {
+            continue;
+        }
+        let (nx, ny) = ((-gx / norm) as f64, (-gy / norm) as f64);
+        // Window pixel at t steps along n (negative t: inward), with whether it is blob.
+        let along = |t: isize| {
+            win.nearest(u as f64 + t as f64 * nx, v as f64 + t as f64 * ny)
+                .map(|k| (win.at(k % rw, k / rw, w), win.outside[k] == 0))
+        };
+        let here = f.brightness[win.at(u, v, w)];
+        // Out: a penumbra's climb to the table.
+        let mut last = here;
+        let mut penumbra = false;
+        for t in 1..=PENUMBRA_PX as isize {
+            let Some((i, false)) = along(t) else { break };
+            let s = f.brightness[i];
+            if s <= last || !grey(i) || (t == 1 && s >= dark) {
+                break;
             }
-            let gx = 0.5 * (din[j + 1] - din[j - 1]);
-            let gy = 0.5 * (din[j + rw] - din[j - rw]);
-            let norm = (gx * gx + gy * gy).sqrt();
-            if norm < 0.5 {
-                continue;
+            if s >= table {
+                penumbra = t >= 2
+                    && (1..=PENUMBRA_TABLE_PX as isize)
+                        .all(|k| along(t + k).is_some_and(|(i, on)| !on && f.brightness[i] >= table));
+                break;
             }
-            let (nx, ny) = ((-gx / norm) as f64, (-gy / norm) as f64);
-            // Window pixel at t steps along n (negative t: inward), with whether it is blob.
-            let along = |t: isize| {
-                win.nearest(u as f64 + t as f64 * nx, v as f64 + t as f64 * ny)
-                    .map(|k| (win.at(k % rw, k / rw, w), win.outside[k] == 0))
-            };
-            let here = f.brightness[win.at(u, v, w)];
-            // Out: a penumbra's climb to the table.
-            let mut last = here;
-            let mut penumbra = false;
-            for t in 1..=PENUMBRA_PX as isize {
-                let Some((i, false)) = along(t) else { break };
-                let s = f.brightness[i];
-                if s <= last || !grey(i) || (t == 1 && s >= dark) {
-                    break;
-                }
-                if s >= table {
-                    penumbra = t >= 2
-                        && (1..=PENUMBRA_TABLE_PX as isize)
-                            .all(|k| along(t + k).is_some_and(|(i, on)| !on && f.brightness[i] >= table));
-                    break;
-                }
-                last = s;
-            }
-            if !penumbra {
-                continue;
-            }
-            // In: the darkest line (here or one step in), with brighter object right inside it.
-            let (mut low, mut low_t) = (here, 0isize);
-            if let Some((i, true)) = along(-1)
-                && grey(i)
-                && f.brightness[i] < here
-            {
-                (low, low_t) = (f.brightness[i], 1);
-            }
-            let Some((i, true)) = along(-(low_t + 1)) else { continue };
-            if f.brightness[i] > low + depth {
-                cut.extend((0..=low_t).filter_map(|t| along(-t).map(|(i, _)| i)));
-            }
+            last = s;
+        }
+        if !penumbra {
+            continue;
+        }
+        // In: the darkest line (here or one step in), with brighter object right inside it.
+        let (mut low, mut low_t) = (here, 0isize);
+        if let Some((i, true)) = along(-1)
+            && grey(i)
+            && f.brightness[i] < here
+        {
+            (low, low_t) = (f.brightness[i], 1);
+        }
+        let Some((i, true)) = along(-(low_t + 1)) else { continue };
+        if f.brightness[i] > low + depth {
+            cut.extend((0..=low_t).filter_map(|t| along(-t).map(|(i, _)| i)));
         }
     }
     for &i in &cut {
