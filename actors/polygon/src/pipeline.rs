@@ -7,11 +7,13 @@
 //! 5. blob choice: specks and border-cut objects rejected, largest in the pick-up zone
 //!    ([`crate::blob`]); grey parts between the object and the darkest line of a shadow, and
 //!    on the side of the object away from its shadow, and thin grey rims with a sharp outer edge,
-//!    joined ([`crate::shadow`]), then closed;
+//!    joined, and a shadow's darkest line with its penumbra trimmed ([`crate::shadow`]), then
+//!    closed;
 //! 6. back at full resolution, in a window around the blob only: hole filling and sub-pixel
-//!    edge placement ([`crate::refine`]);
+//!    edge placement, by the linear mixing model beside a shadow ([`crate::refine`]);
 //! 7. pixels → table mm by the homography, then Douglas–Peucker with `tolerance_mm` on the table,
-//!    counter-clockwise, checked simple.
+//!    counter-clockwise, checked simple (a self-crossing contour resolved to its largest simple
+//!    part).
 
 use crate::error::cv;
 use crate::geometry::{douglas_peucker, is_simple, signed_area, to_ccw};

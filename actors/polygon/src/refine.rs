@@ -4,15 +4,21 @@
 //! outward on coloured objects and inward on dark ones. Near the edge of the (hole-filled)
 //! chosen blob, each pixel is re-decided against the *local* contrast: with `g` the contrast
 //! to the table ([`crate::Features`]), `g_in` its mean over object pixels well inside the blob
-//! and `g_out` over pixels well outside (a shadow included), within an 11x11 window (summed-area
-//! table, looked up for band pixels only),
+//! and `g_out` over pixels well outside (a shadow included), within an 11x11 window (sliding
+//! column sums, looked up for band pixels only),
 //! the pixel is object iff `g > (g_in + g_out) / 2` — the half-contrast level, where an edge
 //! covering half the pixel lies. Where `g_in − g_out` is too small to decide, the coarse label stays.
 //!
+//! Beside a shadow, object and shadow differ from the table by about as much and the level says
+//! little; there the pixel is also object when its ratio `r = I / B` lies past the middle of
+//! the line from the outside's mean ratio `o` to the inside's `i`: with `α = (r − o)·(i − o) /
+//! ‖i − o‖²` the fraction of the pixel the object covers under the linear mixing model
+//! `r = o + α (i − o)`, iff `α > ½`.
+//!
 //! The outer contour of the result (OpenCV's border following) passes through the centres of the
 //! boundary pixels, half a pixel inside the true edge; each contour point `p` is moved along the
-//! outward normal `n` to where `f = g − thr` crosses zero between `p` and `p + n`, linearly
-//! interpolated (half a pixel when undecidable).
+//! outward normal `n` to where the deciding test's function `f` (`Edge`) crosses zero between
+//! `p` and `p + n`, linearly interpolated (half a pixel when undecidable).
 
 use crate::error::cv;
 use crate::features::{ContrastWindow, contrast_window};

@@ -38,9 +38,13 @@
 //! ends in a sharp step to the table and is thin everywhere (a hard shadow is thin only where it
 //! tapers, as part of its wide body); it recovers that strip of the extra-large clamp.
 //!
+//! A fourth rule *removes* pixels, the valley rule's inverse: **a shadow's darkest line and its
+//! penumbra** ([`trim_penumbra`]) at the blob's boundary, where a grey part was joined by the
+//! relief or texture rule (the dark line beside a can's ringed wall).
+//!
 //! All run on the working (half-resolution) image after the blob choice, on the blob's window,
-//! the valley rule first (what it joins is then no candidate of the lit-side rule), the rim rule
-//! last.
+//! the valley rule first (what it joins is then no candidate of the lit-side rule), then the
+//! lit-side and rim rules, the trim last.
 
 use crate::error::cv;
 use crate::image::mask_to_mat;
