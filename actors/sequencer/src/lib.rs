@@ -27,5 +27,5 @@ mod sequencer;
 pub mod summary;
 
 pub use ports::Ports;
-pub use sequencer::{MAX_FAULTS_PER_JOB, Options, Progress, Sequencer, Supervision, Unsupervised};
+pub use sequencer::{MAX_FAULTS_PER_JOB, MAX_HANGS_IN_A_ROW, Options, Progress, Sequencer, Supervision, Unsupervised};
 pub use summary::{JobSummary, job_summaries};

@@ -11,9 +11,9 @@ use cell_bus::messages::{
     exec_command, exec_status, method, text,
 };
 use journal_store::{JournalStore, OpenOptions};
-use sequencer::{Options, Ports, Sequencer, Unsupervised};
+use sequencer::{Options, Ports, Sequencer, Supervision, Unsupervised};
 use shared::cell_graph::{CellGraph, SEQUENCER};
-use shared::journal::{Event, Stage};
+use shared::journal::{Event, FaultKind, Stage};
 use shared::{CellConfig, HandConfig, HandFile, HandSpec, Instruction, simulate};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
@@ -266,6 +266,17 @@ fn sequencer_with(
     estop: Arc<AtomicBool>,
     resume: Arc<AtomicBool>,
 ) -> Sequencer<Unsupervised> {
+    supervised_sequencer(g, dir, timeout, estop, resume, Unsupervised)
+}
+
+fn supervised_sequencer<S: Supervision>(
+    g: &CellGraph,
+    dir: &Path,
+    timeout: Duration,
+    estop: Arc<AtomicBool>,
+    resume: Arc<AtomicBool>,
+    sup: S,
+) -> Sequencer<S> {
     let (mut journal, report) = JournalStore::open(dir, OpenOptions::default()).unwrap();
     if report.records == 0 {
         journal
@@ -282,7 +293,7 @@ fn sequencer_with(
     std::mem::forget(bus); // the ports outlive this function; the node lives as long as the test
     Sequencer::new(
         journal,
-        Unsupervised,
+        sup,
         ports,
         Options {
             hand: hand(),
@@ -521,4 +532,70 @@ fn a_grasp_phase_never_acknowledged_is_carried_out_again_from_the_measured_hand(
         .count();
     assert_eq!(closes, 1);
     assert_eq!(seq.journal().state().hand.config.as_ref(), Some(&target(&hand())));
+}
+
+/// Supervision whose actors are always running and never answer: it "kills" whatever it is
+/// asked to kill (and so says), and records each call.
+struct KillsHung(Arc<Mutex<Vec<Vec<String>>>>);
+
+impl Supervision for KillsHung {
+    fn poll(&mut self) -> Vec<supervisor::Notice> {
+        Vec::new()
+    }
+    fn states(&self) -> Vec<(String, supervisor::ActorState)> {
+        Vec::new()
+    }
+    fn halt(&mut self) -> Vec<String> {
+        Vec::new()
+    }
+    fn kill_hung(&mut self, actors: &[String]) -> Vec<String> {
+        self.0.lock().unwrap().push(actors.to_vec());
+        actors.to_vec()
+    }
+}
+
+#[test]
+fn an_actor_hung_again_after_every_restart_stops_the_cell_after_three_kills() {
+    // No actor answers anything: the first request (homing's measurement) times out, its
+    // answerers are killed, asked again, and so on; the third kill in a row stops the cell
+    // with an error naming the actors, every kill journaled as an `actor_hung` fault.
+    let g = graph();
+    let dir = tempfile::tempdir().unwrap();
+    let kills = Arc::new(Mutex::new(Vec::new()));
+    let mut seq = supervised_sequencer(
+        &g,
+        dir.path(),
+        Duration::from_millis(300),
+        Arc::default(),
+        Arc::default(),
+        KillsHung(kills.clone()),
+    );
+    // Step by step, a bounded number of times: without the limit the cell would ask for ever.
+    let err = (0..10)
+        .find_map(|_| seq.step().err())
+        .map(|e| format!("{e:#}"))
+        .expect("the cell stops with an error within ten steps");
+    let kills = kills.lock().unwrap().clone();
+    assert_eq!(kills.len(), sequencer::MAX_HANGS_IN_A_ROW as usize, "{kills:?}");
+    assert!(
+        kills.iter().all(|k| !k.is_empty() && *k == kills[0]),
+        "the same actors each time: {kills:?}"
+    );
+    assert!(err.contains("3 times in a row"), "{err}");
+    for actor in &kills[0] {
+        assert!(err.contains(actor.as_str()), "the error names {actor}: {err}");
+    }
+    let hung = records(seq.journal())
+        .iter()
+        .filter(|e| {
+            matches!(
+                e,
+                Event::Fault {
+                    fault: FaultKind::ActorHung,
+                    ..
+                }
+            )
+        })
+        .count();
+    assert_eq!(hung, 3 * kills[0].len(), "every kill journaled");
 }
