@@ -597,10 +597,13 @@ pub fn trim_penumbra(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
             cut.extend((0..=low_t).filter_map(|t| along(-t).map(|(i, _)| i)));
         }
     }
+    // A pixel may be cut from two boundary pixels: count each once.
+    let mut removed = 0;
     for &i in &cut {
+        removed += usize::from(blob[i] != 0);
         blob[i] = 0;
     }
-    Ok(cut.len())
+    Ok(removed)
 }
 
 #[cfg(test)]
