@@ -136,7 +136,7 @@ impl Polygonizer {
         if !ring_mm.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
             return Err(PolygonError::Homography("maps part of the object to infinity".into()));
         }
-        let outline = simplify(ring_mm, self.cfg.tolerance_mm)?;
+        let outline = simplify(&ring_mm, self.cfg.tolerance_mm)?;
         let area_mm2 = signed_area(&outline);
         if area_mm2 < self.cfg.min_blob_mm2 {
             return Err(PolygonError::Degenerate(format!(
@@ -161,30 +161,39 @@ impl Polygonizer {
 /// Douglas–Peucker with `tolerance_mm` on the table, counter-clockwise, halving the tolerance
 /// until the result is simple; a contour that crosses itself even so (a one-pixel neck whose
 /// sides the sub-pixel step moved past each other) is resolved to its largest simple part
-/// ([`crate::geometry::largest_simple_part`]) once, then simplified again.
-fn simplify(mut ring_mm: Vec<[f64; 2]>, tolerance_mm: f64) -> Result<Vec<[f64; 2]>, PolygonError> {
-    let mut repaired = false;
-    let mut tol = tolerance_mm;
+/// ([`crate::geometry::largest_simple_part`]) and simplified again.
+fn simplify(ring_mm: &[[f64; 2]], tolerance_mm: f64) -> Result<Vec<[f64; 2]>, PolygonError> {
+    if let Some(s) = simple_at_some_tolerance(ring_mm, tolerance_mm)? {
+        return Ok(s);
+    }
+    let part = crate::geometry::largest_simple_part(ring_mm)
+        .ok_or_else(|| PolygonError::Degenerate("the outline encloses no area".into()))?;
+    simple_at_some_tolerance(&part, tolerance_mm)?.ok_or_else(|| {
+        PolygonError::Degenerate(format!(
+            "the outline's largest simple part ({} vertices) is not simple after simplification",
+            part.len()
+        ))
+    })
+}
+
+/// Douglas–Peucker of `ring` at `tolerance`, halved down to [`MIN_TOLERANCE_MM`] until the
+/// result is a simple ring of at least 3 vertices (counter-clockwise); `None` if none is.
+fn simple_at_some_tolerance(ring: &[[f64; 2]], tolerance: f64) -> Result<Option<Vec<[f64; 2]>>, PolygonError> {
+    let mut tol = tolerance;
     loop {
-        let s = to_ccw(douglas_peucker(&ring_mm, tol)?);
+        let s = to_ccw(douglas_peucker(ring, tol)?);
         if s.len() >= 3 && is_simple(&s) {
-            return Ok(s);
+            return Ok(Some(s));
         }
-        if tol < 0.05 {
-            if repaired {
-                return Err(PolygonError::Degenerate(format!(
-                    "simplified ring of {} vertices is not simple even at tolerance {tol:.3} mm",
-                    s.len()
-                )));
-            }
-            ring_mm = crate::geometry::largest_simple_part(&ring_mm)
-                .ok_or_else(|| PolygonError::Degenerate("the outline encloses no area".into()))?;
-            (repaired, tol) = (true, tolerance_mm);
-            continue;
+        if tol < MIN_TOLERANCE_MM {
+            return Ok(None);
         }
         tol *= 0.5;
     }
 }
+
+/// The Douglas–Peucker tolerance below which [`simplify`] stops halving it.
+const MIN_TOLERANCE_MM: f64 = 0.05;
 
 /// Reject blank (uniform) and saturated frames.
 pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {

@@ -100,7 +100,8 @@ impl Window {
         Ok(Some(win))
     }
 
-    /// The window without its distances (`dist` empty), `None` for an empty blob.
+    /// The window without its distances (`dist` empty: [`Window::outward_normal`] is not for
+    /// it), `None` for an empty blob.
     fn bare(blob: &[u8], w: usize, h: usize, margin: usize) -> Option<Self> {
         let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
         for (v, row) in blob.chunks_exact(w).enumerate() {
@@ -160,8 +161,15 @@ impl Window {
     /// of the distance to the blob, `None` where it is ill-defined (`|∇d| < 0.5`, a
     /// concavity's medial line).
     fn outward_normal(&self, j: usize) -> Option<(f64, f64)> {
-        let gx = 0.5 * (self.dist[j + 1] - self.dist[j - 1]);
-        let gy = 0.5 * (self.dist[j + self.w] - self.dist[j - self.w]);
+        self.gradient_direction(&self.dist, j)
+    }
+
+    /// The direction of the central-difference gradient of `field` (a window-sized distance
+    /// map) at window pixel `j`, not on the window's edge; `None` where `|∇field| < 0.5` (a
+    /// distance map's medial line, where the direction is ill-defined).
+    fn gradient_direction(&self, field: &[f32], j: usize) -> Option<(f64, f64)> {
+        let gx = 0.5 * (field[j + 1] - field[j - 1]);
+        let gy = 0.5 * (field[j + self.w] - field[j - self.w]);
         let norm = (gx * gx + gy * gy).sqrt();
         (norm >= 0.5).then(|| ((gx / norm) as f64, (gy / norm) as f64))
     }
@@ -550,14 +558,11 @@ pub fn trim_penumbra(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     let depth = (VALLEY_DEPTH_SIGMA * f.sigma_brightness) as f32;
     let mut cut = Vec::new();
     for &(u, v) in &candidates {
-        let j = v * rw + u;
-        let gx = 0.5 * (din[j + 1] - din[j - 1]);
-        let gy = 0.5 * (din[j + rw] - din[j - rw]);
-        let norm = (gx * gx + gy * gy).sqrt();
-        if norm < 0.5 {
+        // Outward: against the gradient of the distance into the blob.
+        let Some((gx, gy)) = win.gradient_direction(&din, v * rw + u) else {
             continue;
-        }
-        let (nx, ny) = ((-gx / norm) as f64, (-gy / norm) as f64);
+        };
+        let (nx, ny) = (-gx, -gy);
         // Window pixel at t steps along n (negative t: inward), with whether it is blob.
         let along = |t: isize| {
             win.nearest(u as f64 + t as f64 * nx, v as f64 + t as f64 * ny)
