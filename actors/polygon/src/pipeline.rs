@@ -110,33 +110,56 @@ impl Polygonizer {
 
     /// Polygonize an 8-bit BGR image.
     pub fn polygonize(&self, img: &Bgr) -> Result<ObjectOutline, PolygonError> {
+        self.polygonize_timed(img, &mut |_| {})
+    }
+
+    /// [`Polygonizer::polygonize`], calling `lap` with each stage's name as it ends (a
+    /// profiling aid: the `stages` example times them; the pipeline itself keeps no clock).
+    pub fn polygonize_timed(
+        &self,
+        img: &Bgr,
+        lap: &mut dyn FnMut(&'static str),
+    ) -> Result<ObjectOutline, PolygonError> {
         check_exposure(img)?;
+        lap("exposure");
         let full = img.as_mat()?;
         let small = crate::image::half(&full)?;
         let data = small.data_bytes().map_err(cv("working image"))?;
         let (w, h) = (small.cols() as usize, small.rows() as usize);
+        lap("half");
         let model = TableModel::fit(data, w, h)?;
+        lap("table");
         let feats = Features::compute(data, &model);
+        lap("features");
         let rule = crate::segment::PixelRule::new(&feats, self.cfg.shadow_floor);
         let coarse = crate::segment::coarse_mask(&feats, &rule)?;
+        lap("segment");
         // Working pixel (u, v) is centred on (2u + 0.5, 2v + 0.5) of the frame.
         let to_full = Homography([2.0, 0.0, 0.5, 0.0, 2.0, 0.5, 0.0, 0.0, 1.0]);
         let (mut blob_mask, mut blob, all) = crate::blob::choose(&coarse, w, h, &self.h.compose(&to_full), &self.cfg)?;
+        lap("blob");
         crate::shadow::join_before_valley(&mut blob_mask, &feats, &rule)?;
+        lap("valley");
         let lit_side = crate::shadow::join_lit_side(&mut blob_mask, &feats, &rule)?;
+        lap("lit side");
         crate::shadow::join_thin_rim(&mut blob_mask, &feats, &rule)?;
+        lap("thin rim");
         crate::shadow::trim_penumbra(&mut blob_mask, &feats, &rule)?;
+        lap("penumbra");
         // The joins may leave cracks one or two pixels wide between what they added and the
         // blob; the same close as the coarse mask's bridges them.
         let blob_mask = crate::segment::close(&blob_mask, w, h)?;
+        lap("close");
         blob.bbox = blob.bbox.map(|x| 2 * x);
         blob.area_px *= 4;
         let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats, &rule, 2, &full, &model.upscaled(2))?;
+        lap("refine");
         let ring_mm: Vec<[f64; 2]> = ring_px.iter().map(|p| self.h.apply(p[0], p[1])).collect();
         if !ring_mm.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
             return Err(PolygonError::Homography("maps part of the object to infinity".into()));
         }
         let outline = simplify(&ring_mm, self.cfg.tolerance_mm)?;
+        lap("simplify");
         let area_mm2 = signed_area(&outline);
         if area_mm2 < self.cfg.min_blob_mm2 {
             return Err(PolygonError::Degenerate(format!(
