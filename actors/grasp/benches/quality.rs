@@ -1,6 +1,7 @@
 //! Grasp evaluations per second for n = 2, 3, 4 contacts and each measure, the
 //! specialised epsilon against the general-purpose incremental hull (same run), and the
-//! whole grasp selection (10,000 placements, centres, planning) on the bundled objects.
+//! whole grasp selection (10,000 placements, centres, planning) on the bundled objects, with
+//! candidates skipped by the planner's lower bound and, as its baseline, every one planned.
 //!
 //! The evaluated grasps are force-closure grasps only (the specialised epsilon exits
 //! early on the others, so this is its slowest case).
@@ -9,7 +10,7 @@ use criterion::{BenchmarkId, Criterion, Throughput, black_box, criterion_group};
 use grasp::quality::epsilon::ball_radius_baseline;
 use grasp::quality::epsilon_inf::ball_radius_inf_baseline;
 use grasp::sampling::sample_boundary;
-use grasp::select::{CentreRule, FingertipSet, GraspSettings, Select, find_grasp};
+use grasp::select::{CentreRule, FingertipSet, GraspSettings, PlanBound, PlanSummary, Reconfigure, Select, find_grasp};
 use grasp::{Contact, EdgeWrenches, GraspObject, Measure, ObjectFile, PlannerReconfigure, WrenchFrame};
 use rand::SeedableRng;
 use shared::{HandConfig, HandSpec, Outline};
@@ -131,8 +132,26 @@ fn selection_inputs() -> (
     (hand, current, sets, settings, planner)
 }
 
+/// The baseline of the selection: the same planner with a bound of zero, so that every
+/// candidate is planned (as before candidates were skipped by their bound).
+struct PlanEveryCandidate<'a>(&'a PlannerReconfigure);
+
+impl Reconfigure for PlanEveryCandidate<'_> {
+    fn plan(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanSummary, String> {
+        self.0.plan(hand, start, target)
+    }
+
+    fn lower_bound(&self, _: &HandSpec, _: &HandConfig, _: &HandConfig) -> Result<PlanBound, String> {
+        Ok(PlanBound {
+            presses: 0,
+            time_s: 0.0,
+        })
+    }
+}
+
 fn bench_selection(c: &mut Criterion) {
     let (hand, current, sets, settings, planner) = selection_inputs();
+    let every = PlanEveryCandidate(&planner);
     let mut group = c.benchmark_group("grasp_selection_10000");
     group.sample_size(10);
     for name in [
@@ -140,11 +159,15 @@ fn bench_selection(c: &mut Criterion) {
         "object-can.json",
         "object-ycb-banana.json",
         "object-ycb-sugar-box.json",
+        "object-ycb-bleach-cleanser.json",
     ] {
         let obj = load(name);
-        group.bench_function(name, |b| {
-            b.iter(|| find_grasp(&obj, &hand, &current, &sets, &settings, &planner).unwrap())
-        });
+        let runs: [(&str, &dyn Reconfigure); 2] = [("bounded", &planner), ("plan_every_candidate", &every)];
+        for (how, p) in runs {
+            group.bench_function(BenchmarkId::new(how, name), |b| {
+                b.iter(|| find_grasp(&obj, &hand, &current, &sets, &settings, p).unwrap())
+            });
+        }
     }
     group.finish();
 }

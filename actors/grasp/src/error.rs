@@ -42,11 +42,14 @@ pub enum Rejection {
     NoValidCentre,
     /// The planner found no procedure from the current configuration.
     PlanningFailed,
+    /// Not planned: a lower bound on its procedure's time (presses with the report's rule)
+    /// is above what the chosen candidate and the runner-up need, so it could be neither.
+    SlowerThanChosen,
 }
 
 impl Rejection {
     /// Every reason, in pipeline order.
-    pub const ALL: [Rejection; 13] = [
+    pub const ALL: [Rejection; 14] = [
         Rejection::FingertipsOverlap,
         Rejection::ForcesDoNotSpan,
         Rejection::NoForceClosure,
@@ -60,6 +63,7 @@ impl Rejection {
         Rejection::AngleGap,
         Rejection::NoValidCentre,
         Rejection::PlanningFailed,
+        Rejection::SlowerThanChosen,
     ];
 
     /// The reason's name as printed and written in JSON.
@@ -78,6 +82,7 @@ impl Rejection {
             Rejection::AngleGap => "angle_gap",
             Rejection::NoValidCentre => "no_valid_centre",
             Rejection::PlanningFailed => "planning_failed",
+            Rejection::SlowerThanChosen => "slower_than_chosen",
         }
     }
 }

@@ -1,6 +1,6 @@
 //! The [`Reconfigure`] implementation backed by the adjustment planner (report §IV).
 
-use crate::select::{PlanSummary, Reconfigure};
+use crate::select::{PlanBound, PlanSummary, Reconfigure};
 use shared::{HandConfig, HandSpec};
 
 /// Plans with `planner::plan` using a fixed method and options.
@@ -25,6 +25,19 @@ impl Reconfigure for PlannerReconfigure {
             moves: plan.moves,
             time_s: plan.time_s,
             procedure: serde_json::to_value(&plan).map_err(|e| e.to_string())?,
+        })
+    }
+
+    fn lower_bound(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanBound, String> {
+        let problem = planner::Problem {
+            hand: hand.clone(),
+            start: start.clone(),
+            target: target.clone(),
+        };
+        let b = planner::lower_bound(&problem, &self.options).map_err(|e| e.to_string())?;
+        Ok(PlanBound {
+            presses: b.presses,
+            time_s: b.time_s,
         })
     }
 }

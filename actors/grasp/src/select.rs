@@ -34,11 +34,26 @@ pub struct PlanSummary {
     pub procedure: serde_json::Value,
 }
 
+/// What no procedure between two configurations can beat.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlanBound {
+    /// Presses at least.
+    pub presses: usize,
+    /// Modelled duration at least, seconds.
+    pub time_s: f64,
+}
+
 /// The adjustment planner as the grasp search needs it (implemented with the
 /// `planner` crate by the CLI and the actor).
 pub trait Reconfigure: Sync {
     /// A procedure taking `hand` from `start` to `target`, or why there is none.
     fn plan(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanSummary, String>;
+
+    /// A lower bound on every procedure [`Reconfigure::plan`] can return for the same
+    /// arguments, computed without planning. The search plans candidates in the order of
+    /// their bounds and skips those whose bound the chosen candidate and the runner-up both
+    /// beat; a bound of zero skips nothing.
+    fn lower_bound(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanBound, String>;
 }
 
 /// How the winner is chosen.
@@ -251,6 +266,9 @@ pub struct GraspOutcome {
     pub region: Option<Region>,
     /// Candidates planned.
     pub candidates_considered: usize,
+    /// Candidates not planned because their lower bound ([`Reconfigure::lower_bound`]) was
+    /// beaten by both the chosen candidate and the runner-up.
+    pub candidates_skipped: usize,
     /// Viable (force-closure) grasps found by the search.
     pub viable_grasps: usize,
     /// Best quality among them.
@@ -463,8 +481,8 @@ pub fn find_grasp(
     // The last grasp may overshoot the limit; it keeps at least one candidate.
     pending.truncate(settings.max_candidates);
 
-    // Plan every candidate (in parallel; the order of the results is the order of `pending`).
-    let planned: Vec<Result<Candidate, Rejection>> = pending
+    // Each candidate's target and the bound on its procedure (cheap: no planning).
+    let prepared: Vec<Result<Prepared, Rejection>> = pending
         .par_iter()
         .map(|p| {
             let set = &sets[p.set];
@@ -473,24 +491,23 @@ pub fn find_grasp(
             let problem = settings.centre_problem(&p.contacts, p.thumb, &set.limits, hand.gamma_deg(), object.mu());
             let (target, yaw_deg) = target_config(&problem, p.centre);
             target.validate(&hand_set).map_err(|_| Rejection::UnreachableLimits)?;
-            let plan = planner
-                .plan(&hand_set, current, &target)
+            let bound = planner
+                .lower_bound(&hand_set, current, &target)
                 .map_err(|_| Rejection::PlanningFailed)?;
-            Ok(Candidate {
-                grasp_rank: p.rank,
-                contacts: p.contacts.clone(),
-                quality: p.quality,
-                set: p.set,
-                thumb: p.thumb,
-                centre: p.centre,
-                kind: p.kind,
+            Ok(Prepared {
+                hand: hand_set,
                 target,
                 yaw_deg,
-                plan,
+                bound,
             })
         })
         .collect();
-    let considered = planned.len();
+    let planned = plan_by_bound(&pending, prepared, current, settings.select, planner);
+    let skipped = planned
+        .iter()
+        .filter(|r| matches!(r, Err(Rejection::SlowerThanChosen)))
+        .count();
+    let considered = planned.len() - skipped;
     // A grasp whose candidates all failed is rejected once, for its farthest reason.
     let mut per_grasp: std::collections::BTreeMap<usize, Option<Rejection>> = Default::default();
     let mut ok = Vec::new();
@@ -578,6 +595,7 @@ pub fn find_grasp(
         limits: set.limits.clone(),
         region,
         candidates_considered: considered,
+        candidates_skipped: skipped,
         viable_grasps: found.viable.len(),
         best_quality,
         rejections,
@@ -587,6 +605,101 @@ pub fn find_grasp(
         chosen,
     })
 }
+
+/// A candidate's target configuration, ready to plan.
+struct Prepared {
+    hand: HandSpec,
+    target: HandConfig,
+    yaw_deg: f64,
+    bound: PlanBound,
+}
+
+/// Plan the candidates `pending` (their targets `prepared`) in the order of their lower
+/// bounds, skipping every candidate whose bound is above the two best planned so far under
+/// `select`'s first criterion ([`Rejection::SlowerThanChosen`]): such a candidate can be
+/// neither the winner nor the runner-up the reason names, so the choice is the one planning
+/// every candidate would make. Planning runs in parallel batches, and the results are then
+/// taken in bound order as a sequential scan would take them (results it would not have
+/// computed are dropped), so what is planned does not depend on the thread count. The
+/// results are in the order of `pending`.
+fn plan_by_bound(
+    pending: &[Pending],
+    prepared: Vec<Result<Prepared, Rejection>>,
+    current: &HandConfig,
+    select: Select,
+    planner: &dyn Reconfigure,
+) -> Vec<Result<Candidate, Rejection>> {
+    // The first selection criterion of a plan and of a bound (seconds or presses).
+    let first = |presses: usize, time_s: f64| match select {
+        Select::Time => time_s,
+        Select::Report => presses as f64,
+    };
+    let bound_of = |i: usize| {
+        let b = prepared[i]
+            .as_ref()
+            .map(|p| p.bound)
+            .expect("only prepared candidates are ordered");
+        first(b.presses, b.time_s)
+    };
+    let mut order: Vec<usize> = (0..pending.len()).filter(|&i| prepared[i].is_ok()).collect();
+    order.sort_by(|&a, &b| bound_of(a).total_cmp(&bound_of(b)).then(a.cmp(&b)));
+    let mut out: Vec<Option<Result<Candidate, Rejection>>> =
+        prepared.iter().map(|p| p.as_ref().err().map(|&r| Err(r))).collect();
+    // The two best values of the first criterion among the planned candidates.
+    let mut best = [f64::INFINITY; 2];
+    let beaten = |best: &[f64; 2], i: usize| bound_of(i) > best[1] + BOUND_SLACK;
+    let batch = 2 * rayon::current_num_threads().max(1);
+    let mut next = 0;
+    while next < order.len() && !beaten(&best, order[next]) {
+        let end = (next + batch).min(order.len());
+        let results: Vec<Result<Candidate, Rejection>> = order[next..end]
+            .par_iter()
+            .map(|&i| {
+                let (p, prep) = (
+                    &pending[i],
+                    prepared[i].as_ref().expect("only prepared candidates are ordered"),
+                );
+                let plan = planner
+                    .plan(&prep.hand, current, &prep.target)
+                    .map_err(|_| Rejection::PlanningFailed)?;
+                Ok(Candidate {
+                    grasp_rank: p.rank,
+                    contacts: p.contacts.clone(),
+                    quality: p.quality,
+                    set: p.set,
+                    thumb: p.thumb,
+                    centre: p.centre,
+                    kind: p.kind,
+                    target: prep.target.clone(),
+                    yaw_deg: prep.yaw_deg,
+                    plan,
+                })
+            })
+            .collect();
+        for (&i, r) in order[next..end].iter().zip(results) {
+            if beaten(&best, i) {
+                break;
+            }
+            if let Ok(c) = &r {
+                let v = first(c.plan.presses, c.plan.time_s);
+                if v < best[0] {
+                    best = [v, best[0]];
+                } else if v < best[1] {
+                    best[1] = v;
+                }
+            }
+            out[i] = Some(r);
+            next += 1;
+        }
+    }
+    out.into_iter()
+        .map(|r| r.unwrap_or(Err(Rejection::SlowerThanChosen)))
+        .collect()
+}
+
+/// How far (seconds or presses) a bound may lie above a planned value and still be planned:
+/// the bound and the plan's duration are sums of the same terms in another order.
+const BOUND_SLACK: f64 = 1e-9;
 
 fn check_settings(s: &GraspSettings) -> Result<(), GraspError> {
     let bad = |name: &'static str, value: String, why: &'static str| Err(GraspError::Setting { name, value, why });

@@ -8,8 +8,10 @@ use grasp::centre::region::feasible_region;
 use grasp::centre::{CentreProblem, cyclic_order, special_centre, target_config};
 use grasp::sampling::sample_boundary;
 use grasp::search::{SearchOptions, search};
-use grasp::select::{CentreKind, CentreRule, FingertipSet, GraspSettings, Select, find_grasp};
-use grasp::{GraspError, GraspObject, Measure, Rejection};
+use grasp::select::{
+    CentreKind, CentreRule, FingertipSet, GraspSettings, PlanBound, PlanSummary, Reconfigure, Select, find_grasp,
+};
+use grasp::{GraspError, GraspObject, Measure, PlannerReconfigure, Rejection};
 use rand::SeedableRng;
 use shared::{HandConfig, HandSpec, Limits, Outline};
 use support::{TravelCost, check_independently};
@@ -364,7 +366,67 @@ fn selection_is_the_same_whatever_the_thread_count() {
     assert_eq!(one.chosen.target, three.chosen.target);
     assert_eq!(one.rejections, three.rejections);
     assert_eq!(one.candidates_considered, three.candidates_considered);
+    assert_eq!(one.candidates_skipped, three.candidates_skipped);
+    assert!(
+        one.candidates_skipped > 0,
+        "the bound skipped nothing: the test shows nothing"
+    );
     assert_eq!(one.reason, three.reason);
+}
+
+/// A planner whose bound is zero: every candidate is planned.
+struct Unbounded<'a>(&'a dyn Reconfigure);
+
+impl Reconfigure for Unbounded<'_> {
+    fn plan(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanSummary, String> {
+        self.0.plan(hand, start, target)
+    }
+
+    fn lower_bound(&self, _: &HandSpec, _: &HandConfig, _: &HandConfig) -> Result<PlanBound, String> {
+        Ok(PlanBound {
+            presses: 0,
+            time_s: 0.0,
+        })
+    }
+}
+
+#[test]
+fn skipping_candidates_by_the_planners_bound_never_changes_the_choice() {
+    // The cell's planner (`exact`, the shipped time model): candidates are planned in the order
+    // of `planner::lower_bound` and skipped once the winner and the runner-up beat it. Planning
+    // every candidate must choose the same, for the reason's same words (runner-up included).
+    let planner = PlannerReconfigure {
+        method: planner::Method::Exact,
+        options: planner::PlanOptions::default(),
+    };
+    for (select, seed) in [(Select::Time, 21), (Select::Time, 5), (Select::Report, 21)] {
+        let s = GraspSettings {
+            select,
+            ..settings(seed)
+        };
+        let obj = box_object();
+        let fast = find_grasp(&obj, &hand3(), &current3(), &[], &s, &planner).unwrap();
+        let full = find_grasp(&obj, &hand3(), &current3(), &[], &s, &Unbounded(&planner)).unwrap();
+        assert_eq!(fast.chosen.centre, full.chosen.centre, "{select:?} {seed}");
+        assert_eq!(fast.chosen.target, full.chosen.target);
+        assert_eq!(fast.chosen.plan, full.chosen.plan);
+        assert_eq!(fast.reason, full.reason);
+        assert_eq!(full.candidates_skipped, 0);
+        assert_eq!(
+            fast.candidates_considered + fast.candidates_skipped,
+            full.candidates_considered
+        );
+        // (With the report's rule the bound counts presses, and most candidates need two.)
+        assert!(
+            select == Select::Report || fast.candidates_skipped > 0,
+            "{select:?} {seed}: nothing skipped of {}",
+            full.candidates_considered
+        );
+        assert_eq!(
+            fast.rejections.get(Rejection::SlowerThanChosen) > 0,
+            fast.planned_grasps < full.planned_grasps
+        );
+    }
 }
 
 #[test]

@@ -185,10 +185,7 @@ pub enum PlanError {
 pub fn plan(problem: &Problem, method: Method, options: &PlanOptions) -> Result<Plan, PlanError> {
     let hand = &problem.hand;
     let start = &problem.start;
-    problem.start.validate(hand).map_err(PlanError::Start)?;
-    let target = orientation::order_target(&problem.target);
-    target.validate(hand).map_err(PlanError::Target)?;
-    let target = snap_target(hand, start, &target, options.snap_mm);
+    let target = planned_target(problem, options)?;
     let deadline = Instant::now() + options.budget;
     let gamma = hand.gamma_deg();
     let same_d = start.max_difference(&target).0 <= moves::ZERO_MOVE_MM;
@@ -272,6 +269,24 @@ pub fn plan(problem: &Problem, method: Method, options: &PlanOptions) -> Result<
         proven_minimal,
         &options.time_model,
     )
+}
+
+/// What no procedure of any method reaches with less, for `problem` as [`plan`] would plan it
+/// (its target matched counter-clockwise and snapped): [`time::lower_bound`]. No search: the
+/// grasp search uses it to skip candidates that cannot win.
+pub fn lower_bound(problem: &Problem, options: &PlanOptions) -> Result<time::Bound, PlanError> {
+    let target = planned_target(problem, options)?;
+    Ok(time::lower_bound(&options.time_model, &problem.start, &target))
+}
+
+/// The start checked, and the target [`plan`] plans to: checked, its fingers matched
+/// counter-clockwise ([`orientation::order_target`]) and snapped ([`snap_target`]).
+fn planned_target(problem: &Problem, options: &PlanOptions) -> Result<HandConfig, PlanError> {
+    let hand = &problem.hand;
+    problem.start.validate(hand).map_err(PlanError::Start)?;
+    let target = orientation::order_target(&problem.target);
+    target.validate(hand).map_err(PlanError::Target)?;
+    Ok(snap_target(hand, &problem.start, &target, options.snap_mm))
 }
 
 /// Half a motor step of a cell's hand, mm (`0.5 / [hand] steps_per_mm`): the largest error a

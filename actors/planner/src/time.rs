@@ -10,7 +10,7 @@
 //!    sequence with `P_min` or `P_min + 1` finger presses (`P_min` = fingers whose
 //!    move-basis coordinate is non-zero), with bare motor turns free to sit between
 //!    presses, each solved for least motor travel ([`crate::sequence`]); a sequence is
-//!    skipped when a lower bound on its time (its presses, one switch, `Σ|c_k|` of motor
+//!    skipped when a lower bound on its time (its presses, a switch per distinct finger, `Σ|c_k|` of motor
 //!    travel, every finger's rotation and an extra press per rotating finger it never
 //!    presses) cannot beat the best so far;
 //! 2. for each, every way of riding rotations on its presses (a press may carry its
@@ -42,6 +42,65 @@ pub struct TimeOutcome {
 
 /// Finger presses beyond the minimum that the enumeration tries.
 pub const EXTRA_PRESSES: usize = 1;
+
+/// What no procedure reaches with less: at least `presses` presses and `time_s` seconds of
+/// modelled time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// Presses at least.
+    pub presses: usize,
+    /// Modelled time at least, s.
+    pub time_s: f64,
+}
+
+/// A lower bound on every procedure from `start` to `target` (angles already matched), for
+/// any method: no search, a few operations per digit.
+///
+/// With `c` the move-basis coordinates of `target − start` ([`coefficients`]), every finger
+/// `j` with `c_j ≠ 0` moves relative to the thumb and must be held for some turn, and every
+/// finger whose angle changes must be held while the hand rotates about it: each is pressed
+/// (`press_s + release_s`) at least once, and its first press presents another knob
+/// (`switch_s`). The motor's travel is at least `Σ_k |c_k|` (the moves of kind `k` add up to
+/// `c_k`, the basis being independent), and finger `j`'s rotation at least `|Δθ_j|`. So
+///
+/// ```text
+/// P = |{j ≥ 1 : c_j ≠ 0} ∪ {j : Δθ_j ≠ 0}|
+/// t ≥ P (press_s + release_s + switch_s) + Σ_k |c_k| / motor_mm_s + Σ_j |Δθ_j| / rotate_deg_s
+/// ```
+pub fn lower_bound(model: &TimeModel, start: &HandConfig, target: &HandConfig) -> Bound {
+    let c = coefficients(&start.d_mm, &target.d_mm);
+    let held: Vec<usize> = (1..c.len()).filter(|&j| c[j].abs() > ZERO_MOVE_MM).collect();
+    bound_pressing(model, start, target, &c, &held)
+}
+
+/// [`lower_bound`] over the procedures whose distance plan presses `fingers` (in order,
+/// repeats allowed; `c` the move-basis coordinates): those presses, one more per rotating
+/// finger they never press, a switch per distinct finger.
+fn bound_pressing(model: &TimeModel, start: &HandConfig, target: &HandConfig, c: &[f64], fingers: &[usize]) -> Bound {
+    let rotating: Vec<usize> = (1..start.theta_deg.len())
+        .filter(|&j| (start.theta_deg[j] - target.theta_deg[j]).abs() > shared::ANGLE_TOL_DEG)
+        .collect();
+    let extra = rotating.iter().filter(|j| !fingers.contains(j)).count();
+    let presses = fingers.len() + extra;
+    let distinct = fingers
+        .iter()
+        .enumerate()
+        .filter(|&(i, j)| !fingers[..i].contains(j))
+        .count()
+        + extra;
+    let travel: f64 = c.iter().map(|x| x.abs()).sum();
+    let rotation: f64 = rotating
+        .iter()
+        .map(|&j| (start.theta_deg[j] - target.theta_deg[j]).abs())
+        .sum();
+    Bound {
+        presses,
+        time_s: presses as f64 * (model.press_s + model.release_s)
+            + distinct as f64 * model.switch_s
+            + travel / model.motor_mm_s
+            + rotation / model.rotate_deg_s,
+    }
+}
 
 /// Search the fastest procedure from `start` to `target` (angles already matched).
 pub fn plan_time(
@@ -198,20 +257,50 @@ impl Search<'_> {
 
     /// A lower bound on the time of any procedure whose distance plan presses `fingers`.
     fn lower_bound(&self, fingers: &[usize]) -> f64 {
-        let m = self.model;
-        let n = self.hand.digits();
-        let press_cost = m.press_s + m.release_s;
-        let rotating: Vec<usize> = (1..n)
-            .filter(|&j| (self.start.theta_deg[j] - self.target.theta_deg[j]).abs() > shared::ANGLE_TOL_DEG)
-            .collect();
-        let extra = rotating.iter().filter(|j| !fingers.contains(j)).count();
-        let total_presses = fingers.len() + extra;
-        let switches = if total_presses > 0 { m.switch_s } else { 0.0 };
-        let travel: f64 = self.c.iter().map(|x| x.abs()).sum();
-        let rotation: f64 = rotating
-            .iter()
-            .map(|&j| (self.start.theta_deg[j] - self.target.theta_deg[j]).abs())
-            .sum();
-        total_presses as f64 * press_cost + switches + travel / m.motor_mm_s + rotation / m.rotate_deg_s
+        bound_pressing(self.model, self.start, self.target, &self.c, fingers).time_s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MODEL: TimeModel = TimeModel {
+        press_s: 1.0,
+        release_s: 0.5,
+        switch_s: 2.0,
+        motor_mm_s: 10.0,
+        rotate_deg_s: 20.0,
+    };
+
+    #[test]
+    fn the_bound_is_met_by_the_one_press_plan_it_describes() {
+        // Finger 1 stays while the thumb extends by 10 mm: press 1, turn 10, release 1.
+        let start = HandConfig::new(vec![0.0, 90.0], vec![50.0, 50.0]);
+        let target = HandConfig::new(vec![0.0, 90.0], vec![60.0, 50.0]);
+        let b = lower_bound(&MODEL, &start, &target);
+        let plan = [
+            Instruction::Press { finger: 1 },
+            Instruction::Turn { delta_mm: 10.0 },
+            Instruction::Release { finger: 1 },
+        ];
+        assert_eq!(b.presses, 1);
+        assert!(
+            (b.time_s - MODEL.duration(&start.theta_deg, &plan)).abs() < 1e-12,
+            "{b:?}"
+        );
+    }
+
+    #[test]
+    fn every_finger_held_or_rotated_costs_a_press_and_a_switch() {
+        // Finger 1 rotates by 40° (no relative move), finger 2 moves relative to the thumb,
+        // finger 3 moves with it (press 2, turn 5): two presses, two switches, 5 mm of travel,
+        // 2 s of rotation.
+        let start = HandConfig::new(vec![0.0, 60.0, 150.0, 250.0], vec![50.0, 50.0, 50.0, 50.0]);
+        let target = HandConfig::new(vec![0.0, 100.0, 150.0, 250.0], vec![55.0, 55.0, 50.0, 55.0]);
+        let b = lower_bound(&MODEL, &start, &target);
+        assert_eq!(b.presses, 2);
+        let want = 2.0 * (1.0 + 0.5 + 2.0) + 5.0 / 10.0 + 40.0 / 20.0;
+        assert!((b.time_s - want).abs() < 1e-12, "{} != {want}", b.time_s);
     }
 }

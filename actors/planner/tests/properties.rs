@@ -1,6 +1,7 @@
 //! Property tests of the planners: every plan is replayed by the independent validator,
-//! `exact` never uses more moves than `paper`, `time` is never slower than `paper`, and
-//! `exact` agrees with a brute-force search on small instances.
+//! `exact` never uses more moves than `paper`, `time` is never slower than `paper`, no plan
+//! beats `planner::lower_bound`, and `exact` agrees with a brute-force search on small
+//! instances.
 
 use planner::{Method, PlanError, PlanOptions, Problem, exact, moves, plan};
 use proptest::prelude::*;
@@ -88,7 +89,7 @@ proptest! {
     #![proptest_config(config(64))]
 
     #[test]
-    fn every_plan_validates_and_exact_and_time_beat_paper(p in problem(8)) {
+    fn every_plan_validates_respects_the_bound_and_exact_and_time_beat_paper(p in problem(8)) {
         let mut results = Vec::new();
         for method in [Method::Paper, Method::Exact, Method::Time] {
             match plan(&p, method, &options()) {
@@ -97,6 +98,11 @@ proptest! {
                     let trace = simulate(&p.hand, &p.start, &out.instructions, Some(&target));
                     prop_assert!(trace.is_ok(), "{method}: {:?}", trace);
                     prop_assert_eq!(trace.unwrap(), out.configs.clone());
+                    let bound = planner::lower_bound(&p, &options()).expect("the problem plans");
+                    prop_assert!(
+                        bound.time_s <= out.time_s + 1e-9 && bound.presses <= out.presses,
+                        "{method}: {} presses, {} s beat the bound {:?}", out.presses, out.time_s, bound
+                    );
                     results.push(Some(out));
                 }
                 Err(PlanError::Stuck { .. }) => results.push(None),

@@ -61,6 +61,7 @@ fn json_output_follows_the_stated_conventions() {
         "target",
         "procedure",
         "candidates_considered",
+        "candidates_skipped",
         "rejections",
         "viable",
         "chosen_because",

@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use grasp::Contact;
-use grasp::select::{PlanSummary, Reconfigure};
+use grasp::select::{PlanBound, PlanSummary, Reconfigure};
 use shared::{HandConfig, HandSpec, Limits};
 
 /// Test-only planner: one press per digit that must change, time from the distances.
@@ -28,6 +28,15 @@ impl Reconfigure for TravelCost {
             moves: presses,
             time_s,
             procedure: serde_json::json!({"test_planner": true}),
+        })
+    }
+
+    /// Its own cost, which it meets exactly (a closed form needs no search).
+    fn lower_bound(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanBound, String> {
+        let plan = self.plan(hand, start, target)?;
+        Ok(PlanBound {
+            presses: plan.presses,
+            time_s: plan.time_s,
         })
     }
 }

@@ -139,6 +139,7 @@ pub fn run(args: Args) -> Result<()> {
             "target": c.target,
             "procedure": c.plan.procedure,
             "candidates_considered": outcome.candidates_considered,
+            "candidates_skipped": outcome.candidates_skipped,
             "fingertip_set": outcome.fingertip_set,
             "centre_kind": match c.kind { CentreKind::Special => "special", CentreKind::Random => "random" },
             "viable_grasps": outcome.viable_grasps,
@@ -177,8 +178,8 @@ pub fn run(args: Args) -> Result<()> {
         c.plan.moves, c.plan.presses, c.plan.time_s
     );
     println!(
-        "chosen among {} candidates: {}",
-        outcome.candidates_considered, outcome.reason
+        "chosen among {} planned candidates ({} more skipped by their lower bound): {}",
+        outcome.candidates_considered, outcome.candidates_skipped, outcome.reason
     );
     println!(
         "{} placements: {} viable, {} planned; not planned: {}",
