@@ -10,6 +10,7 @@
 //! earlier candidate.
 
 use crate::centre::constraints::check_centre;
+use crate::centre::keep::keeping_centres;
 use crate::centre::region::{Region, feasible_region};
 use crate::centre::{CentreProblem, cyclic_order, special_centre, target_config};
 use crate::sampling::sample_boundary;
@@ -226,6 +227,20 @@ pub enum CentreKind {
     Special,
     /// A random point of the region A.
     Random,
+    /// A centre at which one finger keeps its current angle and extension relative to the
+    /// thumb, so that it needs no press ([`crate::centre::keep`]).
+    KeepsFinger,
+}
+
+impl CentreKind {
+    /// The name printed and written in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            CentreKind::Special => "special",
+            CentreKind::Random => "random",
+            CentreKind::KeepsFinger => "keeps_finger",
+        }
+    }
 }
 
 /// One planned candidate.
@@ -302,12 +317,15 @@ struct CentreSearch<'a> {
     sets: &'a [FingertipSet],
     settings: &'a GraspSettings,
     samples: &'a [Contact],
+    current: &'a HandConfig,
 }
 
 impl CentreSearch<'_> {
     /// The candidates of grasp `rank`: per fingertip set and thumb assignment the special
     /// centre if valid, then random centres of the region A (stream `(rank, set, thumb)`
-    /// of the run's seed), up to `centres_per_grasp`. `Err`: none, for the farthest reason.
+    /// of the run's seed), up to `centres_per_grasp`; with [`CentreRule::SpecialThenRandom`]
+    /// also every valid centre that keeps a finger as it is in the current configuration
+    /// ([`crate::centre::keep`]). `Err`: none, for the farthest reason.
     fn candidates(&self, rank: usize, g: &ScoredGrasp) -> Result<Vec<Pending>, Rejection> {
         let (n, settings) = (g.samples.len(), self.settings);
         let contacts = cyclic_order(&g.samples.iter().map(|&i| self.samples[i]).collect::<Vec<_>>());
@@ -324,10 +342,13 @@ impl CentreSearch<'_> {
                     centres.push((p, CentreKind::Special));
                 }
                 let special_only = settings.centres == CentreRule::SpecialFirst && !centres.is_empty();
+                // Whether any centre is valid: the special one, or the region A not empty.
+                let mut some_valid = !centres.is_empty();
                 if centres.len() < settings.centres_per_grasp && !special_only {
                     match feasible_region(&problem, settings.region_tol_mm) {
                         Err(r) => farthest = farthest.max(Some(r)),
                         Ok(region) => {
+                            some_valid = true;
                             let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
                             rng.set_stream(((rank * self.sets.len() + si) * n + thumb) as u64);
                             let mut misses = 0;
@@ -343,6 +364,14 @@ impl CentreSearch<'_> {
                             if centres.is_empty() {
                                 farthest = farthest.max(Some(Rejection::NoValidCentre));
                             }
+                        }
+                    }
+                }
+                // (Where A is empty no centre is valid, to within its tolerance.)
+                if settings.centres == CentreRule::SpecialThenRandom && some_valid {
+                    for (p, _) in keeping_centres(&problem, self.current) {
+                        if check_centre(&problem, p).is_ok() {
+                            centres.push((p, CentreKind::KeepsFinger));
                         }
                     }
                 }
@@ -440,6 +469,7 @@ pub fn find_grasp(
         sets,
         settings,
         samples: &samples,
+        current,
     };
     let scan = found.viable.len().min(settings.scan_grasps);
     rejections.add_n(Rejection::ScanLimit, found.viable.len() - scan);
@@ -577,7 +607,7 @@ pub fn find_grasp(
         "; it was the only candidate".into()
     };
     let reason = format!(
-        "grasp #{} of {} viable (quality {:.4}, best {:.4}), fingertip set '{}', thumb at contact {}, {} centre: {}{next}",
+        "grasp #{} of {} viable (quality {:.4}, best {:.4}), fingertip set '{}', thumb at contact {}, {}: {}{next}",
         chosen.grasp_rank + 1,
         found.viable.len(),
         chosen.quality,
@@ -585,8 +615,9 @@ pub fn find_grasp(
         set.name,
         chosen.thumb,
         match chosen.kind {
-            CentreKind::Special => "special",
-            CentreKind::Random => "random",
+            CentreKind::Special => "special centre",
+            CentreKind::Random => "random centre",
+            CentreKind::KeepsFinger => "centre keeping a finger as it is (no press for it)",
         },
         what,
     );

@@ -483,3 +483,44 @@ fn the_squeeze_comes_from_the_cells_closing_travel() {
     cell.arm.grasp_open_mm = 3.0;
     assert_eq!(GraspSettings::from_config(&cell, Select::Time).unwrap().squeeze_mm, 0.0);
 }
+
+#[test]
+fn a_centre_keeping_a_finger_as_it_is_saves_its_press() {
+    // From the simulated hand's start, (0, 120, 240)°, (80, 70, 90) mm, a generic target
+    // changes both finger angles: two presses (the best special or random centre needs
+    // 13.68 s, measured). Among the centres of the quality band, those that leave one finger
+    // at its current angle and relative extension need one press, and with the cell's
+    // planner one of them is the fastest.
+    let planner = PlannerReconfigure {
+        method: planner::Method::Exact,
+        options: planner::PlanOptions::default(),
+    };
+    let current = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    let s = GraspSettings {
+        max_candidates: 120,
+        ..settings(21)
+    };
+    let out = find_grasp(&box_object(), &hand3(), &current, &[], &s, &planner).unwrap();
+    let c = &out.chosen;
+    assert_eq!(c.kind, CentreKind::KeepsFinger, "{}", out.reason);
+    assert_eq!(c.plan.presses, 1, "{}", out.reason);
+    let kept: Vec<usize> = (1..3)
+        .filter(|&j| {
+            (c.target.theta_deg[j] - current.theta_deg[j]).abs() < 1e-6
+                && ((c.target.d_mm[j] - c.target.d_mm[0]) - (current.d_mm[j] - current.d_mm[0])).abs() < 1e-6
+        })
+        .collect();
+    assert_eq!(kept.len(), 1, "{:?}", c.target);
+    check_independently(
+        &c.contacts,
+        c.thumb,
+        c.centre,
+        &c.target,
+        c.yaw_deg,
+        &out.limits,
+        45.0,
+        5.0,
+        0.5,
+    )
+    .unwrap_or_else(|e| panic!("centre {:?}: {e}", c.centre));
+}

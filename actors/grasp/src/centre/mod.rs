@@ -24,9 +24,12 @@
 //!   segment) and every closing direction `P − f_i` lies inside the friction cone at
 //!   contact i (within `atan(mu)` of the inward normal).
 //!
-//! The feasible region A of eq. (7) is the intersection of all of these.
+//! The feasible region A of eq. (7) is the intersection of all of these. Besides the special
+//! centre and random points of A, the centres at which one finger keeps its current angle and
+//! relative extension ([`keep`]) need one press fewer.
 
 pub mod constraints;
+pub mod keep;
 pub mod region;
 
 use crate::Contact;

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Args as ClapArgs;
-use grasp::select::{CentreKind, FingertipSet, GraspSettings, Select, find_grasp};
+use grasp::select::{FingertipSet, GraspSettings, Select, find_grasp};
 use grasp::{GraspError, GraspObject, Measure, ObjectFile, PlannerReconfigure};
 use planner::{Method, PlanOptions};
 use serde_json::json;
@@ -141,7 +141,7 @@ pub fn run(args: Args) -> Result<()> {
             "candidates_considered": outcome.candidates_considered,
             "candidates_skipped": outcome.candidates_skipped,
             "fingertip_set": outcome.fingertip_set,
-            "centre_kind": match c.kind { CentreKind::Special => "special", CentreKind::Random => "random" },
+            "centre_kind": c.kind.name(),
             "viable_grasps": outcome.viable_grasps,
             "best_quality": outcome.best_quality,
             "viable": outcome.top,
