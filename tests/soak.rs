@@ -10,8 +10,7 @@
 //! seed and test (default in CI: 4 seeds x 30 whole-cell kills, 2 seeds x 30 kills of
 //! every actor in turn, 30 hand-actor kills = 210 crash points).
 
-mod common;
-
+use cell_tests as common;
 use cellctl::soak::{KillMode, SoakOptions, Tally, soak};
 
 fn seeds(default: &[u64]) -> Vec<u64> {

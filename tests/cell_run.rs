@@ -14,8 +14,7 @@
 //!
 //! Crashes (whole cell, each actor) are `tests/soak.rs`.
 
-mod common;
-
+use cell_tests as common;
 use cellctl::soak::{Next, check_finished};
 use std::collections::BTreeMap;
 use std::process::Command;
@@ -46,7 +45,7 @@ fn a_fresh_cell_homes_then_runs_a_job_to_the_target() {
     assert!(jobs[&1].started > 0);
     assert_eq!(jobs[&1].reconciled, 0);
     // `cellctl status --json`: the shape, read from the journal
-    let out = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+    let out = Command::new(common::cellctl())
         .args(["status", "--json", "--state"])
         .arg(&state)
         .output()
@@ -64,7 +63,7 @@ fn a_fresh_cell_homes_then_runs_a_job_to_the_target() {
         "no cell runs: {v}"
     );
     // `cellctl stop` with no cell running says so
-    let out = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+    let out = Command::new(common::cellctl())
         .args(["stop", "--state"])
         .arg(&state)
         .output()
@@ -150,7 +149,7 @@ fn a_hung_actor_is_killed_at_the_answer_timeout_and_the_job_completes() {
     );
     let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert!(jobs[&1].reconciled >= 1, "{jobs:?}");
-    let journal = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+    let journal = Command::new(common::cellctl())
         .arg("journal")
         .arg(&state)
         .arg("list")
@@ -172,7 +171,7 @@ fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
     let ctl = |what: &str| {
-        let out = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        let out = Command::new(common::cellctl())
             .args([what, "--state"])
             .arg(&state)
             .output()
@@ -204,7 +203,7 @@ fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
             Next::Exited(st) => panic!("the cell exited {st} while e-stopped:\n{}", cell.output()),
         }
     }
-    let status = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+    let status = Command::new(common::cellctl())
         .args(["status", "--json", "--state"])
         .arg(&state)
         .output()

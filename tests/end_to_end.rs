@@ -14,8 +14,7 @@
 //! The same with the whole cell SIGKILLed in the middle of the second object's
 //! reconfiguration, then started again: the queue completes, nothing is done twice.
 
-mod common;
-
+use cell_tests as common;
 use cellctl::soak::{Next, Seen, check_finished};
 use std::collections::BTreeMap;
 use std::time::Duration;
