@@ -15,7 +15,7 @@
 //! Crashes (whole cell, each actor) are `tests/soak.rs`.
 
 use cell_tests as common;
-use cellctl::soak::{Next, check_finished};
+use cellctl::soak::{Next, Seen, check_finished};
 use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::Duration;
@@ -149,6 +149,62 @@ fn a_hung_actor_is_killed_at_the_answer_timeout_and_the_job_completes() {
     );
     let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert!(jobs[&1].reconciled >= 1, "{jobs:?}");
+    let journal = Command::new(common::cellctl())
+        .arg("journal")
+        .arg(&state)
+        .arg("list")
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&journal.stdout).contains("actor_hung"),
+        "{journal:?}"
+    );
+}
+
+/// An actor hung while the cell asks it nothing (the camera, SIGSTOPped during the
+/// reconfiguration of the first of two jobs) is found by its missing heartbeat, not when
+/// it is next asked: the sequencer kills it within `[cell] heartbeat_timeout_s` (5 s)
+/// of silence, journals an `actor_hung` fault, the supervisor restarts it, and the second
+/// job's photograph is taken by its successor. With the answer timeout at 300 s, a cell
+/// without heartbeats would wait that long for the second photograph.
+#[test]
+fn an_actor_hung_while_idle_is_found_by_its_missing_heartbeat() {
+    let rig = common::rig(&["011_banana", "013_apple"], 2.0, 300.0);
+    let state = rig.state("state");
+    let mut cell = rig.cell(&state).unwrap();
+    until_steps_begun(&mut cell, 1, Duration::from_secs(120));
+    let pid = cell.actor_pid("camera").expect("the camera actor runs");
+    let stopped = std::time::Instant::now();
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(pid as i32),
+        nix::sys::signal::Signal::SIGSTOP,
+    )
+    .unwrap();
+    // the world as each job is delivered (the end checks follow each object from there)
+    let mut seen = BTreeMap::new();
+    let st = loop {
+        match cell.next(Duration::from_secs(240)).unwrap() {
+            Next::Line(l) => {
+                if let Some((Some(job), what)) = l.progress()
+                    && what.starts_with("delivered at the drop-off")
+                {
+                    seen.insert(job, Seen::now(&rig.world));
+                }
+            }
+            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
+            Next::Exited(st) => break st,
+        }
+    };
+    let out = cell.output();
+    assert!(st.success(), "cellctl run failed:\n{out}");
+    assert!(
+        out.contains("cell: actor camera sent no heartbeat for 5s while the cell was not waiting on it: killed"),
+        "{out}"
+    );
+    assert!(!out.contains("gave no answer within"), "{out}");
+    assert!(stopped.elapsed() < Duration::from_secs(200), "{:?}", stopped.elapsed());
+    let jobs = check_finished(&rig, &state, &seen).unwrap();
+    assert_eq!(jobs.len(), 2, "{jobs:?}");
     let journal = Command::new(common::cellctl())
         .arg("journal")
         .arg(&state)

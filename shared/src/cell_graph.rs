@@ -270,7 +270,15 @@ pub struct CellGraph {
     pub services: Vec<ServiceDecl>,
     /// The connections.
     pub connections: Vec<Connection>,
+    /// Every actor's loop sends a heartbeat at each wake, at least once a second
+    /// ([`CellGraph::heartbeat_service`]); an actor the cell is not waiting on that sends
+    /// none for this long is hung, and is killed and restarted, seconds.
+    pub heartbeat_timeout_s: f64,
 }
+
+/// The heartbeat service's name within a cell (`<cell>/<name>`): with a `.`, which no
+/// declared service may have, so it never meets one.
+pub const HEARTBEAT_SERVICE: &str = "cell.heartbeat";
 
 impl Default for CellGraph {
     fn default() -> Self {
@@ -281,6 +289,7 @@ impl Default for CellGraph {
             actors: Vec::new(),
             services: Vec::new(),
             connections: Vec::new(),
+            heartbeat_timeout_s: 5.0,
         }
     }
 }
@@ -368,6 +377,9 @@ pub enum GraphError {
         /// The type missing.
         ty: MessageType,
     },
+    /// The heartbeat timeout is too short for actors that beat once a second.
+    #[error("heartbeat_timeout_s = {0}: must be a number of seconds, at least 2 (actors beat once a second)")]
+    BadHeartbeat(f64),
     /// A restart policy with a value out of range.
     #[error("restart policy of {owner}: {field} = {value} ({rule})")]
     BadRestart {
@@ -414,6 +426,11 @@ impl CellGraph {
     /// The full iceoryx2 service name of `service`: `<cell>/<service>`.
     pub fn service_name(&self, service: &str) -> String {
         format!("{}/{service}", self.name)
+    }
+
+    /// The full name of the cell's heartbeat event service ([`HEARTBEAT_SERVICE`]).
+    pub fn heartbeat_service(&self) -> String {
+        self.service_name(HEARTBEAT_SERVICE)
     }
 
     /// The iceoryx2 node name of `actor`: `<cell>.<actor>`.
@@ -496,6 +513,9 @@ impl CellGraph {
             return Err(bad("cell", &self.name, "1 to 64 of A-Z a-z 0-9 _ -"));
         }
         self.check_restart("[cell.restart]", &self.restart)?;
+        if !(self.heartbeat_timeout_s.is_finite() && self.heartbeat_timeout_s >= 2.0) {
+            return Err(GraphError::BadHeartbeat(self.heartbeat_timeout_s));
+        }
         let mut actors = BTreeSet::new();
         for a in &self.actors {
             if a.name == SEQUENCER || a.kind == ActorKind::Sequencer {
@@ -645,6 +665,18 @@ service = "plan/procedure"
         let mut g = graph(PLANNER_ONLY);
         edit(&mut g);
         g.check().unwrap_err()
+    }
+
+    #[test]
+    fn a_heartbeat_timeout_shorter_than_two_beats_is_refused() {
+        let mut g = CellGraph::default();
+        assert_eq!(g.heartbeat_service(), "cell/cell.heartbeat");
+        for bad in [1.5, 0.0, -3.0, f64::NAN, f64::INFINITY] {
+            g.heartbeat_timeout_s = bad;
+            let e = g.check().unwrap_err();
+            assert!(matches!(e, GraphError::BadHeartbeat(_)), "{bad}: {e}");
+            assert!(e.to_string().contains("heartbeat_timeout_s"), "{e}");
+        }
     }
 
     #[test]

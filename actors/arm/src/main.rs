@@ -70,7 +70,7 @@ fn run() -> Result<()> {
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<ExecuteRequest>()?;
     let output = bus.output::<ExecuteAck>()?;
-    serve(&args.actor, &[input.listener()], Duration::from_millis(250), || {
+    serve(&bus, &[input.listener()], Duration::from_millis(250), || {
         cell_bus::actor::answer_each(&input, &output, |req| actor.execute(req))
     })?;
     Ok(())

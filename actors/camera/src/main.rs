@@ -29,29 +29,24 @@ fn run() -> Result<()> {
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<ObserveRequest>()?;
     let output = bus.frame_output().context("the frame output")?;
-    serve(
-        &args.actor,
-        &[input.listener()],
-        Duration::from_secs(1),
-        || -> Result<()> {
-            input.drain_events()?;
-            while let Some(req) = input.take()? {
-                // a request of the history handed to a restarted camera, handled before
-                if !handled.is_new(req.request_id) {
-                    continue;
-                }
-                let (header, pixels) = observer.observe(&req);
-                if header.width_px > 0 && world.exists() {
-                    place_in_world(&world, &observer, &cell, &req.object.to_string());
-                }
-                output.send(header, &pixels)?;
-                handled
-                    .mark(req.request_id)
-                    .map_err(|e| anyhow!("the camera's record of handled requests: {e}"))?;
+    serve(&bus, &[input.listener()], Duration::from_secs(1), || -> Result<()> {
+        input.drain_events()?;
+        while let Some(req) = input.take()? {
+            // a request of the history handed to a restarted camera, handled before
+            if !handled.is_new(req.request_id) {
+                continue;
             }
-            Ok(())
-        },
-    )?;
+            let (header, pixels) = observer.observe(&req);
+            if header.width_px > 0 && world.exists() {
+                place_in_world(&world, &observer, &cell, &req.object.to_string());
+            }
+            output.send(header, &pixels)?;
+            handled
+                .mark(req.request_id)
+                .map_err(|e| anyhow!("the camera's record of handled requests: {e}"))?;
+        }
+        Ok(())
+    })?;
     Ok(())
 }
 

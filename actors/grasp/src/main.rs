@@ -21,7 +21,7 @@ fn run() -> Result<()> {
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<PolygonMsg>()?;
     let output = bus.output::<GraspChoice>()?;
-    serve(&args.actor, &[input.listener()], Duration::from_secs(1), || {
+    serve(&bus, &[input.listener()], Duration::from_secs(1), || {
         cell_bus::actor::answer_each(&input, &output, |req| Some(chooser.answer(req)))
     })?;
     Ok(())

@@ -41,7 +41,7 @@ fn run() -> Result<()> {
     let ack = bus.output::<ExecuteAck>()?;
     let measured = bus.output::<MeasuredConfig>()?;
     serve(
-        &args.actor,
+        &bus,
         &[input.listener()],
         Duration::from_millis(250),
         || -> Result<()> {

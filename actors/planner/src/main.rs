@@ -55,7 +55,7 @@ fn run() -> Result<()> {
     let input = bus.input::<PlanRequest>()?;
     let output = bus.output::<Procedure>()?;
     // the shared actor shell: `ready`, the WaitSet loop, SIGTERM/SIGINT, an orphan ends itself
-    cell_bus::actor::serve(&args.actor, &[input.listener()], Duration::from_secs(1), || {
+    cell_bus::actor::serve(&bus, &[input.listener()], Duration::from_secs(1), || {
         cell_bus::actor::answer_each(&input, &output, |req| Some(answer(&hand, &options, req)))
     })?;
     Ok(())

@@ -28,18 +28,13 @@ fn run() -> Result<()> {
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.frame_input()?;
     let output = bus.output::<PolygonMsg>()?;
-    serve(
-        &args.actor,
-        &[input.listener()],
-        Duration::from_secs(1),
-        || -> Result<()> {
-            input.drain_events()?;
-            while let Some(msg) = input.with_next(|h, px| outliner.answer(h, px))? {
-                output.send(msg)?;
-            }
-            Ok(())
-        },
-    )?;
+    serve(&bus, &[input.listener()], Duration::from_secs(1), || -> Result<()> {
+        input.drain_events()?;
+        while let Some(msg) = input.with_next(|h, px| outliner.answer(h, px))? {
+            output.send(msg)?;
+        }
+        Ok(())
+    })?;
     Ok(())
 }
 

@@ -32,6 +32,10 @@ pub struct Ports {
     /// Per service the sequencer receives on (full name), the actors that must work for
     /// a message to come ([`CellGraph::answerers_of`]): the ones killed when none comes.
     answerers: std::collections::HashMap<String, Vec<String>>,
+    /// Every actor's heartbeat.
+    pub heartbeats: cell_bus::Heartbeats,
+    /// How long an actor not waited on may be silent (`[cell] heartbeat_timeout_s`).
+    pub heartbeat_timeout: std::time::Duration,
 }
 
 /// The full name of the service between the sequencer and the actor of `kind`, of type
@@ -96,6 +100,8 @@ impl Ports {
                 .filter(|c| c.to == SEQUENCER)
                 .map(|c| (g.service_name(&c.service), g.answerers_of(&c.service)))
                 .collect(),
+            heartbeats: bus.heartbeats()?,
+            heartbeat_timeout: std::time::Duration::from_secs_f64(g.heartbeat_timeout_s),
         })
     }
 }

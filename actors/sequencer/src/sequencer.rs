@@ -165,6 +165,8 @@ pub struct Sequencer<S: Supervision> {
     job_faults: u32,
     /// Waits in a row that ended with hung actors killed ([`MAX_HANGS_IN_A_ROW`]).
     hangs_in_a_row: u32,
+    /// When each ready actor last sent its heartbeat (or became ready).
+    last_beat: std::collections::HashMap<String, Instant>,
     progress: Box<dyn FnMut(&Progress<'_>)>,
 }
 
@@ -190,6 +192,7 @@ impl<S: Supervision> Sequencer<S> {
             started: Instant::now(),
             job_faults: 0,
             hangs_in_a_row: 0,
+            last_beat: Default::default(),
             progress,
         }
     }
@@ -312,7 +315,49 @@ impl<S: Supervision> Sequencer<S> {
                 // an actor died: its answer may never come; the caller goes on from the journal
                 return Ok(Err(Wait::Died));
             }
+            let waited_on = self.ports.answerers(which(&self.ports)).to_vec();
+            self.watch_heartbeats(&waited_on)?;
         }
+    }
+
+    /// Kill the ready actors, other than `waited_on`, that sent no heartbeat for
+    /// `[cell] heartbeat_timeout_s`: a loop that no longer comes round is hung even when
+    /// nothing is asked of the actor (an answer timeout would find it only when it is next
+    /// asked). The actors the cell waits on are left to the answer timeout: they may be
+    /// busy with a long motion. Each kill is journaled as an `actor_hung` fault; the
+    /// supervisor restarts the actor by its policy, and its successor gets a whole timeout
+    /// from when it is ready.
+    fn watch_heartbeats(&mut self, waited_on: &[String]) -> Result<()> {
+        let now = Instant::now();
+        for actor in self.ports.heartbeats.drain()? {
+            self.last_beat.insert(actor, now);
+        }
+        let timeout = self.ports.heartbeat_timeout;
+        let mut silent = Vec::new();
+        for (actor, state) in self.sup.states() {
+            let last = *self.last_beat.entry(actor.clone()).or_insert(now);
+            if state != ActorState::Ready {
+                self.last_beat.insert(actor, now);
+            } else if !waited_on.contains(&actor) && now.duration_since(last) > timeout {
+                silent.push(actor);
+            }
+        }
+        if silent.is_empty() {
+            return Ok(());
+        }
+        for actor in self.sup.kill_hung(&silent) {
+            self.last_beat.insert(actor.clone(), now);
+            let message = format!(
+                "actor {actor} sent no heartbeat for {timeout:?} while the cell was not waiting on it: killed, to be restarted"
+            );
+            eprintln!("cell: {message}");
+            self.append(Event::Fault {
+                fault: FaultKind::ActorHung,
+                message,
+                measured: None,
+            })?;
+        }
+        Ok(())
     }
 
     /// No answer came within the deadline from `actors`: kill the running ones (alive

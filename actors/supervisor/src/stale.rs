@@ -23,7 +23,8 @@
 //! tag for its hash. A living creator wrote its tag before the file (step 1), and the
 //! node list is read after the file is seen, so a creation in progress is never taken.
 //! Only the cell's own services are looked at (their hashes come from the names in the
-//! graph, for both the publish-subscribe and the event service of each name).
+//! graph, for both the publish-subscribe and the event service of each name, and the
+//! cell's heartbeat event service).
 
 use iceoryx2::config::Config;
 use iceoryx2::node::{Node, NodeState, NodeView};
@@ -147,7 +148,7 @@ pub fn make_half_created(full_name: &str) -> std::io::Result<PathBuf> {
     Ok(file)
 }
 
-/// Every service of `cell`, publish-subscribe and event.
+/// Every service of `cell`, publish-subscribe and event, and its heartbeat event service.
 fn cell_services(config: &Config, cell: &CellGraph) -> Vec<ServiceFiles> {
     cell.services
         .iter()
@@ -157,6 +158,11 @@ fn cell_services(config: &Config, cell: &CellGraph) -> Vec<ServiceFiles> {
                 .into_iter()
                 .filter_map(move |p| ServiceFiles::of(config, &name, p))
         })
+        .chain(ServiceFiles::of(
+            config,
+            &cell.heartbeat_service(),
+            MessagingPattern::Event,
+        ))
         .collect()
 }
 

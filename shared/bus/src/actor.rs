@@ -5,7 +5,7 @@
 //! to reply in its crate's library; this is only the loop around it.
 
 use crate::messages::CellMessage;
-use crate::{BusError, Input, Output};
+use crate::{BusError, Endpoint, Input, Output};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
@@ -139,19 +139,27 @@ pub enum ServeError {
     },
 }
 
+/// The longest wait of [`serve`]'s loop between two heartbeats.
+pub const MAX_TICK: Duration = Duration::from_secs(1);
+
 /// Print `ready ACTOR`, then call `on_wake` once at once and again whenever one of
-/// `listeners` is notified (or every `tick`), until SIGTERM or SIGINT (then `Ok`), or
-/// until the parent process is gone: a supervisor killed outright cannot stop its
-/// actors, so an orphaned actor ends itself after the request under way (the next
-/// cell's supervisor spawns its own).
+/// `listeners` is notified (or every `tick`, at most [`MAX_TICK`]), until SIGTERM or
+/// SIGINT (then `Ok`), or until the parent process is gone: a supervisor killed outright
+/// cannot stop its actors, so an orphaned actor ends itself after the request under way
+/// (the next cell's supervisor spawns its own).
 /// `on_wake` drains its inputs and answers; an error from it ends the loop (the
-/// supervisor restarts the actor by its policy).
+/// supervisor restarts the actor by its policy). Before each wait the loop sends the
+/// actor's heartbeat on `bus` ([`Endpoint::heartbeat`]): an actor whose loop is stuck
+/// falls silent, and the cell kills it when it is not waiting on it
+/// (`[cell] heartbeat_timeout_s`).
 pub fn serve<E: std::fmt::Display>(
-    actor: &str,
+    bus: &Endpoint,
     listeners: &[&Listener<ipc::Service>],
     tick: Duration,
     mut on_wake: impl FnMut() -> Result<(), E>,
 ) -> Result<(), ServeError> {
+    let actor = bus.actor();
+    let tick = tick.min(MAX_TICK);
     let ws_err = |e: &dyn std::fmt::Display| ServeError::WaitSet {
         actor: actor.to_string(),
         message: e.to_string(),
@@ -164,6 +172,10 @@ pub fn serve<E: std::fmt::Display>(
     for l in listeners {
         guards.push(waitset.attach_notification(*l).map_err(|e| ws_err(&e))?);
     }
+    let heartbeat = bus.heartbeat().map_err(|e| ServeError::Handler {
+        actor: actor.to_string(),
+        message: e.to_string(),
+    })?;
     let parent = std::os::unix::process::parent_id();
     // a supervisor gone already leaves a broken pipe: not a panic
     let _ = writeln!(std::io::stdout(), "ready {actor}").and_then(|()| std::io::stdout().flush());
@@ -173,6 +185,10 @@ pub fn serve<E: std::fmt::Display>(
             return Ok(());
         }
         on_wake().map_err(|e| ServeError::Handler {
+            actor: actor.to_string(),
+            message: e.to_string(),
+        })?;
+        heartbeat.beat().map_err(|e| ServeError::Handler {
             actor: actor.to_string(),
             message: e.to_string(),
         })?;

@@ -20,4 +20,4 @@ pub mod ports;
 pub mod sim;
 
 pub use messages::{CellMessage, MessageError};
-pub use ports::{BusError, Endpoint, FrameInput, FrameOutput, Input, Output};
+pub use ports::{BusError, Endpoint, FrameInput, FrameOutput, Heartbeat, Heartbeats, Input, Output};

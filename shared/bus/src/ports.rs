@@ -440,3 +440,109 @@ impl FrameInput {
         drain(&self.listener, &self.actor, &self.service)
     }
 }
+
+/// Notifiers the heartbeat service admits: every actor's, with room for a restarted
+/// actor's while its dead predecessor's is not yet cleaned up.
+pub const HEARTBEAT_NOTIFIERS: usize = 64;
+
+/// An actor's heartbeat: a notifier on the cell's heartbeat event service
+/// ([`shared::cell_graph::CellGraph::heartbeat_service`]), its event id the actor's index in
+/// the graph. [`crate::actor::serve`] beats at every wake of the actor's loop.
+pub struct Heartbeat {
+    notifier: Notifier<ipc::Service>,
+    id: EventId,
+    actor: String,
+}
+
+/// The other end: which actors beat since the last look.
+pub struct Heartbeats {
+    listener: Listener<ipc::Service>,
+    actors: Vec<String>,
+}
+
+impl Endpoint {
+    fn heartbeat_events(&self) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, BusError> {
+        let name = self.graph.heartbeat_service();
+        self.node
+            .service_builder(&self.service_name(&name)?)
+            .event()
+            .max_notifiers(HEARTBEAT_NOTIFIERS)
+            .notifier_dead_event(DEAD_NOTIFIER)
+            .open_or_create()
+            .map_err(|e| self.err("event service", &name, e))
+    }
+
+    /// This actor's heartbeat.
+    pub fn heartbeat(&self) -> Result<Heartbeat, BusError> {
+        let index = self
+            .graph
+            .actors
+            .iter()
+            .position(|a| a.name == self.actor)
+            .ok_or_else(|| {
+                self.err(
+                    "heartbeat",
+                    &self.graph.heartbeat_service(),
+                    "the actor is not in the graph",
+                )
+            })?;
+        let notifier = self
+            .heartbeat_events()?
+            .notifier_builder()
+            .create()
+            .map_err(|e| self.err("notifier", &self.graph.heartbeat_service(), e))?;
+        Ok(Heartbeat {
+            notifier,
+            id: EventId::new(index),
+            actor: self.actor.clone(),
+        })
+    }
+
+    /// The heartbeats of every actor of the graph (the sequencer's end).
+    pub fn heartbeats(&self) -> Result<Heartbeats, BusError> {
+        let listener = self
+            .heartbeat_events()?
+            .listener_builder()
+            .create()
+            .map_err(|e| self.err("listener", &self.graph.heartbeat_service(), e))?;
+        Ok(Heartbeats {
+            listener,
+            actors: self.graph.actors.iter().map(|a| a.name.clone()).collect(),
+        })
+    }
+}
+
+impl Heartbeat {
+    /// Say the actor's loop is alive.
+    pub fn beat(&self) -> Result<(), BusError> {
+        self.notifier
+            .notify_with_custom_event_id(self.id)
+            .map(|_| ())
+            .map_err(|e| BusError::Iceoryx {
+                actor: self.actor.clone(),
+                what: "heartbeat",
+                name: "notify".into(),
+                message: e.to_string(),
+            })
+    }
+}
+
+impl Heartbeats {
+    /// The actors that beat since the last call (each once), without waiting.
+    pub fn drain(&self) -> Result<Vec<String>, BusError> {
+        let mut beat = std::collections::BTreeSet::new();
+        self.listener
+            .try_wait(|a| {
+                if let Some(name) = self.actors.get(a.id.as_value()) {
+                    beat.insert(name.clone());
+                }
+            })
+            .map_err(|e| BusError::Iceoryx {
+                actor: "sequencer".into(),
+                what: "heartbeats",
+                name: "try_wait_all".into(),
+                message: e.to_string(),
+            })?;
+        Ok(beat.into_iter().collect())
+    }
+}
