@@ -22,6 +22,29 @@ use std::time::Duration;
 
 /// Read the cell's lines until `n` adjustment steps have begun (each line waited for at
 /// most `timeout`); a silent or ended cell fails the test with its output.
+/// Stop process `pid` (alive, silent: hung).
+fn sigstop(pid: u32) {
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(pid as i32),
+        nix::sys::signal::Signal::SIGSTOP,
+    )
+    .unwrap();
+}
+
+/// `cellctl journal STATE list` names `what`.
+fn assert_journal_lists(state: &std::path::Path, what: &str) {
+    let journal = Command::new(common::cellctl())
+        .arg("journal")
+        .arg(state)
+        .arg("list")
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&journal.stdout).contains(what),
+        "no {what} in {journal:?}"
+    );
+}
+
 fn until_steps_begun(cell: &mut cellctl::soak::Cell, n: usize, timeout: Duration) {
     let mut begun = 0;
     while begun < n {
@@ -136,11 +159,7 @@ fn a_hung_actor_is_killed_at_the_answer_timeout_and_the_job_completes() {
     let mut cell = rig.cell(&state).unwrap();
     until_steps_begun(&mut cell, 3, Duration::from_secs(120));
     let pid = cell.actor_pid("hand").expect("the hand actor runs");
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(pid as i32),
-        nix::sys::signal::Signal::SIGSTOP,
-    )
-    .unwrap();
+    sigstop(pid);
     let (st, out) = cell.wait(Duration::from_secs(300)).unwrap();
     assert!(st.success(), "cellctl run failed:\n{out}");
     assert!(
@@ -149,16 +168,7 @@ fn a_hung_actor_is_killed_at_the_answer_timeout_and_the_job_completes() {
     );
     let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert!(jobs[&1].reconciled >= 1, "{jobs:?}");
-    let journal = Command::new(common::cellctl())
-        .arg("journal")
-        .arg(&state)
-        .arg("list")
-        .output()
-        .unwrap();
-    assert!(
-        String::from_utf8_lossy(&journal.stdout).contains("actor_hung"),
-        "{journal:?}"
-    );
+    assert_journal_lists(&state, "actor_hung");
 }
 
 /// An actor hung while the cell asks it nothing (the camera, SIGSTOPped during the
@@ -175,11 +185,7 @@ fn an_actor_hung_while_idle_is_found_by_its_missing_heartbeat() {
     until_steps_begun(&mut cell, 1, Duration::from_secs(120));
     let pid = cell.actor_pid("camera").expect("the camera actor runs");
     let stopped = std::time::Instant::now();
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(pid as i32),
-        nix::sys::signal::Signal::SIGSTOP,
-    )
-    .unwrap();
+    sigstop(pid);
     // the world as each job is delivered (the end checks follow each object from there)
     let mut seen = BTreeMap::new();
     let st = loop {
@@ -205,16 +211,7 @@ fn an_actor_hung_while_idle_is_found_by_its_missing_heartbeat() {
     assert!(stopped.elapsed() < Duration::from_secs(200), "{:?}", stopped.elapsed());
     let jobs = check_finished(&rig, &state, &seen).unwrap();
     assert_eq!(jobs.len(), 2, "{jobs:?}");
-    let journal = Command::new(common::cellctl())
-        .arg("journal")
-        .arg(&state)
-        .arg("list")
-        .output()
-        .unwrap();
-    assert!(
-        String::from_utf8_lossy(&journal.stdout).contains("actor_hung"),
-        "{journal:?}"
-    );
+    assert_journal_lists(&state, "actor_hung");
 }
 
 /// `cellctl estop` while the cell adjusts: the e-stop is journaled, the arm stops

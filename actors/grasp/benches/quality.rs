@@ -10,7 +10,7 @@ use criterion::{BenchmarkId, Criterion, Throughput, black_box, criterion_group};
 use grasp::quality::epsilon::ball_radius_baseline;
 use grasp::quality::epsilon_inf::ball_radius_inf_baseline;
 use grasp::sampling::sample_boundary;
-use grasp::select::{CentreRule, FingertipSet, GraspSettings, PlanBound, PlanSummary, Reconfigure, Select, find_grasp};
+use grasp::select::{CentreRule, FingertipSet, GraspSettings, PlanEveryCandidate, Reconfigure, Select, find_grasp};
 use grasp::{Contact, EdgeWrenches, GraspObject, Measure, ObjectFile, PlannerReconfigure, WrenchFrame};
 use rand::SeedableRng;
 use shared::{HandConfig, HandSpec, Outline};
@@ -130,23 +130,6 @@ fn selection_inputs() -> (
     let current: HandConfig =
         serde_json::from_str(&std::fs::read_to_string(repo("config/examples/current-3d.json")).unwrap()).unwrap();
     (hand, current, sets, settings, planner)
-}
-
-/// The baseline of the selection: the same planner with a bound of zero, so that every
-/// candidate is planned (as before candidates were skipped by their bound).
-struct PlanEveryCandidate<'a>(&'a PlannerReconfigure);
-
-impl Reconfigure for PlanEveryCandidate<'_> {
-    fn plan(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanSummary, String> {
-        self.0.plan(hand, start, target)
-    }
-
-    fn lower_bound(&self, _: &HandSpec, _: &HandConfig, _: &HandConfig) -> Result<PlanBound, String> {
-        Ok(PlanBound {
-            presses: 0,
-            time_s: 0.0,
-        })
-    }
 }
 
 fn bench_selection(c: &mut Criterion) {

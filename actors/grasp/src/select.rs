@@ -57,6 +57,23 @@ pub trait Reconfigure: Sync {
     fn lower_bound(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanBound, String>;
 }
 
+/// `planner` with a lower bound of zero: every candidate is planned. The baseline the
+/// bound's skipping is measured and tested against (the bench, the selection's tests).
+pub struct PlanEveryCandidate<'a>(pub &'a dyn Reconfigure);
+
+impl Reconfigure for PlanEveryCandidate<'_> {
+    fn plan(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanSummary, String> {
+        self.0.plan(hand, start, target)
+    }
+
+    fn lower_bound(&self, _: &HandSpec, _: &HandConfig, _: &HandConfig) -> Result<PlanBound, String> {
+        Ok(PlanBound {
+            presses: 0,
+            time_s: 0.0,
+        })
+    }
+}
+
 /// How the winner is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]

@@ -8,9 +8,7 @@ use grasp::centre::region::feasible_region;
 use grasp::centre::{CentreProblem, cyclic_order, special_centre, target_config};
 use grasp::sampling::sample_boundary;
 use grasp::search::{SearchOptions, search};
-use grasp::select::{
-    CentreKind, CentreRule, FingertipSet, GraspSettings, PlanBound, PlanSummary, Reconfigure, Select, find_grasp,
-};
+use grasp::select::{CentreKind, CentreRule, FingertipSet, GraspSettings, PlanEveryCandidate, Select, find_grasp};
 use grasp::{GraspError, GraspObject, Measure, PlannerReconfigure, Rejection};
 use rand::SeedableRng;
 use shared::{HandConfig, HandSpec, Limits, Outline};
@@ -374,22 +372,6 @@ fn selection_is_the_same_whatever_the_thread_count() {
     assert_eq!(one.reason, three.reason);
 }
 
-/// A planner whose bound is zero: every candidate is planned.
-struct Unbounded<'a>(&'a dyn Reconfigure);
-
-impl Reconfigure for Unbounded<'_> {
-    fn plan(&self, hand: &HandSpec, start: &HandConfig, target: &HandConfig) -> Result<PlanSummary, String> {
-        self.0.plan(hand, start, target)
-    }
-
-    fn lower_bound(&self, _: &HandSpec, _: &HandConfig, _: &HandConfig) -> Result<PlanBound, String> {
-        Ok(PlanBound {
-            presses: 0,
-            time_s: 0.0,
-        })
-    }
-}
-
 #[test]
 fn skipping_candidates_by_the_planners_bound_never_changes_the_choice() {
     // The cell's planner (`exact`, the shipped time model): candidates are planned in the order
@@ -406,7 +388,7 @@ fn skipping_candidates_by_the_planners_bound_never_changes_the_choice() {
         };
         let obj = box_object();
         let fast = find_grasp(&obj, &hand3(), &current3(), &[], &s, &planner).unwrap();
-        let full = find_grasp(&obj, &hand3(), &current3(), &[], &s, &Unbounded(&planner)).unwrap();
+        let full = find_grasp(&obj, &hand3(), &current3(), &[], &s, &PlanEveryCandidate(&planner)).unwrap();
         assert_eq!(fast.chosen.centre, full.chosen.centre, "{select:?} {seed}");
         assert_eq!(fast.chosen.target, full.chosen.target);
         assert_eq!(fast.chosen.plan, full.chosen.plan);

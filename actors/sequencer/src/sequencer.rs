@@ -347,16 +347,22 @@ impl<S: Supervision> Sequencer<S> {
         }
         for actor in self.sup.kill_hung(&silent) {
             self.last_beat.insert(actor.clone(), now);
-            let message = format!(
+            self.journal_hung(format!(
                 "actor {actor} sent no heartbeat for {timeout:?} while the cell was not waiting on it: killed, to be restarted"
-            );
-            eprintln!("cell: {message}");
-            self.append(Event::Fault {
-                fault: FaultKind::ActorHung,
-                message,
-                measured: None,
-            })?;
+            ))?;
         }
+        Ok(())
+    }
+
+    /// Say on standard error and journal, as an `actor_hung` fault, that an actor was
+    /// killed as hung.
+    fn journal_hung(&mut self, message: String) -> Result<()> {
+        eprintln!("cell: {message}");
+        self.append(Event::Fault {
+            fault: FaultKind::ActorHung,
+            message,
+            measured: None,
+        })?;
         Ok(())
     }
 
@@ -369,16 +375,10 @@ impl<S: Supervision> Sequencer<S> {
             self.hangs_in_a_row += 1;
         }
         for actor in &killed {
-            let message = format!(
+            self.journal_hung(format!(
                 "actor {actor} gave no answer within {:?}: killed, to be restarted",
                 self.opts.answer_timeout
-            );
-            eprintln!("cell: {message}");
-            self.append(Event::Fault {
-                fault: FaultKind::ActorHung,
-                message,
-                measured: None,
-            })?;
+            ))?;
         }
         if self.hangs_in_a_row >= MAX_HANGS_IN_A_ROW {
             bail!(
