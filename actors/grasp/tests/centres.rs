@@ -42,6 +42,24 @@ fn settings(seed: u64) -> GraspSettings {
     }
 }
 
+/// The chosen candidate of `out` passes the independent check (gamma 45°, clearance 5 mm,
+/// mu 0.5: the settings of these tests).
+fn check_chosen(out: &grasp::select::GraspOutcome) {
+    let c = &out.chosen;
+    check_independently(
+        &c.contacts,
+        c.thumb,
+        c.centre,
+        &c.target,
+        c.yaw_deg,
+        &out.limits,
+        45.0,
+        5.0,
+        0.5,
+    )
+    .unwrap_or_else(|e| panic!("centre {:?}: {e}", c.centre));
+}
+
 fn current3() -> HandConfig {
     HandConfig::new(vec![0.0, 120.0, 240.0], vec![100.0, 100.0, 100.0])
 }
@@ -114,18 +132,7 @@ fn chosen_grasp_is_valid_and_reproducible() {
     assert_eq!(a.chosen.contacts, b.chosen.contacts);
     assert_eq!(a.reason, b.reason);
     let c = &a.chosen;
-    check_independently(
-        &c.contacts,
-        c.thumb,
-        c.centre,
-        &c.target,
-        c.yaw_deg,
-        &a.limits,
-        45.0,
-        5.0,
-        0.5,
-    )
-    .unwrap();
+    check_chosen(&a);
     assert!(c.quality >= a.best_quality * 0.9 - 1e-12);
     assert!(
         a.candidates_considered >= 1 && a.reason.contains("shortest modelled"),
@@ -192,18 +199,7 @@ fn two_digit_hand_grasps_on_the_segment() {
     let cur = HandConfig::new(vec![0.0, 180.0], vec![100.0, 100.0]);
     let out = find_grasp(&obj, &hand, &cur, &[], &settings(2), &TravelCost).unwrap();
     let c = &out.chosen;
-    check_independently(
-        &c.contacts,
-        c.thumb,
-        c.centre,
-        &c.target,
-        c.yaw_deg,
-        &out.limits,
-        45.0,
-        5.0,
-        0.5,
-    )
-    .unwrap();
+    check_chosen(&out);
     assert!((c.target.theta_deg[1] - 180.0).abs() < 1e-6);
 }
 
@@ -493,16 +489,5 @@ fn a_centre_keeping_a_finger_as_it_is_saves_its_press() {
         })
         .collect();
     assert_eq!(kept.len(), 1, "{:?}", c.target);
-    check_independently(
-        &c.contacts,
-        c.thumb,
-        c.centre,
-        &c.target,
-        c.yaw_deg,
-        &out.limits,
-        45.0,
-        5.0,
-        0.5,
-    )
-    .unwrap_or_else(|e| panic!("centre {:?}: {e}", c.centre));
+    check_chosen(&out);
 }
