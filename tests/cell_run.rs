@@ -171,8 +171,8 @@ fn a_hung_actor_is_killed_at_the_answer_timeout_and_the_job_completes() {
     assert_journal_lists(&state, "actor_hung");
 }
 
-/// An actor hung while the cell asks it nothing (the camera, SIGSTOPped during the
-/// reconfiguration of the first of two jobs) is found by its missing heartbeat, not when
+/// An actor hung while the cell asks it nothing (the camera, SIGSTOPped as the first of
+/// two jobs begins its grasp search) is found by its missing heartbeat, not when
 /// it is next asked: the sequencer kills it within `[cell] heartbeat_timeout_s` (5 s)
 /// of silence, journals an `actor_hung` fault, the supervisor restarts it, and the second
 /// job's photograph is taken by its successor. With the answer timeout at 300 s, a cell
@@ -182,7 +182,21 @@ fn an_actor_hung_while_idle_is_found_by_its_missing_heartbeat() {
     let rig = common::rig(&["011_banana", "013_apple"], 2.0, 300.0);
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
-    until_steps_begun(&mut cell, 1, Duration::from_secs(120));
+    // the first job's photograph is taken: the grasp search, the plan, the procedure and
+    // the grasp motion (about 10 s at time scale 2) come before the camera is asked again
+    loop {
+        match cell.next(Duration::from_secs(120)).unwrap() {
+            Next::Line(l)
+                if l.progress()
+                    .is_some_and(|(j, w)| j == Some(1) && w.starts_with("grasp search")) =>
+            {
+                break;
+            }
+            Next::Line(_) => {}
+            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
+            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
+        }
+    }
     let pid = cell.actor_pid("camera").expect("the camera actor runs");
     let stopped = std::time::Instant::now();
     sigstop(pid);
