@@ -20,7 +20,8 @@
 //! apart counter-clockwise.)
 //!
 //! **The extension condition is one equation along it**: `g` is continuous on the arc,
-//! sampled at [`ARC_SAMPLES`] points; each sign change is bisected to machine precision. Two
+//! sampled at [`ARC_SAMPLES`] points (those inside the fingertips' bounding box: a valid
+//! centre lies inside their hull); each sign change is bisected to machine precision. Two
 //! conditions in two unknowns: isolated centres, usually none or one or two per finger. Only
 //! one finger can be kept (two would be four conditions); `θ = 180°` (the arc degenerates
 //! into the chord) is skipped. Whether a centre is valid (eq. 1–7) is the caller's check.
@@ -29,12 +30,16 @@ use super::CentreProblem;
 use shared::HandConfig;
 use std::f64::consts::TAU;
 
-/// Samples of the arc searched for sign changes of `g`.
-pub const ARC_SAMPLES: usize = 256;
+/// Samples of the arc searched for sign changes of `g` (every half degree of the circle).
+/// Two roots closer than a sample step are both missed: with 256 samples a pair on the
+/// bundled large clamp was (`cellctl compare` on the bundled four: 18.7 % instead of 27.8 %);
+/// 720 and 2048 find the same centres on every object measured.
+pub const ARC_SAMPLES: usize = 720;
 
 /// The centres of `problem` at which finger `j` (for each `j` in `1..n`) keeps the angle
 /// and the extension relative to the thumb's that it has in `current`; not checked against
-/// the constraints. Each comes with the finger it keeps.
+/// the constraints, but only inside the fingertips' bounding box (a valid centre lies inside
+/// their hull). Each comes with the finger it keeps.
 pub fn keeping_centres(problem: &CentreProblem, current: &HandConfig) -> Vec<([f64; 2], usize)> {
     let f = problem.fingertips;
     let n = f.len();
@@ -42,20 +47,37 @@ pub fn keeping_centres(problem: &CentreProblem, current: &HandConfig) -> Vec<([f
     if current.theta_deg.len() != n || current.d_mm.len() != n {
         return out;
     }
+    let bbox = f.iter().fold(
+        [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
+        |b, c| [b[0].min(c.x), b[1].min(c.y), b[2].max(c.x), b[3].max(c.y)],
+    );
     let f0 = f[problem.thumb].pos();
     for j in 1..n {
         let fj = f[(problem.thumb + j) % n].pos();
         let rel = current.d_mm[j] - current.d_mm[0];
-        for p in arc_roots(f0, fj, current.theta_deg[j].to_radians(), rel) {
+        for p in arc_roots(f0, fj, current.theta_deg[j].to_radians(), rel, bbox) {
             out.push((p, j));
         }
     }
     out
 }
 
-/// The points `p` seeing `a → b` under the counter-clockwise angle `theta` (radians) with
-/// `|b − p| − |a − p| = rel`.
-fn arc_roots(a: [f64; 2], b: [f64; 2], theta: f64, rel: f64) -> Vec<[f64; 2]> {
+/// `(cos ψ, sin ψ)` at the [`ARC_SAMPLES`] + 1 sample angles of the circle.
+fn unit_circle() -> &'static [(f64, f64)] {
+    static TABLE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..=ARC_SAMPLES)
+            .map(|k| {
+                let psi = TAU * k as f64 / ARC_SAMPLES as f64;
+                (psi.cos(), psi.sin())
+            })
+            .collect()
+    })
+}
+
+/// The points `p` inside `bbox` (`[x0, y0, x1, y1]`) seeing `a → b` under the
+/// counter-clockwise angle `theta` (radians) with `|b − p| − |a − p| = rel`.
+fn arc_roots(a: [f64; 2], b: [f64; 2], theta: f64, rel: f64, bbox: [f64; 4]) -> Vec<[f64; 2]> {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let half = 0.5 * dx.hypot(dy);
     let s = theta.sin();
@@ -65,20 +87,21 @@ fn arc_roots(a: [f64; 2], b: [f64; 2], theta: f64, rel: f64) -> Vec<[f64; 2]> {
     let (ux, uy) = (dx / (2.0 * half), dy / (2.0 * half));
     let m = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
     let (oy, r) = (theta.cos() / s, 1.0 / s.abs());
-    // The arc's point at parameter ψ, in table coordinates, if on the arc's side.
-    let at = |psi: f64| {
-        let (x, y) = (r * psi.cos(), oy + r * psi.sin());
-        (y * s > 0.0).then(|| [m[0] + half * (x * ux - y * uy), m[1] + half * (x * uy + y * ux)])
+    // The arc's point at (cos ψ, sin ψ), in table coordinates, if on the arc's side and in
+    // the box.
+    let at = |(c, sn): (f64, f64)| {
+        let (x, y) = (r * c, oy + r * sn);
+        let p = [m[0] + half * (x * ux - y * uy), m[1] + half * (x * uy + y * ux)];
+        (y * s > 0.0 && p[0] >= bbox[0] && p[0] <= bbox[2] && p[1] >= bbox[1] && p[1] <= bbox[3]).then_some(p)
     };
-    let g = |p: [f64; 2]| (b[0] - p[0]).hypot(b[1] - p[1]) - (a[0] - p[0]).hypot(a[1] - p[1]) - rel;
-    let psi = |k: usize| TAU * k as f64 / ARC_SAMPLES as f64;
+    let dist = |p: [f64; 2], q: [f64; 2]| ((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1])).sqrt();
+    let g = |p: [f64; 2]| dist(p, b) - dist(p, a) - rel;
+    let samples: Vec<Option<([f64; 2], f64)>> = unit_circle().iter().map(|&cs| at(cs).map(|p| (p, g(p)))).collect();
     let mut roots = Vec::new();
     for k in 0..ARC_SAMPLES {
-        let (lo, hi) = (psi(k), psi(k + 1));
-        let (Some(p), Some(q)) = (at(lo), at(hi)) else {
+        let (Some((p, gp)), Some((_, gq))) = (samples[k], samples[k + 1]) else {
             continue;
         };
-        let (gp, gq) = (g(p), g(q));
         if gp == 0.0 {
             roots.push(p);
             continue;
@@ -86,10 +109,14 @@ fn arc_roots(a: [f64; 2], b: [f64; 2], theta: f64, rel: f64) -> Vec<[f64; 2]> {
         if gp.signum() == gq.signum() {
             continue;
         }
-        let (mut lo, mut hi, mut glo) = (lo, hi, gp);
+        // Bisection on ψ between the two samples.
+        let step = TAU / ARC_SAMPLES as f64;
+        let (mut lo, mut hi, mut glo) = (k as f64 * step, (k + 1) as f64 * step, gp);
+        let mut last = p;
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
-            let Some(pm) = at(mid) else { break };
+            let Some(pm) = at((mid.cos(), mid.sin())) else { break };
+            last = pm;
             let gm = g(pm);
             if gm.signum() == glo.signum() {
                 (lo, glo) = (mid, gm);
@@ -97,9 +124,7 @@ fn arc_roots(a: [f64; 2], b: [f64; 2], theta: f64, rel: f64) -> Vec<[f64; 2]> {
                 hi = mid;
             }
         }
-        if let Some(p) = at(0.5 * (lo + hi)) {
-            roots.push(p);
-        }
+        roots.push(last);
     }
     roots
 }
@@ -110,6 +135,8 @@ mod tests {
     use crate::Contact;
     use crate::centre::target_config;
     use shared::Limits;
+
+    const BIG: [f64; 4] = [-1e9, -1e9, 1e9, 1e9];
 
     fn c(x: f64, y: f64) -> Contact {
         Contact { x, y, nx: 0.0, ny: 0.0 }
@@ -160,17 +187,17 @@ mod tests {
     fn the_arc_is_on_the_chords_left_below_180_degrees_and_on_its_right_above() {
         let (a, b) = ([-1.0, 0.0], [1.0, 0.0]);
         // rel = 0: the perpendicular bisector meets the arc at (0, ±1) for 90° / 270°.
-        let up = arc_roots(a, b, 90f64.to_radians(), 0.0);
+        let up = arc_roots(a, b, 90f64.to_radians(), 0.0, BIG);
         assert!(
             up.iter().any(|p| p[0].abs() < 1e-9 && (p[1] - 1.0).abs() < 1e-9),
             "{up:?}"
         );
-        let down = arc_roots(a, b, 270f64.to_radians(), 0.0);
+        let down = arc_roots(a, b, 270f64.to_radians(), 0.0, BIG);
         assert!(
             down.iter().any(|p| p[0].abs() < 1e-9 && (p[1] + 1.0).abs() < 1e-9),
             "{down:?}"
         );
         // A relative extension longer than the chord cannot be had.
-        assert!(arc_roots(a, b, 90f64.to_radians(), 2.5).is_empty());
+        assert!(arc_roots(a, b, 90f64.to_radians(), 2.5, BIG).is_empty());
     }
 }
