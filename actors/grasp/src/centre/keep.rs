@@ -31,9 +31,10 @@ use shared::HandConfig;
 use std::f64::consts::TAU;
 
 /// Samples of the arc searched for sign changes of `g` (every half degree of the circle).
-/// Two roots closer than a sample step are both missed: with 256 samples a pair on the
-/// bundled large clamp was (`cellctl compare` on the bundled four: 18.7 % instead of 27.8 %);
-/// 720 and 2048 find the same centres on every object measured.
+/// A sign change between two samples that come back to the same sign is not seen: with 256
+/// samples a centre on the bundled large clamp was missed (`cellctl compare` on the bundled
+/// four: 18.7 % instead of 27.8 %); 720 and 2048 give the same figures on every object
+/// measured.
 pub const ARC_SAMPLES: usize = 720;
 
 /// The centres of `problem` at which finger `j` (for each `j` in `1..n`) keeps the angle
