@@ -43,5 +43,6 @@ pub use read_view::ReadView;
 pub use scan::Finding;
 pub use shared::journal::CellState;
 pub use store::{
-    JournalStore, OpenOptions, OpenReport, QUARANTINE_TREE, Quarantined, RECORDS_TREE, Recovery, Truncation,
+    JournalStore, LOCK_WAIT, OpenOptions, OpenReport, QUARANTINE_TREE, Quarantined, RECORDS_TREE, Recovery, Truncation,
+    open_sled,
 };

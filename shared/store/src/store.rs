@@ -86,10 +86,11 @@ fn now_unix_ms() -> u64 {
 /// How long [`JournalStore::open`] waits for sled's directory lock.
 pub const LOCK_WAIT: Duration = Duration::from_secs(2);
 
-/// Open sled, waiting up to [`LOCK_WAIT`] for its lock: after a `JournalStore` is
-/// dropped, sled's background threads may hold the lock file open for a few more
-/// milliseconds. A journal held by a running cell is still refused (after the wait).
-fn open_sled(dir: &Path) -> sled::Result<sled::Db> {
+/// Open sled, waiting up to [`LOCK_WAIT`] for its lock: after a `JournalStore` (or a
+/// `sled::Db`) is dropped, sled's background threads may hold the lock file open for a few
+/// more milliseconds. A journal held by a running cell is still refused (after the wait).
+/// Tools and tests that open a journal's sled directly use this too.
+pub fn open_sled(dir: &Path) -> sled::Result<sled::Db> {
     let deadline = Instant::now() + LOCK_WAIT;
     loop {
         match sled::Config::new().path(dir).open() {

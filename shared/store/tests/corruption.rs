@@ -31,7 +31,7 @@ fn build(dir: &Path) {
 
 /// Change the stored entries directly in sled, as a disk or a bug would.
 fn tamper(dir: &Path, f: impl FnOnce(&sled::Tree)) {
-    let db = sled::open(dir).unwrap();
+    let db = journal_store::open_sled(dir).unwrap();
     let t = db.open_tree(RECORDS_TREE).unwrap();
     f(&t);
     db.flush().unwrap();
@@ -83,7 +83,7 @@ fn flipped_byte_in_a_record_is_refused_at_its_seq_then_truncated() {
     let dir = tempfile::tempdir().unwrap();
     build(dir.path());
     let original = {
-        let db = sled::open(dir.path()).unwrap();
+        let db = journal_store::open_sled(dir.path()).unwrap();
         db.open_tree(RECORDS_TREE)
             .unwrap()
             .get(Record::key(17))

@@ -89,7 +89,7 @@ fn verify_says_where_a_corrupted_journal_breaks() {
         }
     }
     {
-        let db = sled::open(dir.path()).unwrap();
+        let db = journal_store::open_sled(dir.path()).unwrap();
         let t = db.open_tree(RECORDS_TREE).unwrap();
         let mut v = t.get(Record::key(12)).unwrap().unwrap().to_vec();
         v[20] ^= 0x10;
