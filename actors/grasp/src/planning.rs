@@ -34,10 +34,6 @@ impl Reconfigure for PlannerReconfigure {
             start: start.clone(),
             target: target.clone(),
         };
-        let b = planner::lower_bound(&problem, &self.options).map_err(|e| e.to_string())?;
-        Ok(PlanBound {
-            presses: b.presses,
-            time_s: b.time_s,
-        })
+        planner::lower_bound(&problem, &self.options).map_err(|e| e.to_string())
     }
 }

@@ -35,14 +35,9 @@ pub struct PlanSummary {
     pub procedure: serde_json::Value,
 }
 
-/// What no procedure between two configurations can beat.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct PlanBound {
-    /// Presses at least.
-    pub presses: usize,
-    /// Modelled duration at least, seconds.
-    pub time_s: f64,
-}
+/// What no procedure between two configurations can beat: the planner's own bound
+/// ([`planner::lower_bound`]).
+pub use planner::time::Bound as PlanBound;
 
 /// The adjustment planner as the grasp search needs it (implemented with the
 /// `planner` crate by the CLI and the actor).
@@ -83,6 +78,17 @@ pub enum Select {
     Time,
     /// Fewest presses (the report's choice, used with the `paper` planner).
     Report,
+}
+
+impl Select {
+    /// The rule's criteria for a procedure of `presses` presses and `time_s` seconds, first
+    /// the one that decides (smaller is better), then the tie-breaker after quality.
+    fn criteria(self, presses: usize, time_s: f64) -> (f64, f64) {
+        match self {
+            Select::Time => (time_s, presses as f64),
+            Select::Report => (presses as f64, time_s),
+        }
+    }
 }
 
 /// Which centres a (grasp, fingertip set, thumb assignment) offers.
@@ -578,10 +584,7 @@ pub fn find_grasp(
         rejections.add(*r);
     }
     let planned_grasps = per_grasp.values().filter(|r| r.is_none()).count();
-    let key = |c: &Candidate| match settings.select {
-        Select::Time => (c.plan.time_s, c.plan.presses as f64),
-        Select::Report => (c.plan.presses as f64, c.plan.time_s),
-    };
+    let key = |c: &Candidate| settings.select.criteria(c.plan.presses, c.plan.time_s);
     let Some(best_idx) = (0..ok.len()).min_by(|&a, &b| {
         let (ka, kb) = (key(&ok[a]), key(&ok[b]));
         ka.0.total_cmp(&kb.0)
@@ -678,10 +681,7 @@ fn plan_by_bound(
     planner: &dyn Reconfigure,
 ) -> Vec<Result<Candidate, Rejection>> {
     // The first selection criterion of a plan and of a bound (seconds or presses).
-    let first = |presses: usize, time_s: f64| match select {
-        Select::Time => time_s,
-        Select::Report => presses as f64,
-    };
+    let first = |presses: usize, time_s: f64| select.criteria(presses, time_s).0;
     let bound_of = |i: usize| {
         let b = prepared[i]
             .as_ref()

@@ -452,12 +452,16 @@ pub struct Heartbeat {
     notifier: Notifier<ipc::Service>,
     id: EventId,
     actor: String,
+    service: String,
 }
 
 /// The other end: which actors beat since the last look.
 pub struct Heartbeats {
     listener: Listener<ipc::Service>,
     actors: Vec<String>,
+    /// The listening actor (the sequencer).
+    actor: String,
+    service: String,
 }
 
 impl Endpoint {
@@ -495,6 +499,7 @@ impl Endpoint {
             notifier,
             id: EventId::new(index),
             actor: self.actor.clone(),
+            service: self.graph.heartbeat_service(),
         })
     }
 
@@ -508,6 +513,8 @@ impl Endpoint {
         Ok(Heartbeats {
             listener,
             actors: self.graph.actors.iter().map(|a| a.name.clone()).collect(),
+            actor: self.actor.clone(),
+            service: self.graph.heartbeat_service(),
         })
     }
 }
@@ -518,12 +525,7 @@ impl Heartbeat {
         self.notifier
             .notify_with_custom_event_id(self.id)
             .map(|_| ())
-            .map_err(|e| BusError::Iceoryx {
-                actor: self.actor.clone(),
-                what: "heartbeat",
-                name: "notify".into(),
-                message: e.to_string(),
-            })
+            .map_err(|e| bus_err(&self.actor, "notify", &self.service, e))
     }
 }
 
@@ -537,12 +539,7 @@ impl Heartbeats {
                     beat.insert(name.clone());
                 }
             })
-            .map_err(|e| BusError::Iceoryx {
-                actor: "sequencer".into(),
-                what: "heartbeats",
-                name: "try_wait_all".into(),
-                message: e.to_string(),
-            })?;
+            .map_err(|e| bus_err(&self.actor, "wait", &self.service, e))?;
         Ok(beat.into_iter().collect())
     }
 }
