@@ -137,6 +137,9 @@ pub enum ServeError {
         /// What failed.
         message: String,
     },
+    /// The actor's heartbeat could not be opened or sent (the error names actor and service).
+    #[error("heartbeat: {0}")]
+    Heartbeat(#[from] BusError),
 }
 
 /// The longest wait of [`serve`]'s loop between two heartbeats.
@@ -172,10 +175,7 @@ pub fn serve<E: std::fmt::Display>(
     for l in listeners {
         guards.push(waitset.attach_notification(*l).map_err(|e| ws_err(&e))?);
     }
-    let heartbeat = bus.heartbeat().map_err(|e| ServeError::Handler {
-        actor: actor.to_string(),
-        message: e.to_string(),
-    })?;
+    let heartbeat = bus.heartbeat()?;
     let parent = std::os::unix::process::parent_id();
     // a supervisor gone already leaves a broken pipe: not a panic
     let _ = writeln!(std::io::stdout(), "ready {actor}").and_then(|()| std::io::stdout().flush());
@@ -188,10 +188,7 @@ pub fn serve<E: std::fmt::Display>(
             actor: actor.to_string(),
             message: e.to_string(),
         })?;
-        heartbeat.beat().map_err(|e| ServeError::Handler {
-            actor: actor.to_string(),
-            message: e.to_string(),
-        })?;
+        heartbeat.beat()?;
         let r = waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, tick)
             .map_err(|e| ws_err(&e))?;
