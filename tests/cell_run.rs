@@ -163,8 +163,58 @@ fn a_hung_actor_is_killed_at_the_answer_timeout_and_the_job_completes() {
     let (st, out) = cell.wait(Duration::from_secs(300)).unwrap();
     assert!(st.success(), "cellctl run failed:\n{out}");
     assert!(
-        out.contains("cell: actor hand gave no answer within 15s: killed"),
+        out.contains("cell: actor hand gave no answer within 15.0s: killed"),
         "{out}"
+    );
+    let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
+    assert!(jobs[&1].reconciled >= 1, "{jobs:?}");
+    assert_journal_lists(&state, "actor_hung");
+}
+
+/// An actor hung *inside* an adjustment step (the one carrying out the job's first step,
+/// SIGSTOPped as the step begins) is found at the step's deadline, three times its
+/// modelled duration plus `[cell] step_timeout_margin_s` (3 s here), not at the answer
+/// timeout (300 s): killed (journaled as `actor_hung`), restarted, the step reconciled and
+/// the job delivered. Its missing heartbeat says nothing here: the cell waits on it.
+#[test]
+fn an_actor_hung_inside_a_step_is_found_at_the_step_deadline() {
+    let rig = common::rig(&["011_banana"], 2.0, 300.0);
+    let shipped = std::fs::read_to_string(rig.config()).unwrap();
+    let edited = shipped.replace("step_timeout_margin_s = 30.0", "step_timeout_margin_s = 3.0");
+    assert_ne!(
+        shipped, edited,
+        "the rig's config has the shipped step_timeout_margin_s"
+    );
+    std::fs::write(rig.config(), edited).unwrap();
+    let state = rig.state("state");
+    let mut cell = rig.cell(&state).unwrap();
+    // a turn is the hand's, every other step the arm's
+    let actor = loop {
+        match cell.next(Duration::from_secs(120)).unwrap() {
+            Next::Line(l) => match l.progress() {
+                Some((Some(1), w)) if w.starts_with("adjust step 1 of ") => {
+                    break if w.contains("Turn") { "hand" } else { "arm" };
+                }
+                _ => {}
+            },
+            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
+            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
+        }
+    };
+    sigstop(cell.actor_pid(actor).expect("the actor runs"));
+    let (st, out) = cell.wait(Duration::from_secs(200)).unwrap();
+    assert!(st.success(), "cellctl run failed:\n{out}");
+    let said = format!("cell: actor {actor} gave no answer within ");
+    let at = out
+        .find(&said)
+        .unwrap_or_else(|| panic!("no kill of {actor} at a deadline:\n{out}"));
+    let waited: f64 = out[at + said.len()..]
+        .split_once('s')
+        .and_then(|(n, _)| n.parse().ok())
+        .unwrap_or_else(|| panic!("no duration after {said:?}:\n{out}"));
+    assert!(
+        waited < 60.0,
+        "killed after {waited} s, not at the step deadline:\n{out}"
     );
     let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert!(jobs[&1].reconciled >= 1, "{jobs:?}");

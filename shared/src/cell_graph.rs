@@ -274,6 +274,15 @@ pub struct CellGraph {
     /// ([`CellGraph::heartbeat_service`]); an actor the cell is not waiting on that sends
     /// none for this long is hung, and is killed and restarted, seconds.
     pub heartbeat_timeout_s: f64,
+    /// An adjustment step (press, rotate, turn, release) whose answer has not come within
+    /// `step_timeout_factor` times its modelled duration (`[time_model]`) plus
+    /// [`CellGraph::step_timeout_margin_s`] is taken for hung: its actor is killed and
+    /// restarted and the step reconciled (at most the answer timeout; at least 1).
+    pub step_timeout_factor: f64,
+    /// The margin of the step deadline, seconds (at least 2): it must cover what the
+    /// driver does on its own before it reports a fault (the hand driver's resends and
+    /// reconnection, `[hand_driver]`). A measurement (reconciliation) gets the margin alone.
+    pub step_timeout_margin_s: f64,
 }
 
 /// The heartbeat service's name within a cell (`<cell>/<name>`): with a `.`, which no
@@ -290,6 +299,8 @@ impl Default for CellGraph {
             services: Vec::new(),
             connections: Vec::new(),
             heartbeat_timeout_s: 5.0,
+            step_timeout_factor: 3.0,
+            step_timeout_margin_s: 30.0,
         }
     }
 }
@@ -380,6 +391,16 @@ pub enum GraphError {
     /// The heartbeat timeout is too short for actors that beat once a second.
     #[error("heartbeat_timeout_s = {0}: must be a number of seconds, at least 2 (actors beat once a second)")]
     BadHeartbeat(f64),
+    /// A step deadline out of range.
+    #[error("{field} = {value}: must be a finite number {rule}")]
+    BadStepTimeout {
+        /// The key.
+        field: &'static str,
+        /// The value.
+        value: f64,
+        /// The range.
+        rule: &'static str,
+    },
     /// A restart policy with a value out of range.
     #[error("restart policy of {owner}: {field} = {value} ({rule})")]
     BadRestart {
@@ -515,6 +536,19 @@ impl CellGraph {
         self.check_restart("[cell.restart]", &self.restart)?;
         if !(self.heartbeat_timeout_s.is_finite() && self.heartbeat_timeout_s >= 2.0) {
             return Err(GraphError::BadHeartbeat(self.heartbeat_timeout_s));
+        }
+        for (field, value, least, rule) in [
+            ("step_timeout_factor", self.step_timeout_factor, 1.0, ">= 1"),
+            (
+                "step_timeout_margin_s",
+                self.step_timeout_margin_s,
+                2.0,
+                ">= 2 (seconds)",
+            ),
+        ] {
+            if !(value.is_finite() && value >= least) {
+                return Err(GraphError::BadStepTimeout { field, value, rule });
+            }
         }
         let mut actors = BTreeSet::new();
         for a in &self.actors {
@@ -676,6 +710,28 @@ service = "plan/procedure"
             let e = g.check().unwrap_err();
             assert!(matches!(e, GraphError::BadHeartbeat(_)), "{bad}: {e}");
             assert!(e.to_string().contains("heartbeat_timeout_s"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_step_deadline_out_of_range_is_refused_with_its_key() {
+        for (factor, margin, key) in [
+            (0.5, 30.0, "step_timeout_factor"),
+            (f64::NAN, 30.0, "step_timeout_factor"),
+            (3.0, 1.0, "step_timeout_margin_s"),
+            (3.0, f64::INFINITY, "step_timeout_margin_s"),
+        ] {
+            let g = CellGraph {
+                step_timeout_factor: factor,
+                step_timeout_margin_s: margin,
+                ..CellGraph::default()
+            };
+            let e = g.check().unwrap_err();
+            assert!(
+                matches!(e, GraphError::BadStepTimeout { field, .. } if field == key),
+                "{e}"
+            );
+            assert!(e.to_string().contains(key), "{e}");
         }
     }
 

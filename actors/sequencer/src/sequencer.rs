@@ -1,6 +1,7 @@
 //! [`Sequencer`]: carries out the journal's next action over the bus and journals the
 //! outcome, one action per [`Sequencer::step`].
 
+use crate::deadline::StepDeadline;
 use crate::ports::Ports;
 use anyhow::{Context, Result, bail};
 use cell_bus::messages::{
@@ -75,6 +76,9 @@ pub struct Options {
     pub method: u32,
     /// Longest wait for one answer (a motion, a grasp search).
     pub answer_timeout: Duration,
+    /// The shorter wait of an adjustment step or a measurement, from the time model
+    /// ([`StepDeadline`]); never past `answer_timeout`.
+    pub step_deadline: StepDeadline,
     /// Raised by SIGINT/SIGTERM: finish the instruction under way, then stop.
     pub stop: Arc<AtomicBool>,
     /// Raised by `cellctl estop` (SIGUSR1): journal the e-stop and halt every motion
@@ -280,14 +284,18 @@ impl<S: Supervision> Sequencer<S> {
         Ok(died)
     }
 
-    /// Wait for the answer on `input` that `accept` recognises, supervising meanwhile.
+    /// Wait for the answer on `input` that `accept` recognises, supervising meanwhile, at
+    /// most `timeout` (and never past the answer timeout): then the answerers are killed as
+    /// hung ([`Sequencer::kill_hung`]).
     fn wait<M: cell_bus::CellMessage + Clone>(
         &mut self,
         which: fn(&Ports) -> &Input<M>,
         accept: impl Fn(&M) -> bool,
         stoppable: bool,
+        timeout: Duration,
     ) -> Result<Result<M, Wait>> {
-        let deadline = Instant::now() + self.opts.answer_timeout;
+        let timeout = timeout.min(self.opts.answer_timeout);
+        let deadline = Instant::now() + timeout;
         loop {
             while let Some(m) = which(&self.ports).take()? {
                 if accept(&m) {
@@ -306,7 +314,7 @@ impl<S: Supervision> Sequencer<S> {
                 return Ok(Err(Wait::Stopped));
             }
             if Instant::now() >= deadline {
-                return self.kill_hung(self.ports.answerers(which(&self.ports)).to_vec());
+                return self.kill_hung(self.ports.answerers(which(&self.ports)).to_vec(), timeout);
             }
             let _ = which(&self.ports)
                 .listener()
@@ -366,26 +374,24 @@ impl<S: Supervision> Sequencer<S> {
         Ok(())
     }
 
-    /// No answer came within the deadline from `actors`: kill the running ones (alive
+    /// No answer came within `timeout` from `actors`: kill the running ones (alive
     /// and silent: hung; a slow one is killed too, the deadline being the longest an
     /// answer may take), journal each as a fault, and say which [`Wait`] it was.
-    fn kill_hung<M>(&mut self, actors: Vec<String>) -> Result<Result<M, Wait>> {
+    fn kill_hung<M>(&mut self, actors: Vec<String>, timeout: Duration) -> Result<Result<M, Wait>> {
         let killed = self.sup.kill_hung(&actors);
         if !killed.is_empty() {
             self.hangs_in_a_row += 1;
         }
         for actor in &killed {
             self.journal_hung(format!(
-                "actor {actor} gave no answer within {:?}: killed, to be restarted",
-                self.opts.answer_timeout
+                "actor {actor} gave no answer within {timeout:.1?}: killed, to be restarted"
             ))?;
         }
         if self.hangs_in_a_row >= MAX_HANGS_IN_A_ROW {
             bail!(
-                "no answer from {} {} times in a row (answer timeout {:?}): the cell stops; the journal resumes it",
+                "no answer from {} {} times in a row (the last wait {timeout:.1?}): the cell stops; the journal resumes it",
                 killed.join(", "),
                 self.hangs_in_a_row,
-                self.opts.answer_timeout
             );
         }
         Ok(Err(if killed.is_empty() { Wait::Timeout } else { Wait::Hung }))
@@ -515,7 +521,12 @@ impl<S: Supervision> Sequencer<S> {
                     ..ExecuteRequest::default()
                 };
                 self.ports.hand_req.send(req)?;
-                match self.wait(|p| &p.hand_ack, |a| a.answers(seq, exec_command::HOME), false)? {
+                match self.wait(
+                    |p| &p.hand_ack,
+                    |a| a.answers(seq, exec_command::HOME),
+                    false,
+                    self.opts.answer_timeout,
+                )? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
                         let m = a.measured.to_config();
                         self.report(&format!("homed: {}", m));
@@ -544,7 +555,7 @@ impl<S: Supervision> Sequencer<S> {
                     job,
                     object: text(&object),
                 })?;
-                let p = match self.wait(|p| &p.polygon, |m| m.request_id == id, true)? {
+                let p = match self.wait(|p| &p.polygon, |m| m.request_id == id, true, self.opts.answer_timeout)? {
                     Ok(p) => p,
                     Err(Wait::Stopped) => return Ok(false),
                     // the actor died or hung (killed): the fold is unchanged, the next
@@ -591,7 +602,7 @@ impl<S: Supervision> Sequencer<S> {
                     }
                 }
                 self.ports.grasp_req.send(req)?;
-                let g = match self.wait(|p| &p.grasp, |m| m.request_id == id, true)? {
+                let g = match self.wait(|p| &p.grasp, |m| m.request_id == id, true, self.opts.answer_timeout)? {
                     Ok(g) => g,
                     Err(Wait::Stopped) => return Ok(false),
                     // the actor died or hung (killed): the fold is unchanged, the next
@@ -641,7 +652,7 @@ impl<S: Supervision> Sequencer<S> {
                     start: ConfigMsg::try_from(&from)?,
                     target: ConfigMsg::try_from(&target)?,
                 })?;
-                let p = match self.wait(|p| &p.plan, |m| m.request_id == id, true)? {
+                let p = match self.wait(|p| &p.plan, |m| m.request_id == id, true, self.opts.answer_timeout)? {
                     Ok(p) => p,
                     Err(Wait::Stopped) => return Ok(false),
                     // the actor died or hung (killed): the fold is unchanged, the next
@@ -708,8 +719,9 @@ impl<S: Supervision> Sequencer<S> {
                     pressed,
                 )?;
                 out(&self.ports).send(req)?;
+                let timeout = self.opts.step_deadline.of_step(&believed.theta_deg, &instruction);
                 // not stoppable: an instruction is never cut in half by a stop
-                match self.wait(ack, |a| a.answers(seq, exec_command::INSTRUCTION), false)? {
+                match self.wait(ack, |a| a.answers(seq, exec_command::INSTRUCTION), false, timeout)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
                         self.append(Event::InstructionDone {
                             job,
@@ -739,7 +751,12 @@ impl<S: Supervision> Sequencer<S> {
                 while ack(&self.ports).take()?.is_some() {}
                 let req = step_request(seq, job, step, instruction, exec_command::MEASURE, &believed, pressed)?;
                 out(&self.ports).send(req)?;
-                match self.wait(ack, |a| a.answers(seq, exec_command::MEASURE), false)? {
+                match self.wait(
+                    ack,
+                    |a| a.answers(seq, exec_command::MEASURE),
+                    false,
+                    self.opts.step_deadline.of_measure(),
+                )? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
                         let executed = a.detail.as_bytes_const() == b"executed";
                         let measured = a.measured.to_config();
@@ -868,7 +885,12 @@ impl<S: Supervision> Sequencer<S> {
         if resume && hand {
             // the hand may have moved part of the way: measure it first
             out(&self.ports).send(request(exec_command::MEASURE, &believed)?)?;
-            match self.wait(ack, |a| a.answers(seq, exec_command::MEASURE), false)? {
+            match self.wait(
+                ack,
+                |a| a.answers(seq, exec_command::MEASURE),
+                false,
+                self.opts.step_deadline.of_measure(),
+            )? {
                 Ok(a) if a.status == exec_status::DONE && a.has_measured => believed = a.measured.to_config(),
                 Ok(a) => {
                     self.append(Event::Fault {
@@ -891,7 +913,7 @@ impl<S: Supervision> Sequencer<S> {
             exec_command::GRASP
         };
         out(&self.ports).send(request(command, &believed)?)?;
-        match self.wait(ack, |a| a.answers(seq, command), false)? {
+        match self.wait(ack, |a| a.answers(seq, command), false, self.opts.answer_timeout)? {
             Ok(a) if a.status == exec_status::DONE => {
                 let measured = a.has_measured.then(|| a.measured.to_config());
                 self.report(&format!("grasp motion: {phase:?} done: {}", a.detail));
