@@ -279,7 +279,23 @@ pub fn offset_outline(outline: &Outline, radius_mm: f64) -> Result<Outline, Outl
         .next()
         .and_then(|s| s.into_iter().next())
         .ok_or_else(|| failed("an empty shape".into()))?;
-    Outline::new(outer).map_err(|e| failed(e.to_string()))
+    Outline::new(without_repeats(outer)).map_err(|e| failed(e.to_string()))
+}
+
+/// `ring` without the vertices that repeat their predecessor (closer than [`MIN_EDGE_MM`],
+/// the last vertex compared with the first): `i_overlay`'s integer grid mapped back to
+/// floats can give two such points where round joins of neighbouring vertices meet.
+fn without_repeats(ring: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    let mut out: Vec<[f64; 2]> = Vec::with_capacity(ring.len());
+    for p in ring {
+        if out.last().is_none_or(|&q| dist(p, q) >= MIN_EDGE_MM) {
+            out.push(p);
+        }
+    }
+    while out.len() > 1 && dist(out[0], out[out.len() - 1]) < MIN_EDGE_MM {
+        out.pop();
+    }
+    out
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -565,5 +581,29 @@ mod tests {
             prop_assert!(c.area_mm2() <= upper + 1e-6 * upper);
             prop_assert!(c.area_mm2() > o.area_mm2());
         }
+    }
+
+    #[test]
+    fn an_offset_whose_round_joins_meet_in_one_point_is_an_outline() {
+        // The YCB spatula's silhouette (objects.json, centred, 0.1 mm): i_overlay's result had
+        // two vertices 7e-15 mm apart, refused as a repeated vertex.
+        #[derive(serde::Deserialize)]
+        struct File {
+            outline_mm: Vec<[f64; 2]>,
+        }
+        let f: File = serde_json::from_str(include_str!("../../config/examples/object-ycb-spatula.json")).unwrap();
+        let o = Outline::new(f.outline_mm).unwrap();
+        let c = offset_outline(&o, 8.0).unwrap();
+        let v = c.vertices();
+        for i in 0..v.len() {
+            assert!(dist(v[i], v[(i + 1) % v.len()]) >= MIN_EDGE_MM, "edge {i}");
+        }
+        assert!(c.area_mm2() > o.area_mm2());
+    }
+
+    #[test]
+    fn repeated_vertices_are_dropped_the_last_against_the_first_too() {
+        let r = without_repeats(vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1e-9], [1.0, 1.0], [1e-12, 0.0]]);
+        assert_eq!(r, vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]);
     }
 }
