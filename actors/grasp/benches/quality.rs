@@ -143,6 +143,7 @@ fn bench_selection(c: &mut Criterion) {
         "object-ycb-banana.json",
         "object-ycb-sugar-box.json",
         "object-ycb-bleach-cleanser.json",
+        "object-ycb-spatula.json",
     ] {
         let obj = load(name);
         let runs: [(&str, &dyn Reconfigure); 2] = [("bounded", &planner), ("plan_every_candidate", &every)];

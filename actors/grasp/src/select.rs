@@ -11,6 +11,7 @@
 
 use crate::centre::constraints::check_centre;
 use crate::centre::keep::keeping_centres;
+use crate::centre::penetration::penetration_region;
 use crate::centre::region::{Region, feasible_region};
 use crate::centre::{CentreProblem, cyclic_order, special_centre, target_config};
 use crate::sampling::sample_boundary;
@@ -352,6 +353,11 @@ impl CentreSearch<'_> {
     fn candidates(&self, rank: usize, g: &ScoredGrasp) -> Result<Vec<Pending>, Rejection> {
         let (n, settings) = (g.samples.len(), self.settings);
         let contacts = cyclic_order(&g.samples.iter().map(|&i| self.samples[i]).collect::<Vec<_>>());
+        // The grasp's own constraints first (no fingertip set or thumb changes them): a grasp
+        // no centre penetrates needs no region built per set and thumb.
+        if n >= 3 {
+            penetration_region(&contacts, self.object.mu())?;
+        }
         let mut out = Vec::new();
         let mut farthest: Option<Rejection> = None;
         for (si, set) in self.sets.iter().enumerate() {

@@ -30,6 +30,7 @@
 
 pub mod constraints;
 pub mod keep;
+pub mod penetration;
 pub mod region;
 
 use crate::Contact;
