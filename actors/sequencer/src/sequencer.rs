@@ -328,6 +328,13 @@ impl<S: Supervision> Sequencer<S> {
         }
     }
 
+    /// Wait for the measurement answering request `seq` on `ack`: a measurement moves
+    /// nothing and gets the step deadline's margin ([`StepDeadline::of_measure`]).
+    fn wait_measured(&mut self, ack: AckPort, seq: u64) -> Result<Result<ExecuteAck, Wait>> {
+        let timeout = self.opts.step_deadline.of_measure();
+        self.wait(ack, |a| a.answers(seq, exec_command::MEASURE), false, timeout)
+    }
+
     /// Kill the ready actors, other than `waited_on`, that sent no heartbeat for
     /// `[cell] heartbeat_timeout_s`: a loop that no longer comes round is hung even when
     /// nothing is asked of the actor (an answer timeout would find it only when it is next
@@ -751,12 +758,7 @@ impl<S: Supervision> Sequencer<S> {
                 while ack(&self.ports).take()?.is_some() {}
                 let req = step_request(seq, job, step, instruction, exec_command::MEASURE, &believed, pressed)?;
                 out(&self.ports).send(req)?;
-                match self.wait(
-                    ack,
-                    |a| a.answers(seq, exec_command::MEASURE),
-                    false,
-                    self.opts.step_deadline.of_measure(),
-                )? {
+                match self.wait_measured(ack, seq)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
                         let executed = a.detail.as_bytes_const() == b"executed";
                         let measured = a.measured.to_config();
@@ -885,12 +887,7 @@ impl<S: Supervision> Sequencer<S> {
         if resume && hand {
             // the hand may have moved part of the way: measure it first
             out(&self.ports).send(request(exec_command::MEASURE, &believed)?)?;
-            match self.wait(
-                ack,
-                |a| a.answers(seq, exec_command::MEASURE),
-                false,
-                self.opts.step_deadline.of_measure(),
-            )? {
+            match self.wait_measured(ack, seq)? {
                 Ok(a) if a.status == exec_status::DONE && a.has_measured => believed = a.measured.to_config(),
                 Ok(a) => {
                     self.append(Event::Fault {
