@@ -45,6 +45,13 @@ fn assert_journal_lists(state: &std::path::Path, what: &str) {
     );
 }
 
+/// Replace `from` by `to` in the rig's config (a line of the shipped config, which must be there).
+fn edit_config(rig: &cellctl::soak::Rig, from: &str, to: &str) {
+    let shipped = std::fs::read_to_string(rig.config()).unwrap();
+    assert!(shipped.contains(from), "the rig's config has no {from:?}");
+    std::fs::write(rig.config(), shipped.replace(from, to)).unwrap();
+}
+
 fn until_steps_begun(cell: &mut cellctl::soak::Cell, n: usize, timeout: Duration) {
     let mut begun = 0;
     while begun < n {
@@ -179,13 +186,7 @@ fn a_hung_actor_is_killed_at_the_answer_timeout_and_the_job_completes() {
 #[test]
 fn an_actor_hung_inside_a_step_is_found_at_the_step_deadline() {
     let rig = common::rig(&["011_banana"], 2.0, 300.0);
-    let shipped = std::fs::read_to_string(rig.config()).unwrap();
-    let edited = shipped.replace("step_timeout_margin_s = 30.0", "step_timeout_margin_s = 3.0");
-    assert_ne!(
-        shipped, edited,
-        "the rig's config has the shipped step_timeout_margin_s"
-    );
-    std::fs::write(rig.config(), edited).unwrap();
+    edit_config(&rig, "step_timeout_margin_s = 30.0", "step_timeout_margin_s = 3.0");
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
     // a turn is the hand's, every other step the arm's
@@ -218,6 +219,35 @@ fn an_actor_hung_inside_a_step_is_found_at_the_step_deadline() {
     );
     let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert!(jobs[&1].reconciled >= 1, "{jobs:?}");
+    assert_journal_lists(&state, "actor_hung");
+}
+
+/// An actor hung inside a computation (the grasp actor, SIGSTOPped as the job's object is
+/// observed, before its grasp search is asked for) is found at `[cell] compute_timeout_s`
+/// (3 s here), not at the answer timeout (300 s): killed (journaled as `actor_hung`),
+/// restarted, the search asked again, the job delivered.
+#[test]
+fn an_actor_hung_inside_a_computation_is_found_at_the_compute_deadline() {
+    let rig = common::rig(&["011_banana"], 25.0, 300.0);
+    edit_config(&rig, "compute_timeout_s = 30.0", "compute_timeout_s = 3.0");
+    let state = rig.state("state");
+    let mut cell = rig.cell(&state).unwrap();
+    loop {
+        match cell.next(Duration::from_secs(120)).unwrap() {
+            Next::Line(l) if l.progress() == Some((Some(1), "observe")) => break,
+            Next::Line(_) => {}
+            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
+            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
+        }
+    }
+    sigstop(cell.actor_pid("grasp").expect("the grasp actor runs"));
+    let (st, out) = cell.wait(Duration::from_secs(200)).unwrap();
+    assert!(st.success(), "cellctl run failed:\n{out}");
+    assert!(
+        out.contains("cell: actor grasp gave no answer within 3.0s: killed"),
+        "{out}"
+    );
+    check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert_journal_lists(&state, "actor_hung");
 }
 

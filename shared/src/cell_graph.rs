@@ -283,6 +283,11 @@ pub struct CellGraph {
     /// driver does on its own before it reports a fault (the hand driver's resends and
     /// reconnection, `[hand_driver]`). A measurement (reconciliation) gets the margin alone.
     pub step_timeout_margin_s: f64,
+    /// The longest wait for the answer of a computation — the photograph with its polygon,
+    /// the grasp search, the plan — before its actors are taken for hung, seconds (at least
+    /// 2; at most the answer timeout). They take milliseconds to a second or two; a search
+    /// made much larger in `[grasp]` may need more.
+    pub compute_timeout_s: f64,
 }
 
 /// The heartbeat service's name within a cell (`<cell>/<name>`): with a `.`, which no
@@ -301,6 +306,7 @@ impl Default for CellGraph {
             heartbeat_timeout_s: 5.0,
             step_timeout_factor: 3.0,
             step_timeout_margin_s: 30.0,
+            compute_timeout_s: 30.0,
         }
     }
 }
@@ -391,9 +397,10 @@ pub enum GraphError {
     /// The heartbeat timeout is too short for actors that beat once a second.
     #[error("heartbeat_timeout_s = {0}: must be a number of seconds, at least 2 (actors beat once a second)")]
     BadHeartbeat(f64),
-    /// A step deadline out of range.
+    /// A deadline (`step_timeout_factor`, `step_timeout_margin_s`, `compute_timeout_s`) out
+    /// of range.
     #[error("{field} = {value}: must be a finite number {rule}")]
-    BadStepTimeout {
+    BadTimeout {
         /// The key.
         field: &'static str,
         /// The value.
@@ -545,9 +552,10 @@ impl CellGraph {
                 2.0,
                 ">= 2 (seconds)",
             ),
+            ("compute_timeout_s", self.compute_timeout_s, 2.0, ">= 2 (seconds)"),
         ] {
             if !(value.is_finite() && value >= least) {
-                return Err(GraphError::BadStepTimeout { field, value, rule });
+                return Err(GraphError::BadTimeout { field, value, rule });
             }
         }
         let mut actors = BTreeSet::new();
@@ -714,23 +722,22 @@ service = "plan/procedure"
     }
 
     #[test]
-    fn a_step_deadline_out_of_range_is_refused_with_its_key() {
+    fn a_deadlines_out_of_range_is_refused_with_its_key() {
         for (factor, margin, key) in [
             (0.5, 30.0, "step_timeout_factor"),
             (f64::NAN, 30.0, "step_timeout_factor"),
             (3.0, 1.0, "step_timeout_margin_s"),
             (3.0, f64::INFINITY, "step_timeout_margin_s"),
+            (3.0, 30.0, "compute_timeout_s"),
         ] {
             let g = CellGraph {
                 step_timeout_factor: factor,
                 step_timeout_margin_s: margin,
+                compute_timeout_s: if key == "compute_timeout_s" { 1.0 } else { 30.0 },
                 ..CellGraph::default()
             };
             let e = g.check().unwrap_err();
-            assert!(
-                matches!(e, GraphError::BadStepTimeout { field, .. } if field == key),
-                "{e}"
-            );
+            assert!(matches!(e, GraphError::BadTimeout { field, .. } if field == key), "{e}");
             assert!(e.to_string().contains(key), "{e}");
         }
     }

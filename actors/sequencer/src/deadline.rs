@@ -1,4 +1,5 @@
-//! How long the cell waits for one adjustment step before it takes the actor for hung.
+//! How long the cell waits for an answer before it takes its actors for hung, short of the
+//! answer timeout: an adjustment step, a measurement, a computation.
 //!
 //! An actor busy with a request does not come round its loop, so it sends no heartbeat
 //! until the request ends: a hung one and one inside a long motion look alike. For an
@@ -12,31 +13,37 @@
 //! `factor` (`[cell] step_timeout_factor`, ≥ 1) absorbs a model that is off by that much;
 //! `margin` (`[cell] step_timeout_margin_s`, ≥ 2 s) covers what a driver does on its own
 //! before it reports a fault (the hand driver's resends and reconnection). A measurement
-//! (the reconciliation of a step) moves nothing and gets the margin alone.
+//! (the reconciliation of a step) moves nothing and gets the margin alone. A computation (the
+//! photograph with its polygon, the grasp search, the plan) gets `[cell] compute_timeout_s`.
+//! Homing and the grasp motion keep the answer timeout: no model of their duration.
 
 use shared::cell_graph::CellGraph;
 use shared::{Instruction, TimeModel};
 use std::time::Duration;
 
-/// The step deadline's parameters (see the module's documentation).
+/// The deadlines' parameters (see the module's documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepDeadline {
+pub struct Deadlines {
     /// The planner's time model.
     pub time: TimeModel,
     /// Multiplier of the modelled duration.
     pub factor: f64,
     /// Added to it.
     pub margin: Duration,
+    /// The deadline of a computation.
+    pub compute: Duration,
 }
 
-impl StepDeadline {
-    /// The deadline of a cell's config: `[cell] step_timeout_factor` and
-    /// `step_timeout_margin_s` (checked by [`CellGraph::check`]), `[time_model]`.
+impl Deadlines {
+    /// The deadlines of a cell's config: `[cell] step_timeout_factor`,
+    /// `step_timeout_margin_s` and `compute_timeout_s` (checked by [`CellGraph::check`]),
+    /// `[time_model]`.
     pub fn of_config(cell: &CellGraph, time: &TimeModel) -> Self {
         Self {
             time: *time,
             factor: cell.step_timeout_factor,
             margin: Duration::from_secs_f64(cell.step_timeout_margin_s),
+            compute: Duration::from_secs_f64(cell.compute_timeout_s),
         }
     }
 
@@ -51,6 +58,11 @@ impl StepDeadline {
     pub fn of_measure(&self) -> Duration {
         self.margin
     }
+
+    /// The deadline of a computation (photograph and polygon, grasp search, plan).
+    pub fn of_compute(&self) -> Duration {
+        self.compute
+    }
 }
 
 #[cfg(test)]
@@ -58,8 +70,8 @@ mod tests {
     use super::*;
     use Instruction::*;
 
-    fn deadline() -> StepDeadline {
-        StepDeadline {
+    fn deadline() -> Deadlines {
+        Deadlines {
             time: TimeModel {
                 press_s: 1.0,
                 release_s: 0.5,
@@ -69,6 +81,7 @@ mod tests {
             },
             factor: 3.0,
             margin: Duration::from_secs(10),
+            compute: Duration::from_secs(5),
         }
     }
 
@@ -91,11 +104,12 @@ mod tests {
         );
         assert!((r.as_secs_f64() - 16.0).abs() < 1e-9, "{r:?}");
         assert_eq!(d.of_measure(), Duration::from_secs(10));
+        assert_eq!(d.of_compute(), Duration::from_secs(5));
     }
 
     #[test]
     fn the_shipped_config_gives_a_press_well_under_the_answer_timeout() {
-        let d = StepDeadline::of_config(&CellGraph::default(), &TimeModel::default());
+        let d = Deadlines::of_config(&CellGraph::default(), &TimeModel::default());
         let press = d.of_step(&[0.0, 120.0], &Press { finger: 1 });
         // 3 × (0.95 + 2.46) + 30 s
         assert!((press.as_secs_f64() - 40.23).abs() < 1e-9, "{press:?}");

@@ -1,7 +1,7 @@
 //! [`Sequencer`]: carries out the journal's next action over the bus and journals the
 //! outcome, one action per [`Sequencer::step`].
 
-use crate::deadline::StepDeadline;
+use crate::deadline::Deadlines;
 use crate::ports::Ports;
 use anyhow::{Context, Result, bail};
 use cell_bus::messages::{
@@ -76,9 +76,9 @@ pub struct Options {
     pub method: u32,
     /// Longest wait for one answer (a motion, a grasp search).
     pub answer_timeout: Duration,
-    /// The shorter wait of an adjustment step or a measurement, from the time model
-    /// ([`StepDeadline`]); never past `answer_timeout`.
-    pub step_deadline: StepDeadline,
+    /// The shorter waits of an adjustment step (from the time model), a measurement and a
+    /// computation ([`Deadlines`]); never past `answer_timeout`.
+    pub deadlines: Deadlines,
     /// Raised by SIGINT/SIGTERM: finish the instruction under way, then stop.
     pub stop: Arc<AtomicBool>,
     /// Raised by `cellctl estop` (SIGUSR1): journal the e-stop and halt every motion
@@ -329,9 +329,9 @@ impl<S: Supervision> Sequencer<S> {
     }
 
     /// Wait for the measurement answering request `seq` on `ack`: a measurement moves
-    /// nothing and gets the step deadline's margin ([`StepDeadline::of_measure`]).
+    /// nothing and gets the step deadline's margin ([`Deadlines::of_measure`]).
     fn wait_measured(&mut self, ack: AckPort, seq: u64) -> Result<Result<ExecuteAck, Wait>> {
-        let timeout = self.opts.step_deadline.of_measure();
+        let timeout = self.opts.deadlines.of_measure();
         self.wait(ack, |a| a.answers(seq, exec_command::MEASURE), false, timeout)
     }
 
@@ -562,7 +562,12 @@ impl<S: Supervision> Sequencer<S> {
                     job,
                     object: text(&object),
                 })?;
-                let p = match self.wait(|p| &p.polygon, |m| m.request_id == id, true, self.opts.answer_timeout)? {
+                let p = match self.wait(
+                    |p| &p.polygon,
+                    |m| m.request_id == id,
+                    true,
+                    self.opts.deadlines.of_compute(),
+                )? {
                     Ok(p) => p,
                     Err(Wait::Stopped) => return Ok(false),
                     // the actor died or hung (killed): the fold is unchanged, the next
@@ -609,7 +614,12 @@ impl<S: Supervision> Sequencer<S> {
                     }
                 }
                 self.ports.grasp_req.send(req)?;
-                let g = match self.wait(|p| &p.grasp, |m| m.request_id == id, true, self.opts.answer_timeout)? {
+                let g = match self.wait(
+                    |p| &p.grasp,
+                    |m| m.request_id == id,
+                    true,
+                    self.opts.deadlines.of_compute(),
+                )? {
                     Ok(g) => g,
                     Err(Wait::Stopped) => return Ok(false),
                     // the actor died or hung (killed): the fold is unchanged, the next
@@ -659,7 +669,12 @@ impl<S: Supervision> Sequencer<S> {
                     start: ConfigMsg::try_from(&from)?,
                     target: ConfigMsg::try_from(&target)?,
                 })?;
-                let p = match self.wait(|p| &p.plan, |m| m.request_id == id, true, self.opts.answer_timeout)? {
+                let p = match self.wait(
+                    |p| &p.plan,
+                    |m| m.request_id == id,
+                    true,
+                    self.opts.deadlines.of_compute(),
+                )? {
                     Ok(p) => p,
                     Err(Wait::Stopped) => return Ok(false),
                     // the actor died or hung (killed): the fold is unchanged, the next
@@ -726,7 +741,7 @@ impl<S: Supervision> Sequencer<S> {
                     pressed,
                 )?;
                 out(&self.ports).send(req)?;
-                let timeout = self.opts.step_deadline.of_step(&believed.theta_deg, &instruction);
+                let timeout = self.opts.deadlines.of_step(&believed.theta_deg, &instruction);
                 // not stoppable: an instruction is never cut in half by a stop
                 match self.wait(ack, |a| a.answers(seq, exec_command::INSTRUCTION), false, timeout)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {

@@ -299,7 +299,7 @@ fn supervised_sequencer<S: Supervision>(
             hand: hand(),
             method: method::EXACT,
             answer_timeout: timeout,
-            step_deadline: sequencer::StepDeadline::of_config(g, &shared::TimeModel::default()),
+            deadlines: sequencer::Deadlines::of_config(g, &shared::TimeModel::default()),
             stop: Arc::new(AtomicBool::new(false)),
             estop,
             resume,

@@ -228,7 +228,7 @@ pub fn run(args: Args) -> Result<()> {
             hand,
             method,
             answer_timeout: Duration::from_secs_f64(args.answer_timeout_s),
-            step_deadline: sequencer::StepDeadline::of_config(&cfg.cell, &cfg.time_model),
+            deadlines: sequencer::Deadlines::of_config(&cfg.cell, &cfg.time_model),
             stop,
             estop,
             resume,
