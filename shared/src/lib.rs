@@ -60,6 +60,7 @@ pub use hand::{HandError, HandFile, HandSpec, Limits};
 pub use instruction::Instruction;
 pub use outline::{
     MIN_EDGE_MM, MIN_OUTLINE_AREA_MM2, OFFSET_TOL_MM, Outline, OutlineError, offset_outline, point_segment_distance,
+    signed_area,
 };
 pub use time_model::{TimeModel, TimeModelError};
 pub use validate::{ProcedureError, ProcedureErrorKind, simulate};

@@ -302,7 +302,13 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
-fn signed_area(v: &[[f64; 2]]) -> f64 {
+/// Signed area of the ring `v` (mm², counter-clockwise positive) by the shoelace formula
+/// about its first vertex, `A = ½ Σ (v_i − v_0) × (v_{i+1} − v_0)` (the shift keeps the
+/// products small far from the origin); 0 for fewer than three vertices.
+pub fn signed_area(v: &[[f64; 2]]) -> f64 {
+    if v.len() < 3 {
+        return 0.0;
+    }
     let o = v[0];
     let n = v.len();
     let mut s = 0.0;

@@ -18,6 +18,7 @@
 //! are unbounded here; [`super::region`] cuts them at a finite reach, a smaller set.)
 
 use crate::{Contact, Rejection};
+use shared::signed_area;
 
 /// Areas below this (mm²) count as empty: a polygon of zero width left by rounding.
 pub const EMPTY_MM2: f64 = 1e-9;
@@ -46,7 +47,7 @@ pub fn penetration_region(f: &[Contact], mu: f64) -> Result<Vec<[f64; 2]>, Rejec
     for j in 0..n {
         let (a, b) = (f[j].pos(), f[(j + 1) % n].pos());
         w = clip_left(&w, a, [b[0] - a[0], b[1] - a[1]]);
-        if area(&w) <= EMPTY_MM2 {
+        if signed_area(&w) <= EMPTY_MM2 {
             return Err(Rejection::NotPenetrating);
         }
     }
@@ -58,7 +59,7 @@ pub fn penetration_region(f: &[Contact], mu: f64) -> Result<Vec<[f64; 2]>, Rejec
         // left of the ray at θ − α, right of the ray at θ + α (its reverse's left)
         w = clip_left(&w, p, [lo_dir.cos(), lo_dir.sin()]);
         w = clip_left(&w, p, [-hi_dir.cos(), -hi_dir.sin()]);
-        if area(&w) <= EMPTY_MM2 {
+        if signed_area(&w) <= EMPTY_MM2 {
             return Err(Rejection::ClosingOutsideFrictionCone);
         }
     }
@@ -82,20 +83,6 @@ fn clip_left(poly: &[[f64; 2]], a: [f64; 2], d: [f64; 2]) -> Vec<[f64; 2]> {
         }
     }
     out
-}
-
-/// Area of a polygon (counter-clockwise positive); 0 for fewer than three vertices.
-fn area(c: &[[f64; 2]]) -> f64 {
-    if c.len() < 3 {
-        return 0.0;
-    }
-    (0..c.len())
-        .map(|i| {
-            let (p, q) = (c[i], c[(i + 1) % c.len()]);
-            p[0] * q[1] - q[0] * p[1]
-        })
-        .sum::<f64>()
-        / 2.0
 }
 
 #[cfg(test)]
@@ -134,7 +121,7 @@ mod tests {
         let w = penetration_region(&f, 0.5).unwrap();
         assert!(contains(&w, [0.0, 0.0]));
         assert!(!contains(&w, [60.0, 0.0]));
-        assert!(area(&w) > 0.0);
+        assert!(signed_area(&w) > 0.0);
     }
 
     #[test]

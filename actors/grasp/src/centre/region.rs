@@ -17,6 +17,7 @@ use i_overlay::core::fill_rule::FillRule;
 use i_overlay::core::overlay_rule::OverlayRule;
 use i_overlay::float::single::SingleFloatOverlay;
 use rand::Rng;
+use shared::signed_area;
 
 /// Grid points per segment for two-digit regions.
 pub const SEGMENT_STEPS: usize = 256;
@@ -258,17 +259,6 @@ fn left_half_plane(a: [f64; 2], b: [f64; 2], size: f64) -> Vec<[f64; 2]> {
         [p1[0] + size * vx, p1[1] + size * vy],
         [p0[0] + size * vx, p0[1] + size * vy],
     ]
-}
-
-fn signed_area(c: &[[f64; 2]]) -> f64 {
-    let n = c.len();
-    (0..n)
-        .map(|i| {
-            let (p, q) = (c[i], c[(i + 1) % n]);
-            p[0] * q[1] - q[0] * p[1]
-        })
-        .sum::<f64>()
-        / 2.0
 }
 
 fn crosses(c: &[[f64; 2]], p: [f64; 2]) -> bool {
