@@ -328,6 +328,17 @@ impl<S: Supervision> Sequencer<S> {
         }
     }
 
+    /// Wait for the answer of a computation (photograph and polygon, grasp search, plan) that
+    /// `accept` recognises: stoppable, at most the compute deadline ([`Deadlines::of_compute`]).
+    fn wait_computed<M: cell_bus::CellMessage + Clone>(
+        &mut self,
+        which: fn(&Ports) -> &Input<M>,
+        accept: impl Fn(&M) -> bool,
+    ) -> Result<Result<M, Wait>> {
+        let timeout = self.opts.deadlines.of_compute();
+        self.wait(which, accept, true, timeout)
+    }
+
     /// Wait for the measurement answering request `seq` on `ack`: a measurement moves
     /// nothing and gets the step deadline's margin ([`Deadlines::of_measure`]).
     fn wait_measured(&mut self, ack: AckPort, seq: u64) -> Result<Result<ExecuteAck, Wait>> {
@@ -562,12 +573,7 @@ impl<S: Supervision> Sequencer<S> {
                     job,
                     object: text(&object),
                 })?;
-                let p = match self.wait(
-                    |p| &p.polygon,
-                    |m| m.request_id == id,
-                    true,
-                    self.opts.deadlines.of_compute(),
-                )? {
+                let p = match self.wait_computed(|p| &p.polygon, |m| m.request_id == id)? {
                     Ok(p) => p,
                     Err(Wait::Stopped) => return Ok(false),
                     // the actor died or hung (killed): the fold is unchanged, the next
@@ -614,12 +620,7 @@ impl<S: Supervision> Sequencer<S> {
                     }
                 }
                 self.ports.grasp_req.send(req)?;
-                let g = match self.wait(
-                    |p| &p.grasp,
-                    |m| m.request_id == id,
-                    true,
-                    self.opts.deadlines.of_compute(),
-                )? {
+                let g = match self.wait_computed(|p| &p.grasp, |m| m.request_id == id)? {
                     Ok(g) => g,
                     Err(Wait::Stopped) => return Ok(false),
                     // the actor died or hung (killed): the fold is unchanged, the next
@@ -669,12 +670,7 @@ impl<S: Supervision> Sequencer<S> {
                     start: ConfigMsg::try_from(&from)?,
                     target: ConfigMsg::try_from(&target)?,
                 })?;
-                let p = match self.wait(
-                    |p| &p.plan,
-                    |m| m.request_id == id,
-                    true,
-                    self.opts.deadlines.of_compute(),
-                )? {
+                let p = match self.wait_computed(|p| &p.plan, |m| m.request_id == id)? {
                     Ok(p) => p,
                     Err(Wait::Stopped) => return Ok(false),
                     // the actor died or hung (killed): the fold is unchanged, the next
