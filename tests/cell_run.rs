@@ -52,15 +52,29 @@ fn edit_config(rig: &cellctl::soak::Rig, from: &str, to: &str) {
     std::fs::write(rig.config(), shipped.replace(from, to)).unwrap();
 }
 
-fn until_steps_begun(cell: &mut cellctl::soak::Cell, n: usize, timeout: Duration) {
-    let mut begun = 0;
-    while begun < n {
+/// Read the cell's lines until a progress line (job, what) for which `find` says something;
+/// that. A cell silent for `timeout`, or one that exits first, fails the test.
+fn until_progress<T>(
+    cell: &mut cellctl::soak::Cell,
+    timeout: Duration,
+    mut find: impl FnMut(Option<u64>, &str) -> Option<T>,
+) -> T {
+    loop {
         match cell.next(timeout).unwrap() {
-            Next::Line(l) if l.progress().is_some_and(|(_, w)| w.starts_with("adjust step ")) => begun += 1,
-            Next::Line(_) => {}
+            Next::Line(l) => {
+                if let Some(t) = l.progress().and_then(|(j, w)| find(j, w)) {
+                    return t;
+                }
+            }
             Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
             Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
         }
+    }
+}
+
+fn until_steps_begun(cell: &mut cellctl::soak::Cell, n: usize, timeout: Duration) {
+    for _ in 0..n {
+        until_progress(cell, timeout, |_, w| w.starts_with("adjust step ").then_some(()));
     }
 }
 
@@ -190,18 +204,9 @@ fn an_actor_hung_inside_a_step_is_found_at_the_step_deadline() {
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
     // a turn is the hand's, every other step the arm's
-    let actor = loop {
-        match cell.next(Duration::from_secs(120)).unwrap() {
-            Next::Line(l) => match l.progress() {
-                Some((Some(1), w)) if w.starts_with("adjust step 1 of ") => {
-                    break if w.contains("Turn") { "hand" } else { "arm" };
-                }
-                _ => {}
-            },
-            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
-            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
-        }
-    };
+    let actor = until_progress(&mut cell, Duration::from_secs(120), |j, w| {
+        (j == Some(1) && w.starts_with("adjust step 1 of ")).then(|| if w.contains("Turn") { "hand" } else { "arm" })
+    });
     sigstop(cell.actor_pid(actor).expect("the actor runs"));
     let (st, out) = cell.wait(Duration::from_secs(200)).unwrap();
     assert!(st.success(), "cellctl run failed:\n{out}");
@@ -232,14 +237,9 @@ fn an_actor_hung_inside_a_computation_is_found_at_the_compute_deadline() {
     edit_config(&rig, "compute_timeout_s = 30.0", "compute_timeout_s = 3.0");
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
-    loop {
-        match cell.next(Duration::from_secs(120)).unwrap() {
-            Next::Line(l) if l.progress() == Some((Some(1), "observe")) => break,
-            Next::Line(_) => {}
-            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
-            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
-        }
-    }
+    until_progress(&mut cell, Duration::from_secs(120), |j, w| {
+        (j == Some(1) && w == "observe").then_some(())
+    });
     sigstop(cell.actor_pid("grasp").expect("the grasp actor runs"));
     let (st, out) = cell.wait(Duration::from_secs(200)).unwrap();
     assert!(st.success(), "cellctl run failed:\n{out}");
@@ -264,19 +264,9 @@ fn an_actor_hung_while_idle_is_found_by_its_missing_heartbeat() {
     let mut cell = rig.cell(&state).unwrap();
     // the first job's photograph is taken: the grasp search, the plan, the procedure and
     // the grasp motion (about 10 s at time scale 2) come before the camera is asked again
-    loop {
-        match cell.next(Duration::from_secs(120)).unwrap() {
-            Next::Line(l)
-                if l.progress()
-                    .is_some_and(|(j, w)| j == Some(1) && w.starts_with("grasp search")) =>
-            {
-                break;
-            }
-            Next::Line(_) => {}
-            Next::Silent => panic!("the cell is silent:\n{}", cell.output()),
-            Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
-        }
-    }
+    until_progress(&mut cell, Duration::from_secs(120), |j, w| {
+        (j == Some(1) && w.starts_with("grasp search")).then_some(())
+    });
     let pid = cell.actor_pid("camera").expect("the camera actor runs");
     let stopped = std::time::Instant::now();
     sigstop(pid);
