@@ -29,6 +29,12 @@ fn main() -> anyhow::Result<()> {
             ),
             Err(e) => println!("| {} | error: {e} | | | |", gt.name),
         }
+        if let Some(d) = std::env::var_os("DUMP")
+            && let Ok(o) = p.polygonize_mat(&img)
+        {
+            let path = PathBuf::from(d).join(format!("{}.json", gt.name));
+            std::fs::write(path, serde_json::to_string(&o.outline_px)?)?;
+        }
         if std::env::var_os("WORST").is_some()
             && let Ok(o) = p.polygonize_mat(&img)
         {

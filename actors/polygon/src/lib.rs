@@ -38,6 +38,7 @@ pub mod refine;
 pub mod segment;
 pub mod shadow;
 pub mod svg;
+pub mod tint;
 
 pub use background::TableModel;
 pub use blob::Blob;

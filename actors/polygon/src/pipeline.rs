@@ -146,6 +146,8 @@ impl Polygonizer {
         lap("thin rim");
         crate::shadow::trim_penumbra(&mut blob_mask, &feats, &rule)?;
         lap("penumbra");
+        crate::tint::join_own_tint(&mut blob_mask, &feats, &rule, data, &model)?;
+        lap("tint");
         // The joins may leave cracks one or two pixels wide between what they added and the
         // blob; the same close as the coarse mask's bridges them.
         let blob_mask = crate::segment::close(&blob_mask, w, h)?;

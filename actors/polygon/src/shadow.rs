@@ -79,20 +79,20 @@ pub struct LitSide {
 
 /// The blob's bounding box grown by `margin` working pixels, with the distance of every pixel of
 /// it to the blob (zero on the blob): the ground both rules of this module work on.
-struct Window {
-    x0: usize,
-    y0: usize,
-    w: usize,
-    h: usize,
+pub(crate) struct Window {
+    pub(crate) x0: usize,
+    pub(crate) y0: usize,
+    pub(crate) w: usize,
+    pub(crate) h: usize,
     /// 255 off the blob, 0 on it, `w x h`.
-    outside: Vec<u8>,
+    pub(crate) outside: Vec<u8>,
     /// Euclidean distance to the nearest blob pixel, `w x h`.
-    dist: Vec<f32>,
+    pub(crate) dist: Vec<f32>,
 }
 
 impl Window {
     /// `None` for an empty blob.
-    fn around(blob: &[u8], w: usize, h: usize, margin: usize) -> Result<Option<Self>, PolygonError> {
+    pub(crate) fn around(blob: &[u8], w: usize, h: usize, margin: usize) -> Result<Option<Self>, PolygonError> {
         let Some(mut win) = Self::bare(blob, w, h, margin) else {
             return Ok(None);
         };
@@ -175,13 +175,18 @@ impl Window {
     }
 
     /// Index in the whole image (of width `width`) of window pixel `(u, v)`.
-    fn at(&self, u: usize, v: usize, width: usize) -> usize {
+    pub(crate) fn at(&self, u: usize, v: usize, width: usize) -> usize {
         (self.y0 + v) * width + self.x0 + u
     }
 
     /// Add to `blob` the window pixels marked in `grown` (`w x h`, non-zero = candidate)
     /// that connect to the blob through candidates (8-connected); how many were added.
-    fn join_connected(&self, blob: &mut [u8], width: usize, mut grown: Vec<u8>) -> Result<usize, PolygonError> {
+    pub(crate) fn join_connected(
+        &self,
+        blob: &mut [u8],
+        width: usize,
+        mut grown: Vec<u8>,
+    ) -> Result<usize, PolygonError> {
         for (g, &o) in grown.iter_mut().zip(&self.outside) {
             if o == 0 {
                 *g = 255;
@@ -498,10 +503,17 @@ pub fn join_thin_rim(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
 }
 
 /// Longest climb (working pixels) from a shadow's darkest line to the table ([`trim_penumbra`]).
-pub const PENUMBRA_PX: usize = 4;
+pub const PENUMBRA_PX: usize = 6;
+
+/// Fall (units of the table's brightness spread) a penumbra's climb may show to noise ([`trim_penumbra`]).
+pub const PENUMBRA_NOISE_SIGMA: f64 = 2.0;
 
 /// Pixels beyond a penumbra's end that must stay at the table's level ([`trim_penumbra`]).
-pub const PENUMBRA_TABLE_PX: usize = 2;
+pub const PENUMBRA_TABLE_PX: usize = 1;
+
+/// How far inward from the blob's boundary (working pixels) [`trim_penumbra`] looks for a
+/// shadow's darkest line.
+pub const PENUMBRA_FLOOR_PX: usize = 2;
 
 /// Brightness below the table (units of its spread) at which a climb has reached the table.
 pub const PENUMBRA_TABLE_SIGMA: f64 = 2.0;
@@ -516,18 +528,25 @@ pub const PENUMBRA_TABLE_SIGMA: f64 = 2.0;
 /// that the pixel rule does not call object (a grey part joined by texture or relief) is
 /// shadow when
 ///
-/// * going out from `p`, the brightness climbs at every step, is still darkened one step out
-///   (`s < 1 − K·σ_s`: no sharp step) and reaches the table (`s ≥ 1 −`
-///   [`PENUMBRA_TABLE_SIGMA`]` · σ_s`, and so for [`PENUMBRA_TABLE_PX`] more pixels) after two
-///   to [`PENUMBRA_PX`] steps — a penumbra;
-/// * and the darkest line `q` (`p` itself or its inward neighbour, whichever is darker while the
-///   brightness falls inward) has a brighter part of the object *right* inside it, by
+/// * its darkest line `q` lies at `p` or up to [`PENUMBRA_FLOOR_PX`] pixels inward, in the blob:
+///   walking in from `p` while no pixel is brighter than the darkest so far by
+///   [`VALLEY_DEPTH_SIGMA`]` · σ_s` (a flat floor of the shadow is followed to its inner side,
+///   and a penumbra the blob took whole is followed down to its bottom);
+/// * going out from `q` (through `p`), the brightness climbs — never falling below its highest
+///   so far by more than [`PENUMBRA_NOISE_SIGMA`]` · σ_s`, the noise of a flat stretch — is still
+///   darkened one step out (`s < 1 − K·σ_s`: no sharp step) and reaches the table (`s ≥ 1 −`
+///   [`PENUMBRA_TABLE_SIGMA`]` · σ_s`, and so for [`PENUMBRA_TABLE_PX`] more pixels) after two to
+///   [`PENUMBRA_PX`] steps — a penumbra;
+/// * and a part of the object *right* inside `q` is brighter than it by
 ///   [`VALLEY_DEPTH_SIGMA`]` · σ_s`: a valley between the object and its shadow, not the
 ///   object's own darkening towards its edge.
 ///
 /// Then `q` and the pixels out to `p` are removed. This is what keeps the shadow's darkest line
 /// beside a ringed can wall (a valley like the wall's own creases, taken by the relief rule)
-/// out of the outline.
+/// out of the outline. Measured on the tuna can (docs/vision.md): with a strict climb from `p`
+/// itself, at most four steps and two table pixels, the shadow's floor beside the can's right
+/// side, three working pixels wide and flat within the noise, stayed in the outline (3.5 mm
+/// outside the truth; 3.7 mm in the speck variant, whose speck lay two pixels past the climb).
 pub fn trim_penumbra(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<usize, PolygonError> {
     let w = f.width;
     let margin = PENUMBRA_PX + PENUMBRA_TABLE_PX + 2;
@@ -569,34 +588,51 @@ pub fn trim_penumbra(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
                 .map(|k| (win.at(k % rw, k / rw, w), win.outside[k] == 0))
         };
         let here = f.brightness[win.at(u, v, w)];
-        // Out: a penumbra's climb to the table.
-        let mut last = here;
-        let mut penumbra = false;
-        for t in 1..=PENUMBRA_PX as isize {
-            let Some((i, false)) = along(t) else { break };
+        // In: the darkest line `q`: inward from here over at most two pixels of the blob
+        // while none is brighter than the darkest so far by the valley's depth (a flat floor
+        // goes to its inner side, a penumbra the blob took to its bottom).
+        let (mut low, mut low_t) = (here, 0isize);
+        for t in 1..=PENUMBRA_FLOOR_PX as isize {
+            let Some((i, true)) = along(-t) else { break };
             let s = f.brightness[i];
-            if s <= last || !grey(i) || (t == 1 && s >= dark) {
+            if !grey(i) || s > low + depth {
                 break;
+            }
+            low = low.min(s);
+            low_t = t;
+        }
+        // Out from `q`: a penumbra's climb to the table, darkened one step out (no sharp
+        // step), never falling by more than the noise.
+        let noise = (PENUMBRA_NOISE_SIGMA * f.sigma_brightness) as f32;
+        let (mut top, mut floor_end, mut penumbra) = (low, 0isize, false);
+        // The climb proper, from the floor's last pixel, takes at least two steps; three when
+        // the darkest line lies inside the blob, so that a grey band of the object ending in a
+        // blurred step (a two-pixel climb) is not read as a shadow's floor.
+        let min_climb = if low_t == 0 { 2 } else { 3 };
+        for t in 1..=PENUMBRA_PX as isize {
+            let Some((i, on)) = along(t - low_t) else { break };
+            if on && t > low_t {
+                break;
+            }
+            let s = f.brightness[i];
+            if s < top - noise || !grey(i) || (t == 1 && s >= dark) {
+                break;
+            }
+            if s <= low + noise {
+                floor_end = t;
             }
             if s >= table {
-                penumbra = t >= 2
+                penumbra = t - floor_end >= min_climb
                     && (1..=PENUMBRA_TABLE_PX as isize)
-                        .all(|k| along(t + k).is_some_and(|(i, on)| !on && f.brightness[i] >= table));
+                        .all(|k| along(t - low_t + k).is_some_and(|(i, on)| !on && f.brightness[i] >= table));
                 break;
             }
-            last = s;
+            top = top.max(s);
         }
         if !penumbra {
             continue;
         }
-        // In: the darkest line (here or one step in), with brighter object right inside it.
-        let (mut low, mut low_t) = (here, 0isize);
-        if let Some((i, true)) = along(-1)
-            && grey(i)
-            && f.brightness[i] < here
-        {
-            (low, low_t) = (f.brightness[i], 1);
-        }
+        // A brighter part of the object right inside the darkest line.
         let Some((i, true)) = along(-(low_t + 1)) else { continue };
         if f.brightness[i] > low + depth {
             cut.extend((0..=low_t).filter_map(|t| along(-t).map(|(i, _)| i)));
@@ -682,10 +718,63 @@ mod tests {
     /// A 40 x 20 scene whose rows all have the brightness `s(u)`, with the blob on `u < 13`
     /// (a bright object on `u < 10` and three grey pixels beside it, as if joined by relief).
     fn edge_scene(s: impl Fn(usize) -> f32) -> (Vec<u8>, Features) {
+        edge_scene_to(13, s)
+    }
+
+    /// [`edge_scene`] with the blob on `u < end`.
+    fn edge_scene_to(end: usize, s: impl Fn(usize) -> f32) -> (Vec<u8>, Features) {
         let (w, h) = (40, 20);
         let (_, f) = scene(w, h, s);
-        let blob = (0..w * h).map(|i| if i % w < 13 { 255 } else { 0 }).collect();
+        let blob = (0..w * h).map(|i| if i % w < end { 255 } else { 0 }).collect();
         (blob, f)
+    }
+
+    #[test]
+    fn a_shadows_flat_floor_and_a_penumbra_the_blob_took_are_trimmed() {
+        let rule_of = |f: &Features| PixelRule::new(f, 0.45);
+        // The tuna can's right side: the object's rim (0.85) at u = 10, the shadow's floor
+        // (0.56..0.60, flat within the noise) on u = 11..14, of which the blob took 11 and 12,
+        // then a climb over three pixels to the table, five from the floor's inner side.
+        let (mut blob, f) = edge_scene(|u| match u {
+            0..=10 => 1.4,
+            11 => 0.58,
+            12 => 0.57,
+            13 => 0.56,
+            14 => 0.60,
+            15 => 0.72,
+            16 => 0.92,
+            17 => 0.97,
+            _ => 1.0,
+        });
+        assert!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap() > 0);
+        assert_eq!(joined_columns(&blob, 40, 10), 1, "the object keeps u = 10 only");
+        // The speck variant of the tuna can: the blob took the darkest line (0.55 at u = 11)
+        // and the climb out of it to 0.84 (u = 13), whose next steps reach the table.
+        let (mut blob, f) = edge_scene_to(14, |u| match u {
+            0..=9 => 1.4,
+            10 => 0.72,
+            11 => 0.55,
+            12 => 0.65,
+            13 => 0.84,
+            14 => 0.94,
+            15 => 0.97,
+            _ => 1.0,
+        });
+        assert!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap() > 0);
+        assert_eq!(joined_columns(&blob, 40, 10), 1, "the object keeps u = 10 only");
+    }
+
+    #[test]
+    fn a_grey_band_of_the_object_ending_in_a_blurred_step_is_not_trimmed() {
+        // Two grey pixels of the object (0.6) beside a bright part, then the edge blurred over
+        // one pixel (0.8) to the table: a valley-like line, but a two-pixel climb, no penumbra.
+        let (mut blob, f) = edge_scene_to(12, |u| match u {
+            0..=9 => 1.4,
+            10 | 11 => 0.6,
+            12 => 0.8,
+            _ => 1.0,
+        });
+        assert_eq!(trim_penumbra(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap(), 0);
     }
 
     #[test]
@@ -709,13 +798,15 @@ mod tests {
     #[test]
     fn an_object_darkening_to_its_edge_or_ending_in_a_step_is_not_trimmed() {
         let rule_of = |f: &Features| PixelRule::new(f, 0.45);
-        // A grey band darkening outward into a soft edge: no brighter part right inside the
-        // darkest line, so no valley between the object and a shadow.
+        // A grey band darkening outward into a soft edge: the darkest line at the band's outer
+        // side, and from there a climb of two pixels, no penumbra. (Brightening outward, 0.53
+        // against the bright part then 0.55, 0.59, 0.76, 0.95, it is a shadow's floor and
+        // penumbra and is trimmed since the darkest line is looked for two pixels in.)
         let (mut blob, f) = edge_scene(|u| match u {
             0..=9 => 1.4,
-            10 => 0.53,
+            10 => 0.59,
             11 => 0.55,
-            12 => 0.59,
+            12 => 0.53,
             13 => 0.76,
             14 => 0.95,
             _ => 1.0,

@@ -29,10 +29,10 @@ fn fixtures_meet_the_accuracy_targets() {
 }
 
 /// Objects of the shared set the pipeline does not yet meet the targets on (grey parts that look
-/// like table or shadow: the top of a can's wall, the recess at a bottle's bottom; see
+/// like table or shadow: the neck and the shaded sides of a white bottle; see
 /// docs/vision.md). They must still give an
 /// outline no worse than these bounds, so a regression is caught; the rest must meet the targets.
-const KNOWN_GAPS: &[(&str, f64, f64)] = &[("007_tuna_fish_can", 0.95, 4.0), ("021_bleach_cleanser", 0.955, 4.7)];
+const KNOWN_GAPS: &[(&str, f64, f64)] = &[("021_bleach_cleanser", 0.955, 4.5)];
 
 #[test]
 fn shared_ycb_renderings_meet_the_accuracy_targets() {

@@ -13,8 +13,13 @@ pub const MAX_HAUSDORFF_MM: f64 = 3.0;
 
 /// The repository's fixtures: the cell's bundled images, `config/objects/`, and this crate's
 /// own, `actors/polygon/tests/fixtures/` (crops the cell does not run jobs on: the Rubik's cube,
-/// whose hard-shadow variant tests two lights close together).
+/// whose hard-shadow variant tests two lights close together). With `CELL_CONDITIONS_ON_SHARED`
+/// set, the shared YCB renderings instead (to score the harder conditions on all 14; not every
+/// variant meets the targets there, docs/vision.md).
 pub fn fixtures() -> Vec<GroundTruth> {
+    if std::env::var_os("CELL_CONDITIONS_ON_SHARED").is_some() {
+        return shared_set().expect("CELL_CONDITIONS_ON_SHARED is set but ../shared/objects is not present");
+    }
     let mut set = dataset::load(&workspace().join("config/objects")).expect("config/objects/objects.json");
     set.extend(
         dataset::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures"))

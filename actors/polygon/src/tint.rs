@@ -1,0 +1,263 @@
+//! Faintly tinted grey parts told from shadows by the direction of their colour.
+//!
+//! A grey object part darker than the table (the outer face of a can's rim, seen obliquely on
+//! the side away from the camera's nadir) and the shadow beside it can have the same brightness;
+//! the pixel rule ([`crate::segment::PixelRule`]) then tells them apart by chroma only when the
+//! part's chroma exceeds the table's by `K·σ_k`, and the *magnitude* `k = ‖r − s·1‖` of a
+//! faint tint is swamped by noise (a noise vector adds its length whatever its direction). Two
+//! facts of the image separate them better:
+//!
+//! * **a shadow's chroma is proportional to its darkness**: a shadow takes away a fraction `β`
+//!   of the key light, so with `κ_c` the key light's share of channel `c`'s illumination the
+//!   ratio to the lit table is `r_c = 1 − β·κ_c`, `s = 1 − β·κ̄`, and `r − s·1 = (1 − s)·t`
+//!   with `t = −(κ − κ̄·1)/κ̄`, one vector per image (the tint of its shadows; fitted on the
+//!   YCB renderings, `|t|` 0.007 on the tuna can's to 0.08 on the plate's). `t` is fitted by
+//!   least squares, `t = Σ cᵢ(1 − sᵢ) / Σ (1 − sᵢ)²` with `c = r − s·1`, over the darkened
+//!   pixels (`s < 1 − K·σ_s`) off the blob at [`REACH_PX`] to [`REACH_PX`]` + `[`REFERENCE_PX`]
+//!   from it, nearly all shadow;
+//! * **an object part carries its object's tint**: the mean chroma `u` of the blob's pixels in
+//!   the [`NEIGHBOURHOOD_PX`]-square around a candidate is the direction a grey part of the
+//!   object there points in.
+//!
+//! A darkened pixel at most [`REACH_PX`] from the blob that the pixel rule does not call object
+//! joins when the part of its chroma no shadow explains, projected on the object's direction,
+//! `(c − (1 − s)·t) · u/|u|`, exceeds [`TINT_SIGMA`] times the table's chroma noise along one
+//! direction (`σ = median k / 1.1774` on the table, the Rayleigh median of two-dimensional
+//! Gaussian noise), and so does `|u|`. The projection is signed, so the noise adds its spread,
+//! not its length. Only where the object is faintly tinted do pixels take part (the mean chroma
+//! magnitude of those blob pixels, a bound on `|u|`, under [`MAX_TINT`], which the working
+//! image's features give without the ratios): a strongly coloured part is object by the pixel
+//! rule at any shading, while the blur mixes a coloured edge's colour into the table pixel beside
+//! it, which this rule would take for a tinted grey part. Joined pixels must connect to the blob
+//! through joined pixels.
+//!
+//! Runs last of the grey-part rules, after the penumbra trim ([`crate::shadow::trim_penumbra`]),
+//! which does not look at chroma and would remove a tinted rim beside a shadow again.
+//!
+//! Measured on the YCB renderings (docs/vision.md): the tuna can's rim band on the side away from
+//! the nadir (s 0.52–0.79, chroma 0.016–0.040 along the can's bluish tint, against a shadow of
+//! 0.002–0.009) joins: 3.63 mm inside the truth → 2.6 mm, with the penumbra trim's flat floor
+//! the can meets both targets (IoU 0.9577 → 0.9670, Hausdorff 3.63 → 2.78 mm); the Windex bottle
+//! 2.58 → 2.19 mm, the bleach bottle 4.43 → 4.16 mm; no other rendering moves by more than
+//! 0.0005 IoU or 0.01 mm. On the banana's frame the rule costs about 0.3 ms (most of it the
+//! window's distances; the banana, coloured all round, has no candidate past the tint gate).
+
+use crate::features::contrast_window;
+use crate::segment::{K_SIGMA, PixelRule};
+use crate::shadow::Window;
+use crate::{Features, PolygonError, TableModel};
+
+/// How far from the blob (working pixels) a tinted grey part may extend it.
+pub const REACH_PX: usize = 3;
+
+/// Width of the band beyond [`REACH_PX`] whose darkened pixels measure the shadows' tint.
+pub const REFERENCE_PX: usize = 8;
+
+/// Side of the square around a candidate in which the object's tint is measured (odd).
+pub const NEIGHBOURHOOD_PX: usize = 9;
+
+/// Projected chroma (units of the table's noise along one direction) that joins a pixel.
+pub const TINT_SIGMA: f32 = 3.5;
+
+/// Mean chroma magnitude of the object's pixels near a candidate above which the object is
+/// coloured there, not grey.
+pub const MAX_TINT: f32 = 0.1;
+
+/// Fewest blob pixels in a candidate's neighbourhood to measure the object's tint on.
+pub const MIN_NEIGHBOURS: usize = 3;
+
+/// Fewest reference pixels for a measured shadow tint (below it the shadows count as neutral).
+pub const MIN_REFERENCE: usize = 20;
+
+/// Join to `blob` the faintly tinted grey parts beside it (see the module's documentation) and
+/// return how many pixels were added. `bgr` is the working image `f` was computed from (8-bit
+/// BGR, row-major) and `model` its table model.
+pub fn join_own_tint(
+    blob: &mut [u8],
+    f: &Features,
+    rule: &PixelRule,
+    bgr: &[u8],
+    model: &TableModel,
+) -> Result<usize, PolygonError> {
+    let (w, h) = (f.width, f.height);
+    let Some(win) = Window::around(blob, w, h, REACH_PX + REFERENCE_PX + 1)? else {
+        return Ok(0);
+    };
+    let (rw, rh) = (win.w, win.h);
+    let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
+    let off_blob_grey = |j: usize| {
+        let i = win.at(j % rw, j / rw, w);
+        win.outside[j] != 0 && f.brightness[i] < dark && !rule.is_object(f.brightness[i], f.chroma[i])
+    };
+    let half = NEIGHBOURHOOD_PX / 2;
+    // The blob's pixels in the neighbourhood of window pixel `j`.
+    let neighbourhood = |j: usize| {
+        let (u0, v0) = (j % rw, j / rw);
+        (v0.saturating_sub(half)..(v0 + half + 1).min(rh))
+            .flat_map(move |v| (u0.saturating_sub(half)..(u0 + half + 1).min(rw)).map(move |u| v * rw + u))
+            .filter(|&q| win.outside[q] == 0)
+    };
+    // The candidates beside a faintly tinted part of the object: the mean chroma magnitude of
+    // the blob's pixels around them (a bound on the length of their mean chroma) under MAX_TINT.
+    let candidates: Vec<usize> = (0..rw * rh)
+        .filter(|&j| win.dist[j] <= REACH_PX as f32 && off_blob_grey(j))
+        .filter(|&j| {
+            let (sum, n) = neighbourhood(j).fold((0f32, 0usize), |(s, n), q| {
+                (s + f.chroma[win.at(q % rw, q / rw, w)], n + 1)
+            });
+            n >= MIN_NEIGHBOURS && sum < MAX_TINT * n as f32
+        })
+        .collect();
+    if candidates.is_empty() {
+        return Ok(0);
+    }
+    let crop: Vec<u8> = (0..rh)
+        .flat_map(|v| {
+            let start = ((win.y0 + v) * w + win.x0) * 3;
+            bgr[start..start + rw * 3].iter().copied()
+        })
+        .collect();
+    let planes = contrast_window(&crop, model, rule, (win.x0, win.y0, rw, rh));
+    let chroma_vec = |j: usize| {
+        let r = planes.ratio[j];
+        let s = (r[0] + r[1] + r[2]) / 3.0;
+        ([r[0] - s, r[1] - s, r[2] - s], s)
+    };
+    // The shadows' tint t, fitted on the darkened band beyond the reach.
+    let (mut num, mut den, mut count) = ([0f64; 3], 0f64, 0usize);
+    for j in 0..rw * rh {
+        let d = win.dist[j];
+        if d > REACH_PX as f32 && d <= (REACH_PX + REFERENCE_PX) as f32 && off_blob_grey(j) {
+            let (c, s) = chroma_vec(j);
+            let dk = (1.0 - s) as f64;
+            for (n, x) in num.iter_mut().zip(c) {
+                *n += x as f64 * dk;
+            }
+            den += dk * dk;
+            count += 1;
+        }
+    }
+    let tint: [f32; 3] = if count >= MIN_REFERENCE && den > 0.0 {
+        num.map(|n| (n / den) as f32)
+    } else {
+        [0.0; 3]
+    };
+    let sigma = (f.chroma_median / 1.1774).max(1e-4) as f32;
+    let mut grown = vec![0u8; rw * rh];
+    let mut any = false;
+    for &j in &candidates {
+        let (mut u, mut n) = ([0f32; 3], 0usize);
+        for q in neighbourhood(j) {
+            let (c, _) = chroma_vec(q);
+            for (a, b) in u.iter_mut().zip(c) {
+                *a += b;
+            }
+            n += 1;
+        }
+        let u = u.map(|a| a / n as f32);
+        let norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+        if norm <= TINT_SIGMA * sigma {
+            continue;
+        }
+        let (c, s) = chroma_vec(j);
+        let projected: f32 = (0..3).map(|i| (c[i] - (1.0 - s) * tint[i]) * u[i] / norm).sum();
+        if projected > TINT_SIGMA * sigma {
+            grown[j] = 255;
+            any = true;
+        }
+    }
+    if !any {
+        return Ok(0);
+    }
+    win.join_connected(blob, w, grown)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const W: usize = 120;
+    const H: usize = 90;
+    /// The table's colour (B, G, R) and the direction of the object's tint (blue up, red down).
+    const TABLE: [f32; 3] = [120.0, 125.0, 130.0];
+    const TINT_DIR: [f32; 3] = [std::f32::consts::FRAC_1_SQRT_2, 0.0, -std::f32::consts::FRAC_1_SQRT_2];
+
+    /// A working image: a dark bluish disc (radius 20 about (60, 45)), a grey rim two pixels wide
+    /// around it with the tint `rim_tint` along the object's direction, and on the right a
+    /// shadow (brightness 0.6, chroma `shadow_tint` per unit of darkening along the same
+    /// direction) out to radius 32; deterministic noise of ±1 grey level. Returns the image,
+    /// the blob (the disc) and which pixels are rim and shadow.
+    fn scene(rim_tint: f32, shadow_tint: f32) -> (Vec<u8>, Vec<u8>, Vec<bool>, Vec<bool>) {
+        let mut img = vec![0u8; W * H * 3];
+        let (mut blob, mut rim, mut shadow) = (vec![0u8; W * H], vec![false; W * H], vec![false; W * H]);
+        let mut seed = 12345u32;
+        for v in 0..H {
+            for u in 0..W {
+                let i = v * W + u;
+                let r = ((u as f32 - 60.0).powi(2) + (v as f32 - 45.0).powi(2)).sqrt();
+                let (s, tint) = if r <= 20.0 {
+                    blob[i] = 255;
+                    (0.4, 0.07)
+                } else if r <= 22.0 {
+                    rim[i] = true;
+                    (0.7, rim_tint)
+                } else if r <= 32.0 && u > 60 {
+                    shadow[i] = true;
+                    (0.6, 0.4 * shadow_tint)
+                } else {
+                    (1.0, 0.0)
+                };
+                for c in 0..3 {
+                    seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                    let noise = ((seed >> 16) % 3) as f32 - 1.0;
+                    img[i * 3 + c] = (TABLE[c] * (s + tint * TINT_DIR[c]) + noise).round() as u8;
+                }
+            }
+        }
+        (img, blob, rim, shadow)
+    }
+
+    /// Run the rule on a scene; how many rim and shadow pixels joined.
+    fn joined(rim_tint: f32, shadow_tint: f32) -> (usize, usize, usize, usize) {
+        let (img, mut blob, rim, shadow) = scene(rim_tint, shadow_tint);
+        let model = TableModel::fit(&img, W, H).unwrap();
+        let f = Features::compute(&img, &model);
+        let rule = PixelRule::new(&f, 0.45);
+        for (i, &r) in rim.iter().enumerate() {
+            assert!(
+                !r || !rule.is_object(f.brightness[i], f.chroma[i]),
+                "the rim is grey to the pixel rule"
+            );
+        }
+        join_own_tint(&mut blob, &f, &rule, &img, &model).unwrap();
+        let count = |m: &[bool]| m.iter().zip(&blob).filter(|(m, b)| **m && **b != 0).count();
+        (
+            count(&rim),
+            rim.iter().filter(|&&r| r).count(),
+            count(&shadow),
+            shadow.iter().filter(|&&s| s).count(),
+        )
+    }
+
+    #[test]
+    fn a_grey_rim_carrying_the_objects_tint_joins_and_the_shadow_beside_it_does_not() {
+        let (rim, rims, shadow, _) = joined(0.045, 0.0);
+        assert!(rim * 10 >= rims * 9, "{rim} of {rims} rim pixels joined");
+        assert_eq!(shadow, 0);
+    }
+
+    #[test]
+    fn a_neutral_rim_stays_out() {
+        let (rim, _, shadow, _) = joined(0.0, 0.0);
+        assert_eq!((rim, shadow), (0, 0));
+    }
+
+    #[test]
+    fn a_shadow_tinted_like_the_object_is_explained_by_the_shadows_tint() {
+        // The shadow's chroma, 0.024 at its darkness along the object's own direction, is above
+        // what the rule asks of a rim; the fitted shadow tint explains it.
+        let (rim, rims, shadow, shadows) = joined(0.045, 0.06);
+        assert_eq!(shadow, 0, "{shadow} of {shadows} shadow pixels joined");
+        assert!(rim * 10 >= rims * 8, "{rim} of {rims} rim pixels joined");
+    }
+}
