@@ -217,6 +217,10 @@ fn fail_if_corrupt(dir: &Path, view: &ReadView) -> anyhow::Result<()> {
 }
 
 fn tail(dir: &Path, follow: bool, lines: usize, poll: Duration) -> anyhow::Result<()> {
+    // The fingerprint before the first read: a record written between the two is then both
+    // in the view and a change (read again, nothing printed twice); taken after the read, a
+    // record written in between was in neither and never printed.
+    let mut fingerprint = ReadView::fingerprint(dir)?;
     let view = read(dir)?;
     let skip = view.records.len().saturating_sub(lines);
     for r in &view.records[skip..] {
@@ -230,11 +234,11 @@ fn tail(dir: &Path, follow: bool, lines: usize, poll: Duration) -> anyhow::Resul
         eprintln!("cellctl: warning: {}: {f}", dir.display());
     }
     let mut last = view.state.last_seq;
-    let mut fingerprint = ReadView::fingerprint(dir)?;
     // A file's modification time has the kernel's coarse clock granularity (a few ms)
     // and sled's log file does not always grow, so a write in the same tick as the
-    // fingerprint leaves it unchanged: after every change, read once more.
-    let mut settle = false;
+    // fingerprint leaves it unchanged: after every change, and after the first read, read
+    // once more.
+    let mut settle = true;
     loop {
         std::thread::sleep(poll);
         let now = ReadView::fingerprint(dir)?;
