@@ -103,15 +103,22 @@ impl Window {
     /// The window without its distances (`dist` empty: [`Window::outward_normal`] is not for
     /// it), `None` for an empty blob.
     fn bare(blob: &[u8], w: usize, h: usize, margin: usize) -> Option<Self> {
-        let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+        // The rows holding blob pixels, and their columns OR-ed into one row (branch-free
+        // folds, which the compiler vectorises; a per-row search for the first and last blob
+        // pixel cost 2.4 M instructions a frame over the five rules).
+        let (mut y0, mut y1) = (h, 0);
+        let mut cols = vec![0u8; w];
         for (v, row) in blob.chunks_exact(w).enumerate() {
-            if let (Some(a), Some(b)) = (row.iter().position(|&b| b != 0), row.iter().rposition(|&b| b != 0)) {
-                (x0, x1, y0, y1) = (x0.min(a), x1.max(b), y0.min(v), y1.max(v));
+            if row.iter().fold(0u8, |a, &b| a | b) != 0 {
+                (y0, y1) = (y0.min(v), v);
+                for (c, &b) in cols.iter_mut().zip(row) {
+                    *c |= b;
+                }
             }
         }
-        if x0 > x1 {
+        let (Some(x0), Some(x1)) = (cols.iter().position(|&c| c != 0), cols.iter().rposition(|&c| c != 0)) else {
             return None;
-        }
+        };
         let (x0, y0) = (x0.saturating_sub(margin), y0.saturating_sub(margin));
         let (x1, y1) = ((x1 + margin).min(w - 1), (y1 + margin).min(h - 1));
         let (rw, rh) = (x1 - x0 + 1, y1 - y0 + 1);
