@@ -105,7 +105,7 @@ impl Window {
     fn bare(blob: &[u8], w: usize, h: usize, margin: usize) -> Option<Self> {
         // The rows holding blob pixels, and their columns OR-ed into one row (branch-free
         // folds, which the compiler vectorises; a per-row search for the first and last blob
-        // pixel cost 2.4 M instructions a frame over the five rules).
+        // pixel cost 5.3 M instructions a frame over the five rules, this 1.4 M).
         let (mut y0, mut y1) = (h, 0);
         let mut cols = vec![0u8; w];
         for (v, row) in blob.chunks_exact(w).enumerate() {
@@ -535,15 +535,20 @@ pub const PENUMBRA_TABLE_SIGMA: f64 = 2.0;
 /// that the pixel rule does not call object (a grey part joined by texture or relief) is
 /// shadow when
 ///
-/// * its darkest line `q` lies at `p` or up to [`PENUMBRA_FLOOR_PX`] pixels inward, in the blob:
-///   walking in from `p` while no pixel is brighter than the darkest so far by
-///   [`VALLEY_DEPTH_SIGMA`]` · σ_s` (a flat floor of the shadow is followed to its inner side,
-///   and a penumbra the blob took whole is followed down to its bottom);
+/// * its darkest line `q` lies at `p` or up to [`PENUMBRA_FLOOR_PX`] grey pixels inward, in the
+///   blob: walking in from `p`, the first pixel no brighter than `p` by more than
+///   [`VALLEY_DEPTH_SIGMA`]` · σ_s` (the pixel the object's edge covers in part), the second no
+///   brighter than the darkest so far by more than [`PENUMBRA_NOISE_SIGMA`]` · σ_s` (a flat
+///   floor of the shadow is followed to its inner side, a penumbra the blob took whole down to
+///   its bottom; an object darkening towards its edge stops the walk);
 /// * going out from `q` (through `p`), the brightness climbs — never falling below its highest
 ///   so far by more than [`PENUMBRA_NOISE_SIGMA`]` · σ_s`, the noise of a flat stretch — is still
-///   darkened one step out (`s < 1 − K·σ_s`: no sharp step) and reaches the table (`s ≥ 1 −`
-///   [`PENUMBRA_TABLE_SIGMA`]` · σ_s`, and so for [`PENUMBRA_TABLE_PX`] more pixels) after two to
-///   [`PENUMBRA_PX`] steps — a penumbra;
+///   darkened one step out of `q` (`s < 1 − K·σ_s`) and not yet at the table one step off the
+///   blob (no sharp step), and reaches the table (`s ≥ 1 −` [`PENUMBRA_TABLE_SIGMA`]` · σ_s`, and
+///   so for [`PENUMBRA_TABLE_PX`] more pixels) within [`PENUMBRA_PX`] steps of `q` — a penumbra.
+///   The climb proper, counted from the floor's last pixel (the last within the noise of the
+///   darkest; `q` itself when none is), takes at least two steps, three when `q` lies inside
+///   the blob (a grey band of the object ending in a blurred step climbs in two);
 /// * and a part of the object *right* inside `q` is brighter than it by
 ///   [`VALLEY_DEPTH_SIGMA`]` · σ_s`: a valley between the object and its shadow, not the
 ///   object's own darkening towards its edge.
@@ -595,22 +600,25 @@ pub fn trim_penumbra(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
                 .map(|k| (win.at(k % rw, k / rw, w), win.outside[k] == 0))
         };
         let here = f.brightness[win.at(u, v, w)];
-        // In: the darkest line `q`: inward from here over at most two pixels of the blob
-        // while none is brighter than the darkest so far by the valley's depth (a flat floor
-        // goes to its inner side, a penumbra the blob took to its bottom).
+        // In: the darkest line `q`: inward from here over at most two grey pixels of the blob,
+        // the first no brighter than here by the valley's depth (the pixel the object's edge
+        // covers in part), the second no brighter than the darkest so far by the noise (a flat
+        // floor goes to its inner side, a penumbra the blob took to its bottom; an object
+        // darkening towards its edge stops the walk).
+        let noise = (PENUMBRA_NOISE_SIGMA * f.sigma_brightness) as f32;
         let (mut low, mut low_t) = (here, 0isize);
         for t in 1..=PENUMBRA_FLOOR_PX as isize {
             let Some((i, true)) = along(-t) else { break };
             let s = f.brightness[i];
-            if !grey(i) || s > low + depth {
+            if !grey(i) || s > low + if t == 1 { depth } else { noise } {
                 break;
             }
             low = low.min(s);
             low_t = t;
         }
-        // Out from `q`: a penumbra's climb to the table, darkened one step out (no sharp
-        // step), never falling by more than the noise.
-        let noise = (PENUMBRA_NOISE_SIGMA * f.sigma_brightness) as f32;
+        // Out from `q`: a penumbra's climb to the table, darkened one step out of `q` and not
+        // at the table one step off the blob (no sharp step), never falling by more than the
+        // noise.
         let (mut top, mut floor_end, mut penumbra) = (low, 0isize, false);
         // The climb proper, from the floor's last pixel, takes at least two steps; three when
         // the darkest line lies inside the blob, so that a grey band of the object ending in a
@@ -630,6 +638,7 @@ pub fn trim_penumbra(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
             }
             if s >= table {
                 penumbra = t - floor_end >= min_climb
+                    && t - low_t >= 2
                     && (1..=PENUMBRA_TABLE_PX as isize)
                         .all(|k| along(t - low_t + k).is_some_and(|(i, on)| !on && f.brightness[i] >= table));
                 break;
@@ -739,9 +748,10 @@ mod tests {
     #[test]
     fn a_shadows_flat_floor_and_a_penumbra_the_blob_took_are_trimmed() {
         let rule_of = |f: &Features| PixelRule::new(f, 0.45);
-        // The tuna can's right side: the object's rim (0.85) at u = 10, the shadow's floor
-        // (0.56..0.60, flat within the noise) on u = 11..14, of which the blob took 11 and 12,
-        // then a climb over three pixels to the table, five from the floor's inner side.
+        // The tuna can's right side: the object up to u = 10, the shadow's floor (0.56..0.60,
+        // flat within the noise) on u = 11..14, of which the blob took 11 and 12, then a climb
+        // over three pixels to the table, six steps from the floor's inner side (the most
+        // PENUMBRA_PX allows).
         let (mut blob, f) = edge_scene(|u| match u {
             0..=10 => 1.4,
             11 => 0.58,
@@ -769,6 +779,38 @@ mod tests {
         });
         assert!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap() > 0);
         assert_eq!(joined_columns(&blob, 40, 10), 1, "the object keeps u = 10 only");
+    }
+
+    #[test]
+    fn an_object_darkening_to_its_edge_before_a_penumbra_is_not_trimmed() {
+        // The object's grey band darkens outward (0.61, 0.58, 0.55) and a shadow's penumbra
+        // climbs beyond it: the walk in stops at 0.61 (brighter than the darkest by more than the
+        // noise), and right inside the line so found lies no brighter part.
+        let (mut blob, f) = edge_scene(|u| match u {
+            0..=9 => 1.4,
+            10 => 0.61,
+            11 => 0.58,
+            12 => 0.55,
+            13 => 0.70,
+            14 => 0.85,
+            15 => 0.97,
+            _ => 1.0,
+        });
+        assert_eq!(trim_penumbra(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap(), 0);
+    }
+
+    #[test]
+    fn a_grey_band_ending_in_a_sharp_step_off_the_blob_is_not_trimmed() {
+        // A grey band (0.55 .. 0.64) beside a bright part, the table right beyond the blob: the
+        // object's own edge, however the band is shaded.
+        let (mut blob, f) = edge_scene(|u| match u {
+            0..=9 => 1.4,
+            10 => 0.55,
+            11 => 0.62,
+            12 => 0.64,
+            _ => 1.0,
+        });
+        assert_eq!(trim_penumbra(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap(), 0);
     }
 
     #[test]

@@ -39,7 +39,7 @@
 //! 0.002–0.009) joins: 3.63 mm inside the truth → 2.6 mm, with the penumbra trim's flat floor
 //! the can meets both targets (IoU 0.9577 → 0.9670, Hausdorff 3.63 → 2.78 mm); the Windex bottle
 //! 2.58 → 2.19 mm, the bleach bottle 4.43 → 4.16 mm; no other rendering moves by more than
-//! 0.0005 IoU or 0.01 mm. On the banana's frame the rule costs about 0.3 ms (most of it the
+//! 0.0004 IoU or 0.01 mm. On the banana's frame the rule costs about 0.3 ms (most of it the
 //! window's distances; the banana, coloured all round, has no candidate past the tint gate).
 
 use crate::features::contrast_window;
@@ -182,12 +182,12 @@ mod tests {
     const TABLE: [f32; 3] = [120.0, 125.0, 130.0];
     const TINT_DIR: [f32; 3] = [std::f32::consts::FRAC_1_SQRT_2, 0.0, -std::f32::consts::FRAC_1_SQRT_2];
 
-    /// A working image: a dark bluish disc (radius 20 about (60, 45)), a grey rim two pixels wide
+    /// A working image: a dark disc tinted `object_tint` (radius 20 about (60, 45)), a grey rim two pixels wide
     /// around it with the tint `rim_tint` along the object's direction, and on the right a
     /// shadow (brightness 0.6, chroma `shadow_tint` per unit of darkening along the same
     /// direction) out to radius 32; deterministic noise of ±1 grey level. Returns the image,
     /// the blob (the disc) and which pixels are rim and shadow.
-    fn scene(rim_tint: f32, shadow_tint: f32) -> (Vec<u8>, Vec<u8>, Vec<bool>, Vec<bool>) {
+    fn scene(object_tint: f32, rim_tint: f32, shadow_tint: f32) -> (Vec<u8>, Vec<u8>, Vec<bool>, Vec<bool>) {
         let mut img = vec![0u8; W * H * 3];
         let (mut blob, mut rim, mut shadow) = (vec![0u8; W * H], vec![false; W * H], vec![false; W * H]);
         let mut seed = 12345u32;
@@ -197,7 +197,7 @@ mod tests {
                 let r = ((u as f32 - 60.0).powi(2) + (v as f32 - 45.0).powi(2)).sqrt();
                 let (s, tint) = if r <= 20.0 {
                     blob[i] = 255;
-                    (0.4, 0.07)
+                    (0.4, object_tint)
                 } else if r <= 22.0 {
                     rim[i] = true;
                     (0.7, rim_tint)
@@ -218,8 +218,8 @@ mod tests {
     }
 
     /// Run the rule on a scene; how many rim and shadow pixels joined.
-    fn joined(rim_tint: f32, shadow_tint: f32) -> (usize, usize, usize, usize) {
-        let (img, mut blob, rim, shadow) = scene(rim_tint, shadow_tint);
+    fn joined(object_tint: f32, rim_tint: f32, shadow_tint: f32) -> (usize, usize, usize, usize) {
+        let (img, mut blob, rim, shadow) = scene(object_tint, rim_tint, shadow_tint);
         let model = TableModel::fit(&img, W, H).unwrap();
         let f = Features::compute(&img, &model);
         let rule = PixelRule::new(&f, 0.45);
@@ -241,14 +241,14 @@ mod tests {
 
     #[test]
     fn a_grey_rim_carrying_the_objects_tint_joins_and_the_shadow_beside_it_does_not() {
-        let (rim, rims, shadow, _) = joined(0.045, 0.0);
+        let (rim, rims, shadow, _) = joined(0.07, 0.045, 0.0);
         assert!(rim * 10 >= rims * 9, "{rim} of {rims} rim pixels joined");
         assert_eq!(shadow, 0);
     }
 
     #[test]
     fn a_neutral_rim_stays_out() {
-        let (rim, _, shadow, _) = joined(0.0, 0.0);
+        let (rim, _, shadow, _) = joined(0.07, 0.0, 0.0);
         assert_eq!((rim, shadow), (0, 0));
     }
 
@@ -256,8 +256,16 @@ mod tests {
     fn a_shadow_tinted_like_the_object_is_explained_by_the_shadows_tint() {
         // The shadow's chroma, 0.024 at its darkness along the object's own direction, is above
         // what the rule asks of a rim; the fitted shadow tint explains it.
-        let (rim, rims, shadow, shadows) = joined(0.045, 0.06);
+        let (rim, rims, shadow, shadows) = joined(0.07, 0.045, 0.06);
         assert_eq!(shadow, 0, "{shadow} of {shadows} shadow pixels joined");
         assert!(rim * 10 >= rims * 8, "{rim} of {rims} rim pixels joined");
+    }
+
+    #[test]
+    fn beside_a_coloured_object_nothing_joins() {
+        // The same tinted rim beside a strongly coloured object (chroma 0.3, over MAX_TINT):
+        // the blur of a coloured edge would look like it.
+        let (rim, _, shadow, _) = joined(0.3, 0.045, 0.0);
+        assert_eq!((rim, shadow), (0, 0));
     }
 }
