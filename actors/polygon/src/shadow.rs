@@ -731,54 +731,51 @@ mod tests {
         assert_eq!(join_thin_rim(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
     }
 
-    /// A 40 x 20 scene whose rows all have the brightness `s(u)`, with the blob on `u < 13`
-    /// (a bright object on `u < 10` and three grey pixels beside it, as if joined by relief).
-    fn edge_scene(s: impl Fn(usize) -> f32) -> (Vec<u8>, Features) {
-        edge_scene_to(13, s)
+    /// Trim a 40 x 20 scene whose rows all have a bright object on `u < 10`, the brightness
+    /// `beside[k]` at `u = 10 + k`, and the table beyond, with the blob on `u < blob_end` (grey
+    /// pixels joined by relief beyond the object): how many pixels were removed, and how many
+    /// of `u >= 10` the blob keeps on a row.
+    fn trim_profile(blob_end: usize, beside: &[f32]) -> (usize, usize) {
+        let (w, h) = (40, 20);
+        let (_, f) = scene(w, h, |u| match u {
+            0..=9 => 1.4,
+            _ => beside.get(u - 10).copied().unwrap_or(1.0),
+        });
+        let mut blob: Vec<u8> = (0..w * h).map(|i| if i % w < blob_end { 255 } else { 0 }).collect();
+        let removed = trim_penumbra(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
+        (removed, joined_columns(&blob, w, 10))
     }
 
-    /// [`edge_scene`] with the blob on `u < end`.
-    fn edge_scene_to(end: usize, s: impl Fn(usize) -> f32) -> (Vec<u8>, Features) {
-        let (w, h) = (40, 20);
-        let (_, f) = scene(w, h, s);
-        let blob = (0..w * h).map(|i| if i % w < end { 255 } else { 0 }).collect();
-        (blob, f)
+    #[test]
+    fn a_shadows_darkest_line_and_its_penumbra_are_trimmed() {
+        // The object's last bright ring (0.72) at u = 10, the shadow's darkest line (0.54) at
+        // u = 11, its penumbra climbing over u = 12..14 to the table; the object keeps u = 10.
+        assert_eq!(trim_profile(13, &[0.72, 0.54, 0.65, 0.84, 0.97]).1, 1);
     }
 
     #[test]
     fn a_shadows_flat_floor_and_a_penumbra_the_blob_took_are_trimmed() {
-        let rule_of = |f: &Features| PixelRule::new(f, 0.45);
         // The tuna can's right side: the object up to u = 10, the shadow's floor (0.56..0.60,
         // flat within the noise) on u = 11..14, of which the blob took 11 and 12, then a climb
         // over three pixels to the table, six steps from the floor's inner side (the most
         // PENUMBRA_PX allows).
-        let (mut blob, f) = edge_scene(|u| match u {
-            0..=10 => 1.4,
-            11 => 0.58,
-            12 => 0.57,
-            13 => 0.56,
-            14 => 0.60,
-            15 => 0.72,
-            16 => 0.92,
-            17 => 0.97,
-            _ => 1.0,
-        });
-        assert!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap() > 0);
-        assert_eq!(joined_columns(&blob, 40, 10), 1, "the object keeps u = 10 only");
+        assert_eq!(trim_profile(13, &[1.4, 0.58, 0.57, 0.56, 0.60, 0.72, 0.92, 0.97]).1, 1);
         // The speck variant of the tuna can: the blob took the darkest line (0.55 at u = 11)
         // and the climb out of it to 0.84 (u = 13), whose next steps reach the table.
-        let (mut blob, f) = edge_scene_to(14, |u| match u {
-            0..=9 => 1.4,
-            10 => 0.72,
-            11 => 0.55,
-            12 => 0.65,
-            13 => 0.84,
-            14 => 0.94,
-            15 => 0.97,
-            _ => 1.0,
-        });
-        assert!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap() > 0);
-        assert_eq!(joined_columns(&blob, 40, 10), 1, "the object keeps u = 10 only");
+        assert_eq!(trim_profile(14, &[0.72, 0.55, 0.65, 0.84, 0.94, 0.97]).1, 1);
+    }
+
+    #[test]
+    fn an_object_darkening_to_its_edge_or_ending_in_a_step_is_not_trimmed() {
+        // A grey band darkening outward into a soft edge: the darkest line at the band's outer
+        // side, and from there a climb of two pixels, no penumbra. (Brightening outward, 0.53
+        // against the bright part then 0.55, 0.59, 0.76, 0.95, it is a shadow's floor and
+        // penumbra and is trimmed since the darkest line is looked for two pixels in.)
+        assert_eq!(trim_profile(13, &[0.59, 0.55, 0.53, 0.76, 0.95]).0, 0);
+        // A valley right at the edge, but a sharp step to the table beyond it: the object's edge.
+        assert_eq!(trim_profile(13, &[0.72, 0.72, 0.55]).0, 0);
+        // A ramp beyond the valley that ends on a bright ring, not on the table.
+        assert_eq!(trim_profile(13, &[0.72, 0.54, 0.65, 0.84, 0.97, 0.7]).0, 0);
     }
 
     #[test]
@@ -786,101 +783,21 @@ mod tests {
         // The object's grey band darkens outward (0.61, 0.58, 0.55) and a shadow's penumbra
         // climbs beyond it: the walk in stops at 0.61 (brighter than the darkest by more than the
         // noise), and right inside the line so found lies no brighter part.
-        let (mut blob, f) = edge_scene(|u| match u {
-            0..=9 => 1.4,
-            10 => 0.61,
-            11 => 0.58,
-            12 => 0.55,
-            13 => 0.70,
-            14 => 0.85,
-            15 => 0.97,
-            _ => 1.0,
-        });
-        assert_eq!(trim_penumbra(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap(), 0);
+        assert_eq!(trim_profile(13, &[0.61, 0.58, 0.55, 0.70, 0.85, 0.97]).0, 0);
     }
 
     #[test]
     fn a_grey_band_ending_in_a_sharp_step_off_the_blob_is_not_trimmed() {
         // A grey band (0.55 .. 0.64) beside a bright part, the table right beyond the blob: the
         // object's own edge, however the band is shaded.
-        let (mut blob, f) = edge_scene(|u| match u {
-            0..=9 => 1.4,
-            10 => 0.55,
-            11 => 0.62,
-            12 => 0.64,
-            _ => 1.0,
-        });
-        assert_eq!(trim_penumbra(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap(), 0);
+        assert_eq!(trim_profile(13, &[0.55, 0.62, 0.64]).0, 0);
     }
 
     #[test]
     fn a_grey_band_of_the_object_ending_in_a_blurred_step_is_not_trimmed() {
         // Two grey pixels of the object (0.6) beside a bright part, then the edge blurred over
         // one pixel (0.8) to the table: a valley-like line, but a two-pixel climb, no penumbra.
-        let (mut blob, f) = edge_scene_to(12, |u| match u {
-            0..=9 => 1.4,
-            10 | 11 => 0.6,
-            12 => 0.8,
-            _ => 1.0,
-        });
-        assert_eq!(trim_penumbra(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap(), 0);
-    }
-
-    #[test]
-    fn a_shadows_darkest_line_and_its_penumbra_are_trimmed() {
-        // The object's last bright ring (0.72) at u = 10, the shadow's darkest line (0.54) at
-        // u = 11, its penumbra climbing over u = 12..14 to the table.
-        let (mut blob, f) = edge_scene(|u| match u {
-            0..=9 => 1.4,
-            10 => 0.72,
-            11 => 0.54,
-            12 => 0.65,
-            13 => 0.84,
-            14 => 0.97,
-            _ => 1.0,
-        });
-        let rule = PixelRule::new(&f, 0.45);
-        assert!(trim_penumbra(&mut blob, &f, &rule).unwrap() > 0);
-        assert_eq!(joined_columns(&blob, 40, 10), 1, "the object keeps u = 10 only");
-    }
-
-    #[test]
-    fn an_object_darkening_to_its_edge_or_ending_in_a_step_is_not_trimmed() {
-        let rule_of = |f: &Features| PixelRule::new(f, 0.45);
-        // A grey band darkening outward into a soft edge: the darkest line at the band's outer
-        // side, and from there a climb of two pixels, no penumbra. (Brightening outward, 0.53
-        // against the bright part then 0.55, 0.59, 0.76, 0.95, it is a shadow's floor and
-        // penumbra and is trimmed since the darkest line is looked for two pixels in.)
-        let (mut blob, f) = edge_scene(|u| match u {
-            0..=9 => 1.4,
-            10 => 0.59,
-            11 => 0.55,
-            12 => 0.53,
-            13 => 0.76,
-            14 => 0.95,
-            _ => 1.0,
-        });
-        assert_eq!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
-        // A valley right at the edge, but a sharp step to the table beyond it: the object's edge.
-        let (mut blob, f) = edge_scene(|u| match u {
-            0..=9 => 1.4,
-            10 | 11 => 0.72,
-            12 => 0.55,
-            _ => 1.0,
-        });
-        assert_eq!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
-        // A ramp beyond the valley that ends on a bright ring, not on the table.
-        let (mut blob, f) = edge_scene(|u| match u {
-            0..=9 => 1.4,
-            10 => 0.72,
-            11 => 0.54,
-            12 => 0.65,
-            13 => 0.84,
-            14 => 0.97,
-            15 => 0.7,
-            _ => 1.0,
-        });
-        assert_eq!(trim_penumbra(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
+        assert_eq!(trim_profile(12, &[0.6, 0.6, 0.8]).0, 0);
     }
 
     fn joined_columns(blob: &[u8], w: usize, row: usize) -> usize {
