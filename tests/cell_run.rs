@@ -15,7 +15,7 @@
 //! Crashes (whole cell, each actor) are `tests/soak.rs`.
 
 use cell_tests as common;
-use cellctl::soak::{Next, Seen, check_finished};
+use cellctl::soak::{JobCheck, Next, Seen, check_finished};
 use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::Duration;
@@ -70,6 +70,33 @@ fn until_progress<T>(
             Next::Exited(st) => panic!("the cell exited {st}:\n{}", cell.output()),
         }
     }
+}
+
+/// Wait up to `timeout` for the cell, hung actor and all, to finish: it must exit successfully
+/// with every job done and an `actor_hung` fault journaled. Its output and the jobs' end states.
+fn finished_past_a_hang(
+    rig: &cellctl::soak::Rig,
+    state: &std::path::Path,
+    cell: cellctl::soak::Cell,
+    timeout: Duration,
+) -> (String, BTreeMap<u64, JobCheck>) {
+    let (st, out) = cell.wait(timeout).unwrap();
+    assert!(st.success(), "cellctl run failed:\n{out}");
+    let jobs = check_finished(rig, state, &BTreeMap::new()).unwrap();
+    assert_journal_lists(state, "actor_hung");
+    (out, jobs)
+}
+
+/// The wait (seconds) after which the cell said `actor` gave no answer and killed it.
+fn no_answer_kill(out: &str, actor: &str) -> f64 {
+    let said = format!("cell: actor {actor} gave no answer within ");
+    let at = out
+        .find(&said)
+        .unwrap_or_else(|| panic!("no kill of {actor} for want of an answer:\n{out}"));
+    out[at + said.len()..]
+        .split_once("s: killed")
+        .and_then(|(n, _)| n.parse().ok())
+        .unwrap_or_else(|| panic!("no duration after {said:?}:\n{out}"))
 }
 
 fn until_steps_begun(cell: &mut cellctl::soak::Cell, n: usize, timeout: Duration) {
@@ -181,15 +208,9 @@ fn a_hung_actor_is_killed_at_the_answer_timeout_and_the_job_completes() {
     until_steps_begun(&mut cell, 3, Duration::from_secs(120));
     let pid = cell.actor_pid("hand").expect("the hand actor runs");
     sigstop(pid);
-    let (st, out) = cell.wait(Duration::from_secs(300)).unwrap();
-    assert!(st.success(), "cellctl run failed:\n{out}");
-    assert!(
-        out.contains("cell: actor hand gave no answer within 15.0s: killed"),
-        "{out}"
-    );
-    let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
+    let (out, jobs) = finished_past_a_hang(&rig, &state, cell, Duration::from_secs(300));
+    assert_eq!(no_answer_kill(&out, "hand"), 15.0, "{out}");
     assert!(jobs[&1].reconciled >= 1, "{jobs:?}");
-    assert_journal_lists(&state, "actor_hung");
 }
 
 /// An actor hung *inside* an adjustment step (the one carrying out the job's first step,
@@ -208,23 +229,13 @@ fn an_actor_hung_inside_a_step_is_found_at_the_step_deadline() {
         (j == Some(1) && w.starts_with("adjust step 1 of ")).then(|| if w.contains("Turn") { "hand" } else { "arm" })
     });
     sigstop(cell.actor_pid(actor).expect("the actor runs"));
-    let (st, out) = cell.wait(Duration::from_secs(200)).unwrap();
-    assert!(st.success(), "cellctl run failed:\n{out}");
-    let said = format!("cell: actor {actor} gave no answer within ");
-    let at = out
-        .find(&said)
-        .unwrap_or_else(|| panic!("no kill of {actor} at a deadline:\n{out}"));
-    let waited: f64 = out[at + said.len()..]
-        .split_once('s')
-        .and_then(|(n, _)| n.parse().ok())
-        .unwrap_or_else(|| panic!("no duration after {said:?}:\n{out}"));
+    let (out, jobs) = finished_past_a_hang(&rig, &state, cell, Duration::from_secs(200));
+    let waited = no_answer_kill(&out, actor);
     assert!(
         waited < 60.0,
         "killed after {waited} s, not at the step deadline:\n{out}"
     );
-    let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert!(jobs[&1].reconciled >= 1, "{jobs:?}");
-    assert_journal_lists(&state, "actor_hung");
 }
 
 /// An actor hung inside a computation (the grasp actor, SIGSTOPped as the job's object is
@@ -241,14 +252,8 @@ fn an_actor_hung_inside_a_computation_is_found_at_the_compute_deadline() {
         (j == Some(1) && w == "observe").then_some(())
     });
     sigstop(cell.actor_pid("grasp").expect("the grasp actor runs"));
-    let (st, out) = cell.wait(Duration::from_secs(200)).unwrap();
-    assert!(st.success(), "cellctl run failed:\n{out}");
-    assert!(
-        out.contains("cell: actor grasp gave no answer within 3.0s: killed"),
-        "{out}"
-    );
-    check_finished(&rig, &state, &BTreeMap::new()).unwrap();
-    assert_journal_lists(&state, "actor_hung");
+    let (out, _) = finished_past_a_hang(&rig, &state, cell, Duration::from_secs(200));
+    assert_eq!(no_answer_kill(&out, "grasp"), 3.0, "{out}");
 }
 
 /// An actor hung while the cell asks it nothing (the camera, SIGSTOPped as the first of

@@ -723,17 +723,17 @@ service = "plan/procedure"
 
     #[test]
     fn a_deadlines_out_of_range_is_refused_with_its_key() {
-        for (factor, margin, key) in [
-            (0.5, 30.0, "step_timeout_factor"),
-            (f64::NAN, 30.0, "step_timeout_factor"),
-            (3.0, 1.0, "step_timeout_margin_s"),
-            (3.0, f64::INFINITY, "step_timeout_margin_s"),
-            (3.0, 30.0, "compute_timeout_s"),
+        for (factor, margin, compute, key) in [
+            (0.5, 30.0, 30.0, "step_timeout_factor"),
+            (f64::NAN, 30.0, 30.0, "step_timeout_factor"),
+            (3.0, 1.0, 30.0, "step_timeout_margin_s"),
+            (3.0, f64::INFINITY, 30.0, "step_timeout_margin_s"),
+            (3.0, 30.0, 1.0, "compute_timeout_s"),
         ] {
             let g = CellGraph {
                 step_timeout_factor: factor,
                 step_timeout_margin_s: margin,
-                compute_timeout_s: if key == "compute_timeout_s" { 1.0 } else { 30.0 },
+                compute_timeout_s: compute,
                 ..CellGraph::default()
             };
             let e = g.check().unwrap_err();

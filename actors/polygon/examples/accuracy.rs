@@ -17,7 +17,8 @@ fn main() -> anyhow::Result<()> {
     for gt in &set {
         let p = Polygonizer::new(shared::PolygonSection::default(), gt.homography)?;
         let img = camera::read_image(&gt.image)?;
-        match p.polygonize_mat(&img) {
+        let out = p.polygonize_mat(&img);
+        match &out {
             Ok(o) => println!(
                 "| {} | {} | {:.0} ({:.0}) | {:.4} | {:.2} |",
                 gt.name,
@@ -29,15 +30,12 @@ fn main() -> anyhow::Result<()> {
             ),
             Err(e) => println!("| {} | error: {e} | | | |", gt.name),
         }
-        if let Some(d) = std::env::var_os("DUMP")
-            && let Ok(o) = p.polygonize_mat(&img)
-        {
+        let Ok(o) = out else { continue };
+        if let Some(d) = std::env::var_os("DUMP") {
             let path = PathBuf::from(d).join(format!("{}.json", gt.name));
             std::fs::write(path, serde_json::to_string(&o.outline_px)?)?;
         }
-        if std::env::var_os("WORST").is_some()
-            && let Ok(o) = p.polygonize_mat(&img)
-        {
+        if std::env::var_os("WORST").is_some() {
             let far = |a: &[[f64; 2]], b: &[[f64; 2]]| {
                 a.iter()
                     .map(|q| (metrics::directed_hausdorff(&[*q, *q, *q], b, 1.0), *q))

@@ -6,17 +6,8 @@ use crate::error::cv;
 use opencv::core::{Point2f, Vector};
 use opencv::imgproc;
 
-/// Signed area by the shoelace formula, `A = ½ Σ (x_i y_{i+1} − x_{i+1} y_i)`; positive when
-/// counter-clockwise.
-pub fn signed_area(p: &[[f64; 2]]) -> f64 {
-    let n = p.len();
-    0.5 * (0..n)
-        .map(|i| {
-            let (a, b) = (p[i], p[(i + 1) % n]);
-            a[0] * b[1] - b[0] * a[1]
-        })
-        .sum::<f64>()
-}
+/// The cell's one signed area (shoelace, counter-clockwise positive): [`shared::signed_area`].
+pub use shared::signed_area;
 
 /// The ring, counter-clockwise.
 pub fn to_ccw(mut p: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
