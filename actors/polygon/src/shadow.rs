@@ -150,7 +150,7 @@ impl Window {
 
     /// Brightness of each window pixel off the blob that the pixel rule does not call object
     /// (open table, a shadow, a grey part), NaN on the blob and on object pixels.
-    fn open_brightness(&self, f: &Features, rule: &PixelRule) -> Vec<f32> {
+    pub(crate) fn open_brightness(&self, f: &Features, rule: &PixelRule) -> Vec<f32> {
         (0..self.w * self.h)
             .map(|j| {
                 let i = self.at(j % self.w, j / self.w, f.width);

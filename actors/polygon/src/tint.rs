@@ -84,11 +84,11 @@ pub fn join_own_tint(
         return Ok(0);
     };
     let (rw, rh) = (win.w, win.h);
+    // Darkened pixels off the blob that the pixel rule does not call object (NaN elsewhere,
+    // which compares false).
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
-    let off_blob_grey = |j: usize| {
-        let i = win.at(j % rw, j / rw, w);
-        win.outside[j] != 0 && f.brightness[i] < dark && !rule.is_object(f.brightness[i], f.chroma[i])
-    };
+    let open = win.open_brightness(f, rule);
+    let off_blob_grey = |j: usize| open[j] < dark;
     let half = NEIGHBOURHOOD_PX / 2;
     // The blob's pixels in the neighbourhood of window pixel `j`.
     let neighbourhood = |j: usize| {
