@@ -62,16 +62,24 @@ impl TableModel {
         }
         let mut means = vec![[0.0f64; 3]; bw * bh];
         let mut pos = vec![[0.0f64; 2]; bw * bh];
+        // Each band of `block` rows summed into one row of channel sums (adding byte rows to a
+        // u32 row vectorises), then each block's columns of that row; the same integer sums as
+        // block by block.
+        let mut band = vec![0u32; bw * block * 3];
         for by in 0..bh {
-            for bx in 0..bw {
+            band.fill(0);
+            for y in by * block..(by + 1) * block {
+                let row = &bgr[y * width * 3..][..band.len()];
+                for (a, &b) in band.iter_mut().zip(row) {
+                    *a += b as u32;
+                }
+            }
+            for (bx, cols) in band.chunks_exact(block * 3).enumerate() {
                 let mut acc = [0u32; 3];
-                for y in by * block..(by + 1) * block {
-                    let row = &bgr[(y * width + bx * block) * 3..(y * width + (bx + 1) * block) * 3];
-                    for px in row.chunks_exact(3) {
-                        acc[0] += px[0] as u32;
-                        acc[1] += px[1] as u32;
-                        acc[2] += px[2] as u32;
-                    }
+                for px in cols.chunks_exact(3) {
+                    acc[0] += px[0];
+                    acc[1] += px[1];
+                    acc[2] += px[2];
                 }
                 let n = (block * block) as f64;
                 means[by * bw + bx] = [acc[0] as f64 / n, acc[1] as f64 / n, acc[2] as f64 / n];
@@ -81,12 +89,13 @@ impl TableModel {
             }
         }
         let bases: Vec<[f64; TERMS]> = pos.iter().map(|p| basis(p[0], p[1])).collect();
-        let all = normal_all(&bases, &means);
+        // The normal equations of the kept blocks: all of them at first, then updated by the
+        // blocks whose flag a pass changed (a fraction of the image), not summed anew.
+        let mut normal = normal_all(&bases, &means);
         let mut inliers = vec![true; bw * bh];
         let mut coeffs = [[0.0; TERMS]; 3];
         for _ in 0..6 {
-            coeffs = solve_ls(&all, &bases, &means, &inliers)
-                .ok_or_else(|| PolygonError::NoTable("illumination fit is singular".into()))?;
+            coeffs = solve_ls(&normal).ok_or_else(|| PolygonError::NoTable("illumination fit is singular".into()))?;
             // max_c |m_c / B_c − 1| per block, B evaluated by rows (Horner in x on each row's polynomial).
             let mut dev = vec![0.0f64; bw * bh];
             for by in 0..bh {
@@ -127,6 +136,11 @@ impl TableModel {
             }
             if next == inliers {
                 break;
+            }
+            for (((b, m), now), before) in bases.iter().zip(&means).zip(&next).zip(&inliers) {
+                if now != before {
+                    accumulate(&mut normal, b, m, if *now { 1.0 } else { -1.0 });
+                }
             }
             inliers = next;
         }
@@ -241,8 +255,7 @@ fn accumulate(a: &mut [[f64; W]; TERMS], b: &[f64; TERMS], m: &[f64; 3], sign: f
     }
 }
 
-/// The normal equations of all blocks, from which [`solve_ls`] subtracts the rejected ones (a
-/// fraction of the image), so that each reweighting pass costs in the rejected blocks only.
+/// The normal equations of all blocks (upper triangle of the augmented matrix).
 fn normal_all(bases: &[[f64; TERMS]], means: &[[f64; 3]]) -> [[f64; W]; TERMS] {
     let mut a = [[0.0f64; W]; TERMS];
     for (b, m) in bases.iter().zip(means) {
@@ -251,22 +264,11 @@ fn normal_all(bases: &[[f64; TERMS]], means: &[[f64; 3]]) -> [[f64; W]; TERMS] {
     a
 }
 
-/// Least squares on the kept blocks by the normal equations, for the three channels at once
-/// (they share the matrix `AᵀA`; only `Aᵀb_c` differs): Gauss–Jordan elimination with partial
-/// pivoting on `[AᵀA | Aᵀb_B Aᵀb_G Aᵀb_R]`, 15 unknowns. `all` holds the upper triangle summed
-/// over every block ([`normal_all`]); the blocks not kept are subtracted, then it is mirrored.
-fn solve_ls(
-    all: &[[f64; W]; TERMS],
-    bases: &[[f64; TERMS]],
-    means: &[[f64; 3]],
-    keep: &[bool],
-) -> Option<[[f64; TERMS]; 3]> {
-    let mut a = *all;
-    for ((b, m), k) in bases.iter().zip(means).zip(keep) {
-        if !*k {
-            accumulate(&mut a, b, m, -1.0);
-        }
-    }
+/// Least squares by the normal equations, for the three channels at once (they share the
+/// matrix `AᵀA`; only `Aᵀb_c` differs): Gauss–Jordan elimination with partial pivoting on
+/// `[AᵀA | Aᵀb_B Aᵀb_G Aᵀb_R]`, 15 unknowns, from its upper triangle `upper` (mirrored here).
+fn solve_ls(upper: &[[f64; W]; TERMS]) -> Option<[[f64; TERMS]; 3]> {
+    let mut a = *upper;
     for i in 0..TERMS {
         for j in 0..i {
             a[i][j] = a[j][i];

@@ -42,18 +42,31 @@ pub struct Features {
 }
 
 /// `1 / B_c` for the pixels `x0 .. x0 + out.len()` of row `v` (f32 Horner on the row's polynomial).
+///
+/// By runs of [`RUN`] pixels, one channel at a time over each run (a plain loop over a slice,
+/// which the compiler vectorises, division included), then interleaved into `out`.
 fn inverse_table_row(model: &TableModel, v: usize, x0: usize, out: &mut [[f32; 3]]) {
+    const RUN: usize = 64;
     let p = model.row_poly(v).map(|q| q.map(|a| a as f32));
     let (xa, dx) = (
         model.norm_u(x0 as f64),
         model.norm_u(x0 as f64 + 1.0) - model.norm_u(x0 as f64),
     );
-    for (i, ib) in out.iter_mut().enumerate() {
-        let x = (xa + i as f64 * dx) as f32;
-        for c in 0..3 {
-            let q = &p[c];
-            let b = (((q[4] * x + q[3]) * x + q[2]) * x + q[1]) * x + q[0];
-            ib[c] = 1.0 / b.max(1.0);
+    let (mut xs, mut ib) = ([0f32; RUN], [0f32; RUN]);
+    for (r, run) in out.chunks_mut(RUN).enumerate() {
+        let xs = &mut xs[..run.len()];
+        for (k, x) in xs.iter_mut().enumerate() {
+            *x = (xa + (r * RUN + k) as f64 * dx) as f32;
+        }
+        for (c, q) in p.iter().enumerate() {
+            let ib = &mut ib[..run.len()];
+            for (o, &x) in ib.iter_mut().zip(xs.iter()) {
+                let b = (((q[4] * x + q[3]) * x + q[2]) * x + q[1]) * x + q[0];
+                *o = 1.0 / b.max(1.0);
+            }
+            for (px, &o) in run.iter_mut().zip(ib.iter()) {
+                px[c] = o;
+            }
         }
     }
 }

@@ -220,6 +220,9 @@ fn simple_at_some_tolerance(ring: &[[f64; 2]], tolerance: f64) -> Result<Option<
 /// The Douglas–Peucker tolerance below which [`simplify`] stops halving it.
 const MIN_TOLERANCE_MM: f64 = 0.05;
 
+/// Rows of the frame [`check_exposure`] samples: one in this many.
+const EXPOSURE_ROW_STEP: usize = 4;
+
 /// Reject blank (uniform) and saturated frames.
 pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
     let n = (img.width * img.height) as f64;
@@ -227,10 +230,11 @@ pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
         return Err(PolygonError::BadImage("empty image".into()));
     }
     // Integer sums of the channel sums g3 = B + G + R (grey = g3 / 3), exact for any frame size,
-    // over every other row (statistics of the frame, not of each pixel, are wanted).
+    // over every fourth row (statistics of the frame, not of each pixel, are wanted: 120 rows
+    // of a 640x480 frame are 76 800 pixels).
     let (mut sum, mut sum2, mut sat) = (0u64, 0u64, 0usize);
-    let n = (img.height.div_ceil(2) * img.width) as f64;
-    for row in img.data.chunks_exact(img.width * 3).step_by(2) {
+    let n = (img.height.div_ceil(EXPOSURE_ROW_STEP) * img.width) as f64;
+    for row in img.data.chunks_exact(img.width * 3).step_by(EXPOSURE_ROW_STEP) {
         // u32 sums over runs of 4096 pixels vectorise and cannot overflow (g3² ≤ 585 225).
         let (mut rs, mut rs2, mut rsat) = (0u64, 0u64, 0usize);
         for part in row.chunks(3 * 4096) {

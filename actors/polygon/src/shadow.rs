@@ -122,15 +122,10 @@ impl Window {
         let (x0, y0) = (x0.saturating_sub(margin), y0.saturating_sub(margin));
         let (x1, y1) = ((x1 + margin).min(w - 1), (y1 + margin).min(h - 1));
         let (rw, rh) = (x1 - x0 + 1, y1 - y0 + 1);
-        let outside: Vec<u8> = (0..rw * rh)
-            .map(|i| {
-                if blob[(y0 + i / rw) * w + x0 + i % rw] != 0 {
-                    0
-                } else {
-                    255
-                }
-            })
-            .collect();
+        let mut outside = Vec::with_capacity(rw * rh);
+        for row in blob.chunks_exact(w).skip(y0).take(rh) {
+            outside.extend(row[x0..=x1].iter().map(|&b| if b != 0 { 0u8 } else { 255 }));
+        }
         Some(Self {
             x0,
             y0,
