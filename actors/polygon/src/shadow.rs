@@ -241,7 +241,6 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     let (rw, rh, outside, dist) = (win.w, win.h, &win.outside, &win.dist);
     let at = |u: usize, v: usize| win.at(u, v, w);
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
-    let inside = |u: f64, v: f64| win.nearest(u, v).is_some_and(|j| outside[j] == 0);
     let mut cands = Vec::new();
     let mut wsum = 0.0f64;
     for v in 1..rh - 1 {
@@ -260,9 +259,23 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     if wsum <= 0.0 {
         return Ok(LitSide::default());
     }
-    // For each direction, which candidates it explains as shadow: the blob lies towards the light.
-    let hits = |dx: f64, dy: f64, u: usize, v: usize| {
-        (1..=RAY_PX).any(|t| inside(u as f64 - t as f64 * dx, v as f64 - t as f64 * dy))
+    // For each direction, which candidates it explains as shadow: the blob lies towards the light,
+    // on the ray from the candidate back along the direction (pixel offsets, rounded once for
+    // every candidate: `round(u − t·d) = u + round(−t·d)` for whole `u` off exact halves, which
+    // these directions' irrational steps never give).
+    let hits = |dx: f64, dy: f64| {
+        let ray: [(isize, isize); RAY_PX] = std::array::from_fn(|t| {
+            (
+                (-((t + 1) as f64) * dx).round() as isize,
+                (-((t + 1) as f64) * dy).round() as isize,
+            )
+        });
+        move |u: usize, v: usize| {
+            ray.iter().any(|&(ox, oy)| {
+                let (x, y) = (u as isize + ox, v as isize + oy);
+                x >= 0 && y >= 0 && (x as usize) < rw && (y as usize) < rh && outside[y as usize * rw + x as usize] == 0
+            })
+        }
     };
     let sample = || cands.iter().filter(|c| c.0 % 2 == 0 && c.1 % 2 == 0);
     let mut best = (0.0f64, 0.0f64, 0.0f64);
@@ -270,7 +283,8 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         let th = a as f64 * std::f64::consts::TAU / DIRECTIONS as f64;
         let (dx, dy) = (th.cos(), th.sin());
         // On every other candidate row and column (the share, not the pixels, is wanted).
-        let explained: f64 = sample().filter(|c| hits(dx, dy, c.0, c.1)).map(|c| c.2).sum();
+        let hit = hits(dx, dy);
+        let explained: f64 = sample().filter(|c| hit(c.0, c.1)).map(|c| c.2).sum();
         if explained > best.0 {
             best = (explained, dx, dy);
         }
@@ -290,10 +304,10 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // tried: the light is known to one step, and a second light close to it (the hard-shadow
     // variant beside a rendered soft shadow) casts its shadow within that cone.
     let step = std::f64::consts::TAU / DIRECTIONS as f64;
-    let cone = [-step, 0.0, step].map(|a| (dx * a.cos() - dy * a.sin(), dx * a.sin() + dy * a.cos()));
+    let cone = [-step, 0.0, step].map(|a| hits(dx * a.cos() - dy * a.sin(), dx * a.sin() + dy * a.cos()));
     let mut grown = vec![0u8; rw * rh];
     for &(u, v, _) in &cands {
-        if !cone.iter().any(|&(cx, cy)| hits(cx, cy, u, v)) {
+        if !cone.iter().any(|hit| hit(u, v)) {
             grown[v * rw + u] = 255;
         }
     }
