@@ -96,7 +96,7 @@ impl Window {
         let Some(mut win) = Self::bare(blob, w, h, margin) else {
             return Ok(None);
         };
-        win.dist = distance_to_zero(&win.outside, win.w, win.h)?;
+        win.dist = crate::distance::chamfer_distance(&win.outside, win.w, win.h);
         Ok(Some(win))
     }
 
@@ -214,21 +214,6 @@ impl Window {
         }
         Ok(added)
     }
-}
-
-/// Euclidean distance (OpenCV's 5x5 mask) of every pixel of a `w x h` 0/255 mask to the nearest
-/// zero pixel.
-fn distance_to_zero(mask: &[u8], w: usize, h: usize) -> Result<Vec<f32>, PolygonError> {
-    let mut dist = Mat::default();
-    imgproc::distance_transform(
-        &mask_to_mat(mask, w, h)?,
-        &mut dist,
-        imgproc::DIST_L2,
-        imgproc::DIST_MASK_5,
-        opencv::core::CV_32F,
-    )
-    .map_err(cv("distance"))?;
-    Ok(dist.data_typed::<f32>().map_err(cv("distance"))?.to_vec())
 }
 
 /// Add to `blob` (0/255, `f.width x f.height`) the darkened pixels on its lit side (see the
@@ -592,7 +577,7 @@ pub fn trim_penumbra(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // Distance of each blob pixel to the nearest pixel off the blob: its negative gradient is
     // the outward normal at the blob's boundary.
     let inside: Vec<u8> = win.outside.iter().map(|&o| 255 - o).collect();
-    let din = distance_to_zero(&inside, rw, rh)?;
+    let din = crate::distance::chamfer_distance(&inside, rw, rh);
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
     let table = (1.0 - PENUMBRA_TABLE_SIGMA * f.sigma_brightness) as f32;
     let depth = (VALLEY_DEPTH_SIGMA * f.sigma_brightness) as f32;

@@ -1,0 +1,170 @@
+//! Distance of every pixel of a mask to the nearest zero pixel: the 5x5 chamfer distance
+//! (Borgefors), the same numbers as OpenCV's `distanceTransform(DIST_L2, DIST_MASK_5)`.
+//!
+//! A chamfer distance is the shortest path to a zero pixel through steps of the 5x5
+//! neighbourhood, each step weighted by an approximation of its length: `a = 1` along a row or
+//! column, `b = 1.4` along a diagonal, `c = 2.1969` for a knight's move. Two raster passes
+//! compute it exactly: top-down, left to right, each pixel takes the least of `d(q) + w(p − q)`
+//! over the neighbours `q` already visited (the two rows above and the pixel to the left); then
+//! bottom-up, right to left, over the mirrored neighbours. Within 2 % of the Euclidean distance
+//! (the weights are Borgefors' optimum for this mask), and what the shadow rules' outward
+//! normals (`∇d`) and reach (`d ≤ R`) were tuned on.
+//!
+//! The weights are fixed-point, `round(w · 2¹⁶)` of the `f32` weights, summed as `u32`, the
+//! result divided by `2¹⁶` in `f32`, as OpenCV does, so the two agree to the bit (a unit test
+//! checks it on random masks). Each pass splits into the part from rows already finished
+//! (a plain element-wise minimum over shifted slices, which the compiler vectorises) and the
+//! sequential scan along the row; the minimum is order-free, so the split changes no value.
+
+/// Fixed-point shift of the weights.
+const SHIFT: u32 = 16;
+
+/// `round(w · 2¹⁶)` of an `f32` weight.
+const fn fixed(w: f32) -> u32 {
+    (w * (1u32 << SHIFT) as f32 + 0.5) as u32
+}
+
+/// Row or column step.
+const HV: u32 = fixed(1.0);
+/// Diagonal step.
+const DIAG: u32 = fixed(1.4);
+/// Knight's move.
+const LONG: u32 = fixed(2.1969);
+/// "Infinity": no sum of it and one step overflows.
+const FAR: u32 = u32::MAX - LONG;
+
+/// The chamfer distance of every pixel of the `w x h` mask (row-major, 0 = a zero pixel) to
+/// the nearest zero pixel, row-major; [`FAR`]`/2¹⁶` everywhere when the mask has none.
+pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
+    assert_eq!(mask.len(), w * h, "mask of {} pixels is not {w}x{h}", mask.len());
+    // Rows padded by 2 on each side, with 2 padding rows above and below, all FAR.
+    let stride = w + 4;
+    let mut t = vec![FAR; stride * (h + 4)];
+    let mut near = vec![0u32; w];
+    let min_of = |near: &mut [u32], row: &[u32], offset: usize, weight: u32| {
+        for (n, &d) in near.iter_mut().zip(&row[offset..offset + w]) {
+            *n = (*n).min(d + weight);
+        }
+    };
+    for v in 0..h {
+        let (done, rest) = t.split_at_mut((v + 2) * stride);
+        let (up2, up1) = (&done[v * stride..][..stride], &done[(v + 1) * stride..][..stride]);
+        near.fill(FAR);
+        // Pixel (u, ·) sits at padded column u + 2: offset k reads column u + k − 2.
+        for (row, offset, weight) in [
+            (up2, 1, LONG),
+            (up2, 3, LONG),
+            (up1, 0, LONG),
+            (up1, 1, DIAG),
+            (up1, 2, HV),
+            (up1, 3, DIAG),
+            (up1, 4, LONG),
+        ] {
+            min_of(&mut near, row, offset, weight);
+        }
+        let cur = &mut rest[..stride];
+        let mut left = FAR;
+        for ((d, &n), &m) in cur[2..w + 2].iter_mut().zip(&near).zip(&mask[v * w..(v + 1) * w]) {
+            *d = if m == 0 { 0 } else { n.min(left + HV).min(FAR) };
+            left = *d;
+        }
+    }
+    let mut out = vec![0f32; w * h];
+    let scale = 1.0 / (1u32 << SHIFT) as f32;
+    for v in (0..h).rev() {
+        let (head, done) = t.split_at_mut((v + 3) * stride);
+        let (down1, down2) = (&done[..stride], &done[stride..2 * stride]);
+        let cur = &mut head[(v + 2) * stride..];
+        near.copy_from_slice(&cur[2..w + 2]);
+        for (row, offset, weight) in [
+            (down2, 3, LONG),
+            (down2, 1, LONG),
+            (down1, 4, LONG),
+            (down1, 3, DIAG),
+            (down1, 2, HV),
+            (down1, 1, DIAG),
+            (down1, 0, LONG),
+        ] {
+            min_of(&mut near, row, offset, weight);
+        }
+        let mut right = FAR;
+        for ((d, &n), o) in cur[2..w + 2]
+            .iter_mut()
+            .zip(&near)
+            .zip(&mut out[v * w..(v + 1) * w])
+            .rev()
+        {
+            *d = n.min(right + HV);
+            right = *d;
+            *o = *d as f32 * scale;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::mask_to_mat;
+    use opencv::core::Mat;
+    use opencv::imgproc;
+    use opencv::prelude::*;
+
+    fn opencv_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
+        let mut dist = Mat::default();
+        imgproc::distance_transform(
+            &mask_to_mat(mask, w, h).unwrap(),
+            &mut dist,
+            imgproc::DIST_L2,
+            imgproc::DIST_MASK_5,
+            opencv::core::CV_32F,
+        )
+        .unwrap();
+        dist.data_typed::<f32>().unwrap().to_vec()
+    }
+
+    #[test]
+    fn the_weights_are_opencvs() {
+        assert_eq!((HV, DIAG, LONG), (65536, 91750, 143976));
+    }
+
+    #[test]
+    fn matches_opencv_to_the_bit_on_random_masks() {
+        // A small linear congruential generator: blobs of zeros of several densities, sizes
+        // down to one pixel wide, and a mask with a single zero pixel.
+        let mut seed = 12345u64;
+        let mut next = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) as u32
+        };
+        for (w, h, zero_per_mille) in [
+            (1, 1, 1000),
+            (1, 9, 300),
+            (9, 1, 300),
+            (5, 5, 100),
+            (37, 23, 20),
+            (120, 80, 2),
+            (64, 64, 300),
+        ] {
+            let mask: Vec<u8> = (0..w * h)
+                .map(|_| if next() % 1000 < zero_per_mille { 0 } else { 255 })
+                .collect();
+            let mut mask = mask;
+            mask[(h / 2) * w + w / 2] = 0;
+            assert_eq!(chamfer_distance(&mask, w, h), opencv_distance(&mask, w, h), "{w}x{h}");
+        }
+    }
+
+    #[test]
+    fn steps_cost_their_weights() {
+        let (w, h) = (7, 7);
+        let mut mask = vec![255u8; w * h];
+        mask[3 * w + 3] = 0;
+        let d = chamfer_distance(&mask, w, h);
+        assert_eq!(d[3 * w + 3], 0.0);
+        assert_eq!(d[3 * w + 4], 1.0);
+        assert!((d[4 * w + 4] - 1.4).abs() < 1e-4);
+        assert!((d[4 * w + 5] - 2.1969).abs() < 1e-4);
+        assert!((d[3 * w + 6] - 3.0).abs() < 1e-4);
+    }
+}
