@@ -29,9 +29,8 @@ use crate::Features;
 use crate::PolygonError;
 use crate::error::cv;
 use crate::image::{mask_to_mat, mat_bytes};
-use opencv::core::{BORDER_CONSTANT, BORDER_REPLICATE, Mat, Point, Size};
+use opencv::core::{BORDER_CONSTANT, Mat, Point, Size};
 use opencv::imgproc;
-use opencv::prelude::*;
 
 /// Threshold factor `K` on the table's spread.
 pub const K_SIGMA: f64 = 6.0;
@@ -124,25 +123,29 @@ fn add_texture(mut raw: Vec<u8>, f: &Features) -> Result<Vec<u8>, PolygonError> 
         &ellipse(2 * TEXTURE_REACH_PX + 1)?,
     )?;
     let near = mat_bytes(&near)?;
-    let s = Mat::new_rows_cols_with_data(h as i32, w as i32, &f.brightness).map_err(cv("brightness"))?;
-    let k9 = imgproc::get_structuring_element(
-        imgproc::MORPH_RECT,
-        Size::new(HIGHLIGHT_PX, HIGHLIGHT_PX),
-        Point::new(-1, -1),
-    )
-    .map_err(cv("structuring element"))?;
-    let mut smax = Mat::default();
-    let border = imgproc::morphology_default_border_value().map_err(cv("border"))?;
-    let anchor = Point::new(-1, -1);
-    imgproc::dilate(&s, &mut smax, &k9, anchor, 1, BORDER_REPLICATE, border).map_err(cv("local max"))?;
-    let smax = smax.data_typed::<f32>().map_err(cv("local max"))?;
     let relief = relief(&raw, &near, f)?;
+    // The highlight test last, at the few pixels that pass the others (the square's maximum there,
+    // borders replicated, costs less than a dilation of the whole brightness plane).
     for (i, r) in raw.iter_mut().enumerate() {
-        if *r == 0 && near[i] != 0 && (relief[i] || (smax[i] > bright && f.texture(i % w, i / w) > tt)) {
+        if *r == 0
+            && near[i] != 0
+            && (relief[i] || (f.texture(i % w, i / w) > tt && local_max(&f.brightness, w, h, i % w, i / w) > bright))
+        {
             *r = 255;
         }
     }
     Ok(raw)
+}
+
+/// The largest of `p` (`w x h`) over the [`HIGHLIGHT_PX`]² square centred on `(u, v)`, borders
+/// replicated (what a dilation by that square gives there).
+fn local_max(p: &[f32], w: usize, h: usize, u: usize, v: usize) -> f32 {
+    let r = HIGHLIGHT_PX as usize / 2;
+    let (u0, u1) = (u.saturating_sub(r), (u + r).min(w - 1));
+    let (v0, v1) = (v.saturating_sub(r), (v + r).min(h - 1));
+    (v0..=v1)
+        .flat_map(|y| &p[y * w + u0..=y * w + u1])
+        .fold(f32::NEG_INFINITY, |m, &x| m.max(x))
 }
 
 /// The darkened pixels near the mask that lie in *relief*: grey object parts such as a can's
