@@ -142,11 +142,14 @@ pub struct ContrastWindow {
 /// The contrast `g = ‖I / B − 1‖₂`, the ratio `r = I / B` and whether each pixel is object by
 /// `rule` (see [`crate::segment`]) on a window of `rw x rh` pixels whose top-left pixel is
 /// `(x0, y0)` of the image `model` was fitted to; `bgr` holds the window's pixels, row-major.
+/// With `only` (`rw x rh`, 0/255), the pixels where it is zero are left out (zero, not object),
+/// and rows without any are skipped whole.
 pub fn contrast_window(
     bgr: &[u8],
     model: &TableModel,
     rule: &PixelRule,
     (x0, y0, rw, rh): (usize, usize, usize, usize),
+    only: Option<&[u8]>,
 ) -> ContrastWindow {
     let mut out = ContrastWindow {
         contrast: vec![0f32; rw * rh],
@@ -155,21 +158,39 @@ pub fn contrast_window(
     };
     let mut inv_b = vec![[0f32; 3]; rw];
     for v in 0..rh {
-        inverse_table_row(model, y0 + v, x0, &mut inv_b);
         let row = &bgr[v * rw * 3..(v + 1) * rw * 3];
-        let span = v * rw..(v + 1) * rw;
-        let (gs, rs, os) = (
-            &mut out.contrast[span.clone()],
-            &mut out.ratio[span.clone()],
-            &mut out.object[span],
-        );
-        for ((((px, ib), g), rr), o) in row.chunks_exact(3).zip(&inv_b).zip(gs).zip(rs).zip(os) {
-            let r = ratio(px, ib);
-            let s = (r[0] + r[1] + r[2]) * (1.0 / 3.0);
-            let k2 = (r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2);
-            *g = (k2 + 3.0 * (s - 1.0).powi(2)).sqrt();
-            *rr = r;
-            *o = rule.is_object(s, k2.sqrt());
+        // The runs of wanted pixels of the row (the whole row without `only`).
+        let mut runs = Vec::new();
+        match only {
+            None => runs.push(0..rw),
+            Some(m) => {
+                let m = &m[v * rw..(v + 1) * rw];
+                let mut u = 0;
+                while let Some(a) = m[u..].iter().position(|&b| b != 0).map(|a| u + a) {
+                    let b = m[a..].iter().position(|&b| b == 0).map_or(rw, |b| a + b);
+                    runs.push(a..b);
+                    u = b;
+                }
+            }
+        }
+        for run in runs {
+            let ib = &mut inv_b[run.clone()];
+            inverse_table_row(model, y0 + v, x0 + run.start, ib);
+            let span = v * rw + run.start..v * rw + run.end;
+            let (gs, rs, os) = (
+                &mut out.contrast[span.clone()],
+                &mut out.ratio[span.clone()],
+                &mut out.object[span],
+            );
+            let px = row[3 * run.start..3 * run.end].chunks_exact(3);
+            for ((((px, ib), g), rr), o) in px.zip(&*ib).zip(gs).zip(rs).zip(os) {
+                let r = ratio(px, ib);
+                let s = (r[0] + r[1] + r[2]) * (1.0 / 3.0);
+                let k2 = (r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2);
+                *g = (k2 + 3.0 * (s - 1.0).powi(2)).sqrt();
+                *rr = r;
+                *o = rule.is_object(s, k2.sqrt());
+            }
         }
     }
     out

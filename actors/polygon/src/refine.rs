@@ -113,8 +113,11 @@ pub fn refine_outline(
     let mut smooth = Mat::default();
     imgproc::gaussian_blur(&window, &mut smooth, Size::new(3, 3), 0.0, 0.0, BORDER_REPLICATE).map_err(cv("denoise"))?;
     let bgr = smooth.data_bytes().map_err(cv("denoise"))?;
-    let planes = contrast_window(bgr, model, rule, (fx0, fy0, rw, rh));
-    let (ring, count) = refine_in(&mask, &planes, rw, rh, f.sigma_brightness)?;
+    let filled = fill_holes(&mask, rw, rh)?;
+    let band = Band::around(&filled, rw, rh)?;
+    // The planes where the band's window sums and the edge placement read them only.
+    let planes = contrast_window(bgr, model, rule, (fx0, fy0, rw, rh), Some(&band.reach));
+    let (ring, count) = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness)?;
     Ok((
         ring.into_iter()
             .map(|p| [p[0] + fx0 as f64, p[1] + fy0 as f64])
@@ -123,22 +126,62 @@ pub fn refine_outline(
     ))
 }
 
-/// [`refine_outline`] on a window: `blob` and `contrast` are `w x h`.
+/// The band re-decided around the edge of a hole-free mask: the mask eroded and dilated by the
+/// ellipse of half-width [`BAND_PX`] (the band is what the dilation adds to the erosion).
+struct Band {
+    /// The eroded mask (0/255): object pixels well inside.
+    inner: Vec<u8>,
+    /// The dilated mask (0/255): off it, pixels well outside.
+    outer: Vec<u8>,
+    /// The pixels within the [`WINDOW_PX`] square of a band pixel (0/255): all that the window
+    /// sums of the band read, and the sub-pixel step's reach beyond it. Far inside a large
+    /// object, and far outside, nothing is read.
+    reach: Vec<u8>,
+}
+
+impl Band {
+    fn around(filled: &[u8], w: usize, h: usize) -> Result<Self, PolygonError> {
+        let fm = mask_to_mat(filled, w, h)?;
+        let k = ellipse(2 * BAND_PX + 1)?;
+        let (mut inner, mut outer) = (Mat::default(), Mat::default());
+        morph(&fm, &mut inner, imgproc::MORPH_ERODE, &k)?;
+        morph(&fm, &mut outer, imgproc::MORPH_DILATE, &k)?;
+        let (inner, outer) = (mat_bytes(&inner)?, mat_bytes(&outer)?);
+        let band: Vec<u8> = inner
+            .iter()
+            .zip(&outer)
+            .map(|(&i, &o)| if o != 0 && i == 0 { 255 } else { 0 })
+            .collect();
+        let square =
+            imgproc::get_structuring_element(imgproc::MORPH_RECT, Size::new(WINDOW_PX, WINDOW_PX), Point::new(-1, -1))
+                .map_err(cv("structuring element"))?;
+        let mut reach = Mat::default();
+        morph(&mask_to_mat(&band, w, h)?, &mut reach, imgproc::MORPH_DILATE, &square)?;
+        Ok(Self {
+            inner,
+            outer,
+            reach: mat_bytes(&reach)?,
+        })
+    }
+}
+
+/// [`refine_outline`] on a window: `filled` (hole-free, [`fill_holes`]), its `band` and the
+/// planes are `w x h`.
 ///
 /// One pass over the band `±2` pixels around the coarse edge (window 11), even when the coarse
 /// edge came from the half-resolution image: a wider band, or a second pass, reaches into the
 /// shadow beside the object, where the half-contrast level is wrong (measured on the YCB
 /// renderings: Hausdorff up to 2x worse).
 fn refine_in(
-    blob: &[u8],
+    filled: &[u8],
+    band: &Band,
     planes: &ContrastWindow,
     w: usize,
     h: usize,
     sigma_brightness: f64,
 ) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let min_c = (MIN_CONTRAST_SIGMA * sigma_brightness) as f32;
-    let filled = fill_holes(blob, w, h)?;
-    let (refined, edges) = half_contrast(&filled, planes, w, h, min_c)?;
+    let (refined, edges) = half_contrast(filled, band, planes, w, h, min_c)?;
     // Keep the largest outer contour of the refined mask (the band may split off crumbs).
     let rm = mask_to_mat(&refined, w, h)?;
     let contour = crate::image::largest_contour(&rm, "refined blob")?;
@@ -210,19 +253,14 @@ impl Edge {
 /// out joins only if the pixel rule calls it object.
 fn half_contrast(
     filled: &[u8],
+    band: &Band,
     planes: &ContrastWindow,
     w: usize,
     h: usize,
     min_c: f32,
 ) -> Result<(Vec<u8>, Edges), PolygonError> {
     let (contrast, ratio, object) = (&planes.contrast, &planes.ratio, &planes.object);
-    let fm = mask_to_mat(filled, w, h)?;
-    let k = ellipse(2 * BAND_PX + 1)?;
-    let (mut inner, mut outer_d) = (Mat::default(), Mat::default());
-    morph(&fm, &mut inner, imgproc::MORPH_ERODE, &k)?;
-    morph(&fm, &mut outer_d, imgproc::MORPH_DILATE, &k)?;
-    let inner_b = mat_bytes(&inner)?;
-    let outer_b = mat_bytes(&outer_d)?;
+    let (inner_b, outer_b) = (&band.inner, &band.outer);
     // Window sums by sliding column sums: `cols[u]` holds, for the rows of the current
     // window, the sums over column u of (g, count, r) for inner pixels, then for outer pixels.
     // Rows enter and leave as the window moves down; band pixels sum WINDOW_PX columns of it.
@@ -241,6 +279,9 @@ fn half_contrast(
     let mut cols = vec![[0f64; C]; w];
     let add_row = |cols: &mut [[f64; C]], v: usize, sign: f64| {
         for (u, c) in cols.iter_mut().enumerate() {
+            if band.reach[v * w + u] == 0 {
+                continue;
+            }
             if let Some((at, g, r)) = value(v * w + u) {
                 c[at] += sign * g;
                 c[at + 1] += sign;
@@ -450,7 +491,8 @@ mod tests {
     /// The largest x of the refined ring on the rows 10..20 (the object's right edge).
     fn right_edge(alpha: f32) -> f64 {
         let (blob, planes, w, h) = shadow_scene(alpha);
-        let (ring, _) = refine_in(&blob, &planes, w, h, 0.025).unwrap();
+        let band = Band::around(&blob, w, h).unwrap();
+        let (ring, _) = refine_in(&blob, &band, &planes, w, h, 0.025).unwrap();
         ring.iter()
             .filter(|p| (10.0..20.0).contains(&p[1]))
             .map(|p| p[0])

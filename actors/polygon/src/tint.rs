@@ -117,7 +117,7 @@ pub fn join_own_tint(
             bgr[start..start + rw * 3].iter().copied()
         })
         .collect();
-    let planes = contrast_window(&crop, model, rule, (win.x0, win.y0, rw, rh));
+    let planes = contrast_window(&crop, model, rule, (win.x0, win.y0, rw, rh), None);
     let chroma_vec = |j: usize| {
         let r = planes.ratio[j];
         let s = (r[0] + r[1] + r[2]) / 3.0;
