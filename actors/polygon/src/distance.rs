@@ -33,11 +33,25 @@ const LONG: u32 = fixed(2.1969);
 /// "Infinity": no sum of it and one step overflows.
 const FAR: u32 = u32::MAX - LONG;
 
+/// The steps of the top-down pass from the pixels already visited in the two rows above: how
+/// many rows up, the column as an offset into the padded row (`k` reads column `u + k − 2`),
+/// and the step's weight. The bottom-up pass takes their mirror images (rows down, `4 − k`).
+const STEPS_FROM_ABOVE: [(usize, usize, u32); 7] = [
+    (2, 1, LONG),
+    (2, 3, LONG),
+    (1, 0, LONG),
+    (1, 1, DIAG),
+    (1, 2, HV),
+    (1, 3, DIAG),
+    (1, 4, LONG),
+];
+
 /// The chamfer distance of every pixel of the `w x h` mask (row-major, 0 = a zero pixel) to
 /// the nearest zero pixel, row-major; [`FAR`]`/2¹⁶` everywhere when the mask has none.
 pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
     assert_eq!(mask.len(), w * h, "mask of {} pixels is not {w}x{h}", mask.len());
-    // Rows padded by 2 on each side, with 2 padding rows above and below, all FAR.
+    // Rows padded by 2 on each side, with 2 padding rows above and below, all FAR; pixel
+    // (u, v) sits at column u + 2 of padded row v + 2.
     let stride = w + 4;
     let mut t = vec![FAR; stride * (h + 4)];
     let mut near = vec![0u32; w];
@@ -50,17 +64,8 @@ pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
         let (done, rest) = t.split_at_mut((v + 2) * stride);
         let (up2, up1) = (&done[v * stride..][..stride], &done[(v + 1) * stride..][..stride]);
         near.fill(FAR);
-        // Pixel (u, ·) sits at padded column u + 2: offset k reads column u + k − 2.
-        for (row, offset, weight) in [
-            (up2, 1, LONG),
-            (up2, 3, LONG),
-            (up1, 0, LONG),
-            (up1, 1, DIAG),
-            (up1, 2, HV),
-            (up1, 3, DIAG),
-            (up1, 4, LONG),
-        ] {
-            min_of(&mut near, row, offset, weight);
+        for (up, offset, weight) in STEPS_FROM_ABOVE {
+            min_of(&mut near, if up == 2 { up2 } else { up1 }, offset, weight);
         }
         let cur = &mut rest[..stride];
         let mut left = FAR;
@@ -76,16 +81,8 @@ pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
         let (down1, down2) = (&done[..stride], &done[stride..2 * stride]);
         let cur = &mut head[(v + 2) * stride..];
         near.copy_from_slice(&cur[2..w + 2]);
-        for (row, offset, weight) in [
-            (down2, 3, LONG),
-            (down2, 1, LONG),
-            (down1, 4, LONG),
-            (down1, 3, DIAG),
-            (down1, 2, HV),
-            (down1, 1, DIAG),
-            (down1, 0, LONG),
-        ] {
-            min_of(&mut near, row, offset, weight);
+        for (down, offset, weight) in STEPS_FROM_ABOVE {
+            min_of(&mut near, if down == 2 { down2 } else { down1 }, 4 - offset, weight);
         }
         let mut right = FAR;
         for ((d, &n), o) in cur[2..w + 2]
