@@ -39,8 +39,10 @@ fn frames() -> Vec<(String, Bgr, Homography)> {
 }
 
 fn bench(c: &mut Criterion) {
+    let frames = frames();
+    assert!(!frames.is_empty(), "no frame to measure");
     let mut g = c.benchmark_group("frame_640x480_to_polygon");
-    for (name, img, h) in frames() {
+    for (name, img, h) in frames {
         assert_eq!((img.width, img.height), (640, 480));
         let p = Polygonizer::new(shared::PolygonSection::default(), h).unwrap();
         g.bench_function(format!("pipeline/{name}"), |b| {

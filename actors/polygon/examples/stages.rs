@@ -7,6 +7,7 @@ use std::time::Instant;
 fn main() -> anyhow::Result<()> {
     let path = std::env::args().nth(1).unwrap();
     let runs: usize = std::env::args().nth(2).map_or(Ok(200), |r| r.parse())?;
+    anyhow::ensure!(runs > 0, "RUNS must be at least 1");
     let img = Bgr::from_mat(&camera::read_image(path.as_ref())?)?;
     let h = polygon::CameraFile::load("config/camera.toml".as_ref())?.homography()?;
     let p = polygon::Polygonizer::new(shared::PolygonSection::default(), h)?;
@@ -21,6 +22,7 @@ fn main() -> anyhow::Result<()> {
                 names.push(name);
                 laps.push(Vec::with_capacity(runs));
             }
+            assert_eq!(names[k], name, "the stages differ between runs");
             laps[k].push(t.elapsed().as_secs_f64() * 1e3);
             (t, k) = (Instant::now(), k + 1);
         })?;

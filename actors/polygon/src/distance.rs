@@ -1,5 +1,6 @@
 //! Distance of every pixel of a mask to the nearest zero pixel: the 5x5 chamfer distance
-//! (Borgefors), the same numbers as OpenCV's `distanceTransform(DIST_L2, DIST_MASK_5)`.
+//! (Borgefors), the same numbers as OpenCV's `distanceTransform(DIST_L2, DIST_MASK_5)` in its
+//! own code (an OpenCV built with Intel's IPP, which Debian's is not, hands this call to IPP).
 //!
 //! A chamfer distance is the shortest path to a zero pixel through steps of the 5x5
 //! neighbourhood, each step weighted by an approximation of its length: `a = 1` along a row or
@@ -30,8 +31,9 @@ const HV: u32 = fixed(1.0);
 const DIAG: u32 = fixed(1.4);
 /// Knight's move.
 const LONG: u32 = fixed(2.1969);
-/// "Infinity": no sum of it and one step overflows.
-const FAR: u32 = u32::MAX - LONG;
+/// "Infinity", OpenCV's `INIT_DIST0 = INT_MAX >> 2` (8192 px): what a pixel with no zero
+/// pixel in the mask gets; no sum of it and a few steps overflows.
+const FAR: u32 = (i32::MAX >> 2) as u32;
 
 /// The steps of the top-down pass from the pixels already visited in the two rows above: how
 /// many rows up, the column as an offset into the padded row (`k` reads column `u + k − 2`),
@@ -150,6 +152,9 @@ mod tests {
             mask[(h / 2) * w + w / 2] = 0;
             assert_eq!(chamfer_distance(&mask, w, h), opencv_distance(&mask, w, h), "{w}x{h}");
         }
+        // No zero pixel at all: "infinity" everywhere, as OpenCV's.
+        let mask = vec![255u8; 6 * 4];
+        assert_eq!(chamfer_distance(&mask, 6, 4), opencv_distance(&mask, 6, 4));
     }
 
     #[test]

@@ -41,31 +41,44 @@ pub struct Features {
     pub sigma_chroma: f64,
 }
 
-/// `1 / B_c` for the pixels `x0 .. x0 + out.len()` of row `v` (f32 Horner on the row's polynomial).
-///
-/// By runs of [`RUN`] pixels, one channel at a time over each run (a plain loop over a slice,
-/// which the compiler vectorises, division included), then interleaved into `out`.
-fn inverse_table_row(model: &TableModel, v: usize, x0: usize, out: &mut [[f32; 3]]) {
-    const RUN: usize = 64;
-    let p = model.row_poly(v).map(|q| q.map(|a| a as f32));
-    let (xa, dx) = (
-        model.norm_u(x0 as f64),
-        model.norm_u(x0 as f64 + 1.0) - model.norm_u(x0 as f64),
-    );
-    let (mut xs, mut ib) = ([0f32; RUN], [0f32; RUN]);
-    for (r, run) in out.chunks_mut(RUN).enumerate() {
-        let xs = &mut xs[..run.len()];
-        for (k, x) in xs.iter_mut().enumerate() {
-            *x = (xa + (r * RUN + k) as f64 * dx) as f32;
+/// `1 / B_c` along one row of the image: the row's illumination polynomials in f32, and the
+/// normalised column of the pixel `x0` and its step.
+struct InverseTableRow {
+    p: [[f32; 5]; 3],
+    xa: f64,
+    dx: f64,
+}
+
+impl InverseTableRow {
+    fn new(model: &TableModel, v: usize, x0: usize) -> Self {
+        Self {
+            p: model.row_poly(v).map(|q| q.map(|a| a as f32)),
+            xa: model.norm_u(x0 as f64),
+            dx: model.norm_u(x0 as f64 + 1.0) - model.norm_u(x0 as f64),
         }
-        for (c, q) in p.iter().enumerate() {
-            let ib = &mut ib[..run.len()];
-            for (o, &x) in ib.iter_mut().zip(xs.iter()) {
-                let b = (((q[4] * x + q[3]) * x + q[2]) * x + q[1]) * x + q[0];
-                *o = 1.0 / b.max(1.0);
+    }
+
+    /// `1 / B_c` (f32 Horner) for the pixels `x0 + first .. x0 + first + out.len()`.
+    ///
+    /// By runs of [`RUN`] pixels, one channel at a time over each run (a plain loop over a
+    /// slice, which the compiler vectorises, division included), then interleaved into `out`.
+    fn fill(&self, first: usize, out: &mut [[f32; 3]]) {
+        const RUN: usize = 64;
+        let (mut xs, mut ib) = ([0f32; RUN], [0f32; RUN]);
+        for (r, run) in out.chunks_mut(RUN).enumerate() {
+            let xs = &mut xs[..run.len()];
+            for (k, x) in xs.iter_mut().enumerate() {
+                *x = (self.xa + (first + r * RUN + k) as f64 * self.dx) as f32;
             }
-            for (px, &o) in run.iter_mut().zip(ib.iter()) {
-                px[c] = o;
+            for (c, q) in self.p.iter().enumerate() {
+                let ib = &mut ib[..run.len()];
+                for (o, &x) in ib.iter_mut().zip(xs.iter()) {
+                    let b = (((q[4] * x + q[3]) * x + q[2]) * x + q[1]) * x + q[0];
+                    *o = 1.0 / b.max(1.0);
+                }
+                for (px, &o) in run.iter_mut().zip(ib.iter()) {
+                    px[c] = o;
+                }
             }
         }
     }
@@ -86,7 +99,7 @@ impl Features {
         let mut chroma = vec![0f32; n];
         let mut inv_b = vec![[0f32; 3]; w];
         for v in 0..h {
-            inverse_table_row(model, v, 0, &mut inv_b);
+            InverseTableRow::new(model, v, 0).fill(0, &mut inv_b);
             let row = &bgr[v * w * 3..(v + 1) * w * 3];
             let (bs, ks) = (&mut brightness[v * w..(v + 1) * w], &mut chroma[v * w..(v + 1) * w]);
             for (((px, ib), s_out), k_out) in row.chunks_exact(3).zip(&inv_b).zip(bs).zip(ks) {
@@ -129,7 +142,7 @@ impl Features {
 }
 
 /// Per-pixel planes of a full-resolution window ([`contrast_window`]).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct ContrastWindow {
     /// The contrast `g = ‖I / B − 1‖₂`.
     pub contrast: Vec<f32>,
@@ -157,10 +170,14 @@ pub fn contrast_window(
         object: vec![false; rw * rh],
     };
     let mut inv_b = vec![[0f32; 3]; rw];
+    if let Some(m) = only {
+        assert_eq!(m.len(), rw * rh, "mask of {} pixels for a {rw}x{rh} window", m.len());
+    }
+    let mut runs = Vec::new();
     for v in 0..rh {
         let row = &bgr[v * rw * 3..(v + 1) * rw * 3];
         // The runs of wanted pixels of the row (the whole row without `only`).
-        let mut runs = Vec::new();
+        runs.clear();
         match only {
             None => runs.push(0..rw),
             Some(m) => {
@@ -173,9 +190,13 @@ pub fn contrast_window(
                 }
             }
         }
-        for run in runs {
+        if runs.is_empty() {
+            continue;
+        }
+        let inverse = InverseTableRow::new(model, y0 + v, x0);
+        for run in runs.iter().cloned() {
             let ib = &mut inv_b[run.clone()];
-            inverse_table_row(model, y0 + v, x0 + run.start, ib);
+            inverse.fill(run.start, ib);
             let span = v * rw + run.start..v * rw + run.end;
             let (gs, rs, os) = (
                 &mut out.contrast[span.clone()],
@@ -216,4 +237,81 @@ fn sobel_at(p: &[f32], w: usize, h: usize, u: usize, v: usize) -> f32 {
     let gx = (a[up] + 2.0 * b[up] + c[up]) - (a[um] + 2.0 * b[um] + c[um]);
     let gy = (c[um] + 2.0 * c[u] + c[up]) - (a[um] + 2.0 * a[u] + a[up]);
     (gx * gx + gy * gy).sqrt() * 0.125
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A vignetted table (160x120) with a red disc and noise, its model, features and rule.
+    fn scene() -> (Vec<u8>, TableModel, PixelRule) {
+        let (w, h) = (160, 120);
+        let mut seed = 7u32;
+        let mut img = vec![0u8; w * h * 3];
+        for v in 0..h {
+            for u in 0..w {
+                let (x, y) = (u as f64 / w as f64 - 0.5, v as f64 / h as f64 - 0.5);
+                let disc = (u as f64 - 70.0).powi(2) + (v as f64 - 55.0).powi(2) < 600.0;
+                for c in 0..3 {
+                    seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                    let noise = ((seed >> 16) % 5) as f64 - 2.0;
+                    let table = (120.0 + 8.0 * c as f64) * (1.0 - 0.4 * (x * x + y * y));
+                    let value = if disc { [40.0, 50.0, 190.0][c] } else { table };
+                    img[(v * w + u) * 3 + c] = (value + noise).round() as u8;
+                }
+            }
+        }
+        let model = TableModel::fit(&img, w, h).unwrap();
+        let f = Features::compute(&img, &model);
+        let rule = PixelRule::new(&f, 0.45);
+        (img, model, rule)
+    }
+
+    /// The window's pixels, row-major.
+    fn crop(img: &[u8], w: usize, (x0, y0, rw, rh): (usize, usize, usize, usize)) -> Vec<u8> {
+        (y0..y0 + rh)
+            .flat_map(|v| img[(v * w + x0) * 3..(v * w + x0 + rw) * 3].iter().copied())
+            .collect()
+    }
+
+    #[test]
+    fn a_masked_window_holds_the_same_values_where_wanted() {
+        let (img, model, rule) = scene();
+        let rect = (13, 7, 90, 80);
+        let bgr = crop(&img, 160, rect);
+        let whole = contrast_window(&bgr, &model, &rule, rect, None);
+        assert!(whole.object.iter().any(|&o| o) && whole.object.iter().any(|&o| !o));
+        assert_eq!(
+            contrast_window(&bgr, &model, &rule, rect, Some(&vec![255; 90 * 80])),
+            whole
+        );
+        // Runs starting anywhere in a row, rows without any, a row wanted whole.
+        let mask: Vec<u8> = (0..90 * 80)
+            .map(|i| {
+                let (u, v) = (i % 90, i / 90);
+                if v % 7 == 3 || v == 40 || (v % 5 != 0 && (u * 7 + v * 3) % 11 < 4) {
+                    255
+                } else {
+                    0
+                }
+            })
+            .collect();
+        let part = contrast_window(&bgr, &model, &rule, rect, Some(&mask));
+        for (i, &m) in mask.iter().enumerate() {
+            if m != 0 {
+                assert_eq!(part.contrast[i].to_bits(), whole.contrast[i].to_bits(), "pixel {i}");
+                assert_eq!(
+                    part.ratio[i].map(f32::to_bits),
+                    whole.ratio[i].map(f32::to_bits),
+                    "pixel {i}"
+                );
+                assert_eq!(part.object[i], whole.object[i], "pixel {i}");
+            } else {
+                assert_eq!(
+                    (part.contrast[i], part.ratio[i], part.object[i]),
+                    (0.0, [0.0; 3], false)
+                );
+            }
+        }
+    }
 }

@@ -14,7 +14,7 @@
 //!
 //! Stages, one module each: [`TableModel`] (contrast balancing by flat-fielding), [`Features`],
 //! [`segment`] (background-model thresholding and morphology, on the frame reduced 2x),
-//! [`blob`] (choice of the object), [`shadow`] (grey parts told from shadows by how shadows look, on [`distance`]s to the blob),
+//! [`blob`] (choice of the object), [`shadow`] (grey parts told from shadows by how shadows look; [`distance`] to the blob),
 //! [`tint`] (faintly tinted grey parts told from shadows by the direction of their colour),
 //! [`refine`] (sub-pixel edge, at full resolution in a window around the object), [`geometry`] (Douglas–Peucker, orientation), [`Polygonizer`]
 //! (the whole), and apart: [`metrics`] (IoU and Hausdorff against ground truth), [`calibrate`]

@@ -223,10 +223,9 @@ const MIN_TOLERANCE_MM: f64 = 0.05;
 /// Rows of the frame [`check_exposure`] samples: one in this many.
 const EXPOSURE_ROW_STEP: usize = 4;
 
-/// Reject blank (uniform) and saturated frames.
+/// Reject blank (uniform) and saturated frames, judged on every [`EXPOSURE_ROW_STEP`]th row.
 pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
-    let n = (img.width * img.height) as f64;
-    if n == 0.0 {
+    if img.width * img.height == 0 {
         return Err(PolygonError::BadImage("empty image".into()));
     }
     // Integer sums of the channel sums g3 = B + G + R (grey = g3 / 3), exact for any frame size,

@@ -147,10 +147,8 @@ impl Band {
         morph(&fm, &mut inner, imgproc::MORPH_ERODE, &k)?;
         morph(&fm, &mut outer, imgproc::MORPH_DILATE, &k)?;
         let (inner, outer) = (mat_bytes(&inner)?, mat_bytes(&outer)?);
-        let band: Vec<u8> = inner
-            .iter()
-            .zip(&outer)
-            .map(|(&i, &o)| if o != 0 && i == 0 { 255 } else { 0 })
+        let band: Vec<u8> = (0..w * h)
+            .map(|i| if in_band(&inner, &outer, i) { 255 } else { 0 })
             .collect();
         let square =
             imgproc::get_structuring_element(imgproc::MORPH_RECT, Size::new(WINDOW_PX, WINDOW_PX), Point::new(-1, -1))
@@ -163,6 +161,11 @@ impl Band {
             reach: mat_bytes(&reach)?,
         })
     }
+}
+
+/// Whether pixel `i` is in the band: on the dilated mask, off the eroded one.
+fn in_band(inner: &[u8], outer: &[u8], i: usize) -> bool {
+    outer[i] != 0 && inner[i] == 0
 }
 
 /// [`refine_outline`] on a window: `filled` (hole-free, [`fill_holes`]), its `band` and the
@@ -264,7 +267,9 @@ fn half_contrast(
     // Window sums by sliding column sums: `cols[u]` holds, for the rows of the current
     // window, the sums over column u of (g, count, r) for inner pixels, then for outer pixels.
     // Rows enter and leave as the window moves down; band pixels sum WINDOW_PX columns of it.
-    // (A full summed-area table costs more in fresh memory than in arithmetic.)
+    // (A full summed-area table costs more in fresh memory than in arithmetic.) Pixels off the
+    // band's reach are left out: no band pixel's window holds them, so every sum that is read
+    // is the same (up to the rounding of sums that once held them and no longer do).
     const C: usize = 10;
     let value = |i: usize| -> Option<(usize, f64, [f32; 3])> {
         let at = if inner_b[i] != 0 {
@@ -309,7 +314,7 @@ fn half_contrast(
         }
         for u in 0..w {
             let i = v * w + u;
-            if outer_b[i] == 0 || inner_b[i] != 0 {
+            if !in_band(inner_b, outer_b, i) {
                 continue;
             }
             let mut m = [0f64; C];
@@ -497,6 +502,25 @@ mod tests {
             .filter(|p| (10.0..20.0).contains(&p[1]))
             .map(|p| p[0])
             .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    #[test]
+    fn the_band_s_reach_leaves_every_edge_where_it_was() {
+        // The window sums skip the pixels off the band's reach: with the reach the whole
+        // window, the same ring.
+        for alpha in [0.3, 0.7] {
+            let (blob, planes, w, h) = shadow_scene(alpha);
+            let band = Band::around(&blob, w, h).unwrap();
+            assert!(band.reach.contains(&0), "the reach is not the whole window");
+            let everywhere = Band {
+                reach: vec![255; w * h],
+                ..Band::around(&blob, w, h).unwrap()
+            };
+            assert_eq!(
+                refine_in(&blob, &band, &planes, w, h, 0.025).unwrap(),
+                refine_in(&blob, &everywhere, &planes, w, h, 0.025).unwrap()
+            );
+        }
     }
 
     #[test]

@@ -86,7 +86,7 @@ pub(crate) struct Window {
     pub(crate) h: usize,
     /// 255 off the blob, 0 on it, `w x h`.
     pub(crate) outside: Vec<u8>,
-    /// Euclidean distance to the nearest blob pixel, `w x h`.
+    /// Chamfer distance to the nearest blob pixel ([`crate::distance`]), `w x h`.
     pub(crate) dist: Vec<f32>,
 }
 
@@ -139,8 +139,16 @@ impl Window {
     /// Index in the window of the pixel nearest `(x, y)` (window coordinates), if inside it.
     fn nearest(&self, x: f64, y: f64) -> Option<usize> {
         let (u, v) = (x.round(), y.round());
-        (u >= 0.0 && v >= 0.0 && (u as usize) < self.w && (v as usize) < self.h)
-            .then(|| v as usize * self.w + u as usize)
+        // NaN, and anything left of or above the window, is outside.
+        if !(u >= 0.0 && v >= 0.0) {
+            return None;
+        }
+        self.index(u as isize, v as isize)
+    }
+
+    /// Index in the window of pixel `(u, v)` (window coordinates, maybe off it), if inside it.
+    fn index(&self, u: isize, v: isize) -> Option<usize> {
+        (u >= 0 && v >= 0 && (u as usize) < self.w && (v as usize) < self.h).then(|| v as usize * self.w + u as usize)
     }
 
     /// Brightness of each window pixel off the blob that the pixel rule does not call object
@@ -248,6 +256,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // on the ray from the candidate back along the direction (pixel offsets, rounded once for
     // every candidate: `round(u − t·d) = u + round(−t·d)` for whole `u` off exact halves, which
     // these directions' irrational steps never give).
+    let window = &win;
     let hits = |dx: f64, dy: f64| {
         let ray: [(isize, isize); RAY_PX] = std::array::from_fn(|t| {
             (
@@ -257,8 +266,9 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         });
         move |u: usize, v: usize| {
             ray.iter().any(|&(ox, oy)| {
-                let (x, y) = (u as isize + ox, v as isize + oy);
-                x >= 0 && y >= 0 && (x as usize) < rw && (y as usize) < rh && outside[y as usize * rw + x as usize] == 0
+                window
+                    .index(u as isize + ox, v as isize + oy)
+                    .is_some_and(|j| outside[j] == 0)
             })
         }
     };
