@@ -57,23 +57,33 @@ pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
     let stride = w + 4;
     let mut t = vec![FAR; stride * (h + 4)];
     let mut near = vec![0u32; w];
-    let min_of = |near: &mut [u32], row: &[u32], offset: usize, weight: u32| {
-        for (n, &d) in near.iter_mut().zip(&row[offset..offset + w]) {
+    // The runs of non-zero pixels of each row: a zero pixel is 0 in both passes, so only the
+    // runs are computed (inside a large blob, most of the window is zero).
+    let mut runs = Vec::new();
+    let min_of = |near: &mut [u32], row: &[u32], from: usize, weight: u32| {
+        let len = near.len();
+        for (n, &d) in near.iter_mut().zip(&row[from..from + len]) {
             *n = (*n).min(d + weight);
         }
     };
     for v in 0..h {
         let (done, rest) = t.split_at_mut((v + 2) * stride);
         let (up2, up1) = (&done[v * stride..][..stride], &done[(v + 1) * stride..][..stride]);
-        near.fill(FAR);
-        for (up, offset, weight) in STEPS_FROM_ABOVE {
-            min_of(&mut near, if up == 2 { up2 } else { up1 }, offset, weight);
-        }
         let cur = &mut rest[..stride];
-        let mut left = FAR;
-        for ((d, &n), &m) in cur[2..w + 2].iter_mut().zip(&near).zip(&mask[v * w..(v + 1) * w]) {
-            *d = if m == 0 { 0 } else { n.min(left + HV).min(FAR) };
-            left = *d;
+        cur[2..w + 2].fill(0);
+        crate::image::runs_of_set(&mask[v * w..(v + 1) * w], &mut runs);
+        for run in &runs {
+            let near = &mut near[run.clone()];
+            near.fill(FAR);
+            for (up, offset, weight) in STEPS_FROM_ABOVE {
+                min_of(near, if up == 2 { up2 } else { up1 }, run.start + offset, weight);
+            }
+            // The pixel before a run is a zero pixel, or the padding.
+            let mut left = if run.start == 0 { FAR } else { 0 };
+            for (d, &n) in cur[run.start + 2..run.end + 2].iter_mut().zip(near.iter()) {
+                *d = n.min(left + HV).min(FAR);
+                left = *d;
+            }
         }
     }
     let mut out = vec![0f32; w * h];
@@ -82,20 +92,30 @@ pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
         let (head, done) = t.split_at_mut((v + 3) * stride);
         let (down1, down2) = (&done[..stride], &done[stride..2 * stride]);
         let cur = &mut head[(v + 2) * stride..];
-        near.copy_from_slice(&cur[2..w + 2]);
-        for (down, offset, weight) in STEPS_FROM_ABOVE {
-            min_of(&mut near, if down == 2 { down2 } else { down1 }, 4 - offset, weight);
-        }
-        let mut right = FAR;
-        for ((d, &n), o) in cur[2..w + 2]
-            .iter_mut()
-            .zip(&near)
-            .zip(&mut out[v * w..(v + 1) * w])
-            .rev()
-        {
-            *d = n.min(right + HV);
-            right = *d;
-            *o = *d as f32 * scale;
+        crate::image::runs_of_set(&mask[v * w..(v + 1) * w], &mut runs);
+        for run in &runs {
+            let near = &mut near[run.clone()];
+            near.copy_from_slice(&cur[run.start + 2..run.end + 2]);
+            for (down, offset, weight) in STEPS_FROM_ABOVE {
+                min_of(
+                    near,
+                    if down == 2 { down2 } else { down1 },
+                    run.start + 4 - offset,
+                    weight,
+                );
+            }
+            // The pixel after a run is a zero pixel, or the padding.
+            let mut right = if run.end == w { FAR } else { 0 };
+            for ((d, &n), o) in cur[run.start + 2..run.end + 2]
+                .iter_mut()
+                .zip(near.iter())
+                .zip(&mut out[v * w + run.start..v * w + run.end])
+                .rev()
+            {
+                *d = n.min(right + HV);
+                right = *d;
+                *o = *d as f32 * scale;
+            }
         }
     }
     out

@@ -177,18 +177,12 @@ pub fn contrast_window(
     for v in 0..rh {
         let row = &bgr[v * rw * 3..(v + 1) * rw * 3];
         // The runs of wanted pixels of the row (the whole row without `only`).
-        runs.clear();
         match only {
-            None => runs.push(0..rw),
-            Some(m) => {
-                let m = &m[v * rw..(v + 1) * rw];
-                let mut u = 0;
-                while let Some(a) = m[u..].iter().position(|&b| b != 0).map(|a| u + a) {
-                    let b = m[a..].iter().position(|&b| b == 0).map_or(rw, |b| a + b);
-                    runs.push(a..b);
-                    u = b;
-                }
+            None => {
+                runs.clear();
+                runs.push(0..rw);
             }
+            Some(m) => crate::image::runs_of_set(&m[v * rw..(v + 1) * rw], &mut runs),
         }
         if runs.is_empty() {
             continue;

@@ -110,3 +110,14 @@ pub(crate) fn mask_to_mat(mask: &[u8], width: usize, height: usize) -> Result<Ma
 pub(crate) fn mat_bytes(m: &Mat) -> Result<Vec<u8>, PolygonError> {
     Ok(m.data_bytes().map_err(cv("mask bytes"))?.to_vec())
 }
+
+/// The runs of non-zero bytes of `row`, in order, into `out` (cleared first).
+pub(crate) fn runs_of_set(row: &[u8], out: &mut Vec<std::ops::Range<usize>>) {
+    out.clear();
+    let mut u = 0;
+    while let Some(a) = row[u..].iter().position(|&b| b != 0).map(|a| u + a) {
+        let b = row[a..].iter().position(|&b| b == 0).map_or(row.len(), |b| a + b);
+        out.push(a..b);
+        u = b;
+    }
+}
