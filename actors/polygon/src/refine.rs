@@ -282,16 +282,17 @@ fn half_contrast(
         Some((at, contrast[i] as f64, ratio[i]))
     };
     let mut cols = vec![[0f64; C]; w];
-    let add_row = |cols: &mut [[f64; C]], v: usize, sign: f64| {
-        for (u, c) in cols.iter_mut().enumerate() {
-            if band.reach[v * w + u] == 0 {
-                continue;
-            }
-            if let Some((at, g, r)) = value(v * w + u) {
-                c[at] += sign * g;
-                c[at + 1] += sign;
-                for k in 0..3 {
-                    c[at + 2 + k] += sign * r[k] as f64;
+    let mut runs = Vec::new();
+    let mut add_row = |cols: &mut [[f64; C]], v: usize, sign: f64| {
+        crate::image::runs_of_set(&band.reach[v * w..(v + 1) * w], &mut runs);
+        for run in &runs {
+            for (u, c) in cols.iter_mut().enumerate().take(run.end).skip(run.start) {
+                if let Some((at, g, r)) = value(v * w + u) {
+                    c[at] += sign * g;
+                    c[at + 1] += sign;
+                    for k in 0..3 {
+                        c[at + 2 + k] += sign * r[k] as f64;
+                    }
                 }
             }
         }
