@@ -154,17 +154,19 @@ impl Window {
     /// Brightness of each window pixel off the blob that the pixel rule does not call object
     /// (open table, a shadow, a grey part), NaN on the blob and on object pixels.
     pub(crate) fn open_brightness(&self, f: &Features, rule: &PixelRule) -> Vec<f32> {
-        (0..self.w * self.h)
-            .map(|j| {
-                let i = self.at(j % self.w, j / self.w, f.width);
-                let (s, k) = (f.brightness[i], f.chroma[i]);
-                if self.outside[j] != 0 && !rule.is_object(s, k) {
+        let mut open = Vec::with_capacity(self.w * self.h);
+        for (v, outside) in self.outside.chunks_exact(self.w).enumerate() {
+            let i = self.at(0, v, f.width);
+            let (s, k) = (&f.brightness[i..i + self.w], &f.chroma[i..i + self.w]);
+            open.extend(outside.iter().zip(s).zip(k).map(|((&o, &s), &k)| {
+                if o != 0 && !rule.is_object(s, k) {
                     s
                 } else {
                     f32::NAN
                 }
-            })
-            .collect()
+            }));
+        }
+        open
     }
 
     /// The blob's outward normal at window pixel `j` (not on the window's edge): the gradient
