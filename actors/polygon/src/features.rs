@@ -161,14 +161,30 @@ pub fn contrast_window(
     bgr: &[u8],
     model: &TableModel,
     rule: &PixelRule,
-    (x0, y0, rw, rh): (usize, usize, usize, usize),
+    rect: (usize, usize, usize, usize),
     only: Option<&[u8]>,
 ) -> ContrastWindow {
-    let mut out = ContrastWindow {
-        contrast: vec![0f32; rw * rh],
-        ratio: vec![[0f32; 3]; rw * rh],
-        object: vec![false; rw * rh],
-    };
+    let mut out = ContrastWindow::default();
+    contrast_window_into(&mut out, bgr, model, rule, rect, only);
+    out
+}
+
+/// [`contrast_window`] into the planes of `out`, whatever they held (their memory is reused: on
+/// these machines a fresh page costs more than the arithmetic that fills it).
+pub fn contrast_window_into(
+    out: &mut ContrastWindow,
+    bgr: &[u8],
+    model: &TableModel,
+    rule: &PixelRule,
+    (x0, y0, rw, rh): (usize, usize, usize, usize),
+    only: Option<&[u8]>,
+) {
+    out.contrast.clear();
+    out.contrast.resize(rw * rh, 0.0);
+    out.ratio.clear();
+    out.ratio.resize(rw * rh, [0.0; 3]);
+    out.object.clear();
+    out.object.resize(rw * rh, false);
     let mut inv_b = vec![[0f32; 3]; rw];
     if let Some(m) = only {
         assert_eq!(m.len(), rw * rh, "mask of {} pixels for a {rw}x{rh} window", m.len());
@@ -208,7 +224,6 @@ pub fn contrast_window(
             }
         }
     }
-    out
 }
 
 impl Features {

@@ -21,7 +21,7 @@
 //! `p` and `p + n`, linearly interpolated (half a pixel when undecidable).
 
 use crate::error::cv;
-use crate::features::{ContrastWindow, contrast_window};
+use crate::features::{ContrastWindow, contrast_window_into};
 use crate::image::{mask_to_mat, mat_bytes};
 use crate::segment::PixelRule;
 use crate::segment::{ellipse, morph};
@@ -29,6 +29,14 @@ use crate::{Features, PolygonError, TableModel};
 use opencv::core::{BORDER_REPLICATE, Mat, Point, Rect, Scalar, Size, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
+
+thread_local! {
+    /// The refinement's contrast planes, kept on each thread from one frame to the next: a
+    /// window of the plate's size is 2 MB of planes, and fresh pages cost more than filling
+    /// them (the refinement −25 % on the plate). Only memory is kept: every frame writes the
+    /// planes anew ([`contrast_window_into`]).
+    static PLANES: std::cell::Cell<ContrastWindow> = std::cell::Cell::new(ContrastWindow::default());
+}
 
 /// Smallest local contrast `g_in − g_out`, in units of the table's brightness spread, to move an edge.
 const MIN_CONTRAST_SIGMA: f64 = 4.0;
@@ -115,9 +123,13 @@ pub fn refine_outline(
     let bgr = smooth.data_bytes().map_err(cv("denoise"))?;
     let filled = fill_holes(&mask, rw, rh)?;
     let band = Band::around(&filled, rw, rh)?;
-    // The planes where the band's window sums and the edge placement read them only.
-    let planes = contrast_window(bgr, model, rule, (fx0, fy0, rw, rh), Some(&band.reach));
-    let (ring, count) = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness)?;
+    // The planes where the band's window sums and the edge placement read them only, in the
+    // memory the thread's previous frame used.
+    let mut planes = PLANES.take();
+    contrast_window_into(&mut planes, bgr, model, rule, (fx0, fy0, rw, rh), Some(&band.reach));
+    let refined = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness);
+    PLANES.set(planes);
+    let (ring, count) = refined?;
     Ok((
         ring.into_iter()
             .map(|p| [p[0] + fx0 as f64, p[1] + fy0 as f64])
@@ -213,19 +225,17 @@ enum Edge {
     },
 }
 
-/// The edge tests of the band pixels that have one.
+/// The edge tests of the band pixels that have one: (window pixel, test), in raster order (a
+/// few thousand, looked up once per contour point; a per-pixel index would be a fresh plane).
 struct Edges {
-    /// Per pixel of the window, the index of its test in `decided` (`u32::MAX`: undecided).
-    of: Vec<u32>,
-    decided: Vec<Edge>,
+    decided: Vec<(usize, Edge)>,
 }
 
 impl Edges {
     fn at(&self, i: usize) -> Edge {
         self.decided
-            .get(self.of[i] as usize)
-            .copied()
-            .unwrap_or(Edge::Undecided)
+            .binary_search_by_key(&i, |d| d.0)
+            .map_or(Edge::Undecided, |k| self.decided[k].1)
     }
 }
 
@@ -301,10 +311,7 @@ fn half_contrast(
     for v in 0..half.min(h) {
         add_row(&mut cols, v, 1.0);
     }
-    let mut edges = Edges {
-        of: vec![u32::MAX; w * h],
-        decided: Vec::new(),
-    };
+    let mut edges = Edges { decided: Vec::new() };
     let mut refined = filled.to_vec();
     for v in 0..h {
         if v + half < h {
@@ -348,8 +355,7 @@ fn half_contrast(
                 }
                 Edge::Level(0.5 * (a + b))
             };
-            edges.of[i] = edges.decided.len() as u32;
-            edges.decided.push(edge);
+            edges.decided.push((i, edge));
             // Past the half-way point, a pixel the coarse mask left out joins only if it is not
             // a neutral darkening while a shadow lies outside (a shadow has contrast too; with
             // plain table outside, a neutral darkening is the blurred edge of a dark object).

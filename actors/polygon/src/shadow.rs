@@ -158,13 +158,11 @@ impl Window {
         for (v, outside) in self.outside.chunks_exact(self.w).enumerate() {
             let i = self.at(0, v, f.width);
             let (s, k) = (&f.brightness[i..i + self.w], &f.chroma[i..i + self.w]);
-            open.extend(outside.iter().zip(s).zip(k).map(|((&o, &s), &k)| {
-                if o != 0 && !rule.is_object(s, k) {
-                    s
-                } else {
-                    f32::NAN
-                }
-            }));
+            open.extend(outside.iter().zip(s).zip(k).map(
+                |((&o, &s), &k)| {
+                    if o != 0 && !rule.is_object(s, k) { s } else { f32::NAN }
+                },
+            ));
         }
         open
     }
