@@ -276,18 +276,11 @@ mod tests {
         (img, model, rule)
     }
 
-    /// The window's pixels, row-major.
-    fn crop(img: &[u8], w: usize, (x0, y0, rw, rh): (usize, usize, usize, usize)) -> Vec<u8> {
-        (y0..y0 + rh)
-            .flat_map(|v| img[(v * w + x0) * 3..(v * w + x0 + rw) * 3].iter().copied())
-            .collect()
-    }
-
     #[test]
     fn a_masked_window_holds_the_same_values_where_wanted() {
         let (img, model, rule) = scene();
         let rect = (13, 7, 90, 80);
-        let bgr = crop(&img, 160, rect);
+        let bgr = crate::image::crop(&img, 160, 3, rect);
         let whole = contrast_window(&bgr, &model, &rule, rect, None);
         assert!(whole.object.iter().any(|&o| o) && whole.object.iter().any(|&o| !o));
         assert_eq!(

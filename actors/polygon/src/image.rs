@@ -111,6 +111,44 @@ pub(crate) fn mat_bytes(m: &Mat) -> Result<Vec<u8>, PolygonError> {
     Ok(m.data_bytes().map_err(cv("mask bytes"))?.to_vec())
 }
 
+/// The box `(x0, y0, width, height)` around the non-zero pixels of the `w x h` mask, grown by
+/// `margin` on every side and clipped to the image; `None` when the mask is all zero.
+///
+/// The rows holding set pixels, and their columns OR-ed into one row: branch-free folds, which
+/// the compiler vectorises (a per-row search for the first and last set pixel cost 5.3 M
+/// instructions a frame over the five grey-part rules' windows, this 1.4 M).
+pub(crate) fn bounding_box(mask: &[u8], w: usize, h: usize, margin: usize) -> Option<(usize, usize, usize, usize)> {
+    let (mut y0, mut y1) = (h, 0);
+    let mut cols = vec![0u8; w];
+    for (v, row) in mask.chunks_exact(w).enumerate() {
+        if row.iter().fold(0u8, |a, &b| a | b) != 0 {
+            (y0, y1) = (y0.min(v), v);
+            for (c, &b) in cols.iter_mut().zip(row) {
+                *c |= b;
+            }
+        }
+    }
+    let (x0, x1) = (cols.iter().position(|&c| c != 0)?, cols.iter().rposition(|&c| c != 0)?);
+    let (x0, y0) = (x0.saturating_sub(margin), y0.saturating_sub(margin));
+    let (x1, y1) = ((x1 + margin).min(w - 1), (y1 + margin).min(h - 1));
+    Some((x0, y0, x1 - x0 + 1, y1 - y0 + 1))
+}
+
+/// The pixels of the box `(x0, y0, width, height)` of a row-major image `w` pixels wide with
+/// `channels` values a pixel, row-major.
+pub(crate) fn crop<T: Copy>(
+    data: &[T],
+    w: usize,
+    channels: usize,
+    (x0, y0, rw, rh): (usize, usize, usize, usize),
+) -> Vec<T> {
+    let mut out = Vec::with_capacity(rw * rh * channels);
+    for row in data.chunks_exact(w * channels).skip(y0).take(rh) {
+        out.extend_from_slice(&row[x0 * channels..(x0 + rw) * channels]);
+    }
+    out
+}
+
 /// The runs of non-zero bytes of `row`, in order, into `out` (cleared first).
 pub(crate) fn runs_of_set(row: &[u8], out: &mut Vec<std::ops::Range<usize>>) {
     out.clear();
@@ -119,5 +157,26 @@ pub(crate) fn runs_of_set(row: &[u8], out: &mut Vec<std::ops::Range<usize>>) {
         let b = row[a..].iter().position(|&b| b == 0).map_or(row.len(), |b| a + b);
         out.push(a..b);
         u = b;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bounding_box_is_grown_clipped_and_cropped() {
+        let (w, h) = (10, 8);
+        let mut m = vec![0u8; w * h];
+        assert_eq!(bounding_box(&m, w, h, 2), None);
+        (m[2 * w + 3], m[5 * w + 8]) = (255, 1);
+        assert_eq!(bounding_box(&m, w, h, 0), Some((3, 2, 6, 4)));
+        // Grown by 2: clipped at the right edge (column 9), not at the others.
+        let rect = bounding_box(&m, w, h, 2).unwrap();
+        assert_eq!(rect, (1, 0, 9, 8));
+        let c = crop(&m, w, 1, (3, 2, 6, 4));
+        assert_eq!((c.len(), c[0], c[3 * 6 + 5]), (24, 255, 1));
+        let rgb: Vec<u16> = (0..(w * h * 3) as u16).collect();
+        assert_eq!(crop(&rgb, w, 3, (1, 1, 2, 1)), [33, 34, 35, 36, 37, 38]);
     }
 }

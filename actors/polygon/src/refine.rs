@@ -80,22 +80,9 @@ pub fn refine_outline(
             "refinement: working image {w}x{h} x{scale} does not match {fw}x{fh}"
         )));
     }
-    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
-    for (v, row) in blob.chunks_exact(w).enumerate() {
-        if let (Some(a), Some(b)) = (row.iter().position(|&b| b != 0), row.iter().rposition(|&b| b != 0)) {
-            (x0, x1, y0, y1) = (x0.min(a), x1.max(b), y0.min(v), y1.max(v));
-        }
-    }
-    if x0 > x1 {
-        return Err(PolygonError::Degenerate("empty blob".into()));
-    }
-    let m = ROI_MARGIN.div_ceil(scale);
-    let (x0, y0) = (x0.saturating_sub(m), y0.saturating_sub(m));
-    let (x1, y1) = ((x1 + m).min(w - 1), (y1 + m).min(h - 1));
-    let (sw, sh) = (x1 - x0 + 1, y1 - y0 + 1);
-    let crop: Vec<u8> = (y0..=y1)
-        .flat_map(|v| blob[v * w + x0..=v * w + x1].iter().copied())
-        .collect();
+    let rect @ (x0, y0, sw, sh) = crate::image::bounding_box(blob, w, h, ROI_MARGIN.div_ceil(scale))
+        .ok_or_else(|| PolygonError::Degenerate("empty blob".into()))?;
+    let crop = crate::image::crop(blob, w, 1, rect);
     let (rw, rh) = (sw * scale, sh * scale);
     let (fx0, fy0) = (x0 * scale, y0 * scale);
     let mask = if scale == 1 {

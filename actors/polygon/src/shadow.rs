@@ -103,29 +103,11 @@ impl Window {
     /// The window without its distances (`dist` empty: [`Window::outward_normal`] is not for
     /// it), `None` for an empty blob.
     fn bare(blob: &[u8], w: usize, h: usize, margin: usize) -> Option<Self> {
-        // The rows holding blob pixels, and their columns OR-ed into one row (branch-free
-        // folds, which the compiler vectorises; a per-row search for the first and last blob
-        // pixel cost 5.3 M instructions a frame over the five rules, this 1.4 M).
-        let (mut y0, mut y1) = (h, 0);
-        let mut cols = vec![0u8; w];
-        for (v, row) in blob.chunks_exact(w).enumerate() {
-            if row.iter().fold(0u8, |a, &b| a | b) != 0 {
-                (y0, y1) = (y0.min(v), v);
-                for (c, &b) in cols.iter_mut().zip(row) {
-                    *c |= b;
-                }
-            }
-        }
-        let (Some(x0), Some(x1)) = (cols.iter().position(|&c| c != 0), cols.iter().rposition(|&c| c != 0)) else {
-            return None;
-        };
-        let (x0, y0) = (x0.saturating_sub(margin), y0.saturating_sub(margin));
-        let (x1, y1) = ((x1 + margin).min(w - 1), (y1 + margin).min(h - 1));
-        let (rw, rh) = (x1 - x0 + 1, y1 - y0 + 1);
-        let mut outside = Vec::with_capacity(rw * rh);
-        for row in blob.chunks_exact(w).skip(y0).take(rh) {
-            outside.extend(row[x0..=x1].iter().map(|&b| if b != 0 { 0u8 } else { 255 }));
-        }
+        let rect @ (x0, y0, rw, rh) = crate::image::bounding_box(blob, w, h, margin)?;
+        let outside = crate::image::crop(blob, w, 1, rect)
+            .into_iter()
+            .map(|b| if b != 0 { 0u8 } else { 255 })
+            .collect();
         Some(Self {
             x0,
             y0,

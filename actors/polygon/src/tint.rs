@@ -111,13 +111,8 @@ pub fn join_own_tint(
     if candidates.is_empty() {
         return Ok(0);
     }
-    let crop: Vec<u8> = (0..rh)
-        .flat_map(|v| {
-            let start = ((win.y0 + v) * w + win.x0) * 3;
-            bgr[start..start + rw * 3].iter().copied()
-        })
-        .collect();
-    let planes = contrast_window(&crop, model, rule, (win.x0, win.y0, rw, rh), None);
+    let rect = (win.x0, win.y0, rw, rh);
+    let planes = contrast_window(&crate::image::crop(bgr, w, 3, rect), model, rule, rect, None);
     let chroma_vec = |j: usize| {
         let r = planes.ratio[j];
         let s = (r[0] + r[1] + r[2]) / 3.0;
