@@ -15,13 +15,16 @@ fn frames() -> Vec<(String, Bgr, Homography)> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     let shared = root.join("../shared/objects");
     if shared.join("objects.json").is_file() {
-        return dataset::load(&shared)
-            .unwrap()
+        let set = dataset::load(&shared).unwrap();
+        return ["011_banana", "029_plate"]
             .into_iter()
-            .filter(|g| g.name == "011_banana" || g.name == "029_plate")
-            .map(|gt| {
+            .map(|name| {
+                let gt = set
+                    .iter()
+                    .find(|g| g.name == name)
+                    .unwrap_or_else(|| panic!("no {name} in {shared:?}"));
                 let img = camera::read_image(&gt.image).unwrap();
-                (gt.name, Bgr::from_mat(&img).unwrap(), gt.homography)
+                (gt.name.clone(), Bgr::from_mat(&img).unwrap(), gt.homography)
             })
             .collect();
     }
@@ -39,10 +42,8 @@ fn frames() -> Vec<(String, Bgr, Homography)> {
 }
 
 fn bench(c: &mut Criterion) {
-    let frames = frames();
-    assert!(!frames.is_empty(), "no frame to measure");
     let mut g = c.benchmark_group("frame_640x480_to_polygon");
-    for (name, img, h) in frames {
+    for (name, img, h) in frames() {
         assert_eq!((img.width, img.height), (640, 480));
         let p = Polygonizer::new(shared::PolygonSection::default(), h).unwrap();
         g.bench_function(format!("pipeline/{name}"), |b| {
