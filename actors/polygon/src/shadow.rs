@@ -66,6 +66,13 @@ pub const DIRECTIONS: usize = 16;
 /// How far (working pixels) from a shadow pixel towards the light the blob must be.
 pub const RAY_PX: usize = 16;
 
+/// How close (working pixels, chamfer distance) a ray from a candidate towards the light must
+/// come to the blob for [`join_lit_side`] to explain the candidate as shadow. The blob leaves out
+/// the object's mixed edge pixels, so along a shadow's side edge, which runs from the object's
+/// corner along the light, the ray passes beside the blob rather than into it: with the blob
+/// itself as the target (0), the side edge of the sugar box's hard shadow joined (9.5 mm).
+pub const GRAZE_PX: f32 = 1.5;
+
 /// What [`join_lit_side`] found.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LitSide {
@@ -213,7 +220,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     let Some(win) = Window::around(blob, f.width, f.height, REACH_PX + 1)? else {
         return Ok(LitSide::default());
     };
-    let (rw, rh, outside, dist) = (win.w, win.h, &win.outside, &win.dist);
+    let (rw, rh, dist) = (win.w, win.h, &win.dist);
     let at = |u: usize, v: usize| win.at(u, v, w);
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
     let mut cands = Vec::new();
@@ -237,9 +244,10 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // For each direction, which candidates it explains as shadow: the blob lies towards the light,
     // on the ray from the candidate back along the direction (pixel offsets, rounded once for
     // every candidate: `round(u − t·d) = u + round(−t·d)` for whole `u` off exact halves, which
-    // these directions' irrational steps never give).
+    // these directions' irrational steps never give). The ray reaches the blob where it comes
+    // within `reach` of it (chamfer distance).
     let window = &win;
-    let hits = |dx: f64, dy: f64| {
+    let hits = |dx: f64, dy: f64, reach: f32| {
         let ray: [(isize, isize); RAY_PX] = std::array::from_fn(|t| {
             (
                 (-((t + 1) as f64) * dx).round() as isize,
@@ -250,7 +258,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
             ray.iter().any(|&(ox, oy)| {
                 window
                     .index(u as isize + ox, v as isize + oy)
-                    .is_some_and(|j| outside[j] == 0)
+                    .is_some_and(|j| dist[j] <= reach)
             })
         }
     };
@@ -260,7 +268,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         let th = a as f64 * std::f64::consts::TAU / DIRECTIONS as f64;
         let (dx, dy) = (th.cos(), th.sin());
         // On every other candidate row and column (the share, not the pixels, is wanted).
-        let hit = hits(dx, dy);
+        let hit = hits(dx, dy, 0.0);
         let explained: f64 = sample().filter(|c| hit(c.0, c.1)).map(|c| c.2).sum();
         if explained > best.0 {
             best = (explained, dx, dy);
@@ -279,9 +287,12 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // Lit-side candidates, in the window; keep what connects to the blob.
     // Explained by the shadow's direction or one of its two neighbours among the directions
     // tried: the light is known to one step, and a second light close to it (the hard-shadow
-    // variant beside a rendered soft shadow) casts its shadow within that cone.
+    // variant beside a rendered soft shadow) casts its shadow within that cone. Here a ray
+    // reaches the blob when it grazes it ([`GRAZE_PX`]); the share above, which decides whether
+    // the light is trusted at all, keeps the strict test (grazing, it trusted a light on the
+    // Windex bottle whose share is below the bar, and the bottle's shadow joined: 14 mm).
     let step = std::f64::consts::TAU / DIRECTIONS as f64;
-    let cone = [-step, 0.0, step].map(|a| hits(dx * a.cos() - dy * a.sin(), dx * a.sin() + dy * a.cos()));
+    let cone = [-step, 0.0, step].map(|a| hits(dx * a.cos() - dy * a.sin(), dx * a.sin() + dy * a.cos(), GRAZE_PX));
     let mut grown = vec![0u8; rw * rh];
     for &(u, v, _) in &cands {
         if !cone.iter().any(|hit| hit(u, v)) {
@@ -687,6 +698,84 @@ mod tests {
             .map(|i| if i % w < 10 && rows.contains(&(i / w)) { 255 } else { 0 })
             .collect();
         (blob, f)
+    }
+
+    /// A 64 x 64 scene, table of brightness 1, lit as the sugar box's hard-shadow variant: a
+    /// bright box (1.4) 24 x 12 pixels whose long side runs along `(cos 42°, sin 42°)`, 8° off
+    /// the key light, from `(cos 34°, sin 34°)`; its hard shadow (0.55), the box shifted 5.4
+    /// pixels away from that light; the shadow (0.7) of a second light 33° from the first, the rendered scene's, the
+    /// box shifted 10 pixels along `(cos 247°, sin 247°)`, that the lit-side rule trusts (it is
+    /// the larger); where they overlap the darker; and if `grey`, a grey band (0.6, object but
+    /// not blob) 2 pixels wide along the box's short side facing the key light. Each pixel mixes
+    /// what covers it (4x4 samples); the blob is the pixels at least half covered by the box.
+    fn box_and_two_shadows(grey: bool) -> (Vec<u8>, Features) {
+        let (w, h) = (64, 64);
+        let (c, s) = (42f64.to_radians().cos(), 42f64.to_radians().sin());
+        let (kc, ks) = (34f64.to_radians().cos(), 34f64.to_radians().sin());
+        let (c2, s2) = (247f64.to_radians().cos(), 247f64.to_radians().sin());
+        // Box coordinates of a point: along the light, and across it.
+        let local = |x: f64, y: f64| ((x - 34.0) * c + (y - 30.0) * s, -(x - 34.0) * s + (y - 30.0) * c);
+        let in_box = |x: f64, y: f64| {
+            let (a, b) = local(x, y);
+            a.abs() < 12.0 && b.abs() < 6.0
+        };
+        let in_grey = |x: f64, y: f64| {
+            let (a, b) = local(x, y);
+            grey && (12.0..14.0).contains(&a) && b.abs() < 6.0
+        };
+        let (_, mut f) = scene(w, h, |_| 1.0);
+        let mut blob = vec![0u8; w * h];
+        for v in 0..h {
+            for u in 0..w {
+                let (mut sum, mut covered) = (0.0, 0);
+                for k in 0..16 {
+                    let (x, y) = (
+                        u as f64 + (k % 4) as f64 / 4.0 + 0.125,
+                        v as f64 + (k / 4) as f64 / 4.0 + 0.125,
+                    );
+                    sum += if in_box(x, y) {
+                        covered += 1;
+                        1.4
+                    } else if in_grey(x, y) {
+                        0.6
+                    } else if in_box(x + 5.4 * kc, y + 5.4 * ks) {
+                        0.55
+                    } else if in_box(x - 10.0 * c2, y - 10.0 * s2) {
+                        0.7
+                    } else {
+                        1.0
+                    };
+                }
+                f.brightness[v * w + u] = (sum / 16.0) as f32;
+                if covered >= 8 {
+                    blob[v * w + u] = 255;
+                }
+            }
+        }
+        (blob, f)
+    }
+
+    #[test]
+    fn a_second_lights_hard_shadow_stays_table() {
+        let (mut blob, f) = box_and_two_shadows(false);
+        let before = blob.clone();
+        let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
+        let dir = lit.shadow_dir.expect("trusted");
+        assert!(dir[1] < -0.9, "the rendered light's shadow, towards -y: {dir:?}");
+        // The side edge of the key light's shadow, which runs from a corner of the box along
+        // that light, 11° outside the cone the lit-side rule explains by, too: its rays pass
+        // beside the box (17 of its pixels joined when a ray had to enter the blob).
+        assert_eq!(lit.added, 0);
+        assert_eq!(blob, before);
+    }
+
+    #[test]
+    fn a_grey_part_on_the_lit_side_joins() {
+        let (mut blob, f) = box_and_two_shadows(true);
+        let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
+        assert!(lit.shadow_dir.is_some());
+        // The band's 2 x 12 pixels, give or take its mixed edge pixels.
+        assert!((16..=40).contains(&lit.added), "added {}", lit.added);
     }
 
     #[test]

@@ -27,6 +27,16 @@ fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec
     };
     let (iou, hd) = score(&out, &gt.outline_mm);
     println!("{} {what}: IoU {iou:.4}, Hausdorff {hd:.2} mm", gt.name);
+    if let Some(dir) = std::env::var_os("CELL_CONDITIONS_DUMP") {
+        // Developer aid: the variant's image and its outline in pixels, to look at a miss.
+        let stem = std::path::PathBuf::from(dir).join(format!("{} {what}", gt.name));
+        opencv::imgcodecs::imwrite_def(format!("{}.png", stem.display()).as_str(), img).unwrap();
+        std::fs::write(
+            format!("{}.json", stem.display()),
+            serde_json::to_string(&out.outline_px).unwrap(),
+        )
+        .unwrap();
+    }
     let (min_iou, max_hd) = KNOWN_GAPS
         .iter()
         .find(|k| k.0 == gt.name && k.1 == what)
