@@ -223,7 +223,7 @@ const MIN_TOLERANCE_MM: f64 = 0.05;
 /// Rows of the frame [`check_exposure`] samples: one in this many.
 const EXPOSURE_ROW_STEP: usize = 4;
 
-/// Reject blank (uniform) and saturated frames, judged on every [`EXPOSURE_ROW_STEP`]th row.
+/// Reject blank (uniform) and saturated frames, judged on every `EXPOSURE_ROW_STEP`th row.
 pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
     if img.width * img.height == 0 {
         return Err(PolygonError::BadImage("empty image".into()));

@@ -63,8 +63,8 @@ const WINDOW_PX: i32 = 11;
 /// than `full` (8-bit BGR) in each direction, pixel `(u, v)` of the working image centred on
 /// `(scale·u + (scale − 1)/2, …)` of the full one; `model` is the table model of the full
 /// image ([`TableModel::upscaled`]). The blob is upsampled (bilinear, cut at half) to the
-/// full-resolution window of its bounding box grown by [`ROI_MARGIN`], and only that window is
-/// denoised (3x3 Gaussian) and turned into contrast `g` ([`crate::features::contrast_window`]).
+/// full-resolution window of its bounding box grown by `ROI_MARGIN`, and only that window is
+/// denoised (3x3 Gaussian) and turned into contrast `g` (`features::contrast_window`).
 pub fn refine_outline(
     blob: &[u8],
     f: &Features,

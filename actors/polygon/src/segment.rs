@@ -16,7 +16,7 @@
 //! A neutral darkening between `shadow_floor` and the table is shadow and stays table. Dark
 //! grey parts enclosed by the object (a can's lid) are recovered by hole filling, and strong
 //! edges next to the mask with a highlight nearby (a metal rim), or darkened creased relief (a
-//! can's ringed wall), are added ([`add_texture`]).
+//! can's ringed wall), are added (`add_texture`).
 //!
 //! Then a morphological *close* ([`CLOSE_PX`] ellipse) bridges small gaps on the object's edge and
 //! an *open* (3x3 cross) removes isolated noise pixels; specks are rejected later by area
@@ -232,7 +232,7 @@ fn relief(raw: &[u8], near: &[u8], f: &Features) -> Result<Vec<bool>, PolygonErr
     Ok(out)
 }
 
-/// Laplacian threshold of a crease, in units of the table's brightness spread (see [`relief`]).
+/// Laplacian threshold of a crease, in units of the table's brightness spread (see `relief`).
 pub const K_RELIEF: f64 = 10.0;
 
 /// Side of the window of the relief test (working pixels).
@@ -244,7 +244,7 @@ pub const RELIEF_SHARE: f32 = 0.2;
 /// Share of a window's pixels that must be valleys, and ridges, for relief.
 pub const RELIEF_EACH: f32 = 0.06;
 
-/// Brightness above the table, in units of its spread, that marks a highlight (see [`add_texture`]).
+/// Brightness above the table, in units of its spread, that marks a highlight (see `add_texture`).
 pub const K_HIGHLIGHT: f64 = 6.0;
 
 /// Threshold factor on the table's texture spread.

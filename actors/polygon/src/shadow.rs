@@ -24,7 +24,13 @@
 //!    the blob where they connect to it. (The light is known to one step of the directions
 //!    tried; with the shadow's direction alone, a second light 34° from the first — the
 //!    hard-shadow variant of the Rubik's cube — left the edge of its shadow unexplained, and it
-//!    joined: 14.3 mm.)
+//!    joined: 14.3 mm.) A light farther from it is looked for among the other directions
+//!    (`second_light`): a shadow darkens the whole side of its caster facing away from its
+//!    light, so a sweep of the blob along one of them that is darkened on at least
+//!    [`MIN_SHADOW_COVER`] of its pixels is a second light's shadow, and what its rays explain
+//!    does not join either (the power drill's hard-shadow variant, 79° from the rendered light:
+//!    9.8 → 3.2 mm); a grey part lies along a piece of a side only, and such a sweep is mostly
+//!    table.
 //!
 //! Measured on the YCB renderings: the valley rule recovers the bleach bottle's shaded top flank
 //! and most of its bottom recess (IoU 0.931 → 0.963, Hausdorff 7.32 → 4.98 mm) and part of the
@@ -67,10 +73,12 @@ pub const DIRECTIONS: usize = 16;
 pub const RAY_PX: usize = 16;
 
 /// How close (working pixels, chamfer distance) a ray from a candidate towards the light must
-/// come to the blob for [`join_lit_side`] to explain the candidate as shadow. The blob leaves out
-/// the object's mixed edge pixels, so along a shadow's side edge, which runs from the object's
-/// corner along the light, the ray passes beside the blob rather than into it: with the blob
-/// itself as the target (0), the side edge of the sugar box's hard shadow joined (9.5 mm).
+/// come to the blob for [`join_lit_side`] to explain the candidate as shadow (and closer by half a
+/// pixel than the candidate itself: a ray from a pixel beside the blob starts that close). The
+/// blob leaves out the object's mixed edge pixels, so along a shadow's side edge, which runs from
+/// the object's corner along the light, the ray passes beside the blob rather than into it: with
+/// the blob itself as the target (0), the side edge of the sugar box's hard shadow joined
+/// (9.5 mm).
 pub const GRAZE_PX: f32 = 1.5;
 
 /// What [`join_lit_side`] found.
@@ -247,21 +255,28 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // these directions' irrational steps never give). The ray reaches the blob where it comes
     // within `reach` of it (chamfer distance).
     let window = &win;
-    let hits = |dx: f64, dy: f64, reach: f32| {
-        let ray: [(isize, isize); RAY_PX] = std::array::from_fn(|t| {
+    let ray_of = |dx: f64, dy: f64| -> [(isize, isize); RAY_PX] {
+        std::array::from_fn(|t| {
             (
                 (-((t + 1) as f64) * dx).round() as isize,
                 (-((t + 1) as f64) * dy).round() as isize,
             )
-        });
+        })
+    };
+    let hits_within = |dx: f64, dy: f64, reach: f32, len: usize| {
+        let ray = ray_of(dx, dy);
         move |u: usize, v: usize| {
-            ray.iter().any(|&(ox, oy)| {
+            // Within `reach` and half a pixel closer to the blob than the candidate: a ray from a
+            // pixel beside the blob starts within any reach of it.
+            let near = reach.min(dist[v * rw + u] - 0.5);
+            ray[..len].iter().any(|&(ox, oy)| {
                 window
                     .index(u as isize + ox, v as isize + oy)
-                    .is_some_and(|j| dist[j] <= reach)
+                    .is_some_and(|j| dist[j] <= 0.0 || dist[j] <= near)
             })
         }
     };
+    let hits = |dx: f64, dy: f64, reach: f32| hits_within(dx, dy, reach, RAY_PX);
     let sample = || cands.iter().filter(|c| c.0 % 2 == 0 && c.1 % 2 == 0);
     let mut best = (0.0f64, 0.0f64, 0.0f64);
     for a in 0..DIRECTIONS {
@@ -293,9 +308,31 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // Windex bottle whose share is below the bar, and the bottle's shadow joined: 14 mm).
     let step = std::f64::consts::TAU / DIRECTIONS as f64;
     let cone = [-step, 0.0, step].map(|a| hits(dx * a.cos() - dy * a.sin(), dx * a.sin() + dy * a.cos(), GRAZE_PX));
+    let unexplained: Vec<(usize, usize)> = cands
+        .iter()
+        .filter(|c| !cone.iter().any(|hit| hit(c.0, c.1)))
+        .map(|c| (c.0, c.1))
+        .collect();
+    // A second light's shadow, which the cone leaves unexplained (the hard-shadow variants: a
+    // key light beside the rendered one): the blob swept `T` pixels away from that light.
+    let second = if unexplained.is_empty() {
+        None
+    } else {
+        let is_shadow = |j: usize| {
+            let (u, v) = (j % rw, j / rw);
+            let i = at(u, v);
+            f.brightness[i] < dark && !rule.is_object(f.brightness[i], f.chroma[i])
+        };
+        let explains = |d: [f64; 2], len: usize| {
+            let hit = hits_within(d[0], d[1], GRAZE_PX, (len + 1).min(RAY_PX));
+            unexplained.iter().filter(|c| hit(c.0, c.1)).count()
+        };
+        second_light(&win, (dx, dy), &ray_of, &is_shadow, &explains)
+    };
+    let second_hit = second.map(|(d, len)| hits_within(d[0], d[1], GRAZE_PX, (len + 1).min(RAY_PX)));
     let mut grown = vec![0u8; rw * rh];
-    for &(u, v, _) in &cands {
-        if !cone.iter().any(|hit| hit(u, v)) {
+    for &(u, v) in &unexplained {
+        if !second_hit.as_ref().is_some_and(|hit| hit(u, v)) {
             grown[v * rw + u] = 255;
         }
     }
@@ -305,6 +342,76 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         concentration: conc,
         added,
     })
+}
+
+/// Smallest share of the pixels a second light's shadow would cover that must be darkened for
+/// [`join_lit_side`] to take that light for real.
+pub const MIN_SHADOW_COVER: f64 = 0.8;
+
+/// Shortest second light's shadow (working pixels) [`join_lit_side`] looks for: one or two
+/// pixels beside the blob are its mixed edge and its rim, dark on many objects all round.
+pub const MIN_SHADOW_PX: usize = 3;
+
+/// The second light of [`join_lit_side`]: the direction (from object to shadow, outside the
+/// trusted light `(dx, dy)`'s cone) and length `T` of the sweep of the blob that is darkened on
+/// at least [`MIN_SHADOW_COVER`] of its pixels (those within [`REACH_PX`] of the blob, on every
+/// other row and column) with the most darkened pixels, `T ≥` [`MIN_SHADOW_PX`]; `None` if no
+/// direction has one. A shadow covers the whole side of its caster facing away from its light,
+/// and beyond its length the table is lit; a grey part of the object lies along a piece of a
+/// side only, and a sweep over the whole side is mostly table.
+fn second_light(
+    win: &Window,
+    (dx, dy): (f64, f64),
+    ray_of: &dyn Fn(f64, f64) -> [(isize, isize); RAY_PX],
+    is_shadow: &dyn Fn(usize) -> bool,
+    explains: &dyn Fn([f64; 2], usize) -> usize,
+) -> Option<([f64; 2], usize)> {
+    // The pixels within reach of the blob, on every third row and column (a share is wanted),
+    // and whether each is darkened.
+    let mut ring = Vec::new();
+    for v in (1..win.h - 1).step_by(3) {
+        for u in (1..win.w - 1).step_by(3) {
+            let j = v * win.w + u;
+            if win.outside[j] != 0 && win.dist[j] <= REACH_PX as f32 {
+                ring.push((u as isize, v as isize, is_shadow(j)));
+            }
+        }
+    }
+    let mut best: Option<([f64; 2], usize, usize)> = None;
+    for a in 0..DIRECTIONS {
+        let th = a as f64 * std::f64::consts::TAU / DIRECTIONS as f64;
+        let (ex, ey) = (th.cos(), th.sin());
+        // Outside the trusted light's cone (more than one step from it).
+        if ex * dx + ey * dy > (1.5 * std::f64::consts::TAU / DIRECTIONS as f64).cos() {
+            continue;
+        }
+        let ray = ray_of(ex, ey);
+        // Per sweep length t: pixels first reached at t, and how many of them are darkened.
+        let (mut all, mut shadow) = ([0usize; RAY_PX + 1], [0usize; RAY_PX + 1]);
+        for &(u, v, dark) in &ring {
+            let hit = ray
+                .iter()
+                .position(|&(ox, oy)| win.index(u + ox, v + oy).is_some_and(|k| win.outside[k] == 0));
+            if let Some(t) = hit {
+                all[t + 1] += 1;
+                shadow[t + 1] += dark as usize;
+            }
+        }
+        // The longest sweep darkened enough.
+        let (mut n, mut m, mut len) = (0, 0, None);
+        for t in 1..=RAY_PX {
+            (n, m) = (n + all[t], m + shadow[t]);
+            if t >= MIN_SHADOW_PX && n > 0 && m as f64 >= MIN_SHADOW_COVER * n as f64 {
+                len = Some(t);
+            }
+        }
+        let Some(len) = len else { continue };
+        let explained = explains([ex, ey], len);
+        if best.is_none_or(|b| explained > b.2) {
+            best = Some(([ex, ey], len, explained));
+        }
+    }
+    best.filter(|b| b.2 > 0).map(|(d, t, _)| (d, t))
 }
 
 /// How far beyond a pixel (working pixels, along the outward normal of the blob) the valley of
@@ -708,11 +815,11 @@ mod tests {
     /// the larger); where they overlap the darker; and if `grey`, a grey band (0.6, object but
     /// not blob) 2 pixels wide along the box's short side facing the key light. Each pixel mixes
     /// what covers it (4x4 samples); the blob is the pixels at least half covered by the box.
-    fn box_and_two_shadows(grey: bool) -> (Vec<u8>, Features) {
+    fn box_and_two_shadows(grey: bool, rendered: f64) -> (Vec<u8>, Features) {
         let (w, h) = (64, 64);
         let (c, s) = (42f64.to_radians().cos(), 42f64.to_radians().sin());
         let (kc, ks) = (34f64.to_radians().cos(), 34f64.to_radians().sin());
-        let (c2, s2) = (247f64.to_radians().cos(), 247f64.to_radians().sin());
+        let (c2, s2) = (rendered.to_radians().cos(), rendered.to_radians().sin());
         // Box coordinates of a point: along the light, and across it.
         let local = |x: f64, y: f64| ((x - 34.0) * c + (y - 30.0) * s, -(x - 34.0) * s + (y - 30.0) * c);
         let in_box = |x: f64, y: f64| {
@@ -757,25 +864,49 @@ mod tests {
 
     #[test]
     fn a_second_lights_hard_shadow_stays_table() {
-        let (mut blob, f) = box_and_two_shadows(false);
+        // The sugar box's variant: the rendered light 33° from the key light.
+        let (mut blob, f) = box_and_two_shadows(false, 247.0);
         let before = blob.clone();
         let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
         let dir = lit.shadow_dir.expect("trusted");
         assert!(dir[1] < -0.9, "the rendered light's shadow, towards -y: {dir:?}");
         // The side edge of the key light's shadow, which runs from a corner of the box along
         // that light, 11° outside the cone the lit-side rule explains by, too: its rays pass
-        // beside the box (17 of its pixels joined when a ray had to enter the blob).
+        // beside the box. (Here both the graze and the second light explain it; 17 of its pixels
+        // joined with neither. On the sugar box's variant only the graze does: 9.5 mm without.)
+        assert_eq!(lit.added, 0);
+        assert_eq!(blob, before);
+    }
+
+    #[test]
+    fn a_far_second_lights_hard_shadow_stays_table() {
+        // The power drill's variant: the rendered light 79° from the key light, whose shadow
+        // the trusted light's cone cannot explain; it is the box swept away from the key light,
+        // darkened all along, and its second light explains it.
+        let (mut blob, f) = box_and_two_shadows(false, 293.0);
+        let before = blob.clone();
+        let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
+        let dir = lit.shadow_dir.expect("trusted");
+        assert!(dir[1] < -0.9, "the rendered light's shadow, towards -y: {dir:?}");
         assert_eq!(lit.added, 0);
         assert_eq!(blob, before);
     }
 
     #[test]
     fn a_grey_part_on_the_lit_side_joins() {
-        let (mut blob, f) = box_and_two_shadows(true);
-        let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
-        assert!(lit.shadow_dir.is_some());
-        // The band's 2 x 12 pixels, give or take its mixed edge pixels.
-        assert!((16..=40).contains(&lit.added), "added {}", lit.added);
+        for rendered in [247.0, 293.0] {
+            let (mut blob, f) = box_and_two_shadows(true, rendered);
+            let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
+            assert!(lit.shadow_dir.is_some());
+            // The band's darkened pixels: 16 of its 2 x 12 (the others are mixed with the box
+            // or the table); the key light's shadow, found as the second light beside the
+            // rendered one at 247°, explains one of them.
+            assert!(
+                (14..=24).contains(&lit.added),
+                "rendered light at {rendered}°: added {}",
+                lit.added
+            );
+        }
     }
 
     #[test]
