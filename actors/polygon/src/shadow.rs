@@ -88,8 +88,31 @@ pub struct LitSide {
     pub shadow_dir: Option<[f64; 2]>,
     /// Share of the candidates' darkness that direction explains, `0..1`.
     pub concentration: f64,
+    /// A second light's shadow, when one was found: its direction (as `shadow_dir`) and its
+    /// length, working pixels.
+    pub second_light: Option<([f64; 2], usize)>,
     /// Pixels added to the blob.
     pub added: usize,
+}
+
+impl LitSide {
+    /// The rays by which the lights found explain a pixel as shadow ([`Window::explained`]): the
+    /// trusted light's direction and its two neighbours among the [`DIRECTIONS`] (the light is
+    /// known to one step), the whole [`RAY_PX`] long; the second light's direction, one pixel
+    /// longer than its shadow. None when no light is trusted.
+    fn rays(&self) -> Vec<Vec<(isize, isize)>> {
+        let step = std::f64::consts::TAU / DIRECTIONS as f64;
+        let mut rays = Vec::new();
+        if let Some([dx, dy]) = self.shadow_dir {
+            for a in [-step, 0.0, step] {
+                rays.push(Window::ray(dx * a.cos() - dy * a.sin(), dx * a.sin() + dy * a.cos()).to_vec());
+            }
+        }
+        if let Some(([dx, dy], len)) = self.second_light {
+            rays.push(Window::ray(dx, dy)[..(len + 1).min(RAY_PX)].to_vec());
+        }
+        rays
+    }
 }
 
 /// The blob's bounding box grown by `margin` working pixels, with the distance of every pixel of
@@ -146,6 +169,36 @@ impl Window {
     /// Index in the window of pixel `(u, v)` (window coordinates, maybe off it), if inside it.
     fn index(&self, u: isize, v: isize) -> Option<usize> {
         (u >= 0 && v >= 0 && (u as usize) < self.w && (v as usize) < self.h).then(|| v as usize * self.w + u as usize)
+    }
+
+    /// The pixel offsets of a ray of [`RAY_PX`] steps from a pixel back along the direction
+    /// `(dx, dy)` (towards the light of a shadow cast that way), rounded once for every pixel:
+    /// `round(u − t·d) = u + round(−t·d)` for whole `u` off exact halves, which the directions'
+    /// irrational steps never give.
+    fn ray(dx: f64, dy: f64) -> [(isize, isize); RAY_PX] {
+        std::array::from_fn(|t| {
+            (
+                (-((t + 1) as f64) * dx).round() as isize,
+                (-((t + 1) as f64) * dy).round() as isize,
+            )
+        })
+    }
+
+    /// Whether `ray` ([`Window::ray`]) from window pixel `(u, v)` reaches the blob: a step on it,
+    /// or within `graze` of it and half a pixel closer to it than `(u, v)` (a ray from a pixel
+    /// beside the blob starts within any graze of it; see [`GRAZE_PX`]).
+    fn ray_reaches(&self, ray: &[(isize, isize)], u: usize, v: usize, graze: f32) -> bool {
+        let near = graze.min(self.dist[v * self.w + u] - 0.5);
+        ray.iter().any(|&(ox, oy)| {
+            self.index(u as isize + ox, v as isize + oy)
+                .is_some_and(|j| self.dist[j] <= 0.0 || self.dist[j] <= near)
+        })
+    }
+
+    /// Whether one of `rays` ([`LitSide::rays`]) from window pixel `(u, v)` reaches the blob,
+    /// grazing it within [`GRAZE_PX`]: a shadow of the lights they stand for.
+    fn explained(&self, rays: &[Vec<(isize, isize)>], u: usize, v: usize) -> bool {
+        rays.iter().any(|ray| self.ray_reaches(ray, u, v, GRAZE_PX))
     }
 
     /// Brightness of each window pixel off the blob that the pixel rule does not call object
@@ -250,41 +303,18 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         return Ok(LitSide::default());
     }
     // For each direction, which candidates it explains as shadow: the blob lies towards the light,
-    // on the ray from the candidate back along the direction (pixel offsets, rounded once for
-    // every candidate: `round(u − t·d) = u + round(−t·d)` for whole `u` off exact halves, which
-    // these directions' irrational steps never give). The ray reaches the blob where it comes
-    // within `reach` of it (chamfer distance).
-    let window = &win;
-    let ray_of = |dx: f64, dy: f64| -> [(isize, isize); RAY_PX] {
-        std::array::from_fn(|t| {
-            (
-                (-((t + 1) as f64) * dx).round() as isize,
-                (-((t + 1) as f64) * dy).round() as isize,
-            )
-        })
-    };
-    let hits_within = |dx: f64, dy: f64, reach: f32, len: usize| {
-        let ray = ray_of(dx, dy);
-        move |u: usize, v: usize| {
-            // Within `reach` and half a pixel closer to the blob than the candidate: a ray from a
-            // pixel beside the blob starts within any reach of it.
-            let near = reach.min(dist[v * rw + u] - 0.5);
-            ray[..len].iter().any(|&(ox, oy)| {
-                window
-                    .index(u as isize + ox, v as isize + oy)
-                    .is_some_and(|j| dist[j] <= 0.0 || dist[j] <= near)
-            })
-        }
-    };
-    let hits = |dx: f64, dy: f64, reach: f32| hits_within(dx, dy, reach, RAY_PX);
+    // on the ray from the candidate back along the direction.
     let sample = || cands.iter().filter(|c| c.0 % 2 == 0 && c.1 % 2 == 0);
     let mut best = (0.0f64, 0.0f64, 0.0f64);
     for a in 0..DIRECTIONS {
         let th = a as f64 * std::f64::consts::TAU / DIRECTIONS as f64;
         let (dx, dy) = (th.cos(), th.sin());
         // On every other candidate row and column (the share, not the pixels, is wanted).
-        let hit = hits(dx, dy, 0.0);
-        let explained: f64 = sample().filter(|c| hit(c.0, c.1)).map(|c| c.2).sum();
+        let ray = Window::ray(dx, dy);
+        let explained: f64 = sample()
+            .filter(|c| win.ray_reaches(&ray, c.0, c.1, 0.0))
+            .map(|c| c.2)
+            .sum();
         if explained > best.0 {
             best = (explained, dx, dy);
         }
@@ -294,9 +324,8 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     let conc = if sampled > 0.0 { explained / sampled } else { 0.0 };
     if conc < MIN_CONCENTRATION {
         return Ok(LitSide {
-            shadow_dir: None,
             concentration: conc,
-            added: 0,
+            ..LitSide::default()
         });
     }
     // Lit-side candidates, in the window; keep what connects to the blob.
@@ -306,11 +335,16 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // reaches the blob when it grazes it ([`GRAZE_PX`]); the share above, which decides whether
     // the light is trusted at all, keeps the strict test (grazing, it trusted a light on the
     // Windex bottle whose share is below the bar, and the bottle's shadow joined: 14 mm).
-    let step = std::f64::consts::TAU / DIRECTIONS as f64;
-    let cone = [-step, 0.0, step].map(|a| hits(dx * a.cos() - dy * a.sin(), dx * a.sin() + dy * a.cos(), GRAZE_PX));
+    let mut lit = LitSide {
+        shadow_dir: Some([dx, dy]),
+        concentration: conc,
+        second_light: None,
+        added: 0,
+    };
+    let cone = lit.rays();
     let unexplained: Vec<(usize, usize)> = cands
         .iter()
-        .filter(|c| !cone.iter().any(|hit| hit(c.0, c.1)))
+        .filter(|c| !win.explained(&cone, c.0, c.1))
         .map(|c| (c.0, c.1))
         .collect();
     // A second light's shadow, which the cone leaves unexplained (the hard-shadow variants: a
@@ -324,24 +358,29 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
             f.brightness[i] < dark && !rule.is_object(f.brightness[i], f.chroma[i])
         };
         let explains = |d: [f64; 2], len: usize| {
-            let hit = hits_within(d[0], d[1], GRAZE_PX, (len + 1).min(RAY_PX));
-            unexplained.iter().filter(|c| hit(c.0, c.1)).count()
+            let rays = LitSide {
+                second_light: Some((d, len)),
+                ..LitSide::default()
+            }
+            .rays();
+            unexplained.iter().filter(|c| win.explained(&rays, c.0, c.1)).count()
         };
-        second_light(&win, (dx, dy), &ray_of, &is_shadow, &explains)
+        second_light(&win, (dx, dy), &is_shadow, &explains)
     };
-    let second_hit = second.map(|(d, len)| hits_within(d[0], d[1], GRAZE_PX, (len + 1).min(RAY_PX)));
+    lit.second_light = second;
+    let second_rays = LitSide {
+        shadow_dir: None,
+        ..lit
+    }
+    .rays();
     let mut grown = vec![0u8; rw * rh];
     for &(u, v) in &unexplained {
-        if !second_hit.as_ref().is_some_and(|hit| hit(u, v)) {
+        if !win.explained(&second_rays, u, v) {
             grown[v * rw + u] = 255;
         }
     }
-    let added = win.join_connected(blob, w, grown)?;
-    Ok(LitSide {
-        shadow_dir: Some([dx, dy]),
-        concentration: conc,
-        added,
-    })
+    lit.added = win.join_connected(blob, w, grown)?;
+    Ok(lit)
 }
 
 /// Smallest share of the pixels a second light's shadow would cover that must be darkened for
@@ -362,7 +401,6 @@ pub const MIN_SHADOW_PX: usize = 3;
 fn second_light(
     win: &Window,
     (dx, dy): (f64, f64),
-    ray_of: &dyn Fn(f64, f64) -> [(isize, isize); RAY_PX],
     is_shadow: &dyn Fn(usize) -> bool,
     explains: &dyn Fn([f64; 2], usize) -> usize,
 ) -> Option<([f64; 2], usize)> {
@@ -385,7 +423,7 @@ fn second_light(
         if ex * dx + ey * dy > (1.5 * std::f64::consts::TAU / DIRECTIONS as f64).cos() {
             continue;
         }
-        let ray = ray_of(ex, ey);
+        let ray = Window::ray(ex, ey);
         // Per sweep length t: pixels first reached at t, and how many of them are darkened.
         let (mut all, mut shadow) = ([0usize; RAY_PX + 1], [0usize; RAY_PX + 1]);
         for &(u, v, dark) in &ring {
