@@ -13,7 +13,9 @@
 //! little; there the pixel is also object when its ratio `r = I / B` lies past the middle of
 //! the line from the outside's mean ratio `o` to the inside's `i`: with `α = (r − o)·(i − o) /
 //! ‖i − o‖²` the fraction of the pixel the object covers under the linear mixing model
-//! `r = o + α (i − o)`, iff `α > ½`.
+//! `r = o + α (i − o)`, iff `α > ½`. There, and beside a tinted object, a pixel the coarse
+//! mask left out joins only if the pixel rule calls it object: a neutral darkening is a shadow,
+//! not the blurred edge of a dark grey object.
 //!
 //! The outer contour of the result (OpenCV's border following) passes through the centres of the
 //! boundary pixels, half a pixel inside the true edge; each contour point `p` is moved along the
@@ -49,6 +51,13 @@ const ROI_MARGIN: usize = 12;
 /// Mean outer contrast, in units of the smallest decidable contrast, above which the outside
 /// is taken for shadow (see [`half_contrast`]).
 const SHADOW_OUTSIDE_SIGMA: f32 = 2.0;
+
+/// Chroma of the inside's mean ratio, in multiples of the pixel rule's chroma threshold, from
+/// which the object counts as tinted in [`half_contrast`]: its blurred edge, half object, then
+/// carries enough of its tint for the pixel rule to call it object, and a neutral darkening the
+/// coarse mask left out is a shadow, not that edge (a thin hard shadow beside the red plate,
+/// whose window's outside is mostly table, joined: 3.26 mm).
+const TINTED_INSIDE: f32 = 3.0;
 
 /// Half-width of the band of pixels re-decided around the coarse edge.
 const BAND_PX: i32 = 2;
@@ -114,7 +123,8 @@ pub fn refine_outline(
     // memory the thread's previous frame used.
     let mut planes = PLANES.take();
     contrast_window_into(&mut planes, bgr, model, rule, (fx0, fy0, rw, rh), Some(&band.reach));
-    let refined = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness);
+    let tinted = TINTED_INSIDE * rule.chroma;
+    let refined = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness, tinted);
     PLANES.set(planes);
     let (ring, count) = refined?;
     Ok((
@@ -181,9 +191,10 @@ fn refine_in(
     w: usize,
     h: usize,
     sigma_brightness: f64,
+    tinted: f32,
 ) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let min_c = (MIN_CONTRAST_SIGMA * sigma_brightness) as f32;
-    let (refined, edges) = half_contrast(filled, band, planes, w, h, min_c)?;
+    let (refined, edges) = half_contrast(filled, band, planes, w, h, min_c, tinted)?;
     // Keep the largest outer contour of the refined mask (the band may split off crumbs).
     let rm = mask_to_mat(&refined, w, h)?;
     let contour = crate::image::largest_contour(&rm, "refined blob")?;
@@ -250,7 +261,8 @@ impl Edge {
 /// decidable contrast) a contrast level no longer tells object from shadow, both differing from
 /// the table by as much: the pixel's ratio is projected on the line from the outside's mean
 /// ratio to the inside's instead (a mixed pixel lies on it), and a pixel the coarse mask left
-/// out joins only if the pixel rule calls it object.
+/// out joins only if the pixel rule calls it object. So too beside a tinted object (the
+/// inside's mean ratio of chroma `tinted` or more, [`TINTED_INSIDE`]), whatever lies outside.
 fn half_contrast(
     filled: &[u8],
     band: &Band,
@@ -258,6 +270,7 @@ fn half_contrast(
     w: usize,
     h: usize,
     min_c: f32,
+    tinted: f32,
 ) -> Result<(Vec<u8>, Edges), PolygonError> {
     let (contrast, ratio, object) = (&planes.contrast, &planes.ratio, &planes.object);
     let (inner_b, outer_b) = (&band.inner, &band.outer);
@@ -345,8 +358,12 @@ fn half_contrast(
             edges.decided.push((i, edge));
             // Past the half-way point, a pixel the coarse mask left out joins only if it is not
             // a neutral darkening while a shadow lies outside (a shadow has contrast too; with
-            // plain table outside, a neutral darkening is the blurred edge of a dark object).
-            let joins = filled[i] != 0 || object[i] || !shadow_outside;
+            // plain table outside, a neutral darkening is the blurred edge of a dark object) or
+            // while the object is tinted (its blurred edge is tinted too).
+            let inside: [f32; 3] = std::array::from_fn(|k| (m[2 + k] / ni) as f32);
+            let grey = (inside[0] + inside[1] + inside[2]) / 3.0;
+            let tint = inside.iter().map(|c| (c - grey) * (c - grey)).sum::<f32>().sqrt();
+            let joins = filled[i] != 0 || object[i] || !(shadow_outside || tint >= tinted);
             // Where the contrast levels are too close to decide, the coarse label stands
             // unless the mixing test says object.
             let past = match edge {
@@ -454,6 +471,11 @@ mod tests {
     /// elsewhere, and on column 10 a pixel mixed from the two, `alpha` of it object. The coarse
     /// blob is the object's columns 5..10.
     fn shadow_scene(alpha: f32) -> (Vec<u8>, ContrastWindow, usize, usize) {
+        scene_with_shadow(alpha, 20)
+    }
+
+    /// [`shadow_scene`] with a shadow `width` columns wide (11..11 + width).
+    fn scene_with_shadow(alpha: f32, width: usize) -> (Vec<u8>, ContrastWindow, usize, usize) {
         let (w, h) = (40, 30);
         let obj = [0.6f32, 1.2, 1.4];
         let ratio_at = |u: usize, v: usize| -> [f32; 3] {
@@ -463,7 +485,7 @@ mod tests {
             match u {
                 5..=9 => obj,
                 10 => obj.map(|c| alpha * c + (1.0 - alpha) * 0.55),
-                11..=30 => [0.55; 3],
+                u if (11..11 + width).contains(&u) => [0.55; 3],
                 _ => [1.0; 3],
             }
         };
@@ -489,9 +511,14 @@ mod tests {
 
     /// The largest x of the refined ring on the rows 10..20 (the object's right edge).
     fn right_edge(alpha: f32) -> f64 {
-        let (blob, planes, w, h) = shadow_scene(alpha);
+        right_edge_of(shadow_scene(alpha), f32::INFINITY)
+    }
+
+    /// The largest x of the refined ring of a scene on the rows 10..20, the object tinted from
+    /// chroma `tinted` on.
+    fn right_edge_of((blob, planes, w, h): (Vec<u8>, ContrastWindow, usize, usize), tinted: f32) -> f64 {
         let band = Band::around(&blob, w, h).unwrap();
-        let (ring, _) = refine_in(&blob, &band, &planes, w, h, 0.025).unwrap();
+        let (ring, _) = refine_in(&blob, &band, &planes, w, h, 0.025, tinted).unwrap();
         ring.iter()
             .filter(|p| (10.0..20.0).contains(&p[1]))
             .map(|p| p[0])
@@ -511,10 +538,25 @@ mod tests {
                 ..Band::around(&blob, w, h).unwrap()
             };
             assert_eq!(
-                refine_in(&blob, &band, &planes, w, h, 0.025).unwrap(),
-                refine_in(&blob, &everywhere, &planes, w, h, 0.025).unwrap()
+                refine_in(&blob, &band, &planes, w, h, 0.025, f32::INFINITY).unwrap(),
+                refine_in(&blob, &everywhere, &planes, w, h, 0.025, f32::INFINITY).unwrap()
             );
         }
+    }
+
+    #[test]
+    fn a_thin_shadow_beside_a_tinted_object_stays_out() {
+        // A hard shadow two pixels wide, the table beyond: the window's outside is mostly
+        // table, so the contrast level decides, and the shadow (contrast 0.78) is past it. The
+        // object is tinted (chroma 0.59, the object plane's threshold 0.05): its blurred edge
+        // would be tinted too, and the neutral shadow stays out.
+        let thin = || scene_with_shadow(0.7, 2);
+        let x = right_edge_of(thin(), TINTED_INSIDE * 0.05);
+        assert!((10.0..11.0).contains(&x), "edge at {x}");
+        // Taken for the blurred edge of a dark object, the shadow joins as far as the band
+        // reaches (its first column).
+        let joined = right_edge_of(thin(), f32::INFINITY);
+        assert!(joined > 11.0, "edge at {joined}");
     }
 
     #[test]

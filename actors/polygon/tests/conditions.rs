@@ -15,8 +15,9 @@ use polygon::dataset::GroundTruth;
 const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[
     ("051_large_clamp", "hard shadow", 0.96, 6.6),
     // Two lights 34° apart (the rendered one and the variant's): 15 mm when only the shadow's
-    // own direction explained shadow pixels, 4.1 mm with its neighbours (polygon::shadow).
-    ("077_rubiks_cube", "hard shadow", 0.965, 4.5),
+    // own direction explained shadow pixels, 4.1 mm with its neighbours (polygon::shadow), 3.4
+    // mm since the refinement keeps neutral darkening out beside a tinted object.
+    ("077_rubiks_cube", "hard shadow", 0.965, 3.8),
 ];
 
 /// Score one variant; a miss is pushed to `fails` (all variants are scored before failing).
