@@ -84,6 +84,14 @@ impl InverseTableRow {
     }
 }
 
+/// Brightness `s` (the mean of the ratio's channels) and squared chroma `k² = ‖r − s·1‖²` of a
+/// ratio `r = I / B`.
+#[inline]
+pub(crate) fn brightness_chroma2(r: [f32; 3]) -> (f32, f32) {
+    let s = (r[0] + r[1] + r[2]) * (1.0 / 3.0);
+    (s, (r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2))
+}
+
 /// The ratio `r = I / B` of one pixel.
 #[inline]
 fn ratio(px: &[u8], ib: &[f32; 3]) -> [f32; 3] {
@@ -103,10 +111,9 @@ impl Features {
             let row = &bgr[v * w * 3..(v + 1) * w * 3];
             let (bs, ks) = (&mut brightness[v * w..(v + 1) * w], &mut chroma[v * w..(v + 1) * w]);
             for (((px, ib), s_out), k_out) in row.chunks_exact(3).zip(&inv_b).zip(bs).zip(ks) {
-                let r = ratio(px, ib);
-                let s = (r[0] + r[1] + r[2]) * (1.0 / 3.0);
+                let (s, k2) = brightness_chroma2(ratio(px, ib));
                 *s_out = s;
-                *k_out = ((r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2)).sqrt();
+                *k_out = k2.sqrt();
             }
         }
         let mut ss = Vec::new();
@@ -216,8 +223,7 @@ pub fn contrast_window_into(
             let px = row[3 * run.start..3 * run.end].chunks_exact(3);
             for ((((px, ib), g), rr), o) in px.zip(&*ib).zip(gs).zip(rs).zip(os) {
                 let r = ratio(px, ib);
-                let s = (r[0] + r[1] + r[2]) * (1.0 / 3.0);
-                let k2 = (r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2);
+                let (s, k2) = brightness_chroma2(r);
                 *g = (k2 + 3.0 * (s - 1.0).powi(2)).sqrt();
                 *rr = r;
                 *o = rule.is_object(s, k2.sqrt());

@@ -52,10 +52,12 @@ const ROI_MARGIN: usize = 12;
 /// is taken for shadow (see [`half_contrast`]).
 const SHADOW_OUTSIDE_SIGMA: f32 = 2.0;
 
-/// Chroma of the inside's mean ratio, in multiples of the pixel rule's chroma threshold, from
-/// which the object counts as tinted in [`half_contrast`]: its blurred edge, half object, then
-/// carries enough of its tint for the pixel rule to call it object, and a neutral darkening the
-/// coarse mask left out is a shadow, not that edge (a thin hard shadow beside the red plate,
+/// Chroma of the inside's mean ratio, in multiples of the pixel rule's chroma threshold for a
+/// lit pixel, from which the object counts as tinted in [`half_contrast`]: its blurred edge,
+/// half object, then carries about half its tint, 1.5 times that threshold (less the allowance
+/// the rule makes for a dark pixel's tint, `SHADOW_TINT · (1 − s)`: edge pixels a little over
+/// half object may stay out), and a neutral darkening the coarse mask left out is a shadow, not
+/// that edge (a thin hard shadow beside the red plate,
 /// whose window's outside is mostly table, joined: 3.26 mm).
 const TINTED_INSIDE: f32 = 3.0;
 
@@ -123,8 +125,8 @@ pub fn refine_outline(
     // memory the thread's previous frame used.
     let mut planes = PLANES.take();
     contrast_window_into(&mut planes, bgr, model, rule, (fx0, fy0, rw, rh), Some(&band.reach));
-    let tinted = TINTED_INSIDE * rule.chroma;
-    let refined = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness, tinted);
+    let min_tint = TINTED_INSIDE * rule.chroma;
+    let refined = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness, min_tint);
     PLANES.set(planes);
     let (ring, count) = refined?;
     Ok((
@@ -191,10 +193,10 @@ fn refine_in(
     w: usize,
     h: usize,
     sigma_brightness: f64,
-    tinted: f32,
+    min_tint: f32,
 ) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let min_c = (MIN_CONTRAST_SIGMA * sigma_brightness) as f32;
-    let (refined, edges) = half_contrast(filled, band, planes, w, h, min_c, tinted)?;
+    let (refined, edges) = half_contrast(filled, band, planes, w, h, min_c, min_tint)?;
     // Keep the largest outer contour of the refined mask (the band may split off crumbs).
     let rm = mask_to_mat(&refined, w, h)?;
     let contour = crate::image::largest_contour(&rm, "refined blob")?;
@@ -262,7 +264,7 @@ impl Edge {
 /// the table by as much: the pixel's ratio is projected on the line from the outside's mean
 /// ratio to the inside's instead (a mixed pixel lies on it), and a pixel the coarse mask left
 /// out joins only if the pixel rule calls it object. So too beside a tinted object (the
-/// inside's mean ratio of chroma `tinted` or more, [`TINTED_INSIDE`]), whatever lies outside.
+/// inside's mean ratio of chroma `min_tint` or more, [`TINTED_INSIDE`]), whatever lies outside.
 fn half_contrast(
     filled: &[u8],
     band: &Band,
@@ -270,7 +272,7 @@ fn half_contrast(
     w: usize,
     h: usize,
     min_c: f32,
-    tinted: f32,
+    min_tint: f32,
 ) -> Result<(Vec<u8>, Edges), PolygonError> {
     let (contrast, ratio, object) = (&planes.contrast, &planes.ratio, &planes.object);
     let (inner_b, outer_b) = (&band.inner, &band.outer);
@@ -336,10 +338,11 @@ fn half_contrast(
                 continue;
             }
             let (a, b) = ((m[0] / ni) as f32, (m[5] / no) as f32);
+            let inside: [f32; 3] = std::array::from_fn(|k| (m[2 + k] / ni) as f32);
             let shadow_outside = b >= SHADOW_OUTSIDE_SIGMA * min_c;
             let edge = if shadow_outside {
                 let o: [f32; 3] = std::array::from_fn(|k| (m[7 + k] / no) as f32);
-                let d: [f32; 3] = std::array::from_fn(|k| (m[2 + k] / ni) as f32 - o[k]);
+                let d: [f32; 3] = std::array::from_fn(|k| inside[k] - o[k]);
                 let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 if d2.sqrt() < min_c {
                     continue;
@@ -360,10 +363,8 @@ fn half_contrast(
             // a neutral darkening while a shadow lies outside (a shadow has contrast too; with
             // plain table outside, a neutral darkening is the blurred edge of a dark object) or
             // while the object is tinted (its blurred edge is tinted too).
-            let inside: [f32; 3] = std::array::from_fn(|k| (m[2 + k] / ni) as f32);
-            let grey = (inside[0] + inside[1] + inside[2]) / 3.0;
-            let tint = inside.iter().map(|c| (c - grey) * (c - grey)).sum::<f32>().sqrt();
-            let joins = filled[i] != 0 || object[i] || !(shadow_outside || tint >= tinted);
+            let tint = crate::features::brightness_chroma2(inside).1.sqrt();
+            let joins = filled[i] != 0 || object[i] || !(shadow_outside || tint >= min_tint);
             // Where the contrast levels are too close to decide, the coarse label stands
             // unless the mixing test says object.
             let past = match edge {
@@ -494,8 +495,7 @@ mod tests {
         for v in 0..h {
             for u in 0..w {
                 let r = ratio_at(u, v);
-                let s = (r[0] + r[1] + r[2]) / 3.0;
-                let k = r.iter().map(|c| (c - s).powi(2)).sum::<f32>().sqrt();
+                let k = crate::features::brightness_chroma2(r).1.sqrt();
                 planes
                     .contrast
                     .push(r.iter().map(|c| (c - 1.0).powi(2)).sum::<f32>().sqrt());
@@ -515,10 +515,10 @@ mod tests {
     }
 
     /// The largest x of the refined ring of a scene on the rows 10..20, the object tinted from
-    /// chroma `tinted` on.
-    fn right_edge_of((blob, planes, w, h): (Vec<u8>, ContrastWindow, usize, usize), tinted: f32) -> f64 {
+    /// chroma `min_tint` on.
+    fn right_edge_of((blob, planes, w, h): (Vec<u8>, ContrastWindow, usize, usize), min_tint: f32) -> f64 {
         let band = Band::around(&blob, w, h).unwrap();
-        let (ring, _) = refine_in(&blob, &band, &planes, w, h, 0.025, tinted).unwrap();
+        let (ring, _) = refine_in(&blob, &band, &planes, w, h, 0.025, min_tint).unwrap();
         ring.iter()
             .filter(|p| (10.0..20.0).contains(&p[1]))
             .map(|p| p[0])

@@ -25,7 +25,7 @@
 //!    tried; with the shadow's direction alone, a second light 34° from the first — the
 //!    hard-shadow variant of the Rubik's cube — left the edge of its shadow unexplained, and it
 //!    joined: 14.3 mm.) A light farther from it is looked for among the other directions
-//!    (`second_light`): a shadow darkens the whole side of its caster facing away from its
+//!    (`second_shadow`): a shadow darkens the whole side of its caster facing away from its
 //!    light, so a sweep of the blob along one of them that is darkened on at least
 //!    [`MIN_SHADOW_COVER`] of its pixels is a second light's shadow, and what its rays explain
 //!    does not join either (the power drill's hard-shadow variant, 79° from the rendered light:
@@ -88,31 +88,36 @@ pub struct LitSide {
     pub shadow_dir: Option<[f64; 2]>,
     /// Share of the candidates' darkness that direction explains, `0..1`.
     pub concentration: f64,
-    /// A second light's shadow, when one was found: its direction (as `shadow_dir`) and its
-    /// length, working pixels.
-    pub second_light: Option<([f64; 2], usize)>,
+    /// A second light's shadow, when one was found: its direction from the object (as
+    /// `shadow_dir`) and its length, working pixels.
+    pub second_shadow: Option<([f64; 2], usize)>,
     /// Pixels added to the blob.
     pub added: usize,
 }
 
-impl LitSide {
-    /// The rays by which the lights found explain a pixel as shadow ([`Window::explained`]): the
-    /// trusted light's direction and its two neighbours among the [`DIRECTIONS`] (the light is
-    /// known to one step), the whole [`RAY_PX`] long; the second light's direction, one pixel
-    /// longer than its shadow. None when no light is trusted.
-    fn rays(&self) -> Vec<Vec<(isize, isize)>> {
-        let step = std::f64::consts::TAU / DIRECTIONS as f64;
-        let mut rays = Vec::new();
-        if let Some([dx, dy]) = self.shadow_dir {
-            for a in [-step, 0.0, step] {
-                rays.push(Window::ray(dx * a.cos() - dy * a.sin(), dx * a.sin() + dy * a.cos()).to_vec());
-            }
-        }
-        if let Some(([dx, dy], len)) = self.second_light {
-            rays.push(Window::ray(dx, dy)[..(len + 1).min(RAY_PX)].to_vec());
-        }
-        rays
-    }
+/// The rays by which a trusted light whose shadow lies along `[dx, dy]` explains a pixel as
+/// shadow ([`Window::explained`]): that direction and its two neighbours among the
+/// [`DIRECTIONS`] (the light is known to one step), the whole [`RAY_PX`] long.
+fn cone_rays([dx, dy]: [f64; 2]) -> Vec<Vec<(isize, isize)>> {
+    let step = std::f64::consts::TAU / DIRECTIONS as f64;
+    [-step, 0.0, step]
+        .iter()
+        .map(|a| Window::ray(dx * a.cos() - dy * a.sin(), dx * a.sin() + dy * a.cos()).to_vec())
+        .collect()
+}
+
+/// The ray by which a shadow `len` pixels long along `[dx, dy]` explains a pixel as shadow: one
+/// pixel longer than the shadow.
+fn shadow_ray([dx, dy]: [f64; 2], len: usize) -> Vec<(isize, isize)> {
+    Window::ray(dx, dy)[..(len + 1).min(RAY_PX)].to_vec()
+}
+
+/// The [`DIRECTIONS`] directions tried, as unit vectors (image axes).
+fn directions() -> impl Iterator<Item = (f64, f64)> {
+    (0..DIRECTIONS).map(|a| {
+        let th = a as f64 * std::f64::consts::TAU / DIRECTIONS as f64;
+        (th.cos(), th.sin())
+    })
 }
 
 /// The blob's bounding box grown by `margin` working pixels, with the distance of every pixel of
@@ -306,9 +311,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // on the ray from the candidate back along the direction.
     let sample = || cands.iter().filter(|c| c.0 % 2 == 0 && c.1 % 2 == 0);
     let mut best = (0.0f64, 0.0f64, 0.0f64);
-    for a in 0..DIRECTIONS {
-        let th = a as f64 * std::f64::consts::TAU / DIRECTIONS as f64;
-        let (dx, dy) = (th.cos(), th.sin());
+    for (dx, dy) in directions() {
         // On every other candidate row and column (the share, not the pixels, is wanted).
         let ray = Window::ray(dx, dy);
         let explained: f64 = sample()
@@ -335,13 +338,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // reaches the blob when it grazes it ([`GRAZE_PX`]); the share above, which decides whether
     // the light is trusted at all, keeps the strict test (grazing, it trusted a light on the
     // Windex bottle whose share is below the bar, and the bottle's shadow joined: 14 mm).
-    let mut lit = LitSide {
-        shadow_dir: Some([dx, dy]),
-        concentration: conc,
-        second_light: None,
-        added: 0,
-    };
-    let cone = lit.rays();
+    let cone = cone_rays([dx, dy]);
     let unexplained: Vec<(usize, usize)> = cands
         .iter()
         .filter(|c| !win.explained(&cone, c.0, c.1))
@@ -349,36 +346,28 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         .collect();
     // A second light's shadow, which the cone leaves unexplained (the hard-shadow variants: a
     // key light beside the rendered one): the blob swept `T` pixels away from that light.
-    let second = if unexplained.is_empty() {
+    let second_shadow = if unexplained.is_empty() {
         None
     } else {
-        let is_shadow = |j: usize| {
-            let (u, v) = (j % rw, j / rw);
-            let i = at(u, v);
-            f.brightness[i] < dark && !rule.is_object(f.brightness[i], f.chroma[i])
-        };
-        let explains = |d: [f64; 2], len: usize| {
-            let rays = LitSide {
-                second_light: Some((d, len)),
-                ..LitSide::default()
-            }
-            .rays();
-            unexplained.iter().filter(|c| win.explained(&rays, c.0, c.1)).count()
-        };
-        second_light(&win, (dx, dy), &is_shadow, &explains)
+        let mut candidate = vec![false; rw * rh];
+        for c in &cands {
+            candidate[c.1 * rw + c.0] = true;
+        }
+        second_shadow(&win, [dx, dy], &candidate, &unexplained)
     };
-    lit.second_light = second;
-    let second_rays = LitSide {
-        shadow_dir: None,
-        ..lit
-    }
-    .rays();
+    let second = second_shadow.map_or(Vec::new(), |(d, len)| vec![shadow_ray(d, len)]);
     let mut grown = vec![0u8; rw * rh];
     for &(u, v) in &unexplained {
-        if !win.explained(&second_rays, u, v) {
+        if !win.explained(&second, u, v) {
             grown[v * rw + u] = 255;
         }
     }
+    let mut lit = LitSide {
+        shadow_dir: Some([dx, dy]),
+        concentration: conc,
+        second_shadow,
+        added: 0,
+    };
     lit.added = win.join_connected(blob, w, grown)?;
     Ok(lit)
 }
@@ -388,51 +377,53 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
 pub const MIN_SHADOW_COVER: f64 = 0.8;
 
 /// Shortest second light's shadow (working pixels) [`join_lit_side`] looks for: one or two
-/// pixels beside the blob are its mixed edge and its rim, dark on many objects all round.
+/// pixels beside the blob are its mixed edge and its rim, dark on many objects all round. (The
+/// cover counted from this step on, not from the blob, lost the synthetic sugar box's second
+/// light in the unit tests; on the renderings it changed nothing.)
 pub const MIN_SHADOW_PX: usize = 3;
 
-/// The second light of [`join_lit_side`]: the direction (from object to shadow, outside the
-/// trusted light `(dx, dy)`'s cone) and length `T` of the sweep of the blob that is darkened on
-/// at least [`MIN_SHADOW_COVER`] of its pixels (those within [`REACH_PX`] of the blob, on every
-/// other row and column) with the most darkened pixels, `T ≥` [`MIN_SHADOW_PX`]; `None` if no
-/// direction has one. A shadow covers the whole side of its caster facing away from its light,
+/// The second light's shadow of [`join_lit_side`]: a direction (from the object, more than one
+/// step from the trusted light's shadow `[dx, dy]`) and a length `T ≥` [`MIN_SHADOW_PX`] such
+/// that the sweep of the blob `T` pixels along it is darkened (a `candidate`) on at least
+/// [`MIN_SHADOW_COVER`] of its pixels, over the pixels within [`REACH_PX`] of the blob on every
+/// third row and column (those the trusted light explains too: without them, a grey part is
+/// most of what is left of a side, and the extra-large clamp's handle was taken for a shadow,
+/// 1.01 → 8.29 mm) — the longest such `T` for each direction, and of the
+/// directions the one whose shadow explains the most of the `unexplained` candidates; `None` if
+/// it explains none. A shadow darkens the whole side of its caster facing away from its light,
 /// and beyond its length the table is lit; a grey part of the object lies along a piece of a
 /// side only, and a sweep over the whole side is mostly table.
-fn second_light(
+fn second_shadow(
     win: &Window,
-    (dx, dy): (f64, f64),
-    is_shadow: &dyn Fn(usize) -> bool,
-    explains: &dyn Fn([f64; 2], usize) -> usize,
+    [dx, dy]: [f64; 2],
+    candidate: &[bool],
+    unexplained: &[(usize, usize)],
 ) -> Option<([f64; 2], usize)> {
-    // The pixels within reach of the blob, on every third row and column (a share is wanted),
-    // and whether each is darkened.
-    let mut ring = Vec::new();
-    for v in (1..win.h - 1).step_by(3) {
-        for u in (1..win.w - 1).step_by(3) {
+    let ring: Vec<(usize, usize)> = (1..win.h - 1)
+        .step_by(3)
+        .flat_map(|v| (1..win.w - 1).step_by(3).map(move |u| (u, v)))
+        .filter(|&(u, v)| {
             let j = v * win.w + u;
-            if win.outside[j] != 0 && win.dist[j] <= REACH_PX as f32 {
-                ring.push((u as isize, v as isize, is_shadow(j)));
-            }
-        }
-    }
+            win.outside[j] != 0 && win.dist[j] <= REACH_PX as f32
+        })
+        .collect();
     let mut best: Option<([f64; 2], usize, usize)> = None;
-    for a in 0..DIRECTIONS {
-        let th = a as f64 * std::f64::consts::TAU / DIRECTIONS as f64;
-        let (ex, ey) = (th.cos(), th.sin());
+    for (ex, ey) in directions() {
         // Outside the trusted light's cone (more than one step from it).
         if ex * dx + ey * dy > (1.5 * std::f64::consts::TAU / DIRECTIONS as f64).cos() {
             continue;
         }
         let ray = Window::ray(ex, ey);
-        // Per sweep length t: pixels first reached at t, and how many of them are darkened.
+        // Per sweep length t: pixels first reached at step t, and how many are darkened.
         let (mut all, mut shadow) = ([0usize; RAY_PX + 1], [0usize; RAY_PX + 1]);
-        for &(u, v, dark) in &ring {
-            let hit = ray
-                .iter()
-                .position(|&(ox, oy)| win.index(u + ox, v + oy).is_some_and(|k| win.outside[k] == 0));
+        for &(u, v) in &ring {
+            let hit = ray.iter().position(|&(ox, oy)| {
+                win.index(u as isize + ox, v as isize + oy)
+                    .is_some_and(|k| win.outside[k] == 0)
+            });
             if let Some(t) = hit {
                 all[t + 1] += 1;
-                shadow[t + 1] += dark as usize;
+                shadow[t + 1] += candidate[v * win.w + u] as usize;
             }
         }
         // The longest sweep darkened enough.
@@ -444,7 +435,8 @@ fn second_light(
             }
         }
         let Some(len) = len else { continue };
-        let explained = explains([ex, ey], len);
+        let ray = [shadow_ray([ex, ey], len)];
+        let explained = unexplained.iter().filter(|c| win.explained(&ray, c.0, c.1)).count();
         if best.is_none_or(|b| explained > b.2) {
             best = Some(([ex, ey], len, explained));
         }
@@ -853,7 +845,7 @@ mod tests {
     /// the larger); where they overlap the darker; and if `grey`, a grey band (0.6, object but
     /// not blob) 2 pixels wide along the box's short side facing the key light. Each pixel mixes
     /// what covers it (4x4 samples); the blob is the pixels at least half covered by the box.
-    fn box_and_two_shadows(grey: bool, rendered: f64) -> (Vec<u8>, Features) {
+    fn box_and_two_shadows(grey: bool, rendered: f64) -> (Vec<u8>, Features, Vec<bool>) {
         let (w, h) = (64, 64);
         let (c, s) = (42f64.to_radians().cos(), 42f64.to_radians().sin());
         let (kc, ks) = (34f64.to_radians().cos(), 34f64.to_radians().sin());
@@ -870,6 +862,7 @@ mod tests {
         };
         let (_, mut f) = scene(w, h, |_| 1.0);
         let mut blob = vec![0u8; w * h];
+        let mut band = vec![false; w * h];
         for v in 0..h {
             for u in 0..w {
                 let (mut sum, mut covered) = (0.0, 0);
@@ -882,6 +875,7 @@ mod tests {
                         covered += 1;
                         1.4
                     } else if in_grey(x, y) {
+                        band[v * w + u] = true;
                         0.6
                     } else if in_box(x + 5.4 * kc, y + 5.4 * ks) {
                         0.55
@@ -897,21 +891,56 @@ mod tests {
                 }
             }
         }
-        (blob, f)
+        (blob, f, band)
+    }
+
+    /// The direction `[dx, dy]` is within `steps` of the [`DIRECTIONS`] steps of `deg`°.
+    fn within([dx, dy]: [f64; 2], deg: f64, steps: f64) -> bool {
+        let (c, s) = (deg.to_radians().cos(), deg.to_radians().sin());
+        dx * c + dy * s >= (steps * std::f64::consts::TAU / DIRECTIONS as f64).cos() - 1e-9
+    }
+
+    #[test]
+    fn a_ray_grazing_the_blob_reaches_it_and_one_leaving_it_does_not() {
+        // A blob on columns 10..20 of rows 10..20 of a 30 x 30 image; its window is the image.
+        let (w, h) = (30, 30);
+        let blob: Vec<u8> = (0..w * h)
+            .map(|i| {
+                if (10..20).contains(&(i % w)) && (10..20).contains(&(i / w)) {
+                    255
+                } else {
+                    0
+                }
+            })
+            .collect();
+        let win = Window::around(&blob, w, h, 10).unwrap().unwrap();
+        assert_eq!((win.x0, win.y0, win.w, win.h), (0, 0, w, h));
+        // From (5, 20), level with the row right below the blob, towards +x: the ray runs along
+        // row 20, beside the blob, into no blob pixel.
+        let along = Window::ray(-1.0, 0.0);
+        assert!(!win.ray_reaches(&along, 5, 20, 0.0));
+        assert!(win.ray_reaches(&along, 5, 20, GRAZE_PX));
+        // From (15, 20), right below the blob, away from it (towards +y): it starts within the
+        // graze but never comes closer.
+        let away = Window::ray(0.0, -1.0);
+        assert!(!win.ray_reaches(&away, 15, 20, GRAZE_PX));
+        // Towards the blob (-y), it steps on it.
+        assert!(win.ray_reaches(&Window::ray(0.0, 1.0), 15, 20, 0.0));
     }
 
     #[test]
     fn a_second_lights_hard_shadow_stays_table() {
         // The sugar box's variant: the rendered light 33° from the key light.
-        let (mut blob, f) = box_and_two_shadows(false, 247.0);
+        let (mut blob, f, _) = box_and_two_shadows(false, 247.0);
         let before = blob.clone();
         let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
         let dir = lit.shadow_dir.expect("trusted");
-        assert!(dir[1] < -0.9, "the rendered light's shadow, towards -y: {dir:?}");
+        assert!(within(dir, 247.0, 1.5), "the rendered light's shadow: {dir:?}");
         // The side edge of the key light's shadow, which runs from a corner of the box along
         // that light, 11° outside the cone the lit-side rule explains by, too: its rays pass
-        // beside the box. (Here both the graze and the second light explain it; 17 of its pixels
-        // joined with neither. On the sugar box's variant only the graze does: 9.5 mm without.)
+        // beside the box. (Here both the graze and the second light explain it, 17 of its pixels
+        // joining with neither; on the sugar box's variant only the graze does, 9.5 mm without:
+        // the graze itself is tested on its own above.)
         assert_eq!(lit.added, 0);
         assert_eq!(blob, before);
     }
@@ -921,11 +950,15 @@ mod tests {
         // The power drill's variant: the rendered light 79° from the key light, whose shadow
         // the trusted light's cone cannot explain; it is the box swept away from the key light,
         // darkened all along, and its second light explains it.
-        let (mut blob, f) = box_and_two_shadows(false, 293.0);
+        let (mut blob, f, _) = box_and_two_shadows(false, 293.0);
         let before = blob.clone();
         let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
         let dir = lit.shadow_dir.expect("trusted");
-        assert!(dir[1] < -0.9, "the rendered light's shadow, towards -y: {dir:?}");
+        assert!(within(dir, 293.0, 1.5), "the rendered light's shadow: {dir:?}");
+        // The key light's, from (cos 34°, sin 34°): its shadow along 214°, 5.4 px long.
+        let (second, len) = lit.second_shadow.expect("a second light");
+        assert!(within(second, 214.0, 1.0), "the key light's shadow: {second:?}");
+        assert!((MIN_SHADOW_PX..=8).contains(&len), "length {len}");
         assert_eq!(lit.added, 0);
         assert_eq!(blob, before);
     }
@@ -933,16 +966,22 @@ mod tests {
     #[test]
     fn a_grey_part_on_the_lit_side_joins() {
         for rendered in [247.0, 293.0] {
-            let (mut blob, f) = box_and_two_shadows(true, rendered);
+            let (mut blob, f, band) = box_and_two_shadows(true, rendered);
+            let before = blob.clone();
             let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
             assert!(lit.shadow_dir.is_some());
-            // The band's darkened pixels: 16 of its 2 x 12 (the others are mixed with the box
-            // or the table); the key light's shadow, found as the second light beside the
-            // rendered one at 247°, explains one of them.
+            // Only band pixels join, and of the band's 16 darkened pixels (of its 2 x 12, the
+            // others are mixed with the box or the table) at least 14: the key light's shadow,
+            // found as the second light beside the rendered one at 247°, explains one.
+            let joined: Vec<usize> = (0..blob.len()).filter(|&i| blob[i] != before[i]).collect();
             assert!(
-                (14..=24).contains(&lit.added),
-                "rendered light at {rendered}°: added {}",
-                lit.added
+                joined.iter().all(|&i| band[i]),
+                "rendered light at {rendered}°: a pixel off the band joined"
+            );
+            assert!(
+                joined.len() >= 14,
+                "rendered light at {rendered}°: {} joined",
+                joined.len()
             );
         }
     }

@@ -30,8 +30,10 @@ fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec
     println!("{} {what}: IoU {iou:.4}, Hausdorff {hd:.2} mm", gt.name);
     if let Some(dir) = std::env::var_os("CELL_CONDITIONS_DUMP") {
         // Developer aid: the variant's image and its outline in pixels, to look at a miss.
+        std::fs::create_dir_all(&dir).unwrap();
         let stem = std::path::PathBuf::from(dir).join(format!("{} {what}", gt.name));
-        opencv::imgcodecs::imwrite_def(format!("{}.png", stem.display()).as_str(), img).unwrap();
+        let png = format!("{}.png", stem.display());
+        assert!(opencv::imgcodecs::imwrite_def(&png, img).unwrap(), "cannot write {png}");
         std::fs::write(
             format!("{}.json", stem.display()),
             serde_json::to_string(&out.outline_px).unwrap(),
