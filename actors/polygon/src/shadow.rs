@@ -928,21 +928,31 @@ mod tests {
         assert!(win.ray_reaches(&Window::ray(0.0, 1.0), 15, 20, 0.0));
     }
 
-    #[test]
-    fn a_second_lights_hard_shadow_stays_table() {
-        // The sugar box's variant: the rendered light 33° from the key light.
-        let (mut blob, f, _) = box_and_two_shadows(false, 247.0);
+    /// Run the lit-side rule on [`box_and_two_shadows`] without a grey part, the rendered light's
+    /// shadow along `rendered`°: it must trust that light, leave the blob as it was (both
+    /// shadows stay table), and find the key light's shadow (along 214°, 5.4 px) as the second.
+    fn both_shadows_stay_table(rendered: f64) -> LitSide {
+        let (mut blob, f, _) = box_and_two_shadows(false, rendered);
         let before = blob.clone();
         let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
         let dir = lit.shadow_dir.expect("trusted");
-        assert!(within(dir, 247.0, 1.5), "the rendered light's shadow: {dir:?}");
-        // The side edge of the key light's shadow, which runs from a corner of the box along
-        // that light, 11° outside the cone the lit-side rule explains by, too: its rays pass
-        // beside the box. (Here both the graze and the second light explain it, 17 of its pixels
-        // joining with neither; on the sugar box's variant only the graze does, 9.5 mm without:
-        // the graze itself is tested on its own above.)
+        assert!(within(dir, rendered, 1.5), "the rendered light's shadow: {dir:?}");
         assert_eq!(lit.added, 0);
         assert_eq!(blob, before);
+        let (second, len) = lit.second_shadow.expect("a second light");
+        assert!(within(second, 214.0, 1.0), "the key light's shadow: {second:?}");
+        assert!((MIN_SHADOW_PX..=8).contains(&len), "length {len}");
+        lit
+    }
+
+    #[test]
+    fn a_second_lights_hard_shadow_stays_table() {
+        // The sugar box's variant: the rendered light 33° from the key light. The side edge of
+        // the key light's shadow runs from a corner of the box along that light, 11° outside
+        // the cone the lit-side rule explains by; here the second light explains it (with the
+        // graze alone 14 of its pixels joined; on the sugar box's rendering it is the graze that
+        // does, 9.5 mm without it: the graze is tested on its own above).
+        both_shadows_stay_table(247.0);
     }
 
     #[test]
@@ -950,17 +960,7 @@ mod tests {
         // The power drill's variant: the rendered light 79° from the key light, whose shadow
         // the trusted light's cone cannot explain; it is the box swept away from the key light,
         // darkened all along, and its second light explains it.
-        let (mut blob, f, _) = box_and_two_shadows(false, 293.0);
-        let before = blob.clone();
-        let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
-        let dir = lit.shadow_dir.expect("trusted");
-        assert!(within(dir, 293.0, 1.5), "the rendered light's shadow: {dir:?}");
-        // The key light's, from (cos 34°, sin 34°): its shadow along 214°, 5.4 px long.
-        let (second, len) = lit.second_shadow.expect("a second light");
-        assert!(within(second, 214.0, 1.0), "the key light's shadow: {second:?}");
-        assert!((MIN_SHADOW_PX..=8).contains(&len), "length {len}");
-        assert_eq!(lit.added, 0);
-        assert_eq!(blob, before);
+        both_shadows_stay_table(293.0);
     }
 
     #[test]
