@@ -194,13 +194,15 @@ impl Window {
     /// beside the blob starts within any graze of it; see [`GRAZE_PX`]).
     fn ray_reaches(&self, ray: &[(isize, isize)], u: usize, v: usize, graze: f32) -> bool {
         let near = graze.min(self.dist[v * self.w + u] - 0.5);
-        ray.iter().any(|&(ox, oy)| {
-            self.index(u as isize + ox, v as isize + oy)
-                .is_some_and(|j| self.dist[j] <= 0.0 || self.dist[j] <= near)
-        })
+        let at = |&(ox, oy): &(isize, isize)| self.index(u as isize + ox, v as isize + oy);
+        if near <= 0.0 {
+            // On the blob itself (the mask is a byte a pixel, the distances four).
+            return ray.iter().any(|o| at(o).is_some_and(|j| self.outside[j] == 0));
+        }
+        ray.iter().any(|o| at(o).is_some_and(|j| self.dist[j] <= near))
     }
 
-    /// Whether one of `rays` ([`LitSide::rays`]) from window pixel `(u, v)` reaches the blob,
+    /// Whether one of `rays` ([`cone_rays`], [`shadow_ray`]) from window pixel `(u, v)` reaches the blob,
     /// grazing it within [`GRAZE_PX`]: a shadow of the lights they stand for.
     fn explained(&self, rays: &[Vec<(isize, isize)>], u: usize, v: usize) -> bool {
         rays.iter().any(|ray| self.ray_reaches(ray, u, v, GRAZE_PX))
@@ -346,7 +348,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         .collect();
     // A second light's shadow, which the cone leaves unexplained (the hard-shadow variants: a
     // key light beside the rendered one): the blob swept `T` pixels away from that light.
-    let second_shadow = if unexplained.is_empty() {
+    let second_shadow = if unexplained.len() < MIN_LEFTOVER {
         None
     } else {
         let mut candidate = vec![false; rw * rh];
@@ -371,6 +373,11 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     lit.added = win.join_connected(blob, w, grown)?;
     Ok(lit)
 }
+
+/// Fewest candidates the trusted light must leave unexplained for [`join_lit_side`] to look for
+/// a second light: fewer join as a few pixels at most, and the search costs about 0.2 ms on the
+/// plate (which leaves 4).
+pub const MIN_LEFTOVER: usize = 8;
 
 /// Smallest share of the pixels a second light's shadow would cover that must be darkened for
 /// [`join_lit_side`] to take that light for real.
@@ -417,13 +424,21 @@ fn second_shadow(
         // Per sweep length t: pixels first reached at step t, and how many are darkened.
         let (mut all, mut shadow) = ([0usize; RAY_PX + 1], [0usize; RAY_PX + 1]);
         for &(u, v) in &ring {
-            let hit = ray.iter().position(|&(ox, oy)| {
-                win.index(u as isize + ox, v as isize + oy)
-                    .is_some_and(|k| win.outside[k] == 0)
-            });
-            if let Some(t) = hit {
-                all[t + 1] += 1;
-                shadow[t + 1] += candidate[v * win.w + u] as usize;
+            // The first step on the blob. A ray that leaves the (convex) window stays off it,
+            // and one farther from the blob than the steps it has left (a step moves a pixel,
+            // and its rounding up to one more) cannot reach it.
+            for (t, &(ox, oy)) in ray.iter().enumerate() {
+                let Some(k) = win.index(u as isize + ox, v as isize + oy) else {
+                    break;
+                };
+                if win.outside[k] == 0 {
+                    all[t + 1] += 1;
+                    shadow[t + 1] += candidate[v * win.w + u] as usize;
+                    break;
+                }
+                if win.dist[k] > (RAY_PX - t) as f32 + 2.0 {
+                    break;
+                }
             }
         }
         // The longest sweep darkened enough.
