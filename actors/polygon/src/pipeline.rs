@@ -154,7 +154,15 @@ impl Polygonizer {
         lap("close");
         blob.bbox = blob.bbox.map(|x| 2 * x);
         blob.area_px *= 4;
-        let (ring_px, pixels) = crate::refine::refine_outline(&blob_mask, &feats, &rule, 2, &full, &model.upscaled(2))?;
+        let (ring_px, pixels) = crate::refine::refine_outline(
+            &blob_mask,
+            &feats,
+            &rule,
+            2,
+            &full,
+            &model.upscaled(2),
+            lit_side.shadow_dir.map(|[x, y]| [-x, -y]),
+        )?;
         lap("refine");
         let ring_mm: Vec<[f64; 2]> = ring_px.iter().map(|p| self.h.apply(p[0], p[1])).collect();
         if !ring_mm.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {

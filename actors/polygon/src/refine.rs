@@ -75,7 +75,9 @@ const WINDOW_PX: i32 = 11;
 /// `(scale·u + (scale − 1)/2, …)` of the full one; `model` is the table model of the full
 /// image ([`TableModel::upscaled`]). The blob is upsampled (bilinear, cut at half) to the
 /// full-resolution window of its bounding box grown by `ROI_MARGIN`, and only that window is
-/// denoised (3x3 Gaussian) and turned into contrast `g` (`features::contrast_window`).
+/// denoised (3x3 Gaussian) and turned into contrast `g` (`features::contrast_window`). With
+/// `toward_light` (a unit vector towards the trusted light, [`crate::shadow::LitSide`]), the lit
+/// flanks are then extended to the foot of their ramps ([`crate::flank`]).
 pub fn refine_outline(
     blob: &[u8],
     f: &Features,
@@ -83,6 +85,7 @@ pub fn refine_outline(
     scale: usize,
     full: &impl MatTraitConst,
     model: &TableModel,
+    toward_light: Option<[f64; 2]>,
 ) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let (w, h) = (f.width, f.height);
     let (fw, fh) = (full.cols() as usize, full.rows() as usize);
@@ -127,6 +130,17 @@ pub fn refine_outline(
     contrast_window_into(&mut planes, bgr, model, rule, (fx0, fy0, rw, rh), Some(&band.reach));
     let min_tint = TINTED_INSIDE * rule.chroma;
     let refined = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness, min_tint);
+    let refined = refined.map(|(ring, count)| match toward_light {
+        // Lit flanks that fall away over a ramp: their edge at the ramp's foot.
+        Some(light) => {
+            let s_at = |x: f64, y: f64| brightness_at(&planes, &band.reach, rw, rh, x, y);
+            (
+                crate::flank::extend_lit_flanks(&ring, &s_at, light, f.sigma_brightness),
+                count,
+            )
+        }
+        None => (ring, count),
+    });
     PLANES.set(planes);
     let (ring, count) = refined?;
     Ok((
@@ -135,6 +149,26 @@ pub fn refine_outline(
             .collect(),
         count,
     ))
+}
+
+/// The brightness `s` (the mean of the ratio's channels) at `(x, y)` of the window, bilinear,
+/// `None` unless all four pixels around it are in the planes' `reach`.
+fn brightness_at(planes: &ContrastWindow, reach: &[u8], w: usize, h: usize, x: f64, y: f64) -> Option<f32> {
+    if !(x >= 0.0 && y >= 0.0) {
+        return None;
+    }
+    let (u, v) = (x.floor() as usize, y.floor() as usize);
+    if u + 1 >= w || v + 1 >= h {
+        return None;
+    }
+    let (fx, fy) = ((x - u as f64) as f32, (y - v as f64) as f32);
+    let s = |i: usize| {
+        let r = planes.ratio[i];
+        (reach[i] != 0).then(|| (r[0] + r[1] + r[2]) * (1.0 / 3.0))
+    };
+    let i = v * w + u;
+    let (a, b, c, d) = (s(i)?, s(i + 1)?, s(i + w)?, s(i + w + 1)?);
+    Some((a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy)
 }
 
 /// The band re-decided around the edge of a hole-free mask: the mask eroded and dilated by the

@@ -1,0 +1,238 @@
+//! The edge of a curved surface that falls away from the camera on its lit side.
+//!
+//! The refinement ([`crate::refine`]) puts the edge at the half-contrast level, where a step
+//! blurred by the lens covers half a pixel. A white bottle's flank is no step: its shading falls
+//! off over several pixels as the surface turns away, to a floor a little below the table (the
+//! contact line), and the silhouette lies at the *foot* of that ramp, not half-way down it (the
+//! bleach bottle's lower side: the half-contrast edge 3–4 px inside the truth).
+//!
+//! Along the outward normal `n` of each contour point `p` facing the light (`n` within
+//! [`LIT_CONE_DEG`] of the direction towards it: no cast shadow lies there to be mistaken for
+//! the floor), the brightness `s(t)` of `p + t·n` is sampled every half pixel from
+//! −[`INSIDE_PX`] to +[`OUTSIDE_PX`]. Walking out from `t = 0` while `s` does not rise by more
+//! than half the table's spread `σ`, the lowest sample is the floor `s_f`. The point moves to the
+//! ramp's foot — the first sample within `σ` of the floor — when
+//!
+//! * the floor is below the table (`s_f < 1 − 1.5σ`: a contact line, not the table itself),
+//! * the fall from the object's plateau (the brightest sample of `t ≤ −1.5`) is at least `6σ`,
+//! * and it is a ramp: between the samples at 80 % and at 20 % of the fall lie at least
+//!   [`MIN_RAMP_PX`] (a blurred step falls within about a pixel; the sugar box's edge, a step
+//!   followed by the table's slow darkening beside the box, moved 26 points with 3 px and kept
+//!   its 2.73 mm, and went to 5.42 mm with 2 px).
+//!
+//! The moves are then replaced by their median over [`MEDIAN_POINTS`] neighbours along the
+//! contour, so that a lone noisy profile moves nothing. Measured on the YCB renderings: the
+//! bleach bottle's IoU 0.9644 → 0.9748 (Hausdorff 4.16 → 4.10 mm: its worst points are a notch
+//! at the base's recess and the top of its right end, which falls towards the shadow side,
+//! where this does not look), the sugar box's 0.9839 → 0.9841, no other rendering moved; on the
+//! harder-condition variants the bleach bottle gains 0.006–0.011 IoU on all four. It costs
+//! about 0.3 ms on the bleach bottle (a long lit flank walked every half pixel) and a few
+//! hundredths elsewhere.
+
+/// Largest angle between a point's outward normal and the direction towards the light at which
+/// the point counts as lit.
+pub const LIT_CONE_DEG: f64 = 78.0;
+
+/// How far inside the edge (pixels) the object's plateau is looked for.
+pub const INSIDE_PX: f64 = 5.0;
+
+/// How far outside the edge (pixels) the ramp's floor is looked for.
+pub const OUTSIDE_PX: f64 = 10.0;
+
+/// Narrowest ramp (pixels between 80 % and 20 % of its fall) taken for a surface falling away.
+pub const MIN_RAMP_PX: f64 = 3.0;
+
+/// Contour points over which the moves' median is taken.
+pub const MEDIAN_POINTS: usize = 7;
+
+/// `ring` (a closed contour, either orientation, about a pixel between points) with its points
+/// on lit flanks moved to the foot of their ramps (see the module's documentation); `s_at(x, y)`
+/// is the brightness relative to the table at a sub-pixel position, `None` where unknown (the
+/// walk stops there), `toward_light` a unit vector, `sigma` the table's brightness spread.
+pub fn extend_lit_flanks(
+    ring: &[[f64; 2]],
+    s_at: &dyn Fn(f64, f64) -> Option<f32>,
+    toward_light: [f64; 2],
+    sigma: f64,
+) -> Vec<[f64; 2]> {
+    let n = ring.len();
+    if n < MEDIAN_POINTS {
+        return ring.to_vec();
+    }
+    let sign = if crate::geometry::signed_area(ring) >= 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
+    let cos_lit = LIT_CONE_DEG.to_radians().cos();
+    let normals: Vec<Option<[f64; 2]>> = (0..n)
+        .map(|i| {
+            let (a, b) = (ring[(i + n - 2) % n], ring[(i + 2) % n]);
+            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+            let len = (tx * tx + ty * ty).sqrt();
+            // Outward normal of a positively oriented ring is (ty, -tx).
+            (len > 1e-9).then(|| [sign * ty / len, -sign * tx / len])
+        })
+        .collect();
+    let moves: Vec<f64> = (0..n)
+        .map(|i| match normals[i] {
+            Some(nrm) if nrm[0] * toward_light[0] + nrm[1] * toward_light[1] >= cos_lit => {
+                foot_of_ramp(ring[i], nrm, s_at, sigma as f32).unwrap_or(0.0)
+            }
+            _ => 0.0,
+        })
+        .collect();
+    let half = MEDIAN_POINTS / 2;
+    let mut around = [0f64; MEDIAN_POINTS];
+    (0..n)
+        .map(|i| {
+            for (k, a) in around.iter_mut().enumerate() {
+                *a = moves[(i + n + k - half) % n];
+            }
+            if around.iter().all(|&m| m == 0.0) {
+                return ring[i];
+            }
+            around.sort_by(f64::total_cmp);
+            let t = around[half];
+            match normals[i] {
+                Some(nrm) if t > 0.0 => [ring[i][0] + t * nrm[0], ring[i][1] + t * nrm[1]],
+                _ => ring[i],
+            }
+        })
+        .collect()
+}
+
+/// How far along `nrm` from `p` the foot of a lit flank's ramp lies, if the profile there is one.
+fn foot_of_ramp(p: [f64; 2], nrm: [f64; 2], s_at: &dyn Fn(f64, f64) -> Option<f32>, sigma: f32) -> Option<f64> {
+    const STEP: f64 = 0.5;
+    const IN: usize = (INSIDE_PX / STEP) as usize;
+    const OUT: usize = (OUTSIDE_PX / STEP) as usize;
+    let sample = |k: usize| {
+        s_at(
+            p[0] + (k as f64 * STEP - INSIDE_PX) * nrm[0],
+            p[1] + (k as f64 * STEP - INSIDE_PX) * nrm[1],
+        )
+    };
+    // The profile every half pixel from t = −INSIDE_PX; index IN is the point itself.
+    let mut profile = [0f32; IN + OUT + 1];
+    // Outside first (most points end here): walk out while the brightness does not rise by
+    // more than σ/2; the lowest sample is the floor.
+    profile[IN] = sample(IN)?;
+    let mut best = IN;
+    for k in IN + 1..=IN + OUT {
+        let Some(s) = sample(k) else { break };
+        if s > profile[best] + 0.5 * sigma {
+            break;
+        }
+        profile[k] = s;
+        if s < profile[best] {
+            best = k;
+        }
+    }
+    let floor = profile[best];
+    if best == IN || floor >= 1.0 - 1.5 * sigma {
+        return None;
+    }
+    // Inside: the plateau, the brightest of t ≤ −1.5 (all of it known), and the fall from it.
+    for (k, s) in profile[..IN].iter_mut().enumerate() {
+        *s = sample(k)?;
+    }
+    let plateau = profile[..IN - (1.5 / STEP) as usize + 1]
+        .iter()
+        .copied()
+        .fold(f32::NEG_INFINITY, f32::max);
+    let fall = plateau - floor;
+    if fall < 6.0 * sigma {
+        return None;
+    }
+    let first_below = |level: f32| profile[..=best].iter().position(|&s| s <= level);
+    let (t80, t20) = (first_below(floor + 0.8 * fall)?, first_below(floor + 0.2 * fall)?);
+    if ((t20 as f64) - (t80 as f64)) * STEP < MIN_RAMP_PX {
+        return None;
+    }
+    let knee = profile[IN..=best].iter().position(|&s| s <= floor + sigma)?;
+    Some(knee as f64 * STEP)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A square ring of side 40 centred on (50, 50), counter-clockwise, a point every pixel.
+    fn square() -> Vec<[f64; 2]> {
+        let mut ring = Vec::new();
+        for k in 0..40 {
+            ring.push([30.0 + k as f64, 30.0]);
+        }
+        for k in 0..40 {
+            ring.push([70.0, 30.0 + k as f64]);
+        }
+        for k in 0..40 {
+            ring.push([70.0 - k as f64, 70.0]);
+        }
+        for k in 0..40 {
+            ring.push([30.0, 70.0 - k as f64]);
+        }
+        ring
+    }
+
+    /// Brightness beside the square's right side (x = 70) as `profile(x − 70)`, the square 1.4
+    /// inside, the table elsewhere.
+    fn right_side(profile: impl Fn(f64) -> f32) -> impl Fn(f64, f64) -> Option<f32> {
+        move |x, y| {
+            Some(if (30.0..=70.0).contains(&y) && x >= 60.0 {
+                profile(x - 70.0)
+            } else if (30.0..70.0).contains(&x) && (30.0..70.0).contains(&y) {
+                1.4
+            } else {
+                1.0
+            })
+        }
+    }
+
+    /// The largest x of the moved ring on the rows 40..60.
+    fn right_edge(ring: &[[f64; 2]]) -> f64 {
+        ring.iter()
+            .filter(|p| (40.0..60.0).contains(&p[1]))
+            .map(|p| p[0])
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    #[test]
+    fn a_lit_flank_ramp_moves_the_edge_to_its_foot() {
+        // The plateau 1.4 to x = 66, a ramp down to a floor of 0.9 at x = 75, the table (1.0)
+        // from x = 78; the light from +x.
+        let s = right_side(|d| match d {
+            d if d < -4.0 => 1.4,
+            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
+            d if d < 8.0 => 0.9,
+            _ => 1.0,
+        });
+        let moved = extend_lit_flanks(&square(), &s, [1.0, 0.0], 0.025);
+        let x = right_edge(&moved);
+        assert!((74.0..=75.5).contains(&x), "edge at {x}");
+        // Facing away from the light, nothing moves.
+        let away = extend_lit_flanks(&square(), &s, [-1.0, 0.0], 0.025);
+        assert_eq!(right_edge(&away), 70.0);
+    }
+
+    #[test]
+    fn a_blurred_step_or_a_ramp_ending_on_the_table_stays() {
+        // A step blurred over a pixel, then the table darkening slowly to 0.92 (the sugar box).
+        let step = right_side(|d| match d {
+            d if d < -0.5 => 1.4,
+            d if d < 0.5 => 1.2,
+            d => (1.0 - 0.01 * d.min(8.0)) as f32,
+        });
+        assert_eq!(
+            right_edge(&extend_lit_flanks(&square(), &step, [1.0, 0.0], 0.025)),
+            70.0
+        );
+        // A wide ramp down to the table's own level: no contact line below it.
+        let to_table = right_side(|d| (1.4 - 0.4 * ((d + 4.0) / 8.0).clamp(0.0, 1.0)) as f32);
+        assert_eq!(
+            right_edge(&extend_lit_flanks(&square(), &to_table, [1.0, 0.0], 0.025)),
+            70.0
+        );
+    }
+}
