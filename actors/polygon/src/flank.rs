@@ -59,21 +59,8 @@ pub fn extend_lit_flanks(
     if n < MEDIAN_POINTS {
         return ring.to_vec();
     }
-    let sign = if crate::geometry::signed_area(ring) >= 0.0 {
-        1.0
-    } else {
-        -1.0
-    };
     let cos_lit = LIT_CONE_DEG.to_radians().cos();
-    let normals: Vec<Option<[f64; 2]>> = (0..n)
-        .map(|i| {
-            let (a, b) = (ring[(i + n - 2) % n], ring[(i + 2) % n]);
-            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
-            let len = (tx * tx + ty * ty).sqrt();
-            // Outward normal of a positively oriented ring is (ty, -tx).
-            (len > 1e-9).then(|| [sign * ty / len, -sign * tx / len])
-        })
-        .collect();
+    let normals = crate::geometry::outward_normals(ring);
     let moves: Vec<f64> = (0..n)
         .map(|i| match normals[i] {
             Some(nrm) if nrm[0] * toward_light[0] + nrm[1] * toward_light[1] >= cos_lit => {

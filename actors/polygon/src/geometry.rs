@@ -17,6 +17,22 @@ pub fn to_ccw(mut p: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
     p
 }
 
+/// The outward unit normal at each point of a closed ring of dense points (pixel contours, about
+/// a pixel apart; either orientation): perpendicular to the chord between its second neighbours
+/// on either side, `(t_y, −t_x)` for a counter-clockwise ring; `None` where they coincide.
+pub fn outward_normals(ring: &[[f64; 2]]) -> Vec<Option<[f64; 2]>> {
+    let n = ring.len();
+    let sign = if signed_area(ring) >= 0.0 { 1.0 } else { -1.0 };
+    (0..n)
+        .map(|i| {
+            let (a, b) = (ring[(i + n - 2) % n], ring[(i + 2) % n]);
+            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+            let len = (tx * tx + ty * ty).sqrt();
+            (len >= 1e-9).then(|| [sign * ty / len, -sign * tx / len])
+        })
+        .collect()
+}
+
 fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
@@ -79,6 +95,27 @@ pub fn douglas_peucker(p: &[[f64; 2]], eps: f64) -> Result<Vec<[f64; 2]>, Polygo
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn outward_normals_point_out_whatever_the_orientation() {
+        let square: Vec<[f64; 2]> = (0..40)
+            .map(|k| match k / 10 {
+                0 => [k as f64, 0.0],
+                1 => [10.0, (k - 10) as f64],
+                2 => [(30 - k) as f64, 10.0],
+                _ => [0.0, (40 - k) as f64],
+            })
+            .collect();
+        for ring in [square.clone(), square.iter().rev().copied().collect()] {
+            let normals = outward_normals(&ring);
+            // The middle of each side: its normal points away from the centre (5, 5).
+            for (p, n) in ring.iter().zip(&normals).filter(|(p, _)| p[0] == 5.0 || p[1] == 5.0) {
+                let n = n.expect("distinct neighbours");
+                assert!((p[0] - 5.0) * n[0] + (p[1] - 5.0) * n[1] > 4.9, "{p:?}: {n:?}");
+            }
+        }
+        assert_eq!(outward_normals(&[[1.0, 1.0]; 5]), vec![None; 5]);
+    }
 
     #[test]
     fn square_area_orientation_simplicity() {

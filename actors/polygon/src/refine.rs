@@ -158,17 +158,12 @@ fn brightness_at(planes: &ContrastWindow, reach: &[u8], w: usize, h: usize, x: f
         return None;
     }
     let (u, v) = (x.floor() as usize, y.floor() as usize);
-    if u + 1 >= w || v + 1 >= h {
+    let i = v * w + u;
+    if u + 1 >= w || v + 1 >= h || [i, i + 1, i + w, i + w + 1].iter().any(|&k| reach[k] == 0) {
         return None;
     }
-    let (fx, fy) = ((x - u as f64) as f32, (y - v as f64) as f32);
-    let s = |i: usize| {
-        let r = planes.ratio[i];
-        (reach[i] != 0).then(|| (r[0] + r[1] + r[2]) * (1.0 / 3.0))
-    };
-    let i = v * w + u;
-    let (a, b, c, d) = (s(i)?, s(i + 1)?, s(i + w)?, s(i + w + 1)?);
-    Some((a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy)
+    let r = bilinear(&planes.ratio, w, h, x, y, lerp3);
+    Some((r[0] + r[1] + r[2]) * (1.0 / 3.0))
 }
 
 /// The band re-decided around the edge of a hole-free mask: the mask eroded and dilated by the
@@ -442,6 +437,16 @@ pub fn fill_holes(mask: &[u8], w: usize, h: usize) -> Result<Vec<u8>, PolygonErr
 
 /// Bilinear interpolation of the plane `p` (`w x h`, any value type combined by `mix`) at
 /// `(x, y)`, clamped to the plane.
+/// Linear interpolation of a plane's values, for [`bilinear`].
+fn lerp(a: f32, b: f32, t: f32) -> f32 {
+    a + (b - a) * t
+}
+
+/// [`lerp`] of ratios, channel by channel.
+fn lerp3(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
+    std::array::from_fn(|c| a[c] + (b[c] - a[c]) * t)
+}
+
 fn bilinear<T: Copy>(p: &[T], w: usize, h: usize, x: f64, y: f64, mix: impl Fn(T, T, f32) -> T) -> T {
     let x = x.clamp(0.0, (w - 1) as f64);
     let y = y.clamp(0.0, (h - 1) as f64);
@@ -459,26 +464,11 @@ fn subpixel(pts: &[[f64; 2]], planes: &ContrastWindow, w: usize, h: usize, edges
     if n < 5 {
         return pts.to_vec();
     }
-    let area2: f64 = (0..n)
-        .map(|i| {
-            let (a, b) = (pts[i], pts[(i + 1) % n]);
-            a[0] * b[1] - a[1] * b[0]
-        })
-        .sum();
-    let sign = if area2 >= 0.0 { 1.0 } else { -1.0 };
-    let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-    let lerp3 = |a: [f32; 3], b: [f32; 3], t: f32| std::array::from_fn(|c| a[c] + (b[c] - a[c]) * t);
+    let normals = crate::geometry::outward_normals(pts);
     (0..n)
         .map(|i| {
-            let (a, b) = (pts[(i + n - 2) % n], pts[(i + 2) % n]);
-            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
-            let len = (tx * tx + ty * ty).sqrt();
             let p = pts[i];
-            if len < 1e-9 {
-                return p;
-            }
-            // Outward normal of a positively oriented ring is (ty, -tx).
-            let nrm = [sign * ty / len, -sign * tx / len];
+            let Some(nrm) = normals[i] else { return p };
             let j = p[1] as usize * w + p[0] as usize;
             let edge = edges.at(j);
             let f0 = edge.at(planes.contrast[j], planes.ratio[j]);

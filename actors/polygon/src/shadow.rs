@@ -946,7 +946,7 @@ mod tests {
     /// Run the lit-side rule on [`box_and_two_shadows`] without a grey part, the rendered light's
     /// shadow along `rendered`°: it must trust that light, leave the blob as it was (both
     /// shadows stay table), and find the key light's shadow (along 214°, 5.4 px) as the second.
-    fn both_shadows_stay_table(rendered: f64) -> LitSide {
+    fn both_shadows_stay_table(rendered: f64) {
         let (mut blob, f, _) = box_and_two_shadows(false, rendered);
         let before = blob.clone();
         let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
@@ -957,7 +957,6 @@ mod tests {
         let (second, len) = lit.second_shadow.expect("a second light");
         assert!(within(second, 214.0, 1.0), "the key light's shadow: {second:?}");
         assert!((MIN_SHADOW_PX..=8).contains(&len), "length {len}");
-        lit
     }
 
     #[test]
