@@ -153,9 +153,13 @@ fn local_max(p: &[f32], w: usize, h: usize, u: usize, v: usize) -> f32 {
 /// within reach of the mask and darkened (`s < 1 − K·σ_s`), those with a strong 4-neighbour
 /// Laplacian `|Δs| > K_RELIEF·σ_s` are *creases*, valleys (`Δs > 0`) or ridges (`Δs < 0`); a
 /// pixel is relief when its [`RELIEF_PX`]² window holds creases on at least [`RELIEF_SHARE`] of
-/// its pixels, with valleys and ridges each on at least [`RELIEF_EACH`]. A shadow, soft or hard,
-/// is smooth inside; its edges are valleys only (the darkened side of a step), so a strip of
-/// shadow between two edges is not relief.
+/// its pixels, with valleys and ridges each on at least [`RELIEF_EACH`], and it is a crease
+/// itself or lies between creases ([`RELIEF_GAP_PX`] on each side, along a row, a column or a
+/// diagonal). A shadow, soft or hard, is smooth inside; its edges are valleys only (the
+/// darkened side of a step), so a strip of shadow between two edges is not relief. Without the
+/// last condition the window reached `RELIEF_PX / 2` beyond the outermost crease: a flat
+/// shadow beside a can's ringed wall joined two pixels deep (the tuna can's hard-shadow
+/// variant; its plain rendering 0.9670 / 2.78 mm → 0.9709 / 2.59 mm with it).
 ///
 /// Measured margin (YCB renderings and the hard-shadow variant, see docs/vision.md): with
 /// `K_RELIEF` 8 instead of 10, or windows of 9 px with a share of 0.15, the hard shadow beside
@@ -226,10 +230,29 @@ fn relief(raw: &[u8], near: &[u8], f: &Features) -> Result<Vec<bool>, PolygonErr
             let (a, b, c, d) = (at(ua, va), at(ub, va), at(ua, vb), at(ub, vb));
             let valleys = (d[0] + a[0] - b[0] - c[0]) as f32;
             let ridges = (d[1] + a[1] - b[1] - c[1]) as f32;
-            out[i] = valleys + ridges >= need && valleys >= each && ridges >= each;
+            out[i] = valleys + ridges >= need
+                && valleys >= each
+                && ridges >= each
+                && between_creases(&creases, w, h, x0 + u, y0 + v);
         }
     }
     Ok(out)
+}
+
+/// Whether pixel `(u, v)` of the `w x h` crease map is a crease or lies between creases: along
+/// a row, a column or a diagonal, a crease within [`RELIEF_GAP_PX`] on each side.
+fn between_creases(creases: &[i8], w: usize, h: usize, u: usize, v: usize) -> bool {
+    let r = RELIEF_GAP_PX as isize;
+    let at = |x: isize, y: isize| {
+        x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && creases[y as usize * w + x as usize] != 0
+    };
+    let (u, v) = (u as isize, v as isize);
+    if at(u, v) {
+        return true;
+    }
+    [(1, 0), (0, 1), (1, 1), (1, -1)]
+        .iter()
+        .any(|&(dx, dy)| (1..=r).any(|k| at(u + k * dx, v + k * dy)) && (1..=r).any(|k| at(u - k * dx, v - k * dy)))
 }
 
 /// Laplacian threshold of a crease, in units of the table's brightness spread (see `relief`).
@@ -237,6 +260,10 @@ pub const K_RELIEF: f64 = 10.0;
 
 /// Side of the window of the relief test (working pixels).
 pub const RELIEF_PX: i32 = 9;
+
+/// How far (working pixels) a relief pixel that is no crease itself may lie from the creases on
+/// either side of it (see `relief`): the can's rings are two to three pixels apart.
+pub const RELIEF_GAP_PX: usize = 2;
 
 /// Share of a window's pixels that must be creases for relief.
 pub const RELIEF_SHARE: f32 = 0.2;
@@ -276,4 +303,48 @@ pub(crate) fn morph(src: &Mat, dst: &mut Mat, op: i32, kernel: &Mat) -> Result<(
         imgproc::morphology_default_border_value().map_err(cv("morphology"))?,
     )
     .map_err(cv("morphology"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 40 x 30 scene whose brightness depends on the column only: the object (1.4) on columns
+    /// `u < 8`, a ringed wall on `8..20` (dark lines 0.45 every other column from 9, 0.75
+    /// between), a flat shadow (0.6) on `20..26`, the table (1) beyond; the mask is the object.
+    fn wall_and_shadow() -> (Vec<u8>, Features) {
+        let (w, h) = (40, 30);
+        let s = |u: usize| match u {
+            0..8 => 1.4,
+            8..20 if u % 2 == 1 => 0.45,
+            8..20 => 0.75,
+            20..26 => 0.6,
+            _ => 1.0,
+        };
+        let f = Features {
+            width: w,
+            height: h,
+            brightness: (0..w * h).map(|i| s(i % w)).collect(),
+            chroma: vec![0.0; w * h],
+            texture_median: 0.01,
+            sigma_texture: 0.005,
+            sigma_brightness: 0.025,
+            chroma_median: 0.005,
+            sigma_chroma: 0.003,
+        };
+        let raw = (0..w * h).map(|i| if i % w < 8 { 255 } else { 0 }).collect();
+        (raw, f)
+    }
+
+    #[test]
+    fn relief_takes_a_ringed_wall_but_not_the_flat_shadow_beside_it() {
+        let (raw, f) = wall_and_shadow();
+        let near = vec![255u8; raw.len()];
+        let relief = relief(&raw, &near, &f).unwrap();
+        let at = |u: usize| relief[15 * f.width + u];
+        assert!((9..19).all(at), "the wall between its creases is relief");
+        // Two pixels past the last crease (column 19) the 9x9 window still holds many creases;
+        // no crease lies on the far side.
+        assert!(!(21..26).any(at), "the flat shadow is not relief");
+    }
 }
