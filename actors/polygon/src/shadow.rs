@@ -571,8 +571,11 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
 pub const RIM_PX: usize = 2;
 
 /// Smallest rise of brightness (a fraction of the table's) from a rim's last pixel to the
-/// table's next one ([`join_thin_rim`]): a sharp outer edge.
-pub const RIM_STEP: f32 = 0.35;
+/// table's next one ([`join_thin_rim`]): a sharp outer edge. The extra-large clamp's grey strip
+/// steps up by 0.35 or more on its rendering, by 0.33–0.34 in places under the tilted camera's
+/// (bilinear) resampling, which left notches in it at 0.35 (3.33 mm); from 0.27 to 0.32 no
+/// rendering moves by more than 0.0007 IoU (the clamp itself, which gains).
+pub const RIM_STEP: f32 = 0.32;
 
 /// Add to `blob` the pixels of thin grey rims and return how many: a band at most [`RIM_PX`]
 /// wide along the blob, darkened (`s < 1 − K·σ_s`) and not object by the pixel rule, that ends
@@ -1002,10 +1005,14 @@ mod tests {
 
     #[test]
     fn a_thin_grey_rim_with_a_sharp_outer_edge_joins() {
-        let (mut blob, f) = rim_scene(|u, _| if u < 12 { 0.5 } else { 1.0 });
-        let rule = PixelRule::new(&f, 0.45);
-        assert!(join_thin_rim(&mut blob, &f, &rule).unwrap() > 0);
-        assert_eq!(joined_columns(&blob, 40, 15), 2);
+        // A dark rim, and a lighter one whose step (0.34) is what the extra-large clamp's strip
+        // keeps under the tilted camera's resampling.
+        for rim in [0.5, 0.66] {
+            let (mut blob, f) = rim_scene(|u, _| if u < 12 { rim } else { 1.0 });
+            let rule = PixelRule::new(&f, 0.45);
+            assert!(join_thin_rim(&mut blob, &f, &rule).unwrap() > 0, "rim at {rim}");
+            assert_eq!(joined_columns(&blob, 40, 15), 2, "rim at {rim}");
+        }
     }
 
     #[test]
