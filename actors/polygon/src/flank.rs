@@ -1,4 +1,4 @@
-//! The edge of a curved surface that falls away from the camera on its lit side.
+//! The edge of a surface that falls away from the camera: the foot of its shading ramp.
 //!
 //! The refinement ([`crate::refine`]) puts the edge at the half-contrast level, where a step
 //! blurred by the lens covers half a pixel. A white bottle's flank is no step: its shading falls
@@ -6,28 +6,37 @@
 //! contact line), and the silhouette lies at the *foot* of that ramp, not half-way down it (the
 //! bleach bottle's lower side: the half-contrast edge 3–4 px inside the truth).
 //!
-//! Along the outward normal `n` of each contour point `p` facing the light (`n` within
-//! [`LIT_CONE_DEG`] of the direction towards it: no cast shadow lies there to be mistaken for
-//! the floor), the brightness `s(t)` of `p + t·n` is sampled every half pixel from
-//! −[`INSIDE_PX`] to +[`OUTSIDE_PX`]. Walking out from `t = 0` while `s` does not rise by more
-//! than half the table's spread `σ`, the lowest sample is the floor `s_f`. The point moves to the
-//! ramp's foot — the first sample within `σ` of the floor — when
+//! Along the outward normal `n` of each contour point `p`, the brightness `s(t)` of `p + t·n`
+//! is sampled every half pixel from −[`INSIDE_PX`] to +[`OUTSIDE_PX`]. Walking out from `t = 0`
+//! while `s` does not rise by more than half the table's spread `σ`, the lowest sample is the
+//! floor `s_f`. The point moves to the ramp's foot — the first sample within `σ` of the floor —
+//! when
 //!
 //! * the floor is below the table (`s_f < 1 − 1.5σ`: a contact line, not the table itself),
 //! * the fall from the object's plateau (the brightest sample of `t ≤ −1.5`) is at least `6σ`,
-//! * and it is a ramp: between the samples at 80 % and at 20 % of the fall lie at least
+//! * it is a ramp: between the samples at 80 % and at 20 % of the fall lie at least
 //!   [`MIN_RAMP_PX`] (a blurred step falls within about a pixel; the sugar box's edge, a step
 //!   followed by the table's slow darkening beside the box, moved 26 points with 3 px and kept
-//!   its 2.73 mm, and went to 5.42 mm with 2 px).
+//!   its 2.73 mm, and went to 5.42 mm with 2 px),
+//! * and, unless `n` faces the trusted light (within [`LIT_CONE_DEG`] of the direction towards
+//!   it, where no cast shadow lies to be mistaken for the floor), the floor is a *narrow line*:
+//!   within [`LINE_PX`] beyond it the brightness rises again by [`LINE_RISE_SIGMA`]` · σ` — the
+//!   contact line, or a face of the object seen edge on, with the lit table beyond. A cast
+//!   shadow's floor is wider (the caster's height times the light's angular size).
 //!
 //! The moves are then replaced by their median over [`MEDIAN_POINTS`] neighbours along the
-//! contour, so that a lone noisy profile moves nothing. Measured on the YCB renderings: the
-//! bleach bottle's IoU 0.9644 → 0.9748 (Hausdorff 4.16 → 4.10 mm: its worst points are a notch
-//! at the base's recess and the top of its right end, which falls towards the shadow side,
-//! where this does not look), the sugar box's 0.9839 → 0.9841, no other rendering moved; on the
-//! harder-condition variants the bleach bottle gains 0.006–0.011 IoU on all four. It costs
-//! about 0.3 ms on the bleach bottle (a long lit flank walked every half pixel) and a few
-//! hundredths elsewhere.
+//! contour, so that a lone noisy profile moves nothing. Measured on the YCB renderings: on the
+//! lit side the bleach bottle's IoU 0.9644 → 0.9748 (Hausdorff 4.16 → 4.10 mm: its worst points
+//! are a notch at the base's recess and the top of its right end, which falls towards the
+//! shadow side), the sugar box's 0.9839 → 0.9841, no other rendering moved; on the
+//! harder-condition variants the bleach bottle gains 0.006–0.011 IoU on all four. The narrow
+//! lines elsewhere: the sugar box's shaded corner, its side face a darker line one or two
+//! pixels wide beside the box, 0.9841 / 2.73 → 0.9848 / 2.60 mm, and under the tilted camera and
+//! the coloured light 3.18 and 3.20 → 2.67 and 2.51 mm; no other rendering moves. Taken on
+//! every side without the narrow-line test, it moved four renderings (the Rubik's cube −0.0014
+//! IoU, the bleach bottle's area past the truth's). It costs about 0.75 ms on the bleach bottle
+//! (a long flank walked every half pixel; 0.48 ms on the lit side alone), 0.27 ms on the banana
+//! (0.14) and 0.17 ms on the plate (measured alternately in one run of the stages example).
 
 /// Largest angle between a point's outward normal and the direction towards the light at which
 /// the point counts as lit.
@@ -45,14 +54,21 @@ pub const MIN_RAMP_PX: f64 = 3.0;
 /// Contour points over which the moves' median is taken.
 pub const MEDIAN_POINTS: usize = 7;
 
+/// Off the lit side, how far beyond a ramp's floor (pixels) the brightness must rise again ...
+pub const LINE_PX: f64 = 1.5;
+
+/// ... and by how much (units of the table's brightness spread) for the floor to be a line.
+pub const LINE_RISE_SIGMA: f32 = 2.0;
+
 /// `ring` (a closed contour, either orientation, about a pixel between points) with its points
-/// on lit flanks moved to the foot of their ramps (see the module's documentation); `s_at(x, y)`
+/// on flanks moved to the foot of their ramps (see the module's documentation); `s_at(x, y)`
 /// is the brightness relative to the table at a sub-pixel position, `None` where unknown (the
-/// walk stops there), `toward_light` a unit vector, `sigma` the table's brightness spread.
-pub fn extend_lit_flanks(
+/// walk stops there), `toward_light` a unit vector towards the trusted light (`None`: no side
+/// is lit, every floor must be a narrow line), `sigma` the table's brightness spread.
+pub fn extend_flanks(
     ring: &[[f64; 2]],
     s_at: &dyn Fn(f64, f64) -> Option<f32>,
-    toward_light: [f64; 2],
+    toward_light: Option<[f64; 2]>,
     sigma: f64,
 ) -> Vec<[f64; 2]> {
     let n = ring.len();
@@ -63,10 +79,12 @@ pub fn extend_lit_flanks(
     let normals = crate::geometry::outward_normals(ring);
     let moves: Vec<f64> = (0..n)
         .map(|i| match normals[i] {
-            Some(nrm) if nrm[0] * toward_light[0] + nrm[1] * toward_light[1] >= cos_lit => {
-                foot_of_ramp(ring[i], nrm, s_at, sigma as f32).unwrap_or(0.0)
+            Some(nrm) => {
+                let lit = toward_light.is_some_and(|l| nrm[0] * l[0] + nrm[1] * l[1] >= cos_lit);
+                let floor = if lit { Floor::AnyBelowTable } else { Floor::NarrowLine };
+                foot_of_ramp(ring[i], nrm, s_at, sigma as f32, floor).unwrap_or(0.0)
             }
-            _ => 0.0,
+            None => 0.0,
         })
         .collect();
     let half = MEDIAN_POINTS / 2;
@@ -89,8 +107,25 @@ pub fn extend_lit_flanks(
         .collect()
 }
 
-/// How far along `nrm` from `p` the foot of a lit flank's ramp lies, if the profile there is one.
-fn foot_of_ramp(p: [f64; 2], nrm: [f64; 2], s_at: &dyn Fn(f64, f64) -> Option<f32>, sigma: f32) -> Option<f64> {
+/// What a ramp's floor must be for [`foot_of_ramp`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Floor {
+    /// Below the table (the lit side: no cast shadow lies there).
+    AnyBelowTable,
+    /// Below the table, and a narrow line: the brightness rises again by [`LINE_RISE_SIGMA`]
+    /// within [`LINE_PX`] beyond it (any other side).
+    NarrowLine,
+}
+
+/// How far along `nrm` from `p` the foot of a flank's ramp lies, if the profile there is one
+/// whose floor is of the kind `floor` asks.
+fn foot_of_ramp(
+    p: [f64; 2],
+    nrm: [f64; 2],
+    s_at: &dyn Fn(f64, f64) -> Option<f32>,
+    sigma: f32,
+    kind: Floor,
+) -> Option<f64> {
     const STEP: f64 = 0.5;
     const IN: usize = (INSIDE_PX / STEP) as usize;
     const OUT: usize = (OUTSIDE_PX / STEP) as usize;
@@ -119,6 +154,13 @@ fn foot_of_ramp(p: [f64; 2], nrm: [f64; 2], s_at: &dyn Fn(f64, f64) -> Option<f3
     let floor = profile[best];
     if best == IN || floor >= 1.0 - 1.5 * sigma {
         return None;
+    }
+    if kind == Floor::NarrowLine {
+        let within = (LINE_PX / STEP) as usize;
+        let rises = |k: usize| sample(best + k).is_some_and(|s| s >= floor + LINE_RISE_SIGMA * sigma);
+        if !(1..=within).any(rises) {
+            return None;
+        }
     }
     // Inside: the plateau, the brightest of t ≤ −1.5 (all of it known), and the fall from it.
     for (k, s) in profile[..IN].iter_mut().enumerate() {
@@ -195,12 +237,37 @@ mod tests {
             d if d < 8.0 => 0.9,
             _ => 1.0,
         });
-        let moved = extend_lit_flanks(&square(), &s, [1.0, 0.0], 0.025);
+        let moved = extend_flanks(&square(), &s, Some([1.0, 0.0]), 0.025);
         let x = right_edge(&moved);
         assert!((74.0..=75.5).contains(&x), "edge at {x}");
         // Facing away from the light, nothing moves.
-        let away = extend_lit_flanks(&square(), &s, [-1.0, 0.0], 0.025);
+        let away = extend_flanks(&square(), &s, Some([-1.0, 0.0]), 0.025);
         assert_eq!(right_edge(&away), 70.0);
+    }
+
+    #[test]
+    fn off_the_lit_side_a_ramp_moves_only_to_a_narrow_line() {
+        // The same ramp down to 0.9 at x = 75, then a dark line one pixel wide (0.88) and the
+        // table: a contact line or a face seen edge on, not a shadow.
+        let line = right_side(|d| match d {
+            d if d < -4.0 => 1.4,
+            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
+            d if d < 6.0 => 0.88,
+            _ => 1.0,
+        });
+        for light in [Some([-1.0, 0.0]), Some([0.0, 1.0]), None] {
+            let x = right_edge(&extend_flanks(&square(), &line, light, 0.025));
+            assert!((74.0..=75.5).contains(&x), "light {light:?}: edge at {x}");
+        }
+        // The ramp's floor three pixels wide (a shadow's, say): it stays where it was when
+        // facing away from the light (the first test), and with no light trusted.
+        let wide = right_side(|d| match d {
+            d if d < -4.0 => 1.4,
+            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
+            d if d < 8.0 => 0.9,
+            _ => 1.0,
+        });
+        assert_eq!(right_edge(&extend_flanks(&square(), &wide, None, 0.025)), 70.0);
     }
 
     #[test]
@@ -212,13 +279,13 @@ mod tests {
             d => (1.0 - 0.01 * d.min(8.0)) as f32,
         });
         assert_eq!(
-            right_edge(&extend_lit_flanks(&square(), &step, [1.0, 0.0], 0.025)),
+            right_edge(&extend_flanks(&square(), &step, Some([1.0, 0.0]), 0.025)),
             70.0
         );
         // A wide ramp down to the table's own level: no contact line below it.
         let to_table = right_side(|d| (1.4 - 0.4 * ((d + 4.0) / 8.0).clamp(0.0, 1.0)) as f32);
         assert_eq!(
-            right_edge(&extend_lit_flanks(&square(), &to_table, [1.0, 0.0], 0.025)),
+            right_edge(&extend_flanks(&square(), &to_table, Some([1.0, 0.0]), 0.025)),
             70.0
         );
     }

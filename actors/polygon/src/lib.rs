@@ -16,7 +16,7 @@
 //! [`segment`] (background-model thresholding and morphology, on the frame reduced 2x),
 //! [`blob`] (choice of the object), [`shadow`] (grey parts told from shadows by how shadows look; [`distance`] to the blob),
 //! [`tint`] (faintly tinted grey parts told from shadows by the direction of their colour),
-//! [`refine`] (sub-pixel edge, at full resolution in a window around the object), [`flank`] (lit flanks falling away: the edge at their foot), [`geometry`] (Douglas–Peucker, orientation), [`Polygonizer`]
+//! [`refine`] (sub-pixel edge, at full resolution in a window around the object), [`flank`] (flanks falling away: the edge at the foot of their ramp), [`geometry`] (Douglas–Peucker, orientation), [`Polygonizer`]
 //! (the whole), and apart: [`metrics`] (IoU and Hausdorff against ground truth), [`calibrate`]
 //! (chessboard → homography), [`svg`] (overlay), [`baseline`] (plain Otsu-and-contour, for the
 //! benchmark's ratio).

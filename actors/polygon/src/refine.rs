@@ -75,9 +75,10 @@ const WINDOW_PX: i32 = 11;
 /// `(scale·u + (scale − 1)/2, …)` of the full one; `model` is the table model of the full
 /// image ([`TableModel::upscaled`]). The blob is upsampled (bilinear, cut at half) to the
 /// full-resolution window of its bounding box grown by `ROI_MARGIN`, and only that window is
-/// denoised (3x3 Gaussian) and turned into contrast `g` (`features::contrast_window`). With
-/// `toward_light` (a unit vector towards the trusted light, [`crate::shadow::LitSide`]), the lit
-/// flanks are then extended to the foot of their ramps ([`crate::flank`]).
+/// denoised (3x3 Gaussian) and turned into contrast `g` (`features::contrast_window`).
+/// The flanks are then extended to the foot of their ramps ([`crate::flank`]): on the side
+/// facing `toward_light` (a unit vector towards the trusted light, [`crate::shadow::LitSide`])
+/// down to any floor below the table, elsewhere down to a narrow dark line only.
 pub fn refine_outline(
     blob: &[u8],
     f: &Features,
@@ -130,16 +131,11 @@ pub fn refine_outline(
     contrast_window_into(&mut planes, bgr, model, rule, (fx0, fy0, rw, rh), Some(&band.reach));
     let min_tint = TINTED_INSIDE * rule.chroma;
     let refined = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness, min_tint);
-    let refined = refined.map(|(ring, count)| match toward_light {
-        // Lit flanks that fall away over a ramp: their edge at the ramp's foot.
-        Some(light) => {
-            let s_at = |x: f64, y: f64| brightness_at(&planes, &band.reach, rw, rh, x, y);
-            (
-                crate::flank::extend_lit_flanks(&ring, &s_at, light, f.sigma_brightness),
-                count,
-            )
-        }
-        None => (ring, count),
+    // Flanks that fall away over a ramp: their edge at the ramp's foot.
+    let refined = refined.map(|(ring, count)| {
+        let s_at = |x: f64, y: f64| brightness_at(&planes, &band.reach, rw, rh, x, y);
+        let sigma = f.sigma_brightness;
+        (crate::flank::extend_flanks(&ring, &s_at, toward_light, sigma), count)
     });
     PLANES.set(planes);
     let (ring, count) = refined?;
