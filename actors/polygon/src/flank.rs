@@ -25,7 +25,10 @@
 //!   shadow's floor is wider (the caster's height times the light's angular size).
 //!
 //! The moves are then replaced by their median over [`MEDIAN_POINTS`] neighbours along the
-//! contour, so that a lone noisy profile moves nothing. Measured on the YCB renderings: on the
+//! contour, so that a lone noisy profile moves nothing; a point faces the light when the mean of
+//! the normals over those points does (a pixel contour's own normals step by 45°, and along a
+//! flank near the cone's edge they flickered in and out of it: the bleach bottle's neck kept a
+//! notch, 4.10 → 4.04 mm with the mean). Measured on the YCB renderings: on the
 //! lit side the bleach bottle's IoU 0.9644 → 0.9748 (Hausdorff 4.16 → 4.10 mm: its worst points
 //! are a notch at the base's recess and the top of its right end, which falls towards the
 //! shadow side), the sugar box's 0.9839 → 0.9841, no other rendering moved; on the
@@ -77,17 +80,29 @@ pub fn extend_flanks(
     }
     let cos_lit = LIT_CONE_DEG.to_radians().cos();
     let normals = crate::geometry::outward_normals(ring);
+    let half = MEDIAN_POINTS / 2;
+    // Whether a point faces the light, by the contour's direction over the median's points: a
+    // pixel contour's own normals step by 45°, and where the contour runs near the cone's edge
+    // they flicker in and out of it (the bleach bottle's neck kept a notch, 4.10 mm).
+    let faces_light = |i: usize| {
+        toward_light.is_some_and(|l| {
+            let sum = (0..MEDIAN_POINTS)
+                .filter_map(|k| normals[(i + n + k - half) % n])
+                .fold([0.0, 0.0], |a, m| [a[0] + m[0], a[1] + m[1]]);
+            let len = sum[0].hypot(sum[1]);
+            len > 0.0 && (sum[0] * l[0] + sum[1] * l[1]) / len >= cos_lit
+        })
+    };
     let moves: Vec<f64> = (0..n)
         .map(|i| match normals[i] {
             Some(nrm) => {
-                let lit = toward_light.is_some_and(|l| nrm[0] * l[0] + nrm[1] * l[1] >= cos_lit);
+                let lit = faces_light(i);
                 let floor = if lit { Floor::AnyBelowTable } else { Floor::NarrowLine };
                 foot_of_ramp(ring[i], nrm, s_at, sigma as f32, floor).unwrap_or(0.0)
             }
             None => 0.0,
         })
         .collect();
-    let half = MEDIAN_POINTS / 2;
     let mut around = [0f64; MEDIAN_POINTS];
     (0..n)
         .map(|i| {
@@ -243,6 +258,30 @@ mod tests {
         // Facing away from the light, nothing moves.
         let away = extend_flanks(&square(), &s, Some([-1.0, 0.0]), 0.025);
         assert_eq!(right_edge(&away), 70.0);
+    }
+
+    #[test]
+    fn a_flank_near_the_lit_cones_edge_counts_as_lit_by_its_mean_direction() {
+        // The square's right side as a pixel contour would give it: its points 0, 0.6 and 1.2
+        // px right of x = 70 in turn, so that their normals swing by +8.5° and −16.7° about +x.
+        let mut ring = square();
+        for p in ring.iter_mut().filter(|p| p[0] == 70.0 && p[1] > 30.0 && p[1] < 70.0) {
+            p[0] += 0.6 * (p[1] as usize % 3) as f64;
+        }
+        // The lit-side profile of the first test, its floor three pixels wide (no line).
+        let s = right_side(|d| match d {
+            d if d < -4.0 => 1.4,
+            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
+            d if d < 8.0 => 0.9,
+            _ => 1.0,
+        });
+        // The light 76° off the side's direction, within the lit cone; most single normals
+        // lie beyond it, their mean does not.
+        for sign in [1.0, -1.0] {
+            let a = sign * 76f64.to_radians();
+            let x = right_edge(&extend_flanks(&ring, &s, Some([a.cos(), a.sin()]), 0.025));
+            assert!((74.0..=76.7).contains(&x), "light at {}°: edge at {x}", sign * 76.0);
+        }
     }
 
     #[test]

@@ -32,8 +32,8 @@ fn fixtures_meet_the_accuracy_targets() {
 /// like table or shadow: the neck and the shaded sides of a white bottle; see
 /// docs/vision.md). They must still give an
 /// outline no worse than these bounds, so a regression is caught; the rest must meet the targets.
-/// (The bleach bottle: 0.9748 / 4.10 mm since its lit flanks reach their foot, polygon::flank.)
-const KNOWN_GAPS: &[(&str, f64, f64)] = &[("021_bleach_cleanser", 0.97, 4.3)];
+/// (The bleach bottle: 0.9754 / 4.04 mm since its flanks reach their foot, polygon::flank.)
+const KNOWN_GAPS: &[(&str, f64, f64)] = &[("021_bleach_cleanser", 0.97, 4.25)];
 
 #[test]
 fn shared_ycb_renderings_meet_the_accuracy_targets() {
