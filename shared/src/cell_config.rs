@@ -333,7 +333,7 @@ impl Default for GraspSection {
             quality_tolerance: 0.1,
             scan_grasps: 1000,
             centres_per_grasp: 2,
-            max_candidates: 64,
+            max_candidates: 256,
             region_tol_mm: 0.05,
             seed: 1,
             robust: None,

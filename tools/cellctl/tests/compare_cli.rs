@@ -21,7 +21,7 @@ fn small_config() -> PathBuf {
         .unwrap()
         .replace("grasps = 10000 ", "grasps = 2000 ")
         .replace("spacing_mm = 1.0 ", "spacing_mm = 2.0 ")
-        .replace("max_candidates = 64 ", "max_candidates = 12 ");
+        .replace("max_candidates = 256 ", "max_candidates = 12 ");
     assert!(text.contains("grasps = 2000 ") && text.contains("max_candidates = 12 "));
     let p = dir.join("cell.toml");
     std::fs::write(&p, text).unwrap();
@@ -83,4 +83,35 @@ fn table_has_every_object_and_the_totals() {
         assert!(text.contains(name), "{name} missing:\n{text}");
     }
     assert!(text.contains("% less"), "{text}");
+}
+
+#[test]
+fn a_seed_sweep_pools_the_seeds_runs() {
+    // The small config's own seed is 1: the sweep's first run is the plain run.
+    let plain: Value = serde_json::from_str(&cellctl_compare(&["--json"])).unwrap();
+    let v: Value = serde_json::from_str(&cellctl_compare(&["--seeds", "1-2", "--json"])).unwrap();
+    let seeds = v["seeds"].as_array().unwrap();
+    assert_eq!(seeds.len(), 2, "{v}");
+    assert_eq!(seeds[0]["seed"], 1);
+    assert_eq!(seeds[0]["total"], plain["total"]);
+    for p in ["report", "ours"] {
+        let sum: f64 = seeds.iter().map(|s| s["total"][p]["time_s"].as_f64().unwrap()).sum();
+        assert!((v["pooled"][p]["time_s"].as_f64().unwrap() - sum).abs() < 1e-9, "{v}");
+    }
+    let text = cellctl_compare(&["--seeds", "1-2"]);
+    assert!(text.contains("pooled over 2 seeds"), "{text}");
+}
+
+#[test]
+fn a_backward_seed_range_is_refused_by_name() {
+    let out = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args(["compare", "--seeds", "5-2"])
+        .output()
+        .expect("cellctl runs");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--seeds") && err.contains("the first is after the last"),
+        "{err}"
+    );
 }

@@ -177,6 +177,77 @@ impl Comparison {
     }
 }
 
+/// One seed's totals in a [`SeedSweep`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SeedTotals {
+    /// `[grasp] seed`.
+    pub seed: u64,
+    /// The queue's totals with that seed.
+    pub total: Totals,
+    /// Their cut, percent.
+    pub cut_percent: f64,
+}
+
+/// The same queue compared with several grasp-search seeds (`cellctl compare --seeds`): a
+/// single seed's cut swings by about ±9 points (which near-best grasps the search draws decides
+/// which finger-keeping centres exist), so the figure to quote is the pooled one.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SeedSweep {
+    /// Each seed's totals, in the order given.
+    pub seeds: Vec<SeedTotals>,
+    /// The totals summed over the seeds.
+    pub pooled: Totals,
+    /// The cut of the pooled times, percent.
+    pub pooled_cut_percent: f64,
+    /// Mean of the seeds' cuts, percent.
+    pub mean_cut_percent: f64,
+    /// Sample standard deviation of the seeds' cuts, percent (0 with one seed).
+    pub sd_cut_percent: f64,
+    /// Smallest and largest of the seeds' cuts, percent.
+    pub range_cut_percent: [f64; 2],
+}
+
+impl SeedSweep {
+    /// Pool `(seed, totals)` pairs (at least one).
+    pub fn new(seeds: &[(u64, Totals)]) -> Self {
+        assert!(!seeds.is_empty(), "a sweep needs a seed");
+        let seeds: Vec<SeedTotals> = seeds
+            .iter()
+            .map(|&(seed, total)| SeedTotals {
+                seed,
+                total,
+                cut_percent: cut_percent(total.report.time_s, total.ours.time_s),
+            })
+            .collect();
+        let mut pooled = Totals::default();
+        for s in &seeds {
+            pooled.report.presses += s.total.report.presses;
+            pooled.report.time_s += s.total.report.time_s;
+            pooled.ours.presses += s.total.ours.presses;
+            pooled.ours.time_s += s.total.ours.time_s;
+        }
+        let cuts: Vec<f64> = seeds.iter().map(|s| s.cut_percent).collect();
+        let n = cuts.len() as f64;
+        let mean = cuts.iter().sum::<f64>() / n;
+        let var = if cuts.len() > 1 {
+            cuts.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / (n - 1.0)
+        } else {
+            0.0
+        };
+        Self {
+            pooled_cut_percent: cut_percent(pooled.report.time_s, pooled.ours.time_s),
+            mean_cut_percent: mean,
+            sd_cut_percent: var.sqrt(),
+            range_cut_percent: [
+                cuts.iter().copied().fold(f64::INFINITY, f64::min),
+                cuts.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            ],
+            pooled,
+            seeds,
+        }
+    }
+}
+
 /// `100 (1 − ours / report)`, 0 when the report's time is 0.
 pub fn cut_percent(report_s: f64, ours_s: f64) -> f64 {
     if report_s > 0.0 {
@@ -409,4 +480,82 @@ pub fn table(c: &Comparison) -> String {
         let _ = writeln!(s, "skipped {} ({}): {}", k.name, k.stage, k.error);
     }
     s
+}
+
+/// The text form of a [`SeedSweep`]: a line per seed, then the pooled totals and the spread.
+pub fn sweep_table(w: &SeedSweep) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:>6} | {:>7} {:>9} | {:>7} {:>9} | {:>6}",
+        "seed", "presses", "report s", "presses", "ours s", "cut"
+    );
+    for k in &w.seeds {
+        let _ = writeln!(
+            s,
+            "{:>6} | {:>7} {:>9.2} | {:>7} {:>9.2} | {:>5.1}%",
+            k.seed,
+            k.total.report.presses,
+            k.total.report.time_s,
+            k.total.ours.presses,
+            k.total.ours.time_s,
+            k.cut_percent
+        );
+    }
+    let _ = writeln!(
+        s,
+        "pooled over {} seeds: report {:.2} s ({} presses), ours {:.2} s ({} presses), {:.1}% less; \
+         the seeds' cuts: mean {:.1}%, standard deviation {:.1}, range {:.1}% to {:.1}%",
+        w.seeds.len(),
+        w.pooled.report.time_s,
+        w.pooled.report.presses,
+        w.pooled.ours.time_s,
+        w.pooled.ours.presses,
+        w.pooled_cut_percent,
+        w.mean_cut_percent,
+        w.sd_cut_percent,
+        w.range_cut_percent[0],
+        w.range_cut_percent[1]
+    );
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn totals(report: (usize, f64), ours: (usize, f64)) -> Totals {
+        Totals {
+            report: Total {
+                presses: report.0,
+                time_s: report.1,
+            },
+            ours: Total {
+                presses: ours.0,
+                time_s: ours.1,
+            },
+        }
+    }
+
+    #[test]
+    fn a_sweep_pools_the_times_and_spreads_the_seeds_cuts() {
+        // Cuts of 50 % and 10 %: pooled (100 + 300 − 50 − 270) / 400 = 20 %, mean 30 %.
+        let w = SeedSweep::new(&[(3, totals((4, 100.0), (2, 50.0))), (9, totals((6, 300.0), (5, 270.0)))]);
+        assert_eq!(w.seeds.iter().map(|s| s.seed).collect::<Vec<_>>(), [3, 9]);
+        assert_eq!(w.pooled, totals((10, 400.0), (7, 320.0)));
+        assert!((w.pooled_cut_percent - 20.0).abs() < 1e-12);
+        assert!((w.mean_cut_percent - 30.0).abs() < 1e-12);
+        assert!((w.sd_cut_percent - 800f64.sqrt()).abs() < 1e-9);
+        let [lo, hi] = w.range_cut_percent;
+        assert!((lo - 10.0).abs() < 1e-9 && (hi - 50.0).abs() < 1e-9, "{lo} {hi}");
+        let text = sweep_table(&w);
+        assert!(
+            text.contains("pooled over 2 seeds") && text.contains("20.0% less"),
+            "{text}"
+        );
+        // One seed: no spread.
+        let one = SeedSweep::new(&[(1, totals((2, 10.0), (1, 5.0)))]);
+        assert_eq!((one.sd_cut_percent, one.pooled_cut_percent), (0.0, 50.0));
+    }
 }
