@@ -255,6 +255,25 @@ fn sobel_at(p: &[f32], w: usize, h: usize, u: usize, v: usize) -> f32 {
 }
 
 #[cfg(test)]
+impl Features {
+    /// Features of a `w x h` test scene whose brightness is `s(u)` along every row (no chroma),
+    /// with the table's spread of a typical frame.
+    pub(crate) fn of_columns(w: usize, h: usize, s: impl Fn(usize) -> f32) -> Self {
+        Self {
+            width: w,
+            height: h,
+            brightness: (0..w * h).map(|i| s(i % w)).collect(),
+            chroma: vec![0.0; w * h],
+            texture_median: 0.01,
+            sigma_texture: 0.005,
+            sigma_brightness: 0.025,
+            chroma_median: 0.005,
+            sigma_chroma: 0.003,
+        }
+    }
+}
+
+#[cfg(test)]
 mod tests {
     use super::*;
 

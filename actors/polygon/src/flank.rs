@@ -234,6 +234,17 @@ mod tests {
         }
     }
 
+    /// Beside the square's right side: its plateau 1.4 to x = 66, a ramp down to 0.9 at x = 75,
+    /// then `floor` to `x = 70 + floor_end`, the table (1.0) beyond.
+    fn ramp_to(floor: f32, floor_end: f64) -> impl Fn(f64, f64) -> Option<f32> {
+        right_side(move |d| match d {
+            d if d < -4.0 => 1.4,
+            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
+            d if d < floor_end => floor,
+            _ => 1.0,
+        })
+    }
+
     /// The largest x of the moved ring on the rows 40..60.
     fn right_edge(ring: &[[f64; 2]]) -> f64 {
         ring.iter()
@@ -246,12 +257,7 @@ mod tests {
     fn a_lit_flank_ramp_moves_the_edge_to_its_foot() {
         // The plateau 1.4 to x = 66, a ramp down to a floor of 0.9 at x = 75, the table (1.0)
         // from x = 78; the light from +x.
-        let s = right_side(|d| match d {
-            d if d < -4.0 => 1.4,
-            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
-            d if d < 8.0 => 0.9,
-            _ => 1.0,
-        });
+        let s = ramp_to(0.9, 8.0);
         let moved = extend_flanks(&square(), &s, Some([1.0, 0.0]), 0.025);
         let x = right_edge(&moved);
         assert!((74.0..=75.5).contains(&x), "edge at {x}");
@@ -269,12 +275,7 @@ mod tests {
             p[0] += 0.6 * (p[1] as usize % 3) as f64;
         }
         // The lit-side profile of the first test, its floor three pixels wide (no line).
-        let s = right_side(|d| match d {
-            d if d < -4.0 => 1.4,
-            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
-            d if d < 8.0 => 0.9,
-            _ => 1.0,
-        });
+        let s = ramp_to(0.9, 8.0);
         // The light 76° off the side's direction, within the lit cone; most single normals
         // lie beyond it, their mean does not.
         for sign in [1.0, -1.0] {
@@ -288,24 +289,14 @@ mod tests {
     fn off_the_lit_side_a_ramp_moves_only_to_a_narrow_line() {
         // The same ramp down to 0.9 at x = 75, then a dark line one pixel wide (0.88) and the
         // table: a contact line or a face seen edge on, not a shadow.
-        let line = right_side(|d| match d {
-            d if d < -4.0 => 1.4,
-            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
-            d if d < 6.0 => 0.88,
-            _ => 1.0,
-        });
+        let line = ramp_to(0.88, 6.0);
         for light in [Some([-1.0, 0.0]), Some([0.0, 1.0]), None] {
             let x = right_edge(&extend_flanks(&square(), &line, light, 0.025));
             assert!((74.0..=75.5).contains(&x), "light {light:?}: edge at {x}");
         }
         // The ramp's floor three pixels wide (a shadow's, say): it stays where it was when
         // facing away from the light (the first test), and with no light trusted.
-        let wide = right_side(|d| match d {
-            d if d < -4.0 => 1.4,
-            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
-            d if d < 8.0 => 0.9,
-            _ => 1.0,
-        });
+        let wide = ramp_to(0.9, 8.0);
         assert_eq!(right_edge(&extend_flanks(&square(), &wide, None, 0.025)), 70.0);
     }
 

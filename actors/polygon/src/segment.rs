@@ -321,19 +321,8 @@ mod tests {
             20..26 => 0.6,
             _ => 1.0,
         };
-        let f = Features {
-            width: w,
-            height: h,
-            brightness: (0..w * h).map(|i| s(i % w)).collect(),
-            chroma: vec![0.0; w * h],
-            texture_median: 0.01,
-            sigma_texture: 0.005,
-            sigma_brightness: 0.025,
-            chroma_median: 0.005,
-            sigma_chroma: 0.003,
-        };
         let raw = (0..w * h).map(|i| if i % w < 8 { 255 } else { 0 }).collect();
-        (raw, f)
+        (raw, Features::of_columns(w, h, s))
     }
 
     #[test]

@@ -822,20 +822,8 @@ mod tests {
     /// Features of a `w x h` image whose brightness is `s(u)` along every row (no chroma), with
     /// the table's spread of a typical frame, and a blob on the columns `u < 10`.
     fn scene(w: usize, h: usize, s: impl Fn(usize) -> f32) -> (Vec<u8>, Features) {
-        let brightness: Vec<f32> = (0..w * h).map(|i| s(i % w)).collect();
         let blob = (0..w * h).map(|i| if i % w < 10 { 255 } else { 0 }).collect();
-        let f = Features {
-            width: w,
-            height: h,
-            brightness,
-            chroma: vec![0.0; w * h],
-            texture_median: 0.01,
-            sigma_texture: 0.005,
-            sigma_brightness: 0.025,
-            chroma_median: 0.005,
-            sigma_chroma: 0.003,
-        };
-        (blob, f)
+        (blob, Features::of_columns(w, h, s))
     }
 
     /// A 40 x 30 scene: table, a bright blob on `u < 10` for rows `10..20`, and beside it on
