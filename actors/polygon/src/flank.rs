@@ -41,8 +41,8 @@
 //! (a long flank walked every half pixel; 0.48 ms on the lit side alone), 0.27 ms on the banana
 //! (0.14) and 0.17 ms on the plate (measured alternately in one run of the stages example).
 
-/// Largest angle between a point's outward normal and the direction towards the light at which
-/// the point counts as lit.
+/// Largest angle between the mean outward normal around a point (over [`MEDIAN_POINTS`]) and the
+/// direction towards the light at which the point counts as lit.
 pub const LIT_CONE_DEG: f64 = 78.0;
 
 /// How far inside the edge (pixels) the object's plateau is looked for.
