@@ -80,14 +80,15 @@ pub fn extend_flanks(
     }
     let cos_lit = LIT_CONE_DEG.to_radians().cos();
     let normals = crate::geometry::outward_normals(ring);
-    let half = MEDIAN_POINTS / 2;
+    // The contour points of the median's window around point i.
+    let window = |i: usize| (0..MEDIAN_POINTS).map(move |k| (i + n + k - MEDIAN_POINTS / 2) % n);
     // Whether a point faces the light, by the contour's direction over the median's points: a
     // pixel contour's own normals step by 45°, and where the contour runs near the cone's edge
     // they flicker in and out of it (the bleach bottle's neck kept a notch, 4.10 mm).
     let faces_light = |i: usize| {
         toward_light.is_some_and(|l| {
-            let sum = (0..MEDIAN_POINTS)
-                .filter_map(|k| normals[(i + n + k - half) % n])
+            let sum = window(i)
+                .filter_map(|j| normals[j])
                 .fold([0.0, 0.0], |a, m| [a[0] + m[0], a[1] + m[1]]);
             let len = sum[0].hypot(sum[1]);
             len > 0.0 && (sum[0] * l[0] + sum[1] * l[1]) / len >= cos_lit
@@ -106,14 +107,14 @@ pub fn extend_flanks(
     let mut around = [0f64; MEDIAN_POINTS];
     (0..n)
         .map(|i| {
-            for (k, a) in around.iter_mut().enumerate() {
-                *a = moves[(i + n + k - half) % n];
+            for (a, j) in around.iter_mut().zip(window(i)) {
+                *a = moves[j];
             }
             if around.iter().all(|&m| m == 0.0) {
                 return ring[i];
             }
             around.sort_by(f64::total_cmp);
-            let t = around[half];
+            let t = around[MEDIAN_POINTS / 2];
             match normals[i] {
                 Some(nrm) if t > 0.0 => [ring[i][0] + t * nrm[0], ring[i][1] + t * nrm[1]],
                 _ => ring[i],

@@ -150,6 +150,14 @@ pub struct Total {
     pub time_s: f64,
 }
 
+impl Total {
+    /// Add `other`'s presses and time.
+    pub fn add(&mut self, other: Total) {
+        self.presses += other.presses;
+        self.time_s += other.time_s;
+    }
+}
+
 /// Both totals.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct Totals {
@@ -221,10 +229,8 @@ impl SeedSweep {
             .collect();
         let mut pooled = Totals::default();
         for s in &seeds {
-            pooled.report.presses += s.total.report.presses;
-            pooled.report.time_s += s.total.report.time_s;
-            pooled.ours.presses += s.total.ours.presses;
-            pooled.ours.time_s += s.total.ours.time_s;
+            pooled.report.add(s.total.report);
+            pooled.ours.add(s.total.ours);
         }
         let cuts: Vec<f64> = seeds.iter().map(|s| s.cut_percent).collect();
         let n = cuts.len() as f64;
@@ -417,8 +423,10 @@ pub fn compare(jobs: &[Job], setup: &Setup) -> Result<Comparison, CompareError> 
             limits: set.limits.clone(),
         };
         for (t, l) in [(&mut out.total.report, &report), (&mut out.total.ours, &ours)] {
-            t.presses += l.presses;
-            t.time_s += l.time_s;
+            t.add(Total {
+                presses: l.presses,
+                time_s: l.time_s,
+            });
         }
         out.objects.push(ObjectComparison {
             name: job.name.clone(),
