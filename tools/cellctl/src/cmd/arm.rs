@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use arm::plan::{Cell, StepKind};
 use clap::Args as ClapArgs;
-use planner::{Method, PlanOptions, Problem, ProblemFile};
+use planner::{Method, ProblemFile};
 use std::path::PathBuf;
 
 /// Plan the adjustment procedure of a PROBLEM.json, then the arm's motions against the
@@ -19,7 +19,8 @@ pub struct Args {
     /// Planner method: paper, exact, time.
     #[arg(long, default_value = "exact")]
     method: Method,
-    /// Cell configuration ([cell_geometry], [arm], [time_model]); embedded defaults when omitted.
+    /// Cell configuration ([cell_geometry], [arm], [time_model], which a `time_model` in
+    /// PROBLEM.json overrides, as for `cellctl plan`); embedded defaults when omitted.
     #[arg(long)]
     config: Option<PathBuf>,
     /// Print the motion plan as JSON.
@@ -31,12 +32,8 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let cfg = super::load_cell_config(args.config.as_deref())?;
     let file = ProblemFile::load(&args.problem)?;
-    let options = PlanOptions::from_config(&cfg);
-    let problem = Problem {
-        hand: file.spec(),
-        start: file.start.clone(),
-        target: file.target.clone(),
-    };
+    let options = file.options(&cfg);
+    let problem = file.problem();
     let plan = planner::plan(&problem, args.method, &options).with_context(|| format!("{}", args.problem.display()))?;
     let cell = Cell {
         geom: &cfg.cell_geometry,
@@ -44,7 +41,12 @@ pub fn run(args: Args) -> Result<()> {
         hand: &problem.hand,
     };
     let start = cfg.cell_geometry.photo_pose;
-    let motions = cell.plan_procedure(&start, &problem.start, &plan.instructions, cfg.time_model.motor_mm_s)?;
+    let motions = cell.plan_procedure(
+        &start,
+        &problem.start,
+        &plan.instructions,
+        options.time_model.motor_mm_s,
+    )?;
     arm::validate::validate_plan(&cell, &motions, &plan.instructions)
         .context("the independent validator rejects the motion plan")?;
     if args.json {
@@ -57,7 +59,9 @@ pub fn run(args: Args) -> Result<()> {
         motions.steps.len(),
         motions.duration_s,
         motions.arm_duration_s(),
-        cfg.time_model.duration(&problem.start.theta_deg, &plan.instructions)
+        options
+            .time_model
+            .duration(&problem.start.theta_deg, &plan.instructions)
     );
     println!(
         "{:>4} {:>4}  {:<9} {:>9} {:>9} {:>7} {:>8} {:>6}",

@@ -2,9 +2,8 @@
 
 use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
-use planner::{Method, PlanOptions, Problem, ProblemFile};
+use planner::{Method, ProblemFile};
 use std::path::PathBuf;
-use std::time::Duration;
 
 /// Plan the adjustment procedure from `start` to `target` of a PROBLEM.json.
 #[derive(ClapArgs)]
@@ -29,16 +28,8 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let cell = super::load_cell_config(args.config.as_deref())?;
     let file = ProblemFile::load(&args.problem)?;
-    let options = PlanOptions {
-        time_model: file.time_model.unwrap_or(cell.time_model),
-        budget: Duration::from_millis(cell.planner.exact_budget_ms),
-        snap_mm: planner::half_step_mm(&cell),
-    };
-    let problem = Problem {
-        hand: file.spec(),
-        start: file.start.clone(),
-        target: file.target.clone(),
-    };
+    let options = file.options(&cell);
+    let problem = file.problem();
     let plan = planner::plan(&problem, args.method, &options).with_context(|| format!("{}", args.problem.display()))?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
