@@ -37,6 +37,32 @@ pub enum CorruptionKind {
         /// The number found.
         found: u64,
     },
+    /// Records acknowledged are not stored: the journal's tip file (journal-store's
+    /// `tip`) witnesses record `tip`, and the journal ends before it. sled recovers its log
+    /// only up to the first stretch that does not verify: a damaged or replaced `db` file.
+    #[error(
+        "records {first} to {tip} are missing: the tip file witnesses record {tip} as acknowledged, and the \
+         journal ends before it (sled recovered its log only this far: the db file is damaged or was replaced)"
+    )]
+    MissingTail {
+        /// The first missing sequence number.
+        first: u64,
+        /// The last record acknowledged, by the tip file.
+        tip: u64,
+    },
+    /// The record stored at the tip's sequence number is not the one acknowledged.
+    #[error(
+        "record {seq} has checksum {stored:#010x}, the tip file witnesses {witnessed:#010x} (the db file is damaged \
+         or was replaced)"
+    )]
+    TipMismatch {
+        /// The sequence number.
+        seq: u64,
+        /// The checksum stored in the record.
+        stored: u32,
+        /// The checksum the tip file holds.
+        witnessed: u32,
+    },
     /// The record stored under key `seq` says it is another sequence number.
     #[error("the record under key {key} carries sequence number {inner}")]
     KeyMismatch {

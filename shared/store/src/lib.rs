@@ -36,6 +36,7 @@ mod error;
 mod read_view;
 mod scan;
 mod store;
+mod tip;
 
 pub use durability::Durability;
 pub use error::StoreError;
@@ -43,6 +44,7 @@ pub use read_view::ReadView;
 pub use scan::Finding;
 pub use shared::journal::CellState;
 pub use store::{
-    JournalStore, LOCK_WAIT, OpenOptions, OpenReport, QUARANTINE_TREE, Quarantined, RECORDS_TREE, Recovery, Truncation,
-    open_sled,
+    JournalStore, LOCK_FILE, LOCK_WAIT, OpenOptions, OpenReport, QUARANTINE_TREE, Quarantined, RECORDS_TREE, Recovery,
+    Truncation, open_sled,
 };
+pub use tip::{TIP_FILE, Unreadable};

@@ -8,7 +8,7 @@
 //! checks every record that remains).
 
 use crate::StoreError;
-use crate::scan::{Finding, scan};
+use crate::scan::{Finding, Scan, scan};
 use crate::store::RECORDS_TREE;
 use shared::journal::{CellState, Record};
 use std::path::{Path, PathBuf};
@@ -52,29 +52,37 @@ fn copy_dir(from: &Path, to: &Path) -> Result<(), StoreError> {
     Ok(())
 }
 
+/// Verify and fold the journal in `dir` (which must hold sled's `db` file) on a snapshot
+/// copy, `each` seeing every good record: sled writes to its files on open, even to a
+/// damaged `db` file (it rewrites what it cannot read), so a journal is checked this way
+/// before anything opens it in place ([`crate::JournalStore::open`]).
+pub(crate) fn scan_copy(dir: &Path, each: impl FnMut(&Record)) -> Result<Scan, StoreError> {
+    if !dir.join("db").is_file() {
+        return Err(StoreError::Io {
+            path: dir.to_path_buf(),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "no sled journal here (no `db` file)"),
+        });
+    }
+    let tmp = tempfile::tempdir().map_err(|source| StoreError::Io {
+        path: std::env::temp_dir(),
+        source,
+    })?;
+    let copy = tmp.path().join("journal");
+    // The tip first: it is written only after its record is durable, so a tip read before
+    // the rest never names a record the copy lacks, however the cell appends meanwhile.
+    let tip = crate::tip::read(dir)?;
+    copy_dir(dir, &copy)?;
+    let sled_err = |source| StoreError::sled(dir, source);
+    let db = sled::Config::new().path(&copy).open().map_err(sled_err)?;
+    let tree = db.open_tree(RECORDS_TREE).map_err(sled_err)?;
+    scan(dir, &tree, tip.map(|(_, m)| m), each)
+}
+
 impl ReadView {
     /// Snapshot, verify and fold the journal in `dir` (which must exist).
     pub fn open(dir: &Path) -> Result<Self, StoreError> {
-        if !dir.join("db").is_file() {
-            return Err(StoreError::Io {
-                path: dir.to_path_buf(),
-                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no sled journal here (no `db` file)"),
-            });
-        }
-        let tmp = tempfile::tempdir().map_err(|source| StoreError::Io {
-            path: std::env::temp_dir(),
-            source,
-        })?;
-        let copy = tmp.path().join("journal");
-        copy_dir(dir, &copy)?;
-        let sled_err = |source| StoreError::Sled {
-            dir: dir.to_path_buf(),
-            source,
-        };
-        let db = sled::Config::new().path(&copy).open().map_err(sled_err)?;
-        let tree = db.open_tree(RECORDS_TREE).map_err(sled_err)?;
         let mut records = Vec::new();
-        let s = scan(dir, &tree, |r| records.push(r.clone()))?;
+        let s = scan_copy(dir, |r| records.push(r.clone()))?;
         Ok(Self {
             records,
             finding: s.finding,

@@ -1,7 +1,8 @@
 //! Streaming a records tree through the verifier and the fold.
 
 use crate::StoreError;
-use shared::journal::{CellState, Corruption, Record, TransitionError, Verifier};
+use crate::tip::Mark;
+use shared::journal::{CellState, Corruption, CorruptionKind, Record, TransitionError, Verifier};
 use std::path::Path;
 
 /// What verification of a stored journal found: a record that does not verify, or one
@@ -32,6 +33,15 @@ impl Finding {
         }
     }
 
+    /// Whether it is damage to sled's file itself, which per-record checks cannot see: the
+    /// journal ends before its tip, or the record at the tip is another one.
+    pub fn is_file_damage(&self) -> bool {
+        matches!(self, Finding::Corrupt(c) if matches!(
+            c.kind,
+            CorruptionKind::MissingTail { .. } | CorruptionKind::TipMismatch { .. }
+        ))
+    }
+
     /// Last good sequence number before it (0: none).
     pub fn last_good(&self) -> u64 {
         match self {
@@ -51,27 +61,47 @@ pub(crate) struct Scan {
     pub(crate) finding: Option<Finding>,
     /// Keys from the first bad entry to the end.
     pub(crate) bad_keys: Vec<sled::IVec>,
+    /// The mark of the last good record ([`Mark::default`] for none).
+    pub(crate) last: Mark,
 }
 
-/// Verify and fold every entry of `tree`; `each` sees every good record.
-pub(crate) fn scan(dir: &Path, tree: &sled::Tree, mut each: impl FnMut(&Record)) -> Result<Scan, StoreError> {
+/// Verify and fold every entry of `tree`; `each` sees every good record. With `tip` (the
+/// journal's tip file, [`crate::tip`]), the journal must also reach it: the record at its
+/// sequence number must carry its checksum, and a journal that ends before it is corrupt
+/// from the first missing record on.
+pub(crate) fn scan(
+    dir: &Path,
+    tree: &sled::Tree,
+    tip: Option<Mark>,
+    mut each: impl FnMut(&Record),
+) -> Result<Scan, StoreError> {
     let mut verifier = Verifier::new();
     let mut out = Scan {
         state: CellState::new(),
         records: 0,
         finding: None,
         bad_keys: Vec::new(),
+        last: Mark::default(),
     };
     for item in tree.iter() {
-        let (k, v) = item.map_err(|source| StoreError::Sled {
-            dir: dir.to_path_buf(),
-            source,
-        })?;
+        let (k, v) = item.map_err(|source| StoreError::sled(dir, source))?;
         if out.finding.is_some() {
             out.bad_keys.push(k);
             continue;
         }
         let checked = verifier.push_raw(&k, &v).map_err(Finding::from).and_then(|r| {
+            let mark = Mark::of(r.seq, &v);
+            if let Some(t) = tip.filter(|t| t.seq == r.seq && t.crc != mark.crc) {
+                return Err(Finding::Corrupt(Corruption {
+                    seq: r.seq,
+                    last_good: out.state.last_seq,
+                    kind: CorruptionKind::TipMismatch {
+                        seq: r.seq,
+                        stored: mark.crc,
+                        witnessed: t.crc,
+                    },
+                }));
+            }
             out.state.apply(&r).map(|()| r).map_err(|error| Finding::Inconsistent {
                 seq: out.state.next_seq(),
                 last_good: out.state.last_seq,
@@ -81,6 +111,7 @@ pub(crate) fn scan(dir: &Path, tree: &sled::Tree, mut each: impl FnMut(&Record))
         match checked {
             Ok(r) => {
                 out.records += 1;
+                out.last = Mark::of(r.seq, &v);
                 each(&r);
             }
             Err(f) => {
@@ -88,6 +119,14 @@ pub(crate) fn scan(dir: &Path, tree: &sled::Tree, mut each: impl FnMut(&Record))
                 out.bad_keys.push(k);
             }
         }
+    }
+    if let Some(t) = tip.filter(|t| out.finding.is_none() && t.seq > out.state.last_seq) {
+        let first = out.state.last_seq + 1;
+        out.finding = Some(Finding::Corrupt(Corruption {
+            seq: first,
+            last_good: out.state.last_seq,
+            kind: CorruptionKind::MissingTail { first, tip: t.seq },
+        }));
     }
     Ok(out)
 }

@@ -4,6 +4,7 @@
 use crate::StoreError;
 use crate::durability::{Durability, Syncer};
 use crate::scan::{Finding, scan};
+use crate::tip::{Mark, Tip};
 use shared::journal::{CellState, Corruption, CorruptionKind, Event, Record};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -73,6 +74,9 @@ pub struct JournalStore {
     records: sled::Tree,
     durability: Durability,
     syncer: Syncer,
+    tip: Tip,
+    /// The directory's lock ([`LOCK_FILE`]), released on drop.
+    _lock: std::fs::File,
     state: CellState,
     poisoned: bool,
 }
@@ -83,7 +87,52 @@ fn now_unix_ms() -> u64 {
         .map_or(0, |d| d.as_millis() as u64)
 }
 
-/// How long [`JournalStore::open`] waits for sled's directory lock.
+/// Name of the journal directory's lock file.
+pub const LOCK_FILE: &str = "lock";
+
+/// Take the exclusive lock of the journal directory `dir` (created if missing), waiting up to
+/// [`LOCK_WAIT`]; held by the open file returned.
+fn lock_dir(dir: &Path) -> Result<std::fs::File, StoreError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| StoreError::Io { path, source }
+    };
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let path = dir.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(io(&path))?;
+    let deadline = Instant::now() + LOCK_WAIT;
+    loop {
+        match file.try_lock() {
+            Ok(()) => return Ok(file),
+            Err(std::fs::TryLockError::WouldBlock) if Instant::now() < deadline => {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Err(std::fs::TryLockError::WouldBlock) => return Err(StoreError::Held { lock: path }),
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(&path)(e)),
+        }
+    }
+}
+
+/// Copy sled's `db` file of `dir`, byte for byte and synced, to `db.damaged-<marker_seq>`
+/// beside it; the copy's path.
+fn keep_damaged_db(dir: &Path, marker_seq: u64) -> Result<PathBuf, StoreError> {
+    let from = dir.join("db");
+    let to = dir.join(format!("db.damaged-{marker_seq}"));
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| StoreError::Io { path, source }
+    };
+    std::fs::copy(&from, &to).map_err(io(&from))?;
+    std::fs::File::open(&to).and_then(|f| f.sync_all()).map_err(io(&to))?;
+    Ok(to)
+}
+
+/// How long [`JournalStore::open`] waits for the directory's lock ([`LOCK_FILE`]) and for sled's.
 pub const LOCK_WAIT: Duration = Duration::from_secs(2);
 
 /// Open sled, waiting up to [`LOCK_WAIT`] for its lock: after a `JournalStore` (or a
@@ -106,13 +155,48 @@ impl JournalStore {
     /// Open (or create) the journal in `dir`: verify every record and fold it. On a
     /// problem, refuse or truncate as `options.recovery` says.
     pub fn open(dir: &Path, options: OpenOptions) -> Result<(Self, OpenReport), StoreError> {
-        let sled_err = |source| StoreError::Sled {
-            dir: dir.to_path_buf(),
-            source,
+        let sled_err = |source| StoreError::sled(dir, source);
+        // The directory's own lock, held for the store's life: nothing appends between the
+        // check on a copy below and sled's open in place.
+        let lock = lock_dir(dir)?;
+        // An existing journal is verified on a snapshot copy: sled writes on open, even to
+        // a damaged file (it rewrites what it cannot read), and a refused journal must be
+        // left as it was. Opened in place, sled recovers the same bytes the same way, so the
+        // copy's fold is the journal's.
+        let mut kept = None;
+        let checked = if dir.join("db").is_file() {
+            let checked = crate::read_view::scan_copy(dir, |_| {})?;
+            if let Some(finding) = &checked.finding {
+                if options.recovery == Recovery::Refuse {
+                    return Err(StoreError::Corrupt {
+                        dir: dir.to_path_buf(),
+                        finding: finding.clone(),
+                        bad_entries: checked.bad_keys.len() as u64,
+                    });
+                }
+                if finding.is_file_damage() {
+                    // What sled no longer reads may still be in the file's bytes: kept as
+                    // they are, before sled rewrites them.
+                    kept = Some(keep_damaged_db(dir, finding.last_good() + 1)?);
+                }
+            }
+            Some(checked)
+        } else {
+            None
         };
+        let witnessed = crate::tip::read(dir)?;
         let db = open_sled(dir).map_err(sled_err)?;
         let records = db.open_tree(RECORDS_TREE).map_err(sled_err)?;
-        let scanned = scan(dir, &records, |_| {})?;
+        let scanned = match checked {
+            Some(c) => c,
+            // A new journal (no tip either): nothing to check.
+            None => scan(dir, &records, None, |_| {})?,
+        };
+        let tip = match witnessed {
+            Some((generation, _)) => Tip::open(dir, generation)?,
+            // A new journal, or one from before the tip file: witnessed from here on.
+            None => Tip::create(dir, scanned.last)?,
+        };
         let syncer = Syncer::new(dir)?;
         let mut store = Self {
             dir: dir.to_path_buf(),
@@ -120,6 +204,8 @@ impl JournalStore {
             records,
             durability: options.durability,
             syncer,
+            tip,
+            _lock: lock,
             state: scanned.state,
             poisoned: false,
         };
@@ -129,21 +215,21 @@ impl JournalStore {
         };
         if let Some(finding) = scanned.finding {
             let dropped = scanned.bad_keys.len() as u64;
-            if options.recovery == Recovery::Refuse {
-                return Err(StoreError::Corrupt {
-                    dir: dir.to_path_buf(),
-                    finding,
-                    bad_entries: dropped,
-                });
-            }
             let marker_seq = store.state.next_seq();
+            let mut reason = finding.to_string();
+            if let Some(kept) = &kept {
+                reason = format!("{reason}; the damaged db file is kept as {}", kept.display());
+            }
             store.quarantine(marker_seq, &scanned.bad_keys)?;
             store.append(Event::JournalTruncated {
                 last_good_seq: finding.last_good(),
                 first_bad_seq: finding.seq(),
                 dropped,
-                reason: finding.to_string(),
+                reason,
             })?;
+            // The tip goes back to the marker: durable now, or the next open would find the
+            // journal short of the old tip again.
+            store.tip.sync()?;
             report.truncation = Some(Truncation {
                 finding,
                 dropped,
@@ -155,10 +241,7 @@ impl JournalStore {
     }
 
     fn sled_err(&self) -> impl FnOnce(sled::Error) -> StoreError + '_ {
-        move |source| StoreError::Sled {
-            dir: self.dir.clone(),
-            source,
-        }
+        move |source| StoreError::sled(&self.dir, source)
     }
 
     /// Move `keys` from the records tree to the quarantine tree under `marker_seq`.
@@ -213,10 +296,13 @@ impl JournalStore {
             error,
         })?;
         self.poisoned = true;
+        let mark = Mark::of(record.seq, &value);
         self.records
             .insert(Record::key(record.seq), value)
             .map_err(self.sled_err())?;
         self.make_durable()?;
+        // Only once the record is durable: the tip never names a record that is not.
+        self.tip.write(mark)?;
         self.poisoned = false;
         Ok(record)
     }

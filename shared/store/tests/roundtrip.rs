@@ -142,3 +142,24 @@ fn a_reader_reads_while_the_writer_holds_the_journal() {
     .unwrap();
     assert_eq!(ReadView::open(dir.path()).unwrap().records.len(), 2);
 }
+
+#[test]
+fn a_second_open_is_refused_while_the_first_holds_the_journal_and_reads_still_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = store_all(dir.path(), &synth::seeded(5, 3), Durability::ProcessCrash);
+    let (held, _) = JournalStore::open(dir.path(), opts(Durability::ProcessCrash)).unwrap();
+    let err = JournalStore::open(dir.path(), opts(Durability::ProcessCrash))
+        .err()
+        .expect("a second writer");
+    assert!(matches!(err, StoreError::Held { .. }), "{err}");
+    assert!(err.to_string().contains("open in another process"), "{err}");
+    assert_eq!(ReadView::open(dir.path()).unwrap().records, first);
+    drop(held);
+    assert_eq!(
+        JournalStore::open(dir.path(), opts(Durability::ProcessCrash))
+            .unwrap()
+            .1
+            .records,
+        5
+    );
+}
