@@ -35,8 +35,8 @@ pub enum HandError {
     /// `digits` outside `1..=8`.
     #[error("hand.digits = {0}: a hand has 1 to 8 digits")]
     Digits(usize),
-    /// An interval whose ends are not finite or not ordered.
-    #[error("hand.{field} = [{lo}, {hi}]: limits must be finite with lo < hi")]
+    /// An interval whose ends are not finite, start below 0 or are not ordered.
+    #[error("hand.{field} = [{lo}, {hi}]: limits must be finite with 0 <= lo < hi")]
     Limits {
         /// Which field (`thumb_mm`, `finger_mm`, `limits_mm[i]`).
         field: String,

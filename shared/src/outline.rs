@@ -21,6 +21,10 @@ use serde::{Deserialize, Serialize};
 /// Smallest area an outline may have, in mm² (anything smaller is noise, not an object).
 pub const MIN_OUTLINE_AREA_MM2: f64 = 1.0;
 
+/// Largest coordinate an outline vertex may have, mm (a kilometre: beyond it, products of
+/// coordinates lose the precision the intersection tests need, and no table is that large).
+pub const MAX_COORD_MM: f64 = 1e6;
+
 /// Shortest edge an outline may have, in mm (shorter edges are repeated vertices).
 pub const MIN_EDGE_MM: f64 = 1e-6;
 
@@ -48,6 +52,18 @@ pub enum OutlineError {
         x: f64,
         /// Its y coordinate, mm.
         y: f64,
+    },
+    /// A coordinate beyond [`MAX_COORD_MM`] (a unit mistake, or garbage).
+    #[error("outline vertex {index} = ({x}, {y}) lies beyond ±{max_mm} mm of the table's origin")]
+    OutOfRange {
+        /// Index of the vertex in the input.
+        index: usize,
+        /// Its x coordinate, mm.
+        x: f64,
+        /// Its y coordinate, mm.
+        y: f64,
+        /// The bound, [`MAX_COORD_MM`].
+        max_mm: f64,
     },
     /// Two consecutive vertices coincide (a degenerate edge).
     #[error("outline edge {index} (vertex {index} to the next) has length {length_mm} mm: repeated vertex")]
@@ -124,6 +140,14 @@ impl Outline {
         for (index, &[x, y]) in vertices.iter().enumerate() {
             if !(x.is_finite() && y.is_finite()) {
                 return Err(OutlineError::NonFinite { index, x, y });
+            }
+            if x.abs().max(y.abs()) > MAX_COORD_MM {
+                return Err(OutlineError::OutOfRange {
+                    index,
+                    x,
+                    y,
+                    max_mm: MAX_COORD_MM,
+                });
             }
         }
         if vertices.len() > 1 && vertices.first() == vertices.last() {
@@ -412,6 +436,10 @@ mod tests {
         );
         let e = Outline::new(vec![[0.0, 0.0], [f64::NAN, 0.0], [0.0, 1.0]]).unwrap_err();
         assert!(matches!(e, OutlineError::NonFinite { index: 1, .. }), "{e}");
+        // 1e308 is finite, but its products overflow: said as it is, not as a crossing.
+        let e = Outline::new(vec![[0.0, 0.0], [1e308, 0.0], [0.0, 1.0]]).unwrap_err();
+        assert!(matches!(e, OutlineError::OutOfRange { index: 1, .. }), "{e}");
+        assert!(e.to_string().contains("beyond ±1000000 mm"), "{e}");
         let e = Outline::new(vec![[0.0, 0.0], [10.0, 0.0], [10.0, 0.0], [0.0, 10.0]]).unwrap_err();
         assert!(matches!(e, OutlineError::DegenerateEdge { index: 1, .. }), "{e}");
         let e = Outline::new(vec![[0.0, 0.0], [10.0, 10.0], [10.0, 0.0], [0.0, 10.0]]).unwrap_err();

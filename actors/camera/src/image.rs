@@ -8,6 +8,12 @@ use std::time::SystemTime;
 
 /// Read an image file as 8-bit BGR; a missing or undecodable file is an error naming it.
 pub fn read_image(path: &Path) -> Result<Mat, CameraError> {
+    if path.is_dir() {
+        return Err(CameraError::file(
+            path,
+            "is a directory, not an image file (for a directory of images, [camera] source = \"directory\")",
+        ));
+    }
     if !path.is_file() {
         return Err(CameraError::file(path, "no such image file"));
     }

@@ -70,6 +70,8 @@ fn missing_and_unreadable_files_are_named() {
     std::fs::write(&junk, b"definitely not a png").unwrap();
     let e = ImageSource::open(&junk).unwrap_err().to_string();
     assert!(e.contains("junk.png") && e.contains("not a readable image"), "{e}");
+    let e = ImageSource::open(&d).unwrap_err().to_string();
+    assert!(e.contains("is a directory, not an image file"), "{e}");
     let e = DirectorySource::open(&d.join("no-dir"), false).unwrap_err().to_string();
     assert!(e.contains("no-dir"), "{e}");
     let empty = d.join("empty");

@@ -7,8 +7,12 @@ use shared::{Outline, offset_outline};
 
 /// The object file `OBJECT.json`: `{"outline_mm": [[x, y], ...], "fingertip_radius_mm": r, "mu": m}`
 /// (the format `cellctl polygon --json` writes, plus r and mu; both optional, they then
-/// come from the hand and the cell config).
+/// come from the hand and the cell config). The other keys `cellctl polygon --json` writes
+/// are read and not used (the C-space outline is recomputed from `outline_mm`, never
+/// trusted); any other key is refused by name (a misspelt `fingertip_radius_mm` would
+/// otherwise be silently ignored).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ObjectFile {
     /// Outline vertices in table millimetres (counter-clockwise seen from above).
     pub outline_mm: Vec<[f64; 2]>,
@@ -18,6 +22,15 @@ pub struct ObjectFile {
     /// Friction coefficient override.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mu: Option<f64>,
+    /// `cellctl polygon --json`'s C-space outline: not used (recomputed).
+    #[serde(default, skip_serializing)]
+    pub cspace_outline_mm: Option<Vec<[f64; 2]>>,
+    /// `cellctl polygon --json`'s area, mm²: not used.
+    #[serde(default, skip_serializing)]
+    pub area_mm2: Option<f64>,
+    /// `cellctl polygon --json`'s pixel count: not used.
+    #[serde(default, skip_serializing)]
+    pub pixels: Option<u64>,
 }
 
 /// A validated object: outline, C-space outline (outline offset by the fingertip

@@ -97,8 +97,7 @@ impl Outliner {
             )));
         }
         let cal = self.calibration_for(source);
-        let homography = CameraFile::load(&cal)?.homography()?;
-        let p = Polygonizer::new(self.cfg, homography)?;
+        let p = Polygonizer::for_camera(self.cfg, &CameraFile::load(&cal)?)?;
         let img = Bgr {
             width: w,
             height: ht,

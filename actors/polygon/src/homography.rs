@@ -25,6 +25,28 @@ impl Homography {
         Ok(m)
     }
 
+    /// Check that the homography maps the whole `width x height` frame to the table: its
+    /// denominator `w = h31·u + h32·v + h33`, affine in the pixel, must keep one sign over
+    /// the frame, so it is checked at the frame's four corners (pixel edges, `−½` to
+    /// `size − ½`). Where `w` changes sign the table's horizon crosses the image and part of
+    /// it maps to infinity: not a camera looking down at the table.
+    pub fn check_frame(&self, width: usize, height: usize) -> Result<(), PolygonError> {
+        let h = &self.0;
+        let (u1, v1) = (width as f64 - 0.5, height as f64 - 0.5);
+        let ws = [(-0.5, -0.5), (u1, -0.5), (-0.5, v1), (u1, v1)].map(|(u, v)| h[6] * u + h[7] * v + h[8]);
+        let (lo, hi) = ws
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &w| (a.min(w), b.max(w)));
+        if lo <= 0.0 && hi >= 0.0 {
+            return Err(PolygonError::Homography(format!(
+                "the table's horizon crosses the {width}x{height} frame (the homography's w = h31·u + h32·v + h33 \
+                 runs from {lo:.4} to {hi:.4} over its corners): part of the image maps to infinity; this is not \
+                 the homography of a camera looking down at the table"
+            )));
+        }
+        Ok(())
+    }
+
     /// Parse `"h11,h12,…,h33"` (nine numbers, commas or spaces).
     pub fn parse(text: &str) -> Result<Self, PolygonError> {
         let vals: Result<Vec<f64>, _> = text

@@ -84,13 +84,29 @@ impl ObjectOutline {
 pub struct Polygonizer {
     cfg: PolygonSection,
     h: Homography,
+    /// The frame size the homography was calibrated at, when known.
+    image_size: Option<[u32; 2]>,
 }
 
 impl Polygonizer {
     /// A polygonizer with settings `cfg` (validated) and pixel → table homography `h`.
     pub fn new(cfg: PolygonSection, h: Homography) -> Result<Self, PolygonError> {
         cfg.validate().map_err(PolygonError::BadImage)?;
-        Ok(Self { cfg, h })
+        Ok(Self {
+            cfg,
+            h,
+            image_size: None,
+        })
+    }
+
+    /// A polygonizer for the calibrated camera `camera`: its homography, and, when the file
+    /// records the size it was calibrated at (`image_size`), frames of that size only (a
+    /// homography of a 640x480 calibration does not apply to a 320x240 frame).
+    pub fn for_camera(cfg: PolygonSection, camera: &crate::CameraFile) -> Result<Self, PolygonError> {
+        Ok(Self {
+            image_size: camera.image_size,
+            ..Self::new(cfg, camera.homography()?)?
+        })
     }
 
     /// The settings.
@@ -120,6 +136,16 @@ impl Polygonizer {
         img: &Bgr,
         lap: &mut dyn FnMut(&'static str),
     ) -> Result<ObjectOutline, PolygonError> {
+        if let Some([w, h]) = self.image_size
+            && (img.width, img.height) != (w as usize, h as usize)
+        {
+            return Err(PolygonError::BadImage(format!(
+                "the frame is {}x{} pixels, the camera was calibrated at {w}x{h} (its camera file's image_size): \
+                 the homography does not apply to this frame",
+                img.width, img.height
+            )));
+        }
+        self.h.check_frame(img.width, img.height)?;
         check_exposure(img)?;
         lap("exposure");
         let full = img.as_mat()?;

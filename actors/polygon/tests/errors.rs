@@ -93,3 +93,37 @@ fn unreadable_camera_file_is_named() {
         .to_string();
     assert!(e.contains("no/such/camera.toml"), "{e}");
 }
+
+#[test]
+fn a_frame_of_another_size_than_the_calibration_is_refused() {
+    let gt = &fixtures()[0];
+    let camera = polygon::CameraFile::load(&gt.image.with_extension("camera.toml")).unwrap();
+    assert_eq!(camera.image_size, Some([320, 240]));
+    let p = polygon::Polygonizer::for_camera(shared::PolygonSection::default(), &camera).unwrap();
+    let img = image(gt);
+    assert!(p.polygonize_mat(&img).is_ok());
+    let mut big = Mat::default();
+    imgproc::resize(&img, &mut big, Size::new(640, 480), 0.0, 0.0, imgproc::INTER_LINEAR).unwrap();
+    let e = p.polygonize_mat(&big).unwrap_err();
+    assert!(matches!(e, PolygonError::BadImage(_)), "{e}");
+    assert!(
+        e.to_string().contains("640x480") && e.to_string().contains("320x240"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_homography_whose_horizon_crosses_the_frame_is_refused() {
+    let img = image(&fixtures()[0]);
+    // w = 0.01 u − 1 changes sign at u = 100, inside the 320-pixel frame.
+    let e = run(&img, Homography::parse("1,0,0,0,1,0,0.01,0,-1").unwrap()).unwrap_err();
+    assert!(matches!(e, PolygonError::Homography(_)), "{e}");
+    assert!(e.to_string().contains("horizon crosses the 320x240 frame"), "{e}");
+    // The same sign everywhere, however small the perspective term: accepted.
+    assert!(
+        Homography::parse("1,0,0,0,1,0,0.001,0,1")
+            .unwrap()
+            .check_frame(320, 240)
+            .is_ok()
+    );
+}

@@ -218,22 +218,64 @@ pub fn answer_each<Q: CellMessage + Clone, A: CellMessage>(
     Ok(())
 }
 
-/// The exit status of an actor process from its `run()`: success, or the error (its whole
-/// chain, `{:#}`) on standard error under `program`'s name, and failure. Every actor's
-/// `main` is `exit_code("NAME", run())`.
-pub fn exit_code<E: std::fmt::Display>(program: &str, result: Result<(), E>) -> std::process::ExitCode {
+/// The exit status of a process from its `run()`: success, or the error ([`error_text`]) on
+/// standard error under `program`'s name, and failure. Every actor's `main` is
+/// `exit_code("NAME", run())`, and so is `cellctl`'s.
+pub fn exit_code(program: &str, result: anyhow::Result<()>) -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{program}: error: {e:#}");
+            eprintln!("{program}: error: {}", error_text(&e));
             std::process::ExitCode::FAILURE
         }
     }
 }
 
+/// An error and its causes, outermost first, joined by `": "`, saying each thing once: an
+/// error whose message already quotes its source (`journal D: no sled journal here`), or a
+/// context the cause repeats (`journal D`), would print twice in anyhow's `{:#}`. A cause
+/// whose text the line already holds is left out; one that holds the whole line so far
+/// replaces it.
+pub fn error_text(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let t = cause.to_string();
+        if out.contains(&t) {
+            continue;
+        }
+        if t.contains(&out) {
+            out = t;
+        } else {
+            out = format!("{out}: {t}");
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_error_chain_says_each_thing_once() {
+        #[derive(Debug, thiserror::Error)]
+        #[error("journal D: {source}")]
+        struct Quoting {
+            source: std::io::Error,
+        }
+        let io = std::io::Error::other("no sled journal here");
+        let e = anyhow::Error::new(Quoting { source: io }).context("journal D");
+        assert_eq!(
+            format!("{e:#}"),
+            "journal D: journal D: no sled journal here: no sled journal here"
+        );
+        assert_eq!(error_text(&e), "journal D: no sled journal here");
+        // Distinct causes are all kept, outermost first.
+        let e = anyhow::anyhow!("bad digit")
+            .context("hand.toml")
+            .context("cellctl grasp");
+        assert_eq!(error_text(&e), "cellctl grasp: hand.toml: bad digit");
+    }
 
     fn args(v: &[&str]) -> Vec<String> {
         v.iter().map(|s| s.to_string()).collect()

@@ -92,3 +92,32 @@ fn environment_overrides_the_hand_port_and_the_arm_bridge() {
         "{err}"
     );
 }
+
+#[test]
+fn a_missing_or_invalid_hand_file_is_refused_naming_its_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = include_str!("../../../config/cell.toml");
+    std::fs::write(dir.path().join("hand.toml"), include_str!("../../../config/hand.toml")).unwrap();
+    let path = dir.path().join("cell.toml");
+    std::fs::write(&path, shipped).unwrap();
+    let o = cellctl(&["--config", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{o:?}");
+    std::fs::write(
+        &path,
+        shipped.replace("hand = \"hand.toml\"", "hand = \"no-such-hand.toml\""),
+    )
+    .unwrap();
+    let o = cellctl(&["--config", path.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("[cell] hand = \"no-such-hand.toml\"") && err.contains("No such file"),
+        "{err}"
+    );
+    std::fs::write(&path, shipped).unwrap();
+    std::fs::write(dir.path().join("hand.toml"), "digits = 99\n").unwrap();
+    let o = cellctl(&["--config", path.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("[cell] hand = \"hand.toml\""), "{err}");
+}

@@ -167,4 +167,16 @@ fn bad_objects_are_named_errors() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad-mu.json") && err.contains("mu = -1"), "{err}");
+    // A misspelt key is refused by name, not ignored.
+    let typo = scratch(
+        "typo.json",
+        r#"{"outline_mm": [[0, 0], [40, 0], [40, 40]], "fingertip_radius": 3}"#,
+    );
+    let out = cellctl_grasp(&typo, &r.join("config/hand.toml"), &[]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("typo.json") && err.contains("unknown field `fingertip_radius`"),
+        "{err}"
+    );
 }

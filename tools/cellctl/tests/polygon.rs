@@ -30,6 +30,9 @@ fn json_outline_and_cspace_outline() {
     let area = v["area_mm2"].as_f64().unwrap();
     assert!((area - 7345.0).abs() < 0.05 * 7345.0, "banana area {area} mm²");
     assert!(v["pixels"].as_u64().unwrap() > 5000);
+    // `cellctl grasp` reads it as OBJECT.json, every key known.
+    let obj: grasp::ObjectFile = serde_json::from_value(v.clone()).unwrap();
+    assert_eq!(obj.outline_mm, outline);
     // Every C-space vertex lies one fingertip radius (config/hand.toml: 8 mm) from the outline.
     let o = shared::Outline::new(outline).unwrap();
     for p in &cspace {

@@ -18,8 +18,7 @@ fn main() -> std::process::ExitCode {
 fn run() -> Result<()> {
     let args = camera::cli::FrameArgs::parse(std::env::args().skip(1))?;
     let cfg = shared::CellConfig::load(&args.config)?;
-    let h = CameraFile::load(Path::new(&cfg.camera.calibration))?.homography()?;
-    let p = Polygonizer::new(cfg.polygon, h)?;
+    let p = Polygonizer::for_camera(cfg.polygon, &CameraFile::load(Path::new(&cfg.camera.calibration))?)?;
     let limit = args.limit(&cfg.camera);
     let mut src = camera::open(&cfg.camera)?;
     let mut n = 0;

@@ -1,13 +1,15 @@
 //! `cellctl cell [--config CELL.toml] [--json]`: check the cell graph (`[cell]`) as the
-//! supervisor does before spawning anything, and print every actor with the full names
+//! supervisor does before spawning anything (with `--config`, also the hand files it
+//! names), and print every actor with the full names
 //! of the services it subscribes to and publishes on, its arguments, and the hand's
 //! serial port: with `--config`, after the deployment overrides of the environment
 //! (`HANDCELL_HAND_PORT`, `HANDCELL_ARM_CONTROLLER`), i.e. what a cell started the same
 //! way would use.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use shared::cell_graph::{CellGraph, Port, SEQUENCER};
-use std::path::PathBuf;
+use shared::{CellConfig, HandFile};
+use std::path::{Path, PathBuf};
 
 /// Check and show the cell graph.
 #[derive(clap::Args)]
@@ -21,6 +23,22 @@ pub struct Args {
     json: bool,
 }
 
+/// The hand files a cell started on `path` reads before anything moves, loaded and validated
+/// as the cell does (`[cell] hand` for the actors, `[hand] hand_file` for the hand driver;
+/// relative to the config's folder). A missing or invalid one is named with its key.
+fn check_files(path: &Path, cfg: &CellConfig) -> Result<()> {
+    for (key, file) in [
+        ("[cell] hand", &cfg.cell.hand),
+        ("[hand] hand_file", &cfg.hand.hand_file),
+    ] {
+        let p = CellConfig::resolve(path, file);
+        HandFile::load(&p)
+            .and_then(|f| f.to_spec())
+            .with_context(|| format!("{}: {key} = {file:?}", path.display()))?;
+    }
+    Ok(())
+}
+
 fn ports(ps: Vec<Port>) -> Vec<serde_json::Value> {
     ps.into_iter()
         .map(|p| serde_json::json!({"service": p.service, "type": p.ty.name()}))
@@ -30,6 +48,9 @@ fn ports(ps: Vec<Port>) -> Vec<serde_json::Value> {
 /// Run the subcommand (loading the config checks the graph; an error names the problem).
 pub fn run(args: Args) -> Result<()> {
     let cfg = super::load_cell_config(args.config.as_deref())?;
+    if let Some(path) = &args.config {
+        check_files(path, &cfg)?;
+    }
     let g: &CellGraph = &cfg.cell;
     let mut actors: Vec<serde_json::Value> = g
         .actors

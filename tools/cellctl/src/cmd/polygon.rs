@@ -48,10 +48,11 @@ pub fn run(args: Args) -> Result<()> {
         }
         cfg.tolerance_mm = t;
     }
-    let h = match &args.homography {
-        Some(text) => Homography::parse(text).context("--homography")?,
-        None => CameraFile::load(&args.camera)?.homography()?,
+    let polygonizer = match &args.homography {
+        Some(text) => Polygonizer::new(cfg, Homography::parse(text).context("--homography")?)?,
+        None => Polygonizer::for_camera(cfg, &CameraFile::load(&args.camera)?)?,
     };
+    let h = *polygonizer.homography();
     let radius = match &args.hand {
         Some(p) => Some(
             HandFile::load(p)?
@@ -62,9 +63,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let img = camera::read_image(&args.image)?;
     let name = args.image.display().to_string();
-    let out = Polygonizer::new(cfg, h)?
-        .polygonize_mat(&img)
-        .with_context(|| name.clone())?;
+    let out = polygonizer.polygonize_mat(&img).with_context(|| name.clone())?;
     let json = out.to_json(radius).with_context(|| name.clone())?;
     if let Some(path) = &args.svg {
         let inv = h.inverse();
