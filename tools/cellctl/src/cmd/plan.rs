@@ -35,6 +35,13 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&plan)?);
         return Ok(());
     }
+    let ordered = planner::orientation::order_target(&problem.target);
+    if ordered != problem.target {
+        println!(
+            "note: the target's fingers are taken counter-clockwise (by angle): {} as given is {ordered}",
+            problem.target
+        );
+    }
     println!(
         "method {}: {} moves, {} presses, {:.1} s modelled{}",
         plan.method,

@@ -1,0 +1,40 @@
+//! `cellctl plan` on the report's 3-digit example: a target given out of counter-clockwise
+//! order is planned as the same placements, and the text output says how it was read.
+
+use std::process::Command;
+
+fn plan(problem: &str) -> (bool, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("problem.json");
+    std::fs::write(&path, problem).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args(["plan", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned())
+}
+
+#[test]
+fn an_out_of_order_target_is_read_counter_clockwise_and_said_so() {
+    let shipped = include_str!("../../../config/examples/problem-3d.json");
+    let (ok, given) = plan(shipped);
+    assert!(ok && !given.contains("note:"), "{given}");
+    let swapped = shipped.replace(
+        r#""target": {"theta_deg": [0, 180, 270], "d_mm": [6, 90, 81]}"#,
+        r#""target": {"theta_deg": [0, 270, 180], "d_mm": [6, 81, 90]}"#,
+    );
+    assert_ne!(swapped, shipped);
+    let (ok, out) = plan(&swapped);
+    assert!(ok, "{out}");
+    let (note, rest) = out.split_once('\n').unwrap();
+    assert!(
+        note.starts_with("note: the target's fingers are taken counter-clockwise"),
+        "{out}"
+    );
+    assert!(
+        note.contains("(0.000, 180.000, 270.000) | (6.000, 90.000, 81.000)"),
+        "{note}"
+    );
+    // The same placements, the same plan.
+    assert_eq!(rest, given);
+}
