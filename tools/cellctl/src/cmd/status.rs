@@ -62,6 +62,49 @@ pub fn status_json(state: &Path) -> Result<serde_json::Value> {
     Ok(v)
 }
 
+/// A hand configuration of the status JSON (`{"theta_deg", "d_mm", "pressed"?}`) as the
+/// planner prints one, `(θ…) | (d…)` to a thousandth of a degree and of a millimetre, with
+/// the finger pressed, if any; `if_null` for `null`.
+fn configuration_text(c: &serde_json::Value, if_null: &str) -> String {
+    if c.is_null() {
+        return if_null.into();
+    }
+    let list = |k: &str| -> String {
+        c[k].as_array()
+            .into_iter()
+            .flatten()
+            .map(|x| x.as_f64().map_or_else(|| x.to_string(), |x| format!("{x:.3}")))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let pressed = match c["pressed"].as_u64() {
+        Some(f) => format!(", finger {f} pressed"),
+        None => String::new(),
+    };
+    format!("({}) | ({}){pressed}", list("theta_deg"), list("d_mm"))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_configuration_reads_as_the_planner_prints_it() {
+        let c = serde_json::json!({"d_mm": [105.46000000000001, 64.05999999999999], "pressed": null, "theta_deg": [0.0, 165.93779524764824]});
+        assert_eq!(
+            super::configuration_text(&c, "-"),
+            "(0.000, 165.938) | (105.460, 64.060)"
+        );
+        let c = serde_json::json!({"d_mm": [1.0, 2.0], "pressed": 1, "theta_deg": [0.0, 90.0]});
+        assert_eq!(
+            super::configuration_text(&c, "-"),
+            "(0.000, 90.000) | (1.000, 2.000), finger 1 pressed"
+        );
+        assert_eq!(
+            super::configuration_text(&serde_json::Value::Null, "unknown"),
+            "unknown"
+        );
+    }
+}
+
 /// Run `status`.
 pub fn run(args: Args) -> Result<()> {
     let v = status_json(&args.state)?;
@@ -80,8 +123,8 @@ pub fn run(args: Args) -> Result<()> {
             v["steps"]
         );
     }
-    println!("hand   {}", v["hand"]);
-    println!("target {}", v["target"]);
+    println!("hand   {}", configuration_text(&v["hand"], "unknown"));
+    println!("target {}", configuration_text(&v["target"], "none"));
     println!("actors {}", v["actors"]);
     let view = ReadView::open(&args.state)?;
     for j in job_summaries(&view.records, &shared::TimeModel::default()) {
