@@ -506,6 +506,22 @@ impl CellConfig {
         Ok(())
     }
 
+    /// Check a hand file against what this configuration repeats of it: the arm's geometry
+    /// (`[arm.hand] fingertip_radius_mm`, its collision and contact checks) must carry the
+    /// hand file's fingertip radius (the grasp search's C-space offset), or the two would
+    /// disagree about where the fingertips are.
+    pub fn check_hand_file(&self, hand: &crate::HandFile) -> Result<(), String> {
+        let arm = self.arm.hand.fingertip_radius_mm;
+        match hand.fingertip_radius_mm {
+            Some(r) if (r - arm).abs() > 1e-9 => Err(format!(
+                "[arm.hand] fingertip_radius_mm = {arm} differs from the hand file's fingertip_radius_mm = {r}: the \
+                 arm's collision checks and the grasp search would disagree about the fingertips; set both to the \
+                 same radius"
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// Resolve a path from the config (such as `[hand] hand_file`) against the folder of
     /// the config file `config_path`; absolute paths are returned unchanged.
     pub fn resolve(config_path: &Path, rel: &str) -> std::path::PathBuf {

@@ -115,6 +115,18 @@ fn a_missing_or_invalid_hand_file_is_refused_naming_its_key() {
         "{err}"
     );
     std::fs::write(&path, shipped).unwrap();
+    // A radius the arm's geometry does not repeat.
+    let hand = include_str!("../../../config/hand.toml");
+    let other = hand.replace("fingertip_radius_mm = 8.0", "fingertip_radius_mm = 5.0");
+    assert_ne!(other, hand);
+    std::fs::write(dir.path().join("hand.toml"), other).unwrap();
+    let o = cellctl(&["--config", path.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("[arm.hand] fingertip_radius_mm = 8 differs from the hand file's fingertip_radius_mm = 5"),
+        "{err}"
+    );
     std::fs::write(dir.path().join("hand.toml"), "digits = 99\n").unwrap();
     let o = cellctl(&["--config", path.to_str().unwrap()]);
     assert!(!o.status.success());

@@ -37,16 +37,9 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let cfg = CellConfig::load(&args.config)?;
     let hand_file = HandFile::load(&args.hand)?;
-    if let Some(r) = hand_file.fingertip_radius_mm
-        && (r - cfg.arm.hand.fingertip_radius_mm).abs() > 1e-9
-    {
-        bail!(
-            "{}: fingertip_radius_mm = {r} differs from [arm.hand] fingertip_radius_mm = {} of {}",
-            args.hand.display(),
-            cfg.arm.hand.fingertip_radius_mm,
-            args.config.display()
-        );
-    }
+    cfg.check_hand_file(&hand_file)
+        .map_err(anyhow::Error::msg)
+        .with_context(|| format!("{} with {}", args.hand.display(), args.config.display()))?;
     let spec = hand_file.to_spec()?;
     let options = planner::PlanOptions::from_config(&cfg);
     let samples = sample_procedures(&spec, args.samples, args.seed, &options);

@@ -25,16 +25,20 @@ pub struct Args {
 
 /// The hand files a cell started on `path` reads before anything moves, loaded and validated
 /// as the cell does (`[cell] hand` for the actors, `[hand] hand_file` for the hand driver;
-/// relative to the config's folder). A missing or invalid one is named with its key.
+/// relative to the config's folder), and against what the config repeats of them
+/// ([`CellConfig::check_hand_file`]). A missing or invalid one is named with its key.
 fn check_files(path: &Path, cfg: &CellConfig) -> Result<()> {
     for (key, file) in [
         ("[cell] hand", &cfg.cell.hand),
         ("[hand] hand_file", &cfg.hand.hand_file),
     ] {
         let p = CellConfig::resolve(path, file);
-        HandFile::load(&p)
-            .and_then(|f| f.to_spec())
-            .with_context(|| format!("{}: {key} = {file:?}", path.display()))?;
+        let context = || format!("{}: {key} = {file:?}", path.display());
+        let hand = HandFile::load(&p).with_context(context)?;
+        hand.to_spec().with_context(context)?;
+        cfg.check_hand_file(&hand)
+            .map_err(anyhow::Error::msg)
+            .with_context(context)?;
     }
     Ok(())
 }

@@ -117,9 +117,12 @@ fn print_reports(written: Vec<(u64, Result<PathBuf>)>) {
 pub fn run(args: Args) -> Result<()> {
     let cfg = CellConfig::load(&args.config)?;
     let hand_path = CellConfig::resolve(&args.config, &cfg.cell.hand);
-    let hand = HandFile::load(&hand_path)
-        .and_then(|f| f.to_spec())
-        .with_context(|| format!("the hand file {}", hand_path.display()))?;
+    let context = || format!("the hand file {}", hand_path.display());
+    let hand_file = HandFile::load(&hand_path).with_context(context)?;
+    let hand = hand_file.to_spec().with_context(context)?;
+    cfg.check_hand_file(&hand_file)
+        .map_err(anyhow::Error::msg)
+        .with_context(context)?;
     let method = match args.method.as_str() {
         "paper" => method::PAPER,
         "exact" => method::EXACT,
