@@ -179,4 +179,16 @@ fn bad_objects_are_named_errors() {
         err.contains("typo.json") && err.contains("unknown field `fingertip_radius`"),
         "{err}"
     );
+    // A hand that cannot grasp is named as the hand.
+    let one = scratch(
+        "one-digit.toml",
+        "digits = 1\nthumb_mm = [0.0, 100.0]\nfinger_mm = [0.0, 100.0]\ngamma_deg = 45.0\nfingertip_radius_mm = 8.0\n",
+    );
+    let out = cellctl_grasp(&r.join("config/examples/object-box.json"), &one, &[]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("with the hand") && err.contains("one-digit.toml") && err.contains("at least 2"),
+        "{err}"
+    );
 }

@@ -115,7 +115,9 @@ pub fn run(args: Args) -> Result<()> {
                 args.object.display()
             );
         }
-        Err(e) => return Err(e).with_context(|| format!("{}", args.object.display())),
+        Err(e) => {
+            return Err(e).with_context(|| format!("{} with the hand {}", args.object.display(), args.hand.display()));
+        }
     };
     let c = &outcome.chosen;
     if let Some(path) = &args.svg {
