@@ -106,6 +106,18 @@ fn verify_says_where_a_corrupted_journal_breaks() {
     let o = cellctl(dir.path(), &["list"]);
     assert!(!o.status.success());
     assert_eq!(text(&o).lines().count(), 11);
+    // `cellctl status` says so too, first, and fails: the state it shows is the good records' only.
+    let o = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args(["status", "--state"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        text(&o).starts_with("JOURNAL DOES NOT VERIFY: journal corrupt at sequence number 12"),
+        "{}",
+        text(&o)
+    );
 
     let o = cellctl(dir.path(), &["truncate"]);
     assert!(o.status.success(), "{o:?}");

@@ -20,7 +20,8 @@ pub struct Args {
     /// The state directory.
     #[arg(long)]
     state: PathBuf,
-    /// One JSON object: state, job, stage, step, steps, hand, target, actors.
+    /// One JSON object: state, job, stage, step, steps, hand, target, actors, journal_error
+    /// (null, or why the journal does not verify: then the exit status is 1).
     #[arg(long)]
     json: bool,
 }
@@ -49,6 +50,15 @@ fn running_pid(state: &Path) -> Option<i32> {
 pub fn status_json(state: &Path) -> Result<serde_json::Value> {
     let view = ReadView::open(state).with_context(|| format!("journal {}", state.display()))?;
     let mut v = serde_json::to_value(view.state.status())?;
+    // A journal that does not verify: the state above is the fold of its good records only.
+    v["journal_error"] = match &view.finding {
+        Some(f) => serde_json::json!(format!(
+            "{f}; {} stored entries from there on; the state shown is the fold of the records before it \
+             (`cellctl journal DIR verify`; the cell refuses to start on it)",
+            view.bad_entries
+        )),
+        None => serde_json::Value::Null,
+    };
     let running = running_pid(state).is_some();
     let actors: serde_json::Value = if running {
         std::fs::read_to_string(state.join(ACTORS_FILE))
@@ -108,9 +118,15 @@ mod tests {
 /// Run `status`.
 pub fn run(args: Args) -> Result<()> {
     let v = status_json(&args.state)?;
+    let corrupt = v["journal_error"]
+        .as_str()
+        .map(|e| anyhow::anyhow!("journal {}: {e}", args.state.display()));
     if args.json {
         println!("{v}");
-        return Ok(());
+        return corrupt.map_or(Ok(()), Err);
+    }
+    if let Some(e) = v["journal_error"].as_str() {
+        println!("JOURNAL DOES NOT VERIFY: {e}");
     }
     println!("state  {}", v["state"].as_str().unwrap_or("?"));
     if let Some(j) = v["job"].as_object() {
@@ -133,7 +149,7 @@ pub fn run(args: Args) -> Result<()> {
             j.job, j.object, j.plans, j.started, j.done, j.reconciled, j.outcome
         );
     }
-    Ok(())
+    corrupt.map_or(Ok(()), Err)
 }
 
 /// E-stop or resume the cell.
