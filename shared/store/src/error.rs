@@ -38,9 +38,9 @@ pub enum StoreError {
     /// reach (a damaged `conf`, a log it cannot parse). Nothing was opened or written.
     #[error(
         "journal {dir}: sled cannot read its files, it reports corrupted data ({detail}): the db or conf file is \
-         damaged beyond what sled recovers; nothing was opened or changed (restore the directory from a backup; or move \
-         its snap.* files aside, sled then reads its log from the start, and `cellctl journal DIR truncate` keeps \
-         what it reads; or move the directory aside to start a new journal)"
+         damaged beyond what sled recovers; nothing was opened or changed (restore the directory from a backup; or \
+         repair it explicitly, `cellctl journal DIR truncate`: sled's snapshots are set aside, kept, and what sled \
+         reads of its log from the start is kept; or move the directory aside to start a new journal)"
     )]
     SledCorrupt {
         /// The journal directory.

@@ -27,7 +27,14 @@ pub struct ReadView {
     pub state: CellState,
 }
 
-fn copy_dir(from: &Path, to: &Path) -> Result<(), StoreError> {
+/// Whether `name` is one of sled's snapshot files: sled takes every file of its directory
+/// whose name starts with `snap.` for one (the last in name order is read, the others are
+/// removed when it writes the next).
+pub(crate) fn is_snapshot(name: &std::ffi::OsStr) -> bool {
+    name.to_str().is_some_and(|n| n.starts_with("snap."))
+}
+
+fn copy_dir(from: &Path, to: &Path, skip_snapshots: bool) -> Result<(), StoreError> {
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| StoreError::Io { path, source }
@@ -38,8 +45,11 @@ fn copy_dir(from: &Path, to: &Path) -> Result<(), StoreError> {
         let src = entry.path();
         let dst = to.join(entry.file_name());
         let ty = entry.file_type().map_err(io(&src))?;
+        if skip_snapshots && is_snapshot(&entry.file_name()) {
+            continue;
+        }
         if ty.is_dir() {
-            copy_dir(&src, &dst)?;
+            copy_dir(&src, &dst, false)?;
         } else if ty.is_file() {
             match std::fs::copy(&src, &dst) {
                 Ok(_) => {}
@@ -55,8 +65,10 @@ fn copy_dir(from: &Path, to: &Path) -> Result<(), StoreError> {
 /// Verify and fold the journal in `dir` (which must hold sled's `db` file) on a snapshot
 /// copy, `each` seeing every good record: sled writes to its files on open, even to a
 /// damaged `db` file (it rewrites what it cannot read), so a journal is checked this way
-/// before anything opens it in place ([`crate::JournalStore::open`]).
-pub(crate) fn scan_copy(dir: &Path, each: impl FnMut(&Record)) -> Result<Scan, StoreError> {
+/// before anything opens it in place ([`crate::JournalStore::open`]). With `skip_snapshots`
+/// the copy leaves sled's snapshot files out: sled then recovers from its log alone (a
+/// snapshot that points past a damaged log makes sled refuse the whole directory).
+pub(crate) fn scan_copy(dir: &Path, skip_snapshots: bool, each: impl FnMut(&Record)) -> Result<Scan, StoreError> {
     if !dir.join("db").is_file() {
         return Err(StoreError::Io {
             path: dir.to_path_buf(),
@@ -71,7 +83,7 @@ pub(crate) fn scan_copy(dir: &Path, each: impl FnMut(&Record)) -> Result<Scan, S
     // The tip first: it is written only after its record is durable, so a tip read before
     // the rest never names a record the copy lacks, however the cell appends meanwhile.
     let tip = crate::tip::read(dir)?;
-    copy_dir(dir, &copy)?;
+    copy_dir(dir, &copy, skip_snapshots)?;
     let sled_err = |source| StoreError::sled(dir, source);
     let db = sled::Config::new().path(&copy).open().map_err(sled_err)?;
     let tree = db.open_tree(RECORDS_TREE).map_err(sled_err)?;
@@ -82,7 +94,7 @@ impl ReadView {
     /// Snapshot, verify and fold the journal in `dir` (which must exist).
     pub fn open(dir: &Path) -> Result<Self, StoreError> {
         let mut records = Vec::new();
-        let s = scan_copy(dir, |r| records.push(r.clone()))?;
+        let s = scan_copy(dir, false, |r| records.push(r.clone()))?;
         Ok(Self {
             records,
             finding: s.finding,

@@ -54,6 +54,9 @@ pub struct OpenReport {
     pub records: u64,
     /// The truncation, when one was asked for and needed.
     pub truncation: Option<Truncation>,
+    /// sled snapshot files an explicit repair renamed (`set-aside.snap.<lsn>`, kept) because
+    /// sled could not read the directory with them: it then recovered from its log alone.
+    pub snapshots_set_aside: Vec<PathBuf>,
 }
 
 /// An entry moved out of the journal by a truncation, kept byte for byte.
@@ -118,6 +121,27 @@ fn lock_dir(dir: &Path) -> Result<std::fs::File, StoreError> {
     }
 }
 
+/// Rename sled's snapshot files in `dir` to `set-aside.<name>` (kept: a name sled does not
+/// take for a snapshot, nor remove; synced with the directory); their new paths.
+fn set_snapshots_aside(dir: &Path) -> Result<Vec<PathBuf>, StoreError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| StoreError::Io { path, source }
+    };
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(io(dir))? {
+        let entry = entry.map_err(io(dir))?;
+        if crate::read_view::is_snapshot(&entry.file_name()) {
+            let to = dir.join(format!("set-aside.{}", entry.file_name().to_string_lossy()));
+            std::fs::rename(entry.path(), &to).map_err(io(&to))?;
+            out.push(to);
+        }
+    }
+    std::fs::File::open(dir).and_then(|d| d.sync_all()).map_err(io(dir))?;
+    out.sort();
+    Ok(out)
+}
+
 /// Copy sled's `db` file of `dir`, byte for byte and synced, to `db.damaged-<marker_seq>`
 /// beside it; the copy's path.
 fn keep_damaged_db(dir: &Path, marker_seq: u64) -> Result<PathBuf, StoreError> {
@@ -164,8 +188,19 @@ impl JournalStore {
         // left as it was. Opened in place, sled recovers the same bytes the same way, so the
         // copy's fold is the journal's.
         let mut kept = None;
+        let mut set_aside = Vec::new();
         let checked = if dir.join("db").is_file() {
-            let checked = crate::read_view::scan_copy(dir, |_| {})?;
+            let checked = match crate::read_view::scan_copy(dir, false, |_| {}) {
+                // sled refuses the directory: a snapshot pointing past a damaged log. An
+                // explicit repair tries the log alone and, if sled reads it, sets the
+                // snapshots aside (renamed, kept) so that sled opens it in place the same way.
+                Err(StoreError::SledCorrupt { .. }) if options.recovery == Recovery::TruncateAtLastGood => {
+                    let checked = crate::read_view::scan_copy(dir, true, |_| {})?;
+                    set_aside = set_snapshots_aside(dir)?;
+                    checked
+                }
+                other => other?,
+            };
             if let Some(finding) = &checked.finding {
                 if options.recovery == Recovery::Refuse {
                     return Err(StoreError::Corrupt {
@@ -212,6 +247,7 @@ impl JournalStore {
         let mut report = OpenReport {
             records: scanned.records,
             truncation: None,
+            snapshots_set_aside: set_aside.clone(),
         };
         if let Some(finding) = scanned.finding {
             let dropped = scanned.bad_keys.len() as u64;
@@ -219,6 +255,13 @@ impl JournalStore {
             let mut reason = finding.to_string();
             if let Some(kept) = &kept {
                 reason = format!("{reason}; the damaged db file is kept as {}", kept.display());
+            }
+            if !set_aside.is_empty() {
+                let names: Vec<String> = set_aside.iter().map(|p| p.display().to_string()).collect();
+                reason = format!(
+                    "{reason}; sled's snapshots, which it could not read, set aside as {}",
+                    names.join(", ")
+                );
             }
             store.quarantine(marker_seq, &scanned.bad_keys)?;
             store.append(Event::JournalTruncated {

@@ -181,3 +181,65 @@ fn an_unreadable_tip_is_refused_naming_the_file_and_a_missing_one_is_recreated()
     }
     assert_eq!(files(dir.path()), before, "the refused open changed the files");
 }
+
+#[test]
+fn a_snapshot_past_a_cut_log_is_set_aside_by_an_explicit_repair_only() {
+    let dir = tempfile::tempdir().unwrap();
+    build(dir.path(), 7);
+    {
+        // Reopened, sled writes a snapshot of where its log ends.
+        let (mut j, _) = JournalStore::open(dir.path(), fast()).unwrap();
+        j.append(Event::Operator {
+            command: OperatorCommand::Stop,
+        })
+        .unwrap();
+    }
+    damage(dir.path(), "cut");
+    let before = files(dir.path());
+    let err = JournalStore::open(dir.path(), fast()).err().expect("refused");
+    assert!(matches!(err, StoreError::SledCorrupt { .. }), "{err}");
+    assert!(err.to_string().contains("sled's snapshots are set aside"), "{err}");
+    assert_eq!(files(dir.path()), before, "the refused open changed the files");
+    let snapshots: Vec<String> = before
+        .iter()
+        .map(|f| f.0.clone())
+        .filter(|n| n.starts_with("snap."))
+        .collect();
+    assert!(!snapshots.is_empty());
+    let (j, report) = JournalStore::open(
+        dir.path(),
+        OpenOptions {
+            recovery: Recovery::TruncateAtLastGood,
+            ..fast()
+        },
+    )
+    .unwrap();
+    let set_aside: Vec<String> = report
+        .snapshots_set_aside
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        set_aside,
+        snapshots.iter().map(|n| format!("set-aside.{n}")).collect::<Vec<_>>()
+    );
+    for name in &set_aside {
+        assert!(dir.path().join(name).is_file(), "{name} is not kept");
+    }
+    let t = report.truncation.expect("a truncation");
+    assert_eq!((t.finding.last_good(), t.marker_seq), (0, 1));
+    let Event::JournalTruncated { reason, .. } = j.get(1).unwrap().unwrap().event else {
+        panic!("no marker")
+    };
+    assert!(
+        reason.contains("set aside as") && reason.contains("db.damaged-1"),
+        "{reason}"
+    );
+    drop(j);
+    let (_, report) = JournalStore::open(dir.path(), fast()).unwrap();
+    assert_eq!(report.records, 1);
+    // sled removes old snapshots as it writes new ones, never the set-aside ones.
+    for name in &set_aside {
+        assert!(dir.path().join(name).is_file(), "{name} is not kept");
+    }
+}

@@ -195,6 +195,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     t.marker_seq
                 ),
             }
+            for p in &report.snapshots_set_aside {
+                println!(
+                    "{}: sled's snapshot, which it could not read, set aside as {}",
+                    args.dir.display(),
+                    p.display()
+                );
+            }
             drop(j);
             Ok(())
         }
