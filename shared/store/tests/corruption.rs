@@ -2,25 +2,13 @@
 //! an impossible transition; refusal says where, truncation is explicit and loses
 //! nothing (the dropped entries are in quarantine byte for byte).
 
-use journal_store::{Durability, Finding, JournalStore, OpenOptions, RECORDS_TREE, ReadView, Recovery, StoreError};
+mod common;
+use common::{fast, truncating};
+use journal_store::{Finding, JournalStore, RECORDS_TREE, ReadView, StoreError};
 use shared::journal::{CorruptionKind, Event, Record, RecordError, synth};
 use std::path::Path;
 
 const N: u64 = 40;
-
-fn fast() -> OpenOptions {
-    OpenOptions {
-        recovery: Recovery::Refuse,
-        durability: Durability::ProcessCrash,
-    }
-}
-
-fn truncating() -> OpenOptions {
-    OpenOptions {
-        recovery: Recovery::TruncateAtLastGood,
-        ..fast()
-    }
-}
 
 fn build(dir: &Path) {
     let (mut j, _) = JournalStore::open(dir, fast()).unwrap();

@@ -4,18 +4,13 @@
 //! be refused (never opened as a shorter journal), read as corrupt by `ReadView`, left
 //! untouched by the refusal, and truncated only explicitly, with the damaged file kept.
 
-use journal_store::{Durability, Finding, JournalStore, OpenOptions, ReadView, Recovery, StoreError, TIP_FILE};
+mod common;
+use common::{fast, truncating};
+use journal_store::{Finding, JournalStore, ReadView, StoreError, TIP_FILE};
 use shared::journal::{CorruptionKind, Event, OperatorCommand, synth};
 use std::path::Path;
 
 const N: u64 = 60;
-
-fn fast() -> OpenOptions {
-    OpenOptions {
-        recovery: Recovery::Refuse,
-        durability: Durability::ProcessCrash,
-    }
-}
 
 fn build(dir: &Path, seed: u64) {
     let (mut j, _) = JournalStore::open(dir, fast()).unwrap();
@@ -88,14 +83,7 @@ fn a_damaged_db_file_is_refused_not_opened_short_and_truncated_only_explicitly()
         let view = ReadView::open(dir.path()).unwrap();
         assert_eq!(view.finding.as_ref(), Some(finding), "{how}");
         // Explicit truncation: the marker says what was found, the damaged file is kept.
-        let (j, report) = JournalStore::open(
-            dir.path(),
-            OpenOptions {
-                recovery: Recovery::TruncateAtLastGood,
-                ..fast()
-            },
-        )
-        .unwrap();
+        let (j, report) = JournalStore::open(dir.path(), truncating()).unwrap();
         let t = report.truncation.expect("a truncation");
         assert_eq!(&t.finding, finding);
         let marker = j.get(t.marker_seq).unwrap().unwrap();
@@ -206,14 +194,7 @@ fn a_snapshot_past_a_cut_log_is_set_aside_by_an_explicit_repair_only() {
         .filter(|n| n.starts_with("snap."))
         .collect();
     assert!(!snapshots.is_empty());
-    let (j, report) = JournalStore::open(
-        dir.path(),
-        OpenOptions {
-            recovery: Recovery::TruncateAtLastGood,
-            ..fast()
-        },
-    )
-    .unwrap();
+    let (j, report) = JournalStore::open(dir.path(), truncating()).unwrap();
     let set_aside: Vec<String> = report
         .snapshots_set_aside
         .iter()
