@@ -49,31 +49,26 @@ pub(crate) struct Syncer {
     blobs: BTreeSet<OsString>,
 }
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
-    move |source| StoreError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
 fn names(dir: &Path) -> Result<BTreeSet<OsString>, StoreError> {
     match std::fs::read_dir(dir) {
-        Ok(rd) => rd.map(|e| e.map(|e| e.file_name()).map_err(io(dir))).collect(),
+        Ok(rd) => rd
+            .map(|e| e.map(|e| e.file_name()).map_err(StoreError::io(dir)))
+            .collect(),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(BTreeSet::new()),
-        Err(e) => Err(io(dir)(e)),
+        Err(e) => Err(StoreError::io(dir)(e)),
     }
 }
 
 fn sync_path(path: &Path, data_only: bool) -> Result<(), StoreError> {
-    let f = File::open(path).map_err(io(path))?;
-    if data_only { f.sync_data() } else { f.sync_all() }.map_err(io(path))
+    let f = File::open(path).map_err(StoreError::io(path))?;
+    if data_only { f.sync_data() } else { f.sync_all() }.map_err(StoreError::io(path))
 }
 
 impl Syncer {
     /// Open sled's `db` file in `dir`; the first [`Syncer::sync`] syncs everything.
     pub(crate) fn new(dir: &Path) -> Result<Self, StoreError> {
         let db_path = dir.join("db");
-        let db = File::open(&db_path).map_err(io(&db_path))?;
+        let db = File::open(&db_path).map_err(StoreError::io(&db_path))?;
         Ok(Self {
             dir: dir.to_path_buf(),
             db,
@@ -84,7 +79,7 @@ impl Syncer {
 
     /// Make everything sled has flushed durable (call after sled's flush).
     pub(crate) fn sync(&mut self) -> Result<(), StoreError> {
-        self.db.sync_data().map_err(io(&self.dir.join("db")))?;
+        self.db.sync_data().map_err(StoreError::io(&self.dir.join("db")))?;
         let blob_dir = self.dir.join("blobs");
         let blobs = names(&blob_dir)?;
         if blobs != self.blobs {

@@ -5,6 +5,14 @@ use shared::journal::TransitionError;
 use std::path::PathBuf;
 
 impl StoreError {
+    /// The [`StoreError::Io`] of a failed call on `path` (for `map_err`).
+    pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Self + '_ {
+        move |source| StoreError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
     /// A sled error on the journal in `dir`: [`StoreError::SledCorrupt`] for sled's
     /// corruption report, [`StoreError::Sled`] for anything else.
     pub(crate) fn sled(dir: &std::path::Path, source: sled::Error) -> Self {

@@ -35,10 +35,7 @@ pub(crate) fn is_snapshot(name: &std::ffi::OsStr) -> bool {
 }
 
 fn copy_dir(from: &Path, to: &Path, skip_snapshots: bool) -> Result<(), StoreError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| StoreError::Io { path, source }
-    };
+    let io = StoreError::io;
     std::fs::create_dir_all(to).map_err(io(to))?;
     for entry in std::fs::read_dir(from).map_err(io(from))? {
         let entry = entry.map_err(io(from))?;
@@ -107,10 +104,7 @@ impl ReadView {
     /// it changes whenever sled writes, so a follower re-reads only then.
     pub fn fingerprint(dir: &Path) -> Result<Vec<(PathBuf, u64, Option<SystemTime>)>, StoreError> {
         let mut out = Vec::new();
-        let rd = std::fs::read_dir(dir).map_err(|source| StoreError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?;
+        let rd = std::fs::read_dir(dir).map_err(StoreError::io(dir))?;
         for entry in rd.flatten() {
             if let Ok(m) = entry.metadata() {
                 out.push((entry.path(), m.len(), m.modified().ok()));

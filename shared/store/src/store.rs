@@ -96,10 +96,7 @@ pub const LOCK_FILE: &str = "lock";
 /// Take the exclusive lock of the journal directory `dir` (created if missing), waiting up to
 /// [`LOCK_WAIT`]; held by the open file returned.
 fn lock_dir(dir: &Path) -> Result<std::fs::File, StoreError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| StoreError::Io { path, source }
-    };
+    let io = StoreError::io;
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let path = dir.join(LOCK_FILE);
     let file = std::fs::OpenOptions::new()
@@ -124,10 +121,7 @@ fn lock_dir(dir: &Path) -> Result<std::fs::File, StoreError> {
 /// Rename sled's snapshot files in `dir` to `set-aside.<name>` (kept: a name sled does not
 /// take for a snapshot, nor remove; synced with the directory); their new paths.
 fn set_snapshots_aside(dir: &Path) -> Result<Vec<PathBuf>, StoreError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| StoreError::Io { path, source }
-    };
+    let io = StoreError::io;
     let mut out = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(io(dir))? {
         let entry = entry.map_err(io(dir))?;
@@ -147,10 +141,7 @@ fn set_snapshots_aside(dir: &Path) -> Result<Vec<PathBuf>, StoreError> {
 fn keep_damaged_db(dir: &Path, marker_seq: u64) -> Result<PathBuf, StoreError> {
     let from = dir.join("db");
     let to = dir.join(format!("db.damaged-{marker_seq}"));
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| StoreError::Io { path, source }
-    };
+    let io = StoreError::io;
     std::fs::copy(&from, &to).map_err(io(&from))?;
     std::fs::File::open(&to).and_then(|f| f.sync_all()).map_err(io(&to))?;
     Ok(to)

@@ -129,28 +129,24 @@ impl Tip {
             .read(true)
             .write(true)
             .open(&path)
-            .map_err(|source| StoreError::Io {
-                path: path.clone(),
-                source,
-            })?;
+            .map_err(StoreError::io(&path))?;
         Ok(Self { path, file, generation })
     }
 
-    /// Create the tip file of `dir` holding `mark` in both slots, synced (the directory
-    /// entry is synced by the store's next sync).
+    /// Create the tip file of `dir` holding `mark` in both slots: written and synced under a
+    /// temporary name, then renamed, so that a power cut leaves either no tip file or a whole
+    /// one (the directory entry is synced by the store's next sync).
     pub(crate) fn create(dir: &Path, mark: Mark) -> Result<Self, StoreError> {
-        let path = dir.join(TIP_FILE);
-        let io = |source| StoreError::Io {
-            path: path.clone(),
-            source,
-        };
+        let (path, tmp) = (dir.join(TIP_FILE), dir.join(format!("{TIP_FILE}.new")));
         let mut bytes = vec![0u8; SECOND as usize + SLOT];
         bytes[..SLOT].copy_from_slice(&encode(0, mark));
         bytes[SECOND as usize..].copy_from_slice(&encode(1, mark));
-        std::fs::write(&path, &bytes).map_err(io)?;
-        let tip = Self::open(dir, 1)?;
-        tip.file.sync_data().map_err(io)?;
-        Ok(tip)
+        std::fs::write(&tmp, &bytes).map_err(StoreError::io(&tmp))?;
+        File::open(&tmp)
+            .and_then(|f| f.sync_data())
+            .map_err(StoreError::io(&tmp))?;
+        std::fs::rename(&tmp, &path).map_err(StoreError::io(&path))?;
+        Self::open(dir, 1)
     }
 
     /// Write `mark` to the older slot (not synced; see the module documentation).
@@ -159,20 +155,14 @@ impl Tip {
         let at = if generation.is_multiple_of(2) { 0 } else { SECOND };
         self.file
             .write_all_at(&encode(generation, mark), at)
-            .map_err(|source| StoreError::Io {
-                path: self.path.clone(),
-                source,
-            })?;
+            .map_err(StoreError::io(&self.path))?;
         self.generation = generation;
         Ok(())
     }
 
     /// Make the last write durable.
     pub(crate) fn sync(&self) -> Result<(), StoreError> {
-        self.file.sync_data().map_err(|source| StoreError::Io {
-            path: self.path.clone(),
-            source,
-        })
+        self.file.sync_data().map_err(StoreError::io(&self.path))
     }
 }
 

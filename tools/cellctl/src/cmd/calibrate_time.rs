@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use arm::calibrate::{calibrate, sample_procedures};
 use arm::plan::Cell;
 use clap::Args as ClapArgs;
-use shared::{CellConfig, HandFile};
+use shared::CellConfig;
 use std::path::PathBuf;
 
 /// Derive press_s, release_s, switch_s and rotate_deg_s of [time_model] from the arm's
@@ -36,11 +36,9 @@ pub struct Args {
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let cfg = CellConfig::load(&args.config)?;
-    let hand_file = HandFile::load(&args.hand)?;
-    cfg.check_hand_file(&hand_file)
-        .map_err(anyhow::Error::msg)
-        .with_context(|| format!("{} with {}", args.hand.display(), args.config.display()))?;
-    let spec = hand_file.to_spec()?;
+    let spec = super::load_cell_hand(&cfg, &args.hand, || {
+        format!("{} with {}", args.hand.display(), args.config.display())
+    })?;
     let options = planner::PlanOptions::from_config(&cfg);
     let samples = sample_procedures(&spec, args.samples, args.seed, &options);
     if samples.is_empty() {

@@ -6,9 +6,9 @@
 //! (`HANDCELL_HAND_PORT`, `HANDCELL_ARM_CONTROLLER`), i.e. what a cell started the same
 //! way would use.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
+use shared::CellConfig;
 use shared::cell_graph::{CellGraph, Port, SEQUENCER};
-use shared::{CellConfig, HandFile};
 use std::path::{Path, PathBuf};
 
 /// Check and show the cell graph.
@@ -33,12 +33,7 @@ fn check_files(path: &Path, cfg: &CellConfig) -> Result<()> {
         ("[hand] hand_file", &cfg.hand.hand_file),
     ] {
         let p = CellConfig::resolve(path, file);
-        let context = || format!("{}: {key} = {file:?}", path.display());
-        let hand = HandFile::load(&p).with_context(context)?;
-        hand.to_spec().with_context(context)?;
-        cfg.check_hand_file(&hand)
-            .map_err(anyhow::Error::msg)
-            .with_context(context)?;
+        super::load_cell_hand(cfg, &p, || format!("{}: {key} = {file:?}", path.display()))?;
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! One module per subcommand: each exposes an `Args` struct (clap) and `run(args)`.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use shared::CellConfig;
 use std::path::Path;
 
@@ -21,6 +21,18 @@ pub mod world;
 
 /// The cell configuration as shipped, used when no `--config` is given.
 pub const EMBEDDED_CELL_CONFIG: &str = include_str!("../../../../config/cell.toml");
+
+/// The hand of the file `path` in the cell configured by `cfg`: parsed, validated, and checked
+/// against what `cfg` repeats of it ([`CellConfig::check_hand_file`]); an error is put in
+/// `context` (which names the file).
+pub fn load_cell_hand(cfg: &CellConfig, path: &Path, context: impl Fn() -> String) -> Result<shared::HandSpec> {
+    let file = shared::HandFile::load(path).with_context(&context)?;
+    let spec = file.to_spec().with_context(&context)?;
+    cfg.check_hand_file(&file)
+        .map_err(anyhow::Error::msg)
+        .with_context(&context)?;
+    Ok(spec)
+}
 
 /// Load `--config`, or the embedded defaults.
 pub fn load_cell_config(path: Option<&Path>) -> Result<CellConfig> {

@@ -18,9 +18,9 @@ use cell_bus::messages::method;
 use clap::Args as ClapArgs;
 use journal_store::{JournalStore, OpenOptions};
 use sequencer::{Ports, Progress, Sequencer};
+use shared::CellConfig;
 use shared::cell_graph::SEQUENCER;
 use shared::journal::Event;
-use shared::{CellConfig, HandFile};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -117,12 +117,7 @@ fn print_reports(written: Vec<(u64, Result<PathBuf>)>) {
 pub fn run(args: Args) -> Result<()> {
     let cfg = CellConfig::load(&args.config)?;
     let hand_path = CellConfig::resolve(&args.config, &cfg.cell.hand);
-    let context = || format!("the hand file {}", hand_path.display());
-    let hand_file = HandFile::load(&hand_path).with_context(context)?;
-    let hand = hand_file.to_spec().with_context(context)?;
-    cfg.check_hand_file(&hand_file)
-        .map_err(anyhow::Error::msg)
-        .with_context(context)?;
+    let hand = super::load_cell_hand(&cfg, &hand_path, || format!("the hand file {}", hand_path.display()))?;
     let method = match args.method.as_str() {
         "paper" => method::PAPER,
         "exact" => method::EXACT,

@@ -73,25 +73,18 @@ pub fn status_json(state: &Path) -> Result<serde_json::Value> {
 }
 
 /// A hand configuration of the status JSON (`{"theta_deg", "d_mm", "pressed"?}`) as the
-/// planner prints one, `(θ…) | (d…)` to a thousandth of a degree and of a millimetre, with
+/// planner prints one ([`shared::HandConfig`]'s `Display`: to a thousandth), with
 /// the finger pressed, if any; `if_null` for `null`.
 fn configuration_text(c: &serde_json::Value, if_null: &str) -> String {
     if c.is_null() {
         return if_null.into();
     }
-    let list = |k: &str| -> String {
-        c[k].as_array()
-            .into_iter()
-            .flatten()
-            .map(|x| x.as_f64().map_or_else(|| x.to_string(), |x| format!("{x:.3}")))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let list = |k: &str| serde_json::from_value::<Vec<f64>>(c[k].clone()).unwrap_or_default();
     let pressed = match c["pressed"].as_u64() {
         Some(f) => format!(", finger {f} pressed"),
         None => String::new(),
     };
-    format!("({}) | ({}){pressed}", list("theta_deg"), list("d_mm"))
+    format!("{}{pressed}", shared::HandConfig::new(list("theta_deg"), list("d_mm")))
 }
 
 #[cfg(test)]
