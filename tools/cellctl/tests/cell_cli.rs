@@ -1,10 +1,14 @@
 //! `cellctl cell`: the shipped graph checks and lists ports; a bad graph is refused
 //! naming the culprit, with a non-zero exit.
 
+use std::path::Path;
 use std::process::Command;
 
+/// `cellctl cell ARGS`, run from the repository's root as the README's commands are (the
+/// shipped `[camera]` paths are relative to the working directory).
 fn cellctl(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .arg("cell")
         .args(args)
         .output()
@@ -50,10 +54,10 @@ fn a_type_mismatch_is_refused_naming_it() {
 /// refused naming the variable.
 #[test]
 fn environment_overrides_the_hand_port_and_the_arm_bridge() {
-    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
     let run = |vars: &[(&str, &str)]| {
         Command::new(env!("CARGO_BIN_EXE_cellctl"))
-            .args(["cell", "--json", "--config", config])
+            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+            .args(["cell", "--json", "--config", "config/cell.toml"])
             .env_remove("HANDCELL_HAND_PORT")
             .env_remove("HANDCELL_ARM_CONTROLLER")
             .envs(vars.iter().copied())
@@ -132,4 +136,44 @@ fn a_missing_or_invalid_hand_file_is_refused_naming_its_key() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("[cell] hand = \"hand.toml\""), "{err}");
+}
+
+#[test]
+fn a_missing_or_invalid_camera_calibration_is_refused_naming_its_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = include_str!("../../../config/cell.toml");
+    std::fs::write(dir.path().join("hand.toml"), include_str!("../../../config/hand.toml")).unwrap();
+    let path = dir.path().join("cell.toml");
+    let key = "calibration = \"config/objects/011_banana.camera.toml\"";
+    assert!(shipped.contains(key));
+    let with = |calibration: &Path| {
+        std::fs::write(
+            &path,
+            shipped.replace(key, &format!("calibration = {:?}", calibration.display().to_string())),
+        )
+        .unwrap();
+        cellctl(&["--config", path.to_str().unwrap()])
+    };
+    let missing = dir.path().join("no-such.camera.toml");
+    let o = with(&missing);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("[camera] calibration =") && err.contains("no-such.camera.toml") && err.contains("No such file"),
+        "{err}"
+    );
+    // A singular homography.
+    let bad = dir.path().join("bad.camera.toml");
+    std::fs::write(&bad, "homography_px_to_table_mm = [1, 0, 0, 2, 0, 0, 0, 0, 1]\n").unwrap();
+    let o = with(&bad);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("[camera] calibration =") && err.contains("bad.camera.toml"),
+        "{err}"
+    );
+    // The shipped one, relative to the working directory (the repository's root here).
+    std::fs::write(&path, shipped).unwrap();
+    let o = cellctl(&["--config", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{o:?}");
 }

@@ -1,12 +1,12 @@
 //! `cellctl cell [--config CELL.toml] [--json]`: check the cell graph (`[cell]`) as the
-//! supervisor does before spawning anything (with `--config`, also the hand files it
-//! names), and print every actor with the full names
+//! supervisor does before spawning anything (with `--config`, also the hand files and the
+//! camera calibration it names), and print every actor with the full names
 //! of the services it subscribes to and publishes on, its arguments, and the hand's
 //! serial port: with `--config`, after the deployment overrides of the environment
 //! (`HANDCELL_HAND_PORT`, `HANDCELL_ARM_CONTROLLER`), i.e. what a cell started the same
 //! way would use.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use shared::CellConfig;
 use shared::cell_graph::{CellGraph, Port, SEQUENCER};
 use std::path::{Path, PathBuf};
@@ -23,10 +23,11 @@ pub struct Args {
     json: bool,
 }
 
-/// The hand files a cell started on `path` reads before anything moves, loaded and validated
-/// as the cell does (`[cell] hand` for the actors, `[hand] hand_file` for the hand driver;
-/// relative to the config's folder), and against what the config repeats of them
-/// ([`CellConfig::check_hand_file`]). A missing or invalid one is named with its key.
+/// The files a cell started on `path` reads before anything moves: the hand files, loaded and
+/// validated as the cell does (`[cell] hand` for the actors, `[hand] hand_file` for the hand
+/// driver; relative to the config's folder), and against what the config repeats of them
+/// ([`CellConfig::check_hand_file`]); and the camera calibration ([`super::check_calibration`]).
+/// A missing or invalid one is named with its key.
 fn check_files(path: &Path, cfg: &CellConfig) -> Result<()> {
     for (key, file) in [
         ("[cell] hand", &cfg.cell.hand),
@@ -35,7 +36,7 @@ fn check_files(path: &Path, cfg: &CellConfig) -> Result<()> {
         let p = CellConfig::resolve(path, file);
         super::load_cell_hand(cfg, &p, || format!("{}: {key} = {file:?}", path.display()))?;
     }
-    Ok(())
+    super::check_calibration(cfg).with_context(|| path.display().to_string())
 }
 
 fn ports(ps: Vec<Port>) -> Vec<serde_json::Value> {

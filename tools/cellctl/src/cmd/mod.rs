@@ -34,6 +34,19 @@ pub fn load_cell_hand(cfg: &CellConfig, path: &Path, context: impl Fn() -> Strin
     Ok(spec)
 }
 
+/// The camera calibration `[camera] calibration` names, loaded and checked as the polygon actor
+/// loads it for a frame with no calibration of its own beside it: relative to the working
+/// directory, like `[camera] path` (the hand files are relative to the config's folder). A
+/// missing or invalid one is named with its key before anything starts, not on the first photo.
+pub fn check_calibration(cfg: &CellConfig) -> Result<()> {
+    let file = &cfg.camera.calibration;
+    ::polygon::CameraFile::load(Path::new(file)).with_context(|| {
+        let cwd = std::env::current_dir().map_or("?".into(), |d| d.display().to_string());
+        format!("[camera] calibration = {file:?} (relative to the working directory, {cwd})")
+    })?;
+    Ok(())
+}
+
 /// Load `--config`, or the embedded defaults.
 pub fn load_cell_config(path: Option<&Path>) -> Result<CellConfig> {
     Ok(match path {
