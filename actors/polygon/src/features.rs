@@ -62,6 +62,7 @@ impl InverseTableRow {
     ///
     /// By runs of [`RUN`] pixels, one channel at a time over each run (a plain loop over a
     /// slice, which the compiler vectorises, division included), then interleaved into `out`.
+    #[inline]
     fn fill(&self, first: usize, out: &mut [[f32; 3]]) {
         const RUN: usize = 64;
         let (mut xs, mut ib) = ([0f32; RUN], [0f32; RUN]);
@@ -98,24 +99,32 @@ fn ratio(px: &[u8], ib: &[f32; 3]) -> [f32; 3] {
     [px[0] as f32 * ib[0], px[1] as f32 * ib[1], px[2] as f32 * ib[2]]
 }
 
+/// The brightness and chroma planes of an 8-bit BGR image under `model` ([`Features`]).
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn brightness_chroma_planes(bgr: &[u8], model: &TableModel) -> (Vec<f32>, Vec<f32>) {
+    let (w, h) = (model.width(), model.height());
+    let n = w * h;
+    let mut brightness = vec![0f32; n];
+    let mut chroma = vec![0f32; n];
+    let mut inv_b = vec![[0f32; 3]; w];
+    for v in 0..h {
+        InverseTableRow::new(model, v, 0).fill(0, &mut inv_b);
+        let row = &bgr[v * w * 3..(v + 1) * w * 3];
+        let (bs, ks) = (&mut brightness[v * w..(v + 1) * w], &mut chroma[v * w..(v + 1) * w]);
+        for (((px, ib), s_out), k_out) in row.chunks_exact(3).zip(&inv_b).zip(bs).zip(ks) {
+            let (s, k2) = brightness_chroma2(ratio(px, ib));
+            *s_out = s;
+            *k_out = k2.sqrt();
+        }
+    }
+    (brightness, chroma)
+}
+
 impl Features {
     /// Compute the features of an 8-bit BGR image (ideally lightly denoised) under `model`.
     pub fn compute(bgr: &[u8], model: &TableModel) -> Self {
         let (w, h) = (model.width(), model.height());
-        let n = w * h;
-        let mut brightness = vec![0f32; n];
-        let mut chroma = vec![0f32; n];
-        let mut inv_b = vec![[0f32; 3]; w];
-        for v in 0..h {
-            InverseTableRow::new(model, v, 0).fill(0, &mut inv_b);
-            let row = &bgr[v * w * 3..(v + 1) * w * 3];
-            let (bs, ks) = (&mut brightness[v * w..(v + 1) * w], &mut chroma[v * w..(v + 1) * w]);
-            for (((px, ib), s_out), k_out) in row.chunks_exact(3).zip(&inv_b).zip(bs).zip(ks) {
-                let (s, k2) = brightness_chroma2(ratio(px, ib));
-                *s_out = s;
-                *k_out = k2.sqrt();
-            }
-        }
+        let (brightness, chroma) = brightness_chroma_planes(bgr, model);
         let mut ss = Vec::new();
         let mut ks = Vec::new();
         let mut ts = Vec::new();
@@ -178,6 +187,7 @@ pub fn contrast_window(
 
 /// [`contrast_window`] into the planes of `out`, whatever they held (their memory is reused: on
 /// these machines a fresh page costs more than the arithmetic that fills it).
+#[multiversion::multiversion(targets("x86_64+avx2"))]
 pub fn contrast_window_into(
     out: &mut ContrastWindow,
     bgr: &[u8],
