@@ -122,6 +122,12 @@ impl Record {
         seq.to_be_bytes()
     }
 
+    /// The checksum a stored value carries (its first 4 bytes, see [`Record::encode`]), without
+    /// checking it; `None` for a value too short to hold one.
+    pub fn stored_crc(value: &[u8]) -> Option<u32> {
+        Some(u32::from_be_bytes(value.get(..4)?.try_into().expect("4 bytes")))
+    }
+
     /// Decode a stored value, checking its checksum and schema version.
     pub fn decode(value: &[u8]) -> Result<Self, RecordError> {
         if value.len() < HEADER_LEN {
@@ -130,7 +136,7 @@ impl Record {
                 declared: 0,
             });
         }
-        let stored = u32::from_be_bytes(value[..4].try_into().expect("4 bytes"));
+        let stored = Self::stored_crc(value).expect("a value of HEADER_LEN bytes");
         let declared = u32::from_be_bytes(value[4..8].try_into().expect("4 bytes")) as usize + HEADER_LEN;
         let computed = crc32fast::hash(&value[4..]);
         if stored != computed {
@@ -171,11 +177,8 @@ impl Record {
     pub fn to_json(&self) -> serde_json::Value {
         let payload = self.payload_json();
         let mut v: serde_json::Value = serde_json::from_str(&payload).expect("own JSON");
-        v["crc32"] = format!(
-            "{:08x}",
-            u32::from_be_bytes(seal(payload.as_bytes())[..4].try_into().expect("4"))
-        )
-        .into();
+        let crc = Self::stored_crc(&seal(payload.as_bytes())).expect("a sealed value");
+        v["crc32"] = format!("{crc:08x}").into();
         v
     }
 }

@@ -40,17 +40,17 @@ const MAGIC: &[u8; 8] = b"HCJTIP01";
 pub struct Mark {
     /// Its sequence number (0: no record yet).
     pub seq: u64,
-    /// The CRC-32 stored in its value (the first 4 bytes, [`shared::journal::Record::encode`]).
+    /// The CRC-32 stored in its value ([`shared::journal::Record::stored_crc`]).
     pub crc: u32,
 }
 
 impl Mark {
     /// The mark of a stored record value.
     pub fn of(seq: u64, value: &[u8]) -> Self {
-        let crc = value
-            .get(..4)
-            .map_or(0, |b| u32::from_be_bytes(b.try_into().expect("4 bytes")));
-        Self { seq, crc }
+        Self {
+            seq,
+            crc: shared::journal::Record::stored_crc(value).unwrap_or(0),
+        }
     }
 }
 
