@@ -97,67 +97,67 @@ fn environment_overrides_the_hand_port_and_the_arm_bridge() {
     );
 }
 
+/// A folder holding the shipped hand file, and the path its cell config is to be written to.
+fn cell_folder() -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("hand.toml"), SHIPPED_HAND).unwrap();
+    let path = dir.path().join("cell.toml");
+    (dir, path)
+}
+
+const SHIPPED_CELL: &str = include_str!("../../../config/cell.toml");
+const SHIPPED_HAND: &str = include_str!("../../../config/hand.toml");
+
+/// `cellctl cell --config CONFIG` with `text` written to it first: exit 0.
+fn accepted(config: &Path, text: &str) {
+    std::fs::write(config, text).unwrap();
+    let o = cellctl(&["--config", config.to_str().unwrap()]);
+    assert!(o.status.success(), "{o:?}");
+}
+
+/// `cellctl cell --config CONFIG` with `text` written to it first: a non-zero exit, and its stderr.
+fn refused(config: &Path, text: &str) -> String {
+    std::fs::write(config, text).unwrap();
+    let o = cellctl(&["--config", config.to_str().unwrap()]);
+    assert!(!o.status.success(), "{o:?}");
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
 #[test]
 fn a_missing_or_invalid_hand_file_is_refused_naming_its_key() {
-    let dir = tempfile::tempdir().unwrap();
-    let shipped = include_str!("../../../config/cell.toml");
-    std::fs::write(dir.path().join("hand.toml"), include_str!("../../../config/hand.toml")).unwrap();
-    let path = dir.path().join("cell.toml");
-    std::fs::write(&path, shipped).unwrap();
-    let o = cellctl(&["--config", path.to_str().unwrap()]);
-    assert!(o.status.success(), "{o:?}");
-    std::fs::write(
+    let (dir, path) = cell_folder();
+    accepted(&path, SHIPPED_CELL);
+    let err = refused(
         &path,
-        shipped.replace("hand = \"hand.toml\"", "hand = \"no-such-hand.toml\""),
-    )
-    .unwrap();
-    let o = cellctl(&["--config", path.to_str().unwrap()]);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+        &SHIPPED_CELL.replace("hand = \"hand.toml\"", "hand = \"no-such-hand.toml\""),
+    );
     assert!(
         err.contains("[cell] hand = \"no-such-hand.toml\"") && err.contains("No such file"),
         "{err}"
     );
-    std::fs::write(&path, shipped).unwrap();
     // A radius the arm's geometry does not repeat.
-    let hand = include_str!("../../../config/hand.toml");
-    let other = hand.replace("fingertip_radius_mm = 8.0", "fingertip_radius_mm = 5.0");
-    assert_ne!(other, hand);
+    let other = SHIPPED_HAND.replace("fingertip_radius_mm = 8.0", "fingertip_radius_mm = 5.0");
+    assert_ne!(other, SHIPPED_HAND);
     std::fs::write(dir.path().join("hand.toml"), other).unwrap();
-    let o = cellctl(&["--config", path.to_str().unwrap()]);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = refused(&path, SHIPPED_CELL);
     assert!(
         err.contains("[arm.hand] fingertip_radius_mm = 8 differs from the hand file's fingertip_radius_mm = 5"),
         "{err}"
     );
     std::fs::write(dir.path().join("hand.toml"), "digits = 99\n").unwrap();
-    let o = cellctl(&["--config", path.to_str().unwrap()]);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = refused(&path, SHIPPED_CELL);
     assert!(err.contains("[cell] hand = \"hand.toml\""), "{err}");
 }
 
 #[test]
 fn a_missing_or_invalid_camera_calibration_is_refused_naming_its_key() {
-    let dir = tempfile::tempdir().unwrap();
-    let shipped = include_str!("../../../config/cell.toml");
-    std::fs::write(dir.path().join("hand.toml"), include_str!("../../../config/hand.toml")).unwrap();
-    let path = dir.path().join("cell.toml");
+    let (dir, path) = cell_folder();
     let key = "calibration = \"config/objects/011_banana.camera.toml\"";
-    assert!(shipped.contains(key));
+    assert!(SHIPPED_CELL.contains(key));
     let with = |calibration: &Path| {
-        std::fs::write(
-            &path,
-            shipped.replace(key, &format!("calibration = {:?}", calibration.display().to_string())),
-        )
-        .unwrap();
-        cellctl(&["--config", path.to_str().unwrap()])
+        SHIPPED_CELL.replace(key, &format!("calibration = {:?}", calibration.display().to_string()))
     };
-    let missing = dir.path().join("no-such.camera.toml");
-    let o = with(&missing);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = refused(&path, &with(&dir.path().join("no-such.camera.toml")));
     assert!(
         err.contains("[camera] calibration =") && err.contains("no-such.camera.toml") && err.contains("No such file"),
         "{err}"
@@ -165,15 +165,11 @@ fn a_missing_or_invalid_camera_calibration_is_refused_naming_its_key() {
     // A singular homography.
     let bad = dir.path().join("bad.camera.toml");
     std::fs::write(&bad, "homography_px_to_table_mm = [1, 0, 0, 2, 0, 0, 0, 0, 1]\n").unwrap();
-    let o = with(&bad);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = refused(&path, &with(&bad));
     assert!(
         err.contains("[camera] calibration =") && err.contains("bad.camera.toml"),
         "{err}"
     );
     // The shipped one, relative to the working directory (the repository's root here).
-    std::fs::write(&path, shipped).unwrap();
-    let o = cellctl(&["--config", path.to_str().unwrap()]);
-    assert!(o.status.success(), "{o:?}");
+    accepted(&path, SHIPPED_CELL);
 }
