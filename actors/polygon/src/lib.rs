@@ -25,9 +25,9 @@
 //! refinement's contrast planes and half-contrast decision) are compiled twice, for baseline
 //! x86-64 (SSE2) and for AVX2, and the CPU picks the clone at run time (`multiversion`): the same
 //! integer and IEEE operations in the same order (AVX2 brings no fused multiply-add), so the same
-//! outlines to the bit — checked on the 14 shared renderings and their 56 variants — about 8 %
-//! faster on the plate's frame (the whole crate built for x86-64-v3: 14 %, but a binary that
-//! dies on an older CPU).
+//! outlines to the bit (checked on the 14 shared renderings and their 56 variants), 4–13 %
+//! faster on the banana's and the plate's frames (docs/vision.md; the whole crate built for
+//! x86-64-v3 gains more, but gives a binary that dies on a CPU without AVX2).
 #![deny(missing_docs)]
 
 pub mod actor;
