@@ -50,7 +50,7 @@ const STEPS_FROM_ABOVE: [(usize, usize, u32); 7] = [
 
 /// The chamfer distance of every pixel of the `w x h` mask (row-major, 0 = a zero pixel) to
 /// the nearest zero pixel, row-major; `FAR``/2¹⁶` everywhere when the mask has none.
-#[multiversion::multiversion(targets("x86_64+avx2"))]
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
     assert_eq!(mask.len(), w * h, "mask of {} pixels is not {w}x{h}", mask.len());
     // Rows padded by 2 on each side, with 2 padding rows above and below, all FAR; pixel

@@ -100,7 +100,7 @@ fn ratio(px: &[u8], ib: &[f32; 3]) -> [f32; 3] {
 }
 
 /// The brightness and chroma planes of an 8-bit BGR image under `model` ([`Features`]).
-#[multiversion::multiversion(targets("x86_64+avx2"))]
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 fn brightness_chroma_planes(bgr: &[u8], model: &TableModel) -> (Vec<f32>, Vec<f32>) {
     let (w, h) = (model.width(), model.height());
     let n = w * h;
@@ -187,7 +187,7 @@ pub fn contrast_window(
 
 /// [`contrast_window`] into the planes of `out`, whatever they held (their memory is reused: on
 /// these machines a fresh page costs more than the arithmetic that fills it).
-#[multiversion::multiversion(targets("x86_64+avx2"))]
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 pub fn contrast_window_into(
     out: &mut ContrastWindow,
     bgr: &[u8],

@@ -27,7 +27,9 @@
 //! integer and IEEE operations in the same order (AVX2 brings no fused multiply-add), so the same
 //! outlines to the bit (checked on the 14 shared renderings and their 56 variants), 4–13 %
 //! faster on the banana's and the plate's frames (docs/vision.md; the whole crate built for
-//! x86-64-v3 gains more, but gives a binary that dies on a CPU without AVX2).
+//! x86-64-v3 gains more, but gives a binary that dies on a CPU without AVX2). The feature
+//! `baseline-only` builds the baseline alone, so that an AVX2 machine can test what an older CPU
+//! runs (`cargo xtask test` does).
 #![deny(missing_docs)]
 
 pub mod actor;

@@ -258,7 +258,7 @@ const MIN_TOLERANCE_MM: f64 = 0.05;
 const EXPOSURE_ROW_STEP: usize = 4;
 
 /// Reject blank (uniform) and saturated frames, judged on every `EXPOSURE_ROW_STEP`th row.
-#[multiversion::multiversion(targets("x86_64+avx2"))]
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 pub fn check_exposure(img: &Bgr) -> Result<(), PolygonError> {
     if img.width * img.height == 0 {
         return Err(PolygonError::BadImage("empty image".into()));

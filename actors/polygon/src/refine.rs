@@ -290,7 +290,7 @@ impl Edge {
 /// ratio to the inside's instead (a mixed pixel lies on it), and a pixel the coarse mask left
 /// out joins only if the pixel rule calls it object. So too beside a tinted object (the
 /// inside's mean ratio of chroma `min_tint` or more, [`TINTED_INSIDE`]), whatever lies outside.
-#[multiversion::multiversion(targets("x86_64+avx2"))]
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 fn half_contrast(
     filled: &[u8],
     band: &Band,

@@ -489,7 +489,7 @@ pub const VALLEY_RISE_PX: usize = 4;
 ///
 /// Within a shadow's umbra, on the table beyond it and on a lit side nothing darker lies
 /// further out, and nothing changes.
-#[multiversion::multiversion(targets("x86_64+avx2"))]
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<usize, PolygonError> {
     let w = f.width;
     let margin = REACH_PX + VALLEY_LOOKOUT_PX + 1;

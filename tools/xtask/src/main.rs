@@ -200,5 +200,20 @@ fn test() -> Result<()> {
         "-D",
         "warnings",
     ])?;
-    cargo(&["test", "--workspace"])
+    cargo(&["test", "--workspace"])?;
+    // The polygon crate's per-pixel loops again without their AVX2 clones (what a CPU without
+    // AVX2 runs; an AVX2 machine runs only the clones above): its unit tests and the accuracy
+    // and harder-condition tests on the fixtures.
+    cargo(&[
+        "test",
+        "-p",
+        "polygon",
+        "--features",
+        "baseline-only",
+        "--lib",
+        "--test",
+        "accuracy",
+        "--test",
+        "conditions",
+    ])
 }
