@@ -238,7 +238,7 @@ impl JournalStore {
         let mut report = OpenReport {
             records: scanned.records,
             truncation: None,
-            snapshots_set_aside: set_aside.clone(),
+            snapshots_set_aside: set_aside,
         };
         if let Some(finding) = scanned.finding {
             let dropped = scanned.bad_keys.len() as u64;
@@ -247,8 +247,12 @@ impl JournalStore {
             if let Some(kept) = &kept {
                 reason = format!("{reason}; the damaged db file is kept as {}", kept.display());
             }
-            if !set_aside.is_empty() {
-                let names: Vec<String> = set_aside.iter().map(|p| p.display().to_string()).collect();
+            if !report.snapshots_set_aside.is_empty() {
+                let names: Vec<String> = report
+                    .snapshots_set_aside
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect();
                 reason = format!(
                     "{reason}; sled's snapshots, which it could not read, set aside as {}",
                     names.join(", ")

@@ -46,9 +46,9 @@ fn running_pid(state: &Path) -> Option<i32> {
     cmd.contains("cellctl").then_some(pid)
 }
 
-/// The status object of `cellctl status --json`.
-pub fn status_json(state: &Path) -> Result<serde_json::Value> {
-    let view = ReadView::open(state).with_context(|| format!("journal {}", state.display()))?;
+/// The status object of `cellctl status --json`: the journal's `view` (of the state directory
+/// `state`) and the running cell's actors.
+pub fn status_json(state: &Path, view: &ReadView) -> Result<serde_json::Value> {
     let mut v = serde_json::to_value(view.state.status())?;
     // A journal that does not verify: the state above is the fold of its good records only.
     v["journal_error"] = match &view.finding {
@@ -110,7 +110,9 @@ mod tests {
 
 /// Run `status`.
 pub fn run(args: Args) -> Result<()> {
-    let v = status_json(&args.state)?;
+    // One verified copy of the journal for the whole report (each open copies and checks it).
+    let view = ReadView::open(&args.state).with_context(|| format!("journal {}", args.state.display()))?;
+    let v = status_json(&args.state, &view)?;
     let corrupt = v["journal_error"]
         .as_str()
         .map(|e| anyhow::anyhow!("journal {}: {e}", args.state.display()));
@@ -135,7 +137,6 @@ pub fn run(args: Args) -> Result<()> {
     println!("hand   {}", configuration_text(&v["hand"], "unknown"));
     println!("target {}", configuration_text(&v["target"], "none"));
     println!("actors {}", v["actors"]);
-    let view = ReadView::open(&args.state)?;
     for j in job_summaries(&view.records, &shared::TimeModel::default()) {
         println!(
             "  job {:>3} {:<22} plans {} started {} done {} reconciled {}: {}",
