@@ -57,7 +57,7 @@ pub struct CameraSection {
     pub source: CameraKind,
     /// V4L2 device for `source = "device"`: an index (`"0"`) or a path (`"/dev/video0"`).
     pub device: String,
-    /// Image file, directory or video file for the other kinds (relative to the working directory).
+    /// Image file, directory or video file for the other kinds (relative to the config's folder).
     pub path: String,
     /// Requested frame width of a device, pixels.
     pub width: u32,
@@ -65,7 +65,8 @@ pub struct CameraSection {
     pub height: u32,
     /// `directory` and `video`: start again from the first frame after the last.
     pub loop_frames: bool,
-    /// The calibration file (pixels -> table mm homography), written by `cellctl calibrate`.
+    /// The calibration file (pixels -> table mm homography), written by `cellctl calibrate`
+    /// (relative to the config's folder).
     pub calibration: String,
 }
 
@@ -74,11 +75,11 @@ impl Default for CameraSection {
         Self {
             source: CameraKind::Image,
             device: "0".to_string(),
-            path: "config/objects/011_banana.png".to_string(),
+            path: "objects/011_banana.png".to_string(),
             width: 640,
             height: 480,
             loop_frames: false,
-            calibration: "config/objects/011_banana.camera.toml".to_string(),
+            calibration: "objects/011_banana.camera.toml".to_string(),
         }
     }
 }
@@ -171,7 +172,8 @@ pub struct HandSection {
     pub grip_travel_mm: f64,
     /// The hand description (digits, limits, gamma), relative to the cell config's folder.
     pub hand_file: String,
-    /// Where the driver persists its sequence number and boot id until the journal does.
+    /// Where the driver persists its sequence number and boot id until the journal does
+    /// (relative to the config's folder).
     pub memory_file: String,
 }
 
@@ -199,7 +201,8 @@ impl Default for HandSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WorldSection {
-    /// Unix socket of the world's control channel (ground truth for tests, operations).
+    /// Unix socket of the world's control channel (ground truth for tests, operations;
+    /// relative to the config's folder).
     pub control_socket: String,
     /// Angle of every digit of the simulated hand at start, degrees (thumb first, 0).
     pub start_theta_deg: Vec<f64>,
@@ -522,15 +525,33 @@ impl CellConfig {
         }
     }
 
-    /// Resolve a path from the config (such as `[hand] hand_file`) against the folder of
-    /// the config file `config_path`; absolute paths are returned unchanged.
-    pub fn resolve(config_path: &Path, rel: &str) -> std::path::PathBuf {
-        let p = Path::new(rel);
-        if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            config_path.parent().unwrap_or(Path::new(".")).join(p)
+    /// Resolve every relative file path of the config against `folder`, the folder of the
+    /// file it was read from ([`CellConfig::load`] does this once, so every reader of a
+    /// loaded config holds usable paths): `[cell] hand`, `[hand] hand_file` and
+    /// `memory_file`, `[camera] path` and `calibration`, and `[world] control_socket`.
+    /// Absolute and empty paths are left as written, and so are the devices (`[hand] port`,
+    /// `[camera] device`), which are not files of the cell's. One rule for every path: a
+    /// config means the same from any working directory.
+    pub fn resolve_paths(&mut self, folder: &Path) -> Result<(), String> {
+        let Some(base) = folder.to_str() else {
+            return Err(format!(
+                "the config's folder {} is not UTF-8: its relative paths cannot be resolved",
+                folder.display()
+            ));
+        };
+        for p in [
+            &mut self.cell.hand,
+            &mut self.hand.hand_file,
+            &mut self.hand.memory_file,
+            &mut self.camera.path,
+            &mut self.camera.calibration,
+            &mut self.world.control_socket,
+        ] {
+            if !p.is_empty() && !Path::new(p.as_str()).is_absolute() && !base.is_empty() {
+                *p = Path::new(base).join(p.as_str()).display().to_string();
+            }
         }
+        Ok(())
     }
 
     /// Read and validate `path`, then apply the deployment overrides of the process
@@ -544,6 +565,7 @@ impl CellConfig {
         };
         let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
         let mut cfg = Self::from_toml(&text, &path.display().to_string())?;
+        cfg.resolve_paths(path.parent().unwrap_or(Path::new(""))).map_err(err)?;
         cfg.apply_overrides(|k| std::env::var(k).ok()).map_err(err)?;
         Ok(cfg)
     }
@@ -713,12 +735,33 @@ mod tests {
 
     #[test]
     fn relative_paths_resolve_against_the_config_folder() {
-        let p = CellConfig::resolve(Path::new("config/cell.toml"), "hand.toml");
-        assert_eq!(p, Path::new("config/hand.toml"));
-        assert_eq!(
-            CellConfig::resolve(Path::new("config/cell.toml"), "/x/h.toml"),
-            Path::new("/x/h.toml")
-        );
+        let mut c = CellConfig::from_toml(
+            "[camera]\npath = \"objects/a.png\"\ncalibration = \"/abs/a.camera.toml\"\n\
+             [hand]\nmemory_file = \"\"\nport = \"ttyHAND\"\n",
+            "x.toml",
+        )
+        .unwrap();
+        c.resolve_paths(Path::new("/etc/handcell")).unwrap();
+        assert_eq!(c.camera.path, "/etc/handcell/objects/a.png");
+        assert_eq!(c.camera.calibration, "/abs/a.camera.toml", "absolute: as written");
+        assert_eq!(c.cell.hand, "/etc/handcell/hand.toml", "a default is resolved too");
+        assert_eq!(c.hand.hand_file, "/etc/handcell/hand.toml");
+        assert_eq!(c.hand.memory_file, "", "empty: as written");
+        assert_eq!(c.hand.port, "ttyHAND", "a device: as written");
+        // a config in the working directory: its paths are the working directory's
+        let before = c.clone();
+        c.resolve_paths(Path::new("")).unwrap();
+        assert_eq!(c, before);
+    }
+
+    #[test]
+    fn load_resolves_against_the_file_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cell.toml");
+        std::fs::write(&path, "[camera]\ncalibration = \"cam/camera.toml\"\n").unwrap();
+        let c = CellConfig::load(&path).unwrap();
+        assert_eq!(Path::new(&c.camera.calibration), dir.path().join("cam/camera.toml"));
+        assert_eq!(Path::new(&c.hand.hand_file), dir.path().join("hand.toml"));
     }
 }
 

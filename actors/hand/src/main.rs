@@ -20,7 +20,7 @@ fn run() -> Result<()> {
         return Ok(());
     };
     let cfg = CellConfig::load(&args.config)?;
-    let hand_path = CellConfig::resolve(&args.config, &cfg.hand.hand_file);
+    let hand_path = std::path::PathBuf::from(&cfg.hand.hand_file);
     let spec = HandFile::load(&hand_path)?.to_spec()?;
     let memory = FileMemory::new(&cfg.hand.memory_file);
     let drv = Driver::open(DriverConfig::from_section(&cfg.hand), spec, memory)

@@ -34,7 +34,7 @@ fn graph() -> CellGraph {
 
 fn hand() -> HandSpec {
     let cfg = CellConfig::load(&config_path()).unwrap();
-    HandFile::load(&CellConfig::resolve(&config_path(), &cfg.cell.hand))
+    HandFile::load(std::path::Path::new(&cfg.cell.hand))
         .unwrap()
         .to_spec()
         .unwrap()

@@ -612,10 +612,10 @@ pub fn render(d: &JobData, figures: &Figures) -> String {
     h
 }
 
-/// The figures of job `d` in a cell configured by `cell` (its config file at
-/// `config_path`, for the hand file), with the images in `objects_dir`.
-pub fn figures(cell: &CellConfig, config_path: &Path, d: &JobData, objects_dir: &Path) -> Figures {
-    let hand_path = CellConfig::resolve(config_path, &cell.cell.hand);
+/// The figures of job `d` in a cell configured by `cell` (loaded, so its `[cell] hand` is
+/// resolved), with the images in `objects_dir`.
+pub fn figures(cell: &CellConfig, d: &JobData, objects_dir: &Path) -> Figures {
+    let hand_path = std::path::PathBuf::from(&cell.cell.hand);
     let hand = HandFile::load(&hand_path)
         .and_then(|f| Ok((f.to_spec()?, f.fingertip_radius()?)))
         .map_err(|e| format!("the hand file {}: {e}", hand_path.display()));
@@ -759,7 +759,7 @@ pub fn write_job_report(
         .with_context(|| format!("reading the journal in {}", state_dir.display()))?;
     let d =
         job_data(&view.records, job, &cell.time_model).with_context(|| format!("journal {}", state_dir.display()))?;
-    let figures = figures(&cell, config, &d, objects_dir);
+    let figures = figures(&cell, &d, objects_dir);
     let html = render(&d, &figures);
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
     let path = out_dir.join(file_name(job, &d.object));

@@ -4,8 +4,8 @@
 use std::path::Path;
 use std::process::Command;
 
-/// `cellctl cell ARGS`, run from the repository's root as the README's commands are (the
-/// shipped `[camera]` paths are relative to the working directory).
+/// `cellctl cell ARGS`, run from the repository's root as the README's commands are (without
+/// `--config`, the embedded config reads its paths from the repository's `config/`).
 fn cellctl(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_cellctl"))
         .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
@@ -97,16 +97,20 @@ fn environment_overrides_the_hand_port_and_the_arm_bridge() {
     );
 }
 
-/// A folder holding the shipped hand file, and the path its cell config is to be written to.
+/// A folder holding the shipped hand file and camera calibration where the shipped cell config
+/// names them (relative to its folder), and the path that config is to be written to.
 fn cell_folder() -> (tempfile::TempDir, std::path::PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("hand.toml"), SHIPPED_HAND).unwrap();
+    std::fs::create_dir(dir.path().join("objects")).unwrap();
+    std::fs::write(dir.path().join("objects/011_banana.camera.toml"), SHIPPED_CALIBRATION).unwrap();
     let path = dir.path().join("cell.toml");
     (dir, path)
 }
 
 const SHIPPED_CELL: &str = include_str!("../../../config/cell.toml");
 const SHIPPED_HAND: &str = include_str!("../../../config/hand.toml");
+const SHIPPED_CALIBRATION: &str = include_str!("../../../config/objects/011_banana.camera.toml");
 
 /// `cellctl cell --config CONFIG` with `text` written to it first: exit 0.
 fn accepted(config: &Path, text: &str) {
@@ -132,7 +136,7 @@ fn a_missing_or_invalid_hand_file_is_refused_naming_its_key() {
         &SHIPPED_CELL.replace("hand = \"hand.toml\"", "hand = \"no-such-hand.toml\""),
     );
     assert!(
-        err.contains("[cell] hand = \"no-such-hand.toml\"") && err.contains("No such file"),
+        err.contains("[cell] hand = \"") && err.contains("/no-such-hand.toml\"") && err.contains("No such file"),
         "{err}"
     );
     // A radius the arm's geometry does not repeat.
@@ -146,13 +150,16 @@ fn a_missing_or_invalid_hand_file_is_refused_naming_its_key() {
     );
     std::fs::write(dir.path().join("hand.toml"), "digits = 99\n").unwrap();
     let err = refused(&path, SHIPPED_CELL);
-    assert!(err.contains("[cell] hand = \"hand.toml\""), "{err}");
+    assert!(
+        err.contains("[cell] hand = \"") && err.contains("/hand.toml\""),
+        "{err}"
+    );
 }
 
 #[test]
 fn a_missing_or_invalid_camera_calibration_is_refused_naming_its_key() {
     let (dir, path) = cell_folder();
-    let key = "calibration = \"config/objects/011_banana.camera.toml\"";
+    let key = "calibration = \"objects/011_banana.camera.toml\"";
     assert!(SHIPPED_CELL.contains(key));
     let with = |calibration: &Path| {
         SHIPPED_CELL.replace(key, &format!("calibration = {:?}", calibration.display().to_string()))
@@ -170,6 +177,16 @@ fn a_missing_or_invalid_camera_calibration_is_refused_naming_its_key() {
         err.contains("[camera] calibration =") && err.contains("bad.camera.toml"),
         "{err}"
     );
-    // The shipped one, relative to the working directory (the repository's root here).
+    // The shipped one, relative to the config's folder: found there, although the working
+    // directory (the repository's root) has no `objects/`.
     accepted(&path, SHIPPED_CELL);
+    std::fs::remove_file(dir.path().join("objects/011_banana.camera.toml")).unwrap();
+    let err = refused(&path, SHIPPED_CELL);
+    assert!(
+        err.contains(&format!(
+            "{}",
+            dir.path().join("objects/011_banana.camera.toml").display()
+        )),
+        "{err}"
+    );
 }

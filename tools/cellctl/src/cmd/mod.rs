@@ -35,15 +35,13 @@ pub fn load_cell_hand(cfg: &CellConfig, path: &Path, context: impl Fn() -> Strin
 }
 
 /// The camera calibration `[camera] calibration` names, loaded and checked as the polygon actor
-/// loads it for a frame with no calibration of its own beside it: relative to the working
-/// directory, like `[camera] path` (the hand files are relative to the config's folder). A
-/// missing or invalid one is named with its key before anything starts, not on the first photo.
+/// loads it for a frame with no calibration of its own beside it (resolved against the config's
+/// folder, as every path of the config is). A missing or invalid one is named with its key
+/// before anything starts, not on the first photo.
 pub fn check_calibration(cfg: &CellConfig) -> Result<()> {
     let file = &cfg.camera.calibration;
-    ::polygon::CameraFile::load(Path::new(file)).with_context(|| {
-        let cwd = std::env::current_dir().map_or("?".into(), |d| d.display().to_string());
-        format!("[camera] calibration = {file:?} (relative to the working directory, {cwd})")
-    })?;
+    ::polygon::CameraFile::load(Path::new(file))
+        .with_context(|| format!("[camera] calibration = {file:?} (resolved against the config's folder)"))?;
     Ok(())
 }
 
@@ -51,6 +49,11 @@ pub fn check_calibration(cfg: &CellConfig) -> Result<()> {
 pub fn load_cell_config(path: Option<&Path>) -> Result<CellConfig> {
     Ok(match path {
         Some(p) => CellConfig::load(p)?,
-        None => CellConfig::from_toml(EMBEDDED_CELL_CONFIG, "embedded config/cell.toml")?,
+        None => {
+            // the repository's config/cell.toml, its paths read from where it lies there
+            let mut cfg = CellConfig::from_toml(EMBEDDED_CELL_CONFIG, "embedded config/cell.toml")?;
+            cfg.resolve_paths(Path::new("config")).map_err(anyhow::Error::msg)?;
+            cfg
+        }
     })
 }

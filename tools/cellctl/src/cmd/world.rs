@@ -136,7 +136,7 @@ fn ask(config: &Path, req: &serde_json::Value) -> anyhow::Result<()> {
 
 fn serve(args: &Args) -> anyhow::Result<()> {
     let cfg = CellConfig::load(&args.config)?;
-    let hand_path = CellConfig::resolve(&args.config, &cfg.hand.hand_file);
+    let hand_path = std::path::PathBuf::from(&cfg.hand.hand_file);
     let spec = HandFile::load(&hand_path)?.to_spec()?;
     let start = HandConfig::new(cfg.world.start_theta_deg.clone(), cfg.world.start_d_mm.clone());
     start
