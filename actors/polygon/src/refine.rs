@@ -348,17 +348,36 @@ fn half_contrast(
         if v > half {
             add_row(&mut cols, v - half - 1, -1.0);
         }
+        // The window sum `m` of the band pixel before, when it was the pixel to the left:
+        // one column enters and one leaves, instead of WINDOW_PX summed anew.
+        let mut m = [0f64; C];
+        let mut m_at = None;
         for u in 0..w {
             let i = v * w + u;
             if !in_band(inner_b, outer_b, i) {
                 continue;
             }
-            let mut m = [0f64; C];
-            for c in &cols[u.saturating_sub(half)..(u + half + 1).min(w)] {
-                for k in 0..C {
-                    m[k] += c[k];
+            if u > 0 && m_at == Some(u - 1) {
+                if let Some(c) = cols.get(u + half) {
+                    for k in 0..C {
+                        m[k] += c[k];
+                    }
+                }
+                if u > half {
+                    let c = &cols[u - half - 1];
+                    for k in 0..C {
+                        m[k] -= c[k];
+                    }
+                }
+            } else {
+                m = [0f64; C];
+                for c in &cols[u.saturating_sub(half)..(u + half + 1).min(w)] {
+                    for k in 0..C {
+                        m[k] += c[k];
+                    }
                 }
             }
+            m_at = Some(u);
             let (ni, no) = (m[1], m[6]);
             if ni < 0.5 || no < 0.5 {
                 continue;
