@@ -16,6 +16,9 @@ fn main() -> Result<()> {
     let task = std::env::args().nth(1).unwrap_or_default();
     let root = workspace_root();
     std::env::set_current_dir(&root)?;
+    if let ("demo" | "test", Some(note)) = (task.as_str(), low_disk()) {
+        eprintln!("xtask: warning: {note}");
+    }
     match task.as_str() {
         "setup" => setup(),
         "demo" => {
@@ -93,9 +96,29 @@ fn cargo(args: &[&str]) -> Result<()> {
     eprintln!("xtask: cargo {}", args.join(" "));
     let status = Command::new(cargo).args(args).status().context("running cargo")?;
     if !status.success() {
-        bail!("cargo {} failed ({status})", args.join(" "));
+        let disk = low_disk().map(|n| format!("; {n}")).unwrap_or_default();
+        bail!("cargo {} failed ({status}){disk}", args.join(" "));
     }
     Ok(())
+}
+
+/// A cold `cargo xtask test` writes about 5 GB under `target/` (measured 2026-12-24); below
+/// this much free space a build may die in the linker with "No space left on device".
+const MIN_FREE_GB: f64 = 6.0;
+
+/// A note naming the free space of the filesystem holding the working directory (the
+/// workspace root, where `target/` is) when it is below [`MIN_FREE_GB`], from `df`.
+fn low_disk() -> Option<String> {
+    let out = Command::new("df").args(["-Pk", "."]).output().ok()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let kib: f64 = text.lines().nth(1)?.split_whitespace().nth(3)?.parse().ok()?;
+    let gb = kib * 1024.0 / 1e9;
+    (gb < MIN_FREE_GB).then(|| {
+        format!(
+            "only {gb:.1} GB free on the filesystem of the workspace (a cold test build writes about 5 GB under \
+             target/; below {MIN_FREE_GB} GB it may fail with \"No space left on device\")"
+        )
+    })
 }
 
 /// The main job on embedded defaults: the simulated world (fake hand on a pseudo-terminal,
