@@ -368,3 +368,42 @@ fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
         .collect();
     assert_eq!(ops, ["Estop", "Resume"], "the journal says what happened");
 }
+
+/// Started by hand as their doc comments show, with a `--config` given relative to the
+/// working directory and in a folder of its own, the actors that read the hand file find it
+/// where the loaded config names it (resolved once, against the config's folder), and open
+/// their ports: `ready <actor>`.
+#[test]
+fn an_actor_started_by_hand_with_a_relative_config_finds_its_hand_file() {
+    use std::io::{BufRead, BufReader};
+    let parent = tempfile::tempdir().unwrap();
+    let folder = parent.path().join("cellcfg");
+    std::fs::create_dir(&folder).unwrap();
+    let shipped = std::fs::read_to_string(common::repo().join("config/cell.toml")).unwrap();
+    let name = format!("relcfg{}", std::process::id());
+    let text = shipped.replacen("name = \"cell\"", &format!("name = \"{name}\""), 1);
+    assert_ne!(text, shipped, "the shipped config names its cell \"cell\"");
+    std::fs::write(folder.join("cell.toml"), text).unwrap();
+    std::fs::copy(common::repo().join("config/hand.toml"), folder.join("hand.toml")).unwrap();
+    common::build_programs();
+    for (program, actor) in [("grasp-actor", "grasp"), ("planner-actor", "planner")] {
+        let mut child = Command::new(common::programs().join(program))
+            .current_dir(parent.path())
+            .args(["--config", "cellcfg/cell.toml", "--actor", actor])
+            .env("IOX2_LOG_LEVEL", "Error")
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let first = BufReader::new(child.stdout.take().unwrap()).lines().next();
+        let _ = child.kill();
+        let out = child.wait_with_output().unwrap();
+        let first = first.and_then(Result::ok).unwrap_or_default();
+        assert_eq!(
+            first,
+            format!("ready {actor}"),
+            "{program}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}

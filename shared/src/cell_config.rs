@@ -451,6 +451,8 @@ pub struct CellConfigError {
 
 impl CellConfig {
     /// Parse and validate a cell configuration from TOML text; `origin` names it in errors.
+    /// Its paths stay as written: a config read from a file is [`CellConfig::load`]ed, and
+    /// text that stands for a file somewhere is [`CellConfig::from_toml_in`] its folder.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, CellConfigError> {
         let err = |message: String| CellConfigError {
             path: origin.to_string(),
@@ -525,14 +527,26 @@ impl CellConfig {
         }
     }
 
-    /// Resolve every relative file path of the config against `folder`, the folder of the
-    /// file it was read from ([`CellConfig::load`] does this once, so every reader of a
-    /// loaded config holds usable paths): `[cell] hand`, `[hand] hand_file` and
-    /// `memory_file`, `[camera] path` and `calibration`, and `[world] control_socket`.
-    /// Absolute and empty paths are left as written, and so are the devices (`[hand] port`,
-    /// `[camera] device`), which are not files of the cell's. One rule for every path: a
-    /// config means the same from any working directory.
-    pub fn resolve_paths(&mut self, folder: &Path) -> Result<(), String> {
+    /// [`CellConfig::from_toml`], with the config's file paths resolved against `folder`,
+    /// as if the text were a file there (the embedded copy of `config/cell.toml`).
+    pub fn from_toml_in(text: &str, origin: &str, folder: &Path) -> Result<Self, CellConfigError> {
+        let mut cfg = Self::from_toml(text, origin)?;
+        cfg.resolve_paths(folder).map_err(|message| CellConfigError {
+            path: origin.to_string(),
+            message,
+        })?;
+        Ok(cfg)
+    }
+
+    /// Resolve the config's relative file paths against `folder`, the folder of the file it
+    /// was read from, once ([`CellConfig::load`], [`CellConfig::from_toml_in`]), so every
+    /// reader of a loaded config holds usable paths and none resolves again: `[cell] hand`,
+    /// `[hand] hand_file` and `memory_file`, `[camera] path` and `calibration`, and
+    /// `[world] control_socket`. Absolute and empty paths are left as written, and so are the
+    /// devices (`[hand] port`, `[camera] device`). The actors' `program` and `args` are not
+    /// these keys: a `program` is looked up by the supervisor, `args` are passed as written.
+    /// A loaded config is not to be written back to a file: its paths are resolved.
+    fn resolve_paths(&mut self, folder: &Path) -> Result<(), String> {
         let Some(base) = folder.to_str() else {
             return Err(format!(
                 "the config's folder {} is not UTF-8: its relative paths cannot be resolved",
@@ -554,7 +568,8 @@ impl CellConfig {
         Ok(())
     }
 
-    /// Read and validate `path`, then apply the deployment overrides of the process
+    /// Read and validate `path`, resolve its file paths against its folder
+    /// ([`CellConfig::from_toml_in`]), then apply the deployment overrides of the process
     /// environment ([`CellConfig::apply_overrides`]: `HANDCELL_HAND_PORT`,
     /// `HANDCELL_ARM_CONTROLLER`). The embedded defaults ([`CellConfig::from_toml`]) take
     /// none: only a cell's own config file is overridden.
@@ -564,8 +579,11 @@ impl CellConfig {
             message,
         };
         let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
-        let mut cfg = Self::from_toml(&text, &path.display().to_string())?;
-        cfg.resolve_paths(path.parent().unwrap_or(Path::new(""))).map_err(err)?;
+        let mut cfg = Self::from_toml_in(
+            &text,
+            &path.display().to_string(),
+            path.parent().unwrap_or(Path::new("")),
+        )?;
         cfg.apply_overrides(|k| std::env::var(k).ok()).map_err(err)?;
         Ok(cfg)
     }
@@ -735,23 +753,24 @@ mod tests {
 
     #[test]
     fn relative_paths_resolve_against_the_config_folder() {
-        let mut c = CellConfig::from_toml(
-            "[camera]\npath = \"objects/a.png\"\ncalibration = \"/abs/a.camera.toml\"\n\
-             [hand]\nmemory_file = \"\"\nport = \"ttyHAND\"\n",
-            "x.toml",
-        )
-        .unwrap();
-        c.resolve_paths(Path::new("/etc/handcell")).unwrap();
+        let text = "[camera]\npath = \"objects/a.png\"\ncalibration = \"/abs/a.camera.toml\"\n\
+                    [hand]\nmemory_file = \"state/mem.json\"\nport = \"ttyHAND\"\n\
+                    [world]\ncontrol_socket = \"\"\n";
+        let c = CellConfig::from_toml_in(text, "x.toml", Path::new("/etc/handcell")).unwrap();
         assert_eq!(c.camera.path, "/etc/handcell/objects/a.png");
         assert_eq!(c.camera.calibration, "/abs/a.camera.toml", "absolute: as written");
         assert_eq!(c.cell.hand, "/etc/handcell/hand.toml", "a default is resolved too");
         assert_eq!(c.hand.hand_file, "/etc/handcell/hand.toml");
-        assert_eq!(c.hand.memory_file, "", "empty: as written");
+        assert_eq!(c.hand.memory_file, "/etc/handcell/state/mem.json");
+        assert_eq!(c.world.control_socket, "", "empty: as written");
         assert_eq!(c.hand.port, "ttyHAND", "a device: as written");
-        // a config in the working directory: its paths are the working directory's
-        let before = c.clone();
-        c.resolve_paths(Path::new("")).unwrap();
-        assert_eq!(c, before);
+        // a config in the working directory: its relative paths are the working directory's
+        let here = CellConfig::from_toml_in(text, "x.toml", Path::new("")).unwrap();
+        assert_eq!(here, CellConfig::from_toml(text, "x.toml").unwrap());
+        assert_eq!(here.camera.path, "objects/a.png");
+        // a folder given relative to the working directory stays relative, joined once
+        let rel = CellConfig::from_toml_in(text, "x.toml", Path::new("config")).unwrap();
+        assert_eq!(rel.camera.path, "config/objects/a.png");
     }
 
     #[test]

@@ -68,11 +68,6 @@ impl ActorArgs {
             options,
         }))
     }
-
-    /// The file `rel` relative to the config file's folder.
-    pub fn beside_config(&self, rel: &str) -> PathBuf {
-        self.config.parent().unwrap_or(".".as_ref()).join(rel)
-    }
 }
 
 /// The environment variable through which the cell hands every actor its state
@@ -287,8 +282,8 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(
-            (a.actor.as_str(), a.beside_config("hand.toml")),
-            ("camera", PathBuf::from("c/hand.toml"))
+            (a.actor.as_str(), a.config.as_path()),
+            ("camera", std::path::Path::new("c/cell.toml"))
         );
         let a = ActorArgs::parse("x", "camera", args(&["--config", "c.toml", "--actor", "cam2"]))
             .unwrap()

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::Command;
 
 /// `cellctl cell ARGS`, run from the repository's root as the README's commands are (without
-/// `--config`, the embedded config reads its paths from the repository's `config/`).
+/// `--config`, the embedded config reads its paths from the working directory's `config/`).
 fn cellctl(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_cellctl"))
         .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
@@ -136,7 +136,10 @@ fn a_missing_or_invalid_hand_file_is_refused_naming_its_key() {
         &SHIPPED_CELL.replace("hand = \"hand.toml\"", "hand = \"no-such-hand.toml\""),
     );
     assert!(
-        err.contains("[cell] hand = \"") && err.contains("/no-such-hand.toml\"") && err.contains("No such file"),
+        err.contains(&format!(
+            "[cell] hand = {:?}",
+            dir.path().join("no-such-hand.toml").display().to_string()
+        )) && err.contains("No such file"),
         "{err}"
     );
     // A radius the arm's geometry does not repeat.
@@ -150,10 +153,8 @@ fn a_missing_or_invalid_hand_file_is_refused_naming_its_key() {
     );
     std::fs::write(dir.path().join("hand.toml"), "digits = 99\n").unwrap();
     let err = refused(&path, SHIPPED_CELL);
-    assert!(
-        err.contains("[cell] hand = \"") && err.contains("/hand.toml\""),
-        "{err}"
-    );
+    let resolved = dir.path().join("hand.toml").display().to_string();
+    assert!(err.contains(&format!("[cell] hand = {resolved:?}")), "{err}");
 }
 
 #[test]

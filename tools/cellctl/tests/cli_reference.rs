@@ -55,8 +55,15 @@ fn the_cli_reference_is_the_program_s_help() {
          counter-clockwise.\n",
     );
     render(&mut Vec::new(), &mut page);
+    // nested commands found under their parents' `Commands:` headings
+    for nested in ["## `cellctl journal verify`", "## `cellctl world place`"] {
+        assert!(
+            page.contains(nested),
+            "no section {nested}: the subcommands were not found"
+        );
+    }
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/cli.md");
-    if std::env::var_os("CELLCTL_BLESS").is_some() {
+    if std::env::var("CELLCTL_BLESS").is_ok_and(|v| v == "1") {
         std::fs::write(&file, &page).unwrap();
         return;
     }

@@ -49,11 +49,8 @@ pub fn check_calibration(cfg: &CellConfig) -> Result<()> {
 pub fn load_cell_config(path: Option<&Path>) -> Result<CellConfig> {
     Ok(match path {
         Some(p) => CellConfig::load(p)?,
-        None => {
-            // the repository's config/cell.toml, its paths read from where it lies there
-            let mut cfg = CellConfig::from_toml(EMBEDDED_CELL_CONFIG, "embedded config/cell.toml")?;
-            cfg.resolve_paths(Path::new("config")).map_err(anyhow::Error::msg)?;
-            cfg
-        }
+        // the repository's config/cell.toml, its paths read as from the working directory's
+        // config/ (the repository's root, as the README's commands run)
+        None => CellConfig::from_toml_in(EMBEDDED_CELL_CONFIG, "embedded config/cell.toml", Path::new("config"))?,
     })
 }

@@ -181,7 +181,9 @@ pub fn run(args: Args) -> Result<()> {
     let (estop, resume) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
     signal_hook::flag::register(ESTOP_SIGNAL, estop.clone())?;
     signal_hook::flag::register(RESUME_SIGNAL, resume.clone())?;
-    let config_path = std::fs::canonicalize(&args.config)?;
+    // absolute as the cell read it (not canonical: a symlinked config's paths stay relative
+    // to the link's folder, for the actors as for the checks above)
+    let config_path = std::path::absolute(&args.config)?;
     let mut sup = Supervisor::new(
         &cfg.cell,
         Options {
