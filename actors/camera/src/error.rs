@@ -13,7 +13,7 @@ pub enum CameraError {
         message: String,
     },
     /// A file or directory is missing or not readable as an image or video.
-    #[error("camera file {path}: {message}")]
+    #[error("frame source {path}: {message}")]
     File {
         /// The file or directory.
         path: String,
