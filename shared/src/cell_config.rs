@@ -565,6 +565,14 @@ impl CellConfig {
                 *p = Path::new(base).join(p.as_str()).display().to_string();
             }
         }
+        let socket = &self.world.control_socket;
+        if socket.len() > MAX_SOCKET_PATH {
+            return Err(format!(
+                "[world] control_socket = {socket:?} is {} bytes (resolved against the config's folder): a Unix \
+                 socket's path holds at most {MAX_SOCKET_PATH}; give a shorter one",
+                socket.len()
+            ));
+        }
         Ok(())
     }
 
@@ -653,6 +661,10 @@ impl CellConfig {
 
 /// Environment variable overriding `[hand] port` at [`CellConfig::load`].
 pub const ENV_HAND_PORT: &str = "HANDCELL_HAND_PORT";
+/// The longest path a Unix socket can be bound to on Linux, bytes (`sun_path` holds 108, the
+/// terminating NUL included).
+const MAX_SOCKET_PATH: usize = 107;
+
 /// Environment variable overriding the arm actors' `--controller` at [`CellConfig::load`].
 pub const ENV_ARM_CONTROLLER: &str = "HANDCELL_ARM_CONTROLLER";
 
@@ -771,6 +783,22 @@ mod tests {
         // a folder given relative to the working directory stays relative, joined once
         let rel = CellConfig::from_toml_in(text, "x.toml", Path::new("config")).unwrap();
         assert_eq!(rel.camera.path, "config/objects/a.png");
+    }
+
+    #[test]
+    fn a_control_socket_too_long_for_a_unix_socket_is_refused_naming_it() {
+        let deep = format!("/{}", "d".repeat(100));
+        let text = "[world]\ncontrol_socket = \"world.sock\"\n";
+        let e = CellConfig::from_toml_in(text, "x.toml", Path::new(&deep))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("[world] control_socket") && e.contains("112 bytes") && e.contains("107"),
+            "{e}"
+        );
+        let fits = format!("/{}", "d".repeat(95));
+        let c = CellConfig::from_toml_in(text, "x.toml", Path::new(&fits)).unwrap();
+        assert_eq!(c.world.control_socket.len(), 107);
     }
 
     #[test]
