@@ -351,13 +351,12 @@ fn half_contrast(
         // The window sum `m` of the band pixel before, when it was the pixel to the left:
         // one column enters and one leaves, instead of WINDOW_PX summed anew.
         let mut m = [0f64; C];
-        let mut m_at = None;
         for u in 0..w {
             let i = v * w + u;
             if !in_band(inner_b, outer_b, i) {
                 continue;
             }
-            if u > 0 && m_at == Some(u - 1) {
+            if u > 0 && in_band(inner_b, outer_b, i - 1) {
                 if let Some(c) = cols.get(u + half) {
                     for k in 0..C {
                         m[k] += c[k];
@@ -377,7 +376,6 @@ fn half_contrast(
                     }
                 }
             }
-            m_at = Some(u);
             let (ni, no) = (m[1], m[6]);
             if ni < 0.5 || no < 0.5 {
                 continue;
