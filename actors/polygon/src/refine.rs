@@ -169,6 +169,8 @@ struct Band {
     inner: Vec<u8>,
     /// The dilated mask (0/255): off it, pixels well outside.
     outer: Vec<u8>,
+    /// The band itself (0/255): on the dilated mask, off the eroded one.
+    band: Vec<u8>,
     /// The pixels within the [`WINDOW_PX`] square of a band pixel (0/255): all that the window
     /// sums of the band read, and the sub-pixel step's reach beyond it. Far inside a large
     /// object, and far outside, nothing is read.
@@ -183,8 +185,10 @@ impl Band {
         morph(&fm, &mut inner, imgproc::MORPH_ERODE, &k)?;
         morph(&fm, &mut outer, imgproc::MORPH_DILATE, &k)?;
         let (inner, outer) = (mat_bytes(&inner)?, mat_bytes(&outer)?);
-        let band: Vec<u8> = (0..w * h)
-            .map(|i| if in_band(&inner, &outer, i) { 255 } else { 0 })
+        let band: Vec<u8> = inner
+            .iter()
+            .zip(&outer)
+            .map(|(&i, &o)| if o != 0 && i == 0 { 255 } else { 0 })
             .collect();
         let square =
             imgproc::get_structuring_element(imgproc::MORPH_RECT, Size::new(WINDOW_PX, WINDOW_PX), Point::new(-1, -1))
@@ -194,14 +198,10 @@ impl Band {
         Ok(Self {
             inner,
             outer,
+            band,
             reach: mat_bytes(&reach)?,
         })
     }
-}
-
-/// Whether pixel `i` is in the band: on the dilated mask, off the eroded one.
-fn in_band(inner: &[u8], outer: &[u8], i: usize) -> bool {
-    outer[i] != 0 && inner[i] == 0
 }
 
 /// [`refine_outline`] on a window: `filled` (hole-free, [`fill_holes`]), its `band` and the
@@ -301,14 +301,72 @@ fn half_contrast(
     min_tint: f32,
 ) -> Result<(Vec<u8>, Edges), PolygonError> {
     let (contrast, ratio, object) = (&planes.contrast, &planes.ratio, &planes.object);
+    let mut edges = Edges { decided: Vec::new() };
+    let mut refined = filled.to_vec();
+    window_sums(band, planes, w, h, |i, m| {
+        let (ni, no) = (m[1], m[6]);
+        if ni < 0.5 || no < 0.5 {
+            return;
+        }
+        let (a, b) = ((m[0] / ni) as f32, (m[5] / no) as f32);
+        let inside: [f32; 3] = std::array::from_fn(|k| (m[2 + k] / ni) as f32);
+        let shadow_outside = b >= SHADOW_OUTSIDE_SIGMA * min_c;
+        let edge = if shadow_outside {
+            let o: [f32; 3] = std::array::from_fn(|k| (m[7 + k] / no) as f32);
+            let d: [f32; 3] = std::array::from_fn(|k| inside[k] - o[k]);
+            let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            if d2.sqrt() < min_c {
+                return;
+            }
+            Edge::Mix {
+                level: (a - b >= min_c).then_some(0.5 * (a + b)),
+                outside: o,
+                e: d.map(|x| x / d2),
+            }
+        } else {
+            if a - b < min_c {
+                return;
+            }
+            Edge::Level(0.5 * (a + b))
+        };
+        edges.decided.push((i, edge));
+        // Past the half-way point, a pixel the coarse mask left out joins only if it is not
+        // a neutral darkening while a shadow lies outside (a shadow has contrast too; with
+        // plain table outside, a neutral darkening is the blurred edge of a dark object) or
+        // while the object is tinted (its blurred edge is tinted too).
+        let tint = crate::features::brightness_chroma2(inside).1.sqrt();
+        let joins = filled[i] != 0 || object[i] || !(shadow_outside || tint >= min_tint);
+        // Where the contrast levels are too close to decide, the coarse label stands
+        // unless the mixing test says object.
+        let past = match edge {
+            Edge::Mix { level: None, .. } => filled[i] != 0 || edge.at(contrast[i], ratio[i]) > 0.0,
+            _ => edge.at(contrast[i], ratio[i]) > 0.0,
+        };
+        refined[i] = if past && joins { 255 } else { 0 };
+    });
+    Ok((refined, edges))
+}
+
+/// Values summed per window by [`window_sums`]: for the inner pixels (eroded mask) the contrast
+/// `g`, the count and the ratio's three channels, then the same for the outer pixels (off the
+/// dilated mask).
+const SUMS: usize = 10;
+
+/// For each band pixel `i`, in raster order, `visit(i, m)` with `m` the [`SUMS`] over the
+/// `WINDOW_PX` square around it (clipped to the window) of its inner and outer pixels.
+///
+/// Sliding column sums: `cols[u]` holds, for the rows of the current window, the sums over
+/// column `u`; rows enter and leave as the window moves down, and along a run of band pixels the
+/// sum of the pixel to the left slides, one column entering and one leaving, instead of
+/// `WINDOW_PX` summed anew. (A full summed-area table costs more in fresh memory than in
+/// arithmetic.) Pixels off the band's reach are left out: no band pixel's window holds them, so
+/// every sum handed out is the same (up to the rounding of sums that once held them and no
+/// longer do).
+#[inline(always)]
+fn window_sums(band: &Band, planes: &ContrastWindow, w: usize, h: usize, mut visit: impl FnMut(usize, &[f64; SUMS])) {
+    const C: usize = SUMS;
+    let (contrast, ratio) = (&planes.contrast, &planes.ratio);
     let (inner_b, outer_b) = (&band.inner, &band.outer);
-    // Window sums by sliding column sums: `cols[u]` holds, for the rows of the current
-    // window, the sums over column u of (g, count, r) for inner pixels, then for outer pixels.
-    // Rows enter and leave as the window moves down; band pixels sum WINDOW_PX columns of it.
-    // (A full summed-area table costs more in fresh memory than in arithmetic.) Pixels off the
-    // band's reach are left out: no band pixel's window holds them, so every sum that is read
-    // is the same (up to the rounding of sums that once held them and no longer do).
-    const C: usize = 10;
     let value = |i: usize| -> Option<(usize, f64, [f32; 3])> {
         let at = if inner_b[i] != 0 {
             0
@@ -324,7 +382,7 @@ fn half_contrast(
     let mut add_row = |cols: &mut [[f64; C]], v: usize, sign: f64| {
         crate::image::runs_of_set(&band.reach[v * w..(v + 1) * w], &mut runs);
         for run in &runs {
-            for (u, c) in cols.iter_mut().enumerate().take(run.end).skip(run.start) {
+            for (u, c) in run.clone().zip(&mut cols[run.clone()]) {
                 if let Some((at, g, r)) = value(v * w + u) {
                     c[at] += sign * g;
                     c[at + 1] += sign;
@@ -339,8 +397,7 @@ fn half_contrast(
     for v in 0..half.min(h) {
         add_row(&mut cols, v, 1.0);
     }
-    let mut edges = Edges { decided: Vec::new() };
-    let mut refined = filled.to_vec();
+    let mut band_runs = Vec::new();
     for v in 0..h {
         if v + half < h {
             add_row(&mut cols, v + half, 1.0);
@@ -348,15 +405,17 @@ fn half_contrast(
         if v > half {
             add_row(&mut cols, v - half - 1, -1.0);
         }
-        // The window sum `m` of the band pixel before, when it was the pixel to the left:
-        // one column enters and one leaves, instead of WINDOW_PX summed anew.
         let mut m = [0f64; C];
-        for u in 0..w {
-            let i = v * w + u;
-            if !in_band(inner_b, outer_b, i) {
-                continue;
-            }
-            if u > 0 && in_band(inner_b, outer_b, i - 1) {
+        crate::image::runs_of_set(&band.band[v * w..(v + 1) * w], &mut band_runs);
+        for (u, first) in band_runs.iter().flat_map(|r| r.clone().map(move |u| (u, u == r.start))) {
+            if first {
+                m = [0f64; C];
+                for c in &cols[u.saturating_sub(half)..(u + half + 1).min(w)] {
+                    for k in 0..C {
+                        m[k] += c[k];
+                    }
+                }
+            } else {
                 if let Some(c) = cols.get(u + half) {
                     for k in 0..C {
                         m[k] += c[k];
@@ -368,56 +427,10 @@ fn half_contrast(
                         m[k] -= c[k];
                     }
                 }
-            } else {
-                m = [0f64; C];
-                for c in &cols[u.saturating_sub(half)..(u + half + 1).min(w)] {
-                    for k in 0..C {
-                        m[k] += c[k];
-                    }
-                }
             }
-            let (ni, no) = (m[1], m[6]);
-            if ni < 0.5 || no < 0.5 {
-                continue;
-            }
-            let (a, b) = ((m[0] / ni) as f32, (m[5] / no) as f32);
-            let inside: [f32; 3] = std::array::from_fn(|k| (m[2 + k] / ni) as f32);
-            let shadow_outside = b >= SHADOW_OUTSIDE_SIGMA * min_c;
-            let edge = if shadow_outside {
-                let o: [f32; 3] = std::array::from_fn(|k| (m[7 + k] / no) as f32);
-                let d: [f32; 3] = std::array::from_fn(|k| inside[k] - o[k]);
-                let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                if d2.sqrt() < min_c {
-                    continue;
-                }
-                Edge::Mix {
-                    level: (a - b >= min_c).then_some(0.5 * (a + b)),
-                    outside: o,
-                    e: d.map(|x| x / d2),
-                }
-            } else {
-                if a - b < min_c {
-                    continue;
-                }
-                Edge::Level(0.5 * (a + b))
-            };
-            edges.decided.push((i, edge));
-            // Past the half-way point, a pixel the coarse mask left out joins only if it is not
-            // a neutral darkening while a shadow lies outside (a shadow has contrast too; with
-            // plain table outside, a neutral darkening is the blurred edge of a dark object) or
-            // while the object is tinted (its blurred edge is tinted too).
-            let tint = crate::features::brightness_chroma2(inside).1.sqrt();
-            let joins = filled[i] != 0 || object[i] || !(shadow_outside || tint >= min_tint);
-            // Where the contrast levels are too close to decide, the coarse label stands
-            // unless the mixing test says object.
-            let past = match edge {
-                Edge::Mix { level: None, .. } => filled[i] != 0 || edge.at(contrast[i], ratio[i]) > 0.0,
-                _ => edge.at(contrast[i], ratio[i]) > 0.0,
-            };
-            refined[i] = if past && joins { 255 } else { 0 };
+            visit(v * w + u, &m);
         }
     }
-    Ok((refined, edges))
 }
 
 /// Fill the holes of a 0/255 mask (everything inside its outer contours).
@@ -504,6 +517,75 @@ fn subpixel(pts: &[[f64; 2]], planes: &ContrastWindow, w: usize, h: usize, edges
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+
+        /// The sliding sums equal the window's sums taken pixel by pixel (all pixels of the
+        /// clipped square, whatever the band's reach), on blobs of up to three discs placed
+        /// anywhere, cut by the window's border too, over random planes.
+        #[test]
+        fn the_sliding_window_sums_are_the_window_s_sums(
+            (w, h) in (12usize..48, 12usize..40),
+            discs in prop::collection::vec((-0.2f64..1.2, -0.2f64..1.2, 2.0f64..12.0), 1..4),
+            seed in any::<u64>(),
+        ) {
+            let mut blob = vec![0u8; w * h];
+            for (v, row) in blob.chunks_mut(w).enumerate() {
+                for (u, b) in row.iter_mut().enumerate() {
+                    let inside = |&(x, y, r): &(f64, f64, f64)| {
+                        (u as f64 - x * w as f64).hypot(v as f64 - y * h as f64) <= r
+                    };
+                    if discs.iter().any(inside) {
+                        *b = 255;
+                    }
+                }
+            }
+            // A xorshift stream for the planes: plain data, no image needed.
+            let mut x = seed | 1;
+            let mut next = move || {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x >> 40) as f32 / (1u64 << 24) as f32
+            };
+            let mut planes = ContrastWindow::default();
+            for _ in 0..w * h {
+                planes.contrast.push(next());
+                planes.ratio.push([next(), next(), next()]);
+                planes.object.push(false);
+            }
+            let band = Band::around(&blob, w, h).unwrap();
+            let mut visited = Vec::new();
+            window_sums(&band, &planes, w, h, |i, m| visited.push((i, *m)));
+            let in_band: Vec<usize> = (0..w * h).filter(|&i| band.band[i] != 0).collect();
+            prop_assert_eq!(visited.iter().map(|v| v.0).collect::<Vec<_>>(), in_band);
+            let half = (WINDOW_PX / 2) as usize;
+            for (i, m) in visited {
+                let (u, v) = (i % w, i / w);
+                let mut want = [0f64; SUMS];
+                for y in v.saturating_sub(half)..(v + half + 1).min(h) {
+                    for x in u.saturating_sub(half)..(u + half + 1).min(w) {
+                        let j = y * w + x;
+                        let at = match (band.inner[j] != 0, band.outer[j] != 0) {
+                            (true, _) => 0,
+                            (false, false) => 5,
+                            (false, true) => continue,
+                        };
+                        want[at] += planes.contrast[j] as f64;
+                        want[at + 1] += 1.0;
+                        for k in 0..3 {
+                            want[at + 2 + k] += planes.ratio[j][k] as f64;
+                        }
+                    }
+                }
+                for k in 0..SUMS {
+                    prop_assert!((m[k] - want[k]).abs() < 1e-9, "pixel ({}, {}) sum {}: {} vs {}", u, v, k, m[k], want[k]);
+                }
+            }
+        }
+    }
 
     /// A 40 x 30 window: a yellow object (ratio B 0.6, G 1.2, R 1.4) on columns 5..10 of rows
     /// 5..25, a neutral shadow (0.55) beside it on columns 11..30 of those rows, the table (1)
