@@ -222,12 +222,53 @@ fn refine_in(
 ) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let min_c = (MIN_CONTRAST_SIGMA * sigma_brightness) as f32;
     let (refined, edges) = half_contrast(filled, band, planes, w, h, min_c, min_tint)?;
-    // Keep the largest outer contour of the refined mask (the band may split off crumbs).
-    let rm = mask_to_mat(&refined, w, h)?;
-    let contour = crate::image::largest_contour(&rm, "refined blob")?;
+    // The largest part of the refined mask (the band may split off crumbs), hole-free, its
+    // slots closed: on that part alone, so that no slot joins a crumb to it.
+    let largest = crate::image::largest_contour(&mask_to_mat(&refined, w, h)?, "refined blob")?;
+    let mut object = draw_filled(&Vector::from_iter([largest]), w, h)?;
+    close_slots(&mut object, &band.band, w, h);
+    let contour = crate::image::largest_contour(&mask_to_mat(&object, w, h)?, "refined blob")?;
     let pts: Vec<[f64; 2]> = contour.iter().map(|p| [p.x as f64, p.y as f64]).collect();
-    let count = refined.iter().filter(|&&b| b != 0).count();
+    let count = object.iter().filter(|&&b| b != 0).count();
     Ok((subpixel(&pts, planes, w, h, &edges), count))
+}
+
+/// Fill, in the 0/255 `mask` (`w x h`), every slot one or two pixels wide between two object
+/// pixels of a row, then of a column: a 1x3 morphological closing along the rows, then a 3x1
+/// one along the columns, looked at on the `band` only (a slot's pixels lie within two pixels
+/// of the object, in the band).
+///
+/// The band's pixels are decided one by one; where the edge runs beside the table at the
+/// table's own brightness (the bleach bottle's bevel, whose contour then had a slot two pixels
+/// wide and three deep: 4.04 mm), a few of them fall out between pixels kept on either side. A
+/// notch that narrow is below what this image resolves (the lens blurs over about a pixel), and
+/// the coarse mask, closed by a 5x5 ellipse at half resolution, has none.
+fn close_slots(mask: &mut [u8], band: &[u8], w: usize, h: usize) {
+    let mut runs = Vec::new();
+    // Along the rows (neighbours 1 apart, `len` w to a line) then the columns (w apart, h).
+    for (step, len) in [(1, w), (w, h)] {
+        let before = mask.to_vec();
+        for v in 0..h {
+            crate::image::runs_of_set(&band[v * w..(v + 1) * w], &mut runs);
+            for u in runs.iter().flat_map(|r| r.clone()) {
+                let i = v * w + u;
+                let at = if step == 1 { u } else { v };
+                let set = |k: usize, forward: bool| {
+                    if forward {
+                        at + k < len && before[i + k * step] != 0
+                    } else {
+                        at >= k && before[i - k * step] != 0
+                    }
+                };
+                // A gap of one pixel (object at −1 and +1) or of two (−1 and +2, −2 and +1).
+                if before[i] == 0
+                    && ((set(1, false) && (set(1, true) || set(2, true))) || (set(2, false) && set(1, true)))
+                {
+                    mask[i] = 255;
+                }
+            }
+        }
+    }
 }
 
 /// The edge test of one band pixel: where its function `f` is positive the pixel is object,
@@ -445,11 +486,16 @@ pub fn fill_holes(mask: &[u8], w: usize, h: usize) -> Result<Vec<u8>, PolygonErr
         Point::new(0, 0),
     )
     .map_err(cv("contours"))?;
+    draw_filled(&contours, w, h)
+}
+
+/// A `w x h` 0/255 mask of everything on or inside the closed `contours`.
+fn draw_filled(contours: &Vector<Vector<Point>>, w: usize, h: usize) -> Result<Vec<u8>, PolygonError> {
     let mut out = Mat::new_rows_cols_with_default(h as i32, w as i32, opencv::core::CV_8UC1, Scalar::all(0.0))
         .map_err(cv("fill"))?;
     imgproc::draw_contours(
         &mut out,
-        &contours,
+        contours,
         -1,
         Scalar::all(255.0),
         imgproc::FILLED,
@@ -643,6 +689,36 @@ mod tests {
             .filter(|p| (10.0..20.0).contains(&p[1]))
             .map(|p| p[0])
             .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    #[test]
+    fn slots_up_to_two_pixels_wide_are_closed_along_rows_and_columns() {
+        // Row 1: object at columns 1, 3, 6 and 10, slots of 1, 2 and 3 pixels between them.
+        // Column 12: object at rows 0, 3 and 7, slots of 2 and 3 pixels.
+        let (w, h) = (14, 8);
+        let mut mask = vec![0u8; w * h];
+        for u in [1, 3, 6, 10] {
+            mask[w + u] = 255;
+        }
+        for v in [0, 3, 7] {
+            mask[v * w + 12] = 255;
+        }
+        let mut band = vec![255u8; w * h];
+        // Off the band nothing is filled: the second pixel of row 1's two-pixel slot.
+        let mut off_band = mask.clone();
+        band[w + 5] = 0;
+        close_slots(&mut off_band, &band, w, h);
+        assert_eq!(off_band[w + 4], 255);
+        assert_eq!(off_band[w + 5], 0);
+        band[w + 5] = 255;
+        close_slots(&mut mask, &band, w, h);
+        let row: Vec<usize> = (0..w).filter(|&u| mask[w + u] != 0).collect();
+        // (Column 12's slot crosses row 1.)
+        assert_eq!(row, [1, 2, 3, 4, 5, 6, 10, 12]);
+        let column: Vec<usize> = (0..h).filter(|&v| mask[v * w + 12] != 0).collect();
+        assert_eq!(column, [0, 1, 2, 3, 7]);
+        // Nothing else joined (a slot is within one line, not across lines).
+        assert_eq!(mask.iter().filter(|&&b| b != 0).count(), row.len() + column.len() - 1);
     }
 
     #[test]
