@@ -22,7 +22,13 @@
 //!   it, where no cast shadow lies to be mistaken for the floor), the floor is a *narrow line*:
 //!   within [`LINE_PX`] beyond it the brightness rises again by [`LINE_RISE_SIGMA`]` · σ` — the
 //!   contact line, or a face of the object seen edge on, with the lit table beyond. A cast
-//!   shadow's floor is wider (the caster's height times the light's angular size).
+//!   shadow's floor is wider (the caster's height times the light's angular size). Or the floor
+//!   is a *valley reached smoothly*: the brightness rises again at once beyond it
+//!   ([`VALLEY_START_SIGMA`]` · σ` within a pixel, [`VALLEY_RISE_SIGMA`]` · σ` within
+//!   [`VALLEY_PX`]) — a soft shadow darkest at the contact, brightening away from the object,
+//!   not a flat floor — and no drop over one pixel of the fall exceeds [`SMOOTH_FALL`] of the
+//!   whole fall: a surface turning away, not a blurred step (most of its height within a pixel)
+//!   ahead of a cast shadow that darkens outward.
 //!
 //! The moves are then replaced by their median over [`MEDIAN_POINTS`] neighbours along the
 //! contour, so that a lone noisy profile moves nothing; a point faces the light when the mean of
@@ -40,6 +46,17 @@
 //! IoU, the bleach bottle's area past the truth's). It costs about 0.75 ms on the bleach bottle
 //! (a long flank walked every half pixel; 0.48 ms on the lit side alone), 0.27 ms on the banana
 //! (0.14) and 0.17 ms on the plate (measured alternately in one run of the stages example).
+//! The smooth valley: the bleach bottle's shoulder, whose flank falls from 1.42 to 0.88 over
+//! 4–5 px into its soft shadow's darkest line while the shadow brightens only to 0.93–0.94 over
+//! 3 px (no narrow line), 0.9762 / 3.97 → 0.9793 / 2.95 mm, which meets both targets (its worst
+//! point now the bevel at its base, at the table's own brightness); its speck variant the same,
+//! 3.97 → 2.95 mm, its other variants +0.002 IoU or −0.0009 (the hard shadow); the sugar box
+//! +0.0005 IoU, tilted 2.67 → 2.54 mm; the Rubik's cube −0.0005 IoU (its crop in the fixtures
+//! under coloured light −0.0026); nothing else moves. A fifth for the smooth fall left one
+//! shoulder profile out, dropping a little more over a pixel (3.47 mm); 0.3–0.4 took the same
+//! bleach outline and cost the Rubik's cube up to 0.0023 IoU. Without the rise at once, a flat
+//! floor three pixels wide joined (a hard shadow's: the unit tests' square), and the Rubik's
+//! cube lost 0.0011–0.0019 IoU.
 
 /// Largest angle between the mean outward normal around a point (over [`MEDIAN_POINTS`]) and the
 /// direction towards the light at which the point counts as lit.
@@ -62,6 +79,20 @@ pub const LINE_PX: f64 = 1.5;
 
 /// ... and by how much (units of the table's brightness spread) for the floor to be a line.
 pub const LINE_RISE_SIGMA: f32 = 2.0;
+
+/// Off the lit side, a floor that is no narrow line is still a flank's foot when it is a valley
+/// the fall reaches smoothly: the brightness rises again at once, by this much (units of the
+/// table's brightness spread) within a pixel beyond the floor ...
+pub const VALLEY_START_SIGMA: f32 = 0.5;
+
+/// ... and by this much ...
+pub const VALLEY_RISE_SIGMA: f32 = 1.0;
+
+/// ... within this many pixels ...
+pub const VALLEY_PX: f64 = 4.0;
+
+/// ... and no drop over one pixel of the fall exceeds this share of the whole fall.
+pub const SMOOTH_FALL: f32 = 0.25;
 
 /// `ring` (a closed contour, either orientation, about a pixel between points) with its points
 /// on flanks moved to the foot of their ramps (see the module's documentation); `s_at(x, y)`
@@ -128,8 +159,9 @@ pub fn extend_flanks(
 enum Floor {
     /// Below the table (the lit side: no cast shadow lies there).
     AnyBelowTable,
-    /// Below the table, and a narrow line: the brightness rises again by [`LINE_RISE_SIGMA`]
-    /// within [`LINE_PX`] beyond it (any other side).
+    /// Below the table, and a narrow line (the brightness rises again by [`LINE_RISE_SIGMA`]
+    /// within [`LINE_PX`] beyond it) or a valley the fall reaches smoothly (see the module's
+    /// documentation): any other side.
     NarrowLine,
 }
 
@@ -171,12 +203,14 @@ fn foot_of_ramp(
     if best == IN || floor >= 1.0 - 1.5 * sigma {
         return None;
     }
-    if kind == Floor::NarrowLine {
-        let within = (LINE_PX / STEP) as usize;
-        let rises = |k: usize| sample(best + k).is_some_and(|s| s >= floor + LINE_RISE_SIGMA * sigma);
-        if !(1..=within).any(rises) {
-            return None;
-        }
+    // Whether the brightness rises by `sigmas · σ` above the floor within `px` beyond it.
+    let rises_within = |px: f64, sigmas: f32| {
+        (1..=(px / STEP) as usize).any(|k| sample(best + k).is_some_and(|s| s >= floor + sigmas * sigma))
+    };
+    let line = kind == Floor::AnyBelowTable || rises_within(LINE_PX, LINE_RISE_SIGMA);
+    let valley = !line && rises_within(1.0, VALLEY_START_SIGMA) && rises_within(VALLEY_PX, VALLEY_RISE_SIGMA);
+    if !line && !valley {
+        return None;
     }
     // Inside: the plateau, the brightest of t ≤ −1.5 (all of it known), and the fall from it.
     for (k, s) in profile[..IN].iter_mut().enumerate() {
@@ -193,6 +227,16 @@ fn foot_of_ramp(
     let first_below = |level: f32| profile[..=best].iter().position(|&s| s <= level);
     let (t80, t20) = (first_below(floor + 0.8 * fall)?, first_below(floor + 0.2 * fall)?);
     if ((t20 as f64) - (t80 as f64)) * STEP < MIN_RAMP_PX {
+        return None;
+    }
+    // A valley that is no narrow line: the fall must be smooth all the way down, a surface
+    // turning away, not a blurred step (which drops most of its height within a pixel) ahead of
+    // a cast shadow darkening outward.
+    let steepest = profile[..=best]
+        .windows(3)
+        .map(|p| p[0] - p[2])
+        .fold(f32::NEG_INFINITY, f32::max);
+    if valley && steepest > SMOOTH_FALL * fall {
         return None;
     }
     let knee = profile[IN..=best].iter().position(|&s| s <= floor + sigma)?;
@@ -299,6 +343,36 @@ mod tests {
         // facing away from the light (the first test), and with no light trusted.
         let wide = ramp_to(0.9, 8.0);
         assert_eq!(right_edge(&extend_flanks(&square(), &wide, None, 0.025)), 70.0);
+    }
+
+    #[test]
+    fn off_the_lit_side_a_smooth_fall_into_a_shadow_s_valley_moves_to_its_floor() {
+        // The ramp down to 0.88 at x = 75, where a soft shadow is darkest (the contact), and
+        // the shadow brightening away from it, 0.02 a pixel to 0.94: no narrow line (it rises
+        // by 0.03 within 1.5 px, the line asks 2σ = 0.05), but a valley, reached smoothly.
+        let valley = right_side(|d| match d {
+            d if d < -4.0 => 1.4,
+            d if d < 5.0 => (1.4 - 0.52 * (d + 4.0) / 9.0) as f32,
+            d => (0.88 + 0.02 * (d - 5.0).min(3.0)) as f32,
+        });
+        for light in [Some([-1.0, 0.0]), None] {
+            let x = right_edge(&extend_flanks(&square(), &valley, light, 0.025));
+            assert!((74.0..=75.5).contains(&x), "light {light:?}: edge at {x}");
+        }
+        // A blurred step (1.4 to 1.0 within a pixel) ahead of a shadow darkening outward from
+        // 0.9 to 0.6 and brightening after as slowly as the valley above (no narrow line): its
+        // fall spans more than the ramp's 3 px from 80 % to 20 %, but it is no smooth fall, and
+        // the edge stays at the step.
+        let step_then_shadow = right_side(|d| match d {
+            d if d < -0.5 => 1.4,
+            d if d < 0.5 => 1.0,
+            d if d < 5.5 => (0.9 - 0.3 * (d - 0.5) / 5.0) as f32,
+            d => (0.6 + 0.02 * (d - 5.5)).min(1.0) as f32,
+        });
+        assert_eq!(
+            right_edge(&extend_flanks(&square(), &step_then_shadow, None, 0.025)),
+            70.0
+        );
     }
 
     #[test]

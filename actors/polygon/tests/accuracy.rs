@@ -28,12 +28,12 @@ fn fixtures_meet_the_accuracy_targets() {
     }
 }
 
-/// Objects of the shared set the pipeline does not yet meet the targets on (grey parts that look
-/// like table or shadow: the neck and the shaded sides of a white bottle; see
-/// docs/vision.md). They must still give an
-/// outline no worse than these bounds, so a regression is caught; the rest must meet the targets.
-/// (The bleach bottle: 0.9754 / 4.04 mm since its flanks reach their foot, polygon::flank.)
-const KNOWN_GAPS: &[(&str, f64, f64)] = &[("021_bleach_cleanser", 0.97, 4.25)];
+/// Objects of the shared set the pipeline does not yet meet the targets on, with bounds their
+/// outline must still meet so that a regression is caught; the rest must meet the targets.
+/// None since the bleach bottle's slots close (polygon::refine) and its shoulder falls smoothly
+/// into a valley (polygon::flank): 0.9793 / 2.95 mm (0.9754 / 4.04 mm before; 0.931 / 7.32 mm
+/// before the valley rule).
+const KNOWN_GAPS: &[(&str, f64, f64)] = &[];
 
 #[test]
 fn shared_ycb_renderings_meet_the_accuracy_targets() {
