@@ -25,10 +25,16 @@
 //!   shadow's floor is wider (the caster's height times the light's angular size). Or the floor
 //!   is a *valley reached smoothly*: the brightness rises again at once beyond it
 //!   ([`VALLEY_START_SIGMA`]` · σ` within a pixel, [`VALLEY_RISE_SIGMA`]` · σ` within
-//!   [`VALLEY_PX`]) — a soft shadow darkest at the contact, brightening away from the object,
-//!   not a flat floor — and no drop over one pixel of the fall exceeds [`SMOOTH_FALL`] of the
-//!   whole fall: a surface turning away, not a blurred step (most of its height within a pixel)
-//!   ahead of a cast shadow that darkens outward.
+//!   [`VALLEY_PX`]) — a soft shadow darkest next to the object, brightening away from it —
+//!   and no drop over one pixel of the fall (from the plateau's brightest sample to the floor)
+//!   exceeds [`SMOOTH_FALL`] of the whole fall: a surface turning away, not a blurred step (most
+//!   of its height within a pixel) ahead of a cast shadow. Either way the floor is narrow: no
+//!   sample more than a pixel before its lowest one is within `σ/2` of it (a flat floor with a
+//!   noise dip at its far end is no line and no valley). What this cannot tell: a smooth flank
+//!   followed at once by a shadow that keeps darkening outward (a caster above the table) has
+//!   its lowest point out in that shadow, and the edge would move there; none of the 14
+//!   renderings, their 56 variants or the fixtures shows one (the narrowness changed none of
+//!   them but the bleach bottle's hard-shadow variant, +0.0006 IoU).
 //!
 //! The moves are then replaced by their median over [`MEDIAN_POINTS`] neighbours along the
 //! contour, so that a lone noisy profile moves nothing; a point faces the light when the mean of
@@ -129,7 +135,7 @@ pub fn extend_flanks(
         .map(|i| match normals[i] {
             Some(nrm) => {
                 let lit = faces_light(i);
-                let floor = if lit { Floor::AnyBelowTable } else { Floor::NarrowLine };
+                let floor = if lit { Floor::AnyBelowTable } else { Floor::LineOrValley };
                 foot_of_ramp(ring[i], nrm, s_at, sigma as f32, floor).unwrap_or(0.0)
             }
             None => 0.0,
@@ -159,10 +165,10 @@ pub fn extend_flanks(
 enum Floor {
     /// Below the table (the lit side: no cast shadow lies there).
     AnyBelowTable,
-    /// Below the table, and a narrow line (the brightness rises again by [`LINE_RISE_SIGMA`]
+    /// Below the table, narrow, and a line (the brightness rises again by [`LINE_RISE_SIGMA`]
     /// within [`LINE_PX`] beyond it) or a valley the fall reaches smoothly (see the module's
     /// documentation): any other side.
-    NarrowLine,
+    LineOrValley,
 }
 
 /// How far along `nrm` from `p` the foot of a flank's ramp lies, if the profile there is one
@@ -207,8 +213,14 @@ fn foot_of_ramp(
     let rises_within = |px: f64, sigmas: f32| {
         (1..=(px / STEP) as usize).any(|k| sample(best + k).is_some_and(|s| s >= floor + sigmas * sigma))
     };
-    let line = kind == Floor::AnyBelowTable || rises_within(LINE_PX, LINE_RISE_SIGMA);
-    let valley = !line && rises_within(1.0, VALLEY_START_SIGMA) && rises_within(VALLEY_PX, VALLEY_RISE_SIGMA);
+    // Off the lit side the floor must be narrow, its lowest point no farther than a pixel past
+    // where the brightness came within σ/2 of it (not a flat floor with a dip at its far end),
+    // and be a line, or a valley: the brightness rising again at once beyond it.
+    let narrow = !profile[IN..best.saturating_sub((1.0 / STEP) as usize).max(IN)]
+        .iter()
+        .any(|&s| s <= floor + 0.5 * sigma);
+    let line = kind == Floor::AnyBelowTable || (narrow && rises_within(LINE_PX, LINE_RISE_SIGMA));
+    let valley = !line && narrow && rises_within(1.0, VALLEY_START_SIGMA) && rises_within(VALLEY_PX, VALLEY_RISE_SIGMA);
     if !line && !valley {
         return None;
     }
@@ -216,10 +228,11 @@ fn foot_of_ramp(
     for (k, s) in profile[..IN].iter_mut().enumerate() {
         *s = sample(k)?;
     }
-    let plateau = profile[..IN - (1.5 / STEP) as usize + 1]
+    let (top, plateau) = profile[..IN - (1.5 / STEP) as usize + 1]
         .iter()
         .copied()
-        .fold(f32::NEG_INFINITY, f32::max);
+        .enumerate()
+        .fold((0, f32::NEG_INFINITY), |m, (k, s)| if s > m.1 { (k, s) } else { m });
     let fall = plateau - floor;
     if fall < 6.0 * sigma {
         return None;
@@ -232,12 +245,15 @@ fn foot_of_ramp(
     // A valley that is no narrow line: the fall must be smooth all the way down, a surface
     // turning away, not a blurred step (which drops most of its height within a pixel) ahead of
     // a cast shadow darkening outward.
-    let steepest = profile[..=best]
-        .windows(3)
-        .map(|p| p[0] - p[2])
-        .fold(f32::NEG_INFINITY, f32::max);
-    if valley && steepest > SMOOTH_FALL * fall {
-        return None;
+    if valley {
+        // From the plateau's brightest sample down to the floor, a pixel (three samples) apart.
+        let steepest = profile[top..=best]
+            .windows(3)
+            .map(|p| p[0] - p[2])
+            .fold(f32::NEG_INFINITY, f32::max);
+        if steepest > SMOOTH_FALL * fall {
+            return None;
+        }
     }
     let knee = profile[IN..=best].iter().position(|&s| s <= floor + sigma)?;
     Some(knee as f64 * STEP)
@@ -373,6 +389,15 @@ mod tests {
             right_edge(&extend_flanks(&square(), &step_then_shadow, None, 0.025)),
             70.0
         );
+        // A flat floor three pixels wide (0.90) with a dip of 0.4σ at its far end, then a rise
+        // as in the valley above: its lowest point is no valley's, and the edge stays.
+        let dipped = right_side(|d| match d {
+            d if d < -4.0 => 1.4,
+            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
+            d if d < 7.5 => 0.9,
+            d => (0.89 + 0.02 * (d - 7.5).min(3.0)) as f32,
+        });
+        assert_eq!(right_edge(&extend_flanks(&square(), &dipped, None, 0.025)), 70.0);
     }
 
     #[test]

@@ -78,7 +78,8 @@ const WINDOW_PX: i32 = 11;
 /// denoised (3x3 Gaussian) and turned into contrast `g` (`features::contrast_window`).
 /// The flanks are then extended to the foot of their ramps ([`crate::flank`]): on the side
 /// facing `toward_light` (a unit vector towards the trusted light, [`crate::shadow::LitSide`])
-/// down to any floor below the table, elsewhere down to a narrow dark line only.
+/// down to any floor below the table, elsewhere down to a narrow dark line or a narrow valley
+/// the fall reaches smoothly.
 pub fn refine_outline(
     blob: &[u8],
     f: &Features,
@@ -169,8 +170,8 @@ struct Band {
     inner: Vec<u8>,
     /// The dilated mask (0/255): off it, pixels well outside.
     outer: Vec<u8>,
-    /// The band itself (0/255): on the dilated mask, off the eroded one.
-    band: Vec<u8>,
+    /// The band's own pixels (0/255): on the dilated mask, off the eroded one.
+    pixels: Vec<u8>,
     /// The pixels within the [`WINDOW_PX`] square of a band pixel (0/255): all that the window
     /// sums of the band read, and the sub-pixel step's reach beyond it. Far inside a large
     /// object, and far outside, nothing is read.
@@ -198,7 +199,7 @@ impl Band {
         Ok(Self {
             inner,
             outer,
-            band,
+            pixels: band,
             reach: mat_bytes(&reach)?,
         })
     }
@@ -226,7 +227,7 @@ fn refine_in(
     // slots closed: on that part alone, so that no slot joins a crumb to it.
     let largest = crate::image::largest_contour(&mask_to_mat(&refined, w, h)?, "refined blob")?;
     let mut object = draw_filled(&Vector::from_iter([largest]), w, h)?;
-    close_slots(&mut object, &band.band, w, h);
+    close_slots(&mut object, &band.pixels, w, h);
     let contour = crate::image::largest_contour(&mask_to_mat(&object, w, h)?, "refined blob")?;
     let pts: Vec<[f64; 2]> = contour.iter().map(|p| [p.x as f64, p.y as f64]).collect();
     let count = object.iter().filter(|&&b| b != 0).count();
@@ -234,9 +235,11 @@ fn refine_in(
 }
 
 /// Fill, in the 0/255 `mask` (`w x h`), every slot one or two pixels wide between two object
-/// pixels of a row, then of a column: a 1x3 morphological closing along the rows, then a 3x1
-/// one along the columns, looked at on the `band` only (a slot's pixels lie within two pixels
-/// of the object, in the band).
+/// pixels of a row, then of a column, among the `band`'s pixels (the ones the refinement
+/// decided): a 1x3 morphological closing along the rows, then a 3x1 one along the columns, on
+/// the band only. (A slot between two pixels the refinement added just outside the band is
+/// left.) A column's closing may shut a mouth and leave a hole behind it; the outline is the
+/// outer contour, which a hole does not change.
 ///
 /// The band's pixels are decided one by one; where the edge runs beside the table at the
 /// table's own brightness (the bleach bottle's bevel, whose contour then had a slot two pixels
@@ -405,7 +408,6 @@ const SUMS: usize = 10;
 /// longer do).
 #[inline(always)]
 fn window_sums(band: &Band, planes: &ContrastWindow, w: usize, h: usize, mut visit: impl FnMut(usize, &[f64; SUMS])) {
-    const C: usize = SUMS;
     let (contrast, ratio) = (&planes.contrast, &planes.ratio);
     let (inner_b, outer_b) = (&band.inner, &band.outer);
     let value = |i: usize| -> Option<(usize, f64, [f32; 3])> {
@@ -418,9 +420,9 @@ fn window_sums(band: &Band, planes: &ContrastWindow, w: usize, h: usize, mut vis
         };
         Some((at, contrast[i] as f64, ratio[i]))
     };
-    let mut cols = vec![[0f64; C]; w];
+    let mut cols = vec![[0f64; SUMS]; w];
     let mut runs = Vec::new();
-    let mut add_row = |cols: &mut [[f64; C]], v: usize, sign: f64| {
+    let mut add_row = |cols: &mut [[f64; SUMS]], v: usize, sign: f64| {
         crate::image::runs_of_set(&band.reach[v * w..(v + 1) * w], &mut runs);
         for run in &runs {
             for (u, c) in run.clone().zip(&mut cols[run.clone()]) {
@@ -446,25 +448,25 @@ fn window_sums(band: &Band, planes: &ContrastWindow, w: usize, h: usize, mut vis
         if v > half {
             add_row(&mut cols, v - half - 1, -1.0);
         }
-        let mut m = [0f64; C];
-        crate::image::runs_of_set(&band.band[v * w..(v + 1) * w], &mut band_runs);
+        let mut m = [0f64; SUMS];
+        crate::image::runs_of_set(&band.pixels[v * w..(v + 1) * w], &mut band_runs);
         for (u, first) in band_runs.iter().flat_map(|r| r.clone().map(move |u| (u, u == r.start))) {
             if first {
-                m = [0f64; C];
+                m = [0f64; SUMS];
                 for c in &cols[u.saturating_sub(half)..(u + half + 1).min(w)] {
-                    for k in 0..C {
+                    for k in 0..SUMS {
                         m[k] += c[k];
                     }
                 }
             } else {
                 if let Some(c) = cols.get(u + half) {
-                    for k in 0..C {
+                    for k in 0..SUMS {
                         m[k] += c[k];
                     }
                 }
                 if u > half {
                     let c = &cols[u - half - 1];
-                    for k in 0..C {
+                    for k in 0..SUMS {
                         m[k] -= c[k];
                     }
                 }
@@ -605,7 +607,7 @@ mod tests {
             let band = Band::around(&blob, w, h).unwrap();
             let mut visited = Vec::new();
             window_sums(&band, &planes, w, h, |i, m| visited.push((i, *m)));
-            let in_band: Vec<usize> = (0..w * h).filter(|&i| band.band[i] != 0).collect();
+            let in_band: Vec<usize> = (0..w * h).filter(|&i| band.pixels[i] != 0).collect();
             prop_assert_eq!(visited.iter().map(|v| v.0).collect::<Vec<_>>(), in_band);
             let half = (WINDOW_PX / 2) as usize;
             for (i, m) in visited {

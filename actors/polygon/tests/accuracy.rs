@@ -32,7 +32,7 @@ fn fixtures_meet_the_accuracy_targets() {
 /// outline must still meet so that a regression is caught; the rest must meet the targets.
 /// None since the bleach bottle's slots close (polygon::refine) and its shoulder falls smoothly
 /// into a valley (polygon::flank): 0.9793 / 2.95 mm (0.9754 / 4.04 mm before; 0.931 / 7.32 mm
-/// before the valley rule).
+/// before the shadow-valley rule, polygon::shadow::join_before_valley).
 const KNOWN_GAPS: &[(&str, f64, f64)] = &[];
 
 #[test]
