@@ -6,7 +6,7 @@
 use crate::cell_graph::CellGraph;
 use crate::{ArmSection, CellGeometry, TimeModel};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The whole cell configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -58,7 +58,7 @@ pub struct CameraSection {
     /// V4L2 device for `source = "device"`: an index (`"0"`) or a path (`"/dev/video0"`).
     pub device: String,
     /// Image file, directory or video file for the other kinds (relative to the config's folder).
-    pub path: String,
+    pub path: PathBuf,
     /// Requested frame width of a device, pixels.
     pub width: u32,
     /// Requested frame height of a device, pixels.
@@ -67,7 +67,7 @@ pub struct CameraSection {
     pub loop_frames: bool,
     /// The calibration file (pixels -> table mm homography), written by `cellctl calibrate`
     /// (relative to the config's folder).
-    pub calibration: String,
+    pub calibration: PathBuf,
 }
 
 impl Default for CameraSection {
@@ -75,11 +75,11 @@ impl Default for CameraSection {
         Self {
             source: CameraKind::Image,
             device: "0".to_string(),
-            path: "objects/011_banana.png".to_string(),
+            path: "objects/011_banana.png".into(),
             width: 640,
             height: 480,
             loop_frames: false,
-            calibration: "objects/011_banana.camera.toml".to_string(),
+            calibration: "objects/011_banana.camera.toml".into(),
         }
     }
 }
@@ -171,10 +171,10 @@ pub struct HandSection {
     /// During the grasp's closing turn, a shortfall up to this much is contact, not slip, mm.
     pub grip_travel_mm: f64,
     /// The hand description (digits, limits, gamma), relative to the cell config's folder.
-    pub hand_file: String,
+    pub hand_file: PathBuf,
     /// Where the driver persists its sequence number and boot id until the journal does
     /// (relative to the config's folder).
-    pub memory_file: String,
+    pub memory_file: PathBuf,
 }
 
 impl Default for HandSection {
@@ -203,7 +203,7 @@ impl Default for HandSection {
 pub struct WorldSection {
     /// Unix socket of the world's control channel (ground truth for tests, operations;
     /// relative to the config's folder).
-    pub control_socket: String,
+    pub control_socket: PathBuf,
     /// Angle of every digit of the simulated hand at start, degrees (thumb first, 0).
     pub start_theta_deg: Vec<f64>,
     /// Extension of every digit of the simulated hand at start, mm.
@@ -547,12 +547,6 @@ impl CellConfig {
     /// these keys: a `program` is looked up by the supervisor, `args` are passed as written.
     /// A loaded config is not to be written back to a file: its paths are resolved.
     fn resolve_paths(&mut self, folder: &Path) -> Result<(), String> {
-        let Some(base) = folder.to_str() else {
-            return Err(format!(
-                "the config's folder {} is not UTF-8: its relative paths cannot be resolved",
-                folder.display()
-            ));
-        };
         for p in [
             &mut self.cell.hand,
             &mut self.hand.hand_file,
@@ -561,11 +555,11 @@ impl CellConfig {
             &mut self.camera.calibration,
             &mut self.world.control_socket,
         ] {
-            if !p.is_empty() && !Path::new(p.as_str()).is_absolute() && !base.is_empty() {
-                *p = Path::new(base).join(p.as_str()).display().to_string();
+            if !p.as_os_str().is_empty() && p.is_relative() {
+                *p = folder.join(&*p);
             }
         }
-        let socket = &self.world.control_socket;
+        let socket = self.world.control_socket.as_os_str();
         if socket.len() > MAX_SOCKET_PATH {
             return Err(format!(
                 "[world] control_socket = {socket:?} is {} bytes (resolved against the config's folder): a Unix \
@@ -769,20 +763,28 @@ mod tests {
                     [hand]\nmemory_file = \"state/mem.json\"\nport = \"ttyHAND\"\n\
                     [world]\ncontrol_socket = \"\"\n";
         let c = CellConfig::from_toml_in(text, "x.toml", Path::new("/etc/handcell")).unwrap();
-        assert_eq!(c.camera.path, "/etc/handcell/objects/a.png");
-        assert_eq!(c.camera.calibration, "/abs/a.camera.toml", "absolute: as written");
-        assert_eq!(c.cell.hand, "/etc/handcell/hand.toml", "a default is resolved too");
-        assert_eq!(c.hand.hand_file, "/etc/handcell/hand.toml");
-        assert_eq!(c.hand.memory_file, "/etc/handcell/state/mem.json");
-        assert_eq!(c.world.control_socket, "", "empty: as written");
+        assert_eq!(c.camera.path, Path::new("/etc/handcell/objects/a.png"));
+        assert_eq!(
+            c.camera.calibration,
+            Path::new("/abs/a.camera.toml"),
+            "absolute: as written"
+        );
+        assert_eq!(
+            c.cell.hand,
+            Path::new("/etc/handcell/hand.toml"),
+            "a default is resolved too"
+        );
+        assert_eq!(c.hand.hand_file, Path::new("/etc/handcell/hand.toml"));
+        assert_eq!(c.hand.memory_file, Path::new("/etc/handcell/state/mem.json"));
+        assert_eq!(c.world.control_socket, Path::new(""), "empty: as written");
         assert_eq!(c.hand.port, "ttyHAND", "a device: as written");
         // a config in the working directory: its relative paths are the working directory's
         let here = CellConfig::from_toml_in(text, "x.toml", Path::new("")).unwrap();
         assert_eq!(here, CellConfig::from_toml(text, "x.toml").unwrap());
-        assert_eq!(here.camera.path, "objects/a.png");
+        assert_eq!(here.camera.path, Path::new("objects/a.png"));
         // a folder given relative to the working directory stays relative, joined once
         let rel = CellConfig::from_toml_in(text, "x.toml", Path::new("config")).unwrap();
-        assert_eq!(rel.camera.path, "config/objects/a.png");
+        assert_eq!(rel.camera.path, Path::new("config/objects/a.png"));
     }
 
     #[test]
@@ -798,7 +800,7 @@ mod tests {
         );
         let fits = format!("/{}", "d".repeat(95));
         let c = CellConfig::from_toml_in(text, "x.toml", Path::new(&fits)).unwrap();
-        assert_eq!(c.world.control_socket.len(), 107);
+        assert_eq!(c.world.control_socket.as_os_str().len(), 107);
     }
 
     #[test]
@@ -807,8 +809,8 @@ mod tests {
         let path = dir.path().join("cell.toml");
         std::fs::write(&path, "[camera]\ncalibration = \"cam/camera.toml\"\n").unwrap();
         let c = CellConfig::load(&path).unwrap();
-        assert_eq!(Path::new(&c.camera.calibration), dir.path().join("cam/camera.toml"));
-        assert_eq!(Path::new(&c.hand.hand_file), dir.path().join("hand.toml"));
+        assert_eq!(c.camera.calibration, dir.path().join("cam/camera.toml"));
+        assert_eq!(c.hand.hand_file, dir.path().join("hand.toml"));
     }
 }
 

@@ -261,7 +261,7 @@ pub struct CellGraph {
     pub name: String,
     /// The hand file for the actors that need the hand model, relative to the cell
     /// config's directory.
-    pub hand: String,
+    pub hand: std::path::PathBuf,
     /// Default restart policy.
     pub restart: RestartPolicy,
     /// The actors.

@@ -28,7 +28,7 @@ fn run() -> Result<()> {
         return Ok(());
     };
     let cell = CellConfig::load(&args.config)?;
-    let hand_path = std::path::PathBuf::from(&cell.cell.hand);
+    let hand_path = cell.cell.hand.clone();
     let hand = HandFile::load(&hand_path)
         .and_then(|f| f.to_spec())
         .with_context(|| format!("the hand file {}", hand_path.display()))?;

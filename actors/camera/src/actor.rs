@@ -22,7 +22,7 @@ pub const OBJECTS_ENV: &str = "HANDCELL_OBJECTS";
 /// The objects folder: `over` (from [`OBJECTS_ENV`]), else the `[camera] path` folder
 /// (a directory source) or the folder of the `[camera] path` file.
 pub fn objects_dir(cfg: &CameraSection, over: Option<PathBuf>) -> PathBuf {
-    let path = Path::new(&cfg.path);
+    let path = &cfg.path;
     over.unwrap_or_else(|| match cfg.source {
         CameraKind::Directory => path.to_path_buf(),
         _ => path.parent().map(Path::to_path_buf).unwrap_or_default(),

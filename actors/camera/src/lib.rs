@@ -35,14 +35,13 @@ pub use image::{ImageSource, read_image};
 pub use video::VideoSource;
 
 use shared::{CameraKind, CameraSection};
-use std::path::Path;
 
 /// Open the source that `cfg` names.
 pub fn open(cfg: &CameraSection) -> Result<Box<dyn FrameSource>, CameraError> {
     Ok(match cfg.source {
         CameraKind::Device => Box::new(DeviceSource::open(&cfg.device, cfg.width, cfg.height)?),
-        CameraKind::Image => Box::new(ImageSource::open(Path::new(&cfg.path))?),
-        CameraKind::Directory => Box::new(DirectorySource::open(Path::new(&cfg.path), cfg.loop_frames)?),
-        CameraKind::Video => Box::new(VideoSource::open(Path::new(&cfg.path), cfg.loop_frames)?),
+        CameraKind::Image => Box::new(ImageSource::open(&cfg.path)?),
+        CameraKind::Directory => Box::new(DirectorySource::open(&cfg.path, cfg.loop_frames)?),
+        CameraKind::Video => Box::new(VideoSource::open(&cfg.path, cfg.loop_frames)?),
     })
 }

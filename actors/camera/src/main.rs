@@ -20,7 +20,7 @@ fn run() -> Result<()> {
     };
     let cell = CellConfig::load(&args.config)?;
     let mut observer = Observer::new(cell.camera.clone(), std::env::var_os(OBJECTS_ENV).map(Into::into));
-    let world = std::path::PathBuf::from(&cell.world.control_socket);
+    let world = cell.world.control_socket.clone();
     let mut handled = HandledRecord::load(cell_bus::actor::record_path(
         "camera-actor",
         "camera.handled",

@@ -90,7 +90,7 @@ fn config_selects_the_source() {
     write(&p, 1.0);
     let cfg = shared::CameraSection {
         source: shared::CameraKind::Image,
-        path: p.display().to_string(),
+        path: p.clone(),
         ..Default::default()
     };
     let mut src = camera::open(&cfg).unwrap();

@@ -17,7 +17,7 @@ fn run() -> Result<()> {
         return Ok(());
     };
     let cell = CellConfig::load(&args.config)?;
-    let chooser = Chooser::from_config(&cell, std::path::Path::new(&cell.cell.hand))?;
+    let chooser = Chooser::from_config(&cell, &cell.cell.hand)?;
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<PolygonMsg>()?;
     let output = bus.output::<GraspChoice>()?;

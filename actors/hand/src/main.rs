@@ -20,19 +20,18 @@ fn run() -> Result<()> {
         return Ok(());
     };
     let cfg = CellConfig::load(&args.config)?;
-    let hand_path = std::path::PathBuf::from(&cfg.hand.hand_file);
-    let spec = HandFile::load(&hand_path)?.to_spec()?;
+    let spec = HandFile::load(&cfg.hand.hand_file)?.to_spec()?;
     let memory = FileMemory::new(&cfg.hand.memory_file);
     let drv = Driver::open(DriverConfig::from_section(&cfg.hand), spec, memory)
         .with_context(|| format!("opening the hand on {}", cfg.hand.port))?;
-    let socket = PathBuf::from(&cfg.world.control_socket);
+    let socket = cfg.world.control_socket.clone();
     let mut actor = HandActor {
         trusted: drv.boot_matched(),
         drv,
         log: FileStepLog(cell_bus::actor::record_path(
             &args.actor,
             "hand.steps.json",
-            PathBuf::from(format!("{}.steps.json", cfg.hand.memory_file)),
+            steps_beside(&cfg.hand.memory_file),
         )),
         arm: socket.exists().then_some(WorldSocketArm(socket)),
     };
@@ -65,6 +64,13 @@ fn run() -> Result<()> {
         },
     )?;
     Ok(())
+}
+
+/// The step log kept beside the driver's memory file: its name with `.steps.json` appended.
+fn steps_beside(memory_file: &std::path::Path) -> PathBuf {
+    let mut name = memory_file.as_os_str().to_owned();
+    name.push(".steps.json");
+    name.into()
 }
 
 fn main() -> std::process::ExitCode {

@@ -46,7 +46,7 @@ fn args() -> Result<Args> {
 fn run() -> Result<()> {
     let args = args()?;
     let cell = CellConfig::load(&args.config)?;
-    let hand_path = std::path::PathBuf::from(&cell.cell.hand);
+    let hand_path = cell.cell.hand.clone();
     let hand = HandFile::load(&hand_path)
         .and_then(|f| f.to_spec())
         .with_context(|| format!("the hand file {}", hand_path.display()))?;

@@ -21,7 +21,7 @@ fn run() -> Result<()> {
     let cell = CellConfig::load(&args.config)?;
     let outliner = Outliner {
         cfg: cell.polygon,
-        calibration: cell.camera.calibration.clone().into(),
+        calibration: cell.camera.calibration.clone(),
         objects: objects_dir(&cell.camera, std::env::var_os(OBJECTS_ENV).map(Into::into)),
         geometry: cell.cell_geometry.clone(),
     };

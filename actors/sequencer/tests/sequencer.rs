@@ -34,10 +34,7 @@ fn graph() -> CellGraph {
 
 fn hand() -> HandSpec {
     let cfg = CellConfig::load(&config_path()).unwrap();
-    HandFile::load(std::path::Path::new(&cfg.cell.hand))
-        .unwrap()
-        .to_spec()
-        .unwrap()
+    HandFile::load(&cfg.cell.hand).unwrap().to_spec().unwrap()
 }
 
 /// Where the simulated hand is before homing.

@@ -615,7 +615,7 @@ pub fn render(d: &JobData, figures: &Figures) -> String {
 /// The figures of job `d` in a cell configured by `cell` (loaded, so its `[cell] hand` is
 /// resolved), with the images in `objects_dir`.
 pub fn figures(cell: &CellConfig, d: &JobData, objects_dir: &Path) -> Figures {
-    let hand_path = std::path::PathBuf::from(&cell.cell.hand);
+    let hand_path = cell.cell.hand.clone();
     let hand = HandFile::load(&hand_path)
         .and_then(|f| Ok((f.to_spec()?, f.fingertip_radius()?)))
         .map_err(|e| format!("the hand file {}: {e}", hand_path.display()));
@@ -692,7 +692,7 @@ fn image_svg(
     let img = camera::read_image(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let outliner = polygon::actor::Outliner {
         cfg: cell.polygon,
-        calibration: cell.camera.calibration.clone().into(),
+        calibration: cell.camera.calibration.clone(),
         objects: objects_dir.to_path_buf(),
         geometry: cell.cell_geometry.clone(),
     };

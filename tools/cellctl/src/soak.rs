@@ -100,8 +100,8 @@ impl Rig {
         let dir = tempfile::tempdir()?;
         let d = dir.path();
         let base = CellConfig::load(&opts.config)?;
-        let hand_file = canonical(Path::new(&base.cell.hand))?;
-        let hand_hand_file = canonical(Path::new(&base.hand.hand_file))?;
+        let hand_file = canonical(&base.cell.hand)?;
+        let hand_hand_file = canonical(&base.hand.hand_file)?;
         // the objects: one image (and calibration) per job, numbered in order
         let obj = d.join("objects");
         std::fs::create_dir(&obj)?;

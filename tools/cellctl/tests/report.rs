@@ -43,7 +43,7 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
     let config = repo.join("config/cell.toml");
     let objects = repo.join("config/objects");
     let cell = CellConfig::load(&config).unwrap();
-    let hand = HandFile::load(Path::new(&cell.cell.hand)).unwrap().to_spec().unwrap();
+    let hand = HandFile::load(&cell.cell.hand).unwrap().to_spec().unwrap();
 
     // The polygon, as the polygon actor finds it.
     let cam = polygon::CameraFile::load(&objects.join("011_banana.camera.toml")).unwrap();
@@ -58,7 +58,7 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
         .collect::<Vec<_>>();
     // The grasp, as the grasp actor chooses it from the homed configuration.
     let home = HandConfig::new(cell.world.start_theta_deg.clone(), cell.world.start_d_mm.clone());
-    let chooser = grasp::actor::Chooser::from_config(&cell, Path::new(&cell.cell.hand)).unwrap();
+    let chooser = grasp::actor::Chooser::from_config(&cell, &cell.cell.hand).unwrap();
     let (_, outcome) = chooser.find(outline.clone(), &home).unwrap();
     let target = outcome.chosen.target.clone();
     let options = PlanOptions::from_config(&cell);

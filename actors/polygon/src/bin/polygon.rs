@@ -9,7 +9,6 @@
 
 use anyhow::Result;
 use polygon::{CameraFile, Polygonizer};
-use std::path::Path;
 
 fn main() -> std::process::ExitCode {
     cell_bus::actor::exit_code("polygon", run())
@@ -18,7 +17,7 @@ fn main() -> std::process::ExitCode {
 fn run() -> Result<()> {
     let args = camera::cli::FrameArgs::parse(std::env::args().skip(1))?;
     let cfg = shared::CellConfig::load(&args.config)?;
-    let p = Polygonizer::for_camera(cfg.polygon, &CameraFile::load(Path::new(&cfg.camera.calibration))?)?;
+    let p = Polygonizer::for_camera(cfg.polygon, &CameraFile::load(&cfg.camera.calibration)?)?;
     let limit = args.limit(&cfg.camera);
     let mut src = camera::open(&cfg.camera)?;
     let mut n = 0;

@@ -33,7 +33,7 @@ fn check_files(path: &Path, cfg: &CellConfig) -> Result<()> {
         ("[cell] hand", &cfg.cell.hand),
         ("[hand] hand_file", &cfg.hand.hand_file),
     ] {
-        super::load_cell_hand(cfg, Path::new(file), || format!("{}: {key} = {file:?}", path.display()))?;
+        super::load_cell_hand(cfg, file, || format!("{}: {key} = {file:?}", path.display()))?;
     }
     super::check_calibration(cfg).with_context(|| path.display().to_string())
 }

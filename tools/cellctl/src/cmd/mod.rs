@@ -40,7 +40,7 @@ pub fn load_cell_hand(cfg: &CellConfig, path: &Path, context: impl Fn() -> Strin
 /// before anything starts, not on the first photo.
 pub fn check_calibration(cfg: &CellConfig) -> Result<()> {
     let file = &cfg.camera.calibration;
-    ::polygon::CameraFile::load(Path::new(file))
+    ::polygon::CameraFile::load(file)
         .with_context(|| format!("[camera] calibration = {file:?} (resolved against the config's folder)"))?;
     Ok(())
 }

@@ -89,7 +89,7 @@ pub fn run(args: Args) -> Result<()> {
     let dir = camera::actor::objects_dir(&cfg.camera, args.objects.clone());
     let mut images = object_images(&dir)?;
     let images_wanted: Vec<String> = if args.images.is_empty() {
-        let p = std::path::Path::new(&cfg.camera.path);
+        let p = &cfg.camera.path;
         p.file_stem()
             .and_then(|s| s.to_str())
             .map(String::from)

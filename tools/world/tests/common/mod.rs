@@ -34,7 +34,7 @@ pub fn rig_physics(
     let dir = tempfile::tempdir().unwrap();
     let section = HandSection {
         port: dir.path().join("ttyHAND").display().to_string(),
-        memory_file: dir.path().join("mem.json").display().to_string(),
+        memory_file: dir.path().join("mem.json"),
         reply_timeout_ms: 60,
         retries: 4,
         reconnect_timeout_ms: 5_000,
