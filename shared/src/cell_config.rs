@@ -653,11 +653,12 @@ impl CellConfig {
     }
 }
 
+/// The longest path a Unix socket can be bound to on Linux, bytes (`sun_path` holds 108, the
+/// terminating NUL included): [`CellConfig::load`] refuses a longer `[world] control_socket`.
+const MAX_SOCKET_PATH: usize = 107;
+
 /// Environment variable overriding `[hand] port` at [`CellConfig::load`].
 pub const ENV_HAND_PORT: &str = "HANDCELL_HAND_PORT";
-/// The longest path a Unix socket can be bound to on Linux, bytes (`sun_path` holds 108, the
-/// terminating NUL included).
-const MAX_SOCKET_PATH: usize = 107;
 
 /// Environment variable overriding the arm actors' `--controller` at [`CellConfig::load`].
 pub const ENV_ARM_CONTROLLER: &str = "HANDCELL_ARM_CONTROLLER";

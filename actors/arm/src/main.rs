@@ -28,8 +28,8 @@ fn run() -> Result<()> {
         return Ok(());
     };
     let cell = CellConfig::load(&args.config)?;
-    let hand_path = cell.cell.hand.clone();
-    let hand = HandFile::load(&hand_path)
+    let hand_path = &cell.cell.hand;
+    let hand = HandFile::load(hand_path)
         .and_then(|f| f.to_spec())
         .with_context(|| format!("the hand file {}", hand_path.display()))?;
     let addr = args.options.get("controller").map_or("127.0.0.1:7301", String::as_str);

@@ -20,7 +20,7 @@ fn run() -> Result<()> {
     };
     let cell = CellConfig::load(&args.config)?;
     let mut observer = Observer::new(cell.camera.clone(), std::env::var_os(OBJECTS_ENV).map(Into::into));
-    let world = cell.world.control_socket.clone();
+    let world = &cell.world.control_socket;
     let mut handled = HandledRecord::load(cell_bus::actor::record_path(
         "camera-actor",
         "camera.handled",
@@ -38,7 +38,7 @@ fn run() -> Result<()> {
             }
             let (header, pixels) = observer.observe(&req);
             if header.width_px > 0 && world.exists() {
-                place_in_world(&world, &observer, &cell, &req.object.to_string());
+                place_in_world(world, &observer, &cell, &req.object.to_string());
             }
             output.send(header, &pixels)?;
             handled

@@ -46,8 +46,8 @@ fn args() -> Result<Args> {
 fn run() -> Result<()> {
     let args = args()?;
     let cell = CellConfig::load(&args.config)?;
-    let hand_path = cell.cell.hand.clone();
-    let hand = HandFile::load(&hand_path)
+    let hand_path = &cell.cell.hand;
+    let hand = HandFile::load(hand_path)
         .and_then(|f| f.to_spec())
         .with_context(|| format!("the hand file {}", hand_path.display()))?;
     let options = PlanOptions::from_config(&cell);

@@ -215,15 +215,27 @@ fn foot_of_ramp(
     };
     // Off the lit side the floor must be narrow, its lowest point no farther than a pixel past
     // where the brightness came within σ/2 of it (not a flat floor with a dip at its far end),
-    // and be a line, or a valley: the brightness rising again at once beyond it.
-    let narrow = !profile[IN..best.saturating_sub((1.0 / STEP) as usize).max(IN)]
-        .iter()
-        .any(|&s| s <= floor + 0.5 * sigma);
-    let line = kind == Floor::AnyBelowTable || (narrow && rises_within(LINE_PX, LINE_RISE_SIGMA));
-    let valley = !line && narrow && rises_within(1.0, VALLEY_START_SIGMA) && rises_within(VALLEY_PX, VALLEY_RISE_SIGMA);
-    if !line && !valley {
-        return None;
-    }
+    // and be a line, or a valley: the brightness rising again at once beyond it (whose fall
+    // must then be smooth, below).
+    let valley = match kind {
+        Floor::AnyBelowTable => false,
+        Floor::LineOrValley => {
+            let within_half_sigma = |s: &f32| *s <= floor + 0.5 * sigma;
+            if profile[IN..best.saturating_sub((1.0 / STEP) as usize).max(IN)]
+                .iter()
+                .any(within_half_sigma)
+            {
+                return None;
+            }
+            if rises_within(LINE_PX, LINE_RISE_SIGMA) {
+                false
+            } else if rises_within(1.0, VALLEY_START_SIGMA) && rises_within(VALLEY_PX, VALLEY_RISE_SIGMA) {
+                true
+            } else {
+                return None;
+            }
+        }
+    };
     // Inside: the plateau, the brightest of t ≤ −1.5 (all of it known), and the fall from it.
     for (k, s) in profile[..IN].iter_mut().enumerate() {
         *s = sample(k)?;

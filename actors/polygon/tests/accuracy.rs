@@ -28,13 +28,10 @@ fn fixtures_meet_the_accuracy_targets() {
     }
 }
 
-/// Objects of the shared set the pipeline does not yet meet the targets on, with bounds their
-/// outline must still meet so that a regression is caught; the rest must meet the targets.
-/// None since the bleach bottle's slots close (polygon::refine) and its shoulder falls smoothly
-/// into a valley (polygon::flank): 0.9793 / 2.95 mm (0.9754 / 4.04 mm before; 0.931 / 7.32 mm
-/// before the shadow-valley rule, polygon::shadow::join_before_valley).
-const KNOWN_GAPS: &[(&str, f64, f64)] = &[];
-
+/// Every one of the 14 meets the targets (the last, the bleach bottle, since its slots close,
+/// polygon::refine, and its shoulder falls smoothly into a valley, polygon::flank: 0.9793 /
+/// 2.95 mm; 0.9754 / 4.04 mm before, 0.931 / 7.32 mm before the shadow-valley rule,
+/// polygon::shadow::join_before_valley). All are scored before the test fails.
 #[test]
 fn shared_ycb_renderings_meet_the_accuracy_targets() {
     let Some(set) = shared_set() else {
@@ -53,14 +50,9 @@ fn shared_ycb_renderings_meet_the_accuracy_targets() {
         };
         let (iou, hd) = score(&out, &gt.outline_mm);
         println!("{}: IoU {iou:.4}, Hausdorff {hd:.2} mm", gt.name);
-        let (min_iou, max_hd) = KNOWN_GAPS
-            .iter()
-            .find(|k| k.0 == gt.name)
-            .map(|k| (k.1, k.2))
-            .unwrap_or((MIN_IOU, MAX_HAUSDORFF_MM));
-        if iou < min_iou || hd > max_hd {
+        if iou < MIN_IOU || hd > MAX_HAUSDORFF_MM {
             failures.push(format!(
-                "{}: IoU {iou:.4} (min {min_iou}), Hausdorff {hd:.2} mm (max {max_hd})",
+                "{}: IoU {iou:.4} (min {MIN_IOU}), Hausdorff {hd:.2} mm (max {MAX_HAUSDORFF_MM})",
                 gt.name
             ));
         }

@@ -615,13 +615,13 @@ pub fn render(d: &JobData, figures: &Figures) -> String {
 /// The figures of job `d` in a cell configured by `cell` (loaded, so its `[cell] hand` is
 /// resolved), with the images in `objects_dir`.
 pub fn figures(cell: &CellConfig, d: &JobData, objects_dir: &Path) -> Figures {
-    let hand_path = cell.cell.hand.clone();
-    let hand = HandFile::load(&hand_path)
+    let hand_path = &cell.cell.hand;
+    let hand = HandFile::load(hand_path)
         .and_then(|f| Ok((f.to_spec()?, f.fingertip_radius()?)))
         .map_err(|e| format!("the hand file {}: {e}", hand_path.display()));
     // The grasp, searched again as the grasp actor did.
     let recomputed = match (&d.polygon_mm, &d.grasp_from) {
-        (Some(p), Some(from)) => grasp::actor::Chooser::from_config(cell, &hand_path)
+        (Some(p), Some(from)) => grasp::actor::Chooser::from_config(cell, hand_path)
             .map_err(|e| format!("{e:#}"))
             .and_then(|c| {
                 let gamma = c.hand.gamma_deg();

@@ -21,8 +21,7 @@ fn run() -> anyhow::Result<()> {
         _ => anyhow::bail!("usage: hand --config config/cell.toml"),
     };
     let cfg = CellConfig::load(&config)?;
-    let hand_path = cfg.hand.hand_file.clone();
-    let spec = HandFile::load(&hand_path)?.to_spec()?;
+    let spec = HandFile::load(&cfg.hand.hand_file)?.to_spec()?;
     let memory = FileMemory::new(&cfg.hand.memory_file);
     let mut drv = Driver::open(DriverConfig::from_section(&cfg.hand), spec, memory)
         .with_context(|| format!("opening the hand on {}", cfg.hand.port))?;

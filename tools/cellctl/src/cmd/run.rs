@@ -116,8 +116,8 @@ fn print_reports(written: Vec<(u64, Result<PathBuf>)>) {
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let cfg = CellConfig::load(&args.config)?;
-    let hand_path = cfg.cell.hand.clone();
-    let hand = super::load_cell_hand(&cfg, &hand_path, || format!("the hand file {}", hand_path.display()))?;
+    let hand_path = &cfg.cell.hand;
+    let hand = super::load_cell_hand(&cfg, hand_path, || format!("the hand file {}", hand_path.display()))?;
     super::check_calibration(&cfg).with_context(|| args.config.display().to_string())?;
     let method = match args.method.as_str() {
         "paper" => method::PAPER,

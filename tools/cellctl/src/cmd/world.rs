@@ -124,8 +124,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// Send one request to the running world and print its reply; a refusal is an error.
 fn ask(config: &Path, req: &serde_json::Value) -> anyhow::Result<()> {
     let cfg = CellConfig::load(config)?;
-    let sock = cfg.world.control_socket.clone();
-    let v = request(&sock, req)
+    let sock = &cfg.world.control_socket;
+    let v = request(sock, req)
         .with_context(|| format!("asking the world at {} (is `cellctl world` running?)", sock.display()))?;
     if let Some(e) = v.get("error").and_then(|e| e.as_str()) {
         bail!("the world refused: {e}");
@@ -136,8 +136,7 @@ fn ask(config: &Path, req: &serde_json::Value) -> anyhow::Result<()> {
 
 fn serve(args: &Args) -> anyhow::Result<()> {
     let cfg = CellConfig::load(&args.config)?;
-    let hand_path = cfg.hand.hand_file.clone();
-    let spec = HandFile::load(&hand_path)?.to_spec()?;
+    let spec = HandFile::load(&cfg.hand.hand_file)?.to_spec()?;
     let start = HandConfig::new(cfg.world.start_theta_deg.clone(), cfg.world.start_d_mm.clone());
     start
         .validate(&spec)
@@ -180,13 +179,13 @@ fn serve(args: &Args) -> anyhow::Result<()> {
                 .with_context(|| format!("[world] arm_controller in {}", args.config.display()))?,
         )
     };
-    let sock = cfg.world.control_socket.clone();
+    let sock = &cfg.world.control_socket;
     let ctx = control::Context {
         masses_g: cfg.world.masses_g.clone(),
         arm_controller: sim.as_ref().map(|s| s.addr().to_string()),
     };
-    let control = ControlServer::start(world.clone(), &sock, ctx)
-        .with_context(|| format!("control socket {}", sock.display()))?;
+    let control =
+        ControlServer::start(world.clone(), sock, ctx).with_context(|| format!("control socket {}", sock.display()))?;
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, stop.clone())?;
