@@ -13,7 +13,6 @@ use polygon::dataset::GroundTruth;
 /// Variants on which the pipeline does not yet meet the targets (see docs/vision.md), with the
 /// bounds they must still meet so that a regression is caught: (object, variant, IoU, mm).
 const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[
-    ("051_large_clamp", "hard shadow", 0.96, 6.6),
     // Two lights 34° apart (the rendered one and the variant's): 15 mm when only the shadow's
     // own direction explained shadow pixels, 4.1 mm with its neighbours (polygon::shadow), 3.4
     // mm since the refinement keeps neutral darkening out beside a tinted object.
@@ -129,6 +128,48 @@ fn coloured_uneven_light() {
     assert!(fails.is_empty(), "{fails:#?}");
 }
 
+/// Spatial and range widths of [`table_light`]: 4 px, and 8 % of the table's median grey.
+const LIGHT_SIGMA_PX: f64 = 4.0;
+const LIGHT_RANGE: f64 = 0.08;
+
+/// The light on the table at pixel `i` of the `w x h` grey image `grey` (`object` 0/255 the
+/// object's pixels, `table` the table's median grey): a bilateral mean of the table pixels
+/// around it, weighted by a Gaussian of their distance (σ [`LIGHT_SIGMA_PX`]) and of their grey's
+/// difference from the pixel's (σ [`LIGHT_RANGE`]` · table`).
+///
+/// The range weight keeps the mean on the pixel's own side of the rendered soft shadow's edge.
+/// A plain Gaussian mean of the table pixels (normalised convolution, the variant until
+/// 2026-12-24) takes, beside the object, most of its weight from the lit table farther out, so
+/// it saw more light than reaches a pixel already in the rendered shadow: that shadow was then
+/// darkened by up to 25 % (below the ambient level, which no table pixel can fall under) along
+/// the extra-large clamp (366 pixels at least 3 px from the object), the large clamp (45) and the
+/// Rubik's cube (33); with the range weight 30, 0 and 0. The table's texture survives in the
+/// ratio `grey / L` (its spread in the shadow on flat, lit table 0.90x the plain mean's).
+fn table_light(grey: &[u8], object: &[u8], w: usize, h: usize, i: usize, table: f64) -> f64 {
+    let r = (3.0 * LIGHT_SIGMA_PX) as isize;
+    let (u, v) = ((i % w) as isize, (i / w) as isize);
+    let g0 = grey[i] as f64;
+    let (inv_s, inv_r) = (
+        -0.5 / (LIGHT_SIGMA_PX * LIGHT_SIGMA_PX),
+        -0.5 / (LIGHT_RANGE * table).powi(2),
+    );
+    let (mut sum, mut weight) = (0.0, 0.0);
+    for y in (v - r).max(0)..(v + r + 1).min(h as isize) {
+        for x in (u - r).max(0)..(u + r + 1).min(w as isize) {
+            let j = y as usize * w + x as usize;
+            if object[j] != 0 {
+                continue;
+            }
+            let g = grey[j] as f64;
+            let d2 = ((x - u).pow(2) + (y - v).pow(2)) as f64;
+            let k = (d2 * inv_s + (g - g0).powi(2) * inv_r).exp();
+            sum += k * g;
+            weight += k;
+        }
+    }
+    if weight > 0.0 { sum / weight } else { g0 }
+}
+
 #[test]
 fn hard_shadow() {
     let mut fails = Vec::new();
@@ -139,10 +180,7 @@ fn hard_shadow() {
         // shadow in which the table gets 55 % of its light (the ambient part). Where the
         // rendered soft shadow is already that dark it stays as it is (one shadow does not
         // darken another): the factor is min(1, 0.55 T / L), T the table's median grey and L
-        // the table's grey smoothed over a few pixels (so the table's texture survives) —
-        // smoothed over table pixels only (normalised convolution): with the object's pixels
-        // in the average, a dark object would lower L and so brighten the shadow next to it,
-        // a glow no light makes.
+        // the table's light at the pixel ([`table_light`]).
         let shift = Mat::from_slice_2d(&[[1.0f64, 0.0, -9.0], [0.0, 1.0, -6.0]]).unwrap();
         let mut shadow = Mat::default();
         imgproc::warp_affine(
@@ -157,26 +195,11 @@ fn hard_shadow() {
         .unwrap();
         let mut grey = Mat::default();
         imgproc::cvt_color_def(&img, &mut grey, imgproc::COLOR_BGR2GRAY).unwrap();
-        let o = obj.data_bytes().unwrap();
-        let table_grey: Vec<f32> = grey
-            .data_bytes()
-            .unwrap()
-            .iter()
-            .zip(o)
-            .map(|(&g, &m)| if m == 0 { g as f32 } else { 0.0 })
-            .collect();
-        let table_weight: Vec<f32> = o.iter().map(|&m| if m == 0 { 1.0 } else { 0.0 }).collect();
-        let blur = |v: &[f32]| {
-            let src = Mat::new_rows_cols_with_data(img.rows(), img.cols(), v).unwrap();
-            let mut out = Mat::default();
-            imgproc::gaussian_blur_def(&src, &mut out, Size::new(0, 0), 4.0).unwrap();
-            out.data_typed::<f32>().unwrap().to_vec()
-        };
-        let (sum, weight) = (blur(&table_grey), blur(&table_weight));
-        let light: Vec<f64> = sum.iter().zip(&weight).map(|(s, w)| (s / w.max(1e-3)) as f64).collect();
         let mut sorted = grey.data_bytes().unwrap().to_vec();
         sorted.sort_unstable();
         let table = sorted[sorted.len() / 2] as f64;
+        let (gb, ob) = (grey.data_bytes().unwrap(), obj.data_bytes().unwrap());
+        let (w, h) = (img.cols() as usize, img.rows() as usize);
         let mut m = img.try_clone().unwrap();
         // The object's edge pixels are part table: the shadow falls on that part too (with the
         // rasterised silhouette as the limit, a lit line would run between object and shadow).
@@ -187,7 +210,8 @@ fn hard_shadow() {
         let data = m.data_bytes_mut().unwrap();
         for (i, px) in data.chunks_exact_mut(3).enumerate() {
             if s[i] != 0 && o[i] == 0 {
-                let f = (0.55 * table / light[i].max(1.0)).min(1.0);
+                let light = table_light(gb, ob, w, h, i, table);
+                let f = (0.55 * table / light.max(1.0)).min(1.0);
                 for c in px.iter_mut() {
                     *c = (*c as f64 * f).round() as u8;
                 }
