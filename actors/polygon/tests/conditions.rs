@@ -10,15 +10,6 @@ use opencv::prelude::*;
 use polygon::Homography;
 use polygon::dataset::GroundTruth;
 
-/// Variants on which the pipeline does not yet meet the targets (see docs/vision.md), with the
-/// bounds they must still meet so that a regression is caught: (object, variant, IoU, mm).
-const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[
-    // Two lights 34° apart (the rendered one and the variant's): 15 mm when only the shadow's
-    // own direction explained shadow pixels, 4.1 mm with its neighbours (polygon::shadow), 3.4
-    // mm since the refinement keeps neutral darkening out beside a tinted object.
-    ("077_rubiks_cube", "hard shadow", 0.965, 3.8),
-];
-
 /// Score one variant; a miss is pushed to `fails` (all variants are scored before failing).
 fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec<String>) {
     let out = match run(img, h) {
@@ -39,14 +30,9 @@ fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec
         )
         .unwrap();
     }
-    let (min_iou, max_hd) = KNOWN_GAPS
-        .iter()
-        .find(|k| k.0 == gt.name && k.1 == what)
-        .map(|k| (k.2, k.3))
-        .unwrap_or((MIN_IOU, MAX_HAUSDORFF_MM));
-    if iou < min_iou || hd > max_hd {
+    if iou < MIN_IOU || hd > MAX_HAUSDORFF_MM {
         fails.push(format!(
-            "{} {what}: IoU {iou:.4} (min {min_iou}), Hausdorff {hd:.2} mm (max {max_hd})",
+            "{} {what}: IoU {iou:.4} (min {MIN_IOU}), Hausdorff {hd:.2} mm (max {MAX_HAUSDORFF_MM})",
             gt.name
         ));
     }
@@ -68,6 +54,36 @@ fn object_mask(gt: &GroundTruth, img: &Mat) -> Mat {
     let polys: Vector<Vector<Point>> = [pts].into_iter().collect();
     imgproc::fill_poly_def(&mut m, &polys, Scalar::all(255.0)).unwrap();
     m
+}
+
+/// The share of each pixel that the object's ground-truth region, moved by `shift` pixels,
+/// covers (0..1, row-major): the region filled at 8x8 samples a pixel, then averaged.
+fn coverage(gt: &GroundTruth, img: &Mat, shift: [f64; 2]) -> Vec<f32> {
+    const SUB: i32 = 8;
+    let inv = gt.homography.inverse();
+    // Pixel (u, v) spans u - 1/2 .. u + 1/2; its sub-samples k = 0..SUB are centred on
+    // u - 1/2 + (k + 1/2) / SUB, so a point x lies at sub-sample index SUB (x + 1/2) - 1/2.
+    let pts: Vector<Point> = gt
+        .outline_mm
+        .iter()
+        .map(|p| {
+            let q = inv.apply(p[0], p[1]);
+            let at = |x: f64| (SUB as f64 * (x + 0.5) - 0.5).round() as i32;
+            Point::new(at(q[0] + shift[0]), at(q[1] + shift[1]))
+        })
+        .collect();
+    let mut fine = Mat::new_rows_cols_with_default(
+        img.rows() * SUB,
+        img.cols() * SUB,
+        opencv::core::CV_8UC1,
+        Scalar::all(0.0),
+    )
+    .unwrap();
+    let polys: Vector<Vector<Point>> = [pts].into_iter().collect();
+    imgproc::fill_poly_def(&mut fine, &polys, Scalar::all(255.0)).unwrap();
+    let mut out = Mat::default();
+    imgproc::resize(&fine, &mut out, img.size().unwrap(), 0.0, 0.0, imgproc::INTER_AREA).unwrap();
+    out.data_bytes().unwrap().iter().map(|&b| b as f32 / 255.0).collect()
 }
 
 #[test]
@@ -180,19 +196,13 @@ fn hard_shadow() {
         // shadow in which the table gets 55 % of its light (the ambient part). Where the
         // rendered soft shadow is already that dark it stays as it is (one shadow does not
         // darken another): the factor is min(1, 0.55 T / L), T the table's median grey and L
-        // the table's light at the pixel ([`table_light`]).
-        let shift = Mat::from_slice_2d(&[[1.0f64, 0.0, -9.0], [0.0, 1.0, -6.0]]).unwrap();
-        let mut shadow = Mat::default();
-        imgproc::warp_affine(
-            &obj,
-            &mut shadow,
-            &shift,
-            obj.size().unwrap(),
-            imgproc::INTER_NEAREST,
-            opencv::core::BORDER_CONSTANT,
-            Scalar::all(0.0),
-        )
-        .unwrap();
+        // the table's light at the pixel ([`table_light`]). It falls on the table's share of
+        // each pixel, `t = min(β, 1 − α)` with α the share the object covers and β the share
+        // the shifted silhouette covers ([`coverage`]): the pixel times `1 − t (1 − factor)`.
+        // An object's edge pixel is part object, part table, and its cast shadow darkens the
+        // table's part only (the variant until 2026-12-24 darkened the whole of every edge
+        // pixel in the shifted silhouette, a dark line of the object's own colour along its
+        // shadow side, and the shadow's own edge fell on whole pixels).
         let mut grey = Mat::default();
         imgproc::cvt_color_def(&img, &mut grey, imgproc::COLOR_BGR2GRAY).unwrap();
         let mut sorted = grey.data_bytes().unwrap().to_vec();
@@ -201,19 +211,16 @@ fn hard_shadow() {
         let (gb, ob) = (grey.data_bytes().unwrap(), obj.data_bytes().unwrap());
         let (w, h) = (img.cols() as usize, img.rows() as usize);
         let mut m = img.try_clone().unwrap();
-        // The object's edge pixels are part table: the shadow falls on that part too (with the
-        // rasterised silhouette as the limit, a lit line would run between object and shadow).
-        let mut core = Mat::default();
-        let k3 = imgproc::get_structuring_element_def(imgproc::MORPH_RECT, Size::new(3, 3)).unwrap();
-        imgproc::erode_def(&obj, &mut core, &k3).unwrap();
-        let (o, s) = (core.data_bytes().unwrap(), shadow.data_bytes().unwrap());
+        let (alpha, beta) = (coverage(&gt, &img, [0.0, 0.0]), coverage(&gt, &img, [-9.0, -6.0]));
         let data = m.data_bytes_mut().unwrap();
         for (i, px) in data.chunks_exact_mut(3).enumerate() {
-            if s[i] != 0 && o[i] == 0 {
+            let t = beta[i].min(1.0 - alpha[i]) as f64;
+            if t > 0.0 {
                 let light = table_light(gb, ob, w, h, i, table);
                 let f = (0.55 * table / light.max(1.0)).min(1.0);
+                let k = 1.0 - t * (1.0 - f);
                 for c in px.iter_mut() {
-                    *c = (*c as f64 * f).round() as u8;
+                    *c = (*c as f64 * k).round() as u8;
                 }
             }
         }
