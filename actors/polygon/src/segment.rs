@@ -8,8 +8,9 @@
 //! ([`crate::TableModel`]) divides out illumination, and a pixel is object when it differs from
 //! the table beyond what the table's own texture does (measured in the same image):
 //!
-//! * chroma `k > median_k + K·σ_k + T·max(0, 1 − s)` (a colour that the table's grey has not;
-//!   `T` = [`SHADOW_TINT`] allows a shadow's slight tint), or
+//! * chroma `k > max(median_k + K·σ_k, k_min) + T·max(0, 1 − s)` (a colour that the table's grey
+//!   has not; `T` = [`SHADOW_TINT`] allows a shadow's slight tint, `k_min` = [`MIN_CHROMA`] is
+//!   what a camera's chroma is good to), or
 //! * brightness `s > 1 + K·σ_s` (brighter than the table), or
 //! * `s < shadow_floor` (darker than any shadow the cell's light casts).
 //!
@@ -35,6 +36,17 @@ use opencv::imgproc;
 /// Threshold factor `K` on the table's spread.
 pub const K_SIGMA: f64 = 6.0;
 
+/// The least chroma threshold, however little the table's chroma spreads: about two and a half
+/// grey levels of an 8-bit camera at a mid-grey table (one level is 1/120 of the table's
+/// brightness there). A camera that shares the chroma of neighbouring pixels (YUYV, 4:2:2: each
+/// pair of pixels one colour) or a codec that smooths it (JPEG, video) takes most of the chroma
+/// noise off the table, so that `median_k + K·σ_k` falls to about 0.013 and the table's own slow
+/// tint (its light's colour drifting across the image, which the table model leaves) crosses
+/// it: the tuna can under YUYV's shared chroma, 9.15 mm. The 14 YCB renderings and the fixtures,
+/// whose noise is each pixel's own, have thresholds of 0.0201 to 0.0307, at or above this floor,
+/// and do not change.
+pub const MIN_CHROMA: f32 = 0.02;
+
 /// Chroma a shadow may carry per unit of darkening: shadows are lit by the ambient light only,
 /// whose colour differs slightly from the key light's (measured ≈ 0.07 on the YCB renderings).
 pub const SHADOW_TINT: f32 = 0.12;
@@ -45,7 +57,7 @@ pub const CLOSE_PX: i32 = 5;
 /// The per-pixel thresholds of one image (see the module's documentation).
 #[derive(Debug, Clone, Copy)]
 pub struct PixelRule {
-    /// Chroma threshold `median_k + K·σ_k` of a lit pixel.
+    /// Chroma threshold `max(median_k + K·σ_k, MIN_CHROMA)` of a lit pixel.
     pub chroma: f32,
     /// Brightness above which a pixel is object.
     pub bright: f32,
@@ -57,7 +69,7 @@ impl PixelRule {
     /// The thresholds measured on the table of `f`, with the configured `shadow_floor`.
     pub fn new(f: &Features, shadow_floor: f64) -> Self {
         Self {
-            chroma: (f.chroma_median + K_SIGMA * f.sigma_chroma) as f32,
+            chroma: ((f.chroma_median + K_SIGMA * f.sigma_chroma) as f32).max(MIN_CHROMA),
             bright: (1.0 + K_SIGMA * f.sigma_brightness) as f32,
             dark: shadow_floor as f32,
         }
@@ -323,6 +335,21 @@ mod tests {
         };
         let raw = (0..w * h).map(|i| if i % w < 8 { 255 } else { 0 }).collect();
         (raw, Features::of_columns(w, h, s))
+    }
+
+    #[test]
+    fn the_chroma_threshold_never_falls_below_what_a_camera_resolves() {
+        // A typical frame's table: its own spread sets the threshold (0.005 + 6 x 0.003).
+        let mut f = Features::of_columns(8, 8, |_| 1.0);
+        let typical = PixelRule::new(&f, 0.45).chroma;
+        assert!((typical - 0.023).abs() < 1e-6, "{typical}");
+        // Chroma shared by pixel pairs or smoothed by a codec: a table with almost no chroma
+        // noise keeps the floor, and a faint tint of the table's light is not taken for colour.
+        (f.chroma_median, f.sigma_chroma) = (0.002, 0.0018);
+        let smoothed = PixelRule::new(&f, 0.45);
+        assert_eq!(smoothed.chroma, MIN_CHROMA);
+        assert!(!smoothed.is_object(1.0, 0.015));
+        assert!(smoothed.is_object(1.0, 0.025));
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! Harder conditions, made by the test from the fixtures with a known effect on the ground
 //! truth: a slightly tilted camera, coloured and uneven light, a hard shadow, a speck on the
-//! table beside the object. Each must still meet IoU ≥ 0.95 and Hausdorff ≤ 3 mm.
+//! table beside the object, a webcam's YUYV frame. Each must still meet IoU ≥ 0.95 and Hausdorff
+//! ≤ 3 mm.
 
 mod common;
 use common::*;
@@ -225,6 +226,35 @@ fn hard_shadow() {
             }
         }
         check(&gt, &m, gt.homography, "hard shadow", &mut fails);
+    }
+    assert!(fails.is_empty(), "{fails:#?}");
+}
+
+/// A webcam's uncompressed YUYV frame (4:2:2): full-resolution brightness, one colour for each
+/// horizontal pair of pixels. The frame goes to YCrCb, each pair's Cr and Cb are replaced by their
+/// mean (rounded), and it comes back to BGR, as OpenCV's V4L2 capture converts such a frame. (Its
+/// default format on a webcam that offers it, ahead of MJPEG; compressed frames, JPEG files and
+/// video, are measured apart: docs/vision.md.)
+#[test]
+fn webcam_yuyv_frame() {
+    let mut fails = Vec::new();
+    for gt in fixtures() {
+        let img = image(&gt);
+        let mut yuv = Mat::default();
+        imgproc::cvt_color_def(&img, &mut yuv, imgproc::COLOR_BGR2YCrCb).unwrap();
+        let w = img.cols() as usize;
+        let data = yuv.data_bytes_mut().unwrap();
+        for row in data.chunks_exact_mut(3 * w) {
+            for pair in row.chunks_exact_mut(6) {
+                for c in 1..3 {
+                    let mean = (pair[c] as u32 + pair[3 + c] as u32).div_ceil(2) as u8;
+                    (pair[c], pair[3 + c]) = (mean, mean);
+                }
+            }
+        }
+        let mut m = Mat::default();
+        imgproc::cvt_color_def(&yuv, &mut m, imgproc::COLOR_YCrCb2BGR).unwrap();
+        check(&gt, &m, gt.homography, "webcam YUYV", &mut fails);
     }
     assert!(fails.is_empty(), "{fails:#?}");
 }

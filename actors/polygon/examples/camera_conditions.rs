@@ -1,0 +1,101 @@
+//! Measure the pipeline on frames as other cameras and sources deliver them, made from an image
+//! set in the `objects.json` format (default `../shared/objects`): JPEG at several qualities (a
+//! JPEG file, a webcam's MJPEG stream, and the same kind of loss as a video file's), sensor noise,
+//! a darker and a brighter exposure, and a slight defocus. Prints, per condition, how many images
+//! meet IoU ≥ 0.95 and Hausdorff ≤ 3 mm and the misses (docs/vision.md, "Camera formats").
+//! A measurement, not a test: these are known gaps. The uncompressed YUYV frame of a webcam is
+//! enforced by `tests/conditions.rs`.
+//!
+//! Usage: `cargo run -p polygon --release --example camera_conditions [DIR]`.
+
+use opencv::core::{Mat, Size, Vector};
+use opencv::prelude::*;
+use opencv::{imgcodecs, imgproc};
+use polygon::{Polygonizer, dataset, metrics};
+use std::path::PathBuf;
+
+/// The frame as a JPEG of `quality` (OpenCV's encoder: 4:2:0 chroma) decoded again.
+fn jpeg(img: &Mat, quality: i32) -> anyhow::Result<Mat> {
+    let mut buf = Vector::<u8>::new();
+    let params = Vector::from_slice(&[imgcodecs::IMWRITE_JPEG_QUALITY, quality]);
+    imgcodecs::imencode(".jpg", img, &mut buf, &params)?;
+    Ok(imgcodecs::imdecode(&buf, imgcodecs::IMREAD_COLOR)?)
+}
+
+/// The frame with Gaussian noise of `sigma` grey levels on every channel (a fixed seed).
+fn noisy(img: &Mat, sigma: f64) -> anyhow::Result<Mat> {
+    let mut out = img.try_clone()?;
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut uniform = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    for px in out.data_bytes_mut()? {
+        // Box-Muller.
+        let g = (-2.0 * uniform().ln()).sqrt() * (std::f64::consts::TAU * uniform()).cos();
+        *px = (*px as f64 + sigma * g).round().clamp(0.0, 255.0) as u8;
+    }
+    Ok(out)
+}
+
+/// The frame times `gain`, clipped at 255 (an exposure change).
+fn exposed(img: &Mat, gain: f64) -> anyhow::Result<Mat> {
+    let mut out = Mat::default();
+    img.convert_to(&mut out, -1, gain, 0.0)?;
+    Ok(out)
+}
+
+/// The frame blurred by a Gaussian of `sigma` pixels (a lens slightly out of focus).
+fn defocused(img: &Mat, sigma: f64) -> anyhow::Result<Mat> {
+    let mut out = Mat::default();
+    imgproc::gaussian_blur_def(img, &mut out, Size::new(0, 0), sigma)?;
+    Ok(out)
+}
+
+type Condition = (&'static str, Box<dyn Fn(&Mat) -> anyhow::Result<Mat>>);
+
+fn main() -> anyhow::Result<()> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or(root.join("../shared/objects"));
+    let set = dataset::load(&dir)?;
+    let conditions: Vec<Condition> = vec![
+        ("JPEG quality 98", Box::new(|m| jpeg(m, 98))),
+        ("JPEG quality 90", Box::new(|m| jpeg(m, 90))),
+        ("JPEG quality 75", Box::new(|m| jpeg(m, 75))),
+        ("sensor noise 4 grey levels", Box::new(|m| noisy(m, 4.0))),
+        ("exposure x0.7", Box::new(|m| exposed(m, 0.7))),
+        ("exposure x1.25", Box::new(|m| exposed(m, 1.25))),
+        ("defocus 0.8 px", Box::new(|m| defocused(m, 0.8))),
+    ];
+    println!("| condition | meet both targets | misses (IoU / Hausdorff mm, or the error) |");
+    println!("|---|---:|---|");
+    for (name, make) in &conditions {
+        let mut misses = Vec::new();
+        for gt in &set {
+            let img = make(&camera::read_image(&gt.image)?)?;
+            let p = Polygonizer::new(shared::PolygonSection::default(), gt.homography)?;
+            match p.polygonize_mat(&img) {
+                Ok(o) => {
+                    let iou = metrics::iou(&o.outline_mm, &gt.outline_mm);
+                    let hd = metrics::hausdorff(&o.outline_mm, &gt.outline_mm);
+                    if iou < 0.95 || hd > 3.0 {
+                        misses.push(format!("{} {iou:.3} / {hd:.2}", gt.name));
+                    }
+                }
+                Err(e) => misses.push(format!("{}: {e}", gt.name)),
+            }
+        }
+        println!(
+            "| {name} | {} of {} | {} |",
+            set.len() - misses.len(),
+            set.len(),
+            misses.join("; ")
+        );
+    }
+    Ok(())
+}
