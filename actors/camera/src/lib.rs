@@ -35,6 +35,35 @@ pub use image::{ImageSource, read_image};
 pub use video::VideoSource;
 
 use shared::{CameraKind, CameraSection};
+use std::path::Path;
+
+/// What kind of lossy compression frames read from `path` carry, by the file name's extension:
+/// `Some("a JPEG file")`, `Some("a video file")`, or `None` (PNG and other lossless images, and
+/// devices, whose V4L2 frames are YUYV where the camera offers it). Compression loses colour
+/// around the object, and outlines from such frames miss the accuracy targets on most objects
+/// (docs/vision.md, "Camera formats"); [`lossy_warning`] says so.
+pub fn lossy_format(path: &Path) -> Option<&'static str> {
+    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+    match ext.as_str() {
+        "jpg" | "jpeg" | "jpe" | "jfif" => Some("a JPEG file"),
+        "mp4" | "m4v" | "mkv" | "avi" | "mov" | "webm" | "mpg" | "mpeg" | "wmv" | "flv" | "ts" | "mjpg" | "mjpeg" => {
+            Some("a video file")
+        }
+        _ => None,
+    }
+}
+
+/// The warning to print before polygonizing frames of `source` (a path, as [`Frame::source`]
+/// names it), when [`lossy_format`] finds it lossy.
+pub fn lossy_warning(source: &str) -> Option<String> {
+    lossy_format(Path::new(source)).map(|kind| {
+        format!(
+            "warning: {source} is {kind}: lossy compression blurs and rings colour around the object, and outlines \
+             from such frames miss the accuracy targets on most objects; use PNG files or an uncompressed camera \
+             stream (docs/vision.md, \"Camera formats\")"
+        )
+    })
+}
 
 /// Open the source that `cfg` names.
 pub fn open(cfg: &CameraSection) -> Result<Box<dyn FrameSource>, CameraError> {
@@ -44,4 +73,24 @@ pub fn open(cfg: &CameraSection) -> Result<Box<dyn FrameSource>, CameraError> {
         CameraKind::Directory => Box::new(DirectorySource::open(&cfg.path, cfg.loop_frames)?),
         CameraKind::Video => Box::new(VideoSource::open(&cfg.path, cfg.loop_frames)?),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lossy_formats_are_named_by_extension() {
+        assert_eq!(lossy_format(Path::new("objects/banana.JPG")), Some("a JPEG file"));
+        assert_eq!(lossy_format(Path::new("run.mp4")), Some("a video file"));
+        assert_eq!(lossy_format(Path::new("objects/011_banana.png")), None);
+        assert_eq!(lossy_format(Path::new("/dev/video0")), None);
+        assert_eq!(lossy_format(Path::new("0")), None);
+        let w = lossy_warning("shot.jpeg").unwrap();
+        assert!(
+            w.contains("shot.jpeg is a JPEG file") && w.contains("Camera formats"),
+            "{w}"
+        );
+        assert!(lossy_warning("shot.png").is_none());
+    }
 }

@@ -23,6 +23,11 @@ fn run() -> Result<()> {
     let mut n = 0;
     while n < limit {
         let Some(f) = src.next_frame()? else { break };
+        if n == 0
+            && let Some(w) = camera::lossy_warning(&f.source)
+        {
+            eprintln!("polygon: {w}");
+        }
         let mut line = match p.polygonize_mat(&f.image) {
             Ok(o) => o.to_json(None)?,
             Err(e) => serde_json::json!({ "error": e.to_string() }),

@@ -13,7 +13,8 @@ use std::path::PathBuf;
     after_help = "Example:\n  cellctl polygon config/objects/011_banana.png --camera config/objects/011_banana.camera.toml --hand config/hand.toml --svg banana.svg"
 )]
 pub struct Args {
-    /// The image (PNG, JPEG, ...): one object lying on the table, seen from above.
+    /// The image: one object lying on the table, seen from above (PNG; a JPEG is read with a
+    /// warning: its compression costs the outline its accuracy, docs/vision.md "Camera formats").
     image: PathBuf,
     /// Camera calibration TOML (`homography_px_to_table_mm`, written by `cellctl calibrate`).
     #[arg(long, default_value = "config/camera.toml", conflicts_with = "homography")]
@@ -63,6 +64,9 @@ pub fn run(args: Args) -> Result<()> {
     };
     let img = camera::read_image(&args.image)?;
     let name = args.image.display().to_string();
+    if let Some(w) = camera::lossy_warning(&name) {
+        eprintln!("{w}");
+    }
     let out = polygonizer.polygonize_mat(&img).with_context(|| name.clone())?;
     let json = out.to_json(radius).with_context(|| name.clone())?;
     if let Some(path) = &args.svg {
