@@ -2,16 +2,13 @@
 //! Usage: `cargo run -p polygon --release --example accuracy [DIR]` (default `../shared/objects`
 //! from the workspace root).
 
-use polygon::{Polygonizer, dataset, metrics};
+mod common;
+
+use polygon::{Polygonizer, metrics};
 use std::path::PathBuf;
 
 fn main() -> anyhow::Result<()> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let dir = std::env::args()
-        .nth(1)
-        .map(PathBuf::from)
-        .unwrap_or(root.join("../shared/objects"));
-    let set = dataset::load(&dir)?;
+    let set = common::image_set_from_args()?;
     println!("| object | vertices | area mm² (truth) | IoU | Hausdorff mm |");
     println!("|---|---:|---:|---:|---:|");
     for gt in &set {

@@ -11,8 +11,9 @@
 use opencv::core::{Mat, Size, Vector};
 use opencv::prelude::*;
 use opencv::{imgcodecs, imgproc};
-use polygon::{Polygonizer, dataset, metrics};
-use std::path::PathBuf;
+mod common;
+
+use polygon::{Polygonizer, metrics};
 
 /// The frame as a JPEG of `quality` (OpenCV's encoder: 4:2:0 chroma) decoded again.
 fn jpeg(img: &Mat, quality: i32) -> anyhow::Result<Mat> {
@@ -57,12 +58,7 @@ fn defocused(img: &Mat, sigma: f64) -> anyhow::Result<Mat> {
 type Condition = (&'static str, Box<dyn Fn(&Mat) -> anyhow::Result<Mat>>);
 
 fn main() -> anyhow::Result<()> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let dir = std::env::args()
-        .nth(1)
-        .map(PathBuf::from)
-        .unwrap_or(root.join("../shared/objects"));
-    let set = dataset::load(&dir)?;
+    let set = common::image_set_from_args()?;
     let conditions: Vec<Condition> = vec![
         ("JPEG quality 98", Box::new(|m| jpeg(m, 98))),
         ("JPEG quality 90", Box::new(|m| jpeg(m, 90))),

@@ -39,19 +39,29 @@ fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec
     }
 }
 
-/// The object's ground-truth region in pixels, as a 0/255 mask.
-fn object_mask(gt: &GroundTruth, img: &Mat) -> Mat {
+/// The object's ground-truth region moved by `shift` pixels, filled (0/255) on a grid of `sub` x
+/// `sub` samples a pixel of `img`. Pixel (u, v) spans u − 1/2 .. u + 1/2 (centres at integers, as
+/// the homography has them); its samples k = 0..sub are centred on u − 1/2 + (k + 1/2) / sub, so a
+/// point x lies at sample index sub (x + 1/2) − 1/2, rounded to the nearest sample (at `sub` 1,
+/// the nearest pixel).
+fn region_mask(gt: &GroundTruth, img: &Mat, shift: [f64; 2], sub: i32) -> Mat {
     let inv = gt.homography.inverse();
+    let at = |x: f64| (sub as f64 * (x + 0.5) - 0.5).round() as i32;
     let pts: Vector<Point> = gt
         .outline_mm
         .iter()
         .map(|p| {
             let q = inv.apply(p[0], p[1]);
-            Point::new(q[0].round() as i32, q[1].round() as i32)
+            Point::new(at(q[0] + shift[0]), at(q[1] + shift[1]))
         })
         .collect();
-    let mut m =
-        Mat::new_rows_cols_with_default(img.rows(), img.cols(), opencv::core::CV_8UC1, Scalar::all(0.0)).unwrap();
+    let mut m = Mat::new_rows_cols_with_default(
+        img.rows() * sub,
+        img.cols() * sub,
+        opencv::core::CV_8UC1,
+        Scalar::all(0.0),
+    )
+    .unwrap();
     let polys: Vector<Vector<Point>> = [pts].into_iter().collect();
     imgproc::fill_poly_def(&mut m, &polys, Scalar::all(255.0)).unwrap();
     m
@@ -60,28 +70,7 @@ fn object_mask(gt: &GroundTruth, img: &Mat) -> Mat {
 /// The share of each pixel that the object's ground-truth region, moved by `shift` pixels,
 /// covers (0..1, row-major): the region filled at 8x8 samples a pixel, then averaged.
 fn coverage(gt: &GroundTruth, img: &Mat, shift: [f64; 2]) -> Vec<f32> {
-    const SUB: i32 = 8;
-    let inv = gt.homography.inverse();
-    // Pixel (u, v) spans u - 1/2 .. u + 1/2; its sub-samples k = 0..SUB are centred on
-    // u - 1/2 + (k + 1/2) / SUB, so a point x lies at sub-sample index SUB (x + 1/2) - 1/2.
-    let pts: Vector<Point> = gt
-        .outline_mm
-        .iter()
-        .map(|p| {
-            let q = inv.apply(p[0], p[1]);
-            let at = |x: f64| (SUB as f64 * (x + 0.5) - 0.5).round() as i32;
-            Point::new(at(q[0] + shift[0]), at(q[1] + shift[1]))
-        })
-        .collect();
-    let mut fine = Mat::new_rows_cols_with_default(
-        img.rows() * SUB,
-        img.cols() * SUB,
-        opencv::core::CV_8UC1,
-        Scalar::all(0.0),
-    )
-    .unwrap();
-    let polys: Vector<Vector<Point>> = [pts].into_iter().collect();
-    imgproc::fill_poly_def(&mut fine, &polys, Scalar::all(255.0)).unwrap();
+    let fine = region_mask(gt, img, shift, 8);
     let mut out = Mat::default();
     imgproc::resize(&fine, &mut out, img.size().unwrap(), 0.0, 0.0, imgproc::INTER_AREA).unwrap();
     out.data_bytes().unwrap().iter().map(|&b| b as f32 / 255.0).collect()
@@ -192,7 +181,7 @@ fn hard_shadow() {
     let mut fails = Vec::new();
     for gt in fixtures() {
         let img = image(&gt);
-        let obj = object_mask(&gt, &img);
+        let obj = region_mask(&gt, &img, [0.0, 0.0], 1);
         // A point-like key light: the silhouette shifted by (-9, -6) px casts a sharp-edged
         // shadow in which the table gets 55 % of its light (the ambient part). Where the
         // rendered soft shadow is already that dark it stays as it is (one shadow does not

@@ -1,0 +1,15 @@
+//! What the measuring examples share: the image set they run on.
+
+use polygon::dataset::{self, GroundTruth};
+use std::path::PathBuf;
+
+/// The image set named by the first command-line argument (a directory holding an
+/// `objects.json`), by default `../shared/objects` beside the workspace.
+pub fn image_set_from_args() -> anyhow::Result<Vec<GroundTruth>> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or(root.join("../shared/objects"));
+    Ok(dataset::load(&dir)?)
+}
