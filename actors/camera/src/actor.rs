@@ -85,7 +85,11 @@ impl Observer {
     fn grab(&mut self, object: &str) -> Result<(String, Vec<u8>, u32, u32), String> {
         let (source, mat) = if self.cfg.source == CameraKind::Device {
             if self.device.is_none() {
-                self.device = Some(crate::open(&self.cfg).map_err(|e| e.to_string())?);
+                let dev = crate::open(&self.cfg).map_err(|e| e.to_string())?;
+                if let Some(w) = dev.lossy_warning() {
+                    eprintln!("camera: {w}");
+                }
+                self.device = Some(dev);
             }
             let dev = self.device.as_mut().expect("opened above");
             match dev.next_frame() {

@@ -11,6 +11,17 @@ pub struct DeviceSource {
     name: String,
     cap: VideoCapture,
     seq: u64,
+    /// The pixel format the device streams (its FOURCC, such as `YUYV` or `MJPG`), when the
+    /// driver reports one.
+    format: Option<String>,
+}
+
+/// The four characters of a FOURCC code as OpenCV reports it (`CAP_PROP_FOURCC`, a number);
+/// `None` for 0 or a code that is not four printable characters.
+fn fourcc_text(code: f64) -> Option<String> {
+    let c = code as u32;
+    let text: String = c.to_le_bytes().iter().map(|&b| b as char).collect();
+    (c != 0 && text.chars().all(|ch| ch.is_ascii_graphic() || ch == ' ')).then(|| text.trim_end().to_string())
 }
 
 /// `"0"` → index 0; anything else is a device path.
@@ -47,6 +58,7 @@ impl DeviceSource {
             name: device.to_string(),
             cap,
             seq: 0,
+            format: None,
         };
         src.cap
             .set(videoio::CAP_PROP_FRAME_WIDTH, f64::from(width))
@@ -54,6 +66,7 @@ impl DeviceSource {
         src.cap
             .set(videoio::CAP_PROP_FRAME_HEIGHT, f64::from(height))
             .map_err(|e| err(e.message))?;
+        src.format = src.cap.get(videoio::CAP_PROP_FOURCC).ok().and_then(fourcc_text);
         Ok(src)
     }
 }
@@ -84,6 +97,12 @@ impl FrameSource for DeviceSource {
     fn name(&self) -> &str {
         &self.name
     }
+
+    fn lossy_warning(&self) -> Option<String> {
+        let format = self.format.as_deref()?;
+        matches!(format, "MJPG" | "JPEG" | "H264" | "HEVC")
+            .then(|| crate::lossy_text(&format!("{} streams {format}", self.name)))
+    }
 }
 
 #[cfg(test)]
@@ -95,6 +114,15 @@ mod tests {
         assert_eq!(parse_device("0"), Ok(Some(0)));
         assert_eq!(parse_device("/dev/video3"), Ok(None));
         assert!(parse_device("  ").is_err());
+    }
+
+    #[test]
+    fn fourcc_codes_read_as_text() {
+        let code = |s: &[u8; 4]| u32::from_le_bytes(*s) as f64;
+        assert_eq!(fourcc_text(code(b"YUYV")).as_deref(), Some("YUYV"));
+        assert_eq!(fourcc_text(code(b"MJPG")).as_deref(), Some("MJPG"));
+        assert_eq!(fourcc_text(0.0), None);
+        assert_eq!(fourcc_text(code(&[1, 2, 3, 4])), None);
     }
 
     #[test]

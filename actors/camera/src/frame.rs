@@ -45,4 +45,11 @@ pub trait FrameSource {
 
     /// A human-readable name of the source (device or path), as carried by its frames.
     fn name(&self) -> &str;
+
+    /// The warning to print before polygonizing this source's frames when the source itself
+    /// delivers them compressed (a device streaming MJPEG); `None` otherwise. Frames read from
+    /// files are named by [`crate::lossy_warning`] on their path.
+    fn lossy_warning(&self) -> Option<String> {
+        None
+    }
 }

@@ -39,7 +39,7 @@ use std::path::Path;
 
 /// What kind of lossy compression frames read from `path` carry, by the file name's extension:
 /// `Some("a JPEG file")`, `Some("a video file")`, or `None` (PNG and other lossless images, and
-/// devices, whose V4L2 frames are YUYV where the camera offers it). Compression loses colour
+/// device names: a device's stream is judged by its FOURCC, [`FrameSource::lossy_warning`]). Compression loses colour
 /// around the object, and outlines from such frames miss the accuracy targets on most objects
 /// (docs/vision.md, "Camera formats"); [`lossy_warning`] says so.
 pub fn lossy_format(path: &Path) -> Option<&'static str> {
@@ -56,13 +56,16 @@ pub fn lossy_format(path: &Path) -> Option<&'static str> {
 /// The warning to print before polygonizing frames of `source` (a path, as [`Frame::source`]
 /// names it), when [`lossy_format`] finds it lossy.
 pub fn lossy_warning(source: &str) -> Option<String> {
-    lossy_format(Path::new(source)).map(|kind| {
-        format!(
-            "warning: {source} is {kind}: lossy compression blurs and rings colour around the object, and outlines \
-             from such frames miss the accuracy targets on most objects; use PNG files or an uncompressed camera \
-             stream (docs/vision.md, \"Camera formats\")"
-        )
-    })
+    lossy_format(Path::new(source)).map(|kind| lossy_text(&format!("{source} is {kind}")))
+}
+
+/// The lossy-source warning about `what` ("x.jpg is a JPEG file", "/dev/video0 streams MJPG").
+pub(crate) fn lossy_text(what: &str) -> String {
+    format!(
+        "warning: {what}: lossy compression blurs and rings colour around the object, and outlines from such \
+         frames miss the accuracy targets on most objects; use PNG files or an uncompressed camera stream \
+         (docs/vision.md, \"Camera formats\")"
+    )
 }
 
 /// Open the source that `cfg` names.

@@ -79,7 +79,7 @@ fn main() -> anyhow::Result<()> {
                 Ok(o) => {
                     let iou = metrics::iou(&o.outline_mm, &gt.outline_mm);
                     let hd = metrics::hausdorff(&o.outline_mm, &gt.outline_mm);
-                    if iou < 0.95 || hd > 3.0 {
+                    if iou < metrics::MIN_IOU || hd > metrics::MAX_HAUSDORFF_MM {
                         misses.push(format!("{} {iou:.3} / {hd:.2}", gt.name));
                     }
                 }

@@ -3,6 +3,12 @@
 //! symmetric Hausdorff distance between the two boundaries.
 
 use i_overlay::core::fill_rule::FillRule;
+
+/// Smallest intersection over union an outline must reach (issue 4's accuracy target).
+pub const MIN_IOU: f64 = 0.95;
+
+/// Largest symmetric Hausdorff distance an outline may have, mm (issue 4's accuracy target).
+pub const MAX_HAUSDORFF_MM: f64 = 3.0;
 use i_overlay::core::overlay_rule::OverlayRule;
 use i_overlay::float::single::SingleFloatOverlay;
 

@@ -134,14 +134,18 @@ fn coloured_uneven_light() {
     assert!(fails.is_empty(), "{fails:#?}");
 }
 
-/// Spatial and range widths of [`table_light`]: 4 px, and 8 % of the table's median grey.
+/// Spatial width of [`table_light`], pixels.
 const LIGHT_SIGMA_PX: f64 = 4.0;
+/// Range width of [`table_light`], a share of the table's median grey.
 const LIGHT_RANGE: f64 = 0.08;
 
 /// The light on the table at pixel `i` of the `w x h` grey image `grey` (`object` 0/255 the
 /// object's pixels, `table` the table's median grey): a bilateral mean of the table pixels
 /// around it, weighted by a Gaussian of their distance (σ [`LIGHT_SIGMA_PX`]) and of their grey's
-/// difference from the pixel's (σ [`LIGHT_RANGE`]` · table`).
+/// difference from the pixel's (σ = [`LIGHT_RANGE`] times `table`). On an edge pixel, part
+/// object, the range is centred on a grey the object pulls, so the mean leans to table pixels of
+/// that grey (the large clamp's edge pixels in the shadow: the factor 0.07 higher on average than
+/// with the range centred on the nearby table's median).
 ///
 /// The range weight keeps the mean on the pixel's own side of the rendered soft shadow's edge.
 /// A plain Gaussian mean of the table pixels (normalised convolution, the variant until
@@ -188,11 +192,15 @@ fn hard_shadow() {
         // darken another): the factor is min(1, 0.55 T / L), T the table's median grey and L
         // the table's light at the pixel ([`table_light`]). It falls on the table's share of
         // each pixel, `t = min(β, 1 − α)` with α the share the object covers and β the share
-        // the shifted silhouette covers ([`coverage`]): the pixel times `1 − t (1 − factor)`.
-        // An object's edge pixel is part object, part table, and its cast shadow darkens the
-        // table's part only (the variant until 2026-12-24 darkened the whole of every edge
-        // pixel in the shifted silhouette, a dark line of the object's own colour along its
-        // shadow side, and the shadow's own edge fell on whole pixels).
+        // the shifted silhouette covers ([`coverage`]; an upper bound of the exact share of
+        // β's region off α's, off by more than 0.01 on a few dozen pixels a fixture): the pixel
+        // times `1 − t (1 − factor)`. An object's edge pixel is part object, part table, and
+        // its cast shadow darkens the table's part; scaling the whole pixel also scales the
+        // object's part of it, by up to 11 % of its colour on edge pixels (an approximation;
+        // until 2026-12-24 every edge pixel in the shifted silhouette was darkened in full, a
+        // dark line of the object's own colour along its shadow side, and the shadow's own edge
+        // fell on whole pixels). The region is `outline_m` alone: holes and extra parts of the
+        // ground truth are not shadowed apart.
         let mut grey = Mat::default();
         imgproc::cvt_color_def(&img, &mut grey, imgproc::COLOR_BGR2GRAY).unwrap();
         let mut sorted = grey.data_bytes().unwrap().to_vec();
@@ -219,31 +227,53 @@ fn hard_shadow() {
     assert!(fails.is_empty(), "{fails:#?}");
 }
 
-/// A webcam's uncompressed YUYV frame (4:2:2): full-resolution brightness, one colour for each
-/// horizontal pair of pixels. The frame goes to YCrCb, each pair's Cr and Cb are replaced by their
-/// mean (rounded), and it comes back to BGR, as OpenCV's V4L2 capture converts such a frame. (Its
-/// default format on a webcam that offers it, ahead of MJPEG; compressed frames, JPEG files and
-/// video, are measured apart: docs/vision.md.)
+/// A webcam's uncompressed YUYV frame (4:2:2) of the scene `img` (8-bit BGR, even width): each
+/// pixel's luma and, for each horizontal pair of pixels, one Cb and one Cr (the mean of the pair's,
+/// rounded), in BT.601's limited range (Y 16–235, Cb and Cr 16–240) as a camera sends it; then
+/// decoded as OpenCV's V4L2 capture decodes such a frame (`COLOR_YUV2BGR_YUYV`).
+fn yuyv_frame(img: &Mat) -> Mat {
+    let (w, h) = (img.cols() as usize, img.rows() as usize);
+    assert!(w % 2 == 0, "a YUYV frame has an even width");
+    let bgr = img.data_bytes().unwrap();
+    let mut packed = vec![0u8; 2 * w * h];
+    let byte = |x: f64| x.round().clamp(0.0, 255.0) as u8;
+    for (src, dst) in bgr.chunks_exact(6).zip(packed.chunks_exact_mut(4)) {
+        let yuv = |px: &[u8]| {
+            let (b, g, r) = (px[0] as f64, px[1] as f64, px[2] as f64);
+            [
+                16.0 + 219.0 / 255.0 * (0.299 * r + 0.587 * g + 0.114 * b),
+                128.0 + 224.0 / 255.0 * (-0.168736 * r - 0.331264 * g + 0.5 * b),
+                128.0 + 224.0 / 255.0 * (0.5 * r - 0.418688 * g - 0.081312 * b),
+            ]
+        };
+        let (p, q) = (yuv(&src[..3]), yuv(&src[3..]));
+        dst.copy_from_slice(&[
+            byte(p[0]),
+            byte((p[1] + q[1]) / 2.0),
+            byte(q[0]),
+            byte((p[2] + q[2]) / 2.0),
+        ]);
+    }
+    let frame = Mat::new_rows_cols_with_data(h as i32, 2 * w as i32, &packed)
+        .unwrap()
+        .reshape(2, h as i32)
+        .unwrap()
+        .try_clone()
+        .unwrap();
+    let mut out = Mat::default();
+    imgproc::cvt_color_def(&frame, &mut out, imgproc::COLOR_YUV2BGR_YUYV).unwrap();
+    out
+}
+
+/// A webcam's uncompressed YUYV frame ([`yuyv_frame`]): OpenCV's V4L2 default format on a webcam
+/// that offers it, ahead of MJPEG. (Compressed frames, JPEG files, MJPEG and video, are measured
+/// apart: docs/vision.md, "Camera formats".)
 #[test]
 fn webcam_yuyv_frame() {
     let mut fails = Vec::new();
     for gt in fixtures() {
         let img = image(&gt);
-        let mut yuv = Mat::default();
-        imgproc::cvt_color_def(&img, &mut yuv, imgproc::COLOR_BGR2YCrCb).unwrap();
-        let w = img.cols() as usize;
-        let data = yuv.data_bytes_mut().unwrap();
-        for row in data.chunks_exact_mut(3 * w) {
-            for pair in row.chunks_exact_mut(6) {
-                for c in 1..3 {
-                    let mean = (pair[c] as u32 + pair[3 + c] as u32).div_ceil(2) as u8;
-                    (pair[c], pair[3 + c]) = (mean, mean);
-                }
-            }
-        }
-        let mut m = Mat::default();
-        imgproc::cvt_color_def(&yuv, &mut m, imgproc::COLOR_YCrCb2BGR).unwrap();
-        check(&gt, &m, gt.homography, "webcam YUYV", &mut fails);
+        check(&gt, &yuyv_frame(&img), gt.homography, "webcam YUYV", &mut fails);
     }
     assert!(fails.is_empty(), "{fails:#?}");
 }

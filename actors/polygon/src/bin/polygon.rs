@@ -20,13 +20,16 @@ fn run() -> Result<()> {
     let p = Polygonizer::for_camera(cfg.polygon, &CameraFile::load(&cfg.camera.calibration)?)?;
     let limit = args.limit(&cfg.camera);
     let mut src = camera::open(&cfg.camera)?;
-    let mut n = 0;
+    if let Some(w) = src.lossy_warning() {
+        eprintln!("polygon: {w}");
+    }
+    let (mut n, mut warned) = (0, false);
     while n < limit {
         let Some(f) = src.next_frame()? else { break };
-        if n == 0
-            && let Some(w) = camera::lossy_warning(&f.source)
-        {
+        // Once, at the first lossy file (a directory may mix PNG and JPEG files).
+        if !warned && let Some(w) = camera::lossy_warning(&f.source) {
             eprintln!("polygon: {w}");
+            warned = true;
         }
         let mut line = match p.polygonize_mat(&f.image) {
             Ok(o) => o.to_json(None)?,

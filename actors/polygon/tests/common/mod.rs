@@ -6,10 +6,9 @@ use polygon::dataset::{self, GroundTruth};
 use polygon::{Homography, ObjectOutline, Polygonizer, metrics};
 use std::path::PathBuf;
 
-/// Smallest intersection over union accepted (issue 4).
-pub const MIN_IOU: f64 = 0.95;
-/// Largest symmetric Hausdorff distance accepted, mm (issue 4).
-pub const MAX_HAUSDORFF_MM: f64 = 3.0;
+/// The accuracy targets (issue 4), for the tests that score against them.
+#[allow(unused_imports)]
+pub use polygon::metrics::{MAX_HAUSDORFF_MM, MIN_IOU};
 
 /// The repository's fixtures: the cell's bundled images, `config/objects/`, and this crate's
 /// own, `actors/polygon/tests/fixtures/` (crops the cell does not run jobs on: the Rubik's cube,
