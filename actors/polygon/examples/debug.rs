@@ -16,6 +16,8 @@ fn main() -> anyhow::Result<()> {
         .find(|g| g.name.contains(&name))
         .unwrap();
     let mut img = camera::read_image(&gt.image)?;
+    let full = Bgr::from_mat(&img)?;
+    let block_coded = polygon::codec::blockiness(&full.data, full.width) > polygon::codec::BLOCK_CODED;
     // The pipeline's working image: the frame reduced 2x by block averages.
     let mut sm = opencv::core::Mat::default();
     let size = opencv::core::Size::new(img.cols() / 2, img.rows() / 2);
@@ -49,7 +51,7 @@ fn main() -> anyhow::Result<()> {
         .collect();
     let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &t)?;
     imgcodecs::imwrite(format!("/tmp/dbg_{name}_t.png").as_str(), &m, &Vector::new())?;
-    let coarse = polygon::segment::coarse_mask(&f, &polygon::segment::PixelRule::new(&f, 0.45))?;
+    let coarse = polygon::segment::coarse_mask(&f, &polygon::segment::PixelRule::new(&f, 0.45), block_coded)?;
     let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &coarse)?;
     imgcodecs::imwrite(format!("/tmp/dbg_{name}_coarse.png"), &m, &Vector::new())?;
     let s: Vec<u8> = f

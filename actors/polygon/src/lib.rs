@@ -13,7 +13,8 @@
 //! ```
 //!
 //! Stages, one module each: [`TableModel`] (contrast balancing by flat-fielding), [`Features`],
-//! [`segment`] (background-model thresholding and morphology, on the frame reduced 2x),
+//! [`codec`] (a JPEG grid in the frame), [`segment`] (background-model thresholding and
+//! morphology, on the frame reduced 2x),
 //! [`blob`] (choice of the object), [`shadow`] (grey parts told from shadows by how shadows look; [`distance`] to the blob),
 //! [`tint`] (faintly tinted grey parts told from shadows by the direction of their colour),
 //! [`refine`] (sub-pixel edge, at full resolution in a window around the object), [`flank`] (flanks falling away: the edge at the foot of their ramp), [`geometry`] (Douglas–Peucker, orientation), [`Polygonizer`]
@@ -37,6 +38,7 @@ mod background;
 pub mod baseline;
 pub mod blob;
 pub mod calibrate;
+pub mod codec;
 pub mod dataset;
 pub mod distance;
 mod error;

@@ -1,6 +1,7 @@
 //! The whole polygonization (report §V-A), made robust:
 //!
-//! 1. sanity of the frame (blank or saturated → error);
+//! 1. sanity of the frame (blank or saturated → error), and whether a block codec coded it
+//!    (JPEG's grid, [`crate::codec`]: then colour must stand out of the codec's ringing);
 //! 2. the *working image*: the frame reduced 2x by 2x2 block averages (which also denoises);
 //! 3. contrast balancing: flat-field by the fitted table illumination ([`crate::TableModel`]);
 //! 4. thresholding against that background model, close and open ([`crate::segment`]);
@@ -147,6 +148,7 @@ impl Polygonizer {
         }
         self.h.check_frame(img.width, img.height)?;
         check_exposure(img)?;
+        let block_coded = crate::codec::blockiness(&img.data, img.width) > crate::codec::BLOCK_CODED;
         lap("exposure");
         let full = img.as_mat()?;
         let small = crate::image::half(&full)?;
@@ -158,7 +160,7 @@ impl Polygonizer {
         let feats = Features::compute(data, &model);
         lap("features");
         let rule = crate::segment::PixelRule::new(&feats, self.cfg.shadow_floor);
-        let coarse = crate::segment::coarse_mask(&feats, &rule)?;
+        let coarse = crate::segment::coarse_mask(&feats, &rule, block_coded)?;
         lap("segment");
         // Working pixel (u, v) is centred on (2u + 0.5, 2v + 0.5) of the frame.
         let to_full = Homography([2.0, 0.0, 0.5, 0.0, 2.0, 0.5, 0.0, 0.0, 1.0]);

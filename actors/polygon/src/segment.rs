@@ -30,8 +30,9 @@ use crate::Features;
 use crate::PolygonError;
 use crate::error::cv;
 use crate::image::{mask_to_mat, mat_bytes};
-use opencv::core::{BORDER_CONSTANT, Mat, Point, Size};
+use opencv::core::{BORDER_CONSTANT, Mat, Point, Scalar, Size};
 use opencv::imgproc;
+use opencv::prelude::*;
 
 /// Threshold factor `K` on the table's spread.
 pub const K_SIGMA: f64 = 6.0;
@@ -86,19 +87,70 @@ impl PixelRule {
     }
 }
 
+/// Share of the largest chroma within [`RINGING_PX`] that a pixel's chroma must exceed to be
+/// colour, in a block-coded frame ([`coarse_mask`]).
+pub const RINGING_SHARE: f32 = 0.15;
+
+/// Reach of a codec's chroma ringing, working pixels: a 4:2:0 chroma block, 16 pixels of the
+/// frame ([`coarse_mask`]).
+pub const RINGING_PX: i32 = 8;
+
 /// The coarse mask (0 or 255), row-major.
-pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonError> {
+///
+/// In a block-coded frame (`block_coded`, [`crate::codec`]: JPEG, MJPEG) the codec rings every
+/// saturated object's hue around it, a halo of a few per cent of its chroma reaching up to a
+/// chroma block from its edge (0.02–0.07 beside the banana, whose chroma is about 1, at quality
+/// 90). There a pixel is colour only if its chroma also exceeds [`RINGING_SHARE`] of the largest
+/// within [`RINGING_PX`] (a pale part right beside a saturated one is then left to the other
+/// tests). Applied to every frame, this cost the bleach cleanser's rendering 2.95 → 4.70 mm and
+/// the extra-large clamp tilted 0.82 → 8.09 mm; uncoded frames do not get it.
+pub fn coarse_mask(f: &Features, rule: &PixelRule, block_coded: bool) -> Result<Vec<u8>, PolygonError> {
+    let floor = if block_coded { Some(ringing_floor(f)?) } else { None };
     let raw: Vec<u8> = f
         .chroma
         .iter()
         .zip(&f.brightness)
-        .map(|(&k, &s)| if rule.is_object(s, k) { 255 } else { 0 })
+        .enumerate()
+        .map(|(i, (&k, &s))| {
+            let object = if let Some(fl) = &floor {
+                (k > fl[i] && rule.is_object(s, k)) || s > rule.bright || s < rule.dark
+            } else {
+                rule.is_object(s, k)
+            };
+            if object { 255 } else { 0 }
+        })
         .collect();
     let raw = add_texture(raw, f)?;
     let closed = mask_to_mat(&close(&raw, f.width, f.height)?, f.width, f.height)?;
     let mut opened = Mat::default();
     morph(&closed, &mut opened, imgproc::MORPH_OPEN, &ellipse(3)?)?;
     mat_bytes(&opened)
+}
+
+/// [`RINGING_SHARE`] of the largest chroma within [`RINGING_PX`] of each pixel (a dilation of the
+/// chroma plane by that square, the image's edge replicated).
+fn ringing_floor(f: &Features) -> Result<Vec<f32>, PolygonError> {
+    let src = Mat::new_rows_cols_with_data(f.height as i32, f.width as i32, &f.chroma).map_err(cv("ringing"))?;
+    let side = 2 * RINGING_PX + 1;
+    let square = imgproc::get_structuring_element(imgproc::MORPH_RECT, Size::new(side, side), Point::new(-1, -1))
+        .map_err(cv("structuring element"))?;
+    let mut largest = Mat::default();
+    imgproc::dilate(
+        &src,
+        &mut largest,
+        &square,
+        Point::new(-1, -1),
+        1,
+        opencv::core::BORDER_REPLICATE,
+        Scalar::default(),
+    )
+    .map_err(cv("ringing"))?;
+    Ok(largest
+        .data_typed::<f32>()
+        .map_err(cv("ringing"))?
+        .iter()
+        .map(|&k| RINGING_SHARE * k)
+        .collect())
 }
 
 /// The morphological close of a 0/255 mask (`w x h`) by the [`CLOSE_PX`] ellipse (OpenCV's
