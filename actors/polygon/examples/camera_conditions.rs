@@ -68,12 +68,17 @@ fn main() -> anyhow::Result<()> {
         ("exposure x1.25", Box::new(|m| exposed(m, 1.25))),
         ("defocus 0.8 px", Box::new(|m| defocused(m, 0.8))),
     ];
+    // Each image read once, each condition made from it.
+    let images = set
+        .iter()
+        .map(|gt| camera::read_image(&gt.image))
+        .collect::<Result<Vec<_>, _>>()?;
     println!("| condition | meet both targets | misses (IoU / Hausdorff mm, or the error) |");
     println!("|---|---:|---|");
     for (name, make) in &conditions {
         let mut misses = Vec::new();
-        for gt in &set {
-            let img = make(&camera::read_image(&gt.image)?)?;
+        for (gt, image) in set.iter().zip(&images) {
+            let img = make(image)?;
             let p = Polygonizer::new(shared::PolygonSection::default(), gt.homography)?;
             match p.polygonize_mat(&img) {
                 Ok(o) => {

@@ -17,7 +17,7 @@ fn main() -> anyhow::Result<()> {
         .unwrap();
     let mut img = camera::read_image(&gt.image)?;
     let full = Bgr::from_mat(&img)?;
-    let block_coded = polygon::codec::blockiness(&full.data, full.width) > polygon::codec::BLOCK_CODED;
+    let block_coded = polygon::codec::is_block_coded(&full.data, full.width);
     // The pipeline's working image: the frame reduced 2x by block averages.
     let mut sm = opencv::core::Mat::default();
     let size = opencv::core::Size::new(img.cols() / 2, img.rows() / 2);

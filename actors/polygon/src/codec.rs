@@ -20,6 +20,12 @@
 /// uncoded frame measured (1.03), below JPEG quality 90's least (1.39).
 pub const BLOCK_CODED: f64 = 1.2;
 
+/// Whether the 8-bit BGR frame `bgr` (`width` pixels a row) is block-coded: its [`blockiness`]
+/// above [`BLOCK_CODED`].
+pub fn is_block_coded(bgr: &[u8], width: usize) -> bool {
+    blockiness(bgr, width) > BLOCK_CODED
+}
+
 /// Rows sampled by [`blockiness`]: one in this many.
 const ROW_STEP: usize = 8;
 
@@ -76,7 +82,7 @@ mod tests {
         // The same noise with each 8-pixel block shifted by its own offset: block-coded.
         let blocky = |x: usize, y: usize| noise(x, y) + ((x / 8) % 3) as u8 * 9;
         let b = blockiness(&frame(blocky), 64);
-        assert!(b > BLOCK_CODED, "{b}");
+        assert!(b > BLOCK_CODED && is_block_coded(&frame(blocky), 64), "{b}");
         // Too narrow, or flat: nothing to tell.
         assert_eq!(blockiness(&frame(noise)[..3 * 8], 8), 1.0);
         assert_eq!(blockiness(&frame(|_, _| 128), 64), 1.0);

@@ -148,7 +148,7 @@ impl Polygonizer {
         }
         self.h.check_frame(img.width, img.height)?;
         check_exposure(img)?;
-        let block_coded = crate::codec::blockiness(&img.data, img.width) > crate::codec::BLOCK_CODED;
+        let block_coded = crate::codec::is_block_coded(&img.data, img.width);
         lap("exposure");
         let full = img.as_mat()?;
         let small = crate::image::half(&full)?;

@@ -47,8 +47,8 @@ pub const K_SIGMA: f64 = 6.0;
 /// noise is each pixel's own, have thresholds of 0.0201 to 0.0307 and do not change (their
 /// outlines and their 56 variants' are the same to the byte); the fixtures' Rubik's cube tilted
 /// goes from 2.31 to 1.32 mm, and JPEG quality 98 misses by less (the sugar box 14.67 → 8.00 mm,
-/// the mustard bottle 20.14 → 4.18, the tuna can 17.35 → 3.64), though still 6 of 14 (docs/vision.md,
-/// "Camera formats"). A webcam's YUYV frame does not need it: the working image's 2x2 blocks hold
+/// the mustard bottle 20.14 → 4.18, the tuna can 17.35 → 3.64), though 6 of 14 still miss
+/// (docs/vision.md, "Camera formats"). A webcam's YUYV frame does not need it: the working image's 2x2 blocks hold
 /// whole pixel pairs, each pair one colour.
 pub const MIN_CHROMA: f32 = 0.02;
 
@@ -83,7 +83,14 @@ impl PixelRule {
     /// Whether a pixel of brightness `s` and chroma `k` differs from the table (and from a shadow).
     #[inline]
     pub fn is_object(&self, s: f32, k: f32) -> bool {
-        k > self.chroma + SHADOW_TINT * (1.0 - s).max(0.0) || s > self.bright || s < self.dark
+        self.is_object_above(s, k, 0.0)
+    }
+
+    /// [`PixelRule::is_object`] where colour must also exceed `chroma_floor` (beside a saturated
+    /// object in a block-coded frame, the codec's ringing: [`coarse_mask`]).
+    #[inline]
+    pub fn is_object_above(&self, s: f32, k: f32, chroma_floor: f32) -> bool {
+        (k > chroma_floor && k > self.chroma + SHADOW_TINT * (1.0 - s).max(0.0)) || s > self.bright || s < self.dark
     }
 }
 
@@ -112,12 +119,12 @@ pub fn coarse_mask(f: &Features, rule: &PixelRule, block_coded: bool) -> Result<
         .zip(&f.brightness)
         .enumerate()
         .map(|(i, (&k, &s))| {
-            let object = if let Some(fl) = &floor {
-                (k > fl[i] && rule.is_object(s, k)) || s > rule.bright || s < rule.dark
+            let chroma_floor = floor.as_ref().map_or(0.0, |fl| fl[i]);
+            if rule.is_object_above(s, k, chroma_floor) {
+                255
             } else {
-                rule.is_object(s, k)
-            };
-            if object { 255 } else { 0 }
+                0
+            }
         })
         .collect();
     let raw = add_texture(raw, f)?;

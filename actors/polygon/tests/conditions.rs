@@ -52,6 +52,17 @@ fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec
     }
 }
 
+/// Score the variant `what` of every fixture: `make` turns a fixture and its image into the
+/// variant's frame and its pixel → table homography. Fails after all are scored, listing the misses.
+fn check_all(what: &str, make: impl Fn(&GroundTruth, Mat) -> (Mat, Homography)) {
+    let mut fails = Vec::new();
+    for gt in fixtures() {
+        let (frame, h) = make(&gt, image(&gt));
+        check(&gt, &frame, h, what, &mut fails);
+    }
+    assert!(fails.is_empty(), "{fails:#?}");
+}
+
 /// The object's ground-truth region moved by `shift` pixels, filled (0/255) on a grid of `sub` x
 /// `sub` samples a pixel of `img`. Pixel (u, v) spans u − 1/2 .. u + 1/2 (centres at integers, as
 /// the homography has them); its samples k = 0..sub are centred on u − 1/2 + (k + 1/2) / sub, so a
@@ -91,9 +102,7 @@ fn coverage(gt: &GroundTruth, img: &Mat, shift: [f64; 2]) -> Vec<f32> {
 
 #[test]
 fn tilted_camera() {
-    let mut fails = Vec::new();
-    for gt in fixtures() {
-        let img = image(&gt);
+    check_all("tilted camera", |gt, img| {
         let (w, h) = (img.cols() as f64, img.rows() as f64);
         // Pixels -> pixels of a camera tilted by a few degrees and turned by 2°: a rotation and
         // a perspective term about the image centre.
@@ -115,22 +124,13 @@ fn tilted_camera() {
         )
         .unwrap();
         // New pixel p' = W p, so table = H W⁻¹ p'.
-        check(
-            &gt,
-            &m,
-            gt.homography.compose(&warp.inverse()),
-            "tilted camera",
-            &mut fails,
-        );
-    }
-    assert!(fails.is_empty(), "{fails:#?}");
+        (m, gt.homography.compose(&warp.inverse()))
+    });
 }
 
 #[test]
 fn coloured_uneven_light() {
-    let mut fails = Vec::new();
-    for gt in fixtures() {
-        let img = image(&gt);
+    check_all("coloured uneven light", |gt, img| {
         let mut m = img.try_clone().unwrap();
         let (w, cols) = (img.cols() as usize, img.cols() as f64);
         let data = m.data_bytes_mut().unwrap();
@@ -142,9 +142,8 @@ fn coloured_uneven_light() {
                 px[c] = (px[c] as f64 * g * ramp).round().clamp(0.0, 255.0) as u8;
             }
         }
-        check(&gt, &m, gt.homography, "coloured uneven light", &mut fails);
-    }
-    assert!(fails.is_empty(), "{fails:#?}");
+        (m, gt.homography)
+    });
 }
 
 /// Spatial width of [`table_light`], pixels.
@@ -195,10 +194,8 @@ fn table_light(grey: &[u8], object: &[u8], w: usize, h: usize, i: usize, table: 
 
 #[test]
 fn hard_shadow() {
-    let mut fails = Vec::new();
-    for gt in fixtures() {
-        let img = image(&gt);
-        let obj = region_mask(&gt, &img, [0.0, 0.0], 1);
+    check_all("hard shadow", |gt, img| {
+        let obj = region_mask(gt, &img, [0.0, 0.0], 1);
         // A point-like key light: the silhouette shifted by (-9, -6) px casts a sharp-edged
         // shadow in which the table gets 55 % of its light (the ambient part). Where the
         // rendered soft shadow is already that dark it stays as it is (one shadow does not
@@ -222,7 +219,7 @@ fn hard_shadow() {
         let (gb, ob) = (grey.data_bytes().unwrap(), obj.data_bytes().unwrap());
         let (w, h) = (img.cols() as usize, img.rows() as usize);
         let mut m = img.try_clone().unwrap();
-        let (alpha, beta) = (coverage(&gt, &img, [0.0, 0.0]), coverage(&gt, &img, [-9.0, -6.0]));
+        let (alpha, beta) = (coverage(gt, &img, [0.0, 0.0]), coverage(gt, &img, [-9.0, -6.0]));
         let data = m.data_bytes_mut().unwrap();
         for (i, px) in data.chunks_exact_mut(3).enumerate() {
             let t = beta[i].min(1.0 - alpha[i]) as f64;
@@ -235,9 +232,8 @@ fn hard_shadow() {
                 }
             }
         }
-        check(&gt, &m, gt.homography, "hard shadow", &mut fails);
-    }
-    assert!(fails.is_empty(), "{fails:#?}");
+        (m, gt.homography)
+    });
 }
 
 /// A webcam's uncompressed YUYV frame (4:2:2) of the scene `img` (8-bit BGR, even width): each
@@ -283,12 +279,7 @@ fn yuyv_frame(img: &Mat) -> Mat {
 /// apart: docs/vision.md, "Camera formats".)
 #[test]
 fn webcam_yuyv_frame() {
-    let mut fails = Vec::new();
-    for gt in fixtures() {
-        let img = image(&gt);
-        check(&gt, &yuyv_frame(&img), gt.homography, "webcam YUYV", &mut fails);
-    }
-    assert!(fails.is_empty(), "{fails:#?}");
+    check_all("webcam YUYV", |gt, img| (yuyv_frame(&img), gt.homography));
 }
 
 /// A JPEG of quality 90 (a JPEG file, or a webcam's MJPEG stream; OpenCV's encoder, 4:2:0
@@ -296,23 +287,18 @@ fn webcam_yuyv_frame() {
 /// to stand out of the codec's ringing ([`polygon::segment::coarse_mask`]).
 #[test]
 fn jpeg_quality_90() {
-    let mut fails = Vec::new();
-    for gt in fixtures() {
-        let img = image(&gt);
+    check_all("JPEG quality 90", |gt, img| {
         let mut buf = Vector::<u8>::new();
         let params = Vector::from_slice(&[opencv::imgcodecs::IMWRITE_JPEG_QUALITY, 90]);
         opencv::imgcodecs::imencode(".jpg", &img, &mut buf, &params).unwrap();
         let m = opencv::imgcodecs::imdecode(&buf, opencv::imgcodecs::IMREAD_COLOR).unwrap();
-        check(&gt, &m, gt.homography, "JPEG quality 90", &mut fails);
-    }
-    assert!(fails.is_empty(), "{fails:#?}");
+        (m, gt.homography)
+    });
 }
 
 #[test]
 fn speck_beside_the_object() {
-    let mut fails = Vec::new();
-    for gt in fixtures() {
-        let mut img = image(&gt);
+    check_all("speck beside it", |gt, mut img| {
         let inv = gt.homography.inverse();
         let c = gt.outline_mm.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
         let n = gt.outline_mm.len() as f64;
@@ -329,7 +315,6 @@ fn speck_beside_the_object() {
             0,
         )
         .unwrap();
-        check(&gt, &img, gt.homography, "speck beside it", &mut fails);
-    }
-    assert!(fails.is_empty(), "{fails:#?}");
+        (img, gt.homography)
+    });
 }
