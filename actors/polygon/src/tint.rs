@@ -23,7 +23,10 @@
 //! joins when the part of its chroma no shadow explains, projected on the object's direction,
 //! `(c − (1 − s)·t) · u/|u|`, exceeds [`TINT_SIGMA`] times the table's chroma noise along one
 //! direction (`σ = median k / 1.1774` on the table, the Rayleigh median of two-dimensional
-//! Gaussian noise), and so does `|u|`. The projection is signed, so the noise adds its spread,
+//! Gaussian noise), and so does `|u|`, and its own chroma along that direction, `c · u/|u|`,
+//! exceeds [`OWN_TINT_SIGMA`]` · σ`: taking the shadows' tint off may only make a pixel less
+//! like its shadows, and a neutral pixel beside shadows tinted against the object is a shadow
+//! of another light, not a tinted part. The projection is signed, so the noise adds its spread,
 //! not its length. Only where the object is faintly tinted do pixels take part (the mean chroma
 //! magnitude of those blob pixels, a bound on `|u|`, under [`MAX_TINT`], which the working
 //! image's features give without the ratios): a strongly coloured part is object by the pixel
@@ -58,6 +61,17 @@ pub const NEIGHBOURHOOD_PX: usize = 9;
 
 /// Projected chroma (units of the table's noise along one direction) that joins a pixel.
 pub const TINT_SIGMA: f32 = 3.5;
+
+/// The pixel's own chroma along the object's direction (units of the table's noise along one
+/// direction) that a joining pixel must also have, before the shadows' tint is taken off: a
+/// pixel less tinted than the fitted shadows, but not tinted like the object itself, is the
+/// shadow of another light (a neutral hard shadow under bluish rendered shadows beside the red
+/// power drill: its hard-shadow variant 8.71 → 5.85 mm by this alone). From 1.75 to 2.0 no
+/// rendering or variant moves otherwise; at 2.5 the sugar box's coloured-light and YUYV variants
+/// lose 0.08 and 0.21 mm; at [`TINT_SIGMA`] the bleach cleanser's rendering misses (2.95 →
+/// 3.29 mm: its bevel's pixels carry 0.014–0.041 of their own); at 1.75 the unit test's
+/// neutral rim, noisier than the table, joins 32 of its pixels.
+pub const OWN_TINT_SIGMA: f32 = 2.0;
 
 /// Mean chroma magnitude of the object's pixels near a candidate above which the object is
 /// coloured there, not grey.
@@ -155,8 +169,9 @@ pub fn join_own_tint(
             continue;
         }
         let (c, s) = chroma_vec(j);
-        let projected: f32 = (0..3).map(|i| (c[i] - (1.0 - s) * tint[i]) * u[i] / norm).sum();
-        if projected > TINT_SIGMA * sigma {
+        let along = |x: [f32; 3]| (0..3).map(|i| x[i] * u[i] / norm).sum::<f32>();
+        let unexplained = along(std::array::from_fn(|i| c[i] - (1.0 - s) * tint[i]));
+        if unexplained > TINT_SIGMA * sigma && along(c) > OWN_TINT_SIGMA * sigma {
             grown[j] = 255;
             any = true;
         }
@@ -254,6 +269,16 @@ mod tests {
         let (rim, rims, shadow, shadows) = joined(0.07, 0.045, 0.06);
         assert_eq!(shadow, 0, "{shadow} of {shadows} shadow pixels joined");
         assert!(rim * 10 >= rims * 8, "{rim} of {rims} rim pixels joined");
+    }
+
+    #[test]
+    fn a_neutral_rim_beside_shadows_tinted_against_the_object_stays_out() {
+        // The shadows' chroma points away from the object's tint (0.04 at their darkness): a
+        // neutral rim, less tinted than a shadow would be, is not therefore tinted like the
+        // object (a neutral hard shadow of another light under bluish rendered shadows, beside
+        // the red power drill).
+        let (rim, _, shadow, _) = joined(0.07, 0.0, -0.1);
+        assert_eq!((rim, shadow), (0, 0));
     }
 
     #[test]
