@@ -482,13 +482,8 @@ pub const VALLEY_RISE_PX: usize = 4;
 /// [`VALLEY_DEPTH_SIGMA`]` · σ_s` and darkened itself (`s < 1 − K·σ_s`), and the shadow brightens
 /// again beyond it by as much within [`VALLEY_RISE_PX`] (a dark band running into another part of
 /// the object is no valley); the walk stops at the blob or at a pixel the rule calls object. The
-/// brightness of `p` is the smaller of its own and of the 3x3 mean of the pixels off the blob
-/// around it: the mean, so that a single noisy pixel decides nothing; its own, so that a hard
-/// shadow's mixed outer edge near a corner, whose mean the table beside it lifts, is not taken
-/// for brighter than the shadow it looks across (the power drill's hard-shadow variant beside
-/// its black knob, 5.85 → 3.83 mm; the bleach cleanser's rendering 0.9793 → 0.9806 IoU, its
-/// variants 0.001–0.002 IoU better; the tuna can's tilted variant 0.0028 worse; nothing else
-/// moves). Such pixels join where they connect to the blob.
+/// brightness of `p` is the 3x3 mean of the pixels off the blob, so single noisy pixels decide
+/// nothing. Such pixels join where they connect to the blob.
 /// `n` is the gradient of the distance to the blob; where it is ill-defined (a concavity's
 /// medial line, `|∇d| < 0.5`) nothing is decided.
 ///
@@ -550,7 +545,7 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
             let Some((nx, ny)) = win.outward_normal(j) else {
                 continue;
             };
-            let here = mean(u, v).min(open[j]);
+            let here = mean(u, v);
             // Walk out: the darkest point within the look-out, then a rise beyond it.
             let (mut low, mut low_t, mut valley) = (here, 0, false);
             for t in 1..=VALLEY_LOOKOUT_PX + VALLEY_RISE_PX {
@@ -1121,64 +1116,6 @@ mod tests {
         // The flank joins up to the valley, not beyond it.
         let cols = joined_columns(&blob, w, h / 2);
         assert!((3..=4).contains(&cols), "joined {cols} columns");
-    }
-
-    /// A 64 x 64 scene, table of brightness 1: a dark square (0.1, side 24 about (32, 32),
-    /// turned by `deg`°) and its hard shadow (0.52), the square shifted by `(dx, dy)`; each
-    /// pixel mixes what covers it (4x4 samples); the blob is the pixels at least half covered by
-    /// the square.
-    fn square_and_hard_shadow(deg: f64, dx: f64, dy: f64) -> (Vec<u8>, Features) {
-        let (w, h) = (64, 64);
-        let (c, s) = (deg.to_radians().cos(), deg.to_radians().sin());
-        let in_square = |x: f64, y: f64| {
-            let (a, b) = ((x - 32.0) * c + (y - 32.0) * s, -(x - 32.0) * s + (y - 32.0) * c);
-            a.abs() < 12.0 && b.abs() < 12.0
-        };
-        let (_, mut f) = scene(w, h, |_| 1.0);
-        let mut blob = vec![0u8; w * h];
-        for v in 0..h {
-            for u in 0..w {
-                let (mut sum, mut covered) = (0.0, 0);
-                for k in 0..16 {
-                    let (x, y) = (
-                        u as f64 + (k % 4) as f64 / 4.0 + 0.125,
-                        v as f64 + (k / 4) as f64 / 4.0 + 0.125,
-                    );
-                    sum += if in_square(x, y) {
-                        covered += 1;
-                        0.1
-                    } else if in_square(x - dx, y - dy) {
-                        0.52
-                    } else {
-                        1.0
-                    };
-                }
-                f.brightness[v * w + u] = (sum / 16.0) as f32;
-                if covered >= 8 {
-                    blob[v * w + u] = 255;
-                }
-            }
-        }
-        (blob, f)
-    }
-
-    #[test]
-    fn a_hard_shadows_mixed_edge_is_no_grey_part() {
-        // Near a corner the shadow's outer edge, its pixels part table, looks out across the
-        // shadow to the table, and its 3x3 mean, lifted by the table beside it, is brighter than
-        // the shadow by more than the depth; its own brightness is not (the power drill's
-        // hard-shadow variant beside its black knob, 8.71 mm). Every offset up to 5 pixels, the
-        // square upright and turned by 45°: before the pixel's own brightness was asked, 1 to 8
-        // pixels joined on most of them.
-        for deg in [0.0, 45.0] {
-            for (i, j) in (0..=10).flat_map(|i| (0..=10).map(move |j| (i, j))) {
-                let (dx, dy) = (-0.5 * i as f64, -0.5 * j as f64);
-                let (mut blob, f) = square_and_hard_shadow(deg, dx, dy);
-                let rule = PixelRule::new(&f, 0.45);
-                let added = join_before_valley(&mut blob, &f, &rule).unwrap();
-                assert_eq!(added, 0, "square turned {deg}°, shadow shifted by ({dx}, {dy})");
-            }
-        }
     }
 
     #[test]

@@ -24,9 +24,9 @@
 //! `(c − (1 − s)·t) · u/|u|`, exceeds [`TINT_SIGMA`] times the table's chroma noise along one
 //! direction (`σ = median k / 1.1774` on the table, the Rayleigh median of two-dimensional
 //! Gaussian noise), and so does `|u|`, and its own chroma along that direction, `c · u/|u|`,
-//! exceeds [`OWN_TINT_SIGMA`]` · σ`: taking the shadows' tint off may only make a pixel less
-//! like its shadows, and a neutral pixel beside shadows tinted against the object is a shadow
-//! of another light, not a tinted part. The projection is signed, so the noise adds its spread,
+//! exceeds [`OWN_TINT_SIGMA`]` · σ`: taking the shadows' tint off tells how much of a pixel's
+//! chroma no shadow explains, but cannot give a neutral pixel the object's tint (a neutral pixel
+//! beside shadows tinted against the object is the shadow of another light, not a tinted part). The projection is signed, so the noise adds its spread,
 //! not its length. Only where the object is faintly tinted do pixels take part (the mean chroma
 //! magnitude of those blob pixels, a bound on `|u|`, under [`MAX_TINT`], which the working
 //! image's features give without the ratios): a strongly coloured part is object by the pixel
@@ -66,7 +66,7 @@ pub const TINT_SIGMA: f32 = 3.5;
 /// direction) that a joining pixel must also have, before the shadows' tint is taken off: a
 /// pixel less tinted than the fitted shadows, but not tinted like the object itself, is the
 /// shadow of another light (a neutral hard shadow under bluish rendered shadows beside the red
-/// power drill: its hard-shadow variant 8.71 → 5.85 mm by this alone). From 1.75 to 2.0 no
+/// power drill: its hard-shadow variant 8.71 → 5.85 mm). From 1.75 to 2.0 no
 /// rendering or variant moves otherwise; at 2.5 the sugar box's coloured-light and YUYV variants
 /// lose 0.08 and 0.21 mm; at [`TINT_SIGMA`] the bleach cleanser's rendering misses (2.95 →
 /// 3.29 mm: its bevel's pixels carry 0.014–0.041 of their own); at 1.75 the unit test's
