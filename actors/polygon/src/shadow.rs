@@ -469,6 +469,10 @@ pub const VALLEY_DEPTH_SIGMA: f64 = 4.0;
 /// How far beyond the valley (working pixels) the shadow must brighten again by the same depth.
 pub const VALLEY_RISE_PX: usize = 4;
 
+/// How far below the table's brightness (units of its spread) a pixel beside a darkened one
+/// must be to count in its 3x3 mean ([`join_before_valley`]).
+pub const VALLEY_TABLE_SIGMA: f64 = 2.0;
+
 /// Add to `blob` the pixels that lie between it and the darkest line of a shadow beside it
 /// ("before the valley"), and return how many.
 ///
@@ -483,7 +487,14 @@ pub const VALLEY_RISE_PX: usize = 4;
 /// again beyond it by as much within [`VALLEY_RISE_PX`] (a dark band running into another part of
 /// the object is no valley); the walk stops at the blob or at a pixel the rule calls object. The
 /// brightness of `p` is the 3x3 mean of the pixels off the blob, so single noisy pixels decide
-/// nothing. Such pixels join where they connect to the blob.
+/// nothing; around a darkened `p`, of those more than [`VALLEY_TABLE_SIGMA`]` · σ_s` below the
+/// table only: the lit table beside a hard shadow's mixed outer edge would lift it above the shadow
+/// it looks across (the power drill's hard-shadow variant beside its black knob, 5.85 → 3.83 mm;
+/// the drill the same from 1 to 4 σ). Grey object pixels beside it still count: a defocused can
+/// rim's dark rings join because the bright rings beside them lift their mean, and connect the rest
+/// of the rim (the tuna can defocused by 0.8 px: 12.14 mm with the pixel's own brightness instead,
+/// or the median; with only the darkened pixels counted, the Windex bottle under sensor noise lost
+/// its sprayer's grey part, 34.70 mm). Such pixels join where they connect to the blob.
 /// `n` is the gradient of the distance to the blob; where it is ill-defined (a concavity's
 /// medial line, `|∇d| < 0.5`) nothing is decided.
 ///
@@ -497,14 +508,19 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
         return Ok(0);
     };
     let (rw, rh) = (win.w, win.h);
+    let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
+    let table_level = (1.0 - VALLEY_TABLE_SIGMA * f.sigma_brightness) as f32;
     // 3x3 mean brightness of the pixels off the blob around window pixel (u, v), not on the
-    // window's edge (a bright object would lift the pixels beside it).
+    // window's edge (a bright object would lift the pixels beside it); around a darkened pixel,
+    // without those at the table's level.
     let mean = |u: usize, v: usize| {
+        let lit = f.brightness[win.at(u, v, w)] >= dark;
         let (mut acc, mut n) = (0.0f32, 0.0f32);
         for vv in v - 1..=v + 1 {
             for uu in u - 1..=u + 1 {
-                if win.outside[vv * rw + uu] != 0 {
-                    acc += f.brightness[win.at(uu, vv, w)];
+                let s = f.brightness[win.at(uu, vv, w)];
+                if win.outside[vv * rw + uu] != 0 && (lit || s < table_level) {
+                    acc += s;
                     n += 1.0;
                 }
             }
@@ -512,7 +528,6 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
         acc / n.max(1.0)
     };
     let depth = (VALLEY_DEPTH_SIGMA * f.sigma_brightness) as f32;
-    let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
     // NaN on the blob and on pixels the rule calls object: a valley is on open table, not
     // between two parts of the object.
     let open = win.open_brightness(f, rule);
@@ -1116,6 +1131,66 @@ mod tests {
         // The flank joins up to the valley, not beyond it.
         let cols = joined_columns(&blob, w, h / 2);
         assert!((3..=4).contains(&cols), "joined {cols} columns");
+    }
+
+    /// A 64 x 64 scene, table of brightness 1: a dark square (0.1, side 24 about (32, 32),
+    /// turned by `deg`°) and its hard shadow (0.52), the square shifted by `(dx, dy)`; each
+    /// pixel mixes what covers it (4x4 samples); the blob is the pixels at least half covered by
+    /// the square.
+    fn square_and_hard_shadow(deg: f64, dx: f64, dy: f64) -> (Vec<u8>, Features) {
+        let (w, h) = (64, 64);
+        let (c, s) = (deg.to_radians().cos(), deg.to_radians().sin());
+        let in_square = |x: f64, y: f64| {
+            let (a, b) = ((x - 32.0) * c + (y - 32.0) * s, -(x - 32.0) * s + (y - 32.0) * c);
+            a.abs() < 12.0 && b.abs() < 12.0
+        };
+        let (_, mut f) = scene(w, h, |_| 1.0);
+        let mut blob = vec![0u8; w * h];
+        for v in 0..h {
+            for u in 0..w {
+                let (mut sum, mut covered) = (0.0, 0);
+                for k in 0..16 {
+                    let (x, y) = (
+                        u as f64 + (k % 4) as f64 / 4.0 + 0.125,
+                        v as f64 + (k / 4) as f64 / 4.0 + 0.125,
+                    );
+                    sum += if in_square(x, y) {
+                        covered += 1;
+                        0.1
+                    } else if in_square(x - dx, y - dy) {
+                        0.52
+                    } else {
+                        1.0
+                    };
+                }
+                f.brightness[v * w + u] = (sum / 16.0) as f32;
+                if covered >= 8 {
+                    blob[v * w + u] = 255;
+                }
+            }
+        }
+        (blob, f)
+    }
+
+    #[test]
+    fn a_hard_shadows_mixed_edge_is_no_grey_part() {
+        // Near a corner the shadow's outer edge, its pixels part table, looks out across the
+        // shadow to the table; its 3x3 mean, were the lit table beside it counted, would be
+        // brighter than the shadow by more than the depth (the power drill's hard-shadow variant
+        // beside its black knob, 5.85 mm). Every offset from 1 to 5 pixels, the square upright and
+        // turned by 45°: with the table counted, 1 to 8 pixels joined on 54 of the 162. (Turned
+        // by 10 to 30°, on 66 of 243 offsets a few still join, where the walk runs along the
+        // shadow's stair-stepped edge and meets a mixed pixel darker than its own; a strip half a
+        // pixel wide is mixed pixels only, and one of them joins.)
+        for deg in [0.0, 45.0] {
+            for (i, j) in (2..=10).flat_map(|i| (2..=10).map(move |j| (i, j))) {
+                let (dx, dy) = (-0.5 * i as f64, -0.5 * j as f64);
+                let (mut blob, f) = square_and_hard_shadow(deg, dx, dy);
+                let rule = PixelRule::new(&f, 0.45);
+                let added = join_before_valley(&mut blob, &f, &rule).unwrap();
+                assert_eq!(added, 0, "square turned {deg}°, shadow shifted by ({dx}, {dy})");
+            }
+        }
     }
 
     #[test]
