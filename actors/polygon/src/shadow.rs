@@ -859,6 +859,34 @@ mod tests {
         (blob, f)
     }
 
+    /// A `w x h` scene whose brightness at each pixel is the mean over 4x4 samples of it of
+    /// `at(i, x, y)` (`i` the pixel's index), which gives the brightness at `(x, y)` and whether
+    /// the object covers it there; the blob is the pixels at least half covered.
+    fn sampled(w: usize, h: usize, mut at: impl FnMut(usize, f64, f64) -> (f64, bool)) -> (Vec<u8>, Features) {
+        let (_, mut f) = scene(w, h, |_| 1.0);
+        let mut blob = vec![0u8; w * h];
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                let (mut sum, mut covered) = (0.0, 0);
+                for k in 0..16 {
+                    let (x, y) = (
+                        u as f64 + (k % 4) as f64 / 4.0 + 0.125,
+                        v as f64 + (k / 4) as f64 / 4.0 + 0.125,
+                    );
+                    let (s, on) = at(i, x, y);
+                    sum += s;
+                    covered += usize::from(on);
+                }
+                f.brightness[i] = (sum / 16.0) as f32;
+                if covered >= 8 {
+                    blob[i] = 255;
+                }
+            }
+        }
+        (blob, f)
+    }
+
     /// A 64 x 64 scene, table of brightness 1, lit as the sugar box's hard-shadow variant: a
     /// bright box (1.4) 24 x 12 pixels whose long side runs along `(cos 42°, sin 42°)`, 8° off
     /// the key light, from `(cos 34°, sin 34°)`; its hard shadow (0.55), the box shifted 5.4
@@ -882,37 +910,21 @@ mod tests {
             let (a, b) = local(x, y);
             grey && (12.0..14.0).contains(&a) && b.abs() < 6.0
         };
-        let (_, mut f) = scene(w, h, |_| 1.0);
-        let mut blob = vec![0u8; w * h];
         let mut band = vec![false; w * h];
-        for v in 0..h {
-            for u in 0..w {
-                let (mut sum, mut covered) = (0.0, 0);
-                for k in 0..16 {
-                    let (x, y) = (
-                        u as f64 + (k % 4) as f64 / 4.0 + 0.125,
-                        v as f64 + (k / 4) as f64 / 4.0 + 0.125,
-                    );
-                    sum += if in_box(x, y) {
-                        covered += 1;
-                        1.4
-                    } else if in_grey(x, y) {
-                        band[v * w + u] = true;
-                        0.6
-                    } else if in_box(x + 5.4 * kc, y + 5.4 * ks) {
-                        0.55
-                    } else if in_box(x - 10.0 * c2, y - 10.0 * s2) {
-                        0.7
-                    } else {
-                        1.0
-                    };
-                }
-                f.brightness[v * w + u] = (sum / 16.0) as f32;
-                if covered >= 8 {
-                    blob[v * w + u] = 255;
-                }
+        let (blob, f) = sampled(w, h, |i, x, y| {
+            if in_box(x, y) {
+                (1.4, true)
+            } else if in_grey(x, y) {
+                band[i] = true;
+                (0.6, false)
+            } else if in_box(x + 5.4 * kc, y + 5.4 * ks) {
+                (0.55, false)
+            } else if in_box(x - 10.0 * c2, y - 10.0 * s2) {
+                (0.7, false)
+            } else {
+                (1.0, false)
             }
-        }
+        });
         (blob, f, band)
     }
 
@@ -1144,32 +1156,15 @@ mod tests {
             let (a, b) = ((x - 32.0) * c + (y - 32.0) * s, -(x - 32.0) * s + (y - 32.0) * c);
             a.abs() < 12.0 && b.abs() < 12.0
         };
-        let (_, mut f) = scene(w, h, |_| 1.0);
-        let mut blob = vec![0u8; w * h];
-        for v in 0..h {
-            for u in 0..w {
-                let (mut sum, mut covered) = (0.0, 0);
-                for k in 0..16 {
-                    let (x, y) = (
-                        u as f64 + (k % 4) as f64 / 4.0 + 0.125,
-                        v as f64 + (k / 4) as f64 / 4.0 + 0.125,
-                    );
-                    sum += if in_square(x, y) {
-                        covered += 1;
-                        0.1
-                    } else if in_square(x - dx, y - dy) {
-                        0.52
-                    } else {
-                        1.0
-                    };
-                }
-                f.brightness[v * w + u] = (sum / 16.0) as f32;
-                if covered >= 8 {
-                    blob[v * w + u] = 255;
-                }
+        sampled(w, h, |_, x, y| {
+            if in_square(x, y) {
+                (0.1, true)
+            } else if in_square(x - dx, y - dy) {
+                (0.52, false)
+            } else {
+                (1.0, false)
             }
-        }
-        (blob, f)
+        })
     }
 
     #[test]
