@@ -20,19 +20,19 @@
 //!   object there points in.
 //!
 //! A darkened pixel at most [`REACH_PX`] from the blob that the pixel rule does not call object
-//! joins when the part of its chroma no shadow explains, projected on the object's direction,
-//! `(c − (1 − s)·t) · u/|u|`, exceeds [`TINT_SIGMA`] times the table's chroma noise along one
-//! direction (`σ = median k / 1.1774` on the table, the Rayleigh median of two-dimensional
-//! Gaussian noise), and so does `|u|`, and its own chroma along that direction, `c · u/|u|`,
-//! exceeds [`OWN_TINT_SIGMA`]` · σ`: taking the shadows' tint off tells how much of a pixel's
-//! chroma no shadow explains, but cannot give a neutral pixel the object's tint (a neutral pixel
-//! beside shadows tinted against the object is the shadow of another light, not a tinted part). The projection is signed, so the noise adds its spread,
-//! not its length. Only where the object is faintly tinted do pixels take part (the mean chroma
-//! magnitude of those blob pixels, a bound on `|u|`, under [`MAX_TINT`], which the working
-//! image's features give without the ratios): a strongly coloured part is object by the pixel
-//! rule at any shading, while the blur mixes a coloured edge's colour into the table pixel beside
-//! it, which this rule would take for a tinted grey part. Joined pixels must connect to the blob
-//! through joined pixels.
+//! joins when the part of its chroma no shadow explains, projected on the object's direction, `(c −
+//! (1 − s)·t) · u/|u|`, exceeds [`TINT_SIGMA`] times the table's chroma noise along one direction
+//! (`σ = median k / 1.1774` on the table, the Rayleigh median of two-dimensional Gaussian noise),
+//! and so does `|u|`. The projection is signed, so the noise adds its spread, not its length. Its
+//! own chroma along that direction, `c · u/|u|`, must also exceed [`OWN_TINT_SIGMA`]` · σ`: taking
+//! the shadows' tint off tells how much of a pixel's chroma no shadow explains, but cannot give a
+//! neutral pixel the object's tint (a neutral pixel beside shadows tinted against the object is the
+//! shadow of another light, not a tinted part). Only where the object is faintly tinted do pixels
+//! take part (the mean chroma magnitude of those blob pixels, a bound on `|u|`, under [`MAX_TINT`],
+//! which the working image's features give without the ratios): a strongly coloured part is object
+//! by the pixel rule at any shading, while the blur mixes a coloured edge's colour into the table
+//! pixel beside it, which this rule would take for a tinted grey part. Joined pixels must connect
+//! to the blob through joined pixels.
 //!
 //! Runs last of the grey-part rules, after the penumbra trim ([`crate::shadow::trim_penumbra`]),
 //! which does not look at chroma and would remove a tinted rim beside a shadow again.
@@ -69,8 +69,9 @@ pub const TINT_SIGMA: f32 = 3.5;
 /// power drill: its hard-shadow variant 8.71 → 5.85 mm). From 1.75 to 2.0 no
 /// rendering or variant moves otherwise; at 2.5 the sugar box's coloured-light and YUYV variants
 /// lose 0.08 and 0.21 mm; at [`TINT_SIGMA`] the bleach cleanser's rendering misses (2.95 →
-/// 3.29 mm: its bevel's pixels carry 0.014–0.041 of their own); at 1.75 the unit test's
-/// neutral rim, noisier than the table, joins 32 of its pixels.
+/// 3.29 mm: its bevel's pixels carry 0.014–0.041 of their own); at 1.75 the unit tests'
+/// neutral rim (`joined(0.07, 0.0, -0.1)`) would join 32 of its 260 pixels, 15 at 1.9, none
+/// from 1.98.
 pub const OWN_TINT_SIGMA: f32 = 2.0;
 
 /// Mean chroma magnitude of the object's pixels near a candidate above which the object is
@@ -272,12 +273,13 @@ mod tests {
     }
 
     #[test]
-    fn a_neutral_rim_beside_shadows_tinted_against_the_object_stays_out() {
-        // The shadows' chroma points away from the object's tint (0.04 at their darkness): a
-        // neutral rim, less tinted than a shadow would be, is not therefore tinted like the
-        // object (a neutral hard shadow of another light under bluish rendered shadows, beside
-        // the red power drill).
-        let (rim, _, shadow, _) = joined(0.07, 0.0, -0.1);
+    fn a_rim_less_tinted_than_the_shadows_stays_out() {
+        // The shadows' chroma points away from the object's tint (0.04 at their darkness); a rim
+        // a little tinted away from the object too (0.01, a third of what a shadow of its
+        // darkness carries) is less tinted than a shadow, not therefore tinted like the object
+        // (a neutral hard shadow of another light under bluish rendered shadows, beside the red
+        // power drill). Without the own-chroma test 82 of its 260 pixels join.
+        let (rim, _, shadow, _) = joined(0.07, -0.01, -0.1);
         assert_eq!((rim, shadow), (0, 0));
     }
 
