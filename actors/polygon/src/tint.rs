@@ -20,19 +20,19 @@
 //!   object there points in.
 //!
 //! A darkened pixel at most [`REACH_PX`] from the blob that the pixel rule does not call object
-//! joins when the part of its chroma no shadow explains, projected on the object's direction, `(c −
-//! (1 − s)·t) · u/|u|`, exceeds [`TINT_SIGMA`] times the table's chroma noise along one direction
-//! (`σ = median k / 1.1774` on the table, the Rayleigh median of two-dimensional Gaussian noise),
-//! and so does `|u|`. The projection is signed, so the noise adds its spread, not its length. Its
-//! own chroma along that direction, `c · u/|u|`, must also exceed [`OWN_TINT_SIGMA`]` · σ`: taking
-//! the shadows' tint off tells how much of a pixel's chroma no shadow explains, but cannot give a
-//! neutral pixel the object's tint (a neutral pixel beside shadows tinted against the object is the
-//! shadow of another light, not a tinted part). Only where the object is faintly tinted do pixels
-//! take part (the mean chroma magnitude of those blob pixels, a bound on `|u|`, under [`MAX_TINT`],
-//! which the working image's features give without the ratios): a strongly coloured part is object
-//! by the pixel rule at any shading, while the blur mixes a coloured edge's colour into the table
-//! pixel beside it, which this rule would take for a tinted grey part. Joined pixels must connect
-//! to the blob through joined pixels.
+//! joins when the part of its chroma no shadow explains, projected on the object's direction,
+//! `(c − (1 − s)·t) · u/|u|`, exceeds [`TINT_SIGMA`] times the table's chroma noise along one
+//! direction (`σ = median k / 1.1774` on the table, the Rayleigh median of two-dimensional Gaussian
+//! noise, at least [`MIN_NOISE`]), and so does `|u|`. The projection is signed, so the noise adds
+//! its spread, not its length. Its own chroma along that direction, `c · u/|u|`, must also exceed
+//! [`OWN_TINT_SIGMA`]` · σ`: taking the shadows' tint off tells how much of a pixel's chroma no
+//! shadow explains, but cannot give a neutral pixel the object's tint (a neutral pixel beside
+//! shadows tinted against the object is the shadow of another light, not a tinted part). Only where
+//! the object is faintly tinted do pixels take part (the mean chroma magnitude of those blob
+//! pixels, a bound on `|u|`, under [`MAX_TINT`], which the working image's features give without
+//! the ratios): a strongly coloured part is object by the pixel rule at any shading, while the blur
+//! mixes a coloured edge's colour into the table pixel beside it, which this rule would take for a
+//! tinted grey part. Joined pixels must connect to the blob through joined pixels.
 //!
 //! Runs last of the grey-part rules, after the penumbra trim ([`crate::shadow::trim_penumbra`]),
 //! which does not look at chroma and would remove a tinted rim beside a shadow again.
@@ -73,6 +73,18 @@ pub const TINT_SIGMA: f32 = 3.5;
 /// neutral rim (`joined(0.07, 0.0, -0.1)`) would join 32 of its 260 pixels, 15 at 1.9, none
 /// from 1.98.
 pub const OWN_TINT_SIGMA: f32 = 2.0;
+
+/// Floor on the table's chroma noise along one direction (`σ`), under the 14 renderings' own
+/// (0.0038–0.0060 where the rule has candidates): a codec takes the table's chroma noise away
+/// (JPEG quality 90: down to 0.0001–0.0027), and measured against what is left a faint tint
+/// the blur or the codec's ringing gives the table beside an object joined as a tinted part.
+/// Measured (2026-12-24): the renderings and their 56 uncompressed variants, the YUYV frames
+/// and the sensor-noise, exposure and defocus frames unchanged; JPEG quality 98 8 → 9 of 14
+/// (the tuna can, 3.64 mm), quality 90 7 → 8 (the extra-large clamp 6.10 → 0.98 mm; the tuna
+/// can 0.926 → 0.954 IoU, the bleach cleanser 5.59 → 4.70 mm, the spatula 0.961 → 0.976 IoU),
+/// quality 75 5 → 6 (the extra-large clamp); the fixtures' large clamp at quality 90 0.947 →
+/// 0.961 IoU (7.91 mm).
+pub const MIN_NOISE: f32 = 0.0035;
 
 /// Mean chroma magnitude of the object's pixels near a candidate above which the object is
 /// coloured there, not grey.
@@ -152,7 +164,7 @@ pub fn join_own_tint(
     } else {
         [0.0; 3]
     };
-    let sigma = (f.chroma_median / 1.1774).max(1e-4) as f32;
+    let sigma = ((f.chroma_median / 1.1774) as f32).max(MIN_NOISE);
     let mut grown = vec![0u8; rw * rh];
     let mut any = false;
     for &j in &candidates {
@@ -196,9 +208,15 @@ mod tests {
     /// A working image: a dark disc tinted `object_tint` (radius 20 about (60, 45)), a grey rim two pixels wide
     /// around it with the tint `rim_tint` along the object's direction, and on the right a
     /// shadow (brightness 0.6, chroma `shadow_tint` per unit of darkening along the same
-    /// direction) out to radius 32; deterministic noise of ±1 grey level. Returns the image,
-    /// the blob (the disc) and which pixels are rim and shadow.
-    fn scene(object_tint: f32, rim_tint: f32, shadow_tint: f32) -> (Vec<u8>, Vec<u8>, Vec<bool>, Vec<bool>) {
+    /// direction) out to radius 32; deterministic noise of ±1 grey level, on each channel apart
+    /// or, if `grey_noise`, the same on the three (a codec's frame: brightness noise, no chroma
+    /// noise). Returns the image, the blob (the disc) and which pixels are rim and shadow.
+    fn scene(
+        object_tint: f32,
+        rim_tint: f32,
+        shadow_tint: f32,
+        grey_noise: bool,
+    ) -> (Vec<u8>, Vec<u8>, Vec<bool>, Vec<bool>) {
         let mut img = vec![0u8; W * H * 3];
         let (mut blob, mut rim, mut shadow) = (vec![0u8; W * H], vec![false; W * H], vec![false; W * H]);
         let mut seed = 12345u32;
@@ -218,9 +236,12 @@ mod tests {
                 } else {
                     (1.0, 0.0)
                 };
+                let mut noise = 0.0;
                 for c in 0..3 {
-                    seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
-                    let noise = ((seed >> 16) % 3) as f32 - 1.0;
+                    if c == 0 || !grey_noise {
+                        seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                        noise = ((seed >> 16) % 3) as f32 - 1.0;
+                    }
                     img[i * 3 + c] = (TABLE[c] * (s + tint * TINT_DIR[c]) + noise).round() as u8;
                 }
             }
@@ -228,9 +249,16 @@ mod tests {
         (img, blob, rim, shadow)
     }
 
-    /// Run the rule on a scene; how many rim and shadow pixels joined.
+    /// Run the rule on a scene (noise on each channel apart); how many rim and shadow pixels
+    /// joined, of how many.
     fn joined(object_tint: f32, rim_tint: f32, shadow_tint: f32) -> (usize, usize, usize, usize) {
-        let (img, mut blob, rim, shadow) = scene(object_tint, rim_tint, shadow_tint);
+        joined_in(scene(object_tint, rim_tint, shadow_tint, false))
+    }
+
+    /// [`joined`] on a scene made already.
+    fn joined_in(
+        (img, mut blob, rim, shadow): (Vec<u8>, Vec<u8>, Vec<bool>, Vec<bool>),
+    ) -> (usize, usize, usize, usize) {
         let model = TableModel::fit(&img, W, H).unwrap();
         let f = Features::compute(&img, &model);
         let rule = PixelRule::new(&f, 0.45);
@@ -280,6 +308,16 @@ mod tests {
         // (a neutral hard shadow of another light under bluish rendered shadows, beside the red
         // power drill). Without the own-chroma test 82 of its 260 pixels join.
         let (rim, _, shadow, _) = joined(0.07, -0.01, -0.1);
+        assert_eq!((rim, shadow), (0, 0));
+    }
+
+    #[test]
+    fn without_chroma_noise_a_faint_tint_stays_out() {
+        // A codec's frame: the table's chroma noise gone (the noise the same on all channels),
+        // a rim tinted 0.01 along the object's direction, under the tint a sensor's noise
+        // would show; measured against the vanished noise it would join (all of it without
+        // MIN_NOISE), against MIN_NOISE it does not.
+        let (rim, _, shadow, _) = joined_in(scene(0.07, 0.01, 0.0, true));
         assert_eq!((rim, shadow), (0, 0));
     }
 
