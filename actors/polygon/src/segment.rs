@@ -47,8 +47,8 @@ pub const K_SIGMA: f64 = 6.0;
 /// noise is each pixel's own, have thresholds of 0.0201 to 0.0307 and do not change (their
 /// outlines and their 56 variants' are the same to the byte); the fixtures' Rubik's cube tilted
 /// goes from 2.31 to 1.32 mm, and JPEG quality 98 misses by less (the sugar box 14.67 → 8.00 mm,
-/// the mustard bottle 20.14 → 4.18, the tuna can 17.35 → 3.64), though 6 of 14 still miss
-/// (docs/vision.md, "Camera formats"). A webcam's YUYV frame does not need it: the working image's 2x2 blocks hold
+/// the mustard bottle 20.14 → 4.18, the tuna can 17.35 → 3.64), though 6 of 14 still missed (5
+/// since `tint::MIN_NOISE`; docs/vision.md, "Camera formats"). A webcam's YUYV frame does not need it: the working image's 2x2 blocks hold
 /// whole pixel pairs, each pair one colour.
 pub const MIN_CHROMA: f32 = 0.02;
 

@@ -76,13 +76,13 @@ pub const OWN_TINT_SIGMA: f32 = 2.0;
 
 /// Floor on the table's chroma noise along one direction (`σ`), under the 14 renderings' own
 /// (0.0038–0.0060 where the rule has candidates): a codec takes the table's chroma noise away
-/// (JPEG quality 90: down to 0.0001–0.0027), and measured against what is left a faint tint
-/// the blur or the codec's ringing gives the table beside an object joined as a tinted part.
-/// Measured (2026-12-24): the renderings and their 56 uncompressed variants, the YUYV frames
-/// and the sensor-noise, exposure and defocus frames unchanged; JPEG quality 98 8 → 9 of 14
-/// (the tuna can, 3.64 mm), quality 90 7 → 8 (the extra-large clamp 6.10 → 0.98 mm; the tuna
-/// can 0.926 → 0.954 IoU, the bleach cleanser 5.59 → 4.70 mm, the spatula 0.961 → 0.976 IoU),
-/// quality 75 5 → 6 (the extra-large clamp); the fixtures' large clamp at quality 90 0.947 →
+/// (0.0001–0.0027 on the renderings' JPEG frames), and, measured against what was left, the
+/// faint tint that the blur or the codec's ringing gives the table beside an object was joined
+/// as a tinted part. Measured (2026-12-24): the renderings and their 56 uncompressed variants,
+/// the YUYV frames and the sensor-noise, exposure and defocus frames unchanged; JPEG quality 98:
+/// 8 → 9 of 14 (the tuna can, 3.64 mm); quality 90: 7 → 8 (the extra-large clamp 6.10 → 0.98
+/// mm; the tuna can 0.926 → 0.954 IoU, the bleach cleanser 5.59 → 4.70 mm, the spatula 0.961 →
+/// 0.976 IoU); quality 75: 5 → 6 (the extra-large clamp); the fixtures' large clamp at quality 90 0.947 →
 /// 0.961 IoU (7.91 mm).
 pub const MIN_NOISE: f32 = 0.0035;
 
