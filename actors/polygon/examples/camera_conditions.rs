@@ -8,20 +8,13 @@
 //!
 //! Usage: `cargo run -p polygon --release --example camera_conditions [DIR]`.
 
-use opencv::core::{Mat, Size, Vector};
-use opencv::prelude::*;
-use opencv::{imgcodecs, imgproc};
 mod common;
 
+use common::frames::jpeg;
+use opencv::core::{Mat, Size};
+use opencv::imgproc;
+use opencv::prelude::*;
 use polygon::{Polygonizer, metrics};
-
-/// The frame as a JPEG of `quality` (OpenCV's encoder: 4:2:0 chroma) decoded again.
-fn jpeg(img: &Mat, quality: i32) -> anyhow::Result<Mat> {
-    let mut buf = Vector::<u8>::new();
-    let params = Vector::from_slice(&[imgcodecs::IMWRITE_JPEG_QUALITY, quality]);
-    imgcodecs::imencode(".jpg", img, &mut buf, &params)?;
-    Ok(imgcodecs::imdecode(&buf, imgcodecs::IMREAD_COLOR)?)
-}
 
 /// The frame with Gaussian noise of `sigma` grey levels on every channel (a fixed seed).
 fn noisy(img: &Mat, sigma: f64) -> anyhow::Result<Mat> {
@@ -60,9 +53,9 @@ type Condition = (&'static str, Box<dyn Fn(&Mat) -> anyhow::Result<Mat>>);
 fn main() -> anyhow::Result<()> {
     let set = common::image_set_from_args()?;
     let conditions: Vec<Condition> = vec![
-        ("JPEG quality 98", Box::new(|m| jpeg(m, 98))),
-        ("JPEG quality 90", Box::new(|m| jpeg(m, 90))),
-        ("JPEG quality 75", Box::new(|m| jpeg(m, 75))),
+        ("JPEG quality 98", Box::new(|m| Ok(jpeg(m, 98)?))),
+        ("JPEG quality 90", Box::new(|m| Ok(jpeg(m, 90)?))),
+        ("JPEG quality 75", Box::new(|m| Ok(jpeg(m, 75)?))),
         ("sensor noise 4 grey levels", Box::new(|m| noisy(m, 4.0))),
         ("exposure x0.7", Box::new(|m| exposed(m, 0.7))),
         ("exposure x1.25", Box::new(|m| exposed(m, 1.25))),

@@ -3,14 +3,14 @@
 //! symmetric Hausdorff distance between the two boundaries.
 
 use i_overlay::core::fill_rule::FillRule;
+use i_overlay::core::overlay_rule::OverlayRule;
+use i_overlay::float::single::SingleFloatOverlay;
 
 /// Smallest intersection over union an outline must reach (issue 4's accuracy target).
 pub const MIN_IOU: f64 = 0.95;
 
 /// Largest symmetric Hausdorff distance an outline may have, mm (issue 4's accuracy target).
 pub const MAX_HAUSDORFF_MM: f64 = 3.0;
-use i_overlay::core::overlay_rule::OverlayRule;
-use i_overlay::float::single::SingleFloatOverlay;
 
 /// Net area of an `i_overlay` result (outer rings counter-clockwise, holes clockwise).
 fn shapes_area(shapes: &[Vec<Vec<[f64; 2]>>]) -> f64 {

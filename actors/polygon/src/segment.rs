@@ -37,19 +37,19 @@ use opencv::prelude::*;
 /// Threshold factor `K` on the table's spread.
 pub const K_SIGMA: f64 = 6.0;
 
-/// The least chroma threshold, however little the table's chroma spreads. A frame whose colour
-/// was smoothed, by a codec (JPEG, video) or by resampling (the tilted-camera variant's bilinear
-/// warp), has little chroma noise left on the table, so `median_k + K·σ_k` falls (the banana at
-/// JPEG quality 90: 0.013, against 0.031 on its rendering) and the table's own slow tint (its
-/// light's colour drifting across the image, which the table model leaves) or a codec's faint
-/// colour crosses it. 0.02 is about three grey levels of one channel at a mid-grey table
-/// (`k = √(2/3)·d/T` for one channel off by `d` levels, `T` = 120). The 14 YCB renderings, whose
-/// noise is each pixel's own, have thresholds of 0.0201 to 0.0307 and do not change (their
-/// outlines and their 56 variants' are the same to the byte); the fixtures' Rubik's cube tilted
-/// goes from 2.31 to 1.32 mm, and JPEG quality 98 misses by less (the sugar box 14.67 → 8.00 mm,
-/// the mustard bottle 20.14 → 4.18, the tuna can 17.35 → 3.64), though 6 of 14 still missed (5
-/// since `tint::MIN_NOISE`; docs/vision.md, "Camera formats"). A webcam's YUYV frame does not need it: the working image's 2x2 blocks hold
-/// whole pixel pairs, each pair one colour.
+/// The least chroma threshold, however little the table's chroma spreads. A frame whose colour was
+/// smoothed, by a codec (JPEG, video) or by resampling (the tilted-camera variant's bilinear warp),
+/// has little chroma noise left on the table, so `median_k + K·σ_k` falls (the banana at JPEG
+/// quality 90: 0.013, against 0.031 on its rendering) and the table's own slow tint (its light's
+/// colour drifting across the image, which the table model leaves) or a codec's faint colour
+/// crosses it. 0.02 is about three grey levels of one channel at a mid-grey table (`k = √(2/3)·d/T`
+/// for one channel off by `d` levels, `T` = 120). The 14 YCB renderings, whose noise is each
+/// pixel's own, have thresholds of 0.0201 to 0.0307 and do not change (their outlines and their 56
+/// variants' are the same to the byte); the fixtures' Rubik's cube tilted goes from 2.31 to 1.32
+/// mm, and JPEG quality 98 misses by less (the sugar box 14.67 → 8.00 mm, the mustard bottle 20.14
+/// → 4.18, the tuna can 17.35 → 3.64), though 6 of 14 still missed (5 since `tint::MIN_NOISE`;
+/// docs/vision.md, "Camera formats"). A webcam's YUYV frame does not need it: the working image's
+/// 2x2 blocks hold whole pixel pairs, each pair one colour.
 pub const MIN_CHROMA: f32 = 0.02;
 
 /// Chroma a shadow may carry per unit of darkening: shadows are lit by the ambient light only,

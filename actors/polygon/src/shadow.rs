@@ -497,8 +497,9 @@ const _: () = assert!(VALLEY_TABLE_SIGMA <= K_SIGMA);
 /// the drill the same from 1 to 4 σ). Grey object pixels beside it still count: a defocused can
 /// rim's dark rings join because the bright rings beside them lift their mean, and connect the rest
 /// of the rim (the tuna can defocused by 0.8 px: 12.14 mm with the smaller of the pixel's own
-/// brightness and the mean instead, or the median; with only the darkened pixels counted, the Windex bottle under sensor noise lost
-/// its sprayer's grey part, 34.70 mm). Such pixels join where they connect to the blob.
+/// brightness and the mean instead, or the median; with only the darkened pixels counted, the
+/// Windex bottle under sensor noise lost its sprayer's grey part, 34.70 mm). Such pixels join where
+/// they connect to the blob.
 /// `n` is the gradient of the distance to the blob; where it is ill-defined (a concavity's
 /// medial line, `|∇d| < 0.5`) nothing is decided.
 ///

@@ -63,27 +63,26 @@ pub const NEIGHBOURHOOD_PX: usize = 9;
 pub const TINT_SIGMA: f32 = 3.5;
 
 /// The pixel's own chroma along the object's direction (units of the table's noise along one
-/// direction) that a joining pixel must also have, before the shadows' tint is taken off: a
-/// pixel less tinted than the fitted shadows, but not tinted like the object itself, is the
-/// shadow of another light (a neutral hard shadow under bluish rendered shadows beside the red
-/// power drill: its hard-shadow variant 8.71 → 5.85 mm). From 1.75 to 2.0 no
-/// rendering or variant moves otherwise; at 2.5 the sugar box's coloured-light and YUYV variants
-/// lose 0.08 and 0.21 mm; at [`TINT_SIGMA`] the bleach cleanser's rendering misses (2.95 →
-/// 3.29 mm: its bevel's pixels carry 0.014–0.041 of their own); at 1.75 the unit tests'
-/// neutral rim (`joined(0.07, 0.0, -0.1)`) would join 32 of its 260 pixels, 15 at 1.9, none
-/// from 1.98.
+/// direction) that a joining pixel must also have, before the shadows' tint is taken off: a pixel
+/// less tinted than the fitted shadows, but not tinted like the object itself, is the shadow of
+/// another light (a neutral hard shadow under bluish rendered shadows beside the red power drill:
+/// its hard-shadow variant 8.71 → 5.85 mm). From 1.75 to 2.0 no rendering or variant moves
+/// otherwise; at 2.5 the sugar box's coloured-light and YUYV variants lose 0.08 and 0.21 mm; at
+/// [`TINT_SIGMA`] the bleach cleanser's rendering misses (2.95 → 3.29 mm: its bevel's pixels carry
+/// 0.014–0.041 of their own); at 1.75 the unit tests' neutral rim (`joined(0.07, 0.0, -0.1)`) would
+/// join 32 of its 260 pixels, 15 at 1.9, none from 1.98.
 pub const OWN_TINT_SIGMA: f32 = 2.0;
 
 /// Floor on the table's chroma noise along one direction (`σ`), under the 14 renderings' own
 /// (0.0038–0.0060 where the rule has candidates): a codec takes the table's chroma noise away
-/// (0.0001–0.0027 on the renderings' JPEG frames), and, measured against what was left, the
-/// faint tint that the blur or the codec's ringing gives the table beside an object was joined
-/// as a tinted part. Measured (2026-12-24): the renderings and their 56 uncompressed variants,
-/// the YUYV frames and the sensor-noise, exposure and defocus frames unchanged; JPEG quality 98:
-/// 8 → 9 of 14 (the tuna can, 3.64 mm); quality 90: 7 → 8 (the extra-large clamp 6.10 → 0.98
-/// mm; the tuna can 0.926 → 0.954 IoU, the bleach cleanser 5.59 → 4.70 mm, the spatula 0.961 →
-/// 0.976 IoU); quality 75: 5 → 6 (the extra-large clamp); the fixtures' large clamp at quality 90 0.947 →
-/// 0.961 IoU (7.91 mm).
+/// (0.0001–0.0027 on the renderings' JPEG frames), and, measured against what was left, the faint
+/// tint that the blur or the codec's ringing gives the table beside an object was joined as a
+/// tinted part. Measured (2026-12-24): the renderings and their 56 uncompressed variants, the YUYV
+/// frames and the sensor-noise, exposure and defocus frames unchanged; JPEG quality 98: 8 → 9 of 14
+/// (the tuna can, 3.64 mm); quality 90: 7 → 8 (the extra-large clamp 6.10 → 0.98 mm; the tuna can
+/// 0.926 → 0.954 IoU, the bleach cleanser 5.59 → 4.70 mm, the spatula 0.961 → 0.976 IoU); quality
+/// 75: 5 → 6 (the extra-large clamp); the fixtures' large clamp at quality 90 0.947 → 0.961 IoU
+/// (7.91 mm).
 pub const MIN_NOISE: f32 = 0.0035;
 
 /// Mean chroma magnitude of the object's pixels near a candidate above which the object is

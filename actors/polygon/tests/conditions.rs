@@ -16,7 +16,7 @@ use polygon::dataset::GroundTruth;
 /// variant, IoU, mm).
 const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[
     // Blocks of the soft shadow beside the black clamp, darkened by the codec's ringing below the
-    // shadow floor, join (7.91 mm; 0.9471 IoU).
+    // shadow floor, join (7.91 mm; 0.9613 IoU, 0.9471 before tint::MIN_NOISE).
     ("051_large_clamp", "JPEG quality 90", 0.94, 8.5),
 ];
 
@@ -288,11 +288,7 @@ fn webcam_yuyv_frame() {
 #[test]
 fn jpeg_quality_90() {
     check_all("JPEG quality 90", |gt, img| {
-        let mut buf = Vector::<u8>::new();
-        let params = Vector::from_slice(&[opencv::imgcodecs::IMWRITE_JPEG_QUALITY, 90]);
-        opencv::imgcodecs::imencode(".jpg", &img, &mut buf, &params).unwrap();
-        let m = opencv::imgcodecs::imdecode(&buf, opencv::imgcodecs::IMREAD_COLOR).unwrap();
-        (m, gt.homography)
+        (frames::jpeg(&img, 90).unwrap(), gt.homography)
     });
 }
 

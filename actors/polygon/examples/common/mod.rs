@@ -1,4 +1,10 @@
-//! What the measuring examples share: the image set they run on.
+//! What the measuring examples share: the image set they run on, and the frames other sources
+//! deliver ([`frames`], the conditions test's own file).
+
+// Not every example uses it.
+#[allow(dead_code)]
+#[path = "../../tests/common/frames.rs"]
+pub mod frames;
 
 use polygon::dataset::{self, GroundTruth};
 use std::path::PathBuf;

@@ -1,6 +1,8 @@
 //! Helpers of the polygon integration tests: the fixture and shared image sets, and scoring.
 #![allow(dead_code)]
 
+pub mod frames;
+
 use opencv::core::Mat;
 use polygon::dataset::{self, GroundTruth};
 use polygon::{Homography, ObjectOutline, Polygonizer, metrics};
