@@ -54,6 +54,7 @@ fn main() -> anyhow::Result<()> {
     let set = common::image_set_from_args()?;
     let conditions: Vec<Condition> = vec![
         ("JPEG quality 98", Box::new(|m| Ok(jpeg(m, 98)?))),
+        ("JPEG quality 95", Box::new(|m| Ok(jpeg(m, 95)?))),
         ("JPEG quality 90", Box::new(|m| Ok(jpeg(m, 90)?))),
         ("JPEG quality 75", Box::new(|m| Ok(jpeg(m, 75)?))),
         ("sensor noise 4 grey levels", Box::new(|m| noisy(m, 4.0))),

@@ -2,89 +2,182 @@
 //!
 //! JPEG codes a frame in 8x8 blocks of pixels, each quantised on its own, so brightness steps
 //! more between neighbouring pixels of two blocks (columns `8k + 7` and `8k + 8`) than between
-//! neighbours inside a block. The *blockiness* is the ratio of the two mean absolute steps of
-//! the channel sum `B + G + R`, along every eighth row:
+//! neighbours inside a block. The *luma blockiness* is the ratio of the two mean absolute steps of
+//! the channel sum `g = B + G + R`, along every eighth row:
 //!
 //! ```text
-//! blockiness = mean |g(8k + 8) − g(8k + 7)| / mean |g(x + 1) − g(x)| over x ≢ 7 (mod 8)
+//! luma = mean |g(8k + 8) − g(8k + 7)| / mean |g(x + 1) − g(x)| over x ≢ 7 (mod 8)
 //! ```
 //!
 //! About 1 on a frame that no block codec touched; measured on the 14 YCB renderings, their 56
-//! harder-condition variants, a YUYV frame of each, sensor noise and the fixtures: 0.95–1.03.
+//! harder-condition variants, a YUYV frame of each, sensor noise and the fixtures: 0.94–1.06 (the
+//! fixtures' hard shadow and tilted camera at the two ends).
 //! JPEG at quality 90 gives 1.39–1.76, quality 75 1.82–2.77 (OpenCV's encoder); quality 95 gives
-//! 1.01–1.19, and quality 98, whose blocks hardly show, 0.95–0.99. A frame scaled or warped after
-//! coding loses the grid's alignment and reads as uncoded. The 60 rows of a 640x480 frame cost
-//! about 0.05 ms.
+//! 1.01–1.19, and quality 98, whose brightness blocks hardly show, 0.95–0.99.
+//!
+//! The colour of a JPEG frame is coded in blocks too, and coarser: its chroma planes are
+//! quantised more, and most encoders (OpenCV's, and MJPEG webcams) halve them across (4:2:2) or
+//! both ways (4:2:0), which makes a chroma block 16 pixels wide. The *chroma blockiness* is the
+//! same ratio for the colour differences `B − G` and `R − G` (the larger of the two), with the
+//! steps inside blocks taken at even columns only:
+//!
+//! ```text
+//! chroma = max over c ∈ {B − G, R − G} of
+//!          mean |c(8k + 8) − c(8k + 7)| / mean |c(x + 1) − c(x)| over odd x ≢ 7 (mod 8)
+//! ```
+//!
+//! A frame whose colour was halved across in pixel pairs (a webcam's uncompressed YUYV, 4:2:2)
+//! steps in colour between pairs only, at even columns: compared with all steps, the block
+//! boundaries (even columns too) would read 1.6–2.1 on the YUYV frames of the 14 renderings;
+//! compared with the other even columns, 0.99–1.06 (the renderings themselves 0.99–1.05). JPEG
+//! quality 98 gives 1.41–1.92, quality 95 1.40–5.87, quality 90 1.27–15.4.
+//!
+//! A frame is taken as block-coded when its luma blockiness exceeds [`BLOCK_CODED`] or its
+//! chroma blockiness [`CHROMA_BLOCK_CODED`]. A frame scaled or warped after coding loses the
+//! grid's alignment and reads as uncoded. The 60 rows of a 640x480 frame cost about 0.05 ms.
 
-/// Blockiness above which a frame is taken as block-coded ([`blockiness`]): far above what any
-/// uncoded frame measured (1.03), below JPEG quality 90's least (1.39).
+/// Luma blockiness above which a frame is taken as block-coded: far above what any uncoded frame
+/// measured (1.06), below JPEG quality 90's least (1.27 on the fixtures, 1.39 on the renderings).
 pub const BLOCK_CODED: f64 = 1.2;
 
-/// Whether the 8-bit BGR frame `bgr` (`width` pixels a row) is block-coded: its [`blockiness`]
-/// above [`BLOCK_CODED`].
+/// Chroma blockiness above which a frame is taken as block-coded: above what any uncoded frame
+/// measured (the renderings, their variants, YUYV frames and the fixtures: 1.12 at most, the
+/// fixtures' tilted camera, whose warp smooths the steps inside blocks), below the least of JPEG
+/// quality 98 and 95 at 4:2:0, 4:2:2 and 4:4:4 (1.35, quality 98 at 4:2:2).
+pub const CHROMA_BLOCK_CODED: f64 = 1.25;
+
+/// Whether the 8-bit BGR frame `bgr` (`width` pixels a row) is block-coded: its luma
+/// [`Blockiness`] above [`BLOCK_CODED`] or its chroma blockiness above [`CHROMA_BLOCK_CODED`].
 pub fn is_block_coded(bgr: &[u8], width: usize) -> bool {
-    blockiness(bgr, width) > BLOCK_CODED
+    let b = blockiness(bgr, width);
+    b.luma > BLOCK_CODED || b.chroma > CHROMA_BLOCK_CODED
 }
 
 /// Rows sampled by [`blockiness`]: one in this many.
 const ROW_STEP: usize = 8;
 
-/// The frame's blockiness (see the module's documentation) of an 8-bit BGR frame `bgr`, `width`
-/// pixels a row; 1 for a frame too small to tell (narrower than two blocks) or without steps.
-pub fn blockiness(bgr: &[u8], width: usize) -> f64 {
+/// The two measures of a frame's JPEG grid (see the module's documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Blockiness {
+    /// Of the channel sum `B + G + R`.
+    pub luma: f64,
+    /// Of the colour differences `B − G` and `R − G`, the larger, inside steps at even columns.
+    pub chroma: f64,
+}
+
+/// The [`Blockiness`] of an 8-bit BGR frame `bgr`, `width` pixels a row; each measure 1 for a
+/// frame too small to tell (narrower than two blocks) or without steps.
+pub fn blockiness(bgr: &[u8], width: usize) -> Blockiness {
+    let flat = Blockiness { luma: 1.0, chroma: 1.0 };
     if width < 16 {
-        return 1.0;
+        return flat;
     }
-    let (mut across, mut n_across, mut within, mut n_within) = (0u64, 0u64, 0u64, 0u64);
+    // Sums of absolute steps and their counts, across block boundaries and inside blocks: the
+    // channel sum, then B − G and R − G.
+    let (mut across, mut within) = ([0u64; 3], [0u64; 3]);
+    let (mut n_across, mut n_within, mut n_within_even) = (0u64, 0u64, 0u64);
     for row in bgr.chunks_exact(3 * width).step_by(ROW_STEP) {
-        let mut prev: Option<i32> = None;
-        for (x, px) in row.chunks_exact(3).enumerate() {
-            let g = px[0] as i32 + px[1] as i32 + px[2] as i32;
-            if let Some(p) = prev {
-                let step = (g - p).unsigned_abs() as u64;
-                // The step from pixel x − 1 to x crosses a block boundary when x ≡ 0 (mod 8).
-                if x % 8 == 0 {
-                    (across, n_across) = (across + step, n_across + 1);
-                } else {
-                    (within, n_within) = (within + step, n_within + 1);
+        let value = |px: &[u8]| {
+            let (b, g, r) = (px[0] as i32, px[1] as i32, px[2] as i32);
+            [b + g + r, b - g, r - g]
+        };
+        let mut prev = value(&row[..3]);
+        for (x, px) in row.chunks_exact(3).enumerate().skip(1) {
+            let now = value(px);
+            let step = |k: usize| (now[k] - prev[k]).unsigned_abs() as u64;
+            // The step from pixel x − 1 to x crosses a block boundary when x ≡ 0 (mod 8).
+            if x % 8 == 0 {
+                for (k, a) in across.iter_mut().enumerate() {
+                    *a += step(k);
+                }
+                n_across += 1;
+            } else {
+                within[0] += step(0);
+                n_within += 1;
+                if x % 2 == 0 {
+                    within[1] += step(1);
+                    within[2] += step(2);
+                    n_within_even += 1;
                 }
             }
-            prev = Some(g);
+            prev = now;
         }
     }
-    if n_across == 0 || within == 0 {
-        return 1.0;
+    let ratio = |k: usize, n: u64| {
+        if n_across == 0 || within[k] == 0 {
+            1.0
+        } else {
+            (across[k] as f64 / n_across as f64) / (within[k] as f64 / n as f64)
+        }
+    };
+    Blockiness {
+        luma: ratio(0, n_within),
+        chroma: ratio(1, n_within_even).max(ratio(2, n_within_even)),
     }
-    (across as f64 / n_across as f64) / (within as f64 / n_within as f64)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// A 64 x 32 frame whose grey is `f(x, y)` on all three channels.
-    fn frame(f: impl Fn(usize, usize) -> u8) -> Vec<u8> {
+    /// A 64 x 32 BGR frame whose pixel `(x, y)` is `f(x, y)`.
+    fn frame(f: impl Fn(usize, usize) -> [u8; 3]) -> Vec<u8> {
         let mut out = Vec::with_capacity(64 * 32 * 3);
         for y in 0..32 {
             for x in 0..64 {
-                out.extend([f(x, y); 3]);
+                out.extend(f(x, y));
             }
         }
         out
     }
 
+    /// Noise the same everywhere, 100–112.
+    fn noise(x: usize, y: usize) -> u8 {
+        ((x * 7919 + y * 104_729) % 13) as u8 + 100
+    }
+
     #[test]
     fn a_blocky_frame_is_told_from_a_smooth_or_noisy_one() {
-        // Noise the same everywhere: about 1.
-        let noise = |x: usize, y: usize| ((x * 7919 + y * 104_729) % 13) as u8 + 100;
-        let b = blockiness(&frame(noise), 64);
-        assert!((0.7..1.3).contains(&b), "{b}");
+        // Grey noise: about 1.
+        let b = blockiness(&frame(|x, y| [noise(x, y); 3]), 64);
+        assert!((0.7..1.3).contains(&b.luma), "{b:?}");
         // The same noise with each 8-pixel block shifted by its own offset: block-coded.
-        let blocky = |x: usize, y: usize| noise(x, y) + ((x / 8) % 3) as u8 * 9;
+        let blocky = |x: usize, y: usize| [noise(x, y) + ((x / 8) % 3) as u8 * 9; 3];
         let b = blockiness(&frame(blocky), 64);
-        assert!(b > BLOCK_CODED && is_block_coded(&frame(blocky), 64), "{b}");
+        assert!(b.luma > BLOCK_CODED && is_block_coded(&frame(blocky), 64), "{b:?}");
         // Too narrow, or flat: nothing to tell.
-        assert_eq!(blockiness(&frame(noise)[..3 * 8], 8), 1.0);
-        assert_eq!(blockiness(&frame(|_, _| 128), 64), 1.0);
+        let flat = Blockiness { luma: 1.0, chroma: 1.0 };
+        assert_eq!(blockiness(&frame(|x, y| [noise(x, y); 3])[..3 * 8], 8), flat);
+        assert_eq!(blockiness(&frame(|_, _| [128; 3]), 64), flat);
+    }
+
+    /// Colour noise of one value per horizontal pixel pair (a YUYV frame's 4:2:2 colour), on
+    /// grey noise: `B = n + c`, `R = n − c`, `c` 0–12 a pair, plus `offset(x)`.
+    fn paired_colour(offset: impl Fn(usize) -> u8) -> Vec<u8> {
+        frame(move |x, y| {
+            let n = noise(x, y) + 20;
+            let c = noise(x / 2 * 2 + 1, y + 7) - 100 + offset(x);
+            [n + c, n, n - c]
+        })
+    }
+
+    #[test]
+    fn a_frame_whose_colour_comes_in_pixel_pairs_is_not_block_coded() {
+        // Steps of colour between pairs only: against every step inside a block, the block
+        // boundaries (which fall between pairs) would read about 2.
+        let b = blockiness(&paired_colour(|_| 0), 64);
+        assert!((0.7..CHROMA_BLOCK_CODED).contains(&b.chroma), "{b:?}");
+        assert!(!is_block_coded(&paired_colour(|_| 0), 64));
+    }
+
+    #[test]
+    fn colour_coded_in_blocks_marks_a_frame_whose_brightness_shows_no_grid() {
+        // Each 16-pixel chroma block's colour shifted by its own offset, B up as much as R
+        // down: the channel sum, and so the luma blockiness, unchanged.
+        let blocky = paired_colour(|x| ((x / 16) % 3) as u8 * 12);
+        let b = blockiness(&blocky, 64);
+        assert_eq!(b.luma, blockiness(&paired_colour(|_| 0), 64).luma);
+        assert!(b.luma < BLOCK_CODED && b.chroma > 1.5, "{b:?}");
+        assert!(is_block_coded(&blocky, 64));
     }
 }

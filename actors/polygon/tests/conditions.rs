@@ -1,6 +1,6 @@
 //! Harder conditions, made by the test from the fixtures with a known effect on the ground
 //! truth: a slightly tilted camera, coloured and uneven light, a hard shadow, a speck on the
-//! table beside the object, a webcam's YUYV frame, a JPEG of quality 90. Each must still meet
+//! table beside the object, a webcam's YUYV frame, JPEGs of quality 95 and 90. Each must still meet
 //! IoU ≥ 0.95 and Hausdorff ≤ 3 mm, but for the known gaps listed below.
 
 mod common;
@@ -289,6 +289,17 @@ fn webcam_yuyv_frame() {
 fn jpeg_quality_90() {
     check_all("JPEG quality 90", |gt, img| {
         (frames::jpeg(&img, 90).unwrap(), gt.homography)
+    });
+}
+
+/// A JPEG of quality 95 (a common default of JPEG writers and MJPEG webcams), whose brightness
+/// blocks hardly show (luma blockiness 1.01–1.19 on the 14 renderings, under
+/// [`polygon::codec::BLOCK_CODED`]): the grid of its colour tells the pipeline it is
+/// block-coded.
+#[test]
+fn jpeg_quality_95() {
+    check_all("JPEG quality 95", |gt, img| {
+        (frames::jpeg(&img, 95).unwrap(), gt.homography)
     });
 }
 
