@@ -307,7 +307,7 @@ mod tests {
         }
         let model = TableModel::fit(&img, w, h).unwrap();
         let f = Features::compute(&img, &model);
-        let rule = PixelRule::new(&f, 0.45);
+        let rule = PixelRule::new(&f, 0.45, false);
         (img, model, rule)
     }
 

@@ -159,7 +159,7 @@ impl Polygonizer {
         lap("table");
         let feats = Features::compute(data, &model);
         lap("features");
-        let rule = crate::segment::PixelRule::new(&feats, self.cfg.shadow_floor);
+        let rule = crate::segment::PixelRule::new(&feats, self.cfg.shadow_floor, block_coded);
         let coarse = crate::segment::coarse_mask(&feats, &rule, block_coded)?;
         lap("segment");
         // Working pixel (u, v) is centred on (2u + 0.5, 2v + 0.5) of the frame.

@@ -47,10 +47,20 @@ pub const K_SIGMA: f64 = 6.0;
 /// pixel's own, have thresholds of 0.0201 to 0.0307 and do not change (their outlines and their 56
 /// variants' are the same to the byte); the fixtures' Rubik's cube tilted goes from 2.31 to 1.32
 /// mm, and JPEG quality 98 misses by less (the sugar box 14.67 → 8.00 mm, the mustard bottle 20.14
-/// → 4.18, the tuna can 17.35 → 3.64), though 6 of 14 still missed (5 since `tint::MIN_NOISE`;
-/// docs/vision.md, "Camera formats"). A webcam's YUYV frame does not need it: the working image's
+/// → 4.18, the tuna can 17.35 → 3.64), though 6 of 14 still missed (5 since `tint::MIN_NOISE`,
+/// 1 since [`crate::codec`] reads the grid of a frame's colour; docs/vision.md, "Camera formats"). A webcam's YUYV frame does not need it: the working image's
 /// 2x2 blocks hold whole pixel pairs, each pair one colour.
 pub const MIN_CHROMA: f32 = 0.02;
+
+/// The least chroma threshold of a block-coded frame ([`crate::codec`]: JPEG, MJPEG), above
+/// [`MIN_CHROMA`]: the codec quantises the chroma of each block, and its error rings in stripes
+/// across the block (beside the spatula's black end at JPEG quality 90, a column of table 8
+/// working pixels high at chroma 0.021, which the close joined to the object: 10.42 mm).
+/// Measured on the 14 renderings as JPEG frames (docs/vision.md, "Camera formats"): quality 90
+/// 8 → 9 of 14 (the spatula 2.54 mm), 85 7 → 8, 75 6 → 8 (the mustard bottle and the spatula),
+/// 98 and 95 unchanged (13 and 12); 0.0225 gives the same counts, 0.0275 loses the sugar box at
+/// quality 98 (3.06 mm) and 0.03 the bleach cleanser at 90 (7.19 mm).
+pub const BLOCK_CODED_MIN_CHROMA: f32 = 0.025;
 
 /// Chroma a shadow may carry per unit of darkening: shadows are lit by the ambient light only,
 /// whose colour differs slightly from the key light's (measured ≈ 0.07 on the YCB renderings).
@@ -62,7 +72,8 @@ pub const CLOSE_PX: i32 = 5;
 /// The per-pixel thresholds of one image (see the module's documentation).
 #[derive(Debug, Clone, Copy)]
 pub struct PixelRule {
-    /// Chroma threshold `max(median_k + K·σ_k, MIN_CHROMA)` of a lit pixel.
+    /// Chroma threshold `max(median_k + K·σ_k, MIN_CHROMA)` of a lit pixel
+    /// ([`BLOCK_CODED_MIN_CHROMA`] in a block-coded frame).
     pub chroma: f32,
     /// Brightness above which a pixel is object.
     pub bright: f32,
@@ -71,10 +82,16 @@ pub struct PixelRule {
 }
 
 impl PixelRule {
-    /// The thresholds measured on the table of `f`, with the configured `shadow_floor`.
-    pub fn new(f: &Features, shadow_floor: f64) -> Self {
+    /// The thresholds measured on the table of `f`, with the configured `shadow_floor`, for a
+    /// frame that a block codec coded or not (`block_coded`, [`crate::codec::is_block_coded`]).
+    pub fn new(f: &Features, shadow_floor: f64, block_coded: bool) -> Self {
+        let min_chroma = if block_coded {
+            BLOCK_CODED_MIN_CHROMA
+        } else {
+            MIN_CHROMA
+        };
         Self {
-            chroma: ((f.chroma_median + K_SIGMA * f.sigma_chroma) as f32).max(MIN_CHROMA),
+            chroma: ((f.chroma_median + K_SIGMA * f.sigma_chroma) as f32).max(min_chroma),
             bright: (1.0 + K_SIGMA * f.sigma_brightness) as f32,
             dark: shadow_floor as f32,
         }
@@ -404,15 +421,26 @@ mod tests {
     fn the_chroma_threshold_never_falls_below_what_a_camera_resolves() {
         // A typical frame's table: its own spread sets the threshold (0.005 + 6 x 0.003).
         let mut f = Features::of_columns(8, 8, |_| 1.0);
-        let typical = PixelRule::new(&f, 0.45).chroma;
+        let typical = PixelRule::new(&f, 0.45, false).chroma;
         assert!((typical - 0.023).abs() < 1e-6, "{typical}");
         // Chroma shared by pixel pairs or smoothed by a codec: a table with almost no chroma
         // noise keeps the floor, and a faint tint of the table's light is not taken for colour.
         (f.chroma_median, f.sigma_chroma) = (0.002, 0.0018);
-        let smoothed = PixelRule::new(&f, 0.45);
+        let smoothed = PixelRule::new(&f, 0.45, false);
         assert_eq!(smoothed.chroma, MIN_CHROMA);
         assert!(!smoothed.is_object(1.0, 0.015));
-        assert!(smoothed.is_object(1.0, 0.025));
+        assert!(smoothed.is_object(1.0, 0.022));
+        // A block-coded frame's codec rings in its chroma: the higher floor.
+        let coded = PixelRule::new(&f, 0.45, true);
+        assert_eq!(coded.chroma, BLOCK_CODED_MIN_CHROMA);
+        assert!(!coded.is_object(1.0, 0.022));
+        assert!(coded.is_object(1.0, 0.03));
+        // Where the table's own spread sets it, it stays.
+        (f.chroma_median, f.sigma_chroma) = (0.005, 0.004);
+        assert_eq!(
+            PixelRule::new(&f, 0.45, true).chroma,
+            PixelRule::new(&f, 0.45, false).chroma
+        );
     }
 
     #[test]

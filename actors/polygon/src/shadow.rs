@@ -973,7 +973,7 @@ mod tests {
     fn both_shadows_stay_table(rendered: f64) {
         let (mut blob, f, _) = box_and_two_shadows(false, rendered);
         let before = blob.clone();
-        let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
+        let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45, false)).unwrap();
         let dir = lit.shadow_dir.expect("trusted");
         assert!(within(dir, rendered, 1.5), "the rendered light's shadow: {dir:?}");
         assert_eq!(lit.added, 0);
@@ -1006,7 +1006,7 @@ mod tests {
         for rendered in [247.0, 293.0] {
             let (mut blob, f, band) = box_and_two_shadows(true, rendered);
             let before = blob.clone();
-            let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
+            let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45, false)).unwrap();
             assert!(lit.shadow_dir.is_some());
             // Only band pixels join, and of the band's 16 darkened pixels (of its 2 x 12, the
             // others are mixed with the box or the table) at least 14: the key light's shadow,
@@ -1030,7 +1030,7 @@ mod tests {
         // keeps under the tilted camera's resampling.
         for rim in [0.5, 0.66] {
             let (mut blob, f) = rim_scene(|u, _| if u < 12 { rim } else { 1.0 });
-            let rule = PixelRule::new(&f, 0.45);
+            let rule = PixelRule::new(&f, 0.45, false);
             assert!(join_thin_rim(&mut blob, &f, &rule).unwrap() > 0, "rim at {rim}");
             assert_eq!(joined_columns(&blob, 40, 15), 2, "rim at {rim}");
         }
@@ -1038,7 +1038,7 @@ mod tests {
 
     #[test]
     fn a_wide_hard_shadow_and_a_soft_edge_stay_table() {
-        let rule_of = |f: &Features| PixelRule::new(f, 0.45);
+        let rule_of = |f: &Features| PixelRule::new(f, 0.45, false);
         // A hard shadow six pixels wide: sharp, but not thin.
         let (mut blob, f) = rim_scene(|u, _| if u < 16 { 0.55 } else { 1.0 });
         assert_eq!(join_thin_rim(&mut blob, &f, &rule_of(&f)).unwrap(), 0);
@@ -1067,7 +1067,7 @@ mod tests {
             _ => beside.get(u - 10).copied().unwrap_or(1.0),
         });
         let mut blob: Vec<u8> = (0..w * h).map(|i| if i % w < blob_end { 255 } else { 0 }).collect();
-        let removed = trim_penumbra(&mut blob, &f, &PixelRule::new(&f, 0.45)).unwrap();
+        let removed = trim_penumbra(&mut blob, &f, &PixelRule::new(&f, 0.45, false)).unwrap();
         (removed, joined_columns(&blob, w, 10))
     }
 
@@ -1142,7 +1142,7 @@ mod tests {
         };
         let (w, h) = (40, 20);
         let (mut blob, f) = scene(w, h, s);
-        let rule = PixelRule::new(&f, 0.45);
+        let rule = PixelRule::new(&f, 0.45, false);
         let added = join_before_valley(&mut blob, &f, &rule).unwrap();
         assert!(added > 0);
         // The flank joins up to the valley, not beyond it.
@@ -1185,7 +1185,7 @@ mod tests {
         for (i, j) in (2..=10).flat_map(|i| (2..=10).map(move |j| (i, j))) {
             let (dx, dy) = (-0.5 * i as f64, -0.5 * j as f64);
             let (mut blob, f) = square_and_hard_shadow(0.0, dx, dy);
-            let rule = PixelRule::new(&f, 0.45);
+            let rule = PixelRule::new(&f, 0.45, false);
             let added = join_before_valley(&mut blob, &f, &rule).unwrap();
             assert_eq!(added, 0, "shadow shifted by ({dx}, {dy})");
         }
@@ -1201,7 +1201,7 @@ mod tests {
         };
         let (w, h) = (40, 20);
         let (mut blob, f) = scene(w, h, s);
-        let rule = PixelRule::new(&f, 0.45);
+        let rule = PixelRule::new(&f, 0.45, false);
         assert_eq!(join_before_valley(&mut blob, &f, &rule).unwrap(), 0);
     }
 
@@ -1216,7 +1216,7 @@ mod tests {
         };
         let (w, h) = (40, 20);
         let (mut blob, f) = scene(w, h, s);
-        let rule = PixelRule::new(&f, 0.45);
+        let rule = PixelRule::new(&f, 0.45, false);
         assert_eq!(join_before_valley(&mut blob, &f, &rule).unwrap(), 0);
     }
 }

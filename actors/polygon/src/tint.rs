@@ -260,7 +260,7 @@ mod tests {
     ) -> (usize, usize, usize, usize) {
         let model = TableModel::fit(&img, W, H).unwrap();
         let f = Features::compute(&img, &model);
-        let rule = PixelRule::new(&f, 0.45);
+        let rule = PixelRule::new(&f, 0.45, false);
         for (i, &r) in rim.iter().enumerate() {
             assert!(
                 !r || !rule.is_object(f.brightness[i], f.chroma[i]),
