@@ -112,8 +112,14 @@ impl PixelRule {
 }
 
 /// Share of the largest chroma within [`RINGING_PX`] that a pixel's chroma must exceed to be
-/// colour, in a block-coded frame ([`coarse_mask`]).
-pub const RINGING_SHARE: f32 = 0.15;
+/// colour, in a block-coded frame ([`coarse_mask`]). Beside the Windex bottle's dark blue part
+/// (chroma 0.05–0.15) at JPEG quality 90 the codec's halo on the table reached 0.027–0.047, a
+/// third of it, and joined (9.35 mm). Measured on the 14 renderings as JPEG frames (with
+/// [`BLOCK_CODED_MIN_CHROMA`]): 0.15 gave quality 90 9, 85 8 and 75 8 of 14; 0.3 gives 10, 10
+/// and 10 (the Windex bottle 2.11 mm at 90; the strawberry 4.19 → 1.21 and the plate 4.36 → 1.09
+/// mm at 75), 98 and 95 unchanged (13 and 12); 0.25–0.4 give the same counts but for 85 at 0.25
+/// (9), 0.5 loses two at 98.
+pub const RINGING_SHARE: f32 = 0.3;
 
 /// Reach of a codec's chroma ringing, working pixels: a 4:2:0 chroma block, 16 pixels of the
 /// frame ([`coarse_mask`]).
@@ -122,12 +128,13 @@ pub const RINGING_PX: i32 = 8;
 /// The coarse mask (0 or 255), row-major.
 ///
 /// In a block-coded frame (`block_coded`, [`crate::codec`]: JPEG, MJPEG) the codec rings every
-/// saturated object's hue around it, a halo of a few per cent of its chroma reaching up to a
-/// chroma block from its edge (0.02–0.07 beside the banana, whose chroma is about 1, at quality
-/// 90). There a pixel is colour only if its chroma also exceeds [`RINGING_SHARE`] of the largest
-/// within [`RINGING_PX`] (a pale part right beside a saturated one is then left to the other
-/// tests). Applied to every frame, this cost the bleach cleanser's rendering 2.95 → 4.70 mm and
-/// the extra-large clamp tilted 0.82 → 8.09 mm; uncoded frames do not get it.
+/// coloured object's hue around it, a halo reaching up to a chroma block from its edge, a few
+/// per cent of a saturated object's chroma (0.02–0.07 beside the banana, whose chroma is about
+/// 1, at quality 90) and up to a third of a dark one's (see [`RINGING_SHARE`]). There a pixel is
+/// colour only if its chroma also exceeds [`RINGING_SHARE`] of the largest within [`RINGING_PX`]
+/// (a pale part right beside a saturated one is then left to the other tests). Applied to every
+/// frame (at 15 %), this cost the bleach cleanser's rendering 2.95 → 4.70 mm and the extra-large
+/// clamp tilted 0.82 → 8.09 mm; uncoded frames do not get it.
 pub fn coarse_mask(f: &Features, rule: &PixelRule, block_coded: bool) -> Result<Vec<u8>, PolygonError> {
     let floor = if block_coded { Some(ringing_floor(f)?) } else { None };
     let raw: Vec<u8> = f
@@ -441,6 +448,28 @@ mod tests {
             PixelRule::new(&f, 0.45, true).chroma,
             PixelRule::new(&f, 0.45, false).chroma
         );
+    }
+
+    #[test]
+    fn in_a_block_coded_frame_a_halo_of_a_third_of_a_dark_object_s_chroma_is_not_colour() {
+        // A dark blue part (brightness 0.6, chroma 0.12) on columns 0..12; four columns past it
+        // (16..20) the codec's halo on the table, chroma 0.033: over the chroma threshold (0.025),
+        // under RINGING_SHARE of the part's chroma (0.036).
+        let (w, h) = (40, 30);
+        let mut f = Features::of_columns(w, h, |u| if u < 12 { 0.6 } else { 1.0 });
+        for (i, k) in f.chroma.iter_mut().enumerate() {
+            *k = match i % w {
+                0..12 => 0.12,
+                16..20 => 0.033,
+                _ => 0.005,
+            };
+        }
+        let row = |m: &[u8]| -> Vec<usize> { (0..w).filter(|&u| m[15 * w + u] != 0).collect() };
+        let coded = coarse_mask(&f, &PixelRule::new(&f, 0.45, true), true).unwrap();
+        assert_eq!(row(&coded), (0..12).collect::<Vec<_>>());
+        // Uncoded, the same pixels are colour.
+        let uncoded = coarse_mask(&f, &PixelRule::new(&f, 0.45, false), false).unwrap();
+        assert!((16..20).all(|u| uncoded[15 * w + u] != 0));
     }
 
     #[test]

@@ -16,7 +16,7 @@ use polygon::dataset::GroundTruth;
 /// variant, IoU, mm).
 const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[
     // Blocks of the soft shadow beside the black clamp, darkened by the codec's ringing below the
-    // shadow floor, join (0.9728 / 3.65 mm; 0.9613 / 7.91 before segment::BLOCK_CODED_MIN_CHROMA,
+    // shadow floor, join (0.9726 / 3.65 mm; 0.9613 / 7.91 before segment::BLOCK_CODED_MIN_CHROMA,
     // 0.9471 IoU before tint::MIN_NOISE).
     ("051_large_clamp", "JPEG quality 90", 0.96, 4.5),
 ];
