@@ -41,8 +41,8 @@ use std::path::Path;
 /// `Some("a JPEG file")`, `Some("a video file")`, or `None` (PNG and other lossless images, and
 /// device names: a device's stream is judged by its FOURCC, [`FrameSource::lossy_warning`]).
 /// Compression loses colour around the object, and outlines from such frames miss the accuracy
-/// targets on some objects (at JPEG quality 90, 4 of the 14 renderings; docs/vision.md, "Camera
-/// formats"); [`lossy_warning`] says so.
+/// targets on some objects (JPEG quality 90: 4 of the 14 renderings; video is not measured:
+/// docs/vision.md, "Camera formats"); [`lossy_warning`] says so.
 pub fn lossy_format(path: &Path) -> Option<&'static str> {
     let ext = path.extension()?.to_str()?.to_ascii_lowercase();
     match ext.as_str() {
@@ -64,7 +64,8 @@ pub fn lossy_warning(source: &str) -> Option<String> {
 pub(crate) fn lossy_text(what: &str) -> String {
     format!(
         "warning: {what}: lossy compression blurs and rings colour around the object, and outlines from such \
-         frames miss the accuracy targets on some objects; use PNG files or an uncompressed camera stream \
+         frames miss the accuracy targets on some objects (JPEG) or are not measured (video); use PNG files or an \
+         uncompressed camera stream \
          (docs/vision.md, \"Camera formats\")"
     )
 }

@@ -4,7 +4,7 @@
 //! a darker and a brighter exposure, and a slight defocus. Prints, per condition, how many images
 //! meet IoU ≥ 0.95 and Hausdorff ≤ 3 mm and the misses (docs/vision.md, "Camera formats").
 //! A measurement, not a test: these are known gaps. The uncompressed YUYV frame of a webcam and
-//! JPEG quality 90 on the fixtures are enforced by `tests/conditions.rs`.
+//! JPEG quality 95 and 90 on the fixtures are enforced by `tests/conditions.rs`.
 //!
 //! Usage: `cargo run -p polygon --release --example camera_conditions [DIR]`.
 

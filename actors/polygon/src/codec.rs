@@ -23,18 +23,22 @@
 //!
 //! ```text
 //! chroma = max over c ∈ {B − G, R − G} of
-//!          mean |c(8k + 8) − c(8k + 7)| / mean |c(x + 1) − c(x)| over odd x ≢ 7 (mod 8)
+//!          mean |c(8k + 8) − c(8k + 7)| / mean |c(x + 1) − c(x)| over x + 1 even, x + 1 ≢ 0 (mod 8)
 //! ```
+//!
+//! The boundaries are every 8 pixels, as for the brightness: a 4:4:4 chroma block is 8 pixels
+//! wide, and a subsampled one's boundaries (every 16) are among them.
 //!
 //! A frame whose colour was halved across in pixel pairs (a webcam's uncompressed YUYV, 4:2:2)
 //! steps in colour between pairs only, at even columns: compared with all steps, the block
 //! boundaries (even columns too) would read 1.6–2.1 on the YUYV frames of the 14 renderings;
 //! compared with the other even columns, 0.99–1.06 (the renderings themselves 0.99–1.05). JPEG
-//! quality 98 gives 1.41–1.92, quality 95 1.40–5.87, quality 90 1.27–15.4.
+//! quality 98 gives 1.41–1.92, quality 95 1.40–5.87, quality 90 1.27–15.4 (OpenCV's encoder,
+//! 4:2:0); at 4:2:2 and 4:4:4, quality 98 and 95 give 1.35–6.4.
 //!
 //! A frame is taken as block-coded when its luma blockiness exceeds [`BLOCK_CODED`] or its
 //! chroma blockiness [`CHROMA_BLOCK_CODED`]. A frame scaled or warped after coding loses the
-//! grid's alignment and reads as uncoded. The 60 rows of a 640x480 frame cost about 0.05 ms.
+//! grid's alignment and reads as uncoded. The 60 rows of a 640x480 frame cost about 0.06 ms.
 
 /// Luma blockiness above which a frame is taken as block-coded: far above what any uncoded frame
 /// measured (1.06), below JPEG quality 90's least (1.27 on the fixtures, 1.39 on the renderings).
@@ -43,7 +47,8 @@ pub const BLOCK_CODED: f64 = 1.2;
 /// Chroma blockiness above which a frame is taken as block-coded: above what any uncoded frame
 /// measured (the renderings, their variants, YUYV frames and the fixtures: 1.12 at most, the
 /// fixtures' tilted camera, whose warp smooths the steps inside blocks), below the least of JPEG
-/// quality 98 and 95 at 4:2:0, 4:2:2 and 4:4:4 (1.35, quality 98 at 4:2:2).
+/// quality 98 and 95 at 4:2:0, 4:2:2 and 4:4:4 (1.35, quality 98 at 4:2:2). A thin margin on each
+/// side (0.13 and 0.10): the 30 rows a 320x240 frame samples give noisy estimates.
 pub const CHROMA_BLOCK_CODED: f64 = 1.25;
 
 /// Whether the 8-bit BGR frame `bgr` (`width` pixels a row) is block-coded: its luma
@@ -66,7 +71,8 @@ pub struct Blockiness {
 }
 
 /// The [`Blockiness`] of an 8-bit BGR frame `bgr`, `width` pixels a row; each measure 1 for a
-/// frame too small to tell (narrower than two blocks) or without steps.
+/// frame too small to tell (narrower than two blocks) or without steps, and infinite for one
+/// that steps across block boundaries only.
 pub fn blockiness(bgr: &[u8], width: usize) -> Blockiness {
     let flat = Blockiness { luma: 1.0, chroma: 1.0 };
     if width < 16 {
@@ -104,8 +110,10 @@ pub fn blockiness(bgr: &[u8], width: usize) -> Blockiness {
         }
     }
     let ratio = |k: usize, n: u64| {
-        if n_across == 0 || within[k] == 0 {
+        if n_across == 0 || across[k] + within[k] == 0 {
             1.0
+        } else if within[k] == 0 {
+            f64::INFINITY
         } else {
             (across[k] as f64 / n_across as f64) / (within[k] as f64 / n as f64)
         }
@@ -149,6 +157,10 @@ mod tests {
         let flat = Blockiness { luma: 1.0, chroma: 1.0 };
         assert_eq!(blockiness(&frame(|x, y| [noise(x, y); 3])[..3 * 8], 8), flat);
         assert_eq!(blockiness(&frame(|_, _| [128; 3]), 64), flat);
+        // Grey constant inside each block, stepping at its boundaries only: infinitely blocky.
+        let steps = frame(|x, _| [100 + (x / 8 % 2) as u8 * 10; 3]);
+        assert_eq!(blockiness(&steps, 64).luma, f64::INFINITY);
+        assert!(is_block_coded(&steps, 64));
     }
 
     /// Colour noise of one value per horizontal pixel pair (a YUYV frame's 4:2:2 colour), on

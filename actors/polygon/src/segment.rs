@@ -48,8 +48,9 @@ pub const K_SIGMA: f64 = 6.0;
 /// variants' are the same to the byte); the fixtures' Rubik's cube tilted goes from 2.31 to 1.32
 /// mm, and JPEG quality 98 misses by less (the sugar box 14.67 → 8.00 mm, the mustard bottle 20.14
 /// → 4.18, the tuna can 17.35 → 3.64), though 6 of 14 still missed (5 since `tint::MIN_NOISE`,
-/// 1 since [`crate::codec`] reads the grid of a frame's colour; docs/vision.md, "Camera formats"). A webcam's YUYV frame does not need it: the working image's
-/// 2x2 blocks hold whole pixel pairs, each pair one colour.
+/// 1 since [`crate::codec`] reads the grid of a frame's colour; docs/vision.md, "Camera
+/// formats"). A webcam's YUYV frame does not need it: the working image's 2x2 blocks hold whole
+/// pixel pairs, each pair one colour.
 pub const MIN_CHROMA: f32 = 0.02;
 
 /// The least chroma threshold of a block-coded frame ([`crate::codec`]: JPEG, MJPEG), above
@@ -59,7 +60,9 @@ pub const MIN_CHROMA: f32 = 0.02;
 /// Measured on the 14 renderings as JPEG frames (docs/vision.md, "Camera formats"): quality 90
 /// 8 → 9 of 14 (the spatula 2.54 mm), 85 7 → 8, 75 6 → 8 (the mustard bottle and the spatula),
 /// 98 and 95 unchanged (13 and 12); 0.0225 gives the same counts, 0.0275 loses the sugar box at
-/// quality 98 (3.06 mm) and 0.03 the bleach cleanser at 90 (7.19 mm).
+/// quality 98 (3.06 mm), and 0.03 worsens the bleach cleanser at 90 (4.70 → 7.19 mm), though
+/// both gain the Windex bottle at 90 (9.35 → 3.5 mm). (Quality 85 and the other chroma
+/// subsamplings: frames made by Python's OpenCV, measured by `--example accuracy DIR`.)
 pub const BLOCK_CODED_MIN_CHROMA: f32 = 0.025;
 
 /// Chroma a shadow may carry per unit of darkening: shadows are lit by the ambient light only,
