@@ -41,7 +41,7 @@ use std::path::Path;
 /// `Some("a JPEG file")`, `Some("a video file")`, or `None` (PNG and other lossless images, and
 /// device names: a device's stream is judged by its FOURCC, [`FrameSource::lossy_warning`]).
 /// Compression loses colour around the object, and outlines from such frames miss the accuracy
-/// targets on some objects (JPEG quality 90: 4 of the 14 renderings; video is not measured:
+/// targets on some objects (JPEG quality 90: 3 of the 14 renderings; video is not measured:
 /// docs/vision.md, "Camera formats"); [`lossy_warning`] says so.
 pub fn lossy_format(path: &Path) -> Option<&'static str> {
     let ext = path.extension()?.to_str()?.to_ascii_lowercase();

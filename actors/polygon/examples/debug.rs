@@ -51,11 +51,7 @@ fn main() -> anyhow::Result<()> {
         .collect();
     let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &t)?;
     imgcodecs::imwrite(format!("/tmp/dbg_{name}_t.png").as_str(), &m, &Vector::new())?;
-    let coarse = polygon::segment::coarse_mask(
-        &f,
-        &polygon::segment::PixelRule::new(&f, 0.45, block_coded),
-        block_coded,
-    )?;
+    let coarse = polygon::segment::coarse_mask(&f, &polygon::segment::PixelRule::new(&f, 0.45, block_coded))?;
     let m = opencv::core::Mat::new_rows_cols_with_data(bgr.height as i32, bgr.width as i32, &coarse)?;
     imgcodecs::imwrite(format!("/tmp/dbg_{name}_coarse.png"), &m, &Vector::new())?;
     let s: Vec<u8> = f

@@ -160,7 +160,7 @@ impl Polygonizer {
         let feats = Features::compute(data, &model);
         lap("features");
         let rule = crate::segment::PixelRule::new(&feats, self.cfg.shadow_floor, block_coded);
-        let coarse = crate::segment::coarse_mask(&feats, &rule, block_coded)?;
+        let coarse = crate::segment::coarse_mask(&feats, &rule)?;
         lap("segment");
         // Working pixel (u, v) is centred on (2u + 0.5, 2v + 0.5) of the frame.
         let to_full = Homography([2.0, 0.0, 0.5, 0.0, 2.0, 0.5, 0.0, 0.0, 1.0]);

@@ -82,6 +82,9 @@ pub struct PixelRule {
     pub bright: f32,
     /// Brightness below which a pixel is object (`shadow_floor`).
     pub dark: f32,
+    /// Whether a block codec coded the frame ([`crate::codec::is_block_coded`]): then colour must
+    /// also stand out of the codec's ringing ([`coarse_mask`], [`crate::tint`]).
+    pub block_coded: bool,
 }
 
 impl PixelRule {
@@ -97,6 +100,7 @@ impl PixelRule {
             chroma: ((f.chroma_median + K_SIGMA * f.sigma_chroma) as f32).max(min_chroma),
             bright: (1.0 + K_SIGMA * f.sigma_brightness) as f32,
             dark: shadow_floor as f32,
+            block_coded,
         }
     }
 
@@ -130,7 +134,7 @@ pub const RINGING_PX: i32 = 8;
 
 /// The coarse mask (0 or 255), row-major.
 ///
-/// In a block-coded frame (`block_coded`, [`crate::codec`]: JPEG, MJPEG) the codec rings every
+/// In a block-coded frame (`rule.block_coded`, [`crate::codec`]: JPEG, MJPEG) the codec rings every
 /// coloured object's hue around it, a halo reaching up to a chroma block from its edge, a few
 /// per cent of a saturated object's chroma (0.02–0.07 beside the banana, whose chroma is about
 /// 1, at quality 90) and up to a third of a dark one's (see [`RINGING_SHARE`]). There a pixel is
@@ -138,8 +142,12 @@ pub const RINGING_PX: i32 = 8;
 /// (a pale part right beside a saturated one is then left to the other tests). Applied to every
 /// frame (at 15 %), this cost the bleach cleanser's rendering 2.95 → 4.70 mm and the extra-large
 /// clamp tilted 0.82 → 8.09 mm; uncoded frames do not get it.
-pub fn coarse_mask(f: &Features, rule: &PixelRule, block_coded: bool) -> Result<Vec<u8>, PolygonError> {
-    let floor = if block_coded { Some(ringing_floor(f)?) } else { None };
+pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonError> {
+    let floor = if rule.block_coded {
+        Some(ringing_floor(f)?)
+    } else {
+        None
+    };
     let raw: Vec<u8> = f
         .chroma
         .iter()
@@ -468,10 +476,10 @@ mod tests {
             };
         }
         let row = |m: &[u8]| -> Vec<usize> { (0..w).filter(|&u| m[15 * w + u] != 0).collect() };
-        let coded = coarse_mask(&f, &PixelRule::new(&f, 0.45, true), true).unwrap();
+        let coded = coarse_mask(&f, &PixelRule::new(&f, 0.45, true)).unwrap();
         assert_eq!(row(&coded), (0..12).collect::<Vec<_>>());
         // Uncoded, the same pixels are colour.
-        let uncoded = coarse_mask(&f, &PixelRule::new(&f, 0.45, false), false).unwrap();
+        let uncoded = coarse_mask(&f, &PixelRule::new(&f, 0.45, false)).unwrap();
         assert!((16..20).all(|u| uncoded[15 * w + u] != 0));
     }
 

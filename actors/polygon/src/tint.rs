@@ -85,6 +85,15 @@ pub const OWN_TINT_SIGMA: f32 = 2.0;
 /// (7.91 mm).
 pub const MIN_NOISE: f32 = 0.0035;
 
+/// The floor on `σ` in a block-coded frame ([`crate::segment::PixelRule::block_coded`]), above
+/// [`MIN_NOISE`]: the codec's chroma ringing in a soft shadow beside the black large clamp at JPEG
+/// quality 90 carried the clamp's tint by more than `OWN_TINT_SIGMA` · [`MIN_NOISE`], and two
+/// columns of that shadow joined (3.60 mm; the fixtures' crop of it 3.65 mm, their known gap).
+/// Measured on the 14 renderings as JPEG frames: quality 95 12 → 13 of 14, 90 10 → 11, 75 10 →
+/// 11, 98 unchanged (13); the fixtures' large clamp at 90 3.65 → 0.99 mm. 0.006–0.008 give the
+/// same counts; 0.005 and 0.009 lose one each.
+pub const BLOCK_CODED_MIN_NOISE: f32 = 0.007;
+
 /// Mean chroma magnitude of the object's pixels near a candidate above which the object is
 /// coloured there, not grey.
 pub const MAX_TINT: f32 = 0.1;
@@ -163,7 +172,12 @@ pub fn join_own_tint(
     } else {
         [0.0; 3]
     };
-    let sigma = ((f.chroma_median / 1.1774) as f32).max(MIN_NOISE);
+    let floor = if rule.block_coded {
+        BLOCK_CODED_MIN_NOISE
+    } else {
+        MIN_NOISE
+    };
+    let sigma = ((f.chroma_median / 1.1774) as f32).max(floor);
     let mut grown = vec![0u8; rw * rh];
     let mut any = false;
     for &j in &candidates {

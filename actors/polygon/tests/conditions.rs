@@ -13,13 +13,9 @@ use polygon::dataset::GroundTruth;
 
 /// Variants on which the pipeline does not yet meet the targets (docs/vision.md, "Camera
 /// formats"), with the bounds they must still meet so that a regression is caught: (object,
-/// variant, IoU, mm).
-const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[
-    // Blocks of the soft shadow beside the black clamp, darkened by the codec's ringing below the
-    // shadow floor, join (0.9726 / 3.65 mm; 0.9613 / 7.91 before segment::BLOCK_CODED_MIN_CHROMA,
-    // 0.9471 IoU before tint::MIN_NOISE).
-    ("051_large_clamp", "JPEG quality 90", 0.96, 4.5),
-];
+/// variant, IoU, mm). None since `tint::BLOCK_CODED_MIN_NOISE`; the large clamp's JPEG quality 90
+/// was one (0.9726 / 3.65 mm, 0.9613 / 7.91 before `segment::BLOCK_CODED_MIN_CHROMA`).
+const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[];
 
 /// Score one variant; a miss is pushed to `fails` (all variants are scored before failing).
 fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec<String>) {
