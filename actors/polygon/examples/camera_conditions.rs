@@ -48,20 +48,18 @@ fn defocused(img: &Mat, sigma: f64) -> anyhow::Result<Mat> {
     Ok(out)
 }
 
-type Condition = (&'static str, Box<dyn Fn(&Mat) -> anyhow::Result<Mat>>);
+type Condition = (String, Box<dyn Fn(&Mat) -> anyhow::Result<Mat>>);
 
 fn main() -> anyhow::Result<()> {
     let set = common::image_set_from_args()?;
-    let conditions: Vec<Condition> = vec![
-        ("JPEG quality 98", Box::new(|m| Ok(jpeg(m, 98)?))),
-        ("JPEG quality 95", Box::new(|m| Ok(jpeg(m, 95)?))),
-        ("JPEG quality 90", Box::new(|m| Ok(jpeg(m, 90)?))),
-        ("JPEG quality 75", Box::new(|m| Ok(jpeg(m, 75)?))),
-        ("sensor noise 4 grey levels", Box::new(|m| noisy(m, 4.0))),
-        ("exposure x0.7", Box::new(|m| exposed(m, 0.7))),
-        ("exposure x1.25", Box::new(|m| exposed(m, 1.25))),
-        ("defocus 0.8 px", Box::new(|m| defocused(m, 0.8))),
-    ];
+    let mut conditions: Vec<Condition> = Vec::new();
+    for q in [98, 95, 90, 75] {
+        conditions.push((format!("JPEG quality {q}"), Box::new(move |m| Ok(jpeg(m, q)?))));
+    }
+    conditions.push(("sensor noise 4 grey levels".into(), Box::new(|m| noisy(m, 4.0))));
+    conditions.push(("exposure x0.7".into(), Box::new(|m| exposed(m, 0.7))));
+    conditions.push(("exposure x1.25".into(), Box::new(|m| exposed(m, 1.25))));
+    conditions.push(("defocus 0.8 px".into(), Box::new(|m| defocused(m, 0.8))));
     // Each image read once, each condition made from it.
     let images = set
         .iter()

@@ -82,11 +82,11 @@ pub fn blockiness(bgr: &[u8], width: usize) -> Blockiness {
     // channel sum, then B − G and R − G.
     let (mut across, mut within) = ([0u64; 3], [0u64; 3]);
     let (mut n_across, mut n_within, mut n_within_even) = (0u64, 0u64, 0u64);
+    let value = |px: &[u8]| {
+        let (b, g, r) = (px[0] as i32, px[1] as i32, px[2] as i32);
+        [b + g + r, b - g, r - g]
+    };
     for row in bgr.chunks_exact(3 * width).step_by(ROW_STEP) {
-        let value = |px: &[u8]| {
-            let (b, g, r) = (px[0] as i32, px[1] as i32, px[2] as i32);
-            [b + g + r, b - g, r - g]
-        };
         let mut prev = value(&row[..3]);
         for (x, px) in row.chunks_exact(3).enumerate().skip(1) {
             let now = value(px);

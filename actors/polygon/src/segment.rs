@@ -82,24 +82,32 @@ pub struct PixelRule {
     pub bright: f32,
     /// Brightness below which a pixel is object (`shadow_floor`).
     pub dark: f32,
+    /// The tint rule's unit of chroma noise along one direction ([`crate::tint`]):
+    /// `σ = median_k / 1.1774` on the table (the Rayleigh median of two-dimensional Gaussian
+    /// noise), at least [`crate::tint::MIN_NOISE`] ([`crate::tint::BLOCK_CODED_MIN_NOISE`] in a
+    /// block-coded frame).
+    pub tint_noise: f32,
     /// Whether a block codec coded the frame ([`crate::codec::is_block_coded`]): then colour must
-    /// also stand out of the codec's ringing ([`coarse_mask`], [`crate::tint`]).
+    /// also stand out of the codec's ringing ([`coarse_mask`]).
     pub block_coded: bool,
 }
 
 impl PixelRule {
     /// The thresholds measured on the table of `f`, with the configured `shadow_floor`, for a
     /// frame that a block codec coded or not (`block_coded`, [`crate::codec::is_block_coded`]).
+    /// The floors that guard against a codec taking the table's chroma noise away are chosen here,
+    /// once for every rule.
     pub fn new(f: &Features, shadow_floor: f64, block_coded: bool) -> Self {
-        let min_chroma = if block_coded {
-            BLOCK_CODED_MIN_CHROMA
+        let (min_chroma, min_tint_noise) = if block_coded {
+            (BLOCK_CODED_MIN_CHROMA, crate::tint::BLOCK_CODED_MIN_NOISE)
         } else {
-            MIN_CHROMA
+            (MIN_CHROMA, crate::tint::MIN_NOISE)
         };
         Self {
             chroma: ((f.chroma_median + K_SIGMA * f.sigma_chroma) as f32).max(min_chroma),
             bright: (1.0 + K_SIGMA * f.sigma_brightness) as f32,
             dark: shadow_floor as f32,
+            tint_noise: ((f.chroma_median / 1.1774) as f32).max(min_tint_noise),
             block_coded,
         }
     }

@@ -23,8 +23,8 @@
 //! joins when the part of its chroma no shadow explains, projected on the object's direction,
 //! `(c − (1 − s)·t) · u/|u|`, exceeds [`TINT_SIGMA`] times the table's chroma noise along one
 //! direction (`σ = median k / 1.1774` on the table, the Rayleigh median of two-dimensional Gaussian
-//! noise, at least [`MIN_NOISE`]), and so does `|u|`. The projection is signed, so the noise adds
-//! its spread, not its length. Its own chroma along that direction, `c · u/|u|`, must also exceed
+//! noise, at least [`MIN_NOISE`]: [`crate::segment::PixelRule::tint_noise`]), and so does `|u|`.
+//! The projection is signed, so the noise adds its spread, not its length. Its own chroma along that direction, `c · u/|u|`, must also exceed
 //! [`OWN_TINT_SIGMA`]` · σ`: taking the shadows' tint off tells how much of a pixel's chroma no
 //! shadow explains, but cannot give a neutral pixel the object's tint (a neutral pixel beside
 //! shadows tinted against the object is the shadow of another light, not a tinted part). Only where
@@ -85,7 +85,7 @@ pub const OWN_TINT_SIGMA: f32 = 2.0;
 /// (7.91 mm).
 pub const MIN_NOISE: f32 = 0.0035;
 
-/// The floor on `σ` in a block-coded frame ([`crate::segment::PixelRule::block_coded`]), above
+/// The floor on `σ` in a block-coded frame (chosen by [`crate::segment::PixelRule::new`]), above
 /// [`MIN_NOISE`]: the codec's chroma ringing in a soft shadow beside the black large clamp at JPEG
 /// quality 90 carried the clamp's tint by more than `OWN_TINT_SIGMA` · [`MIN_NOISE`], and two
 /// columns of that shadow joined (3.60 mm; the fixtures' crop of it 3.65 mm, their known gap).
@@ -172,12 +172,7 @@ pub fn join_own_tint(
     } else {
         [0.0; 3]
     };
-    let floor = if rule.block_coded {
-        BLOCK_CODED_MIN_NOISE
-    } else {
-        MIN_NOISE
-    };
-    let sigma = ((f.chroma_median / 1.1774) as f32).max(floor);
+    let sigma = rule.tint_noise;
     let mut grown = vec![0u8; rw * rh];
     let mut any = false;
     for &j in &candidates {

@@ -11,13 +11,10 @@ use opencv::prelude::*;
 use polygon::Homography;
 use polygon::dataset::GroundTruth;
 
-/// Variants on which the pipeline does not yet meet the targets (docs/vision.md, "Camera
-/// formats"), with the bounds they must still meet so that a regression is caught: (object,
-/// variant, IoU, mm). None since `tint::BLOCK_CODED_MIN_NOISE`; the large clamp's JPEG quality 90
-/// was one (0.9726 / 3.65 mm, 0.9613 / 7.91 before `segment::BLOCK_CODED_MIN_CHROMA`).
-const KNOWN_GAPS: &[(&str, &str, f64, f64)] = &[];
-
-/// Score one variant; a miss is pushed to `fails` (all variants are scored before failing).
+/// Score one variant against the targets; a miss is pushed to `fails` (all variants are scored
+/// before failing). Every variant meets them: the last known gap, the large clamp's JPEG quality
+/// 90 (0.9726 / 3.65 mm, 0.9613 / 7.91 before `segment::BLOCK_CODED_MIN_CHROMA`), closed with
+/// `tint::BLOCK_CODED_MIN_NOISE`, and its list of regression bounds went with it.
 fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec<String>) {
     let out = match run(img, h) {
         Ok(o) => o,
@@ -37,13 +34,9 @@ fn check(gt: &GroundTruth, img: &Mat, h: Homography, what: &str, fails: &mut Vec
         )
         .unwrap();
     }
-    let (min_iou, max_hd) = KNOWN_GAPS
-        .iter()
-        .find(|k| k.0 == gt.name && k.1 == what)
-        .map_or((MIN_IOU, MAX_HAUSDORFF_MM), |k| (k.2, k.3));
-    if iou < min_iou || hd > max_hd {
+    if iou < MIN_IOU || hd > MAX_HAUSDORFF_MM {
         fails.push(format!(
-            "{} {what}: IoU {iou:.4} (min {min_iou}), Hausdorff {hd:.2} mm (max {max_hd})",
+            "{} {what}: IoU {iou:.4} (min {MIN_IOU}), Hausdorff {hd:.2} mm (max {MAX_HAUSDORFF_MM})",
             gt.name
         ));
     }
