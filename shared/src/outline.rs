@@ -392,31 +392,65 @@ fn segments_meet(p1: [f64; 2], p2: [f64; 2], q1: [f64; 2], q2: [f64; 2], eps: f6
         || (s4 == 0 && on(p1, p2, q2))
 }
 
-/// The first pair of edges that meet other than at their shared vertex, if any. O(n²),
-/// fine for the few hundred vertices of a vision contour.
+/// The first pair of edges that meet other than at their shared vertex, if any: the least
+/// `(i, j)`, edge `i` before edge `j` (an edge doubling back over its successor, the pair `(i,
+/// i + 1)`, before any other pair of edge `i`).
+///
+/// Two edges can meet only if their bounding boxes overlap (grown by [`BOX_SLACK_MM`], more than
+/// the `1e-12` mm slack of the collinear case), so the pairs are found by a sweep along x: the
+/// edges in order of their boxes' least x, each tested against the earlier ones whose box still
+/// reaches that x and overlaps its own in y. That is O(n log n) plus the pairs tested (a few per
+/// edge on a contour, instead of all n² / 2: the self-crossing 600-vertex rings that the vision
+/// pipeline's simplification meets took 0.2 ms each to reject), and finds the same pair.
 fn first_self_intersection(v: &[[f64; 2]]) -> Option<(usize, usize)> {
     let n = v.len();
     let scale = v.iter().flat_map(|p| [p[0].abs(), p[1].abs()]).fold(1.0, f64::max);
     let eps = 1e-12 * scale * scale;
-    for i in 0..n {
-        let (a, b) = (v[i], v[(i + 1) % n]);
-        // Neighbour doubling back: the next edge runs back along this one.
-        let c = v[(i + 2) % n];
+    let edge = |i: usize| (v[i], v[(i + 1) % n]);
+    // Neighbour doubling back: the next edge runs back along this one.
+    let doubling_back = (0..n).find(|&i| {
+        let ((a, b), c) = (edge(i), v[(i + 2) % n]);
         let (ux, uy, wx, wy) = (b[0] - a[0], b[1] - a[1], c[0] - b[0], c[1] - b[1]);
-        if (ux * wy - uy * wx).abs() <= eps && ux * wx + uy * wy < 0.0 {
-            return Some((i, (i + 1) % n));
-        }
-        for j in i + 2..n {
-            if i == 0 && j == n - 1 {
-                continue; // adjacent through the closing vertex
+        (ux * wy - uy * wx).abs() <= eps && ux * wx + uy * wy < 0.0
+    });
+    // The least pair found so far, as (i, j) with j = i + 1 for a doubling back.
+    let mut first = doubling_back.map(|i| (i, i + 1));
+    let boxes: Vec<[f64; 4]> = (0..n)
+        .map(|i| {
+            let (a, b) = edge(i);
+            [
+                a[0].min(b[0]) - BOX_SLACK_MM,
+                a[0].max(b[0]) + BOX_SLACK_MM,
+                a[1].min(b[1]) - BOX_SLACK_MM,
+                a[1].max(b[1]) + BOX_SLACK_MM,
+            ]
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_unstable_by(|&a, &b| boxes[a][0].total_cmp(&boxes[b][0]));
+    let mut active: Vec<usize> = Vec::new();
+    for &k in &order {
+        let bk = boxes[k];
+        active.retain(|&e| boxes[e][1] >= bk[0]);
+        for &e in &active {
+            let (i, j) = (e.min(k), e.max(k));
+            let adjacent = j == i + 1 || (i == 0 && j == n - 1);
+            if adjacent || first.is_some_and(|f| f <= (i, j)) || boxes[e][3] < bk[2] || bk[3] < boxes[e][2] {
+                continue;
             }
-            if segments_meet(a, b, v[j], v[(j + 1) % n], eps) {
-                return Some((i, j));
+            let ((a, b), (c, d)) = (edge(i), edge(j));
+            if segments_meet(a, b, c, d, eps) {
+                first = Some((i, j));
             }
         }
+        active.push(k);
     }
-    None
+    first.map(|(i, j)| (i, j % n))
 }
+
+/// How much [`first_self_intersection`] grows each edge's bounding box, mm: edges whose boxes
+/// are further apart cannot meet.
+const BOX_SLACK_MM: f64 = 1e-9;
 
 #[cfg(test)]
 mod tests {
@@ -584,8 +618,44 @@ mod tests {
             .sum()
     }
 
+    /// The reference for [`first_self_intersection`]: every pair of edges tested, in order.
+    fn first_self_intersection_of_all_pairs(v: &[[f64; 2]]) -> Option<(usize, usize)> {
+        let n = v.len();
+        let scale = v.iter().flat_map(|p| [p[0].abs(), p[1].abs()]).fold(1.0, f64::max);
+        let eps = 1e-12 * scale * scale;
+        for i in 0..n {
+            let (a, b, c) = (v[i], v[(i + 1) % n], v[(i + 2) % n]);
+            let (ux, uy, wx, wy) = (b[0] - a[0], b[1] - a[1], c[0] - b[0], c[1] - b[1]);
+            if (ux * wy - uy * wx).abs() <= eps && ux * wx + uy * wy < 0.0 {
+                return Some((i, (i + 1) % n));
+            }
+            for j in i + 2..n {
+                if !(i == 0 && j == n - 1) && segments_meet(a, b, v[j], v[(j + 1) % n], eps) {
+                    return Some((i, j));
+                }
+            }
+        }
+        None
+    }
+
+    /// Random rings that often cross, touch or run along themselves: vertices on a small
+    /// integer grid (collinear edges, vertices on edges, repeated vertices), or anywhere.
+    fn tangled() -> impl Strategy<Value = Vec<[f64; 2]>> {
+        prop_oneof![
+            prop::collection::vec((0..6i32, 0..6i32), 3..40)
+                .prop_map(|v| v.into_iter().map(|(x, y)| [x as f64 * 10.0, y as f64 * 10.0]).collect()),
+            prop::collection::vec((-50.0..50.0f64, -50.0..50.0f64), 3..60)
+                .prop_map(|v| v.into_iter().map(|(x, y)| [x, y]).collect()),
+        ]
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn the_sweep_finds_the_first_pair_that_meets(v in prop_oneof![tangled(), star(), convex()]) {
+            prop_assert_eq!(first_self_intersection(&v), first_self_intersection_of_all_pairs(&v));
+        }
 
         #[test]
         fn convex_offset_obeys_steiner(v in convex(), r in 1.0..20.0f64) {

@@ -1,5 +1,6 @@
-//! Small polygon helpers in table millimetres: area, orientation, simplicity, repair of a
-//! self-crossing ring, Douglas–Peucker.
+//! Small polygon helpers in table millimetres: area, orientation, normals, repair of a
+//! self-crossing ring, Douglas–Peucker. (Whether a ring is a valid outline is the cell's one
+//! rule, [`shared::Outline::new`].)
 
 use crate::PolygonError;
 use crate::error::cv;
@@ -31,32 +32,6 @@ pub fn outward_normals(ring: &[[f64; 2]]) -> Vec<Option<[f64; 2]>> {
             (len >= 1e-9).then(|| [sign * ty / len, -sign * tx / len])
         })
         .collect()
-}
-
-fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-}
-
-fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
-    let (d1, d2) = (cross(c, d, a), cross(c, d, b));
-    let (d3, d4) = (cross(a, b, c), cross(a, b, d));
-    ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
-}
-
-/// Whether no two non-adjacent edges of the ring cross (O(n²); rings here have ≲ 500 vertices).
-pub fn is_simple(p: &[[f64; 2]]) -> bool {
-    let n = p.len();
-    for i in 0..n {
-        for j in i + 2..n {
-            if i == 0 && j == n - 1 {
-                continue;
-            }
-            if segments_cross(p[i], p[(i + 1) % n], p[j], p[(j + 1) % n]) {
-                return false;
-            }
-        }
-    }
-    true
 }
 
 /// The largest part of a ring that crosses itself: the ring resolved by the non-zero fill rule
@@ -118,14 +93,11 @@ mod tests {
     }
 
     #[test]
-    fn square_area_orientation_simplicity() {
+    fn square_area_orientation() {
         let sq = vec![[0.0, 0.0], [0.0, 10.0], [10.0, 10.0], [10.0, 0.0]];
         assert_eq!(signed_area(&sq), -100.0);
         let ccw = to_ccw(sq);
         assert_eq!(signed_area(&ccw), 100.0);
-        assert!(is_simple(&ccw));
-        let bow = vec![[0.0, 0.0], [10.0, 10.0], [10.0, 0.0], [0.0, 10.0]];
-        assert!(!is_simple(&bow));
     }
 
     #[test]
@@ -144,9 +116,9 @@ mod tests {
             [10.0, 10.0],
             [0.0, 10.0],
         ];
-        assert!(!is_simple(&ring));
+        assert!(shared::Outline::new(ring.clone()).is_err());
         let part = largest_simple_part(&ring).unwrap();
-        assert!(is_simple(&part), "{part:?}");
+        assert!(shared::Outline::new(part.clone()).is_ok(), "{part:?}");
         assert!(signed_area(&part) > 0.0);
         // The square plus the triangle up to the crossing at (11, 5): 100 + 1.
         assert!((signed_area(&part) - 101.0).abs() < 1e-9, "{}", signed_area(&part));

@@ -17,7 +17,7 @@
 //!    part).
 
 use crate::error::cv;
-use crate::geometry::{douglas_peucker, is_simple, signed_area, to_ccw};
+use crate::geometry::{douglas_peucker, signed_area};
 use crate::{Bgr, Blob, Features, Homography, PolygonError, TableModel};
 use opencv::prelude::*;
 use serde::Serialize;
@@ -220,7 +220,9 @@ impl Polygonizer {
 }
 
 /// Douglas–Peucker with `tolerance_mm` on the table, counter-clockwise, halving the tolerance
-/// until the result is simple; a contour that crosses itself even so (a one-pixel neck whose
+/// until the result is a valid outline (the cell's one rule, [`shared::Outline::new`]: no two
+/// edges cross, touch or run along each other, no repeated vertex, at least 1 mm², so that
+/// `cellctl grasp` accepts it); a contour that crosses itself even so (a one-pixel neck whose
 /// sides the sub-pixel step moved past each other) is resolved to its largest simple part
 /// ([`crate::geometry::largest_simple_part`]) and simplified again.
 fn simplify(ring_mm: &[[f64; 2]], tolerance_mm: f64) -> Result<Vec<[f64; 2]>, PolygonError> {
@@ -231,20 +233,19 @@ fn simplify(ring_mm: &[[f64; 2]], tolerance_mm: f64) -> Result<Vec<[f64; 2]>, Po
         .ok_or_else(|| PolygonError::Degenerate("the outline encloses no area".into()))?;
     simple_at_some_tolerance(&part, tolerance_mm)?.ok_or_else(|| {
         PolygonError::Degenerate(format!(
-            "the outline's largest simple part ({} vertices) is not simple after simplification",
+            "the outline's largest simple part ({} vertices) is not a valid outline after simplification",
             part.len()
         ))
     })
 }
 
 /// Douglas–Peucker of `ring` at `tolerance`, halved down to [`MIN_TOLERANCE_MM`] until the
-/// result is a simple ring of at least 3 vertices (counter-clockwise); `None` if none is.
+/// result is a valid outline ([`shared::Outline::new`]), counter-clockwise; `None` if none is.
 fn simple_at_some_tolerance(ring: &[[f64; 2]], tolerance: f64) -> Result<Option<Vec<[f64; 2]>>, PolygonError> {
     let mut tol = tolerance;
     loop {
-        let s = to_ccw(douglas_peucker(ring, tol)?);
-        if s.len() >= 3 && is_simple(&s) {
-            return Ok(Some(s));
+        if let Ok(outline) = shared::Outline::new(douglas_peucker(ring, tol)?) {
+            return Ok(Some(outline.into()));
         }
         if tol < MIN_TOLERANCE_MM {
             return Ok(None);
