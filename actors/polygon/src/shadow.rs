@@ -248,36 +248,45 @@ impl Window {
 
     /// Add to `blob` the window pixels marked in `grown` (`w x h`, non-zero = candidate)
     /// that connect to the blob through candidates (8-connected); how many were added.
-    pub(crate) fn join_connected(
-        &self,
-        blob: &mut [u8],
-        width: usize,
-        mut grown: Vec<u8>,
-    ) -> Result<usize, PolygonError> {
+    ///
+    /// A flood through the candidates from those beside the blob (8-neighbours of a blob
+    /// pixel): the candidates of the blob's 8-connected component, without labelling the
+    /// window (the blob is one component: the blob choice keeps one, and the joins add only
+    /// what connects to it).
+    pub(crate) fn join_connected(&self, blob: &mut [u8], width: usize, mut grown: Vec<u8>) -> usize {
+        let (w, h) = (self.w, self.h);
+        let neighbours = |j: usize| {
+            let (u, v) = ((j % w) as isize, (j / w) as isize);
+            (-1isize..=1)
+                .flat_map(move |dv| (-1isize..=1).map(move |du| (u + du, v + dv)))
+                .filter(move |&(x, y)| (x, y) != (u, v))
+                .filter_map(|(x, y)| self.index(x, y))
+        };
+        // A candidate is taken (its mark cleared) when it is first pushed.
         for (g, &o) in grown.iter_mut().zip(&self.outside) {
             if o == 0 {
-                *g = 255;
+                *g = 0;
             }
         }
-        let gm = mask_to_mat(&grown, self.w, self.h)?;
-        let mut labels = Mat::default();
-        imgproc::connected_components(&gm, &mut labels, 8, opencv::core::CV_32S).map_err(cv("components"))?;
-        let lab = labels.data_typed::<i32>().map_err(cv("components"))?;
-        // The blob is one 8-connected component: any of its pixels names it.
-        let Some(blob_label) = self.outside.iter().position(|&o| o == 0).map(|i| lab[i]) else {
-            return Ok(0);
-        };
+        let mut stack: Vec<usize> = Vec::new();
+        for j in 0..w * h {
+            if grown[j] != 0 && neighbours(j).any(|k| self.outside[k] == 0) {
+                grown[j] = 0;
+                stack.push(j);
+            }
+        }
         let mut added = 0;
-        for v in 0..self.h {
-            for u in 0..self.w {
-                let j = v * self.w + u;
-                if self.outside[j] != 0 && grown[j] != 0 && lab[j] == blob_label {
-                    blob[self.at(u, v, width)] = 255;
-                    added += 1;
+        while let Some(j) = stack.pop() {
+            blob[self.at(j % w, j / w, width)] = 255;
+            added += 1;
+            for k in neighbours(j) {
+                if grown[k] != 0 {
+                    grown[k] = 0;
+                    stack.push(k);
                 }
             }
         }
-        Ok(added)
+        added
     }
 }
 
@@ -370,7 +379,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         second_shadow,
         added: 0,
     };
-    lit.added = win.join_connected(blob, w, grown)?;
+    lit.added = win.join_connected(blob, w, grown);
     Ok(lit)
 }
 
@@ -585,7 +594,7 @@ pub fn join_before_valley(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Re
             }
         }
     }
-    win.join_connected(blob, w, grown)
+    Ok(win.join_connected(blob, w, grown))
 }
 
 /// How far from the blob (working pixels) a thin grey rim may reach ([`join_thin_rim`]).
@@ -679,7 +688,7 @@ pub fn join_thin_rim(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
             *g = 0;
         }
     }
-    win.join_connected(blob, w, grown)
+    Ok(win.join_connected(blob, w, grown))
 }
 
 /// Longest climb (working pixels) from a shadow's darkest line to the table ([`trim_penumbra`]).

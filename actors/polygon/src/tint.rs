@@ -200,7 +200,7 @@ pub fn join_own_tint(
     if !any {
         return Ok(0);
     }
-    win.join_connected(blob, w, grown)
+    Ok(win.join_connected(blob, w, grown))
 }
 
 #[cfg(test)]
