@@ -3,7 +3,7 @@
 use crate::PolygonError;
 use crate::error::cv;
 use opencv::boxed_ref::BoxedRef;
-use opencv::core::{CV_8UC1, Mat, Point, Rect, Scalar, Size, Vec3b, Vector};
+use opencv::core::{Mat, Point, Rect, Size, ToInputArray, Vec3b, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -78,7 +78,7 @@ pub(crate) fn half(m: &impl MatTraitConst) -> Result<Mat, PolygonError> {
 /// A one-channel 8-bit mask as a `Mat` from bytes (0 or 255).
 /// The largest external contour of a binary image, every pixel of it (no chain
 /// approximation), or `Degenerate` with `what` when the image has none.
-pub(crate) fn largest_contour(bin: &Mat, what: &str) -> Result<Vector<Point>, PolygonError> {
+pub(crate) fn largest_contour(bin: &impl ToInputArray, what: &str) -> Result<Vector<Point>, PolygonError> {
     let mut contours: Vector<Vector<Point>> = Vector::new();
     imgproc::find_contours(
         bin,
@@ -99,11 +99,16 @@ pub(crate) fn largest_contour(bin: &Mat, what: &str) -> Result<Vector<Point>, Po
         .ok_or_else(|| PolygonError::Degenerate(format!("{what} has no contour")))
 }
 
-pub(crate) fn mask_to_mat(mask: &[u8], width: usize, height: usize) -> Result<Mat, PolygonError> {
-    let mut m =
-        Mat::new_rows_cols_with_default(height as i32, width as i32, CV_8UC1, Scalar::all(0.0)).map_err(cv("mask"))?;
-    m.data_bytes_mut().map_err(cv("mask"))?.copy_from_slice(mask);
-    Ok(m)
+/// The `width x height` mask (one byte a pixel, row-major) as a one-channel 8-bit `Mat` that
+/// borrows its bytes (no copy: OpenCV reads them in place).
+pub(crate) fn mask_to_mat(mask: &[u8], width: usize, height: usize) -> Result<BoxedRef<'_, Mat>, PolygonError> {
+    if mask.len() != width * height {
+        return Err(PolygonError::BadImage(format!(
+            "a mask of {} bytes is not {width}x{height}",
+            mask.len()
+        )));
+    }
+    Mat::new_rows_cols_with_data(height as i32, width as i32, mask).map_err(cv("mask"))
 }
 
 /// The bytes of a continuous one-channel 8-bit `Mat`.

@@ -30,7 +30,7 @@ use crate::Features;
 use crate::PolygonError;
 use crate::error::cv;
 use crate::image::{mask_to_mat, mat_bytes};
-use opencv::core::{BORDER_CONSTANT, Mat, Point, Scalar, Size};
+use opencv::core::{BORDER_CONSTANT, Mat, Point, Scalar, Size, ToInputArray};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -171,9 +171,9 @@ pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonErr
         })
         .collect();
     let raw = add_texture(raw, f)?;
-    let closed = mask_to_mat(&close(&raw, f.width, f.height)?, f.width, f.height)?;
+    let closed = close(&raw, f.width, f.height)?;
     let mut opened = Mat::default();
-    morph(&closed, &mut opened, imgproc::MORPH_OPEN, &ellipse(3)?)?;
+    morph(&mask_to_mat(&closed, f.width, f.height)?, &mut opened, imgproc::MORPH_OPEN, &ellipse(3)?)?;
     mat_bytes(&opened)
 }
 
@@ -407,7 +407,7 @@ pub(crate) fn ellipse(n: i32) -> Result<Mat, PolygonError> {
         .map_err(cv("structuring element"))
 }
 
-pub(crate) fn morph(src: &Mat, dst: &mut Mat, op: i32, kernel: &Mat) -> Result<(), PolygonError> {
+pub(crate) fn morph(src: &impl ToInputArray, dst: &mut Mat, op: i32, kernel: &Mat) -> Result<(), PolygonError> {
     imgproc::morphology_ex(
         src,
         dst,
