@@ -241,12 +241,16 @@ pub(crate) fn median(v: &mut [f64]) -> f64 {
 /// Width of the augmented normal matrix `[AᵀA | Aᵀb_B Aᵀb_G Aᵀb_R]`.
 const W: usize = TERMS + 3;
 
-/// Add `sign` times block `(b, m)`'s terms to the upper triangle of the augmented normal matrix.
+/// Add `sign` times block `(b, m)`'s terms to the augmented normal matrix. Only its upper
+/// triangle is read ([`solve_ls`]); the whole rows are summed, which the compiler vectorises
+/// (the triangle's rows of varying length it did not: 2.2 M instructions a frame), each entry
+/// by the same additions in the same order.
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 fn accumulate(a: &mut [[f64; W]; TERMS], b: &[f64; TERMS], m: &[f64; 3], sign: f64) {
     for i in 0..TERMS {
         let bi = sign * b[i];
         let row = &mut a[i];
-        for j in i..TERMS {
+        for j in 0..TERMS {
             row[j] += bi * b[j];
         }
         for c in 0..3 {
