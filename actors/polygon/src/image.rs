@@ -154,6 +154,23 @@ pub(crate) fn crop<T: Copy>(
     out
 }
 
+/// The `w x h` mask enlarged `scale` times in each direction: each pixel a `scale x scale`
+/// block of its value.
+pub(crate) fn enlarge(mask: &[u8], w: usize, h: usize, scale: usize) -> Vec<u8> {
+    let wide = w * scale;
+    let mut out = vec![0u8; wide * h * scale];
+    for (row, block) in mask.chunks_exact(w).zip(out.chunks_exact_mut(wide * scale)) {
+        let (first, rest) = block.split_at_mut(wide);
+        for (d, &b) in first.chunks_exact_mut(scale).zip(row) {
+            d.fill(b);
+        }
+        for copy in rest.chunks_exact_mut(wide) {
+            copy.copy_from_slice(first);
+        }
+    }
+    out
+}
+
 /// The runs of non-zero bytes of `row`, in order, into `out` (cleared first).
 pub(crate) fn runs_of_set(row: &[u8], out: &mut Vec<std::ops::Range<usize>>) {
     out.clear();

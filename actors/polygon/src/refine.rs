@@ -73,8 +73,12 @@ const WINDOW_PX: i32 = 11;
 /// `blob` (0/255) and `f` are at the working resolution, `scale` (1 or more) times coarser
 /// than `full` (8-bit BGR) in each direction, pixel `(u, v)` of the working image centred on
 /// `(scale·u + (scale − 1)/2, …)` of the full one; `model` is the table model of the full
-/// image ([`TableModel::upscaled`]). The blob is upsampled (bilinear, cut at half) to the
-/// full-resolution window of its bounding box grown by `ROI_MARGIN`, and only that window is
+/// image ([`TableModel::upscaled`]). The blob's holes are filled and it is enlarged, each
+/// working pixel a `scale x scale` block, to the full-resolution window of its bounding box
+/// grown by `ROI_MARGIN` (for `scale` 2 that is exactly OpenCV's bilinear enlargement cut at
+/// half: of the four working pixels around a full-resolution one, the nearest carries 9/16 of
+/// the weight, the other three 7/16 together; and filling the holes commutes with it, a block
+/// enlargement keeping which pixels touch which), and only that window is
 /// denoised (3x3 Gaussian) and turned into contrast `g` (`features::contrast_window`).
 /// The flanks are then extended to the foot of their ramps ([`crate::flank`]): on the side
 /// facing `toward_light` (a unit vector towards the trusted light, [`crate::shadow::LitSide`])
@@ -101,30 +105,11 @@ pub fn refine_outline(
     let crop = crate::image::crop(blob, w, 1, rect);
     let (rw, rh) = (sw * scale, sh * scale);
     let (fx0, fy0) = (x0 * scale, y0 * scale);
-    let mask = if scale == 1 {
-        crop
-    } else {
-        let small = mask_to_mat(&crop, sw, sh)?;
-        let mut big = Mat::default();
-        imgproc::resize(
-            &small,
-            &mut big,
-            Size::new(rw as i32, rh as i32),
-            0.0,
-            0.0,
-            imgproc::INTER_LINEAR,
-        )
-        .map_err(cv("upsample"))?;
-        mat_bytes(&big)?
-            .into_iter()
-            .map(|b| if b >= 128 { 255 } else { 0 })
-            .collect()
-    };
+    let filled = crate::image::enlarge(&fill_holes(&crop, sw, sh)?, sw, sh, scale);
     let window = Mat::roi(full, Rect::new(fx0 as i32, fy0 as i32, rw as i32, rh as i32)).map_err(cv("window"))?;
     let mut smooth = Mat::default();
     imgproc::gaussian_blur(&window, &mut smooth, Size::new(3, 3), 0.0, 0.0, BORDER_REPLICATE).map_err(cv("denoise"))?;
     let bgr = smooth.data_bytes().map_err(cv("denoise"))?;
-    let filled = fill_holes(&mask, rw, rh)?;
     let band = Band::around(&filled, rw, rh)?;
     // The planes where the band's window sums and the edge placement read them only, in the
     // memory the thread's previous frame used.
@@ -632,6 +617,46 @@ mod tests {
                     prop_assert!((m[k] - want[k]).abs() < 1e-9, "pixel ({}, {}) sum {}: {} vs {}", u, v, k, m[k], want[k]);
                 }
             }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// The blob's enlargement: a block enlargement by 2 is OpenCV's bilinear one cut at half,
+        /// and filling holes before it gives what filling them after it gives, on random masks
+        /// (speckled, so that they hold holes, diagonal touches and one-pixel necks).
+        #[test]
+        fn filling_then_enlarging_is_enlarging_bilinearly_then_filling(
+            (w, h) in (2usize..30, 2usize..30),
+            density in 0.2f64..0.9,
+            seed in any::<u64>(),
+        ) {
+            let mut x = seed | 1;
+            let mask: Vec<u8> = (0..w * h)
+                .map(|_| {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    if ((x >> 11) as f64 / (1u64 << 53) as f64) < density { 255 } else { 0 }
+                })
+                .collect();
+            let mut big = Mat::default();
+            imgproc::resize(
+                &mask_to_mat(&mask, w, h).unwrap(),
+                &mut big,
+                Size::new(2 * w as i32, 2 * h as i32),
+                0.0,
+                0.0,
+                imgproc::INTER_LINEAR,
+            )
+            .unwrap();
+            let bilinear: Vec<u8> = mat_bytes(&big).unwrap().into_iter().map(|b| if b >= 128 { 255 } else { 0 }).collect();
+            prop_assert_eq!(&crate::image::enlarge(&mask, w, h, 2), &bilinear);
+            prop_assert_eq!(
+                crate::image::enlarge(&fill_holes(&mask, w, h).unwrap(), w, h, 2),
+                fill_holes(&bilinear, 2 * w, 2 * h).unwrap()
+            );
         }
     }
 

@@ -173,7 +173,12 @@ pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonErr
     let raw = add_texture(raw, f)?;
     let closed = close(&raw, f.width, f.height)?;
     let mut opened = Mat::default();
-    morph(&mask_to_mat(&closed, f.width, f.height)?, &mut opened, imgproc::MORPH_OPEN, &ellipse(3)?)?;
+    morph(
+        &mask_to_mat(&closed, f.width, f.height)?,
+        &mut opened,
+        imgproc::MORPH_OPEN,
+        &ellipse(3)?,
+    )?;
     mat_bytes(&opened)
 }
 
