@@ -35,21 +35,29 @@ const LONG: u32 = fixed(2.1969);
 /// pixel in the mask gets; no sum of it and a few steps overflows.
 const FAR: u32 = (i32::MAX >> 2) as u32;
 
-/// The steps of the top-down pass from the pixels already visited in the two rows above: how
-/// many rows up, the column as an offset into the padded row (`k` reads column `u + k − 2`),
-/// and the step's weight. The bottom-up pass takes their mirror images (rows down, `4 − k`).
-const STEPS_FROM_ABOVE: [(usize, usize, u32); 7] = [
-    (2, 1, LONG),
-    (2, 3, LONG),
-    (1, 0, LONG),
-    (1, 1, DIAG),
-    (1, 2, HV),
-    (1, 3, DIAG),
-    (1, 4, LONG),
-];
+/// The least of `row[k] + weight` over the steps from the two rows `r2` (two away) and `r1` (the
+/// next), for each pixel `k` of a run, into `near`: `r2` and `r1` are the padded rows from the
+/// run's column `start − 2` on, `[k]` reading column `start + k − 2`. The top-down pass reads
+/// the rows above, the bottom-up pass the rows below (the 5x5 mask's steps are symmetric about
+/// the centre column, so the same columns serve both).
+#[inline(always)]
+fn from_two_rows(near: &mut [u32], r2: &[u32], r1: &[u32]) {
+    let n = near.len();
+    let (r2, r1) = (&r2[..n + 4], &r1[..n + 4]);
+    for (k, out) in near.iter_mut().enumerate() {
+        let a = (r2[k + 1] + LONG).min(r2[k + 3] + LONG);
+        let b = (r1[k] + LONG).min(r1[k + 4] + LONG);
+        let c = (r1[k + 1] + DIAG).min(r1[k + 3] + DIAG);
+        *out = a.min(b).min(c).min(r1[k + 2] + HV);
+    }
+}
 
 /// The chamfer distance of every pixel of the `w x h` mask (row-major, 0 = a zero pixel) to
 /// the nearest zero pixel, row-major; `FAR``/2¹⁶` everywhere when the mask has none.
+///
+/// Each run's steps from the two rows already finished are one loop of independent pixels
+/// (which the compiler vectorises), the step from the neighbour along the row a sequential scan
+/// of one comparison a pixel, and the conversion to `f32` a loop of its own.
 #[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
     assert_eq!(mask.len(), w * h, "mask of {} pixels is not {w}x{h}", mask.len());
@@ -61,12 +69,6 @@ pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
     // The runs of non-zero pixels of each row: a zero pixel is 0 in both passes, so only the
     // runs are computed (inside a large blob, most of the window is zero).
     let mut runs = Vec::new();
-    let min_of = |near: &mut [u32], row: &[u32], from: usize, weight: u32| {
-        let len = near.len();
-        for (n, &d) in near.iter_mut().zip(&row[from..from + len]) {
-            *n = (*n).min(d + weight);
-        }
-    };
     for v in 0..h {
         let (done, rest) = t.split_at_mut((v + 2) * stride);
         let (up2, up1) = (&done[v * stride..][..stride], &done[(v + 1) * stride..][..stride]);
@@ -74,16 +76,14 @@ pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
         cur[2..w + 2].fill(0);
         crate::image::runs_of_set(&mask[v * w..(v + 1) * w], &mut runs);
         for run in &runs {
-            let near = &mut near[run.clone()];
-            near.fill(FAR);
-            for (up, offset, weight) in STEPS_FROM_ABOVE {
-                min_of(near, if up == 2 { up2 } else { up1 }, run.start + offset, weight);
-            }
+            let near = &mut near[..run.len()];
+            from_two_rows(near, &up2[run.start..], &up1[run.start..]);
             // The pixel before a run is a zero pixel, or the padding.
             let mut left = if run.start == 0 { FAR } else { 0 };
-            for (d, &n) in cur[run.start + 2..run.end + 2].iter_mut().zip(near.iter()) {
-                *d = n.min(left + HV).min(FAR);
-                left = *d;
+            let row = &mut cur[run.start + 2..][..near.len()];
+            for k in 0..near.len() {
+                left = near[k].min(left + HV).min(FAR);
+                row[k] = left;
             }
         }
     }
@@ -92,30 +92,20 @@ pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
     for v in (0..h).rev() {
         let (head, done) = t.split_at_mut((v + 3) * stride);
         let (down1, down2) = (&done[..stride], &done[stride..2 * stride]);
-        let cur = &mut head[(v + 2) * stride..];
+        let cur = &mut head[(v + 2) * stride..][..stride];
         crate::image::runs_of_set(&mask[v * w..(v + 1) * w], &mut runs);
         for run in &runs {
-            let near = &mut near[run.clone()];
-            near.copy_from_slice(&cur[run.start + 2..run.end + 2]);
-            for (down, offset, weight) in STEPS_FROM_ABOVE {
-                min_of(
-                    near,
-                    if down == 2 { down2 } else { down1 },
-                    run.start + 4 - offset,
-                    weight,
-                );
-            }
+            let near = &mut near[..run.len()];
+            from_two_rows(near, &down2[run.start..], &down1[run.start..]);
+            let row = &mut cur[run.start + 2..][..near.len()];
             // The pixel after a run is a zero pixel, or the padding.
             let mut right = if run.end == w { FAR } else { 0 };
-            for ((d, &n), o) in cur[run.start + 2..run.end + 2]
-                .iter_mut()
-                .zip(near.iter())
-                .zip(&mut out[v * w + run.start..v * w + run.end])
-                .rev()
-            {
-                *d = n.min(right + HV);
-                right = *d;
-                *o = *d as f32 * scale;
+            for k in (0..near.len()).rev() {
+                right = row[k].min(near[k]).min(right + HV);
+                row[k] = right;
+            }
+            for (o, &d) in out[v * w + run.start..v * w + run.end].iter_mut().zip(row.iter()) {
+                *o = d as f32 * scale;
             }
         }
     }
