@@ -172,14 +172,45 @@ pub(crate) fn enlarge(mask: &[u8], w: usize, h: usize, scale: usize) -> Vec<u8> 
 }
 
 /// The runs of non-zero bytes of `row`, in order, into `out` (cleared first).
+///
+/// Long stretches of one kind are passed over [`RUN_BLOCK`] bytes at a time (a block is all
+/// zero when its bytes OR to zero, all set when their minimum is not zero: folds the compiler
+/// vectorises), the block where a run starts or ends byte by byte. (Byte by byte throughout, the
+/// search was a third of the chamfer distance's time: the blob's inside is long runs of zeros.)
 pub(crate) fn runs_of_set(row: &[u8], out: &mut Vec<std::ops::Range<usize>>) {
     out.clear();
     let mut u = 0;
-    while let Some(a) = row[u..].iter().position(|&b| b != 0).map(|a| u + a) {
-        let b = row[a..].iter().position(|&b| b == 0).map_or(row.len(), |b| a + b);
-        out.push(a..b);
-        u = b;
+    loop {
+        let a = first_from(row, u, true);
+        if a == row.len() {
+            return;
+        }
+        u = first_from(row, a, false);
+        out.push(a..u);
     }
+}
+
+/// Bytes [`runs_of_set`] passes over at a time.
+const RUN_BLOCK: usize = 16;
+
+/// The first index from `u` on whose byte is set (`set`) or zero (`!set`); `row.len()` if none.
+#[inline(always)]
+fn first_from(row: &[u8], mut u: usize, set: bool) -> usize {
+    while let Some(block) = row.get(u..u + RUN_BLOCK) {
+        let uniform = if set {
+            block.iter().fold(0u8, |a, &b| a | b) == 0
+        } else {
+            block.iter().fold(255u8, |a, &b| a.min(b)) != 0
+        };
+        if !uniform {
+            break;
+        }
+        u += RUN_BLOCK;
+    }
+    row[u..]
+        .iter()
+        .position(|&b| (b != 0) == set)
+        .map_or(row.len(), |k| u + k)
 }
 
 #[cfg(test)]
@@ -200,5 +231,37 @@ mod tests {
         assert_eq!((c.len(), c[0], c[3 * 6 + 5]), (24, 255, 1));
         let rgb: Vec<u16> = (0..(w * h * 3) as u16).collect();
         assert_eq!(crop(&rgb, w, 3, (1, 1, 2, 1)), [33, 34, 35, 36, 37, 38]);
+    }
+
+    proptest::proptest! {
+        /// The runs are those of a byte-by-byte walk, on rows of stretches of zero and of set
+        /// bytes (any non-zero value) of random lengths, long ones included.
+        #[test]
+        fn runs_are_the_stretches_of_set_bytes(
+            stretches in proptest::collection::vec((0usize..40, 1u8..=255), 0..12),
+            lead in 0usize..40,
+        ) {
+            let mut row = vec![0u8; lead];
+            for (k, &(len, b)) in stretches.iter().enumerate() {
+                row.extend(std::iter::repeat_n(if k % 2 == 0 { b } else { 0 }, len));
+            }
+            let mut want = Vec::new();
+            let mut start = None;
+            for (u, &b) in row.iter().chain([&0]).enumerate() {
+                match (b != 0, start) {
+                    (true, None) => start = Some(u),
+                    (false, Some(a)) => {
+                        want.push(a..u);
+                        start = None;
+                    }
+                    _ => {}
+                }
+            }
+            // A stale run in the output, which the call clears.
+            let mut got = Vec::new();
+            got.push(3..4);
+            runs_of_set(&row, &mut got);
+            proptest::prop_assert_eq!(got, want);
+        }
     }
 }
