@@ -161,8 +161,15 @@ pub(crate) fn enlarge(mask: &[u8], w: usize, h: usize, scale: usize) -> Vec<u8> 
     let mut out = vec![0u8; wide * h * scale];
     for (row, block) in mask.chunks_exact(w).zip(out.chunks_exact_mut(wide * scale)) {
         let (first, rest) = block.split_at_mut(wide);
-        for (d, &b) in first.chunks_exact_mut(scale).zip(row) {
-            d.fill(b);
+        if scale == 2 {
+            // The pipeline's scale, as pairs: `fill` calls memset for each block.
+            for (d, &b) in first.chunks_exact_mut(2).zip(row) {
+                d.copy_from_slice(&[b, b]);
+            }
+        } else {
+            for (d, &b) in first.chunks_exact_mut(scale).zip(row) {
+                d.fill(b);
+            }
         }
         for copy in rest.chunks_exact_mut(wide) {
             copy.copy_from_slice(first);
