@@ -156,20 +156,7 @@ pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonErr
     } else {
         None
     };
-    let raw: Vec<u8> = f
-        .chroma
-        .iter()
-        .zip(&f.brightness)
-        .enumerate()
-        .map(|(i, (&k, &s))| {
-            let chroma_floor = floor.as_ref().map_or(0.0, |fl| fl[i]);
-            if rule.is_object_above(s, k, chroma_floor) {
-                255
-            } else {
-                0
-            }
-        })
-        .collect();
+    let raw = rule_mask(&f.chroma, &f.brightness, floor.as_deref(), rule);
     let raw = add_texture(raw, f)?;
     let closed = close(&raw, f.width, f.height)?;
     let mut opened = Mat::default();
@@ -180,6 +167,17 @@ pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonErr
         &ellipse(3)?,
     )?;
     mat_bytes(&opened)
+}
+
+/// [`PixelRule::is_object_above`] of every pixel (chroma `k`, brightness `s`, the chroma floor
+/// `floor` or none), 0 or 255, in a loop the compiler vectorises.
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
+fn rule_mask(k: &[f32], s: &[f32], floor: Option<&[f32]>, rule: &PixelRule) -> Vec<u8> {
+    let object = |s: f32, k: f32, floor: f32| u8::from(rule.is_object_above(s, k, floor)) * 255;
+    match floor {
+        None => k.iter().zip(s).map(|(&k, &s)| object(s, k, 0.0)).collect(),
+        Some(fl) => k.iter().zip(s).zip(fl).map(|((&k, &s), &f)| object(s, k, f)).collect(),
+    }
 }
 
 /// [`RINGING_SHARE`] of the largest chroma within [`RINGING_PX`] of each pixel (a dilation of the
