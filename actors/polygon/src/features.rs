@@ -62,7 +62,8 @@ impl InverseTableRow {
     ///
     /// By runs of [`RUN`] pixels, one channel at a time over each run (a plain loop over a
     /// slice, which the compiler vectorises, division included), then interleaved into `out`.
-    #[inline]
+    /// Always inlined, so that its callers' AVX2 versions vectorise it with AVX2 too.
+    #[inline(always)]
     fn fill(&self, first: usize, out: &mut [[f32; 3]]) {
         const RUN: usize = 64;
         let (mut xs, mut ib) = ([0f32; RUN], [0f32; RUN]);
