@@ -75,7 +75,6 @@ pub(crate) fn half(m: &impl MatTraitConst) -> Result<Mat, PolygonError> {
     Ok(out)
 }
 
-/// A one-channel 8-bit mask as a `Mat` from bytes (0 or 255).
 /// The largest external contour of a binary image, every pixel of it (no chain
 /// approximation), or `Degenerate` with `what` when the image has none.
 pub(crate) fn largest_contour(bin: &impl ToInputArray, what: &str) -> Result<Vector<Point>, PolygonError> {
