@@ -68,14 +68,13 @@ pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
     let mut near = vec![0u32; w];
     // The runs of non-zero pixels of each row: a zero pixel is 0 in both passes, so only the
     // runs are computed (inside a large blob, most of the window is zero).
-    let mut runs = Vec::new();
+    let runs = crate::image::Runs::of(mask, w, h);
     for v in 0..h {
         let (done, rest) = t.split_at_mut((v + 2) * stride);
         let (up2, up1) = (&done[v * stride..][..stride], &done[(v + 1) * stride..][..stride]);
         let cur = &mut rest[..stride];
         cur[2..w + 2].fill(0);
-        crate::image::runs_of_set(&mask[v * w..(v + 1) * w], &mut runs);
-        for run in &runs {
+        for run in runs.row(v) {
             let near = &mut near[..run.len()];
             from_two_rows(near, &up2[run.start..], &up1[run.start..]);
             // The pixel before a run is a zero pixel, or the padding.
@@ -93,8 +92,7 @@ pub fn chamfer_distance(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
         let (head, done) = t.split_at_mut((v + 3) * stride);
         let (down1, down2) = (&done[..stride], &done[stride..2 * stride]);
         let cur = &mut head[(v + 2) * stride..][..stride];
-        crate::image::runs_of_set(&mask[v * w..(v + 1) * w], &mut runs);
-        for run in &runs {
+        for run in runs.row(v) {
             let near = &mut near[..run.len()];
             from_two_rows(near, &down2[run.start..], &down1[run.start..]);
             let row = &mut cur[run.start + 2..][..near.len()];

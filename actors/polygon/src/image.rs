@@ -177,6 +177,39 @@ pub(crate) fn enlarge(mask: &[u8], w: usize, h: usize, scale: usize) -> Vec<u8> 
     out
 }
 
+/// The runs of non-zero bytes of every row of a mask ([`runs_of_set`]), for masks whose runs
+/// are walked more than once.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct Runs {
+    /// All runs, row after row.
+    spans: Vec<std::ops::Range<usize>>,
+    /// Row `v`'s runs are `spans[starts[v]..starts[v + 1]]`.
+    starts: Vec<usize>,
+}
+
+impl Runs {
+    /// The runs of the `w x h` mask.
+    pub(crate) fn of(mask: &[u8], w: usize, h: usize) -> Self {
+        let mut runs = Self {
+            spans: Vec::new(),
+            starts: Vec::with_capacity(h + 1),
+        };
+        let mut row = Vec::new();
+        runs.starts.push(0);
+        for v in 0..h {
+            runs_of_set(&mask[v * w..(v + 1) * w], &mut row);
+            runs.spans.extend_from_slice(&row);
+            runs.starts.push(runs.spans.len());
+        }
+        runs
+    }
+
+    /// The runs of row `v`, in order.
+    pub(crate) fn row(&self, v: usize) -> &[std::ops::Range<usize>] {
+        &self.spans[self.starts[v]..self.starts[v + 1]]
+    }
+}
+
 /// The runs of non-zero bytes of `row`, in order, into `out` (cleared first).
 ///
 /// Long stretches of one kind are passed over [`RUN_BLOCK`] bytes at a time (a block is all

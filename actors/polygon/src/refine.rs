@@ -155,12 +155,14 @@ struct Band {
     inner: Vec<u8>,
     /// The dilated mask (0/255): off it, pixels well outside.
     outer: Vec<u8>,
-    /// The band's own pixels (0/255): on the dilated mask, off the eroded one.
-    pixels: Vec<u8>,
     /// The pixels within the [`WINDOW_PX`] square of a band pixel (0/255): all that the window
     /// sums of the band read, and the sub-pixel step's reach beyond it. Far inside a large
     /// object, and far outside, nothing is read.
     reach: Vec<u8>,
+    /// The runs of the band's own pixels (on the dilated mask, off the eroded one) and of
+    /// `reach`, each walked several times.
+    pixel_runs: crate::image::Runs,
+    reach_runs: crate::image::Runs,
 }
 
 impl Band {
@@ -181,11 +183,13 @@ impl Band {
                 .map_err(cv("structuring element"))?;
         let mut reach = Mat::default();
         morph(&mask_to_mat(&band, w, h)?, &mut reach, imgproc::MORPH_DILATE, &square)?;
+        let reach = mat_bytes(&reach)?;
         Ok(Self {
+            pixel_runs: crate::image::Runs::of(&band, w, h),
+            reach_runs: crate::image::Runs::of(&reach, w, h),
             inner,
             outer,
-            pixels: band,
-            reach: mat_bytes(&reach)?,
+            reach,
         })
     }
 }
@@ -212,7 +216,7 @@ fn refine_in(
     // slots closed: on that part alone, so that no slot joins a crumb to it.
     let largest = crate::image::largest_contour(&mask_to_mat(&refined, w, h)?, "refined blob")?;
     let mut object = draw_filled(&Vector::from_iter([largest]), w, h)?;
-    close_slots(&mut object, &band.pixels, w, h);
+    close_slots(&mut object, &band.pixel_runs, w, h);
     let contour = crate::image::largest_contour(&mask_to_mat(&object, w, h)?, "refined blob")?;
     let pts: Vec<[f64; 2]> = contour.iter().map(|p| [p.x as f64, p.y as f64]).collect();
     let count = object.iter().filter(|&&b| b != 0).count();
@@ -231,14 +235,12 @@ fn refine_in(
 /// wide and three deep: 4.04 mm), a few of them fall out between pixels kept on either side. A
 /// notch that narrow is below what this image resolves (the lens blurs over about a pixel), and
 /// the coarse mask, closed by a 5x5 ellipse at half resolution, has none.
-fn close_slots(mask: &mut [u8], band: &[u8], w: usize, h: usize) {
-    let mut runs = Vec::new();
+fn close_slots(mask: &mut [u8], band: &crate::image::Runs, w: usize, h: usize) {
     // Along the rows (neighbours 1 apart, `len` w to a line) then the columns (w apart, h).
     for (step, len) in [(1, w), (w, h)] {
         let before = mask.to_vec();
         for v in 0..h {
-            crate::image::runs_of_set(&band[v * w..(v + 1) * w], &mut runs);
-            for u in runs.iter().flat_map(|r| r.clone()) {
+            for u in band.row(v).iter().flat_map(|r| r.clone()) {
                 let i = v * w + u;
                 let at = if step == 1 { u } else { v };
                 let set = |k: usize, forward: bool| {
@@ -406,10 +408,8 @@ fn window_sums(band: &Band, planes: &ContrastWindow, w: usize, h: usize, mut vis
         Some((at, contrast[i] as f64, ratio[i]))
     };
     let mut cols = vec![[0f64; SUMS]; w];
-    let mut runs = Vec::new();
-    let mut add_row = |cols: &mut [[f64; SUMS]], v: usize, sign: f64| {
-        crate::image::runs_of_set(&band.reach[v * w..(v + 1) * w], &mut runs);
-        for run in &runs {
+    let add_row = |cols: &mut [[f64; SUMS]], v: usize, sign: f64| {
+        for run in band.reach_runs.row(v) {
             for (u, c) in run.clone().zip(&mut cols[run.clone()]) {
                 if let Some((at, g, r)) = value(v * w + u) {
                     c[at] += sign * g;
@@ -425,7 +425,6 @@ fn window_sums(band: &Band, planes: &ContrastWindow, w: usize, h: usize, mut vis
     for v in 0..half.min(h) {
         add_row(&mut cols, v, 1.0);
     }
-    let mut band_runs = Vec::new();
     for v in 0..h {
         if v + half < h {
             add_row(&mut cols, v + half, 1.0);
@@ -434,8 +433,8 @@ fn window_sums(band: &Band, planes: &ContrastWindow, w: usize, h: usize, mut vis
             add_row(&mut cols, v - half - 1, -1.0);
         }
         let mut m = [0f64; SUMS];
-        crate::image::runs_of_set(&band.pixels[v * w..(v + 1) * w], &mut band_runs);
-        for (u, first) in band_runs.iter().flat_map(|r| r.clone().map(move |u| (u, u == r.start))) {
+        let row = band.pixel_runs.row(v);
+        for (u, first) in row.iter().flat_map(|r| r.clone().map(move |u| (u, u == r.start))) {
             if first {
                 m = [0f64; SUMS];
                 for c in &cols[u.saturating_sub(half)..(u + half + 1).min(w)] {
@@ -592,7 +591,9 @@ mod tests {
             let band = Band::around(&blob, w, h).unwrap();
             let mut visited = Vec::new();
             window_sums(&band, &planes, w, h, |i, m| visited.push((i, *m)));
-            let in_band: Vec<usize> = (0..w * h).filter(|&i| band.pixels[i] != 0).collect();
+            let in_band: Vec<usize> = (0..h)
+                .flat_map(|v| band.pixel_runs.row(v).iter().flat_map(move |r| r.clone().map(move |u| v * w + u)))
+                .collect();
             prop_assert_eq!(visited.iter().map(|v| v.0).collect::<Vec<_>>(), in_band);
             let half = (WINDOW_PX / 2) as usize;
             for (i, m) in visited {
@@ -734,11 +735,11 @@ mod tests {
         // Off the band nothing is filled: the second pixel of row 1's two-pixel slot.
         let mut off_band = mask.clone();
         band[w + 5] = 0;
-        close_slots(&mut off_band, &band, w, h);
+        close_slots(&mut off_band, &crate::image::Runs::of(&band, w, h), w, h);
         assert_eq!(off_band[w + 4], 255);
         assert_eq!(off_band[w + 5], 0);
         band[w + 5] = 255;
-        close_slots(&mut mask, &band, w, h);
+        close_slots(&mut mask, &crate::image::Runs::of(&band, w, h), w, h);
         let row: Vec<usize> = (0..w).filter(|&u| mask[w + u] != 0).collect();
         // (Column 12's slot crosses row 1.)
         assert_eq!(row, [1, 2, 3, 4, 5, 6, 10, 12]);
