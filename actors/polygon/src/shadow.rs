@@ -255,24 +255,27 @@ impl Window {
     /// what connects to it).
     pub(crate) fn join_connected(&self, blob: &mut [u8], width: usize, mut grown: Vec<u8>) -> usize {
         let (w, h) = (self.w, self.h);
+        // The 8-neighbours of window pixel j, in the window.
         let neighbours = |j: usize| {
-            let (u, v) = ((j % w) as isize, (j / w) as isize);
-            (-1isize..=1)
-                .flat_map(move |dv| (-1isize..=1).map(move |du| (u + du, v + dv)))
-                .filter(move |&(x, y)| (x, y) != (u, v))
-                .filter_map(|(x, y)| self.index(x, y))
+            let (u, v) = (j % w, j / w);
+            let (u0, u1, v0, v1) = (
+                u.saturating_sub(1),
+                (u + 1).min(w - 1),
+                v.saturating_sub(1),
+                (v + 1).min(h - 1),
+            );
+            (v0..=v1)
+                .flat_map(move |y| (u0..=u1).map(move |x| y * w + x))
+                .filter(move |&k| k != j)
         };
         // A candidate is taken (its mark cleared) when it is first pushed.
-        for (g, &o) in grown.iter_mut().zip(&self.outside) {
-            if o == 0 {
-                *g = 0;
-            }
-        }
         let mut stack: Vec<usize> = Vec::new();
-        for j in 0..w * h {
-            if grown[j] != 0 && neighbours(j).any(|k| self.outside[k] == 0) {
-                grown[j] = 0;
-                stack.push(j);
+        for (j, (g, &o)) in grown.iter_mut().zip(&self.outside).enumerate() {
+            if *g != 0 && (o == 0 || neighbours(j).any(|k| self.outside[k] == 0)) {
+                *g = 0;
+                if o != 0 {
+                    stack.push(j);
+                }
             }
         }
         let mut added = 0;
