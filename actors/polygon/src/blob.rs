@@ -212,15 +212,7 @@ mod tests {
             density in 0.05f64..0.8,
             seed in any::<u64>(),
         ) {
-            let mut x = seed | 1;
-            let mask: Vec<u8> = (0..w * h)
-                .map(|_| {
-                    x ^= x << 13;
-                    x ^= x >> 7;
-                    x ^= x << 17;
-                    if ((x >> 11) as f64 / (1u64 << 53) as f64) < density { 255 } else { 0 }
-                })
-                .collect();
+            let mask = crate::image::speckled_mask(w, h, density, seed);
             let comps = components(&mask, w, h);
             let m = crate::image::mask_to_mat(&mask, w, h).unwrap();
             let (mut labels, mut stats, mut centroids) = (Mat::default(), Mat::default(), Mat::default());

@@ -252,6 +252,25 @@ fn first_from(row: &[u8], mut u: usize, set: bool) -> usize {
         .map_or(row.len(), |k| u + k)
 }
 
+/// Test data: a `w x h` 0/255 mask whose pixels are set with probability `density`, from a
+/// xorshift stream seeded by `seed`.
+#[cfg(test)]
+pub(crate) fn speckled_mask(w: usize, h: usize, density: f64, seed: u64) -> Vec<u8> {
+    let mut x = seed | 1;
+    (0..w * h)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            if ((x >> 11) as f64 / (1u64 << 53) as f64) < density {
+                255
+            } else {
+                0
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -633,15 +633,7 @@ mod tests {
             density in 0.2f64..0.9,
             seed in any::<u64>(),
         ) {
-            let mut x = seed | 1;
-            let mask: Vec<u8> = (0..w * h)
-                .map(|_| {
-                    x ^= x << 13;
-                    x ^= x >> 7;
-                    x ^= x << 17;
-                    if ((x >> 11) as f64 / (1u64 << 53) as f64) < density { 255 } else { 0 }
-                })
-                .collect();
+            let mask = crate::image::speckled_mask(w, h, density, seed);
             let mut big = Mat::default();
             imgproc::resize(
                 &mask_to_mat(&mask, w, h).unwrap(),
