@@ -1,7 +1,8 @@
 //! A 640x480 frame to polygon: the full pipeline against the plain Otsu-and-contour baseline
 //! ([`polygon::baseline`]) on the same frame, in the same run (report the ratio, not absolute
 //! times alone). The frames are the shared renderings of the banana (a small object) and of the
-//! plate (the largest outline and the slowest frame of the 14: the grey-part rules' windows and
+//! plate (the largest outline, and with the bleach cleanser, the spatula, the power drill and
+//! the extra-large clamp among the slowest frames of the 14: the grey-part rules' windows and
 //! the refinement grow with the outline) when `../shared/objects` is present, else the
 //! repository's 320x240 fixture enlarged 2x.
 
