@@ -8,9 +8,6 @@ fn main() -> anyhow::Result<()> {
     let path = std::env::args().nth(1).unwrap();
     let runs: usize = std::env::args().nth(2).map_or(Ok(200), |r| r.parse())?;
     anyhow::ensure!(runs > 0, "RUNS must be at least 1");
-    if let Ok(t) = std::env::var("CVT") {
-        opencv::core::set_num_threads(t.parse()?)?;
-    }
     let img = Bgr::from_mat(&camera::read_image(path.as_ref())?)?;
     let h = polygon::CameraFile::load("config/camera.toml".as_ref())?.homography()?;
     let p = polygon::Polygonizer::new(shared::PolygonSection::default(), h)?;

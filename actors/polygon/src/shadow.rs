@@ -250,9 +250,11 @@ impl Window {
     /// that connect to the blob through candidates (8-connected); how many were added.
     ///
     /// A flood through the candidates from those beside the blob (8-neighbours of a blob
-    /// pixel): the candidates of the blob's 8-connected component, without labelling the
-    /// window (the blob is one component: the blob choice keeps one, and the joins add only
-    /// what connects to it).
+    /// pixel), without labelling the window's components. The blob choice keeps one component
+    /// and the joins add only what connects to it; should the penumbra trim split it, the
+    /// candidates beside any of its parts join (labelling, which this replaced, took only the
+    /// part holding the blob's first pixel; no outline of the renderings, their variants or the
+    /// JPEG, YUYV and defocused sets made from them changed).
     pub(crate) fn join_connected(&self, blob: &mut [u8], width: usize, mut grown: Vec<u8>) -> usize {
         let (w, h) = (self.w, self.h);
         // The 8-neighbours of window pixel j, in the window.
