@@ -170,7 +170,8 @@ pub fn coarse_mask(f: &Features, rule: &PixelRule) -> Result<Vec<u8>, PolygonErr
 }
 
 /// [`PixelRule::is_object_above`] of every pixel (chroma `k`, brightness `s`, the chroma floor
-/// `floor` or none), 0 or 255, in a loop the compiler vectorises.
+/// `floor` or none), 0 or 255: one loop over the planes (an AVX2 clone where the CPU has it),
+/// with no per-pixel lookup of whether there is a floor.
 #[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 fn rule_mask(k: &[f32], s: &[f32], floor: Option<&[f32]>, rule: &PixelRule) -> Vec<u8> {
     let object = |s: f32, k: f32, floor: f32| u8::from(rule.is_object_above(s, k, floor)) * 255;
