@@ -129,8 +129,8 @@ struct Component {
 /// touch them (columns `a..b` and `c..d` touch when `c ≤ b` and `a ≤ d`: a shared column or a
 /// diagonal step).
 fn components(mask: &[u8], w: usize, h: usize) -> Vec<Component> {
-    let mut runs: Vec<(usize, std::ops::Range<usize>)> = Vec::new();
-    let mut parent: Vec<usize> = Vec::new();
+    let runs = crate::image::Runs::of(mask, w, h);
+    let mut parent: Vec<usize> = (0..runs.len()).collect();
     fn root(parent: &mut [usize], mut i: usize) -> usize {
         while parent[i] != i {
             parent[i] = parent[parent[i]];
@@ -138,33 +138,27 @@ fn components(mask: &[u8], w: usize, h: usize) -> Vec<Component> {
         }
         i
     }
-    let mut row_runs = Vec::new();
-    let mut above = 0..0;
-    for v in 0..h {
-        crate::image::runs_of_set(&mask[v * w..(v + 1) * w], &mut row_runs);
-        let first = runs.len();
+    for v in 1..h {
+        let above = runs.indices(v - 1);
         let mut k = above.start;
-        for r in &row_runs {
-            let i = runs.len();
-            runs.push((v, r.clone()));
-            parent.push(i);
+        for i in runs.indices(v) {
+            let r = runs.span(i);
             // Runs of the row above wholly left of this one touch no later run either.
-            while k < above.end && runs[k].1.end < r.start {
+            while k < above.end && runs.span(k).end < r.start {
                 k += 1;
             }
             let mut j = k;
-            while j < above.end && runs[j].1.start <= r.end {
+            while j < above.end && runs.span(j).start <= r.end {
                 let (a, b) = (root(&mut parent, i), root(&mut parent, j));
                 // The earlier run's root stays: a component's root is its first run.
                 parent[a.max(b)] = a.min(b);
                 j += 1;
             }
         }
-        above = first..runs.len();
     }
     let mut index = vec![usize::MAX; runs.len()];
     let mut comps: Vec<Component> = Vec::new();
-    for i in 0..runs.len() {
+    for (v, i) in (0..h).flat_map(|v| runs.indices(v).map(move |i| (v, i))) {
         let r = root(&mut parent, i);
         if index[r] == usize::MAX {
             index[r] = comps.len();
@@ -177,7 +171,7 @@ fn components(mask: &[u8], w: usize, h: usize) -> Vec<Component> {
             });
         }
         let c = &mut comps[index[r]];
-        let (v, cols) = runs[i].clone();
+        let cols = runs.span(i);
         let n = cols.len() as u64;
         c.area += n;
         c.sum_u += (cols.start + cols.end - 1) as u64 * n / 2;

@@ -206,7 +206,22 @@ impl Runs {
 
     /// The runs of row `v`, in order.
     pub(crate) fn row(&self, v: usize) -> &[std::ops::Range<usize>] {
-        &self.spans[self.starts[v]..self.starts[v + 1]]
+        &self.spans[self.indices(v)]
+    }
+
+    /// The numbers of row `v`'s runs among all runs, counted in raster order.
+    pub(crate) fn indices(&self, v: usize) -> std::ops::Range<usize> {
+        self.starts[v]..self.starts[v + 1]
+    }
+
+    /// Run number `i` (raster order), its columns.
+    pub(crate) fn span(&self, i: usize) -> std::ops::Range<usize> {
+        self.spans[i].clone()
+    }
+
+    /// How many runs the mask has.
+    pub(crate) fn len(&self) -> usize {
+        self.spans.len()
     }
 }
 

@@ -24,8 +24,8 @@
 //! `(c − (1 − s)·t) · u/|u|`, exceeds [`TINT_SIGMA`] times the table's chroma noise along one
 //! direction (`σ = median k / 1.1774` on the table, the Rayleigh median of two-dimensional Gaussian
 //! noise, at least [`MIN_NOISE`]: [`crate::segment::PixelRule::tint_noise`]), and so does `|u|`.
-//! The projection is signed, so the noise adds its spread, not its length. Its own chroma along that direction, `c · u/|u|`, must also exceed
-//! [`OWN_TINT_SIGMA`]` · σ`: taking the shadows' tint off tells how much of a pixel's chroma no
+//! The projection is signed, so the noise adds its spread, not its length. Its own chroma along
+//! that direction, `c · u/|u|`, must also exceed [`OWN_TINT_SIGMA`]` · σ`: taking the shadows' tint off tells how much of a pixel's chroma no
 //! shadow explains, but cannot give a neutral pixel the object's tint (a neutral pixel beside
 //! shadows tinted against the object is the shadow of another light, not a tinted part). Only where
 //! the object is faintly tinted do pixels take part (the mean chroma magnitude of those blob
