@@ -1,12 +1,18 @@
 //! Measure the pipeline on frames as other cameras and sources deliver them, made from an image
 //! set in the `objects.json` format (default `../shared/objects`): JPEG at several qualities (a
-//! JPEG file, a webcam's MJPEG stream, and the same kind of loss as a video file's), sensor noise,
-//! a darker and a brighter exposure, and a slight defocus. Prints, per condition, how many images
-//! meet IoU ≥ 0.95 and Hausdorff ≤ 3 mm and the misses (docs/vision.md, "Camera formats").
+//! JPEG file, a webcam's MJPEG stream), sensor noise, a darker and a brighter exposure, a slight
+//! defocus, and video files (H.264, MPEG-4 part 2 and Motion JPEG, written by OpenCV's FFmpeg
+//! writer at its default quality and read back through the camera crate's video source). Prints,
+//! per condition, how many images meet IoU ≥ 0.95 and Hausdorff ≤ 3 mm, how many frames the
+//! pipeline takes as block-coded ([`polygon::codec`]) with the range of their blockiness, and
+//! the misses (docs/vision.md, "Camera formats").
 //! A measurement, not a test: these are known gaps. The uncompressed YUYV frame of a webcam and
 //! JPEG quality 95 and 90 on the fixtures are enforced by `tests/conditions.rs`.
 //!
-//! Usage: `cargo run -p polygon --release --example camera_conditions [DIR]`.
+//! Usage: `cargo run -p polygon --release --example camera_conditions [DIR]`; with
+//! `CONDITIONS_DUMP=OUT` each condition's frames are also written, as PNG under the set's names,
+//! to a folder of `OUT` named after the condition (copy the set's `objects.json` beside them to
+//! run the `accuracy` example on it).
 
 mod common;
 
@@ -48,6 +54,39 @@ fn defocused(img: &Mat, sigma: f64) -> anyhow::Result<Mat> {
     Ok(out)
 }
 
+/// The frame as a video file delivers it: `FRAMES` copies written by OpenCV's FFmpeg writer
+/// with the codec `fourcc` into a file of extension `ext` (the writer's default quality), read
+/// back through the camera crate's [`camera::VideoSource`] (the pipeline's own video path), and
+/// frame `pick` of them returned (0, the intra-coded first frame; the later ones are predicted
+/// from it).
+fn video(img: &Mat, fourcc: &str, ext: &str, pick: usize) -> anyhow::Result<Mat> {
+    use camera::FrameSource;
+    use opencv::videoio::{VideoWriter, VideoWriterTrait, VideoWriterTraitConst};
+    const FRAMES: usize = 5;
+    let path = std::env::temp_dir().join(format!("camera_conditions_{}.{ext}", std::process::id()));
+    let c: Vec<char> = fourcc.chars().collect();
+    let code = VideoWriter::fourcc(c[0], c[1], c[2], c[3])?;
+    let size = Size::new(img.cols(), img.rows());
+    let mut writer = VideoWriter::new(path.to_str().expect("a UTF-8 temp path"), code, 15.0, size, true)?;
+    anyhow::ensure!(writer.is_opened()?, "OpenCV cannot write {fourcc} into .{ext}");
+    for _ in 0..FRAMES {
+        writer.write(img)?;
+    }
+    writer.release()?;
+    let mut source = camera::VideoSource::open(&path, false)?;
+    let mut frames = Vec::new();
+    while let Some(f) = source.next_frame()? {
+        frames.push(f.image);
+    }
+    std::fs::remove_file(&path)?;
+    anyhow::ensure!(
+        frames.len() == FRAMES,
+        "{fourcc}: {} frames of {FRAMES} read back",
+        frames.len()
+    );
+    Ok(frames.swap_remove(pick))
+}
+
 type Condition = (String, Box<dyn Fn(&Mat) -> anyhow::Result<Mat>>);
 
 fn main() -> anyhow::Result<()> {
@@ -60,17 +99,54 @@ fn main() -> anyhow::Result<()> {
     conditions.push(("exposure x0.7".into(), Box::new(|m| exposed(m, 0.7))));
     conditions.push(("exposure x1.25".into(), Box::new(|m| exposed(m, 1.25))));
     conditions.push(("defocus 0.8 px".into(), Box::new(|m| defocused(m, 0.8))));
+    for (fourcc, ext, name) in [
+        ("avc1", "mp4", "H.264"),
+        ("mp4v", "mp4", "MPEG-4 part 2"),
+        ("MJPG", "avi", "Motion JPEG"),
+    ] {
+        for pick in [0, 4] {
+            conditions.push((
+                format!("video {name} ({fourcc}), frame {pick}"),
+                Box::new(move |m| video(m, fourcc, ext, pick)),
+            ));
+        }
+    }
     // Each image read once, each condition made from it.
     let images = set
         .iter()
         .map(|gt| camera::read_image(&gt.image))
         .collect::<Result<Vec<_>, _>>()?;
-    println!("| condition | meet both targets | misses (IoU / Hausdorff mm, or the error) |");
-    println!("|---|---:|---|");
+    let dump = std::env::var_os("CONDITIONS_DUMP").map(std::path::PathBuf::from);
+    println!(
+        "| condition | meet both targets | taken as block-coded (luma; chroma blockiness) | misses (IoU / Hausdorff mm, or the error) |"
+    );
+    println!("|---|---:|---|---|");
     for (name, make) in &conditions {
         let mut misses = Vec::new();
+        let (mut coded, mut luma, mut chroma) = (0, (f64::INFINITY, 0f64), (f64::INFINITY, 0f64));
         for (gt, image) in set.iter().zip(&images) {
             let img = make(image)?;
+            if let Some(dir) = &dump {
+                // The frame, named as the set's, in a folder of the condition's.
+                let slug: String = name
+                    .chars()
+                    .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                    .collect();
+                let folder = dir.join(slug);
+                std::fs::create_dir_all(&folder)?;
+                let file = folder.join(gt.image.file_name().expect("an image file"));
+                anyhow::ensure!(
+                    opencv::imgcodecs::imwrite_def(file.to_str().expect("a UTF-8 path"), &img)?,
+                    "cannot write {file:?}"
+                );
+            }
+            let bgr = polygon::Bgr::from_mat(&img)?;
+            let b = polygon::codec::blockiness(&bgr.data, bgr.width);
+            coded += usize::from(polygon::codec::is_block_coded(&bgr.data, bgr.width));
+            (luma, chroma) = (
+                (luma.0.min(b.luma), luma.1.max(b.luma)),
+                (chroma.0.min(b.chroma), chroma.1.max(b.chroma)),
+            );
             let p = Polygonizer::new(shared::PolygonSection::default(), gt.homography)?;
             match p.polygonize_mat(&img) {
                 Ok(o) => {
@@ -84,9 +160,14 @@ fn main() -> anyhow::Result<()> {
             }
         }
         println!(
-            "| {name} | {} of {} | {} |",
+            "| {name} | {} of {} | {coded} of {} ({:.2}–{:.2}; {:.2}–{:.2}) | {} |",
             set.len() - misses.len(),
             set.len(),
+            set.len(),
+            luma.0,
+            luma.1,
+            chroma.0,
+            chroma.1,
             misses.join("; ")
         );
     }
