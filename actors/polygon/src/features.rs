@@ -49,6 +49,9 @@ struct InverseTableRow {
     dx: f64,
 }
 
+/// Pixels [`InverseTableRow::fill_planes`] computes a channel of at a time.
+const RUN: usize = 64;
+
 impl InverseTableRow {
     fn new(model: &TableModel, v: usize, x0: usize) -> Self {
         Self {
@@ -58,31 +61,86 @@ impl InverseTableRow {
         }
     }
 
-    /// `1 / B_c` (f32 Horner) for the pixels `x0 + first .. x0 + first + out.len()`.
+    /// `1 / B_c` (f32 Horner) for the pixels `x0 + first .. x0 + first + n`, channel `c` into
+    /// `planes[c]` (each `n` long).
     ///
-    /// By runs of [`RUN`] pixels, one channel at a time over each run (a plain loop over a
-    /// slice, which the compiler vectorises, division included), then interleaved into `out`.
-    /// Always inlined, so that its callers' AVX2 versions vectorise it with AVX2 too.
+    /// By runs of [`RUN`] pixels, one channel at a time over each run: a plain loop over a
+    /// slice, which the compiler vectorises, division included. Always inlined, so that its
+    /// callers' AVX2 versions vectorise it with AVX2 too.
     #[inline(always)]
-    fn fill(&self, first: usize, out: &mut [[f32; 3]]) {
-        const RUN: usize = 64;
-        let (mut xs, mut ib) = ([0f32; RUN], [0f32; RUN]);
-        for (r, run) in out.chunks_mut(RUN).enumerate() {
-            let xs = &mut xs[..run.len()];
+    fn fill_planes(&self, first: usize, mut planes: [&mut [f32]; 3]) {
+        let n = planes[0].len();
+        let mut xs = [0f32; RUN];
+        for start in (0..n).step_by(RUN) {
+            let xs = &mut xs[..RUN.min(n - start)];
             for (k, x) in xs.iter_mut().enumerate() {
-                *x = (self.xa + (first + r * RUN + k) as f64 * self.dx) as f32;
+                // Through u32 (exact for any image), which converts to f64 by vector: usize does not.
+                *x = (self.xa + ((first + start + k) as u32) as f64 * self.dx) as f32;
             }
-            for (c, q) in self.p.iter().enumerate() {
-                let ib = &mut ib[..run.len()];
-                for (o, &x) in ib.iter_mut().zip(xs.iter()) {
+            for (q, plane) in self.p.iter().zip(planes.iter_mut()) {
+                for (o, &x) in plane[start..start + xs.len()].iter_mut().zip(xs.iter()) {
                     let b = (((q[4] * x + q[3]) * x + q[2]) * x + q[1]) * x + q[0];
                     *o = 1.0 / b.max(1.0);
                 }
-                for (px, &o) in run.iter_mut().zip(ib.iter()) {
-                    px[c] = o;
-                }
             }
         }
+    }
+}
+
+/// The ratio `r = I / B` along a stretch of a row, as planes: `1 / B` and the pixels' channels,
+/// one slice a channel, so that the loops over the stretch read slices only (which the compiler
+/// vectorises; reading the pixels' interleaved channels there, it did not).
+struct RatioRow {
+    inverse_b: [Vec<f32>; 3],
+    channels: [Vec<f32>; 3],
+}
+
+impl RatioRow {
+    /// Room for stretches up to `w` pixels.
+    fn new(w: usize) -> Self {
+        Self {
+            inverse_b: std::array::from_fn(|_| vec![0f32; w]),
+            channels: std::array::from_fn(|_| vec![0f32; w]),
+        }
+    }
+
+    /// The ratios of the stretch of pixels `px` (8-bit BGR, interleaved), whose first is column
+    /// `first` of `inverse`'s row.
+    #[inline(always)]
+    fn load(&mut self, inverse: &InverseTableRow, first: usize, px: &[u8]) -> Ratios<'_> {
+        let n = px.len() / 3;
+        let [i0, i1, i2] = &mut self.inverse_b;
+        let (i0, i1, i2) = (&mut i0[..n], &mut i1[..n], &mut i2[..n]);
+        inverse.fill_planes(first, [&mut *i0, &mut *i1, &mut *i2]);
+        let [c0, c1, c2] = &mut self.channels;
+        let (c0, c1, c2) = (&mut c0[..n], &mut c1[..n], &mut c2[..n]);
+        for (k, p) in px.chunks_exact(3).enumerate() {
+            (c0[k], c1[k], c2[k]) = (p[0] as f32, p[1] as f32, p[2] as f32);
+        }
+        Ratios {
+            inverse_b: [i0, i1, i2],
+            channels: [c0, c1, c2],
+        }
+    }
+}
+
+/// A stretch loaded by [`RatioRow::load`]: every slice as long as the stretch.
+struct Ratios<'a> {
+    inverse_b: [&'a [f32]; 3],
+    channels: [&'a [f32]; 3],
+}
+
+impl Ratios<'_> {
+    /// The stretch's length.
+    #[inline(always)]
+    fn len(&self) -> usize {
+        self.channels[0].len()
+    }
+
+    /// The ratio of pixel `k` of the stretch.
+    #[inline(always)]
+    fn at(&self, k: usize) -> [f32; 3] {
+        std::array::from_fn(|c| self.channels[c][k] * self.inverse_b[c][k])
     }
 }
 
@@ -94,12 +152,6 @@ pub(crate) fn brightness_chroma2(r: [f32; 3]) -> (f32, f32) {
     (s, (r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2))
 }
 
-/// The ratio `r = I / B` of one pixel.
-#[inline]
-fn ratio(px: &[u8], ib: &[f32; 3]) -> [f32; 3] {
-    [px[0] as f32 * ib[0], px[1] as f32 * ib[1], px[2] as f32 * ib[2]]
-}
-
 /// The brightness and chroma planes of an 8-bit BGR image under `model` ([`Features`]).
 #[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 fn brightness_chroma_planes(bgr: &[u8], model: &TableModel) -> (Vec<f32>, Vec<f32>) {
@@ -107,15 +159,14 @@ fn brightness_chroma_planes(bgr: &[u8], model: &TableModel) -> (Vec<f32>, Vec<f3
     let n = w * h;
     let mut brightness = vec![0f32; n];
     let mut chroma = vec![0f32; n];
-    let mut inv_b = vec![[0f32; 3]; w];
+    let mut ratio = RatioRow::new(w);
     for v in 0..h {
-        InverseTableRow::new(model, v, 0).fill(0, &mut inv_b);
-        let row = &bgr[v * w * 3..(v + 1) * w * 3];
-        let (bs, ks) = (&mut brightness[v * w..(v + 1) * w], &mut chroma[v * w..(v + 1) * w]);
-        for (((px, ib), s_out), k_out) in row.chunks_exact(3).zip(&inv_b).zip(bs).zip(ks) {
-            let (s, k2) = brightness_chroma2(ratio(px, ib));
-            *s_out = s;
-            *k_out = k2.sqrt();
+        let r = ratio.load(&InverseTableRow::new(model, v, 0), 0, &bgr[v * w * 3..(v + 1) * w * 3]);
+        let (bs, ks) = (&mut brightness[v * w..][..r.len()], &mut chroma[v * w..][..r.len()]);
+        for k in 0..r.len() {
+            let (s, k2) = brightness_chroma2(r.at(k));
+            bs[k] = s;
+            ks[k] = k2.sqrt();
         }
     }
     (brightness, chroma)
@@ -203,7 +254,7 @@ pub fn contrast_window_into(
     out.ratio.resize(rw * rh, [0.0; 3]);
     out.object.clear();
     out.object.resize(rw * rh, false);
-    let mut inv_b = vec![[0f32; 3]; rw];
+    let mut ratio = RatioRow::new(rw);
     if let Some(m) = only {
         assert_eq!(m.len(), rw * rh, "mask of {} pixels for a {rw}x{rh} window", m.len());
     }
@@ -223,17 +274,15 @@ pub fn contrast_window_into(
         }
         let inverse = InverseTableRow::new(model, y0 + v, x0);
         for run in runs.iter().cloned() {
-            let ib = &mut inv_b[run.clone()];
-            inverse.fill(run.start, ib);
+            let ratios = ratio.load(&inverse, run.start, &row[3 * run.start..3 * run.end]);
             let span = v * rw + run.start..v * rw + run.end;
             let (gs, rs, os) = (
                 &mut out.contrast[span.clone()],
                 &mut out.ratio[span.clone()],
                 &mut out.object[span],
             );
-            let px = row[3 * run.start..3 * run.end].chunks_exact(3);
-            for ((((px, ib), g), rr), o) in px.zip(&*ib).zip(gs).zip(rs).zip(os) {
-                let r = ratio(px, ib);
+            for (k, ((g, rr), o)) in gs.iter_mut().zip(rs.iter_mut()).zip(os.iter_mut()).enumerate() {
+                let r = ratios.at(k);
                 let (s, k2) = brightness_chroma2(r);
                 *g = (k2 + 3.0 * (s - 1.0).powi(2)).sqrt();
                 *rr = r;
