@@ -292,26 +292,13 @@ fn relief(raw: &[u8], near: &[u8], f: &Features) -> Result<Vec<bool>, PolygonErr
     let dark = (1.0 - K_SIGMA * f.sigma_brightness) as f32;
     let lt = (K_RELIEF * f.sigma_brightness) as f32;
     let sb = &f.brightness;
-    // +1 valley, −1 ridge; and the creases' bounding box (relief can only lie near it).
-    let mut creases = vec![0i8; w * h];
-    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
-    for v in 1..h.saturating_sub(1) {
-        for u in 1..w - 1 {
-            let i = v * w + u;
-            if raw[i] != 0 || near[i] == 0 || sb[i] >= dark {
-                continue;
-            }
-            let lap = sb[i - 1] + sb[i + 1] + sb[i - w] + sb[i + w] - 4.0 * sb[i];
-            if lap.abs() > lt {
-                creases[i] = if lap > 0.0 { 1 } else { -1 };
-                (x0, y0, x1, y1) = (x0.min(u), y0.min(v), x1.max(u), y1.max(v));
-            }
-        }
-    }
+    let creases = crease_map(raw, near, sb, w, h, dark, lt);
     let mut out = vec![false; w * h];
-    if x0 > x1 {
+    // Relief can only lie near the creases.
+    let Some((bx, by, bw, bh)) = crate::image::bounding_box(&creases, w, h, 0) else {
         return Ok(out);
-    }
+    };
+    let (x0, y0, x1, y1) = (bx, by, bx + bw - 1, by + bh - 1);
     // Summed-area table of (valleys, ridges) over the box grown by half a window.
     let r = (RELIEF_PX / 2) as usize;
     let (x0, y0, x1, y1) = (
@@ -326,8 +313,8 @@ fn relief(raw: &[u8], near: &[u8], f: &Features) -> Result<Vec<bool>, PolygonErr
         let mut row = [0u32; 2];
         for u in 0..bw {
             match creases[(y0 + v) * w + x0 + u] {
-                1 => row[0] += 1,
-                -1 => row[1] += 1,
+                VALLEY => row[0] += 1,
+                RIDGE => row[1] += 1,
                 _ => {}
             }
             let up = sat[v * (bw + 1) + u + 1];
@@ -361,9 +348,37 @@ fn relief(raw: &[u8], near: &[u8], f: &Features) -> Result<Vec<bool>, PolygonErr
     Ok(out)
 }
 
+/// A valley in [`crease_map`].
+const VALLEY: u8 = 1;
+/// A ridge in [`crease_map`].
+const RIDGE: u8 = 2;
+
+/// The creases of [`relief`]: [`VALLEY`] or [`RIDGE`] at the pixels not yet object (`raw` 0),
+/// within reach (`near` not 0) and darkened (brightness `sb` below `dark`) whose 4-neighbour
+/// Laplacian exceeds `lt` in magnitude, 0 elsewhere (and on the image's edge).
+///
+/// Decided without a branch a pixel, along each row (which the compiler vectorises; tested
+/// pixel by pixel, the branches cost more than the arithmetic).
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
+fn crease_map(raw: &[u8], near: &[u8], sb: &[f32], w: usize, h: usize, dark: f32, lt: f32) -> Vec<u8> {
+    let mut creases = vec![0u8; w * h];
+    for v in 1..h.saturating_sub(1) {
+        let (up, row, down) = (&sb[(v - 1) * w..][..w], &sb[v * w..][..w], &sb[(v + 1) * w..][..w]);
+        let (raw, near) = (&raw[v * w..][..w], &near[v * w..][..w]);
+        let out = &mut creases[v * w..][..w];
+        for u in 1..w - 1 {
+            let lap = row[u - 1] + row[u + 1] + up[u] + down[u] - 4.0 * row[u];
+            let crease = (raw[u] == 0) & (near[u] != 0) & (row[u] < dark) & (lap.abs() > lt);
+            let kind = if lap > 0.0 { VALLEY } else { RIDGE };
+            out[u] = if crease { kind } else { 0 };
+        }
+    }
+    creases
+}
+
 /// Whether pixel `(u, v)` of the `w x h` crease map is a crease or lies between creases: along
 /// a row, a column or a diagonal, a crease within [`RELIEF_GAP_PX`] on each side.
-fn between_creases(creases: &[i8], w: usize, h: usize, u: usize, v: usize) -> bool {
+fn between_creases(creases: &[u8], w: usize, h: usize, u: usize, v: usize) -> bool {
     let r = RELIEF_GAP_PX as isize;
     let at = |x: isize, y: isize| {
         x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && creases[y as usize * w + x as usize] != 0
