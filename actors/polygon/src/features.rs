@@ -87,69 +87,25 @@ impl InverseTableRow {
     }
 }
 
-/// The ratio `r = I / B` along a stretch of a row, as planes: `1 / B` and the pixels' channels,
-/// one slice a channel, so that the loops over the stretch read slices only (which the compiler
-/// vectorises; reading the pixels' interleaved channels there, it did not).
-struct RatioRow {
-    inverse_b: [Vec<f32>; 3],
-    channels: [Vec<f32>; 3],
-}
-
-impl RatioRow {
-    /// Room for stretches up to `w` pixels.
-    fn new(w: usize) -> Self {
-        Self {
-            inverse_b: std::array::from_fn(|_| vec![0f32; w]),
-            channels: std::array::from_fn(|_| vec![0f32; w]),
-        }
-    }
-
-    /// The ratios of the stretch of pixels `px` (8-bit BGR, interleaved), whose first is column
-    /// `first` of `inverse`'s row.
-    #[inline(always)]
-    fn load(&mut self, inverse: &InverseTableRow, first: usize, px: &[u8]) -> Ratios<'_> {
-        let n = px.len() / 3;
-        let [i0, i1, i2] = &mut self.inverse_b;
-        let (i0, i1, i2) = (&mut i0[..n], &mut i1[..n], &mut i2[..n]);
-        inverse.fill_planes(first, [&mut *i0, &mut *i1, &mut *i2]);
-        let [c0, c1, c2] = &mut self.channels;
-        let (c0, c1, c2) = (&mut c0[..n], &mut c1[..n], &mut c2[..n]);
-        for (k, p) in px.chunks_exact(3).enumerate() {
-            (c0[k], c1[k], c2[k]) = (p[0] as f32, p[1] as f32, p[2] as f32);
-        }
-        Ratios {
-            inverse_b: [i0, i1, i2],
-            channels: [c0, c1, c2],
-        }
-    }
-}
-
-/// A stretch loaded by [`RatioRow::load`]: every slice as long as the stretch.
-struct Ratios<'a> {
-    inverse_b: [&'a [f32]; 3],
-    channels: [&'a [f32]; 3],
-}
-
-impl Ratios<'_> {
-    /// The stretch's length.
-    #[inline(always)]
-    fn len(&self) -> usize {
-        self.channels[0].len()
-    }
-
-    /// The ratio of pixel `k` of the stretch.
-    #[inline(always)]
-    fn at(&self, k: usize) -> [f32; 3] {
-        std::array::from_fn(|c| self.channels[c][k] * self.inverse_b[c][k])
-    }
-}
-
 /// Brightness `s` (the mean of the ratio's channels) and squared chroma `k² = ‖r − s·1‖²` of a
 /// ratio `r = I / B`.
 #[inline]
 pub(crate) fn brightness_chroma2(r: [f32; 3]) -> (f32, f32) {
     let s = (r[0] + r[1] + r[2]) * (1.0 / 3.0);
     (s, (r[0] - s).powi(2) + (r[1] - s).powi(2) + (r[2] - s).powi(2))
+}
+
+/// The ratio `r = I / B` of one pixel (`px` its B, G, R bytes, `inverse_b` its `1 / B`).
+///
+/// The callers read `1 / B` from three planes ([`InverseTableRow::fill_planes`]) beside the
+/// interleaved pixels: with `1 / B` interleaved too, their loops did not vectorise.
+#[inline(always)]
+fn ratio(px: &[u8], inverse_b: [f32; 3]) -> [f32; 3] {
+    [
+        px[0] as f32 * inverse_b[0],
+        px[1] as f32 * inverse_b[1],
+        px[2] as f32 * inverse_b[2],
+    ]
 }
 
 /// The brightness and chroma planes of an 8-bit BGR image under `model` ([`Features`]).
@@ -159,14 +115,15 @@ fn brightness_chroma_planes(bgr: &[u8], model: &TableModel) -> (Vec<f32>, Vec<f3
     let n = w * h;
     let mut brightness = vec![0f32; n];
     let mut chroma = vec![0f32; n];
-    let mut ratio = RatioRow::new(w);
+    let [mut i0, mut i1, mut i2] = std::array::from_fn(|_| vec![0f32; w]);
     for v in 0..h {
-        let r = ratio.load(&InverseTableRow::new(model, v, 0), 0, &bgr[v * w * 3..(v + 1) * w * 3]);
-        let (bs, ks) = (&mut brightness[v * w..][..r.len()], &mut chroma[v * w..][..r.len()]);
-        for k in 0..r.len() {
-            let (s, k2) = brightness_chroma2(r.at(k));
-            bs[k] = s;
-            ks[k] = k2.sqrt();
+        InverseTableRow::new(model, v, 0).fill_planes(0, [&mut i0, &mut i1, &mut i2]);
+        let px = bgr[v * w * 3..(v + 1) * w * 3].chunks_exact(3);
+        let (bs, ks) = (&mut brightness[v * w..(v + 1) * w], &mut chroma[v * w..(v + 1) * w]);
+        for ((((px, s_out), k_out), i0), (i1, i2)) in px.zip(bs).zip(ks).zip(&i0).zip(i1.iter().zip(&i2)) {
+            let (s, k2) = brightness_chroma2(ratio(px, [*i0, *i1, *i2]));
+            *s_out = s;
+            *k_out = k2.sqrt();
         }
     }
     (brightness, chroma)
@@ -254,7 +211,7 @@ pub fn contrast_window_into(
     out.ratio.resize(rw * rh, [0.0; 3]);
     out.object.clear();
     out.object.resize(rw * rh, false);
-    let mut ratio = RatioRow::new(rw);
+    let [mut i0, mut i1, mut i2] = std::array::from_fn(|_| vec![0f32; rw]);
     if let Some(m) = only {
         assert_eq!(m.len(), rw * rh, "mask of {} pixels for a {rw}x{rh} window", m.len());
     }
@@ -274,15 +231,24 @@ pub fn contrast_window_into(
         }
         let inverse = InverseTableRow::new(model, y0 + v, x0);
         for run in runs.iter().cloned() {
-            let ratios = ratio.load(&inverse, run.start, &row[3 * run.start..3 * run.end]);
+            let n = run.len();
+            let (i0, i1, i2) = (&mut i0[..n], &mut i1[..n], &mut i2[..n]);
+            inverse.fill_planes(run.start, [&mut *i0, &mut *i1, &mut *i2]);
+            let px = row[3 * run.start..3 * run.end].chunks_exact(3);
             let span = v * rw + run.start..v * rw + run.end;
             let (gs, rs, os) = (
                 &mut out.contrast[span.clone()],
                 &mut out.ratio[span.clone()],
                 &mut out.object[span],
             );
-            for (k, ((g, rr), o)) in gs.iter_mut().zip(rs.iter_mut()).zip(os.iter_mut()).enumerate() {
-                let r = ratios.at(k);
+            for (((((px, g), rr), o), i0), (i1, i2)) in px
+                .zip(gs.iter_mut())
+                .zip(rs.iter_mut())
+                .zip(os.iter_mut())
+                .zip(i0.iter())
+                .zip(i1.iter().zip(i2.iter()))
+            {
+                let r = ratio(px, [*i0, *i1, *i2]);
                 let (s, k2) = brightness_chroma2(r);
                 *g = (k2 + 3.0 * (s - 1.0).powi(2)).sqrt();
                 *rr = r;
