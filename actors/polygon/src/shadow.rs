@@ -95,6 +95,25 @@ pub struct LitSide {
     pub added: usize,
 }
 
+/// [`Window::open_brightness`]: one loop over each row of the window (an AVX2 clone where the
+/// CPU has it).
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
+fn open_brightness_of(win: &Window, f: &Features, rule: &PixelRule) -> Vec<f32> {
+    let mut open = Vec::with_capacity(win.w * win.h);
+    for (v, outside) in win.outside.chunks_exact(win.w).enumerate() {
+        let i = win.at(0, v, f.width);
+        let (s, k) = (&f.brightness[i..i + win.w], &f.chroma[i..i + win.w]);
+        open.extend(
+            outside
+                .iter()
+                .zip(s)
+                .zip(k)
+                .map(|((&o, &s), &k)| if o != 0 && !rule.is_object(s, k) { s } else { f32::NAN }),
+        );
+    }
+    open
+}
+
 /// The rays by which a trusted light whose shadow lies along `[dx, dy]` explains a pixel as
 /// shadow ([`Window::explained`]): that direction and its two neighbours among the
 /// [`DIRECTIONS`] (the light is known to one step), the whole [`RAY_PX`] long.
@@ -211,17 +230,7 @@ impl Window {
     /// Brightness of each window pixel off the blob that the pixel rule does not call object
     /// (open table, a shadow, a grey part), NaN on the blob and on object pixels.
     pub(crate) fn open_brightness(&self, f: &Features, rule: &PixelRule) -> Vec<f32> {
-        let mut open = Vec::with_capacity(self.w * self.h);
-        for (v, outside) in self.outside.chunks_exact(self.w).enumerate() {
-            let i = self.at(0, v, f.width);
-            let (s, k) = (&f.brightness[i..i + self.w], &f.chroma[i..i + self.w]);
-            open.extend(outside.iter().zip(s).zip(k).map(
-                |((&o, &s), &k)| {
-                    if o != 0 && !rule.is_object(s, k) { s } else { f32::NAN }
-                },
-            ));
-        }
-        open
+        open_brightness_of(self, f, rule)
     }
 
     /// The blob's outward normal at window pixel `j` (not on the window's edge): the gradient
