@@ -120,9 +120,14 @@ impl PixelRule {
 
     /// [`PixelRule::is_object`] where colour must also exceed `chroma_floor` (beside a saturated
     /// object in a block-coded frame, the codec's ringing: [`coarse_mask`]).
+    ///
+    /// The tests are combined without short-circuit (the same answer: they have no side
+    /// effects), so that a loop over pixels can compute them for several at once.
     #[inline]
     pub fn is_object_above(&self, s: f32, k: f32, chroma_floor: f32) -> bool {
-        (k > chroma_floor && k > self.chroma + SHADOW_TINT * (1.0 - s).max(0.0)) || s > self.bright || s < self.dark
+        ((k > chroma_floor) & (k > self.chroma + SHADOW_TINT * (1.0 - s).max(0.0)))
+            | (s > self.bright)
+            | (s < self.dark)
     }
 }
 
