@@ -362,8 +362,8 @@ const RIDGE: u8 = 2;
 /// within reach (`near` not 0) and darkened (brightness `sb` below `dark`) whose 4-neighbour
 /// Laplacian exceeds `lt` in magnitude, 0 elsewhere (and on the image's edge).
 ///
-/// Decided without a branch a pixel, along each row (which the compiler vectorises; tested
-/// pixel by pixel, the branches cost more than the arithmetic).
+/// Decided without a branch a pixel, along each row, which the compiler vectorises (with an
+/// early exit a pixel, the plate's frame took 0.5 M instructions more, the same creases).
 #[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 fn crease_map(raw: &[u8], near: &[u8], sb: &[f32], w: usize, h: usize, dark: f32, lt: f32) -> Vec<u8> {
     let mut creases = vec![0u8; w * h];
