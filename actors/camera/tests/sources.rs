@@ -83,6 +83,75 @@ fn missing_and_unreadable_files_are_named() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// A Motion JPEG clip of frames of uniform grey `levels` (OpenCV's own MJPEG writer, which
+/// needs no FFmpeg), 64x48.
+fn write_clip(path: &std::path::Path, levels: &[f64]) {
+    use opencv::videoio::{self, VideoWriter, VideoWriterTrait, VideoWriterTraitConst};
+    let code = VideoWriter::fourcc('M', 'J', 'P', 'G').unwrap();
+    let size = opencv::core::Size::new(64, 48);
+    let mut w = VideoWriter::new_with_backend(
+        path.to_str().unwrap(),
+        videoio::CAP_OPENCV_MJPEG,
+        code,
+        10.0,
+        size,
+        true,
+    )
+    .unwrap();
+    assert!(w.is_opened().unwrap(), "OpenCV's MJPEG writer did not open {path:?}");
+    for &level in levels {
+        w.write(&Mat::new_rows_cols_with_default(48, 64, CV_8UC3, Scalar::all(level)).unwrap())
+            .unwrap();
+    }
+    w.release().unwrap();
+}
+
+/// The grey level of a frame's first pixel, and its size.
+fn level(f: &camera::Frame) -> (u8, i32, i32) {
+    (
+        f.image.at_2d::<opencv::core::Vec3b>(0, 0).unwrap()[1],
+        f.width(),
+        f.height(),
+    )
+}
+
+#[test]
+fn a_video_file_is_read_frame_by_frame_and_loops_when_asked() {
+    let d = tmpdir("video");
+    let clip = d.join("clip.avi");
+    write_clip(&clip, &[10.0, 120.0, 230.0]);
+    let near = |got: u8, want: u8| got.abs_diff(want) <= 3;
+    // Once through: three frames in order, numbered 0, 1, 2, then the end.
+    let mut once = VideoSource::open(&clip, false).unwrap();
+    assert!(once.name().ends_with("clip.avi"));
+    for (seq, want) in [(0, 10), (1, 120), (2, 230)] {
+        let f = once.next_frame().unwrap().expect("a frame of the clip");
+        let (got, w, h) = level(&f);
+        assert_eq!((f.seq, w, h), (seq, 64, 48));
+        assert!(near(got, want), "frame {seq}: level {got}, written {want}");
+        assert!(f.source.ends_with("clip.avi"));
+    }
+    assert!(once.next_frame().unwrap().is_none(), "a clip that does not loop ends");
+    // Looping: after the last frame the first again, the numbers going on.
+    let mut looping = VideoSource::open(&clip, true).unwrap();
+    let got: Vec<(u64, u8)> = (0..7)
+        .map(|_| {
+            let f = looping.next_frame().unwrap().expect("a looping clip never ends");
+            (f.seq, level(&f).0)
+        })
+        .collect();
+    assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), (0..7).collect::<Vec<_>>());
+    for (k, &(_, l)) in got.iter().enumerate() {
+        assert!(near(l, [10, 120, 230][k % 3]), "frame {k}: level {l}");
+    }
+    // A file that is there but no video: an error naming it.
+    let junk = d.join("junk.avi");
+    std::fs::write(&junk, b"not a video at all").unwrap();
+    let e = VideoSource::open(&junk, false).err().unwrap().to_string();
+    assert!(e.contains("junk.avi"), "{e}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
 #[test]
 fn config_selects_the_source() {
     let d = tmpdir("cfg");
