@@ -451,6 +451,41 @@ pub(crate) fn morph(src: &impl ToInputArray, dst: &mut Mat, op: i32, kernel: &Ma
 mod tests {
     use super::*;
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// The creases are those of the definition tested pixel by pixel: on random masks
+        /// and brightness (a shadow's levels and dark lines, NaN-free), thresholds anywhere.
+        #[test]
+        fn the_crease_map_is_the_per_pixel_definition(
+            (w, h) in (1usize..40, 1usize..30),
+            seed in proptest::prelude::any::<u64>(),
+            dark in 0.5f32..1.1,
+            lt in 0.0f32..0.6,
+        ) {
+            let raw = crate::image::speckled_mask(w, h, 0.3, seed);
+            let near = crate::image::speckled_mask(w, h, 0.8, seed ^ 0x5555);
+            let sb: Vec<f32> = crate::image::speckled_mask(w, h, 0.5, seed.rotate_left(17))
+                .iter()
+                .zip(crate::image::speckled_mask(w, h, 0.3, seed.rotate_left(31)))
+                .map(|(&a, b)| 0.4 + 0.5 * f32::from(a / 255) + 0.3 * f32::from(b / 255))
+                .collect();
+            let mut want = vec![0u8; w * h];
+            for v in 1..h.saturating_sub(1) {
+                for u in 1..w - 1 {
+                    let i = v * w + u;
+                    if raw[i] != 0 || near[i] == 0 || sb[i] >= dark {
+                        continue;
+                    }
+                    let lap = sb[i - 1] + sb[i + 1] + sb[i - w] + sb[i + w] - 4.0 * sb[i];
+                    if lap.abs() > lt {
+                        want[i] = if lap > 0.0 { VALLEY } else { RIDGE };
+                    }
+                }
+            }
+            proptest::prop_assert_eq!(crease_map(&raw, &near, &sb, w, h, dark, lt), want);
+        }
+    }
+
     /// A 40 x 30 scene whose brightness depends on the column only: the object (1.4) on columns
     /// `u < 8`, a ringed wall on `8..20` (dark lines 0.45 every other column from 9, 0.75
     /// between), a flat shadow (0.6) on `20..26`, the table (1) beyond; the mask is the object.
