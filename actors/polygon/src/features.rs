@@ -134,9 +134,13 @@ impl Features {
     pub fn compute(bgr: &[u8], model: &TableModel) -> Self {
         let (w, h) = (model.width(), model.height());
         let (brightness, chroma) = brightness_chroma_planes(bgr, model);
-        let mut ss = Vec::new();
-        let mut ks = Vec::new();
-        let mut ts = Vec::new();
+        // Room for every sample (one pixel in three each way).
+        let samples = h.div_ceil(3) * w.div_ceil(3);
+        let (mut ss, mut ks, mut ts) = (
+            Vec::with_capacity(samples),
+            Vec::with_capacity(samples),
+            Vec::with_capacity(samples),
+        );
         for v in (1..h).step_by(3) {
             for u in (1..w).step_by(3) {
                 if model.is_table(u, v) {

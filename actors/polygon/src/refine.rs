@@ -332,7 +332,11 @@ fn half_contrast(
     min_tint: f32,
 ) -> Result<(Vec<u8>, Edges), PolygonError> {
     let (contrast, ratio, object) = (&planes.contrast, &planes.ratio, &planes.object);
-    let mut edges = Edges { decided: Vec::new() };
+    // Room for every band pixel's test, so that the list never grows by copying.
+    let band_pixels = (0..h).flat_map(|v| band.pixel_runs.row(v)).map(|r| r.len()).sum();
+    let mut edges = Edges {
+        decided: Vec::with_capacity(band_pixels),
+    };
     let mut refined = filled.to_vec();
     window_sums(band, planes, w, h, |i, m| {
         let (ni, no) = (m[1], m[6]);
