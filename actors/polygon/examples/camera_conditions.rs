@@ -142,7 +142,7 @@ fn main() -> anyhow::Result<()> {
             }
             let bgr = polygon::Bgr::from_mat(&img)?;
             let b = polygon::codec::blockiness(&bgr.data, bgr.width);
-            coded += usize::from(polygon::codec::is_block_coded(&bgr.data, bgr.width));
+            coded += usize::from(b.is_block_coded());
             (luma, chroma) = (
                 (luma.0.min(b.luma), luma.1.max(b.luma)),
                 (chroma.0.min(b.chroma), chroma.1.max(b.chroma)),

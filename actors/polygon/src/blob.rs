@@ -8,9 +8,9 @@
 //! border the object is cut and the result is [`PolygonError::CutByBorder`] (never a partial
 //! outline). A blob touching the border is not silently skipped in favour of a smaller one.
 //!
-//! The components are found by runs ([`components`]): each row's runs of set pixels, joined to
+//! The components are found by runs (`components`): each row's runs of set pixels, joined to
 //! the runs of the row above that they touch (8-connected) by union–find. The coarse mask is
-//! mostly table, passed over 16 bytes at a time ([`crate::image::runs_of_set`]); OpenCV's
+//! mostly table, passed over 16 bytes at a time (`image::runs_of_set`); OpenCV's
 //! `connectedComponentsWithStats`, which labels every pixel, cost 2.8 M instructions a frame.
 
 use crate::{Homography, PolygonError};

@@ -51,11 +51,10 @@ pub const BLOCK_CODED: f64 = 1.2;
 /// side (0.13 and 0.10): the 30 rows a 320x240 frame samples give noisy estimates.
 pub const CHROMA_BLOCK_CODED: f64 = 1.25;
 
-/// Whether the 8-bit BGR frame `bgr` (`width` pixels a row) is block-coded: its luma
-/// [`Blockiness`] above [`BLOCK_CODED`] or its chroma blockiness above [`CHROMA_BLOCK_CODED`].
+/// Whether the 8-bit BGR frame `bgr` (`width` pixels a row) is block-coded
+/// ([`Blockiness::is_block_coded`] of its [`blockiness`]).
 pub fn is_block_coded(bgr: &[u8], width: usize) -> bool {
-    let b = blockiness(bgr, width);
-    b.luma > BLOCK_CODED || b.chroma > CHROMA_BLOCK_CODED
+    blockiness(bgr, width).is_block_coded()
 }
 
 /// Rows sampled by [`blockiness`]: one in this many.
@@ -68,6 +67,14 @@ pub struct Blockiness {
     pub luma: f64,
     /// Of the colour differences `B − G` and `R − G`, the larger, inside steps at even columns.
     pub chroma: f64,
+}
+
+impl Blockiness {
+    /// Whether these measures mark a block-coded frame: the luma blockiness above
+    /// [`BLOCK_CODED`] or the chroma blockiness above [`CHROMA_BLOCK_CODED`].
+    pub fn is_block_coded(&self) -> bool {
+        self.luma > BLOCK_CODED || self.chroma > CHROMA_BLOCK_CODED
+    }
 }
 
 /// The [`Blockiness`] of an 8-bit BGR frame `bgr`, `width` pixels a row; each measure 1 for a

@@ -223,6 +223,11 @@ impl Runs {
     pub(crate) fn len(&self) -> usize {
         self.spans.len()
     }
+
+    /// How many set pixels the runs cover.
+    pub(crate) fn pixel_count(&self) -> usize {
+        self.spans.iter().map(|r| r.len()).sum()
+    }
 }
 
 /// The runs of non-zero bytes of `row`, in order, into `out` (cleared first).

@@ -333,9 +333,8 @@ fn half_contrast(
 ) -> Result<(Vec<u8>, Edges), PolygonError> {
     let (contrast, ratio, object) = (&planes.contrast, &planes.ratio, &planes.object);
     // Room for every band pixel's test, so that the list never grows by copying.
-    let band_pixels = (0..h).flat_map(|v| band.pixel_runs.row(v)).map(|r| r.len()).sum();
     let mut edges = Edges {
-        decided: Vec::with_capacity(band_pixels),
+        decided: Vec::with_capacity(band.pixel_runs.pixel_count()),
     };
     let mut refined = filled.to_vec();
     window_sums(band, planes, w, h, |i, m| {

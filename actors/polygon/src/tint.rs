@@ -25,14 +25,15 @@
 //! direction (`σ = median k / 1.1774` on the table, the Rayleigh median of two-dimensional Gaussian
 //! noise, at least [`MIN_NOISE`]: [`crate::segment::PixelRule::tint_noise`]), and so does `|u|`.
 //! The projection is signed, so the noise adds its spread, not its length. Its own chroma along
-//! that direction, `c · u/|u|`, must also exceed [`OWN_TINT_SIGMA`]` · σ`: taking the shadows' tint off tells how much of a pixel's chroma no
-//! shadow explains, but cannot give a neutral pixel the object's tint (a neutral pixel beside
-//! shadows tinted against the object is the shadow of another light, not a tinted part). Only where
-//! the object is faintly tinted do pixels take part (the mean chroma magnitude of those blob
-//! pixels, a bound on `|u|`, under [`MAX_TINT`], which the working image's features give without
-//! the ratios): a strongly coloured part is object by the pixel rule at any shading, while the blur
-//! mixes a coloured edge's colour into the table pixel beside it, which this rule would take for a
-//! tinted grey part. Joined pixels must connect to the blob through joined pixels.
+//! that direction, `c · u/|u|`, must also exceed [`OWN_TINT_SIGMA`]` · σ`: taking the shadows' tint
+//! off tells how much of a pixel's chroma no shadow explains, but cannot give a neutral pixel the
+//! object's tint (a neutral pixel beside shadows tinted against the object is the shadow of another
+//! light, not a tinted part). Only where the object is faintly tinted do pixels take part (the mean
+//! chroma magnitude of those blob pixels, a bound on `|u|`, under [`MAX_TINT`], which the working
+//! image's features give without the ratios): a strongly coloured part is object by the pixel rule
+//! at any shading, while the blur mixes a coloured edge's colour into the table pixel beside it,
+//! which this rule would take for a tinted grey part. Joined pixels must connect to the blob
+//! through joined pixels.
 //!
 //! Runs last of the grey-part rules, after the penumbra trim ([`crate::shadow::trim_penumbra`]),
 //! which does not look at chroma and would remove a tinted rim beside a shadow again.
