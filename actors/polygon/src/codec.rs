@@ -80,42 +80,56 @@ impl Blockiness {
 /// The [`Blockiness`] of an 8-bit BGR frame `bgr`, `width` pixels a row; each measure 1 for a
 /// frame too small to tell (narrower than two blocks) or without steps, and infinite for one
 /// that steps across block boundaries only.
+///
+/// Each sampled row is split into the planes of `B + G + R`, `B − G` and `R − G`; the sum of
+/// every step of a plane and the sum of its steps at even columns are loops of independent
+/// pixels (which the compiler vectorises), the steps across block boundaries (one in eight) are
+/// summed apart and taken off. Integer sums: the same numbers as a walk pixel by pixel (a
+/// proptest checks it).
+#[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
 pub fn blockiness(bgr: &[u8], width: usize) -> Blockiness {
     let flat = Blockiness { luma: 1.0, chroma: 1.0 };
     if width < 16 {
         return flat;
     }
-    // Sums of absolute steps and their counts, across block boundaries and inside blocks: the
-    // channel sum, then B − G and R − G.
+    // Sums of absolute steps across block boundaries and inside blocks: the channel sum, then
+    // B − G and R − G (inside steps at even columns only for these two).
     let (mut across, mut within) = ([0u64; 3], [0u64; 3]);
-    let (mut n_across, mut n_within, mut n_within_even) = (0u64, 0u64, 0u64);
-    let value = |px: &[u8]| {
-        let (b, g, r) = (px[0] as i32, px[1] as i32, px[2] as i32);
-        [b + g + r, b - g, r - g]
-    };
+    let mut planes = [vec![0i16; width], vec![0i16; width], vec![0i16; width]];
+    let mut rows = 0u64;
     for row in bgr.chunks_exact(3 * width).step_by(ROW_STEP) {
-        let mut prev = value(&row[..3]);
-        for (x, px) in row.chunks_exact(3).enumerate().skip(1) {
-            let now = value(px);
-            let step = |k: usize| (now[k] - prev[k]).unsigned_abs() as u64;
+        rows += 1;
+        let [g, bg, rg] = &mut planes;
+        for (((px, g), bg), rg) in row
+            .chunks_exact(3)
+            .zip(g.iter_mut())
+            .zip(bg.iter_mut())
+            .zip(rg.iter_mut())
+        {
+            let (b, gr, r) = (px[0] as i16, px[1] as i16, px[2] as i16);
+            (*g, *bg, *rg) = (b + gr + r, b - gr, r - gr);
+        }
+        for (k, p) in planes.iter().enumerate() {
+            let step = |x: usize| (p[x] - p[x - 1]).unsigned_abs() as u64;
             // The step from pixel x − 1 to x crosses a block boundary when x ≡ 0 (mod 8).
-            if x % 8 == 0 {
-                for (k, a) in across.iter_mut().enumerate() {
-                    *a += step(k);
-                }
-                n_across += 1;
+            let boundary: u64 = (8..width).step_by(8).map(step).sum();
+            // All steps (x ≥ 1), or those at even x ≥ 2: pixel pairs (x − 1, x) from column 1.
+            let all: u64 = if k == 0 {
+                p.windows(2).map(|s| (s[1] - s[0]).unsigned_abs() as u32).sum::<u32>() as u64
             } else {
-                within[0] += step(0);
-                n_within += 1;
-                if x % 2 == 0 {
-                    within[1] += step(1);
-                    within[2] += step(2);
-                    n_within_even += 1;
-                }
-            }
-            prev = now;
+                p[1..]
+                    .chunks_exact(2)
+                    .map(|s| (s[1] - s[0]).unsigned_abs() as u32)
+                    .sum::<u32>() as u64
+            };
+            across[k] += boundary;
+            within[k] += all - boundary;
         }
     }
+    // Steps x = 1 .. width − 1: (width − 1) / 8 across boundaries, (width − 1) / 2 at even x.
+    let n_across = rows * ((width as u64 - 1) / 8);
+    let n_within = rows * (width as u64 - 1) - n_across;
+    let n_within_even = rows * ((width as u64 - 1) / 2) - n_across;
     let ratio = |k: usize, n: u64| {
         if n_across == 0 || across[k] + within[k] == 0 {
             1.0
@@ -198,5 +212,85 @@ mod tests {
         assert_eq!(b.luma, blockiness(&paired_colour(|_| 0), 64).luma);
         assert!(b.luma < BLOCK_CODED && b.chroma > 1.5, "{b:?}");
         assert!(is_block_coded(&blocky, 64));
+    }
+
+    /// The definition, pixel by pixel: the reference the vectorised sums are checked against.
+    /// The [`Blockiness`] of an 8-bit BGR frame `bgr`, `width` pixels a row; each measure 1 for a
+    /// frame too small to tell (narrower than two blocks) or without steps, and infinite for one
+    /// that steps across block boundaries only.
+    fn walk_blockiness(bgr: &[u8], width: usize) -> Blockiness {
+        let flat = Blockiness { luma: 1.0, chroma: 1.0 };
+        if width < 16 {
+            return flat;
+        }
+        // Sums of absolute steps and their counts, across block boundaries and inside blocks: the
+        // channel sum, then B − G and R − G.
+        let (mut across, mut within) = ([0u64; 3], [0u64; 3]);
+        let (mut n_across, mut n_within, mut n_within_even) = (0u64, 0u64, 0u64);
+        let value = |px: &[u8]| {
+            let (b, g, r) = (px[0] as i32, px[1] as i32, px[2] as i32);
+            [b + g + r, b - g, r - g]
+        };
+        for row in bgr.chunks_exact(3 * width).step_by(ROW_STEP) {
+            let mut prev = value(&row[..3]);
+            for (x, px) in row.chunks_exact(3).enumerate().skip(1) {
+                let now = value(px);
+                let step = |k: usize| (now[k] - prev[k]).unsigned_abs() as u64;
+                // The step from pixel x − 1 to x crosses a block boundary when x ≡ 0 (mod 8).
+                if x % 8 == 0 {
+                    for (k, a) in across.iter_mut().enumerate() {
+                        *a += step(k);
+                    }
+                    n_across += 1;
+                } else {
+                    within[0] += step(0);
+                    n_within += 1;
+                    if x % 2 == 0 {
+                        within[1] += step(1);
+                        within[2] += step(2);
+                        n_within_even += 1;
+                    }
+                }
+                prev = now;
+            }
+        }
+        let ratio = |k: usize, n: u64| {
+            if n_across == 0 || across[k] + within[k] == 0 {
+                1.0
+            } else if within[k] == 0 {
+                f64::INFINITY
+            } else {
+                (across[k] as f64 / n_across as f64) / (within[k] as f64 / n as f64)
+            }
+        };
+        Blockiness {
+            luma: ratio(0, n_within),
+            chroma: ratio(1, n_within_even).max(ratio(2, n_within_even)),
+        }
+    }
+
+    proptest::proptest! {
+        /// The vectorised sums give the walk's measures, to the bit, on random frames (widths
+        /// not a multiple of 8 or of 2 among them; values over the whole byte range, so that
+        /// every step size occurs).
+        #[test]
+        fn the_sums_are_the_walks(
+            width in 16usize..90,
+            height in 1usize..40,
+            seed in proptest::prelude::any::<u64>(),
+            levels in 1u32..=256,
+        ) {
+            let mut state = seed | 1;
+            let bgr: Vec<u8> = (0..width * height * 3)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    ((state >> 24) as u32 % levels) as u8
+                })
+                .collect();
+            let (a, b) = (blockiness(&bgr, width), walk_blockiness(&bgr, width));
+            proptest::prop_assert_eq!((a.luma.to_bits(), a.chroma.to_bits()), (b.luma.to_bits(), b.chroma.to_bits()));
+        }
     }
 }
