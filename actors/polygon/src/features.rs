@@ -16,6 +16,7 @@
 
 use crate::TableModel;
 use crate::background::median;
+use crate::image::Runs;
 use crate::segment::PixelRule;
 
 /// Feature planes, row-major `width x height`.
@@ -184,14 +185,14 @@ pub struct ContrastWindow {
 /// The contrast `g = ‖I / B − 1‖₂`, the ratio `r = I / B` and whether each pixel is object by
 /// `rule` (see [`crate::segment`]) on a window of `rw x rh` pixels whose top-left pixel is
 /// `(x0, y0)` of the image `model` was fitted to; `bgr` holds the window's pixels, row-major.
-/// With `only` (`rw x rh`, 0/255), the pixels where it is zero are left out (zero, not object),
-/// and rows without any are skipped whole.
+/// With `only` (the runs of a `rw x rh` mask), the pixels off its runs are left out (zero, not
+/// object), and rows without any are skipped whole.
 pub fn contrast_window(
     bgr: &[u8],
     model: &TableModel,
     rule: &PixelRule,
     rect: (usize, usize, usize, usize),
-    only: Option<&[u8]>,
+    only: Option<&Runs>,
 ) -> ContrastWindow {
     let mut out = ContrastWindow::default();
     contrast_window_into(&mut out, bgr, model, rule, rect, only);
@@ -207,7 +208,7 @@ pub fn contrast_window_into(
     model: &TableModel,
     rule: &PixelRule,
     (x0, y0, rw, rh): (usize, usize, usize, usize),
-    only: Option<&[u8]>,
+    only: Option<&Runs>,
 ) {
     out.contrast.clear();
     out.contrast.resize(rw * rh, 0.0);
@@ -217,19 +218,14 @@ pub fn contrast_window_into(
     out.object.resize(rw * rh, false);
     let [mut i0, mut i1, mut i2] = std::array::from_fn(|_| vec![0f32; rw]);
     if let Some(m) = only {
-        assert_eq!(m.len(), rw * rh, "mask of {} pixels for a {rw}x{rh} window", m.len());
+        assert_eq!(m.rows(), rh, "runs of {} rows for a {rw}x{rh} window", m.rows());
     }
-    let mut runs = Vec::new();
+    let row_range = 0..rw;
+    let whole = std::slice::from_ref(&row_range);
     for v in 0..rh {
         let row = &bgr[v * rw * 3..(v + 1) * rw * 3];
         // The runs of wanted pixels of the row (the whole row without `only`).
-        match only {
-            None => {
-                runs.clear();
-                runs.push(0..rw);
-            }
-            Some(m) => crate::image::runs_of_set(&m[v * rw..(v + 1) * rw], &mut runs),
-        }
+        let runs = only.map_or(whole, |m| m.row(v));
         if runs.is_empty() {
             continue;
         }
@@ -339,7 +335,7 @@ mod tests {
         let whole = contrast_window(&bgr, &model, &rule, rect, None);
         assert!(whole.object.iter().any(|&o| o) && whole.object.iter().any(|&o| !o));
         assert_eq!(
-            contrast_window(&bgr, &model, &rule, rect, Some(&vec![255; 90 * 80])),
+            contrast_window(&bgr, &model, &rule, rect, Some(&Runs::of(&[255; 90 * 80], 90, 80))),
             whole
         );
         // Runs starting anywhere in a row, rows without any, a row wanted whole.
@@ -353,7 +349,7 @@ mod tests {
                 }
             })
             .collect();
-        let part = contrast_window(&bgr, &model, &rule, rect, Some(&mask));
+        let part = contrast_window(&bgr, &model, &rule, rect, Some(&Runs::of(&mask, 90, 80)));
         for (i, &m) in mask.iter().enumerate() {
             if m != 0 {
                 assert_eq!(part.contrast[i].to_bits(), whole.contrast[i].to_bits(), "pixel {i}");

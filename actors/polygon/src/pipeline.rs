@@ -187,7 +187,7 @@ impl Polygonizer {
             &feats,
             &rule,
             2,
-            &full,
+            img,
             &model.upscaled(2),
             lit_side.shadow_dir.map(|[x, y]| [-x, -y]),
         )?;

@@ -27,10 +27,9 @@ use crate::features::{ContrastWindow, contrast_window_into};
 use crate::image::{mask_to_mat, mat_bytes};
 use crate::segment::PixelRule;
 use crate::segment::{ellipse, morph};
-use crate::{Features, PolygonError, TableModel};
-use opencv::core::{BORDER_REPLICATE, Mat, Point, Rect, Scalar, Size, Vector};
+use crate::{Bgr, Features, PolygonError, TableModel};
+use opencv::core::{Mat, Point, Scalar, Size, Vector};
 use opencv::imgproc;
-use opencv::prelude::*;
 
 thread_local! {
     /// The refinement's contrast planes, kept on each thread from one frame to the next: a
@@ -38,6 +37,8 @@ thread_local! {
     /// them (the refinement −25 % on the plate). Only memory is kept: every frame writes the
     /// planes anew ([`contrast_window_into`]).
     static PLANES: std::cell::Cell<ContrastWindow> = std::cell::Cell::new(ContrastWindow::default());
+    /// The window's blurred pixels, kept in the same way.
+    static SMOOTH: std::cell::Cell<Vec<u8>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
 /// Smallest local contrast `g_in − g_out`, in units of the table's brightness spread, to move an edge.
@@ -79,7 +80,8 @@ const WINDOW_PX: i32 = 11;
 /// half: of the four working pixels around a full-resolution one, the nearest carries 9/16 of
 /// the weight, the other three 7/16 together; and filling the holes commutes with it, a block
 /// enlargement keeping which pixels touch which), and only that window is
-/// denoised (3x3 Gaussian) and turned into contrast `g` (`features::contrast_window`).
+/// denoised (3x3 Gaussian, `image::gaussian3_window`) and turned into contrast `g`
+/// (`features::contrast_window`).
 /// The flanks are then extended to the foot of their ramps ([`crate::flank`]): on the side
 /// facing `toward_light` (a unit vector towards the trusted light, [`crate::shadow::LitSide`])
 /// down to any floor below the table, elsewhere down to a narrow dark line or a narrow valley
@@ -89,12 +91,12 @@ pub fn refine_outline(
     f: &Features,
     rule: &PixelRule,
     scale: usize,
-    full: &impl MatTraitConst,
+    full: &Bgr,
     model: &TableModel,
     toward_light: Option<[f64; 2]>,
 ) -> Result<(Vec<[f64; 2]>, usize), PolygonError> {
     let (w, h) = (f.width, f.height);
-    let (fw, fh) = (full.cols() as usize, full.rows() as usize);
+    let (fw, fh) = (full.width, full.height);
     if scale == 0 || w * scale > fw || h * scale > fh || model.width() != w * scale {
         return Err(PolygonError::BadImage(format!(
             "refinement: working image {w}x{h} x{scale} does not match {fw}x{fh}"
@@ -106,15 +108,21 @@ pub fn refine_outline(
     let (rw, rh) = (sw * scale, sh * scale);
     let (fx0, fy0) = (x0 * scale, y0 * scale);
     let filled = crate::image::enlarge(&fill_holes(&crop, sw, sh)?, sw, sh, scale);
-    let window = Mat::roi(full, Rect::new(fx0 as i32, fy0 as i32, rw as i32, rh as i32)).map_err(cv("window"))?;
-    let mut smooth = Mat::default();
-    imgproc::gaussian_blur(&window, &mut smooth, Size::new(3, 3), 0.0, 0.0, BORDER_REPLICATE).map_err(cv("denoise"))?;
-    let bgr = smooth.data_bytes().map_err(cv("denoise"))?;
+    // Denoised, in the memory the thread's previous frame used.
+    let mut smooth = SMOOTH.take();
+    crate::image::gaussian3_window(&full.data, fw, fh, (fx0, fy0, rw, rh), &mut smooth);
     let band = Band::around(&filled, rw, rh)?;
     // The planes where the band's window sums and the edge placement read them only, in the
     // memory the thread's previous frame used.
     let mut planes = PLANES.take();
-    contrast_window_into(&mut planes, bgr, model, rule, (fx0, fy0, rw, rh), Some(&band.reach));
+    contrast_window_into(
+        &mut planes,
+        &smooth,
+        model,
+        rule,
+        (fx0, fy0, rw, rh),
+        Some(&band.reach_runs),
+    );
     let min_tint = TINTED_INSIDE * rule.chroma;
     let refined = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness, min_tint);
     // Flanks that fall away over a ramp: their edge at the ramp's foot.
@@ -124,6 +132,7 @@ pub fn refine_outline(
         (crate::flank::extend_flanks(&ring, &s_at, toward_light, sigma), count)
     });
     PLANES.set(planes);
+    SMOOTH.set(smooth);
     let (ring, count) = refined?;
     Ok((
         ring.into_iter()
