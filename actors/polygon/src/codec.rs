@@ -38,7 +38,8 @@
 //!
 //! A frame is taken as block-coded when its luma blockiness exceeds [`BLOCK_CODED`] or its
 //! chroma blockiness [`CHROMA_BLOCK_CODED`]. A frame scaled or warped after coding loses the
-//! grid's alignment and reads as uncoded. The 60 rows of a 640x480 frame cost about 0.06 ms.
+//! grid's alignment and reads as uncoded. The 60 rows of a 640x480 frame cost about 0.04 ms
+//! (0.07–0.11 ms with the pixel walk the sums replaced; best of 20 rounds, alternated).
 
 /// Luma blockiness above which a frame is taken as block-coded: far above what any uncoded frame
 /// measured (1.06), below JPEG quality 90's least (1.27 on the fixtures, 1.39 on the renderings).
