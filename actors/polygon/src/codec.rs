@@ -81,6 +81,45 @@ impl Blockiness {
 /// The [`Blockiness`] of an 8-bit BGR frame `bgr`, `width` pixels a row; each measure 1 for a
 /// frame too small to tell (narrower than two blocks) or without steps, and infinite for one
 /// that steps across block boundaries only.
+pub fn blockiness(bgr: &[u8], width: usize) -> Blockiness {
+    if width < 16 {
+        return Blockiness { luma: 1.0, chroma: 1.0 };
+    }
+    step_sums(bgr, width).blockiness()
+}
+
+/// The absolute steps [`blockiness`] sums over the sampled rows, and their counts: for the
+/// channel sum, `B − G` and `R − G` (index 0, 1, 2), across block boundaries and inside blocks
+/// (for the colour differences at even columns only).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct StepSums {
+    across: [u64; 3],
+    within: [u64; 3],
+    n_across: u64,
+    n_within: u64,
+    n_within_even: u64,
+}
+
+impl StepSums {
+    /// The ratios of the mean steps (see the module's documentation).
+    fn blockiness(&self) -> Blockiness {
+        let ratio = |k: usize, n: u64| {
+            if self.n_across == 0 || self.across[k] + self.within[k] == 0 {
+                1.0
+            } else if self.within[k] == 0 {
+                f64::INFINITY
+            } else {
+                (self.across[k] as f64 / self.n_across as f64) / (self.within[k] as f64 / n as f64)
+            }
+        };
+        Blockiness {
+            luma: ratio(0, self.n_within),
+            chroma: ratio(1, self.n_within_even).max(ratio(2, self.n_within_even)),
+        }
+    }
+}
+
+/// The [`StepSums`] of a frame at least 2 pixels wide.
 ///
 /// Each sampled row is split into the planes of `B + G + R`, `B − G` and `R − G`; the sum of
 /// every step of a plane and the sum of its steps at even columns are loops of independent
@@ -88,13 +127,7 @@ impl Blockiness {
 /// summed apart and taken off. Integer sums: the same numbers as a walk pixel by pixel (a
 /// proptest checks it).
 #[cfg_attr(not(feature = "baseline-only"), multiversion::multiversion(targets("x86_64+avx2")))]
-pub fn blockiness(bgr: &[u8], width: usize) -> Blockiness {
-    let flat = Blockiness { luma: 1.0, chroma: 1.0 };
-    if width < 16 {
-        return flat;
-    }
-    // Sums of absolute steps across block boundaries and inside blocks: the channel sum, then
-    // B − G and R − G (inside steps at even columns only for these two).
+fn step_sums(bgr: &[u8], width: usize) -> StepSums {
     let (mut across, mut within) = ([0u64; 3], [0u64; 3]);
     let mut planes = [vec![0i16; width], vec![0i16; width], vec![0i16; width]];
     let mut rows = 0u64;
@@ -129,20 +162,12 @@ pub fn blockiness(bgr: &[u8], width: usize) -> Blockiness {
     }
     // Steps x = 1 .. width − 1: (width − 1) / 8 across boundaries, (width − 1) / 2 at even x.
     let n_across = rows * ((width as u64 - 1) / 8);
-    let n_within = rows * (width as u64 - 1) - n_across;
-    let n_within_even = rows * ((width as u64 - 1) / 2) - n_across;
-    let ratio = |k: usize, n: u64| {
-        if n_across == 0 || across[k] + within[k] == 0 {
-            1.0
-        } else if within[k] == 0 {
-            f64::INFINITY
-        } else {
-            (across[k] as f64 / n_across as f64) / (within[k] as f64 / n as f64)
-        }
-    };
-    Blockiness {
-        luma: ratio(0, n_within),
-        chroma: ratio(1, n_within_even).max(ratio(2, n_within_even)),
+    StepSums {
+        across,
+        within,
+        n_across,
+        n_within: rows * (width as u64 - 1) - n_across,
+        n_within_even: rows * ((width as u64 - 1) / 2) - n_across,
     }
 }
 
@@ -215,17 +240,9 @@ mod tests {
         assert!(is_block_coded(&blocky, 64));
     }
 
-    /// The definition, pixel by pixel: the reference the vectorised sums are checked against.
-    /// The [`Blockiness`] of an 8-bit BGR frame `bgr`, `width` pixels a row; each measure 1 for a
-    /// frame too small to tell (narrower than two blocks) or without steps, and infinite for one
-    /// that steps across block boundaries only.
-    fn walk_blockiness(bgr: &[u8], width: usize) -> Blockiness {
-        let flat = Blockiness { luma: 1.0, chroma: 1.0 };
-        if width < 16 {
-            return flat;
-        }
-        // Sums of absolute steps and their counts, across block boundaries and inside blocks: the
-        // channel sum, then B − G and R − G.
+    /// [`step_sums`] by their definition, pixel by pixel (the pipeline's form until the sums
+    /// were vectorised): the reference they are checked against.
+    fn walk_sums(bgr: &[u8], width: usize) -> StepSums {
         let (mut across, mut within) = ([0u64; 3], [0u64; 3]);
         let (mut n_across, mut n_within, mut n_within_even) = (0u64, 0u64, 0u64);
         let value = |px: &[u8]| {
@@ -255,25 +272,18 @@ mod tests {
                 prev = now;
             }
         }
-        let ratio = |k: usize, n: u64| {
-            if n_across == 0 || across[k] + within[k] == 0 {
-                1.0
-            } else if within[k] == 0 {
-                f64::INFINITY
-            } else {
-                (across[k] as f64 / n_across as f64) / (within[k] as f64 / n as f64)
-            }
-        };
-        Blockiness {
-            luma: ratio(0, n_within),
-            chroma: ratio(1, n_within_even).max(ratio(2, n_within_even)),
+        StepSums {
+            across,
+            within,
+            n_across,
+            n_within,
+            n_within_even,
         }
     }
 
     proptest::proptest! {
-        /// The vectorised sums give the walk's measures, to the bit, on random frames (widths
-        /// not a multiple of 8 or of 2 among them; values over the whole byte range, so that
-        /// every step size occurs).
+        /// The vectorised sums are the walk's, on random frames (widths not a multiple of 8 or
+        /// of 2 among them; values over the whole byte range, so that every step size occurs).
         #[test]
         fn the_sums_are_the_walks(
             width in 16usize..90,
@@ -281,17 +291,11 @@ mod tests {
             seed in proptest::prelude::any::<u64>(),
             levels in 1u32..=256,
         ) {
-            let mut state = seed | 1;
-            let bgr: Vec<u8> = (0..width * height * 3)
-                .map(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    ((state >> 24) as u32 % levels) as u8
-                })
+            let bgr: Vec<u8> = crate::image::random_bytes(width * height * 3, seed)
+                .into_iter()
+                .map(|b| (b as u32 % levels) as u8)
                 .collect();
-            let (a, b) = (blockiness(&bgr, width), walk_blockiness(&bgr, width));
-            proptest::prop_assert_eq!((a.luma.to_bits(), a.chroma.to_bits()), (b.luma.to_bits(), b.chroma.to_bits()));
+            proptest::prop_assert_eq!(step_sums(&bgr, width), walk_sums(&bgr, width));
         }
     }
 }

@@ -335,17 +335,33 @@ fn first_from(row: &[u8], mut u: usize, set: bool) -> usize {
         .map_or(row.len(), |k| u + k)
 }
 
-/// Test data: a `w x h` 0/255 mask whose pixels are set with probability `density`, from a
-/// xorshift stream seeded by `seed`.
+/// Test data: the xorshift stream seeded by `seed` (Marsaglia's 13, 7, 17 shifts).
+#[cfg(test)]
+pub(crate) fn xorshift(seed: u64) -> impl FnMut() -> u64 {
+    let mut x = seed | 1;
+    move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    }
+}
+
+/// Test data: `n` bytes of the [`xorshift`] stream seeded by `seed`.
+#[cfg(test)]
+pub(crate) fn random_bytes(n: usize, seed: u64) -> Vec<u8> {
+    let mut next = xorshift(seed);
+    (0..n).map(|_| (next() >> 24) as u8).collect()
+}
+
+/// Test data: a `w x h` 0/255 mask whose pixels are set with probability `density`, from the
+/// [`xorshift`] stream seeded by `seed`.
 #[cfg(test)]
 pub(crate) fn speckled_mask(w: usize, h: usize, density: f64, seed: u64) -> Vec<u8> {
-    let mut x = seed | 1;
+    let mut next = xorshift(seed);
     (0..w * h)
         .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            if ((x >> 11) as f64 / (1u64 << 53) as f64) < density {
+            if ((next() >> 11) as f64 / (1u64 << 53) as f64) < density {
                 255
             } else {
                 0
@@ -390,15 +406,7 @@ mod tests {
             size in (0.0f64..=1.0, 0.0f64..=1.0),
             seed in proptest::prelude::any::<u64>(),
         ) {
-            let mut state = seed | 1;
-            let img: Vec<u8> = (0..w * h * 3)
-                .map(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    (state >> 24) as u8
-                })
-                .collect();
+            let img = random_bytes(w * h * 3, seed);
             let x0 = ((corner.0 * w as f64) as usize).min(w - 1);
             let y0 = ((corner.1 * h as f64) as usize).min(h - 1);
             let rw = 1 + ((size.0 * (w - x0 - 1) as f64).round() as usize);

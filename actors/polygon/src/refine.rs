@@ -587,13 +587,8 @@ mod tests {
                 }
             }
             // A xorshift stream for the planes: plain data, no image needed.
-            let mut x = seed | 1;
-            let mut next = move || {
-                x ^= x << 13;
-                x ^= x >> 7;
-                x ^= x << 17;
-                (x >> 40) as f32 / (1u64 << 24) as f32
-            };
+            let mut bits = crate::image::xorshift(seed);
+            let mut next = move || (bits() >> 40) as f32 / (1u64 << 24) as f32;
             let mut planes = ContrastWindow::default();
             for _ in 0..w * h {
                 planes.contrast.push(next());
