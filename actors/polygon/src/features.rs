@@ -99,7 +99,10 @@ pub(crate) fn brightness_chroma2(r: [f32; 3]) -> (f32, f32) {
 /// The ratio `r = I / B` of one pixel (`px` its B, G, R bytes, `inverse_b` its `1 / B`).
 ///
 /// The callers read `1 / B` from three planes ([`InverseTableRow::fill_planes`]) beside the
-/// interleaved pixels: with `1 / B` interleaved too, their loops did not vectorise.
+/// interleaved pixels: with `1 / B` interleaved too, their loops did not vectorise. Each zips
+/// the planes itself: an iterator of ratios shared by the two did not vectorise either (the
+/// feature planes 2.0 → 4.9 M instructions a frame on the plate, the contrast window 2.0 →
+/// 3.1 M).
 #[inline(always)]
 fn ratio(px: &[u8], inverse_b: [f32; 3]) -> [f32; 3] {
     [

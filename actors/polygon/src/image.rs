@@ -228,7 +228,8 @@ pub(crate) fn gaussian3_window(
         let m = 3 * rw;
         let (l, c, r) = (&cols[base - 3..][..m], &cols[base..][..m], &cols[base + 3..][..m]);
         for (((o, &l), &c), &r) in out[v * m..][..m].iter_mut().zip(l).zip(c).zip(r) {
-            let (s, q) = (l + 2 * c + r, (l + 2 * c + r) >> 4);
+            let s = l + 2 * c + r;
+            let q = s >> 4;
             // Up past a half, and at a half to the even neighbour.
             *o = (q + u16::from((s & 15) + (q & 1) > 8)) as u8;
         }

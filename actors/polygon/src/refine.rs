@@ -31,14 +31,19 @@ use crate::{Bgr, Features, PolygonError, TableModel};
 use opencv::core::{Mat, Point, Scalar, Size, Vector};
 use opencv::imgproc;
 
+/// The refinement's per-window buffers: the window's blurred pixels and its contrast planes.
+#[derive(Default)]
+struct Scratch {
+    smooth: Vec<u8>,
+    planes: ContrastWindow,
+}
+
 thread_local! {
-    /// The refinement's contrast planes, kept on each thread from one frame to the next: a
-    /// window of the plate's size is 2 MB of planes, and fresh pages cost more than filling
-    /// them (the refinement −25 % on the plate). Only memory is kept: every frame writes the
-    /// planes anew ([`contrast_window_into`]).
-    static PLANES: std::cell::Cell<ContrastWindow> = std::cell::Cell::new(ContrastWindow::default());
-    /// The window's blurred pixels, kept in the same way.
-    static SMOOTH: std::cell::Cell<Vec<u8>> = const { std::cell::Cell::new(Vec::new()) };
+    /// The refinement's buffers, kept on each thread from one frame to the next: a window of
+    /// the plate's size is 2 MB of planes, and fresh pages cost more than filling them (the
+    /// refinement −25 % on the plate). Only memory is kept: every frame writes them anew
+    /// (`image::gaussian3_window`, [`contrast_window_into`]).
+    static SCRATCH: std::cell::Cell<Scratch> = std::cell::Cell::new(Scratch::default());
 }
 
 /// Smallest local contrast `g_in − g_out`, in units of the table's brightness spread, to move an edge.
@@ -108,31 +113,22 @@ pub fn refine_outline(
     let (rw, rh) = (sw * scale, sh * scale);
     let (fx0, fy0) = (x0 * scale, y0 * scale);
     let filled = crate::image::enlarge(&fill_holes(&crop, sw, sh)?, sw, sh, scale);
-    // Denoised, in the memory the thread's previous frame used.
-    let mut smooth = SMOOTH.take();
-    crate::image::gaussian3_window(&full.data, fw, fh, (fx0, fy0, rw, rh), &mut smooth);
+    // In the memory the thread's previous frame used: the window denoised, and its planes
+    // where the band's window sums and the edge placement read them only.
+    let mut scratch = SCRATCH.take();
+    let Scratch { smooth, planes } = &mut scratch;
+    crate::image::gaussian3_window(&full.data, fw, fh, (fx0, fy0, rw, rh), smooth);
     let band = Band::around(&filled, rw, rh)?;
-    // The planes where the band's window sums and the edge placement read them only, in the
-    // memory the thread's previous frame used.
-    let mut planes = PLANES.take();
-    contrast_window_into(
-        &mut planes,
-        &smooth,
-        model,
-        rule,
-        (fx0, fy0, rw, rh),
-        Some(&band.reach_runs),
-    );
+    contrast_window_into(planes, smooth, model, rule, (fx0, fy0, rw, rh), Some(&band.reach_runs));
     let min_tint = TINTED_INSIDE * rule.chroma;
-    let refined = refine_in(&filled, &band, &planes, rw, rh, f.sigma_brightness, min_tint);
+    let refined = refine_in(&filled, &band, planes, rw, rh, f.sigma_brightness, min_tint);
     // Flanks that fall away over a ramp: their edge at the ramp's foot.
     let refined = refined.map(|(ring, count)| {
-        let s_at = |x: f64, y: f64| brightness_at(&planes, &band.reach, rw, rh, x, y);
+        let s_at = |x: f64, y: f64| brightness_at(planes, &band.reach, rw, rh, x, y);
         let sigma = f.sigma_brightness;
         (crate::flank::extend_flanks(&ring, &s_at, toward_light, sigma), count)
     });
-    PLANES.set(planes);
-    SMOOTH.set(smooth);
+    SCRATCH.set(scratch);
     let (ring, count) = refined?;
     Ok((
         ring.into_iter()
