@@ -19,8 +19,10 @@ pub const MAX_DIGITS: usize = 8;
 pub const MAX_STEPS: usize = 256;
 /// Most vertices of a polygon.
 pub const MAX_VERTICES: usize = 256;
-/// Capacity of a message's text (error or fault detail), bytes.
-pub const TEXT_LEN: usize = 200;
+/// Capacity of a message's text (error or fault detail), bytes: room for the longest error the
+/// actors send (the grasp search's, which counts every reason a placement was rejected: about
+/// 330 bytes).
+pub const TEXT_LEN: usize = 1024;
 /// Capacity of an object or frame name, bytes.
 pub const NAME_LEN: usize = 64;
 /// Largest camera frame, bytes (640 × 480 × 3).
@@ -37,12 +39,38 @@ pub type Text = StaticString<TEXT_LEN>;
 /// A short name for a message.
 pub type Name = StaticString<NAME_LEN>;
 
-/// Text from `s`, cut to capacity at a character boundary.
+/// Text from `s` for a message of capacity `N`. iceoryx2's static strings hold ASCII: the
+/// symbols the cell's messages use are spelled out (`°` as ` deg`, `²` as `^2`, `±` as `+/-`,
+/// `→` as `->`, `−` `–` as `-`, `…` as `...`, `θ` `σ` `µ` by name), anything else becomes `?`.
+/// A text longer than `N` is cut and ends in `...`, so that a reader knows something is missing.
 pub fn text<const N: usize>(s: &str) -> StaticString<N> {
-    // iceoryx2's static strings hold ASCII: anything else becomes `?` (never an empty text)
-    let ascii: String = s.chars().map(|c| if c.is_ascii() { c } else { '?' }).collect();
-    let end = ascii.len().min(N);
-    StaticString::from_bytes(&ascii.as_bytes()[..end]).unwrap_or_default()
+    const MORE: &str = "...";
+    let mut ascii = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            c if c.is_ascii() => ascii.push(c),
+            '°' => ascii.push_str(" deg"),
+            '²' => ascii.push_str("^2"),
+            '±' => ascii.push_str("+/-"),
+            '→' => ascii.push_str("->"),
+            '−' | '–' => ascii.push('-'),
+            '—' => ascii.push_str("--"),
+            '…' => ascii.push_str(MORE),
+            '·' => ascii.push('.'),
+            '×' => ascii.push('x'),
+            '≤' => ascii.push_str("<="),
+            '≥' => ascii.push_str(">="),
+            'θ' => ascii.push_str("theta"),
+            'σ' => ascii.push_str("sigma"),
+            'μ' | 'µ' => ascii.push('u'),
+            _ => ascii.push('?'),
+        }
+    }
+    if ascii.len() > N {
+        ascii.truncate(N.saturating_sub(MORE.len()));
+        ascii.push_str(&MORE[..MORE.len().min(N)]);
+    }
+    StaticString::from_bytes(ascii.as_bytes()).unwrap_or_default()
 }
 
 /// Why a domain value does not fit a message, or a message is not a valid value.

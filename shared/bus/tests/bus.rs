@@ -180,6 +180,31 @@ fn conversions_refuse_what_does_not_fit() {
 }
 
 #[test]
+fn message_text_spells_out_symbols_and_marks_a_cut() {
+    fn read<const N: usize>(t: &iceoryx2_bb_container::string::StaticString<N>) -> String {
+        std::str::from_utf8(t).unwrap().to_owned()
+    }
+    // The symbols of the cell's errors, readable in ASCII.
+    let t: Text = text("yaw 12.0° outside ±90, area 3.5 mm² ≤ 5 mm², θ → 0, −1…");
+    assert_eq!(
+        read(&t),
+        "yaw 12.0 deg outside +/-90, area 3.5 mm^2 <= 5 mm^2, theta -> 0, -1..."
+    );
+    assert_eq!(read(&text::<TEXT_LEN>("€")), "?");
+    // A text that fits is kept whole, to the last byte of the capacity.
+    let full = "x".repeat(TEXT_LEN);
+    assert_eq!(read(&text::<TEXT_LEN>(&full)), full);
+    // One byte more and it is cut, ending in "..." within the capacity.
+    let cut = read(&text::<TEXT_LEN>(&format!("{full}y")));
+    assert_eq!(cut.len(), TEXT_LEN);
+    assert!(cut.ends_with("...") && cut.starts_with("xxx"), "{cut}");
+    // Spelling a symbol out may be what overflows it.
+    let cut = read(&text::<8>("abcdef°"));
+    assert_eq!(cut, "abcde...");
+    assert_eq!(read(&text::<2>("abc")), "..");
+}
+
+#[test]
 #[allow(unsafe_code)]
 fn every_message_carries_its_catalogue_type_name() {
     // SAFETY: `type_name` only returns the name the derive was given.
