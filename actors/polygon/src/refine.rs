@@ -222,6 +222,7 @@ fn refine_in(
     let largest = crate::image::largest_contour(&mask_to_mat(&refined, w, h)?, "refined blob")?;
     let mut object = draw_filled(&Vector::from_iter([largest]), w, h)?;
     close_slots(&mut object, &band.pixel_runs, w, h);
+    open_spurs(&mut object, filled, &band.pixel_runs, w, h);
     let contour = crate::image::largest_contour(&mask_to_mat(&object, w, h)?, "refined blob")?;
     let pts: Vec<[f64; 2]> = contour.iter().map(|p| [p.x as f64, p.y as f64]).collect();
     let count = object.iter().filter(|&&b| b != 0).count();
@@ -241,28 +242,75 @@ fn refine_in(
 /// notch that narrow is below what this image resolves (the lens blurs over about a pixel), and
 /// the coarse mask, closed by a 5x5 ellipse at half resolution, has none.
 fn close_slots(mask: &mut [u8], band: &crate::image::Runs, w: usize, h: usize) {
+    // A gap of one pixel (object at −1 and +1) or of two (−1 and +2, −2 and +1).
+    along_rows_then_columns(mask, band, w, h, |_, l| {
+        l.at(0) || (l.at(-1) && (l.at(1) || l.at(2))) || (l.at(-2) && l.at(1))
+    });
+}
+
+/// Remove, from the 0/255 `mask` (`w x h`), every spur one or two pixels wide along a row, then
+/// along a column, among the `band`'s pixels that the `coarse` mask (`w x h`, the hole-filled
+/// blob the band surrounds) left out: a 1x3 morphological opening along the rows, then a 3x1
+/// one along the columns, on the refinement's additions only. The mirror of [`close_slots`]:
+/// the band's pixels are decided one by one, and where the edge runs beside a soft shadow as
+/// dark as the object's rim, one or two of them side by side pass the test, with pixels that
+/// fail on either side, and stand out of the edge (the tuna can's under coloured light: a spur
+/// two pixels wide into the shadow below its rim, 3.03 mm, its worst point). The coarse mask,
+/// closed at half resolution, has no such spur, and what it holds is left: a pointed tip of
+/// the object (the power drill's, the banana's) is in it, and the opening on every band pixel
+/// cut the drill's tip (1.41 → 1.77 mm).
+fn open_spurs(mask: &mut [u8], coarse: &[u8], band: &crate::image::Runs, w: usize, h: usize) {
+    // Kept: in the coarse mask, or in a run of three (−2..0, −1..+1, 0..+2).
+    along_rows_then_columns(mask, band, w, h, |i, l| {
+        l.at(0) && (coarse[i] != 0 || (l.at(-1) && (l.at(-2) || l.at(1))) || (l.at(1) && l.at(2)))
+    });
+}
+
+/// Re-decide each of the `band`'s pixels of the 0/255 `mask` (`w x h`) from its line, along
+/// the rows, then along the columns: `rule(i, line)` is the new state of pixel `i`, from
+/// [`Line::at`] before that direction's pass.
+fn along_rows_then_columns(
+    mask: &mut [u8],
+    band: &crate::image::Runs,
+    w: usize,
+    h: usize,
+    rule: impl Fn(usize, &Line) -> bool,
+) {
     // Along the rows (neighbours 1 apart, `len` w to a line) then the columns (w apart, h).
     for (step, len) in [(1, w), (w, h)] {
         let before = mask.to_vec();
         for v in 0..h {
             for u in band.row(v).iter().flat_map(|r| r.clone()) {
                 let i = v * w + u;
-                let at = if step == 1 { u } else { v };
-                let set = |k: usize, forward: bool| {
-                    if forward {
-                        at + k < len && before[i + k * step] != 0
-                    } else {
-                        at >= k && before[i - k * step] != 0
-                    }
+                let line = Line {
+                    mask: &before,
+                    i,
+                    pos: if step == 1 { u } else { v },
+                    step,
+                    len,
                 };
-                // A gap of one pixel (object at −1 and +1) or of two (−1 and +2, −2 and +1).
-                if before[i] == 0
-                    && ((set(1, false) && (set(1, true) || set(2, true))) || (set(2, false) && set(1, true)))
-                {
-                    mask[i] = 255;
-                }
+                mask[i] = if rule(i, &line) { 255 } else { 0 };
             }
         }
+    }
+}
+
+/// A pixel's row or column in a 0/255 mask: pixel `i`, at `pos` of the `len` pixels of its
+/// line, its neighbours `step` apart.
+struct Line<'a> {
+    mask: &'a [u8],
+    i: usize,
+    pos: usize,
+    step: usize,
+    len: usize,
+}
+
+impl Line<'_> {
+    /// Whether the pixel `k` steps along the line is object (off the image: no).
+    #[inline]
+    fn at(&self, k: isize) -> bool {
+        let p = self.pos as isize + k;
+        (0..self.len as isize).contains(&p) && self.mask[(self.i as isize + k * self.step as isize) as usize] != 0
     }
 }
 
@@ -742,6 +790,42 @@ mod tests {
         assert_eq!(column, [0, 1, 2, 3, 7]);
         // Nothing else joined (a slot is within one line, not across lines).
         assert_eq!(mask.iter().filter(|&&b| b != 0).count(), row.len() + column.len() - 1);
+    }
+
+    #[test]
+    fn spurs_up_to_two_pixels_wide_beyond_the_coarse_mask_are_removed() {
+        // Object (and coarse mask) rows 0..=3; the refinement added below them: a spur one
+        // pixel wide at column 2 (rows 4, 5), one two wide at columns 5-6 (row 4), a run of
+        // three at columns 9..=11 (row 4), a tip at column 0 (rows 4, 5) that the coarse mask
+        // holds too, and a spur at column 13 (rows 4, 5) off the band.
+        let (w, h) = (14, 7);
+        let mut coarse = vec![0u8; w * h];
+        coarse[..4 * w].fill(255);
+        coarse[4 * w] = 255;
+        coarse[5 * w] = 255;
+        let mut mask = coarse.clone();
+        for (v, u) in [
+            (4, 2),
+            (5, 2),
+            (4, 5),
+            (4, 6),
+            (4, 9),
+            (4, 10),
+            (4, 11),
+            (4, 13),
+            (5, 13),
+        ] {
+            mask[v * w + u] = 255;
+        }
+        let mut band = vec![255u8; w * h];
+        band[4 * w + 13] = 0;
+        band[5 * w + 13] = 0;
+        open_spurs(&mut mask, &coarse, &crate::image::Runs::of(&band, w, h), w, h);
+        let row = |v: usize| (0..w).filter(|&u| mask[v * w + u] != 0).collect::<Vec<_>>();
+        assert_eq!(row(4), [0, 9, 10, 11, 13]);
+        assert_eq!(row(5), [0, 13]);
+        assert!((0..4).all(|v| row(v).len() == w));
+        assert!(row(6).is_empty());
     }
 
     #[test]
