@@ -35,7 +35,8 @@ pub struct ObjectOutline {
     pub outline_mm: Vec<[f64; 2]>,
     /// Its area, mm².
     pub area_mm2: f64,
-    /// Pixels of the object's refined blob: its largest part, holes filled, slots closed.
+    /// Pixels of the object's refined blob: its largest part, holes filled, slots closed, spurs
+    /// opened.
     pub pixels: usize,
     /// The same ring in image pixels (for overlays).
     #[serde(skip)]

@@ -218,7 +218,9 @@ fn refine_in(
     let min_c = (MIN_CONTRAST_SIGMA * sigma_brightness) as f32;
     let (refined, edges) = half_contrast(filled, band, planes, w, h, min_c, min_tint)?;
     // The largest part of the refined mask (the band may split off crumbs), hole-free, its
-    // slots closed: on that part alone, so that no slot joins a crumb to it.
+    // slots closed (on that part alone, so that no slot joins a crumb to it) and its spurs
+    // opened; the contour is that of the largest part again (an opening may cut off a tip's
+    // last pixels, a crumb that `count` includes: a pixel or two).
     let largest = crate::image::largest_contour(&mask_to_mat(&refined, w, h)?, "refined blob")?;
     let mut object = draw_filled(&Vector::from_iter([largest]), w, h)?;
     close_slots(&mut object, &band.pixel_runs, w, h);
