@@ -31,7 +31,7 @@ pub struct Board {
 impl Board {
     /// Parse `"COLSxROWS"` with the square size.
     pub fn parse(spec: &str, square_mm: f64) -> Result<Self, PolygonError> {
-        let bad = || PolygonError::BadImage(format!("board {spec:?}: expected COLSxROWS of inner corners, e.g. 9x6"));
+        let bad = || PolygonError::BadBoard(format!("{spec:?}: expected COLSxROWS of inner corners, e.g. 9x6"));
         let (c, r) = spec.split_once(['x', 'X']).ok_or_else(bad)?;
         let (cols, rows): (usize, usize) = (
             c.trim().parse().map_err(|_| bad())?,
@@ -41,8 +41,8 @@ impl Board {
             return Err(bad());
         }
         if !(square_mm.is_finite() && square_mm > 0.0) {
-            return Err(PolygonError::BadImage(format!(
-                "square size {square_mm} mm: must be positive"
+            return Err(PolygonError::BadBoard(format!(
+                "square size {square_mm} mm: must be a positive number of millimetres"
             )));
         }
         Ok(Self { cols, rows, square_mm })
@@ -195,7 +195,15 @@ mod tests {
         let b = Board::parse("9x6", 25.0).unwrap();
         assert_eq!((b.cols, b.rows), (9, 6));
         assert_eq!(b.corner_mm(10), [25.0, -25.0]);
-        assert!(Board::parse("9by6", 25.0).is_err());
-        assert!(Board::parse("9x6", 0.0).is_err());
+        let e = Board::parse("9by6", 25.0).unwrap_err().to_string();
+        assert!(e.starts_with("chessboard: \"9by6\": expected COLSxROWS"), "{e}");
+        assert!(Board::parse("2x6", 25.0).is_err());
+        for bad in [0.0, -20.0, f64::NAN] {
+            let e = Board::parse("9x6", bad).unwrap_err().to_string();
+            assert!(
+                e.starts_with(&format!("chessboard: square size {bad} mm: must be a positive")),
+                "{e}"
+            );
+        }
     }
 }

@@ -51,6 +51,10 @@ pub enum PolygonError {
     /// The extracted outline is degenerate (too few vertices, zero area or self-intersecting).
     #[error("degenerate outline: {0}")]
     Degenerate(String),
+    /// The chessboard's description (`COLSxROWS`, the square size) is not one a calibration
+    /// can use.
+    #[error("chessboard: {0}")]
+    BadBoard(String),
     /// The homography is singular or maps the image to infinity.
     #[error("homography: {0}")]
     Homography(String),

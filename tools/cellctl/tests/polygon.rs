@@ -56,4 +56,19 @@ fn inline_homography_and_errors_name_the_problem() {
     let out = cellctl(&["polygon", "config/objects/011_banana.png", "--homography", "1,2,3"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("3 numbers"));
+    // A negative tolerance reaches the check that names it (not clap's "unexpected argument").
+    let out = cellctl(&[
+        "polygon",
+        "config/objects/011_banana.png",
+        "--homography",
+        h,
+        "--tolerance-mm",
+        "-1",
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--tolerance-mm -1: must be a positive number of millimetres"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -19,7 +19,7 @@ pub struct Args {
     #[arg(long)]
     board: String,
     /// Side of one square, mm.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     square_mm: f64,
     /// Where to write the camera TOML.
     #[arg(long, default_value = "config/camera.toml")]

@@ -30,7 +30,7 @@ pub struct Args {
     #[arg(long)]
     grasps: Option<usize>,
     /// Contact sample spacing along the C-space outline, mm (default: [grasp] spacing_mm).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     spacing_mm: Option<f64>,
     /// Planner method for each candidate: paper, exact, time (default: paper with
     /// `--select report`, exact otherwise).

@@ -19,6 +19,22 @@ pub mod soak;
 pub mod status;
 pub mod world;
 
+/// Clap's parser of a timeout in seconds: a positive number that a [`std::time::Duration`] holds
+/// (not 0, negative, NaN, infinite or past `u64::MAX` seconds), refused before anything starts
+/// with the value named (a negative timeout once reached `Duration::from_secs_f64` and
+/// panicked, after the journal was opened). With `allow_hyphen_values`, so that `-1` reaches it.
+pub fn positive_seconds(s: &str) -> Result<f64, String> {
+    let t: f64 = s
+        .trim()
+        .parse()
+        .map_err(|e| format!("{s:?}: {e} (expected a number of seconds)"))?;
+    if t > 0.0 && std::time::Duration::try_from_secs_f64(t).is_ok() {
+        Ok(t)
+    } else {
+        Err(format!("{s}: must be a positive number of seconds"))
+    }
+}
+
 /// The cell configuration as shipped, used when no `--config` is given.
 pub const EMBEDDED_CELL_CONFIG: &str = include_str!("../../../../config/cell.toml");
 
@@ -53,4 +69,23 @@ pub fn load_cell_config(path: Option<&Path>) -> Result<CellConfig> {
         // config/ (the repository's root, as the README's commands run)
         None => CellConfig::from_toml_in(EMBEDDED_CELL_CONFIG, "embedded config/cell.toml", Path::new("config"))?,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::positive_seconds;
+
+    #[test]
+    fn a_timeout_is_a_positive_number_of_seconds_that_a_duration_holds() {
+        assert_eq!(positive_seconds("60"), Ok(60.0));
+        assert_eq!(positive_seconds(" 0.25 "), Ok(0.25));
+        for bad in ["0", "-1", "-0.5", "nan", "inf", "1e300"] {
+            let e = positive_seconds(bad).unwrap_err();
+            assert!(
+                e.contains(bad) && e.contains("positive number of seconds"),
+                "{bad}: {e}"
+            );
+        }
+        assert!(positive_seconds("soon").unwrap_err().contains("\"soon\""));
+    }
 }

@@ -26,7 +26,7 @@ pub struct Args {
     #[arg(long)]
     hand: Option<PathBuf>,
     /// Douglas–Peucker tolerance on the table, mm (default: [polygon] tolerance_mm).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     tolerance_mm: Option<f64>,
     /// Cell configuration ([polygon]); embedded defaults when omitted.
     #[arg(long)]

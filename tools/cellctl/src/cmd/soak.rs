@@ -60,7 +60,7 @@ pub struct Args {
     #[arg(long, default_value_t = 300)]
     max_delay_ms: u64,
     /// The world's and the simulated arm's time scale.
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, allow_hyphen_values = true)]
     time_scale: f64,
     /// Grasp search placements (`[grasp] grasps`).
     #[arg(long, default_value_t = 2000)]
@@ -69,7 +69,7 @@ pub struct Args {
     #[arg(long, default_value_t = 8)]
     candidates: u32,
     /// `cellctl run --answer-timeout-s`.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, value_parser = super::positive_seconds, allow_hyphen_values = true, default_value_t = 30.0)]
     answer_timeout_s: f64,
     /// Where the actor programs are (default: beside cellctl).
     #[arg(long)]

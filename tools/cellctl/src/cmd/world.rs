@@ -38,7 +38,7 @@ pub struct Args {
     #[arg(long, default_value = "config/cell.toml")]
     config: PathBuf,
     /// Simulated motion runs K times faster than real time.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     time_scale: f64,
     /// Fault injection, e.g. `garble=0.001,drop=0.001,disconnect=0.01:500,reset=0.005,noengage=0.1,stall=0.02,miss=0.001`
     /// (default: `[world] faults`).
