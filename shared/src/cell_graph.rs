@@ -311,6 +311,16 @@ impl Default for CellGraph {
     }
 }
 
+/// Longest timeout, restart window or deadline margin the config accepts, seconds (a day): a
+/// wait longer than that is no deadline for a cell, and every such value becomes a
+/// `Duration`, which a larger one (1e300) would overflow with a panic mid-job.
+pub const MAX_TIMEOUT_S: f64 = 86_400.0;
+
+/// Largest `step_timeout_factor`: the deadline of a step is the factor times its modelled time
+/// (finite, from the validated `[time_model]`) plus the margin, so that it too stays a
+/// `Duration`.
+pub const MAX_STEP_TIMEOUT_FACTOR: f64 = 1000.0;
+
 /// A cell graph that must not start; each variant names the culprit.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -395,7 +405,9 @@ pub enum GraphError {
         ty: MessageType,
     },
     /// The heartbeat timeout is too short for actors that beat once a second.
-    #[error("heartbeat_timeout_s = {0}: must be a number of seconds, at least 2 (actors beat once a second)")]
+    #[error(
+        "heartbeat_timeout_s = {0}: must be a number of seconds, at least 2 (actors beat once a second) and at most 86400"
+    )]
     BadHeartbeat(f64),
     /// A deadline (`step_timeout_factor`, `step_timeout_margin_s`, `compute_timeout_s`) out
     /// of range.
@@ -541,20 +553,33 @@ impl CellGraph {
             return Err(bad("cell", &self.name, "1 to 64 of A-Z a-z 0-9 _ -"));
         }
         self.check_restart("[cell.restart]", &self.restart)?;
-        if !(self.heartbeat_timeout_s.is_finite() && self.heartbeat_timeout_s >= 2.0) {
+        if !(2.0..=MAX_TIMEOUT_S).contains(&self.heartbeat_timeout_s) {
             return Err(GraphError::BadHeartbeat(self.heartbeat_timeout_s));
         }
-        for (field, value, least, rule) in [
-            ("step_timeout_factor", self.step_timeout_factor, 1.0, ">= 1"),
+        for (field, value, least, most, rule) in [
+            (
+                "step_timeout_factor",
+                self.step_timeout_factor,
+                1.0,
+                MAX_STEP_TIMEOUT_FACTOR,
+                "from 1 to 1000",
+            ),
             (
                 "step_timeout_margin_s",
                 self.step_timeout_margin_s,
                 2.0,
-                ">= 2 (seconds)",
+                MAX_TIMEOUT_S,
+                "from 2 to 86400 (seconds)",
             ),
-            ("compute_timeout_s", self.compute_timeout_s, 2.0, ">= 2 (seconds)"),
+            (
+                "compute_timeout_s",
+                self.compute_timeout_s,
+                2.0,
+                MAX_TIMEOUT_S,
+                "from 2 to 86400 (seconds)",
+            ),
         ] {
-            if !(value.is_finite() && value >= least) {
+            if !(least..=most).contains(&value) {
                 return Err(GraphError::BadTimeout { field, value, rule });
             }
         }
@@ -659,8 +684,12 @@ impl CellGraph {
             value,
             rule,
         };
-        if !(r.window_s.is_finite() && r.window_s > 0.0) {
-            return Err(err("window_s", r.window_s.to_string(), "a positive number of seconds"));
+        if !(r.window_s > 0.0 && r.window_s <= MAX_TIMEOUT_S) {
+            return Err(err(
+                "window_s",
+                r.window_s.to_string(),
+                "a positive number of seconds, at most 86400",
+            ));
         }
         if r.backoff_max_ms < r.backoff_initial_ms {
             return Err(err(
@@ -713,7 +742,7 @@ service = "plan/procedure"
     fn a_heartbeat_timeout_shorter_than_two_beats_is_refused() {
         let mut g = CellGraph::default();
         assert_eq!(g.heartbeat_service(), "cell/cell.heartbeat");
-        for bad in [1.5, 0.0, -3.0, f64::NAN, f64::INFINITY] {
+        for bad in [1.5, 0.0, -3.0, f64::NAN, f64::INFINITY, 86_401.0, 1e300] {
             g.heartbeat_timeout_s = bad;
             let e = g.check().unwrap_err();
             assert!(matches!(e, GraphError::BadHeartbeat(_)), "{bad}: {e}");
@@ -729,6 +758,9 @@ service = "plan/procedure"
             (3.0, 1.0, 30.0, "step_timeout_margin_s"),
             (3.0, f64::INFINITY, 30.0, "step_timeout_margin_s"),
             (3.0, 30.0, 1.0, "compute_timeout_s"),
+            (1e300, 30.0, 30.0, "step_timeout_factor"),
+            (3.0, 1e300, 30.0, "step_timeout_margin_s"),
+            (3.0, 30.0, 86_401.0, "compute_timeout_s"),
         ] {
             let g = CellGraph {
                 step_timeout_factor: factor,
@@ -842,6 +874,8 @@ service = "plan/procedure"
         assert!(matches!(e, GraphError::SequencerDeclared(_)), "{e}");
         let e = rejected(|g| g.restart.window_s = 0.0);
         assert!(e.to_string().contains("window_s = 0"), "{e}");
+        let e = rejected(|g| g.restart.window_s = 1e300);
+        assert!(e.to_string().contains("window_s = 1"), "{e}");
     }
 
     #[test]
