@@ -116,13 +116,21 @@ pub enum SimError {
     Options(String),
 }
 
+/// The time scales the simulated arm accepts, and the world, which runs it at its own: from a
+/// thousand times slower than real time to ten thousand times faster. Every modelled duration
+/// divided by the scale becomes a `Duration`; a scale of 1e-300 (positive, as once checked)
+/// would overflow one with a panic in the middle of a motion.
+pub const TIME_SCALE_RANGE: std::ops::RangeInclusive<f64> = 0.001..=10_000.0;
+
 impl SimArm {
     /// Bind and serve in a background thread.
     pub fn start(opts: SimArmOptions, hand: Arc<Mutex<dyn HandContact>>) -> Result<Self, SimError> {
-        if !(opts.time_scale.is_finite() && opts.time_scale > 0.0) {
+        if !TIME_SCALE_RANGE.contains(&opts.time_scale) {
             return Err(SimError::Options(format!(
-                "time_scale = {}: must be > 0",
-                opts.time_scale
+                "time_scale = {}: must be from {} to {}",
+                opts.time_scale,
+                TIME_SCALE_RANGE.start(),
+                TIME_SCALE_RANGE.end()
             )));
         }
         let listener = TcpListener::bind(&opts.bind).map_err(|source| SimError::Bind {

@@ -350,3 +350,35 @@ fn a_stopper_halts_the_move_a_driver_is_waiting_for() {
     d.pose().unwrap();
     assert_eq!(w.sim.stats().refused, 0);
 }
+
+#[test]
+fn a_time_scale_out_of_range_is_refused_naming_it() {
+    let spec = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    for bad in [0.0, -1.0, 1e-300, f64::NAN, f64::INFINITY, 1e5] {
+        let hand = Arc::new(Mutex::new(PlainHand {
+            spec: spec.clone(),
+            q: start.clone(),
+            pressed: None,
+        }));
+        let geom = CellGeometry::default();
+        let e = SimArm::start(
+            SimArmOptions {
+                geom: geom.clone(),
+                arm: ArmSection::default(),
+                hand: spec.clone(),
+                start: geom.photo_pose,
+                time_scale: bad,
+                bind: "127.0.0.1:0".into(),
+            },
+            hand,
+        )
+        .err()
+        .unwrap_or_else(|| panic!("time scale {bad} accepted"))
+        .to_string();
+        assert!(
+            e.contains(&format!("time_scale = {bad}: must be from 0.001 to 10000")),
+            "{e}"
+        );
+    }
+}

@@ -105,10 +105,13 @@ pub struct World {
 impl World {
     /// Start the world: create the pseudo-terminal, link it at `[hand] port`, serve it.
     pub fn start(opts: WorldOptions) -> Result<Self, WorldError> {
-        if !(opts.time_scale.is_finite() && opts.time_scale > 0.0) {
+        let range = arm::sim::TIME_SCALE_RANGE;
+        if !range.contains(&opts.time_scale) {
             return Err(WorldError::Options(format!(
-                "time scale {} must be positive",
-                opts.time_scale
+                "time scale {} must be from {} to {} (the simulated arm's range)",
+                opts.time_scale,
+                range.start(),
+                range.end()
             )));
         }
         if opts.start.d_mm.len() != opts.spec.digits() {

@@ -141,8 +141,14 @@ fn serve(args: &Args) -> anyhow::Result<()> {
     start
         .validate(&spec)
         .with_context(|| format!("[world] start configuration in {}", args.config.display()))?;
-    if !(args.time_scale.is_finite() && args.time_scale > 0.0) {
-        bail!("--time-scale {} must be a positive number", args.time_scale);
+    let range = arm::sim::TIME_SCALE_RANGE;
+    if !range.contains(&args.time_scale) {
+        bail!(
+            "--time-scale {} must be from {} to {}",
+            args.time_scale,
+            range.start(),
+            range.end()
+        );
     }
     let (faults_text, faults_from) = match &args.faults {
         Some(f) => (f.clone(), "--faults".to_string()),
