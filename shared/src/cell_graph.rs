@@ -406,19 +406,24 @@ pub enum GraphError {
     },
     /// The heartbeat timeout is too short for actors that beat once a second.
     #[error(
-        "heartbeat_timeout_s = {0}: must be a number of seconds, at least 2 (actors beat once a second) and at most 86400"
+        "heartbeat_timeout_s = {0}: must be a number of seconds, at least 2 (actors beat once a second) and at most {max}",
+        max = MAX_TIMEOUT_S
     )]
     BadHeartbeat(f64),
     /// A deadline (`step_timeout_factor`, `step_timeout_margin_s`, `compute_timeout_s`) out
     /// of range.
-    #[error("{field} = {value}: must be a finite number {rule}")]
+    #[error("{field} = {value}: must be a finite number from {least} to {most}{unit}")]
     BadTimeout {
         /// The key.
         field: &'static str,
         /// The value.
         value: f64,
-        /// The range.
-        rule: &'static str,
+        /// The smallest value accepted.
+        least: f64,
+        /// The largest.
+        most: f64,
+        /// `" (seconds)"`, or empty for a factor.
+        unit: &'static str,
     },
     /// A restart policy with a value out of range.
     #[error("restart policy of {owner}: {field} = {value} ({rule})")]
@@ -430,7 +435,7 @@ pub enum GraphError {
         /// The value.
         value: String,
         /// The rule.
-        rule: &'static str,
+        rule: String,
     },
 }
 
@@ -556,31 +561,37 @@ impl CellGraph {
         if !(2.0..=MAX_TIMEOUT_S).contains(&self.heartbeat_timeout_s) {
             return Err(GraphError::BadHeartbeat(self.heartbeat_timeout_s));
         }
-        for (field, value, least, most, rule) in [
+        for (field, value, least, most, unit) in [
             (
                 "step_timeout_factor",
                 self.step_timeout_factor,
                 1.0,
                 MAX_STEP_TIMEOUT_FACTOR,
-                "from 1 to 1000",
+                "",
             ),
             (
                 "step_timeout_margin_s",
                 self.step_timeout_margin_s,
                 2.0,
                 MAX_TIMEOUT_S,
-                "from 2 to 86400 (seconds)",
+                " (seconds)",
             ),
             (
                 "compute_timeout_s",
                 self.compute_timeout_s,
                 2.0,
                 MAX_TIMEOUT_S,
-                "from 2 to 86400 (seconds)",
+                " (seconds)",
             ),
         ] {
             if !(least..=most).contains(&value) {
-                return Err(GraphError::BadTimeout { field, value, rule });
+                return Err(GraphError::BadTimeout {
+                    field,
+                    value,
+                    least,
+                    most,
+                    unit,
+                });
             }
         }
         let mut actors = BTreeSet::new();
@@ -678,7 +689,7 @@ impl CellGraph {
     }
 
     fn check_restart(&self, owner: &str, r: &RestartPolicy) -> Result<(), GraphError> {
-        let err = |field, value: String, rule| GraphError::BadRestart {
+        let err = |field, value: String, rule: String| GraphError::BadRestart {
             owner: owner.to_string(),
             field,
             value,
@@ -688,14 +699,14 @@ impl CellGraph {
             return Err(err(
                 "window_s",
                 r.window_s.to_string(),
-                "a positive number of seconds, at most 86400",
+                format!("a positive number of seconds, at most {MAX_TIMEOUT_S}"),
             ));
         }
         if r.backoff_max_ms < r.backoff_initial_ms {
             return Err(err(
                 "backoff_max_ms",
                 r.backoff_max_ms.to_string(),
-                "at least backoff_initial_ms",
+                "at least backoff_initial_ms".into(),
             ));
         }
         Ok(())
@@ -876,6 +887,15 @@ service = "plan/procedure"
         assert!(e.to_string().contains("window_s = 0"), "{e}");
         let e = rejected(|g| g.restart.window_s = 1e300);
         assert!(e.to_string().contains("window_s = 1"), "{e}");
+        assert!(e.to_string().contains("at most 86400"), "{e}");
+        let g = CellGraph {
+            compute_timeout_s: 86_401.0,
+            ..CellGraph::default()
+        };
+        assert_eq!(
+            g.check().unwrap_err().to_string(),
+            "compute_timeout_s = 86401: must be a finite number from 2 to 86400 (seconds)"
+        );
     }
 
     #[test]
