@@ -283,7 +283,8 @@ fn local_max(p: &[f32], w: usize, h: usize, u: usize, v: usize) -> f32 {
 /// its pixels, with valleys and ridges each on at least [`RELIEF_EACH`], and it is a crease
 /// itself or lies between creases ([`RELIEF_GAP_PX`] on each side, along a row, a column or a
 /// diagonal). A shadow, soft or hard, is smooth inside; its edges are valleys only (the
-/// darkened side of a step), so a strip of shadow between two edges is not relief. Without the
+/// darkened side of a step; the step down into a darker object beside it is no ridge, see
+/// [`crease_map`]), so a strip of shadow between two edges is not relief. Without the
 /// last condition the window reached `RELIEF_PX / 2` beyond the outermost crease: a flat
 /// shadow beside a can's ringed wall joined two pixels deep (the tuna can's hard-shadow
 /// variant; its plain rendering 0.9670 / 2.78 mm → 0.9709 / 2.59 mm with it).
@@ -358,9 +359,22 @@ const VALLEY: u8 = 1;
 /// A ridge in [`crease_map`].
 const RIDGE: u8 = 2;
 
-/// The creases of [`relief`]: [`VALLEY`] or [`RIDGE`] at the pixels not yet object (`raw` 0),
-/// within reach (`near` not 0) and darkened (brightness `sb` below `dark`) whose 4-neighbour
-/// Laplacian exceeds `lt` in magnitude, 0 elsewhere (and on the image's edge).
+/// The creases of [`relief`] at the pixels not yet object (`raw` 0), within reach (`near` not 0)
+/// and darkened (brightness `sb` below `dark`), 0 elsewhere (and on the image's edge): a
+/// [`VALLEY`] where the 4-neighbour Laplacian `Δs > lt`, a [`RIDGE`] where `Δs < −lt` and the
+/// pixel is a *peak* (brighter than both its neighbours along a row, a column or a diagonal)
+/// or still curves down (`Δs' < 0`) with the steps into its darker object neighbours left out
+/// (`Δs'` is `Δs` without the terms `s_n − s < 0` of its neighbours `n` in `raw`).
+///
+/// A hard shadow beside an object darker than itself (the power drill's black body) steps
+/// down into it at its last pixel, a mixed one a little darker than the shadow: `Δs < −lt`
+/// from that step alone, while off the object the pixel lies below its shadow neighbours
+/// (`Δs' > 0`). That is the object's edge, not a crease; as a ridge, with the valley of the
+/// table's step three pixels away, it made the strip between them relief (the drill's
+/// hard-shadow variant, 3.83 → 2.48 mm). The lighter bands of a can's ringed wall stay ridges:
+/// between two rings that are object already, each is a peak; beside one, it still curves
+/// down off it, and with `Δs' < −lt` instead of `< 0` the tuna can lost its rim's outer band
+/// under the coloured light (2.59 → 3.19 mm) and as a JPEG of quality 98 (3.92 mm).
 ///
 /// Decided without a branch a pixel, along each row, which the compiler vectorises (with an
 /// early exit a pixel, the plate's frame took 0.5 M instructions more, the same creases).
@@ -369,11 +383,27 @@ fn crease_map(raw: &[u8], near: &[u8], sb: &[f32], w: usize, h: usize, dark: f32
     let mut creases = vec![0u8; w * h];
     for v in 1..h.saturating_sub(1) {
         let (up, row, down) = (&sb[(v - 1) * w..][..w], &sb[v * w..][..w], &sb[(v + 1) * w..][..w]);
+        let (raw_up, raw_down) = (&raw[(v - 1) * w..][..w], &raw[(v + 1) * w..][..w]);
         let (raw, near) = (&raw[v * w..][..w], &near[v * w..][..w]);
         let out = &mut creases[v * w..][..w];
         for u in 1..w - 1 {
-            let lap = row[u - 1] + row[u + 1] + up[u] + down[u] - 4.0 * row[u];
-            let crease = (raw[u] == 0) & (near[u] != 0) & (row[u] < dark) & (lap.abs() > lt);
+            let s = row[u];
+            let (left, right) = (row[u - 1], row[u + 1]);
+            let lap = left + right + up[u] + down[u] - 4.0 * s;
+            // A ridge: brighter than both neighbours along a row, a column or a diagonal, or
+            // still curving down with the steps into darker object pixels left out.
+            let peak = (s > left.max(right))
+                | (s > up[u].max(down[u]))
+                | (s > up[u - 1].max(down[u + 1]))
+                | (s > up[u + 1].max(down[u - 1]));
+            let into_object = |n: f32, object: u8| if object != 0 { (n - s).min(0.0) } else { 0.0 };
+            let off_object = lap
+                - into_object(left, raw[u - 1])
+                - into_object(right, raw[u + 1])
+                - into_object(up[u], raw_up[u])
+                - into_object(down[u], raw_down[u]);
+            let ridge = (lap < -lt) & (peak | (off_object < 0.0));
+            let crease = (raw[u] == 0) & (near[u] != 0) & (s < dark) & ((lap > lt) | ridge);
             let kind = if lap > 0.0 { VALLEY } else { RIDGE };
             out[u] = if crease { kind } else { 0 };
         }
@@ -476,9 +506,20 @@ mod tests {
                     if raw[i] != 0 || near[i] == 0 || sb[i] >= dark {
                         continue;
                     }
-                    let lap = sb[i - 1] + sb[i + 1] + sb[i - w] + sb[i + w] - 4.0 * sb[i];
-                    if lap.abs() > lt {
-                        want[i] = if lap > 0.0 { VALLEY } else { RIDGE };
+                    let s = sb[i];
+                    let lap = sb[i - 1] + sb[i + 1] + sb[i - w] + sb[i + w] - 4.0 * s;
+                    let peak = [(1, 1), (w, w), (w + 1, w + 1), (w - 1, w - 1)]
+                        .iter()
+                        .any(|&(a, b)| s > sb[i - a] && s > sb[i + b]);
+                    let steps: f32 = [i - 1, i + 1, i - w, i + w]
+                        .iter()
+                        .filter(|&&n| raw[n] != 0 && sb[n] < s)
+                        .map(|&n| sb[n] - s)
+                        .sum();
+                    if lap > lt {
+                        want[i] = VALLEY;
+                    } else if lap < -lt && (peak || lap - steps < 0.0) {
+                        want[i] = RIDGE;
                     }
                 }
             }
@@ -560,5 +601,51 @@ mod tests {
         // Two pixels past the last crease (column 19) the 9x9 window still holds many creases;
         // no crease lies on the far side.
         assert!(!(21..26).any(at), "the flat shadow is not relief");
+    }
+
+    #[test]
+    fn a_shadow_strip_beside_a_dark_object_is_not_relief_but_a_wall_between_dark_rings_is() {
+        // Levels in binary fractions, so that a Laplacian of zero is exactly zero.
+        let (w, h) = (40, 30);
+        let near = vec![255u8; w * h];
+        let mask =
+            |is: &dyn Fn(usize) -> bool| -> Vec<u8> { (0..w * h).map(|i| if is(i % w) { 255 } else { 0 }).collect() };
+        let relief_at = |raw: &[u8], f: &Features| {
+            let r = relief(raw, &near, f).unwrap();
+            (0..w).filter(|&u| r[15 * w + u]).collect::<Vec<_>>()
+        };
+        // A black object (0.125) on columns u < 8, a hard shadow (0.5) on 8..11, the table
+        // beyond. The shadow's last pixel steps down into the object (Δs = −0.375, past
+        // −K_RELIEF·σ = −0.25; off the object 0) and its first one up to the table (+0.5): a
+        // ridge and a valley three columns apart, the shadow's flat level between them.
+        let strip = Features::of_columns(w, h, |u| match u {
+            0..8 => 0.125,
+            8..11 => 0.5,
+            _ => 1.0,
+        });
+        assert_eq!(
+            relief_at(&mask(&|u| u < 8), &strip),
+            Vec::<usize>::new(),
+            "the shadow strip is not relief"
+        );
+        // A dark object (0.25, below any shadow's floor) on u < 8 and a ringed wall on 8..20:
+        // lighter bands (0.75) between dark rings that are object already (0.25) or darkened
+        // (0.375), with the period light, darkened, light, object, light, object: the light
+        // band between two object rings is flat off them (a peak across them), the one beside
+        // a darkened ring still curves down towards it.
+        let ring = |u: usize| (8..20).contains(&u) && (u - 8) % 6 % 2 == 1;
+        let object = |u: usize| u < 8 || (ring(u) && (u - 8) % 6 != 1);
+        let wall = Features::of_columns(w, h, |u| match u {
+            0..8 => 0.25,
+            8..20 if object(u) => 0.25,
+            8..20 if ring(u) => 0.375,
+            8..20 => 0.75,
+            _ => 1.0,
+        });
+        assert_eq!(
+            relief_at(&mask(&object), &wall),
+            (8..20).filter(|&u| !object(u)).collect::<Vec<_>>(),
+            "the wall off its object rings is relief"
+        );
     }
 }
