@@ -11,6 +11,8 @@ fn a_bad_timeout_is_refused_before_the_journal_is_opened() {
         ("--ready-timeout-s", "-1"),
         ("--answer-timeout-s", "0"),
         ("--answer-timeout-s", "nan"),
+        // Longer than the config allows its own timeouts (a day).
+        ("--ready-timeout-s", "100000"),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_cellctl"))
             .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
@@ -20,7 +22,8 @@ fn a_bad_timeout_is_refused_before_the_journal_is_opened() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{flag} {value} accepted");
         assert!(
-            err.contains(flag) && err.contains(&format!("{value}: must be a positive number of seconds")),
+            err.contains(flag)
+                && err.contains(&format!("{value}: must be a positive number of seconds, at most 86400")),
             "{flag} {value}: {err}"
         );
         assert!(!state.exists(), "{flag} {value}: the state directory was created");

@@ -19,19 +19,21 @@ pub mod soak;
 pub mod status;
 pub mod world;
 
-/// Clap's parser of a timeout in seconds: a positive number that a [`std::time::Duration`] holds
-/// (not 0, negative, NaN, infinite or past `u64::MAX` seconds), refused before anything starts
-/// with the value named (a negative timeout once reached `Duration::from_secs_f64` and
-/// panicked, after the journal was opened). With `allow_hyphen_values`, so that `-1` reaches it.
+/// Clap's parser of a timeout in seconds: a positive number, at most
+/// [`shared::cell_graph::MAX_TIMEOUT_S`] (a day), the config's bound for its own timeouts (not
+/// 0, negative, NaN or infinite), refused before anything starts with the value named (a
+/// negative timeout once reached `Duration::from_secs_f64` and panicked, after the journal was
+/// opened). With `allow_hyphen_values`, so that `-1` reaches it.
 pub fn positive_seconds(s: &str) -> Result<f64, String> {
     let t: f64 = s
         .trim()
         .parse()
         .map_err(|e| format!("{s:?}: {e} (expected a number of seconds)"))?;
-    if t > 0.0 && std::time::Duration::try_from_secs_f64(t).is_ok() {
+    let most = shared::cell_graph::MAX_TIMEOUT_S;
+    if t > 0.0 && t <= most {
         Ok(t)
     } else {
-        Err(format!("{s}: must be a positive number of seconds"))
+        Err(format!("{s}: must be a positive number of seconds, at most {most}"))
     }
 }
 
@@ -76,13 +78,14 @@ mod tests {
     use super::positive_seconds;
 
     #[test]
-    fn a_timeout_is_a_positive_number_of_seconds_that_a_duration_holds() {
+    fn a_timeout_is_a_positive_number_of_seconds_up_to_a_day() {
         assert_eq!(positive_seconds("60"), Ok(60.0));
         assert_eq!(positive_seconds(" 0.25 "), Ok(0.25));
-        for bad in ["0", "-1", "-0.5", "nan", "inf", "1e300"] {
+        assert_eq!(positive_seconds("86400"), Ok(86400.0));
+        for bad in ["0", "-1", "-0.5", "nan", "inf", "86400.5", "1e300"] {
             let e = positive_seconds(bad).unwrap_err();
             assert!(
-                e.contains(bad) && e.contains("positive number of seconds"),
+                e.contains(bad) && e.contains("positive number of seconds, at most 86400"),
                 "{bad}: {e}"
             );
         }
