@@ -373,8 +373,9 @@ const RIDGE: u8 = 2;
 /// table's step three pixels away, it made the strip between them relief (the drill's
 /// hard-shadow variant, 3.83 → 2.48 mm). The lighter bands of a can's ringed wall stay ridges:
 /// between two rings that are object already, each is a peak; beside one, it still curves
-/// down off it, and with `Δs' < −lt` instead of `< 0` the tuna can lost its rim's outer band
-/// under the coloured light (2.59 → 3.19 mm) and as a JPEG of quality 98 (3.92 mm).
+/// down off it. With `Δs' < −lt` instead of `< 0` the tuna can lost its rim's outer band as a
+/// JPEG of quality 98 (3.92 mm, a miss); without the peak test, under the coloured light (2.59 →
+/// 3.12 mm).
 ///
 /// Decided without a branch a pixel, along each row, which the compiler vectorises (with an
 /// early exit a pixel, the plate's frame took 0.5 M instructions more, the same creases).
