@@ -72,6 +72,24 @@ fn missing_and_unreadable_files_are_named() {
     assert!(e.contains("junk.png") && e.contains("not a readable image"), "{e}");
     let e = ImageSource::open(&d).unwrap_err().to_string();
     assert!(e.contains("is a directory, not an image file"), "{e}");
+    // A device is no image file (it was "no such image file").
+    let e = ImageSource::open(std::path::Path::new("/dev/null"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("/dev/null") && e.contains("is not a regular file"), "{e}");
+    // A file without read permission says so (it was "OpenCV could not decode it"), where
+    // the permission is enforced (not for root).
+    use std::os::unix::fs::PermissionsExt;
+    let locked = d.join("locked.png");
+    std::fs::write(&locked, b"x").unwrap();
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o000)).unwrap();
+    if std::fs::File::open(&locked).is_err() {
+        let e = ImageSource::open(&locked).unwrap_err().to_string();
+        assert!(
+            e.contains("locked.png") && e.contains("cannot be read: Permission denied"),
+            "{e}"
+        );
+    }
     let e = DirectorySource::open(&d.join("no-dir"), false).unwrap_err().to_string();
     assert!(e.contains("no-dir"), "{e}");
     let empty = d.join("empty");
