@@ -17,7 +17,8 @@
 //! 2. a candidate is *explained* as shadow by a direction `L` (from the object to its shadow)
 //!    when the blob lies towards the light from it: some pixel `p − t·L`, `1 ≤ t ≤` [`RAY_PX`],
 //!    is blob. Of [`DIRECTIONS`] directions, the shadow's is the one explaining the largest
-//!    share of the candidates' darkness `Σ (1 − s)`;
+//!    share of the candidates' darkness `Σ (1 − s)`, leaving out those on the object's mixed
+//!    edge ([`EDGE_RING_PX`]: a blurred edge is darkened on every side);
 //! 3. only if that share is at least [`MIN_CONCENTRATION`] (two lights from opposite sides, or
 //!    darkening all round, explain less and nothing is changed), the candidates that neither it
 //!    nor its two neighbouring directions explain, which no shadow of this light can cover, join
@@ -80,6 +81,14 @@ pub const RAY_PX: usize = 16;
 /// the blob itself as the target (0), the side edge of the sugar box's hard shadow joined
 /// (9.5 mm).
 pub const GRAZE_PX: f32 = 1.5;
+
+/// How close (working pixels, chamfer distance) to the blob a candidate of [`join_lit_side`]
+/// lies on the object's mixed edge: its 8-neighbours, which do not count in the share a light
+/// explains. A blurred edge is darkened on every side of a dark object, where no one light
+/// explains it: the extra-large clamp defocused by 0.8 px had a share of 0.73, under
+/// [`MIN_CONCENTRATION`], and lost the grey strip of its lower arm (8.16 mm; with its edge
+/// left out, 0.86 and 1.17 mm).
+pub const EDGE_RING_PX: f32 = 1.5;
 
 /// What [`join_lit_side`] found.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -333,8 +342,13 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         return Ok(LitSide::default());
     }
     // For each direction, which candidates it explains as shadow: the blob lies towards the light,
-    // on the ray from the candidate back along the direction.
-    let sample = || cands.iter().filter(|c| c.0 % 2 == 0 && c.1 % 2 == 0);
+    // on the ray from the candidate back along the direction. Those on the object's mixed edge
+    // ([`EDGE_RING_PX`]) do not count.
+    let sample = || {
+        cands
+            .iter()
+            .filter(|c| c.0 % 2 == 0 && c.1 % 2 == 0 && dist[c.1 * rw + c.0] > EDGE_RING_PX)
+    };
     let mut best = (0.0f64, 0.0f64, 0.0f64);
     for (dx, dy) in directions() {
         // On every other candidate row and column (the share, not the pixels, is wanted).
@@ -1045,6 +1059,49 @@ mod tests {
                 joined.len()
             );
         }
+    }
+
+    #[test]
+    fn a_blurred_edge_all_round_does_not_hide_the_light() {
+        // A dark object (0.2) on 20..40 x 20..40 of a 60 x 60 table, its edge blurred: the
+        // pixels beside it (8-neighbours) mix it with what lies beyond, 0.6. Its shadow
+        // (0.55) on the 9 rows below it, a grey part (0.65, object but not blob) on 8 columns
+        // of the 3 rows above (a piece of that side: along all of it, it would be a second
+        // light's shadow). Counted, the edge all round would leave the shadow's light a share
+        // under MIN_CONCENTRATION, and nothing would join.
+        let (w, h) = (60, 60);
+        let (_, mut f) = scene(w, h, |_| 1.0);
+        let mut blob = vec![0u8; w * h];
+        let object = |u: usize, v: usize| (20..40).contains(&u) && (20..40).contains(&v);
+        let edge = |u: usize, v: usize| !object(u, v) && (19..41).contains(&u) && (19..41).contains(&v);
+        let shadow = |u: usize, v: usize| (20..41).contains(&u) && (41..50).contains(&v);
+        let grey = |u: usize, v: usize| (26..34).contains(&u) && (16..19).contains(&v);
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                f.brightness[i] = if object(u, v) {
+                    blob[i] = 255;
+                    0.2
+                } else if edge(u, v) {
+                    0.6
+                } else if shadow(u, v) {
+                    0.55
+                } else if grey(u, v) {
+                    0.65
+                } else {
+                    1.0
+                };
+            }
+        }
+        let lit = join_lit_side(&mut blob, &f, &PixelRule::new(&f, 0.45, false)).unwrap();
+        assert!(lit.concentration >= MIN_CONCENTRATION, "{lit:?}");
+        assert!(within(lit.shadow_dir.expect("a trusted light"), 90.0, 0.0), "{lit:?}");
+        let at = |u: usize, v: usize| blob[v * w + u] != 0;
+        assert!(
+            (16..19).all(|v| (26..34).all(|u| at(u, v))),
+            "the grey part joins: {lit:?}"
+        );
+        assert!((41..50).all(|v| (20..41).all(|u| !at(u, v))), "the shadow stays table");
     }
 
     #[test]
