@@ -278,7 +278,8 @@ fn local_max(p: &[f32], w: usize, h: usize, u: usize, v: usize) -> f32 {
 /// The darkened pixels near the mask that lie in *relief*: grey object parts such as a can's
 /// ringed metal wall are darker than the table but not smooth. Of the pixels not yet object,
 /// within reach of the mask and darkened (`s < 1 − K·σ_s`), those with a strong 4-neighbour
-/// Laplacian `|Δs| > K_RELIEF·σ_s` are *creases*, valleys (`Δs > 0`) or ridges (`Δs < 0`); a
+/// Laplacian `|Δs| > K_RELIEF·σ_s` are *creases*, valleys (`Δs > 0`) or ridges (`Δs < 0`, and a
+/// peak or still curving down off the object beside it, see [`crease_map`]); a
 /// pixel is relief when its [`RELIEF_PX`]² window holds creases on at least [`RELIEF_SHARE`] of
 /// its pixels, with valleys and ridges each on at least [`RELIEF_EACH`], and it is a crease
 /// itself or lies between creases ([`RELIEF_GAP_PX`] on each side, along a row, a column or a
@@ -364,7 +365,8 @@ const RIDGE: u8 = 2;
 /// [`VALLEY`] where the 4-neighbour Laplacian `Δs > lt`, a [`RIDGE`] where `Δs < −lt` and the
 /// pixel is a *peak* (brighter than both its neighbours along a row, a column or a diagonal)
 /// or still curves down (`Δs' < 0`) with the steps into its darker object neighbours left out
-/// (`Δs'` is `Δs` without the terms `s_n − s < 0` of its neighbours `n` in `raw`).
+/// (`Δs'` is `Δs` without the terms `s_n − s < 0` of its neighbours `n` in `raw`, summed term by
+/// term, so that flat neighbours add exactly 0).
 ///
 /// A hard shadow beside an object darker than itself (the power drill's black body) steps
 /// down into it at its last pixel, a mixed one a little darker than the shadow: `Δs < −lt`
@@ -397,16 +399,21 @@ fn crease_map(raw: &[u8], near: &[u8], sb: &[f32], w: usize, h: usize, dark: f32
                 | (s > up[u].max(down[u]))
                 | (s > up[u - 1].max(down[u + 1]))
                 | (s > up[u + 1].max(down[u - 1]));
-            let into_object = |n: f32, object: u8| if object != 0 { (n - s).min(0.0) } else { 0.0 };
-            let off_object = lap
-                - into_object(left, raw[u - 1])
-                - into_object(right, raw[u + 1])
-                - into_object(up[u], raw_up[u])
-                - into_object(down[u], raw_down[u]);
+            // The Laplacian's terms without the steps down into object pixels, summed term by
+            // term (a flat neighbour adds exactly 0, whatever the rounding of `lap`).
+            let off = |n: f32, object: u8| if object != 0 { (n - s).max(0.0) } else { n - s };
+            let off_object =
+                off(left, raw[u - 1]) + off(right, raw[u + 1]) + off(up[u], raw_up[u]) + off(down[u], raw_down[u]);
+            let valley = lap > lt;
             let ridge = (lap < -lt) & (peak | (off_object < 0.0));
-            let crease = (raw[u] == 0) & (near[u] != 0) & (s < dark) & ((lap > lt) | ridge);
-            let kind = if lap > 0.0 { VALLEY } else { RIDGE };
-            out[u] = if crease { kind } else { 0 };
+            let crease = (raw[u] == 0) & (near[u] != 0) & (s < dark) & (valley | ridge);
+            out[u] = if !crease {
+                0
+            } else if valley {
+                VALLEY
+            } else {
+                RIDGE
+            };
         }
     }
     creases
@@ -509,17 +516,15 @@ mod tests {
                     }
                     let s = sb[i];
                     let lap = sb[i - 1] + sb[i + 1] + sb[i - w] + sb[i + w] - 4.0 * s;
-                    let peak = [(1, 1), (w, w), (w + 1, w + 1), (w - 1, w - 1)]
+                    let peak = [1, w, w + 1, w - 1].iter().any(|&k| s > sb[i - k] && s > sb[i + k]);
+                    // Each neighbour's term, an object neighbour's only where it is brighter.
+                    let off_object = [i - 1, i + 1, i - w, i + w]
                         .iter()
-                        .any(|&(a, b)| s > sb[i - a] && s > sb[i + b]);
-                    let steps: f32 = [i - 1, i + 1, i - w, i + w]
-                        .iter()
-                        .filter(|&&n| raw[n] != 0 && sb[n] < s)
-                        .map(|&n| sb[n] - s)
-                        .sum();
+                        .map(|&n| if raw[n] != 0 { (sb[n] - s).max(0.0) } else { sb[n] - s })
+                        .fold(0.0f32, |a, t| a + t);
                     if lap > lt {
                         want[i] = VALLEY;
-                    } else if lap < -lt && (peak || lap - steps < 0.0) {
+                    } else if lap < -lt && (peak || off_object < 0.0) {
                         want[i] = RIDGE;
                     }
                 }
@@ -602,6 +607,24 @@ mod tests {
         // Two pixels past the last crease (column 19) the 9x9 window still holds many creases;
         // no crease lies on the far side.
         assert!(!(21..26).any(at), "the flat shadow is not relief");
+    }
+
+    #[test]
+    fn beside_a_darker_object_pixel_a_ridge_must_curve_down_off_it() {
+        // 3 x 3 brightness around a centre pixel of 0.41, the pixel left of it object (0.1),
+        // threshold 0.25: Δs = −0.31 from that step alone.
+        let at_centre = |n: [f32; 9]| {
+            let mut raw = vec![0u8; 9];
+            raw[3] = 255;
+            crease_map(&raw, &[255; 9], &n, 3, 3, 0.85, 0.25)[4]
+        };
+        let s = 0.41;
+        // Flat off the object (its other neighbours exactly as bright, in levels no binary
+        // fraction gives): no ridge, whatever the rounding (`Δs − (s_left − s)` came out −6e-8).
+        assert_eq!(at_centre([s, s, s, 0.1, s, s, s, s, s]), 0);
+        // Brighter to the right and above, much darker below, the diagonals not darker: no
+        // peak along any line, but off the object it still curves down (0.1 + 0.1 − 0.3).
+        assert_eq!(at_centre([s, s + 0.1, s, 0.1, s, s + 0.1, s, s - 0.3, s]), RIDGE);
     }
 
     #[test]

@@ -87,7 +87,9 @@ pub const GRAZE_PX: f32 = 1.5;
 /// explains. A blurred edge is darkened on every side of a dark object, where no one light
 /// explains it: the extra-large clamp defocused by 0.8 px had a share of 0.73, under
 /// [`MIN_CONCENTRATION`], and lost the grey strip of its lower arm (8.16 mm; with its edge
-/// left out, 0.86 and 1.17 mm).
+/// left out, share 0.86, 1.17 mm). The same mixed edge is why a ray from a candidate reaches
+/// the blob when it grazes it ([`GRAZE_PX`]) and why a second light's shadow is at least
+/// [`MIN_SHADOW_PX`] long.
 pub const EDGE_RING_PX: f32 = 1.5;
 
 /// What [`join_lit_side`] found.
@@ -342,18 +344,18 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         return Ok(LitSide::default());
     }
     // For each direction, which candidates it explains as shadow: the blob lies towards the light,
-    // on the ray from the candidate back along the direction. Those on the object's mixed edge
-    // ([`EDGE_RING_PX`]) do not count.
-    let sample = || {
-        cands
-            .iter()
-            .filter(|c| c.0 % 2 == 0 && c.1 % 2 == 0 && dist[c.1 * rw + c.0] > EDGE_RING_PX)
-    };
+    // on the ray from the candidate back along the direction. On every other candidate row and
+    // column (the share, not the pixels, is wanted), and without those on the object's mixed
+    // edge ([`EDGE_RING_PX`]).
+    let sample: Vec<&(usize, usize, f64)> = cands
+        .iter()
+        .filter(|c| c.0 % 2 == 0 && c.1 % 2 == 0 && dist[c.1 * rw + c.0] > EDGE_RING_PX)
+        .collect();
     let mut best = (0.0f64, 0.0f64, 0.0f64);
     for (dx, dy) in directions() {
-        // On every other candidate row and column (the share, not the pixels, is wanted).
         let ray = Window::ray(dx, dy);
-        let explained: f64 = sample()
+        let explained: f64 = sample
+            .iter()
             .filter(|c| win.ray_reaches(&ray, c.0, c.1, 0.0))
             .map(|c| c.2)
             .sum();
@@ -362,7 +364,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
         }
     }
     let (explained, dx, dy) = best;
-    let sampled: f64 = sample().map(|c| c.2).sum();
+    let sampled: f64 = sample.iter().map(|c| c.2).sum();
     let conc = if sampled > 0.0 { explained / sampled } else { 0.0 };
     if conc < MIN_CONCENTRATION {
         return Ok(LitSide {
