@@ -7,31 +7,9 @@ use std::path::Path;
 use std::time::SystemTime;
 
 /// Read an image file as 8-bit BGR; a missing, unreadable or undecodable file is an error
-/// naming it and why (OpenCV's `imread` says only that it decoded nothing, so what the file
-/// system knows is asked first).
+/// naming it and why ([`check_file`]).
 pub fn read_image(path: &Path) -> Result<Mat, CameraError> {
-    match std::fs::metadata(path) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(CameraError::file(path, "no such image file"));
-        }
-        Err(e) => return Err(CameraError::file(path, format!("cannot be read: {e}"))),
-        Ok(m) if m.is_dir() => {
-            return Err(CameraError::file(
-                path,
-                "is a directory, not an image file (for a directory of images, [camera] source = \"directory\")",
-            ));
-        }
-        Ok(m) if !m.is_file() => {
-            return Err(CameraError::file(
-                path,
-                "is not a regular file (a device, a pipe or a socket), not an image file",
-            ));
-        }
-        Ok(_) => {}
-    }
-    if let Err(e) = std::fs::File::open(path) {
-        return Err(CameraError::file(path, format!("cannot be read: {e}")));
-    }
+    check_file(path, "image")?;
     let name = path.display().to_string();
     let img = imgcodecs::imread(&name, imgcodecs::IMREAD_COLOR).map_err(|e| CameraError::cv(&name, e))?;
     if img.empty() {
@@ -41,6 +19,42 @@ pub fn read_image(path: &Path) -> Result<Mat, CameraError> {
         ));
     }
     Ok(img)
+}
+
+/// Whether `path` is a regular file this process can open, as an error naming it and why
+/// otherwise: missing, a directory, a device or a pipe, or refused by the file system (its
+/// reason: "Permission denied"). OpenCV's readers say only that they decoded nothing, so what
+/// the file system knows is asked first. `noun` is the kind of file wanted ("image", "video").
+pub(crate) fn check_file(path: &Path, noun: &str) -> Result<(), CameraError> {
+    let article = if noun.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    };
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(CameraError::file(path, format!("no such {noun} file")));
+        }
+        Err(e) => return Err(CameraError::file(path, format!("cannot be read: {e}"))),
+        Ok(m) if m.is_dir() => {
+            return Err(CameraError::file(
+                path,
+                format!(
+                    "is a directory, not {article} {noun} file (for a directory of images, [camera] source = \"directory\")"
+                ),
+            ));
+        }
+        Ok(m) if !m.is_file() => {
+            return Err(CameraError::file(
+                path,
+                format!("is not a regular file (a device, a pipe or a socket), not {article} {noun} file"),
+            ));
+        }
+        Ok(_) => {}
+    }
+    std::fs::File::open(path)
+        .map(drop)
+        .map_err(|e| CameraError::file(path, format!("cannot be read: {e}")))
 }
 
 /// A source that delivers one image file once.

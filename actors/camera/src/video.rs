@@ -16,11 +16,10 @@ pub struct VideoSource {
 }
 
 impl VideoSource {
-    /// Open the video at `path`; a missing file or one no backend can decode is an error naming it.
+    /// Open the video at `path`; a missing or unreadable file ([`crate::image::check_file`]) or
+    /// one no backend can decode is an error naming it.
     pub fn open(path: &Path, looping: bool) -> Result<Self, CameraError> {
-        if !path.is_file() {
-            return Err(CameraError::file(path, "no such video file"));
-        }
+        crate::image::check_file(path, "video")?;
         let name = path.display().to_string();
         let cap = VideoCapture::from_file(&name, videoio::CAP_ANY).map_err(|e| CameraError::cv(&name, e))?;
         if !cap.is_opened().map_err(|e| CameraError::cv(&name, e))? {

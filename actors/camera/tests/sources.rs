@@ -90,6 +90,20 @@ fn missing_and_unreadable_files_are_named() {
             "{e}"
         );
     }
+    // The file system's reason, for root too: a path through a file.
+    let e = ImageSource::open(&junk.join("x.png")).unwrap_err().to_string();
+    assert!(e.contains("cannot be read: Not a directory"), "{e}");
+    // A video path the same way (it was "no such video file" for all of these).
+    let e = VideoSource::open(std::path::Path::new("/dev/null"), false)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("is not a regular file") && e.contains("not a video file"),
+        "{e}"
+    );
+    let e = VideoSource::open(&d, false).err().unwrap().to_string();
+    assert!(e.contains("is a directory, not a video file"), "{e}");
     let e = DirectorySource::open(&d.join("no-dir"), false).unwrap_err().to_string();
     assert!(e.contains("no-dir"), "{e}");
     let empty = d.join("empty");
