@@ -316,6 +316,18 @@ impl Default for CellGraph {
 /// `Duration`, which a larger one (1e300) would overflow with a panic mid-job.
 pub const MAX_TIMEOUT_S: f64 = 86_400.0;
 
+/// Whether `t` is a positive number of seconds, at most [`MAX_TIMEOUT_S`] (NaN is not): the
+/// rule of a wait with no lower bound of its own (`[cell.restart] window_s`, and cellctl's
+/// `--*-timeout-s` flags); [`positive_timeout_rule`] says it in words.
+pub fn is_positive_timeout_s(t: f64) -> bool {
+    t > 0.0 && t <= MAX_TIMEOUT_S
+}
+
+/// [`is_positive_timeout_s`] in words, for error messages.
+pub fn positive_timeout_rule() -> String {
+    format!("a positive number of seconds, at most {MAX_TIMEOUT_S}")
+}
+
 /// Largest `step_timeout_factor`: the deadline of a step is the factor times its modelled time
 /// (finite, from the validated `[time_model]`) plus the margin, so that it too stays a
 /// `Duration`.
@@ -695,12 +707,8 @@ impl CellGraph {
             value,
             rule,
         };
-        if !(r.window_s > 0.0 && r.window_s <= MAX_TIMEOUT_S) {
-            return Err(err(
-                "window_s",
-                r.window_s.to_string(),
-                format!("a positive number of seconds, at most {MAX_TIMEOUT_S}"),
-            ));
+        if !is_positive_timeout_s(r.window_s) {
+            return Err(err("window_s", r.window_s.to_string(), positive_timeout_rule()));
         }
         if r.backoff_max_ms < r.backoff_initial_ms {
             return Err(err(

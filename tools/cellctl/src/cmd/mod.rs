@@ -20,8 +20,8 @@ pub mod status;
 pub mod world;
 
 /// Clap's parser of a timeout in seconds: a positive number, at most
-/// [`shared::cell_graph::MAX_TIMEOUT_S`] (a day), the config's bound for its own timeouts (not
-/// 0, negative, NaN or infinite), refused before anything starts with the value named (a
+/// [`shared::cell_graph::MAX_TIMEOUT_S`] (a day), the config's bound for its own timeouts
+/// ([`shared::cell_graph::is_positive_timeout_s`]: not 0, negative, NaN or infinite), refused before anything starts with the value named (a
 /// negative timeout once reached `Duration::from_secs_f64` and panicked, after the journal was
 /// opened). With `allow_hyphen_values`, so that `-1` reaches it.
 pub fn positive_seconds(s: &str) -> Result<f64, String> {
@@ -29,11 +29,10 @@ pub fn positive_seconds(s: &str) -> Result<f64, String> {
         .trim()
         .parse()
         .map_err(|e| format!("{s:?}: {e} (expected a number of seconds)"))?;
-    let most = shared::cell_graph::MAX_TIMEOUT_S;
-    if t > 0.0 && t <= most {
+    if shared::cell_graph::is_positive_timeout_s(t) {
         Ok(t)
     } else {
-        Err(format!("{s}: must be a positive number of seconds, at most {most}"))
+        Err(format!("{s}: must be {}", shared::cell_graph::positive_timeout_rule()))
     }
 }
 

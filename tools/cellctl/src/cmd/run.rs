@@ -46,10 +46,10 @@ pub struct Args {
     /// Where the actor programs are (default: beside cellctl).
     #[arg(long)]
     programs: Option<PathBuf>,
-    /// Wait this long for every actor to be ready, seconds.
+    /// Wait this long for every actor to be ready, seconds (at most a day).
     #[arg(long, value_parser = super::positive_seconds, allow_hyphen_values = true, default_value_t = 60.0)]
     ready_timeout_s: f64,
-    /// Longest wait for one answer (a motion, a grasp search), seconds.
+    /// Longest wait for one answer (a motion, a grasp search), seconds (at most a day).
     #[arg(long, value_parser = super::positive_seconds, allow_hyphen_values = true, default_value_t = 300.0)]
     answer_timeout_s: f64,
     /// Planning method of the adjustment procedure: paper, exact, time.
