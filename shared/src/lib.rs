@@ -48,8 +48,8 @@ mod time_model;
 mod validate;
 
 pub use cell_config::{
-    CameraKind, CameraSection, CellConfig, CellConfigError, FingertipSetSection, GraspSection, HandSection,
-    PlannerSection, PolygonSection, RobustSection, WorldSection,
+    CameraKind, CameraSection, CellConfig, CellConfigError, ENV_ARM_CONTROLLER, ENV_HAND_PORT, FingertipSetSection,
+    GraspSection, HandSection, PlannerSection, PolygonSection, RobustSection, WorldSection,
 };
 pub use cell_geometry::{
     ArmSection, CellGeometry, Face, FaceKind, Frame2, GeometryError, HandGeometry, PoseMm, ZoneMm,
@@ -59,8 +59,8 @@ pub use geometry::{ANGLE_TOL_DEG, DIST_TOL_MM, sweep_is_clear};
 pub use hand::{HandError, HandFile, HandSpec, Limits};
 pub use instruction::Instruction;
 pub use outline::{
-    MIN_EDGE_MM, MIN_OUTLINE_AREA_MM2, OFFSET_TOL_MM, Outline, OutlineError, offset_outline, point_segment_distance,
-    signed_area,
+    MAX_COORD_MM, MIN_EDGE_MM, MIN_OUTLINE_AREA_MM2, OFFSET_TOL_MM, Outline, OutlineError, offset_outline,
+    point_segment_distance, signed_area,
 };
 pub use time_model::{TimeModel, TimeModelError};
 pub use validate::{ProcedureError, ProcedureErrorKind, simulate};
