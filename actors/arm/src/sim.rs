@@ -122,17 +122,24 @@ pub enum SimError {
 /// would overflow one with a panic in the middle of a motion.
 pub const TIME_SCALE_RANGE: std::ops::RangeInclusive<f64> = 0.001..=10_000.0;
 
+/// `scale` checked against [`TIME_SCALE_RANGE`], the one check of the simulated arm, the
+/// world and `cellctl world`: the error names the value and the range.
+pub fn check_time_scale(scale: f64) -> Result<(), String> {
+    if TIME_SCALE_RANGE.contains(&scale) {
+        Ok(())
+    } else {
+        Err(format!(
+            "time_scale = {scale}: must be from {} to {}",
+            TIME_SCALE_RANGE.start(),
+            TIME_SCALE_RANGE.end()
+        ))
+    }
+}
+
 impl SimArm {
     /// Bind and serve in a background thread.
     pub fn start(opts: SimArmOptions, hand: Arc<Mutex<dyn HandContact>>) -> Result<Self, SimError> {
-        if !TIME_SCALE_RANGE.contains(&opts.time_scale) {
-            return Err(SimError::Options(format!(
-                "time_scale = {}: must be from {} to {}",
-                opts.time_scale,
-                TIME_SCALE_RANGE.start(),
-                TIME_SCALE_RANGE.end()
-            )));
-        }
+        check_time_scale(opts.time_scale).map_err(SimError::Options)?;
         let listener = TcpListener::bind(&opts.bind).map_err(|source| SimError::Bind {
             addr: opts.bind.clone(),
             source,

@@ -105,15 +105,7 @@ pub struct World {
 impl World {
     /// Start the world: create the pseudo-terminal, link it at `[hand] port`, serve it.
     pub fn start(opts: WorldOptions) -> Result<Self, WorldError> {
-        let range = arm::sim::TIME_SCALE_RANGE;
-        if !range.contains(&opts.time_scale) {
-            return Err(WorldError::Options(format!(
-                "time scale {} must be from {} to {} (the simulated arm's range)",
-                opts.time_scale,
-                range.start(),
-                range.end()
-            )));
-        }
+        arm::sim::check_time_scale(opts.time_scale).map_err(WorldError::Options)?;
         if opts.start.d_mm.len() != opts.spec.digits() {
             return Err(WorldError::Options(format!(
                 "the start configuration has {} digits, the hand {}",

@@ -141,15 +141,7 @@ fn serve(args: &Args) -> anyhow::Result<()> {
     start
         .validate(&spec)
         .with_context(|| format!("[world] start configuration in {}", args.config.display()))?;
-    let range = arm::sim::TIME_SCALE_RANGE;
-    if !range.contains(&args.time_scale) {
-        bail!(
-            "--time-scale {} must be from {} to {}",
-            args.time_scale,
-            range.start(),
-            range.end()
-        );
-    }
+    arm::sim::check_time_scale(args.time_scale).map_err(|e| anyhow::anyhow!("--time-scale: {e}"))?;
     let (faults_text, faults_from) = match &args.faults {
         Some(f) => (f.clone(), "--faults".to_string()),
         None => (
