@@ -18,7 +18,7 @@
 //!    when the blob lies towards the light from it: some pixel `p − t·L`, `1 ≤ t ≤` [`RAY_PX`],
 //!    is blob. Of [`DIRECTIONS`] directions, the shadow's is the one explaining the largest
 //!    share of the candidates' darkness `Σ (1 − s)`, leaving out those on the object's mixed
-//!    edge ([`EDGE_RING_PX`]: a blurred edge is darkened on every side);
+//!    edge ([`MIXED_EDGE_PX`]: a blurred edge is darkened on every side);
 //! 3. only if that share is at least [`MIN_CONCENTRATION`] (two lights from opposite sides, or
 //!    darkening all round, explain less and nothing is changed), the candidates that neither it
 //!    nor its two neighbouring directions explain, which no shadow of this light can cover, join
@@ -73,24 +73,23 @@ pub const DIRECTIONS: usize = 16;
 /// How far (working pixels) from a shadow pixel towards the light the blob must be.
 pub const RAY_PX: usize = 16;
 
-/// How close (working pixels, chamfer distance) a ray from a candidate towards the light must
-/// come to the blob for [`join_lit_side`] to explain the candidate as shadow (and closer by half a
-/// pixel than the candidate itself: a ray from a pixel beside the blob starts that close). The
-/// blob leaves out the object's mixed edge pixels, so along a shadow's side edge, which runs from
-/// the object's corner along the light, the ray passes beside the blob rather than into it: with
-/// the blob itself as the target (0), the side edge of the sugar box's hard shadow joined
-/// (9.5 mm).
-pub const GRAZE_PX: f32 = 1.5;
-
-/// How close (working pixels, chamfer distance) to the blob a candidate of [`join_lit_side`]
-/// lies on the object's mixed edge: its 8-neighbours, which do not count in the share a light
-/// explains. A blurred edge is darkened on every side of a dark object, where no one light
-/// explains it: the extra-large clamp defocused by 0.8 px had a share of 0.73, under
-/// [`MIN_CONCENTRATION`], and lost the grey strip of its lower arm (8.16 mm; with its edge
-/// left out, share 0.86, 1.17 mm). The same mixed edge is why a ray from a candidate reaches
-/// the blob when it grazes it ([`GRAZE_PX`]) and why a second light's shadow is at least
-/// [`MIN_SHADOW_PX`] long.
-pub const EDGE_RING_PX: f32 = 1.5;
+/// How far (working pixels, chamfer distance) from the blob the object's *mixed edge* lies: its
+/// 8-neighbours (chamfer 1 and 1.4), pixels part object, part what lies beyond, which the blob
+/// leaves out. [`join_lit_side`] allows for them twice:
+///
+/// * a ray from a candidate towards the light reaches the blob when it comes this close to it
+///   (and half a pixel closer than the candidate itself: a ray from a pixel beside the blob
+///   starts that close). Along a shadow's side edge, which runs from the object's corner along
+///   the light, the ray passes beside the blob rather than into it: with the blob itself as the
+///   target (0), the side edge of the sugar box's hard shadow joined (9.5 mm);
+/// * candidates this close do not count in the share of darkness a light explains. A blurred
+///   edge is darkened on every side of a dark object, where no one light explains it: the
+///   extra-large clamp defocused by 0.8 px had a share of 0.73, under [`MIN_CONCENTRATION`],
+///   and lost the grey strip of its lower arm (8.16 mm; with its edge left out, share 0.86,
+///   1.17 mm).
+///
+/// The same edge is why a second light's shadow is at least [`MIN_SHADOW_PX`] long.
+pub const MIXED_EDGE_PX: f32 = 1.5;
 
 /// What [`join_lit_side`] found.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -221,7 +220,7 @@ impl Window {
 
     /// Whether `ray` ([`Window::ray`]) from window pixel `(u, v)` reaches the blob: a step on it,
     /// or within `graze` of it and half a pixel closer to it than `(u, v)` (a ray from a pixel
-    /// beside the blob starts within any graze of it; see [`GRAZE_PX`]).
+    /// beside the blob starts within any graze of it; see [`MIXED_EDGE_PX`]).
     fn ray_reaches(&self, ray: &[(isize, isize)], u: usize, v: usize, graze: f32) -> bool {
         let near = graze.min(self.dist[v * self.w + u] - 0.5);
         let at = |&(ox, oy): &(isize, isize)| self.index(u as isize + ox, v as isize + oy);
@@ -233,9 +232,9 @@ impl Window {
     }
 
     /// Whether one of `rays` ([`cone_rays`], [`shadow_ray`]) from window pixel `(u, v)` reaches the blob,
-    /// grazing it within [`GRAZE_PX`]: a shadow of the lights they stand for.
+    /// grazing it within [`MIXED_EDGE_PX`]: a shadow of the lights they stand for.
     fn explained(&self, rays: &[Vec<(isize, isize)>], u: usize, v: usize) -> bool {
-        rays.iter().any(|ray| self.ray_reaches(ray, u, v, GRAZE_PX))
+        rays.iter().any(|ray| self.ray_reaches(ray, u, v, MIXED_EDGE_PX))
     }
 
     /// Brightness of each window pixel off the blob that the pixel rule does not call object
@@ -346,10 +345,10 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // For each direction, which candidates it explains as shadow: the blob lies towards the light,
     // on the ray from the candidate back along the direction. On every other candidate row and
     // column (the share, not the pixels, is wanted), and without those on the object's mixed
-    // edge ([`EDGE_RING_PX`]).
+    // edge ([`MIXED_EDGE_PX`]).
     let sample: Vec<&(usize, usize, f64)> = cands
         .iter()
-        .filter(|c| c.0 % 2 == 0 && c.1 % 2 == 0 && dist[c.1 * rw + c.0] > EDGE_RING_PX)
+        .filter(|c| c.0 % 2 == 0 && c.1 % 2 == 0 && dist[c.1 * rw + c.0] > MIXED_EDGE_PX)
         .collect();
     let mut best = (0.0f64, 0.0f64, 0.0f64);
     for (dx, dy) in directions() {
@@ -376,7 +375,7 @@ pub fn join_lit_side(blob: &mut [u8], f: &Features, rule: &PixelRule) -> Result<
     // Explained by the shadow's direction or one of its two neighbours among the directions
     // tried: the light is known to one step, and a second light close to it (the hard-shadow
     // variant beside a rendered soft shadow) casts its shadow within that cone. Here a ray
-    // reaches the blob when it grazes it ([`GRAZE_PX`]); the share above, which decides whether
+    // reaches the blob when it grazes it ([`MIXED_EDGE_PX`]); the share above, which decides whether
     // the light is trusted at all, keeps the strict test (grazing, it trusted a light on the
     // Windex bottle whose share is below the bar, and the bottle's shadow joined: 14 mm).
     let cone = cone_rays([dx, dy]);
@@ -997,11 +996,11 @@ mod tests {
         // row 20, beside the blob, into no blob pixel.
         let along = Window::ray(-1.0, 0.0);
         assert!(!win.ray_reaches(&along, 5, 20, 0.0));
-        assert!(win.ray_reaches(&along, 5, 20, GRAZE_PX));
+        assert!(win.ray_reaches(&along, 5, 20, MIXED_EDGE_PX));
         // From (15, 20), right below the blob, away from it (towards +y): it starts within the
         // graze but never comes closer.
         let away = Window::ray(0.0, -1.0);
-        assert!(!win.ray_reaches(&away, 15, 20, GRAZE_PX));
+        assert!(!win.ray_reaches(&away, 15, 20, MIXED_EDGE_PX));
         // Towards the blob (-y), it steps on it.
         assert!(win.ray_reaches(&Window::ray(0.0, 1.0), 15, 20, 0.0));
     }
