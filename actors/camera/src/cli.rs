@@ -15,21 +15,39 @@ pub struct FrameArgs {
 }
 
 impl FrameArgs {
-    /// Parse `args` (without the program name).
-    pub fn parse(args: impl IntoIterator<Item = String>) -> Result<Self> {
-        let mut out = Self {
-            config: PathBuf::from("config/cell.toml"),
-            frames: None,
-        };
+    /// Parse `args` (without the program name) for the tool `program`. `Ok(None)`: `--help`
+    /// was printed. A second file, an unknown option or a `--frames` that is not a count is
+    /// an error naming it, with the usage.
+    pub fn parse(program: &str, args: impl IntoIterator<Item = String>) -> Result<Option<Self>> {
+        let usage = format!("usage: {program} [CELL.toml] [--frames N]");
+        let (mut config, mut frames) = (None::<PathBuf>, None);
         let mut args = args.into_iter();
         while let Some(a) = args.next() {
-            if a == "--frames" {
-                out.frames = Some(args.next().context("--frames needs a number")?.parse()?);
-            } else {
-                out.config = PathBuf::from(a);
+            match a.as_str() {
+                "--frames" => {
+                    let n = args
+                        .next()
+                        .with_context(|| format!("--frames needs a number ({usage})"))?;
+                    frames = Some(
+                        n.parse()
+                            .with_context(|| format!("--frames {n:?}: not a count of frames ({usage})"))?,
+                    );
+                }
+                "--help" | "-h" => {
+                    println!(
+                        "{usage}\n  CELL.toml   the cell config whose [camera] source is read (default config/cell.toml)\n  --frames N  frames to take (default: every frame of a finite source, 10 of a device)"
+                    );
+                    return Ok(None);
+                }
+                o if o.starts_with('-') => anyhow::bail!("unknown option {o:?} ({usage})"),
+                _ if config.is_some() => anyhow::bail!("a second config file {a:?} ({usage})"),
+                _ => config = Some(PathBuf::from(a)),
             }
         }
-        Ok(out)
+        Ok(Some(Self {
+            config: config.unwrap_or_else(|| PathBuf::from("config/cell.toml")),
+            frames,
+        }))
     }
 
     /// Frames to take from `camera`: `--frames`, else every frame of a finite source and
@@ -49,13 +67,27 @@ mod tests {
 
     #[test]
     fn arguments_and_limits() {
-        let a = FrameArgs::parse(["c.toml".to_string(), "--frames".into(), "3".into()]).unwrap();
+        let parse = |args: &[&str]| FrameArgs::parse("camera", args.iter().map(|a| a.to_string()));
+        let a = parse(&["c.toml", "--frames", "3"]).unwrap().unwrap();
         assert_eq!((a.config, a.frames), (PathBuf::from("c.toml"), Some(3)));
-        let a = FrameArgs::parse(Vec::new()).unwrap();
+        let a = parse(&[]).unwrap().unwrap();
         let mut cam = CameraSection::default();
         assert_eq!(a.limit(&cam), u64::MAX);
         cam.source = CameraKind::Device;
         assert_eq!(a.limit(&cam), 10);
-        assert!(FrameArgs::parse(["--frames".to_string()]).is_err());
+        assert!(parse(&["--help"]).unwrap().is_none(), "help is printed, nothing run");
+        for (args, says) in [
+            (&["--frames"][..], "--frames needs a number"),
+            (&["--frames", "many"], "--frames \"many\": not a count"),
+            (&["--frames", "-1"], "--frames \"-1\": not a count"),
+            (&["--verbose"], "unknown option \"--verbose\""),
+            (&["a.toml", "b.toml"], "a second config file \"b.toml\""),
+        ] {
+            let e = format!("{:#}", parse(args).unwrap_err());
+            assert!(
+                e.contains(says) && e.contains("usage: camera [CELL.toml]"),
+                "{args:?}: {e}"
+            );
+        }
     }
 }

@@ -22,8 +22,8 @@ pub fn read_image(path: &Path) -> Result<Mat, CameraError> {
 }
 
 /// Whether `path` is a regular file this process can open, as an error naming it and why
-/// otherwise: missing, a directory, a device or a pipe, or refused by the file system (its
-/// reason: "Permission denied"). OpenCV's readers say only that they decoded nothing, so what
+/// otherwise: missing, a directory, a device or a pipe, empty (a file being written, or a
+/// failed copy), or refused by the file system (its reason: "Permission denied"). OpenCV's readers say only that they decoded nothing, so what
 /// the file system knows is asked first. `noun` is the kind of file wanted ("image", "video").
 pub(crate) fn check_file(path: &Path, noun: &str) -> Result<(), CameraError> {
     let article = if noun.starts_with(['a', 'e', 'i', 'o', 'u']) {
@@ -48,6 +48,12 @@ pub(crate) fn check_file(path: &Path, noun: &str) -> Result<(), CameraError> {
             return Err(CameraError::file(
                 path,
                 format!("is not a regular file (a device, a pipe or a socket), not {article} {noun} file"),
+            ));
+        }
+        Ok(m) if m.len() == 0 => {
+            return Err(CameraError::file(
+                path,
+                format!("is empty (0 bytes), not {article} {noun} file"),
             ));
         }
         Ok(_) => {}

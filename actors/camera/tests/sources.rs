@@ -72,6 +72,16 @@ fn missing_and_unreadable_files_are_named() {
     assert!(e.contains("junk.png") && e.contains("not a readable image"), "{e}");
     let e = ImageSource::open(&d).unwrap_err().to_string();
     assert!(e.contains("is a directory, not an image file"), "{e}");
+    // An empty file is named as such (it was "OpenCV could not decode it").
+    let empty_file = d.join("empty.png");
+    std::fs::write(&empty_file, b"").unwrap();
+    let e = ImageSource::open(&empty_file).unwrap_err().to_string();
+    assert!(
+        e.contains("empty.png") && e.contains("is empty (0 bytes), not an image file"),
+        "{e}"
+    );
+    let e = VideoSource::open(&empty_file, false).err().unwrap().to_string();
+    assert!(e.contains("is empty (0 bytes), not a video file"), "{e}");
     // A device is no image file (it was "no such image file").
     let e = ImageSource::open(std::path::Path::new("/dev/null"))
         .unwrap_err()

@@ -8,7 +8,9 @@ pub enum PolygonError {
     #[error("image: {0}")]
     BadImage(String),
     /// The image is (nearly) uniform: lens cap, dead sensor, blank frame.
-    #[error("image is blank: grey-level spread {spread:.1} (of 255) is below {min:.1}; is the camera covered?")]
+    #[error(
+        "image is blank: grey-level spread {spread:.1} (of 255) is below {min:.1}: a covered or unlit lens, or an evenly lit table with nothing on it"
+    )]
     Blank {
         /// Standard deviation of the grey levels.
         spread: f64,

@@ -11,7 +11,9 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> Result<()> {
-    let args = camera::cli::FrameArgs::parse(std::env::args().skip(1))?;
+    let Some(args) = camera::cli::FrameArgs::parse("camera", std::env::args().skip(1))? else {
+        return Ok(());
+    };
     let cfg = shared::CellConfig::load(&args.config)?;
     let limit = args.limit(&cfg.camera);
     let mut src = camera::open(&cfg.camera)?;

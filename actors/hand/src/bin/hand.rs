@@ -15,10 +15,17 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> anyhow::Result<()> {
-    let mut args = std::env::args().skip(1);
-    let config = match (args.next().as_deref(), args.next()) {
-        (Some("--config"), Some(p)) => PathBuf::from(p),
-        _ => anyhow::bail!("usage: hand --config config/cell.toml"),
+    const USAGE: &str = "usage: hand --config CELL.toml";
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let config = match args.iter().map(String::as_str).collect::<Vec<_>>()[..] {
+        ["--config", p] => PathBuf::from(p),
+        ["--help" | "-h"] => {
+            println!("{USAGE}: open the hand's port, identify its firmware and print the encoder and buttons");
+            return Ok(());
+        }
+        [] => anyhow::bail!("--config CELL.toml is required ({USAGE})"),
+        ["--config"] => anyhow::bail!("--config needs a file ({USAGE})"),
+        _ => anyhow::bail!("unexpected arguments {args:?} ({USAGE})"),
     };
     let cfg = CellConfig::load(&config)?;
     let spec = HandFile::load(&cfg.hand.hand_file)?.to_spec()?;

@@ -15,7 +15,9 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> Result<()> {
-    let args = camera::cli::FrameArgs::parse(std::env::args().skip(1))?;
+    let Some(args) = camera::cli::FrameArgs::parse("polygon", std::env::args().skip(1))? else {
+        return Ok(());
+    };
     let cfg = shared::CellConfig::load(&args.config)?;
     let p = Polygonizer::for_camera(cfg.polygon, &CameraFile::load(&cfg.camera.calibration)?)?;
     let limit = args.limit(&cfg.camera);
