@@ -6,6 +6,12 @@
 //! [`FingertipSet::from_sections`], as for `cellctl grasp`). The choice is by modelled
 //! reconfiguration time from the measured configuration, each candidate planned with
 //! the planner's exact method.
+//!
+//! The search uses the fingertips on the hand only: the set of `[[grasp.fingertip_sets]]`
+//! whose limits are the hand file's (the cell cannot change fingertips; another set's target
+//! would be reached with the wrong tips). When they give no grasp, the other sets are
+//! searched too, from the same carriages ([`crate::select::refit`]), and the error says which
+//! set would grasp the object: a fingertip change for the operator to make.
 
 use crate::select::{FingertipSet, GraspOutcome, GraspSettings, Select, find_grasp};
 use crate::{GraspError, GraspObject, PlannerReconfigure};
@@ -34,6 +40,22 @@ pub enum ChooseError {
     /// The search's own error ([`GraspError::NoGrasp`]: no feasible grasp).
     #[error(transparent)]
     Grasp(#[from] GraspError),
+    /// No grasp with the fingertips on the hand, but one with another set.
+    #[error(
+        "the fingertips on the hand give no grasp, the fingertip set '{set}' gives one (quality {quality:.4}): mount those fingertips and give the hand file their limits (thumb {thumb_mm:?} mm, fingers {finger_mm:?} mm); with the fingertips on the hand: {error}"
+    )]
+    OtherFingertips {
+        /// The search's error with the mounted fingertips ([`GraspError::NoGrasp`]).
+        error: GraspError,
+        /// The set that grasps the object.
+        set: String,
+        /// The quality of its grasp.
+        quality: f64,
+        /// Its thumb's limits, mm.
+        thumb_mm: [f64; 2],
+        /// Its fingers' limits, mm (the first finger's).
+        finger_mm: [f64; 2],
+    },
 }
 
 /// Everything the grasp actor needs.
@@ -44,8 +66,12 @@ pub struct Chooser {
     pub fingertip_radius_mm: f64,
     /// Friction coefficient.
     pub mu: f64,
-    /// Fingertip sets.
+    /// The fingertips on the hand: the set whose limits are the hand's (empty: the hand's
+    /// own limits, named "hand").
     pub sets: Vec<FingertipSet>,
+    /// The other sets, searched only to say which would grasp an object the mounted
+    /// fingertips cannot.
+    pub other_sets: Vec<FingertipSet>,
     /// Selection settings.
     pub settings: GraspSettings,
     /// How candidates are planned.
@@ -60,8 +86,11 @@ impl Chooser {
     pub fn from_config(cell: &CellConfig, hand_path: &Path) -> anyhow::Result<Self> {
         let file = HandFile::load(hand_path).with_context(|| format!("the hand file {}", hand_path.display()))?;
         let hand = file.to_spec()?;
+        let (sets, other_sets) =
+            FingertipSet::mounted(&hand, FingertipSet::from_sections(&hand, &cell.grasp.fingertip_sets)?);
         Ok(Chooser {
-            sets: FingertipSet::from_sections(&hand, &cell.grasp.fingertip_sets)?,
+            sets,
+            other_sets,
             settings: GraspSettings::from_config(cell, Select::Time)?,
             fingertip_radius_mm: file
                 .fingertip_radius()
@@ -91,8 +120,36 @@ impl Chooser {
         }
         let outline = Outline::new(outline_mm).map_err(|e| ChooseError::Failed(format!("outline: {e}")))?;
         let object = GraspObject::new(outline, self.fingertip_radius_mm, self.mu)?;
-        let outcome = find_grasp(&object, &self.hand, current, &self.sets, &self.settings, &self.planner)?;
-        Ok((object, outcome))
+        match find_grasp(&object, &self.hand, current, &self.sets, &self.settings, &self.planner) {
+            Ok(outcome) => Ok((object, outcome)),
+            Err(error @ GraspError::NoGrasp { .. }) if !self.other_sets.is_empty() => {
+                let other = find_grasp(
+                    &object,
+                    &self.hand,
+                    current,
+                    &self.other_sets,
+                    &self.settings,
+                    &self.planner,
+                );
+                let Ok(o) = other else {
+                    return Err(error.into());
+                };
+                let set = self
+                    .other_sets
+                    .iter()
+                    .find(|s| s.name == o.fingertip_set)
+                    .expect("a set searched");
+                let (thumb, finger) = (set.limits[0], set.limits[1]);
+                Err(ChooseError::OtherFingertips {
+                    error,
+                    set: o.fingertip_set,
+                    quality: o.chosen.quality,
+                    thumb_mm: [thumb.lo_mm, thumb.hi_mm],
+                    finger_mm: [finger.lo_mm, finger.hi_mm],
+                })
+            }
+            Err(e) => Err(e.into()),
+        }
     }
 
     /// The grasp for one request.
@@ -119,7 +176,9 @@ impl Chooser {
                 }
                 Err(e) => fail(out, status::FAILED, e.to_string()),
             },
-            Err(e @ ChooseError::Grasp(GraspError::NoGrasp { .. })) => fail(out, status::NO_GRASP, e.to_string()),
+            Err(e @ (ChooseError::Grasp(GraspError::NoGrasp { .. }) | ChooseError::OtherFingertips { .. })) => {
+                fail(out, status::NO_GRASP, e.to_string())
+            }
             Err(e) => fail(out, status::FAILED, e.to_string()),
         }
     }
@@ -138,8 +197,11 @@ mod tests {
         cell.grasp.grasps = grasps;
         let g = &cell.grasp;
         let hand = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
+        let (sets, other_sets) =
+            FingertipSet::mounted(&hand, FingertipSet::from_sections(&hand, &g.fingertip_sets).unwrap());
         Chooser {
-            sets: FingertipSet::from_sections(&hand, &g.fingertip_sets).unwrap(),
+            sets,
+            other_sets,
             settings: GraspSettings::from_config(&cell, Select::Time).unwrap(),
             hand,
             fingertip_radius_mm: 8.0,
@@ -185,6 +247,47 @@ mod tests {
         )
         .unwrap();
         simulate(&c.hand, &current, &plan.instructions, Some(&target)).unwrap();
+    }
+
+    #[test]
+    fn the_search_uses_the_fingertips_on_the_hand_and_names_a_set_that_would_grasp() {
+        // config/cell.toml: the standard set is the hand file's, the long one is not mounted.
+        let cell =
+            shared::CellConfig::from_toml(include_str!("../../../config/cell.toml"), "config/cell.toml").unwrap();
+        let hand = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
+        let (on, off) = FingertipSet::mounted(
+            &hand,
+            FingertipSet::from_sections(&hand, &cell.grasp.fingertip_sets).unwrap(),
+        );
+        assert_eq!(on.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["standard"]);
+        assert_eq!(off.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["long"]);
+        let mut c = chooser(2000);
+        (c.sets, c.other_sets) = (on, off);
+        let current = HandConfig::new(vec![0.0, 165.7, 301.2], vec![116.0, 115.5, 79.7]);
+        // A 60 mm square: the fingertips on the hand.
+        let sq = [[-30.0, -30.0], [30.0, -30.0], [30.0, 30.0], [-30.0, 30.0]];
+        let g = c.answer(&request(&sq, &current));
+        assert_eq!(
+            (g.status, g.fingertip_set.to_string()),
+            (status::OK, "standard".into()),
+            "{}",
+            g.error
+        );
+        // A 30 mm square: only the long tips come near enough; the cell cannot mount them.
+        let small = [[-15.0, -15.0], [15.0, -15.0], [15.0, 15.0], [-15.0, 15.0]];
+        let g = c.answer(&request(&small, &current));
+        assert_eq!(g.status, status::NO_GRASP);
+        let e = g.error.to_string();
+        assert!(
+            e.contains("the fingertip set 'long' gives one")
+                && e.contains("thumb [20.0, 100.0] mm, fingers [15.0, 105.0] mm")
+                && e.contains("no valid grasp for this object and hand"),
+            "{e}"
+        );
+        // Without other sets, the search's own error.
+        c.other_sets.clear();
+        let e = c.answer(&request(&small, &current)).error.to_string();
+        assert!(e.starts_with("no valid grasp"), "{e}");
     }
 
     #[test]

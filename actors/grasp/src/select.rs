@@ -4,7 +4,8 @@
 //! For every grasp within the quality tolerance of the best grasp that has a valid
 //! centre, for every fingertip set and thumb assignment: the special centre (if valid)
 //! and random centres of the region A give candidates; each candidate's pre-grasp
-//! target is planned from the current configuration, and the winner is the candidate
+//! target is planned from the current configuration (refitted to the set's fingertips,
+//! [`refit`]), and the winner is the candidate
 //! with the shortest modelled time ([`Select::Time`]) or the fewest presses
 //! ([`Select::Report`], the report's rule). Ties go to the higher quality, then to the
 //! earlier candidate.
@@ -241,6 +242,27 @@ impl FingertipSet {
             })
             .collect()
     }
+
+    /// `sets` split into the fingertips on `hand` (the sets whose limits are the hand's) and
+    /// the others.
+    pub fn mounted(hand: &HandSpec, sets: Vec<FingertipSet>) -> (Vec<FingertipSet>, Vec<FingertipSet>) {
+        sets.into_iter().partition(|s| s.limits == hand.all_limits())
+    }
+}
+
+/// `config`, whose extensions lie within the limits `from` (per digit, thumb first), as the
+/// same hand with fingertips of limits `to`. A fingertip change moves each digit's tip, not
+/// the carriage the motor drives, so each digit keeps its height above its lower limit:
+/// `d'_k = d_k − L_from,k + L_to,k` (angles unchanged). The result is not validated: with
+/// a shorter travel it may not fit `to`.
+pub fn refit(config: &HandConfig, from: &[Limits], to: &[Limits]) -> HandConfig {
+    let d_mm = config
+        .d_mm
+        .iter()
+        .zip(from.iter().zip(to))
+        .map(|(d, (old, new))| d - old.lo_mm + new.lo_mm)
+        .collect();
+    HandConfig::new(config.theta_deg.clone(), d_mm)
 }
 
 /// How a candidate's centre was found.
@@ -341,7 +363,8 @@ struct CentreSearch<'a> {
     sets: &'a [FingertipSet],
     settings: &'a GraspSettings,
     samples: &'a [Contact],
-    current: &'a HandConfig,
+    /// The current configuration refitted to each set ([`refit`]); `None`: it does not fit.
+    currents: &'a [Option<HandConfig>],
 }
 
 impl CentreSearch<'_> {
@@ -361,6 +384,9 @@ impl CentreSearch<'_> {
         let mut out = Vec::new();
         let mut farthest: Option<Rejection> = None;
         for (si, set) in self.sets.iter().enumerate() {
+            let Some(current) = &self.currents[si] else {
+                continue;
+            };
             for thumb in 0..n {
                 let problem =
                     settings.centre_problem(&contacts, thumb, &set.limits, self.hand.gamma_deg(), self.object.mu());
@@ -398,7 +424,7 @@ impl CentreSearch<'_> {
                 }
                 // (Where A is empty no centre is valid, to within its tolerance.)
                 if settings.centres == CentreRule::SpecialThenRandom && some_valid {
-                    for (p, _) in keeping_centres(&problem, self.current) {
+                    for (p, _) in keeping_centres(&problem, current) {
                         if check_centre(&problem, p).is_ok() {
                             centres.push((p, CentreKind::KeepsFinger));
                         }
@@ -435,7 +461,10 @@ pub struct ListedGrasp {
     pub contacts: Vec<Contact>,
 }
 
-/// Search grasps for `object` with `hand` and pick the candidate to execute.
+/// Search grasps for `object` with `hand` and pick the candidate to execute. `current` is
+/// the hand's configuration with its own limits (`hand`'s fingertips); each of `sets` (the
+/// hand's own limits when empty) plans from it refitted to that set ([`refit`]), and a set
+/// it does not fit is not tried. The chosen target is in the chosen set's limits.
 pub fn find_grasp(
     object: &GraspObject,
     hand: &HandSpec,
@@ -455,6 +484,7 @@ pub fn find_grasp(
         limits: hand.all_limits().to_vec(),
     }];
     let sets = if sets.is_empty() { &own[..] } else { sets };
+    let currents = refit_to_sets(current, hand, sets)?;
     let samples = sample_boundary(object, settings.spacing_mm)?;
     if samples.len() < n {
         return Err(GraspError::TooFewSamples {
@@ -498,7 +528,7 @@ pub fn find_grasp(
         sets,
         settings,
         samples: &samples,
-        current,
+        currents: &currents,
     };
     let scan = found.viable.len().min(settings.scan_grasps);
     rejections.add_n(Rejection::ScanLimit, found.viable.len() - scan);
@@ -550,6 +580,9 @@ pub fn find_grasp(
             let problem = settings.centre_problem(&p.contacts, p.thumb, &set.limits, hand.gamma_deg(), object.mu());
             let (target, yaw_deg) = target_config(&problem, p.centre);
             target.validate(&hand_set).map_err(|_| Rejection::UnreachableLimits)?;
+            let current = currents[p.set]
+                .as_ref()
+                .expect("candidates come from sets the current fits");
             let bound = planner
                 .lower_bound(&hand_set, current, &target)
                 .map_err(|_| Rejection::PlanningFailed)?;
@@ -561,7 +594,7 @@ pub fn find_grasp(
             })
         })
         .collect();
-    let planned = plan_by_bound(&pending, prepared, current, settings.select, planner);
+    let planned = plan_by_bound(&pending, prepared, &currents, settings.select, planner);
     let skipped = planned
         .iter()
         .filter(|r| matches!(r, Err(Rejection::SlowerThanChosen)))
@@ -682,7 +715,7 @@ struct Prepared {
 fn plan_by_bound(
     pending: &[Pending],
     prepared: Vec<Result<Prepared, Rejection>>,
-    current: &HandConfig,
+    currents: &[Option<HandConfig>],
     select: Select,
     planner: &dyn Reconfigure,
 ) -> Vec<Result<Candidate, Rejection>> {
@@ -713,6 +746,9 @@ fn plan_by_bound(
                     &pending[i],
                     prepared[i].as_ref().expect("only prepared candidates are ordered"),
                 );
+                let current = currents[p.set]
+                    .as_ref()
+                    .expect("candidates come from sets the current fits");
                 let plan = planner
                     .plan(&prep.hand, current, &prep.target)
                     .map_err(|_| Rejection::PlanningFailed)?;
@@ -749,6 +785,40 @@ fn plan_by_bound(
     out.into_iter()
         .map(|r| r.unwrap_or(Err(Rejection::SlowerThanChosen)))
         .collect()
+}
+
+/// `current` (within `hand`'s limits) refitted to each set ([`refit`]), `None` for a set it does
+/// not fit; an error naming the sets when it fits none.
+fn refit_to_sets(
+    current: &HandConfig,
+    hand: &HandSpec,
+    sets: &[FingertipSet],
+) -> Result<Vec<Option<HandConfig>>, GraspError> {
+    let mut why = Vec::new();
+    let currents: Vec<Option<HandConfig>> = sets
+        .iter()
+        .map(|set| {
+            let q = refit(current, hand.all_limits(), &set.limits);
+            let fits = HandSpec::new(set.limits.clone(), hand.gamma_deg())
+                .map_err(|e| e.to_string())
+                .and_then(|spec| q.validate(&spec).map_err(|e| e.to_string()));
+            match fits {
+                Ok(()) => Some(q),
+                Err(e) => {
+                    why.push(format!("'{}': {e}", set.name));
+                    None
+                }
+            }
+        })
+        .collect();
+    if currents.iter().all(Option::is_none) {
+        return Err(GraspError::Setting {
+            name: "fingertip_sets",
+            value: why.join("; "),
+            why: "the current configuration, refitted to each set's fingertips, fits none",
+        });
+    }
+    Ok(currents)
 }
 
 /// How far (seconds or presses) a bound may lie above a planned value and still be planned:

@@ -232,6 +232,63 @@ fn fingertip_sets_are_tried_and_named() {
     assert!(out.reason.contains("'large'"));
 }
 
+/// The config's two fingertip sets on the 3-digit hand: the standard tips (the hand's own
+/// limits) and the long ones, 20 mm nearer the centre over the same travel.
+fn standard_and_long() -> (FingertipSet, FingertipSet) {
+    let set = |name: &str, thumb, finger| FingertipSet {
+        name: name.into(),
+        limits: HandSpec::uniform(3, thumb, finger, 45.0).unwrap().all_limits().to_vec(),
+    };
+    (
+        set("standard", [40.0, 120.0], [35.0, 125.0]),
+        set("long", [20.0, 100.0], [15.0, 105.0]),
+    )
+}
+
+#[test]
+fn another_fingertip_set_plans_from_the_carriages_where_they_are() {
+    // A 30 mm square: the standard tips cannot come near enough to hold it, the long ones can.
+    let o = Outline::new(vec![[-15.0, -15.0], [15.0, -15.0], [15.0, 15.0], [-15.0, 15.0]]).unwrap();
+    let obj = GraspObject::new(o, 8.0, 0.5).unwrap();
+    let (standard, long) = standard_and_long();
+    // The thumb 116 mm out with the standard tips: above the long tips' upper limit (100 mm)
+    // as a number, 96 mm with the long tips on the same carriage.
+    let current = HandConfig::new(vec![0.0, 165.7, 301.2], vec![116.0, 115.5, 79.7]);
+    let planner = PlannerReconfigure {
+        method: planner::Method::Exact,
+        options: planner::PlanOptions::default(),
+    };
+    let out = find_grasp(
+        &obj,
+        &hand3(),
+        &current,
+        &[standard.clone(), long.clone()],
+        &settings(1),
+        &planner,
+    )
+    .unwrap();
+    assert_eq!(out.fingertip_set, "long");
+    let from = grasp::select::refit(&current, &standard.limits, &long.limits);
+    for (d, want) in from.d_mm.iter().zip([96.0, 95.5, 59.7]) {
+        assert!((d - want).abs() < 1e-9, "{:?}", from.d_mm);
+    }
+    // The chosen procedure, replayed from there with the long tips' limits, ends at the target.
+    let plan: planner::Plan = serde_json::from_value(out.chosen.plan.procedure.clone()).unwrap();
+    let long_hand = HandSpec::new(long.limits.clone(), 45.0).unwrap();
+    shared::simulate(&long_hand, &from, &plan.instructions, Some(&out.chosen.target)).unwrap();
+    // A current that no set fits once refitted is an error naming the sets.
+    let (mut short, mut shorter) = (long.clone(), long);
+    short.limits[0].hi_mm = 60.0;
+    shorter.name = "shorter".into();
+    shorter.limits[0].hi_mm = 50.0;
+    let e = find_grasp(&obj, &hand3(), &current, &[short, shorter], &settings(1), &planner).unwrap_err();
+    let e = e.to_string();
+    assert!(
+        e.contains("'long'") && e.contains("'shorter'") && e.contains("fits none"),
+        "{e}"
+    );
+}
+
 #[test]
 fn infeasible_hand_reports_the_reasons() {
     let obj = box_object();

@@ -282,16 +282,10 @@ struct HandState {
 }
 
 impl HandState {
-    /// The configuration with fingertip set `limits` fitted: each digit keeps `d − L_min`.
+    /// The configuration with fingertip set `limits` fitted: each digit keeps `d − L_min`
+    /// ([`grasp::select::refit`]).
     fn refit(&self, limits: &[Limits], spec: &HandSpec) -> Result<HandConfig, String> {
-        let d_mm = self
-            .config
-            .d_mm
-            .iter()
-            .zip(self.limits.iter().zip(limits))
-            .map(|(d, (old, new))| d - old.lo_mm + new.lo_mm)
-            .collect();
-        let q = HandConfig::new(self.config.theta_deg.clone(), d_mm);
+        let q = grasp::select::refit(&self.config, &self.limits, limits);
         q.validate(spec).map_err(|e| {
             format!(
                 "after the fingertip change the configuration {:?} does not fit: {e}",

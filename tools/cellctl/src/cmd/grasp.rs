@@ -161,6 +161,12 @@ pub fn run(args: Args) -> Result<()> {
         object.rho_mm(),
         outcome.fingertip_set
     );
+    if outcome.limits != hand.all_limits() {
+        println!(
+            "  (other fingertips than the hand's: the procedure and the target are in that set's limits, from --current \
+             refitted to them, each digit keeping its height above its lower limit)"
+        );
+    }
     for (j, k) in c.contacts.iter().enumerate() {
         println!(
             "  contact {j}: fingertip ({:.2}, {:.2}) mm, normal ({:.3}, {:.3}){}",
