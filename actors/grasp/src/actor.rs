@@ -42,7 +42,7 @@ pub enum ChooseError {
     Grasp(#[from] GraspError),
     /// No grasp with the fingertips on the hand, but one with another set.
     #[error(
-        "the fingertips on the hand give no grasp, the fingertip set '{set}' gives one (quality {quality:.4}): mount those fingertips and give the hand file their limits (thumb {thumb_mm:?} mm, fingers {finger_mm:?} mm); with the fingertips on the hand: {error}"
+        "the fingertips on the hand give no grasp, the fingertip set '{set}' gives one (quality {quality:.4}): mount those fingertips and give the hand file their limits (thumb_mm = {thumb_mm:?}, finger_mm = {finger_mm:?}); with the fingertips on the hand: {error}"
     )]
     OtherFingertips {
         /// The search's error with the mounted fingertips ([`GraspError::NoGrasp`]).
@@ -280,7 +280,7 @@ mod tests {
         let e = g.error.to_string();
         assert!(
             e.contains("the fingertip set 'long' gives one")
-                && e.contains("thumb [20.0, 100.0] mm, fingers [15.0, 105.0] mm")
+                && e.contains("(thumb_mm = [20.0, 100.0], finger_mm = [15.0, 105.0])")
                 && e.contains("no valid grasp for this object and hand"),
             "{e}"
         );
