@@ -15,10 +15,10 @@ pub struct FrameArgs {
 }
 
 impl FrameArgs {
-    /// Parse `args` (without the program name) for the tool `program`. `Ok(None)`: `--help`
-    /// was printed. A second file, an unknown option or a `--frames` that is not a count is
-    /// an error naming it, with the usage.
-    pub fn parse(program: &str, args: impl IntoIterator<Item = String>) -> Result<Option<Self>> {
+    /// Parse `args` (without the program name) for the tool `program`, which does `about`
+    /// (printed by `--help`: `Ok(None)`). A second file, an unknown option or a `--frames`
+    /// that is not a positive count is an error naming it, with the usage.
+    pub fn parse(program: &str, about: &str, args: impl IntoIterator<Item = String>) -> Result<Option<Self>> {
         let usage = format!("usage: {program} [CELL.toml] [--frames N]");
         let (mut config, mut frames) = (None::<PathBuf>, None);
         let mut args = args.into_iter();
@@ -28,14 +28,15 @@ impl FrameArgs {
                     let n = args
                         .next()
                         .with_context(|| format!("--frames needs a number ({usage})"))?;
-                    frames = Some(
-                        n.parse()
-                            .with_context(|| format!("--frames {n:?}: not a count of frames ({usage})"))?,
-                    );
+                    let count: u64 = n
+                        .parse()
+                        .with_context(|| format!("--frames {n:?}: not a count of frames ({usage})"))?;
+                    anyhow::ensure!(count > 0, "--frames 0: at least one frame ({usage})");
+                    frames = Some(count);
                 }
                 "--help" | "-h" => {
                     println!(
-                        "{usage}\n  CELL.toml   the cell config whose [camera] source is read (default config/cell.toml)\n  --frames N  frames to take (default: every frame of a finite source, 10 of a device)"
+                        "{program}: {about}\n{usage}\n  CELL.toml   the cell config whose [camera] source is read (default config/cell.toml)\n  --frames N  frames to take (default: every frame of a finite source, 10 of a device)"
                     );
                     return Ok(None);
                 }
@@ -67,7 +68,7 @@ mod tests {
 
     #[test]
     fn arguments_and_limits() {
-        let parse = |args: &[&str]| FrameArgs::parse("camera", args.iter().map(|a| a.to_string()));
+        let parse = |args: &[&str]| FrameArgs::parse("camera", "prints each frame", args.iter().map(|a| a.to_string()));
         let a = parse(&["c.toml", "--frames", "3"]).unwrap().unwrap();
         assert_eq!((a.config, a.frames), (PathBuf::from("c.toml"), Some(3)));
         let a = parse(&[]).unwrap().unwrap();
@@ -80,6 +81,7 @@ mod tests {
             (&["--frames"][..], "--frames needs a number"),
             (&["--frames", "many"], "--frames \"many\": not a count"),
             (&["--frames", "-1"], "--frames \"-1\": not a count"),
+            (&["--frames", "0"], "--frames 0: at least one frame"),
             (&["--verbose"], "unknown option \"--verbose\""),
             (&["a.toml", "b.toml"], "a second config file \"b.toml\""),
         ] {

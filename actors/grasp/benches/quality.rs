@@ -96,17 +96,7 @@ fn selection_inputs() -> (
     let cell = shared::CellConfig::from_toml(include_str!("../../../config/cell.toml"), "config/cell.toml").unwrap();
     let g = &cell.grasp;
     let hand = hand_file().to_spec().unwrap();
-    let sets = g
-        .fingertip_sets
-        .iter()
-        .map(|s| FingertipSet {
-            name: s.name.clone(),
-            limits: HandSpec::uniform(hand.digits(), s.thumb_mm, s.finger_mm, hand.gamma_deg())
-                .unwrap()
-                .all_limits()
-                .to_vec(),
-        })
-        .collect();
+    let sets = FingertipSet::from_sections(&hand, &g.fingertip_sets).unwrap();
     let settings = GraspSettings {
         measure: Measure::Epsilon,
         grasps: 10_000,

@@ -2,7 +2,7 @@
 //! outline and the hand's measured configuration) in, a [`GraspChoice`] out, testable
 //! without processes. The process is `grasp-actor` (`src/main.rs`).
 //!
-//! The settings come from `[grasp]` ([`GraspSettings::from_section`],
+//! The settings come from `[grasp]` ([`GraspSettings::from_config`],
 //! [`FingertipSet::from_sections`], as for `cellctl grasp`). The choice is by modelled
 //! reconfiguration time from the measured configuration, each candidate planned with
 //! the planner's exact method.
@@ -104,6 +104,27 @@ impl Chooser {
         })
     }
 
+    /// What the operator should know about the configuration: fingertip sets are configured
+    /// but none has the hand file's limits, so the search uses the hand's own limits and the
+    /// sets serve only to name one that would grasp an object.
+    pub fn warning(&self) -> Option<String> {
+        (self.sets.is_empty() && !self.other_sets.is_empty()).then(|| {
+            let limits = self.hand.all_limits();
+            format!(
+                "no [[grasp.fingertip_sets]] entry has the hand file's limits (thumb {:?} mm, first finger {:?} mm): \
+                 the grasp search uses the hand's own limits (as set 'hand'); the sets {} are used only to name one \
+                 that would grasp an object these fingertips cannot",
+                [limits[0].lo_mm, limits[0].hi_mm],
+                limits.get(1).map(|l| [l.lo_mm, l.hi_mm]),
+                self.other_sets
+                    .iter()
+                    .map(|s| format!("'{}'", s.name))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
+    }
+
     /// The object of an outline (table mm) with this chooser's fingertip radius and mu,
     /// and the grasp chosen for it from the configuration `current`.
     pub fn find(
@@ -134,12 +155,7 @@ impl Chooser {
                 let Ok(o) = other else {
                     return Err(error.into());
                 };
-                let set = self
-                    .other_sets
-                    .iter()
-                    .find(|s| s.name == o.fingertip_set)
-                    .expect("a set searched");
-                let (thumb, finger) = (set.limits[0], set.limits[1]);
+                let (thumb, finger) = (o.limits[0], o.limits[1]);
                 Err(ChooseError::OtherFingertips {
                     error,
                     set: o.fingertip_set,
@@ -284,10 +300,43 @@ mod tests {
                 && e.contains("no valid grasp for this object and hand"),
             "{e}"
         );
+        assert_eq!(c.warning(), None, "the standard set is on the hand");
+        // Sets of which none is on the hand: the hand's own limits, and a warning.
+        let mut d = chooser(200);
+        d.other_sets = c.other_sets.clone();
+        let w = d.warning().unwrap();
+        assert!(
+            w.contains("thumb [40.0, 120.0] mm") && w.contains("the sets 'long' are used only"),
+            "{w}"
+        );
         // Without other sets, the search's own error.
         c.other_sets.clear();
         let e = c.answer(&request(&small, &current)).error.to_string();
         assert!(e.starts_with("no valid grasp"), "{e}");
+    }
+
+    #[test]
+    fn the_bundled_strawberry_needs_the_long_fingertips() {
+        // Its ground-truth footprint, about 50 mm across, from where the banana's job of the
+        // demo leaves the hand: the standard tips cannot hold it, the long ones can.
+        let file: serde_json::Value =
+            serde_json::from_str(include_str!("../../../config/examples/object-ycb-strawberry.json")).unwrap();
+        let outline: Vec<[f64; 2]> = serde_json::from_value(file["outline_mm"].clone()).unwrap();
+        let cell =
+            shared::CellConfig::from_toml(include_str!("../../../config/cell.toml"), "config/cell.toml").unwrap();
+        let mut c = chooser(2000);
+        (c.sets, c.other_sets) = FingertipSet::mounted(
+            &c.hand,
+            FingertipSet::from_sections(&c.hand, &cell.grasp.fingertip_sets).unwrap(),
+        );
+        let current = HandConfig::new(vec![0.0, 175.908, 299.53], vec![111.13, 118.83, 85.37]);
+        let g = c.answer(&request(&outline, &current));
+        assert_eq!(g.status, status::NO_GRASP);
+        assert!(
+            g.error.to_string().contains("the fingertip set 'long' gives one"),
+            "{}",
+            g.error
+        );
     }
 
     #[test]

@@ -166,6 +166,9 @@ pub enum GraspError {
     /// The current configuration does not fit the hand.
     #[error("current configuration: {0}")]
     Current(#[from] shared::ConfigError),
+    /// The current configuration, refitted to each fingertip set, fits none of them.
+    #[error("current configuration, refitted to each fingertip set's limits, fits none: {0}")]
+    CurrentFitsNoSet(String),
     /// No grasp survived; the reasons are counted.
     #[error("no valid grasp for this object and hand ({considered} placements rejected: {rejections})")]
     NoGrasp {

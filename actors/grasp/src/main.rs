@@ -18,6 +18,9 @@ fn run() -> Result<()> {
     };
     let cell = CellConfig::load(&args.config)?;
     let chooser = Chooser::from_config(&cell, &cell.cell.hand)?;
+    if let Some(w) = chooser.warning() {
+        eprintln!("grasp-actor: warning: {w}");
+    }
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<PolygonMsg>()?;
     let output = bus.output::<GraspChoice>()?;

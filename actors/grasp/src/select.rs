@@ -243,19 +243,34 @@ impl FingertipSet {
             .collect()
     }
 
-    /// `sets` split into the fingertips on `hand` (the sets whose limits are the hand's) and
-    /// the others.
+    /// `sets` split into the fingertips on `hand` (the sets whose limits are the hand's, to
+    /// [`shared::DIST_TOL_MM`]) and the others.
     pub fn mounted(hand: &HandSpec, sets: Vec<FingertipSet>) -> (Vec<FingertipSet>, Vec<FingertipSet>) {
-        sets.into_iter().partition(|s| s.limits == hand.all_limits())
+        let same = |a: &Limits, b: &Limits| {
+            (a.lo_mm - b.lo_mm).abs() <= shared::DIST_TOL_MM && (a.hi_mm - b.hi_mm).abs() <= shared::DIST_TOL_MM
+        };
+        sets.into_iter().partition(|s| {
+            s.limits.len() == hand.digits() && s.limits.iter().zip(hand.all_limits()).all(|(a, b)| same(a, b))
+        })
     }
 }
 
 /// `config`, whose extensions lie within the limits `from` (per digit, thumb first), as the
 /// same hand with fingertips of limits `to`. A fingertip change moves each digit's tip, not
 /// the carriage the motor drives, so each digit keeps its height above its lower limit:
-/// `d'_k = d_k − L_from,k + L_to,k` (angles unchanged). The result is not validated: with
-/// a shorter travel it may not fit `to`.
+/// `d'_k = d_k − L_from,k + L_to,k` (angles unchanged). The result is not validated (with
+/// a shorter travel it may not fit `to`: [`refit_checked`]).
+///
+/// # Panics
+/// When `config`, `from` and `to` do not have the same number of digits.
 pub fn refit(config: &HandConfig, from: &[Limits], to: &[Limits]) -> HandConfig {
+    assert!(
+        config.d_mm.len() == from.len() && from.len() == to.len(),
+        "refit: a configuration of {} digits between limits of {} and {}",
+        config.d_mm.len(),
+        from.len(),
+        to.len()
+    );
     let d_mm = config
         .d_mm
         .iter()
@@ -263,6 +278,13 @@ pub fn refit(config: &HandConfig, from: &[Limits], to: &[Limits]) -> HandConfig 
         .map(|(d, (old, new))| d - old.lo_mm + new.lo_mm)
         .collect();
     HandConfig::new(config.theta_deg.clone(), d_mm)
+}
+
+/// [`refit`] to the hand `to`, and whether the result fits it (its limits and angles).
+pub fn refit_checked(config: &HandConfig, from: &[Limits], to: &HandSpec) -> Result<HandConfig, shared::ConfigError> {
+    let q = refit(config, from, to.all_limits());
+    q.validate(to)?;
+    Ok(q)
 }
 
 /// How a candidate's centre was found.
@@ -323,6 +345,9 @@ pub struct GraspOutcome {
     pub fingertip_set: String,
     /// Limits of the set used, thumb first.
     pub limits: Vec<Limits>,
+    /// The configuration the chosen procedure starts from: the current one refitted to the
+    /// set used ([`refit`]; the current one itself for the hand's own fingertips).
+    pub start: HandConfig,
     /// The region A of the winner's grasp and thumb assignment.
     pub region: Option<Region>,
     /// Candidates planned.
@@ -683,6 +708,9 @@ pub fn find_grasp(
     Ok(GraspOutcome {
         fingertip_set: set.name.clone(),
         limits: set.limits.clone(),
+        start: currents[chosen.set]
+            .clone()
+            .expect("candidates come from sets the current fits"),
         region,
         candidates_considered: considered,
         candidates_skipped: skipped,
@@ -798,25 +826,18 @@ fn refit_to_sets(
     let currents: Vec<Option<HandConfig>> = sets
         .iter()
         .map(|set| {
-            let q = refit(current, hand.all_limits(), &set.limits);
-            let fits = HandSpec::new(set.limits.clone(), hand.gamma_deg())
-                .map_err(|e| e.to_string())
-                .and_then(|spec| q.validate(&spec).map_err(|e| e.to_string()));
-            match fits {
-                Ok(()) => Some(q),
-                Err(e) => {
-                    why.push(format!("'{}': {e}", set.name));
-                    None
+            let fits = match HandSpec::new(set.limits.clone(), hand.gamma_deg()) {
+                Ok(spec) if spec.digits() == hand.digits() => {
+                    refit_checked(current, hand.all_limits(), &spec).map_err(|e| e.to_string())
                 }
-            }
+                Ok(spec) => Err(format!("{} digits, the hand {}", spec.digits(), hand.digits())),
+                Err(e) => Err(e.to_string()),
+            };
+            fits.map_err(|e| why.push(format!("'{}': {e}", set.name))).ok()
         })
         .collect();
     if currents.iter().all(Option::is_none) {
-        return Err(GraspError::Setting {
-            name: "fingertip_sets",
-            value: why.join("; "),
-            why: "the current configuration, refitted to each set's fingertips, fits none",
-        });
+        return Err(GraspError::CurrentFitsNoSet(why.join("; ")));
     }
     Ok(currents)
 }

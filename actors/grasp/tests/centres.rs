@@ -227,8 +227,16 @@ fn fingertip_sets_are_tried_and_named() {
             3
         ],
     };
-    let out = find_grasp(&obj, &hand, &current3(), &[small, large], &settings(4), &TravelCost).unwrap();
+    // Extensions of 50 mm: 15–20 mm above the hand's lower limits, within both sets once
+    // refitted (20 and 45–50 mm), so both are searched.
+    let current = HandConfig::new(vec![0.0, 120.0, 240.0], vec![50.0, 50.0, 50.0]);
+    let out = find_grasp(&obj, &hand, &current, &[small, large], &settings(4), &TravelCost).unwrap();
     assert_eq!(out.fingertip_set, "large");
+    assert_eq!(
+        out.start.d_mm,
+        vec![40.0, 45.0, 45.0],
+        "the start is the current one refitted to 'large'"
+    );
     assert!(out.reason.contains("'large'"));
 }
 
@@ -268,14 +276,14 @@ fn another_fingertip_set_plans_from_the_carriages_where_they_are() {
     )
     .unwrap();
     assert_eq!(out.fingertip_set, "long");
-    let from = grasp::select::refit(&current, &standard.limits, &long.limits);
+    let from = &out.start;
     for (d, want) in from.d_mm.iter().zip([96.0, 95.5, 59.7]) {
         assert!((d - want).abs() < 1e-9, "{:?}", from.d_mm);
     }
     // The chosen procedure, replayed from there with the long tips' limits, ends at the target.
     let plan: planner::Plan = serde_json::from_value(out.chosen.plan.procedure.clone()).unwrap();
     let long_hand = HandSpec::new(long.limits.clone(), 45.0).unwrap();
-    shared::simulate(&long_hand, &from, &plan.instructions, Some(&out.chosen.target)).unwrap();
+    shared::simulate(&long_hand, from, &plan.instructions, Some(&out.chosen.target)).unwrap();
     // A current that no set fits once refitted is an error naming the sets.
     let (mut short, mut shorter) = (long.clone(), long);
     short.limits[0].hi_mm = 60.0;
@@ -284,7 +292,9 @@ fn another_fingertip_set_plans_from_the_carriages_where_they_are() {
     let e = find_grasp(&obj, &hand3(), &current, &[short, shorter], &settings(1), &planner).unwrap_err();
     let e = e.to_string();
     assert!(
-        e.contains("'long'") && e.contains("'shorter'") && e.contains("fits none"),
+        e.contains("current configuration, refitted to each fingertip set's limits, fits none")
+            && e.contains("'long': d_mm[0] = 96 is outside digit 0's limits [20, 60] mm")
+            && e.contains("'shorter'"),
         "{e}"
     );
 }

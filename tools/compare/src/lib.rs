@@ -282,17 +282,11 @@ struct HandState {
 }
 
 impl HandState {
-    /// The configuration with fingertip set `limits` fitted: each digit keeps `d − L_min`
-    /// ([`grasp::select::refit`]).
-    fn refit(&self, limits: &[Limits], spec: &HandSpec) -> Result<HandConfig, String> {
-        let q = grasp::select::refit(&self.config, &self.limits, limits);
-        q.validate(spec).map_err(|e| {
-            format!(
-                "after the fingertip change the configuration {:?} does not fit: {e}",
-                q.d_mm
-            )
-        })?;
-        Ok(q)
+    /// The configuration with the fingertips of `spec` fitted: each digit keeps `d − L_min`
+    /// ([`grasp::select::refit_checked`]).
+    fn refit(&self, spec: &HandSpec) -> Result<HandConfig, String> {
+        grasp::select::refit_checked(&self.config, &self.limits, spec)
+            .map_err(|e| format!("after the fingertip change the configuration does not fit: {e}"))
     }
 }
 
@@ -352,7 +346,7 @@ pub fn compare(jobs: &[Job], setup: &Setup) -> Result<Comparison, CompareError> 
         let mut chosen = None;
         for set in &sets {
             let spec = HandSpec::new(set.limits.clone(), base.gamma_deg()).expect("validated by FingertipSet");
-            let from = match report_at.refit(&set.limits, &spec) {
+            let from = match report_at.refit(&spec) {
                 Ok(q) => q,
                 Err(e) => {
                     why_not.push(format!("set '{}': {e}", set.name));
@@ -372,7 +366,7 @@ pub fn compare(jobs: &[Job], setup: &Setup) -> Result<Comparison, CompareError> 
             out.skipped.push(skip("grasp (report)", why_not.join("; ")));
             continue;
         };
-        let ours_from = match ours_at.refit(&set.limits, &spec) {
+        let ours_from = match ours_at.refit(&spec) {
             Ok(q) => q,
             Err(e) => {
                 out.skipped

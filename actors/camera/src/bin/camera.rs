@@ -11,7 +11,12 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> Result<()> {
-    let Some(args) = camera::cli::FrameArgs::parse("camera", std::env::args().skip(1))? else {
+    let Some(args) = camera::cli::FrameArgs::parse(
+        "camera",
+        "prints one line per frame of the [camera] source (source, seq, timestamp, size)",
+        std::env::args().skip(1),
+    )?
+    else {
         return Ok(());
     };
     let cfg = shared::CellConfig::load(&args.config)?;

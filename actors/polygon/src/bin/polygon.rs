@@ -15,7 +15,13 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> Result<()> {
-    let Some(args) = camera::cli::FrameArgs::parse("polygon", std::env::args().skip(1))? else {
+    let Some(args) = camera::cli::FrameArgs::parse(
+        "polygon",
+        "polygonizes each frame of the [camera] source with the [polygon] settings and the calibration file \
+         [camera] calibration names; prints one JSON line per frame",
+        std::env::args().skip(1),
+    )?
+    else {
         return Ok(());
     };
     let cfg = shared::CellConfig::load(&args.config)?;

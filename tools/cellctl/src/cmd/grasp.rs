@@ -143,6 +143,8 @@ pub fn run(args: Args) -> Result<()> {
             "candidates_considered": outcome.candidates_considered,
             "candidates_skipped": outcome.candidates_skipped,
             "fingertip_set": outcome.fingertip_set,
+            "limits_mm": outcome.limits.iter().map(|l| [l.lo_mm, l.hi_mm]).collect::<Vec<_>>(),
+            "start": outcome.start,
             "centre_kind": c.kind.name(),
             "viable_grasps": outcome.viable_grasps,
             "best_quality": outcome.best_quality,
@@ -161,10 +163,11 @@ pub fn run(args: Args) -> Result<()> {
         object.rho_mm(),
         outcome.fingertip_set
     );
-    if outcome.limits != hand.all_limits() {
+    if outcome.start != current {
         println!(
-            "  (other fingertips than the hand's: the procedure and the target are in that set's limits, from --current \
-             refitted to them, each digit keeping its height above its lower limit)"
+            "  (other fingertips than the hand's: the procedure starts from --current refitted to them, {}, each digit \
+             keeping its height above its lower limit; the target is in that set's limits)",
+            outcome.start
         );
     }
     for (j, k) in c.contacts.iter().enumerate() {
