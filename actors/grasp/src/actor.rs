@@ -56,6 +56,14 @@ pub enum ChooseError {
         /// Its fingers' limits, mm (the first finger's).
         finger_mm: [f64; 2],
     },
+    /// No grasp with the fingertips on the hand, nor with any other set.
+    #[error("{error}; the other fingertip sets ({others}) give none either")]
+    NoFingertips {
+        /// The search's error with the mounted fingertips ([`GraspError::NoGrasp`]).
+        error: GraspError,
+        /// The other sets' names, quoted.
+        others: String,
+    },
 }
 
 /// Everything the grasp actor needs.
@@ -152,8 +160,17 @@ impl Chooser {
                     &self.settings,
                     &self.planner,
                 );
-                let Ok(o) = other else {
-                    return Err(error.into());
+                let o = match other {
+                    Ok(o) => o,
+                    Err(GraspError::NoGrasp { .. }) => {
+                        let names: Vec<String> = self.other_sets.iter().map(|s| format!("'{}'", s.name)).collect();
+                        return Err(ChooseError::NoFingertips {
+                            error,
+                            others: names.join(", "),
+                        });
+                    }
+                    // (another failure of the other sets, such as a current they do not fit)
+                    Err(_) => return Err(error.into()),
                 };
                 let (thumb, finger) = (o.limits[0], o.limits[1]);
                 Err(ChooseError::OtherFingertips {
@@ -192,9 +209,11 @@ impl Chooser {
                 }
                 Err(e) => fail(out, status::FAILED, e.to_string()),
             },
-            Err(e @ (ChooseError::Grasp(GraspError::NoGrasp { .. }) | ChooseError::OtherFingertips { .. })) => {
-                fail(out, status::NO_GRASP, e.to_string())
-            }
+            Err(
+                e @ (ChooseError::Grasp(GraspError::NoGrasp { .. })
+                | ChooseError::OtherFingertips { .. }
+                | ChooseError::NoFingertips { .. }),
+            ) => fail(out, status::NO_GRASP, e.to_string()),
             Err(e) => fail(out, status::FAILED, e.to_string()),
         }
     }
@@ -308,6 +327,15 @@ mod tests {
         assert!(
             w.contains("thumb [40.0, 120.0] mm") && w.contains("the sets 'long' are used only"),
             "{w}"
+        );
+        // Too large for any set: the error says the other sets were tried.
+        let big = [[-160.0, -160.0], [160.0, -160.0], [160.0, 160.0], [-160.0, 160.0]];
+        let g = c.answer(&request(&big, &current));
+        assert_eq!(g.status, status::NO_GRASP);
+        let e = g.error.to_string();
+        assert!(
+            e.starts_with("no valid grasp") && e.ends_with("; the other fingertip sets ('long') give none either"),
+            "{e}"
         );
         // Without other sets, the search's own error.
         c.other_sets.clear();
