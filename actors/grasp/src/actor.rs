@@ -284,19 +284,23 @@ mod tests {
         simulate(&c.hand, &current, &plan.instructions, Some(&target)).unwrap();
     }
 
-    #[test]
-    fn the_search_uses_the_fingertips_on_the_hand_and_names_a_set_that_would_grasp() {
-        // config/cell.toml: the standard set is the hand file's, the long one is not mounted.
+    /// The fingertip sets of config/cell.toml for `hand`: those on it and the others.
+    fn config_sets(hand: &HandSpec) -> (Vec<FingertipSet>, Vec<FingertipSet>) {
         let cell =
             shared::CellConfig::from_toml(include_str!("../../../config/cell.toml"), "config/cell.toml").unwrap();
-        let hand = HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap();
-        let (on, off) = FingertipSet::mounted(
-            &hand,
-            FingertipSet::from_sections(&hand, &cell.grasp.fingertip_sets).unwrap(),
-        );
+        FingertipSet::mounted(
+            hand,
+            FingertipSet::from_sections(hand, &cell.grasp.fingertip_sets).unwrap(),
+        )
+    }
+
+    #[test]
+    fn the_search_uses_the_fingertips_on_the_hand_and_names_a_set_that_would_grasp() {
+        let mut c = chooser(2000);
+        // config/cell.toml: the standard set is the hand file's, the long one is not mounted.
+        let (on, off) = config_sets(&c.hand);
         assert_eq!(on.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["standard"]);
         assert_eq!(off.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["long"]);
-        let mut c = chooser(2000);
         (c.sets, c.other_sets) = (on, off);
         let current = HandConfig::new(vec![0.0, 165.7, 301.2], vec![116.0, 115.5, 79.7]);
         // A 60 mm square: the fingertips on the hand.
@@ -350,13 +354,8 @@ mod tests {
         let file: serde_json::Value =
             serde_json::from_str(include_str!("../../../config/examples/object-ycb-strawberry.json")).unwrap();
         let outline: Vec<[f64; 2]> = serde_json::from_value(file["outline_mm"].clone()).unwrap();
-        let cell =
-            shared::CellConfig::from_toml(include_str!("../../../config/cell.toml"), "config/cell.toml").unwrap();
         let mut c = chooser(2000);
-        (c.sets, c.other_sets) = FingertipSet::mounted(
-            &c.hand,
-            FingertipSet::from_sections(&c.hand, &cell.grasp.fingertip_sets).unwrap(),
-        );
+        (c.sets, c.other_sets) = config_sets(&c.hand);
         let current = HandConfig::new(vec![0.0, 175.908, 299.53], vec![111.13, 118.83, 85.37]);
         let g = c.answer(&request(&outline, &current));
         assert_eq!(g.status, status::NO_GRASP);

@@ -243,22 +243,29 @@ impl FingertipSet {
             .collect()
     }
 
-    /// `sets` split into the fingertips on `hand` (the sets whose limits are the hand's, to
-    /// [`shared::DIST_TOL_MM`]) and the others.
+    /// `sets` split into the fingertips on `hand` (the sets whose limits are the hand's,
+    /// [`same_limits`]) and the others.
     pub fn mounted(hand: &HandSpec, sets: Vec<FingertipSet>) -> (Vec<FingertipSet>, Vec<FingertipSet>) {
-        let same = |a: &Limits, b: &Limits| {
-            (a.lo_mm - b.lo_mm).abs() <= shared::DIST_TOL_MM && (a.hi_mm - b.hi_mm).abs() <= shared::DIST_TOL_MM
-        };
-        sets.into_iter().partition(|s| {
-            s.limits.len() == hand.digits() && s.limits.iter().zip(hand.all_limits()).all(|(a, b)| same(a, b))
-        })
+        sets.into_iter()
+            .partition(|s| same_limits(&s.limits, hand.all_limits()))
     }
+}
+
+/// Whether two lists of digit limits are the same fingertips: as many digits, each bound
+/// within [`shared::DIST_TOL_MM`].
+pub fn same_limits(a: &[Limits], b: &[Limits]) -> bool {
+    let close = |x: f64, y: f64| (x - y).abs() <= shared::DIST_TOL_MM;
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(a, b)| close(a.lo_mm, b.lo_mm) && close(a.hi_mm, b.hi_mm))
 }
 
 /// `config`, whose extensions lie within the limits `from` (per digit, thumb first), as the
 /// same hand with fingertips of limits `to`. A fingertip change moves each digit's tip, not
 /// the carriage the motor drives, so each digit keeps its height above its lower limit:
-/// `d'_k = d_k − L_from,k + L_to,k` (angles unchanged). The result is not validated (with
+/// `d'_k = d_k − L_from,k + L_to,k` (angles unchanged; a digit whose lower limit is the same
+/// keeps its `d` to the bit). The result is not validated (with
 /// a shorter travel it may not fit `to`: [`refit_checked`]).
 ///
 /// # Panics
@@ -275,7 +282,13 @@ pub fn refit(config: &HandConfig, from: &[Limits], to: &[Limits]) -> HandConfig 
         .d_mm
         .iter()
         .zip(from.iter().zip(to))
-        .map(|(d, (old, new))| d - old.lo_mm + new.lo_mm)
+        .map(|(&d, (old, new))| {
+            if old.lo_mm == new.lo_mm {
+                d
+            } else {
+                d - old.lo_mm + new.lo_mm
+            }
+        })
         .collect();
     HandConfig::new(config.theta_deg.clone(), d_mm)
 }

@@ -280,6 +280,16 @@ fn another_fingertip_set_plans_from_the_carriages_where_they_are() {
     for (d, want) in from.d_mm.iter().zip([96.0, 95.5, 59.7]) {
         assert!((d - want).abs() < 1e-9, "{:?}", from.d_mm);
     }
+    // The same fingertips change nothing, to the bit (24.115 − 1.92 + 1.92 is not 24.115).
+    let odd = vec![
+        Limits {
+            lo_mm: 1.92,
+            hi_mm: 100.0
+        };
+        3
+    ];
+    let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![24.115, 50.0, 60.0]);
+    assert_eq!(grasp::select::refit(&q, &odd, &odd), q);
     // The chosen procedure, replayed from there with the long tips' limits, ends at the target.
     let plan: planner::Plan = serde_json::from_value(out.chosen.plan.procedure.clone()).unwrap();
     let long_hand = HandSpec::new(long.limits.clone(), 45.0).unwrap();

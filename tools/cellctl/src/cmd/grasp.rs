@@ -163,7 +163,7 @@ pub fn run(args: Args) -> Result<()> {
         object.rho_mm(),
         outcome.fingertip_set
     );
-    if outcome.start != current {
+    if !grasp::select::same_limits(&outcome.limits, hand.all_limits()) {
         println!(
             "  (other fingertips than the hand's: the procedure starts from --current refitted to them, {}, each digit \
              keeping its height above its lower limit; the target is in that set's limits)",
