@@ -306,7 +306,8 @@ fn an_actor_hung_while_idle_is_found_by_its_missing_heartbeat() {
 /// `cellctl estop` while the cell adjusts: the e-stop is journaled, the arm stops
 /// through its controller, the hand actor is killed (the firmware's watchdog stops the
 /// motor) and restarted, and no instruction starts until `cellctl resume`; then the job
-/// completes, the interrupted step reconciled, every end check holding.
+/// completes, the interrupted step reconciled where it stopped (no homing), every end
+/// check holding.
 #[test]
 fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
     let rig = common::rig(&["011_banana"], 25.0, 30.0);
@@ -367,6 +368,62 @@ fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
         })
         .collect();
     assert_eq!(ops, ["Estop", "Resume"], "the journal says what happened");
+    // the hand was not lost: the step under way (an arm move halted inside, or a turn the
+    // watchdog stopped) is measured where it stopped, so the only homing is the fresh
+    // journal's
+    let homings = view
+        .records
+        .iter()
+        .filter(|r| matches!(r.event, shared::journal::Event::HomingStarted { .. }))
+        .count();
+    assert_eq!(homings, 1, "an e-stop lost the hand's configuration");
+}
+
+/// `cellctl estop` as the arm begins a press (world and arm at time scale 5, so the
+/// e-stop lands inside one of its moves): the arm controller stops the move short, the
+/// arm actor measures the hand where the arm stopped without moving it, and after
+/// `cellctl resume` the job is replanned from there and completes, with no homing (the
+/// fresh journal's only).
+#[test]
+fn an_estop_inside_an_arm_move_is_measured_where_the_arm_stopped_and_the_job_completes() {
+    let rig = common::rig(&["011_banana"], 5.0, 60.0);
+    let state = rig.state("state");
+    let mut cell = rig.cell(&state).unwrap();
+    let ctl = |what: &str| {
+        let out = Command::new(common::cellctl())
+            .args([what, "--state"])
+            .arg(&state)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "cellctl {what}: {out:?}");
+    };
+    until_progress(&mut cell, Duration::from_secs(300), |_, w| {
+        (w.starts_with("adjust step ") && w.contains("Press")).then_some(())
+    });
+    ctl("estop");
+    until_progress(&mut cell, Duration::from_secs(30), |_, w| {
+        w.starts_with("E-STOP").then_some(())
+    });
+    let reconciled = until_progress(&mut cell, Duration::from_secs(30), |_, w| {
+        (w.starts_with("step ") && w.contains(": measured ")).then(|| w.to_string())
+    });
+    assert!(
+        reconciled.contains("not executed: stopped ") && reconciled.contains("% into move"),
+        "the press was not halted inside a move: {reconciled}\n{}",
+        cell.output()
+    );
+    ctl("resume");
+    let (st, out) = cell.wait(Duration::from_secs(300)).unwrap();
+    assert!(st.success(), "cellctl run after the resume:\n{out}");
+    let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
+    assert_eq!(jobs[&1].reconciled, 1, "{jobs:?}");
+    let view = journal_store::ReadView::open(&state).unwrap();
+    let homings = view
+        .records
+        .iter()
+        .filter(|r| matches!(r.event, shared::journal::Event::HomingStarted { .. }))
+        .count();
+    assert_eq!(homings, 1, "the e-stop lost the hand's configuration:\n{out}");
 }
 
 /// Started by hand as their doc comments show, with a `--config` given relative to the

@@ -7,14 +7,17 @@
 //! pose: a `press` with [`Cell::plan_procedure`] (transit, approach, contact, press), a
 //! `rotate` or `release` of the held finger with [`Cell::plan_held`]. Before the first
 //! move the plan is written to a record file (request number and plan), so that after
-//! a crash `measure` can tell from the arm's pose what the interrupted instruction did:
-//! the pose of the last plan step reached gives the hand's configuration and pressed
-//! finger (a controller finishes a move it has started, so the pose is a step's).
-//! `executed` when it is the last step.
+//! a crash or an e-stop `measure` can tell from the arm's pose what the interrupted
+//! instruction did ([`crate::locate`]): at a step's pose or inside a move (a `stop` ends a
+//! move short, on its straight line), the hand's configuration and pressed finger there;
+//! `executed` at the last step. A measurement moves nothing: the journal replans from
+//! what it reports.
 
-use crate::driver::ArmDriver;
+use crate::driver::{ArmDriver, DriverError};
 use crate::execute::execute;
+use crate::locate::{Place, locate};
 use crate::plan::{Cell, MotionPlan};
+use cell_bus::actor::EstopLatch;
 use cell_bus::messages::{ConfigMsg, ExecuteAck, ExecuteRequest, exec_command, exec_status, text};
 use serde::{Deserialize, Serialize};
 use shared::{ArmSection, CellGeometry, HandConfig, HandSpec, Instruction, PoseMm};
@@ -89,13 +92,33 @@ pub struct ArmActor<D: ArmDriver> {
     pub driver: D,
     /// The record file.
     pub record: RecordFile,
+    /// Tripped by the e-stop signal (`arm-actor`'s SIGUSR1): no move of a request sent
+    /// before it starts.
+    pub estop: EstopLatch,
 }
 
-fn close(a: &PoseMm, b: &PoseMm) -> bool {
-    (a.x_mm - b.x_mm).abs() < POSE_TOL
-        && (a.y_mm - b.y_mm).abs() < POSE_TOL
-        && (a.z_mm - b.z_mm).abs() < POSE_TOL
-        && (a.yaw_deg - b.yaw_deg).abs() < POSE_TOL
+/// The driver as a request's execution sees it: a move refused once an e-stop has come
+/// after the request was sent (the controller's `stop` cut the move running; this keeps
+/// the next one from starting).
+struct Halting<'a, D> {
+    driver: &'a mut D,
+    estop: &'a EstopLatch,
+    sent_ns: u64,
+}
+
+impl<D: ArmDriver> ArmDriver for Halting<'_, D> {
+    fn move_to(&mut self, pose: &PoseMm, speed: crate::motion::Speed) -> Result<crate::driver::Reached, DriverError> {
+        if self.estop.halts(self.sent_ns) {
+            return Err(DriverError::Halted);
+        }
+        self.driver.move_to(pose, speed)
+    }
+    fn pose(&mut self) -> Result<PoseMm, DriverError> {
+        self.driver.pose()
+    }
+    fn stop(&mut self) -> Result<PoseMm, DriverError> {
+        self.driver.stop()
+    }
 }
 
 fn finish(mut a: ExecuteAck, q: &HandConfig, pressed: Option<usize>) -> ExecuteAck {
@@ -105,6 +128,18 @@ fn finish(mut a: ExecuteAck, q: &HandConfig, pressed: Option<usize>) -> ExecuteA
     }
     a.pressed = pressed.unwrap_or(0) as u32;
     a
+}
+
+/// The status of an execution that failed: halted when the e-stop's latch kept a move
+/// from starting, a fault otherwise.
+fn failed(e: &crate::execute::ExecError) -> u32 {
+    match e {
+        crate::execute::ExecError::Driver {
+            source: DriverError::Halted,
+            ..
+        } => exec_status::HALTED,
+        _ => exec_status::FAULT,
+    }
 }
 
 fn fail(mut a: ExecuteAck, status: u32, why: String) -> ExecuteAck {
@@ -145,6 +180,17 @@ impl<D: ArmDriver> ArmActor<D> {
             return fail(ack, exec_status::REFUSED, why);
         }
         let pressed = (req.pressed != 0).then_some(req.pressed as usize);
+        let motion = matches!(
+            req.command,
+            exec_command::INSTRUCTION | exec_command::GRASP | exec_command::GRASP_RESUME
+        );
+        if motion && self.estop.halts(req.sent_ns) {
+            return fail(
+                ack,
+                exec_status::HALTED,
+                "an e-stop came after this request was sent: nothing moved".into(),
+            );
+        }
         match req.command {
             exec_command::INSTRUCTION => {}
             exec_command::MEASURE => return self.measure(req, ack, &q, pressed),
@@ -188,12 +234,17 @@ impl<D: ArmDriver> ArmActor<D> {
             return fail(ack, exec_status::REFUSED, format!("record: {e}"));
         }
         let mut no_motor = |_: f64| Err("a motor turn inside an arm instruction".to_string());
-        match execute(&plan, &mut self.driver, &mut no_motor, &mut |_, _| {}) {
+        let mut driver = Halting {
+            driver: &mut self.driver,
+            estop: &self.estop,
+            sent_ns: req.sent_ns,
+        };
+        match execute(&plan, &mut driver, &mut no_motor, &mut |_, _| {}) {
             Ok(_) => {
                 let last = plan.steps.last();
                 finish(ack, plan.end_hand(), last.map_or(pressed, |s| s.pressed))
             }
-            Err(e) => fail(ack, exec_status::FAULT, e.to_string()),
+            Err(e) => fail(ack, failed(&e), e.to_string()),
         }
     }
 
@@ -263,15 +314,25 @@ impl<D: ArmDriver> ArmActor<D> {
                 "the grasp plan has no moves for this phase".into(),
             );
         };
-        let pose_after = |i: Option<usize>| i.map_or(plan.start, |i| plan.steps[i].pose);
-        // the last pose of the phase (or the one before it) the arm is at
-        let Some(from) = (a..=b + 1).rev().find(|&i| close(&pose_after(i.checked_sub(1)), &pose)) else {
+        // the first move still to do: after the last pose of the phase the arm is at, or the
+        // move it was halted inside (an e-stop: the rest of that move is part of the move
+        // checked when the grasp was planned)
+        let phase = MotionPlan {
+            start: a.checked_sub(1).map_or(plan.start, |i| plan.steps[i].pose),
+            start_hand: a
+                .checked_sub(1)
+                .map_or(plan.start_hand.clone(), |i| plan.steps[i].hand.clone()),
+            steps: plan.steps[a..=b].to_vec(),
+            duration_s: 0.0,
+        };
+        let Some(at) = locate(&self.cell(), &phase, None, &pose, POSE_TOL) else {
             return fail(
                 ack,
                 exec_status::FAULT,
-                format!("the arm is at {pose:?}, on no pose of the grasp's phase"),
+                format!("the arm is at {pose:?}, on no pose and no move of the grasp's phase"),
             );
         };
+        let from = a + at.next_step();
         let sub = MotionPlan {
             start: pose,
             start_hand: match from {
@@ -290,7 +351,12 @@ impl<D: ArmDriver> ArmActor<D> {
             return fail(ack, exec_status::REFUSED, format!("record: {e}"));
         }
         let mut no_motor = |_: f64| Err("the motor is the hand's phase of the grasp".to_string());
-        match execute(&sub, &mut self.driver, &mut no_motor, &mut |_, _| {}) {
+        let mut driver = Halting {
+            driver: &mut self.driver,
+            estop: &self.estop,
+            sent_ns: req.sent_ns,
+        };
+        match execute(&sub, &mut driver, &mut no_motor, &mut |_, _| {}) {
             Ok(r) => {
                 let end = sub.end_pose();
                 let mut a = ack;
@@ -300,7 +366,7 @@ impl<D: ArmDriver> ArmActor<D> {
                 ));
                 a
             }
-            Err(e) => fail(ack, exec_status::FAULT, e.to_string()),
+            Err(e) => fail(ack, failed(&e), e.to_string()),
         }
     }
 
@@ -320,52 +386,28 @@ impl<D: ArmDriver> ArmActor<D> {
             ack.detail = text("not executed (no motion planned for it)");
             return finish(ack, q, pressed);
         };
-        let reached = r.plan.steps.iter().rposition(|s| close(&s.pose, &pose));
-        match reached {
-            Some(k) if k + 1 == r.plan.steps.len() => {
-                ack.detail = text("executed");
-                let s = &r.plan.steps[k];
-                finish(ack, &s.hand, s.pressed)
-            }
-            Some(k) => {
-                // Stopped between two steps of its plan (the host died mid-instruction): the
-                // arm may stand where no new plan may start (a knob at its contact pose,
-                // within `min_gap_mm` of the face). The rest of the plan was checked with
-                // the whole and starts exactly here: finish it, once (a second `measure`
-                // finds the arm at the last step: executed).
-                let n = r.plan.steps.len();
-                let rest = MotionPlan {
-                    start: r.plan.steps[k].pose,
-                    start_hand: r.plan.steps[k].hand.clone(),
-                    steps: r.plan.steps[k + 1..].to_vec(),
-                    duration_s: r.plan.steps[k + 1..].iter().map(|s| s.duration_s).sum(),
-                };
-                let mut no_motor = |_: f64| Err("a motor turn inside an arm instruction".to_string());
-                match execute(&rest, &mut self.driver, &mut no_motor, &mut |_, _| {}) {
-                    Ok(_) => {
-                        ack.detail = text(&format!(
-                            "executed: the interrupted motion finished from move {} of {n}",
-                            k + 2
-                        ));
-                        finish(ack, rest.end_hand(), rest.steps.last().and_then(|s| s.pressed))
-                    }
-                    Err(e) => fail(
-                        ack,
-                        exec_status::FAULT,
-                        format!("stopped after move {} of {n}; finishing it failed: {e}", k + 1),
-                    ),
-                }
-            }
-            None if close(&r.plan.start, &pose) => {
-                ack.detail = text("not executed (the arm never moved)");
-                finish(ack, &r.plan.start_hand, r.pressed_before)
-            }
-            None => fail(
+        let n = r.plan.steps.len();
+        let Some(at) = locate(&self.cell(), &r.plan, r.pressed_before, &pose, POSE_TOL) else {
+            return fail(
                 ack,
                 exec_status::FAULT,
-                format!("the arm is at {pose:?}, on no pose of the interrupted instruction's plan"),
+                format!("the arm is at {pose:?}, on no pose and no move of the interrupted instruction's plan"),
+            );
+        };
+        // Measured, never finished here: a measurement moves nothing (the cell measures
+        // while e-stopped). The replan starts from this pose and state; a press planned
+        // with a knob still near its face backs straight off it first (`plan`).
+        ack.detail = text(&match at.place {
+            _ if at.is_end(&r.plan) => "executed".to_string(),
+            Place::Start => "not executed (the arm never moved)".to_string(),
+            Place::After(i) => format!("not executed: stopped after move {} of {n}", i + 1),
+            Place::Inside { step, fraction } => format!(
+                "not executed: stopped {:.0} % into move {} of {n}",
+                100.0 * fraction,
+                step + 1
             ),
-        }
+        });
+        finish(ack, &at.hand, at.pressed)
     }
 }
 
@@ -376,11 +418,15 @@ mod tests {
     use crate::motion::Speed;
 
     /// A controller that goes where it is told (the driver trait's contract), with an
-    /// optional cut after a number of moves (the host died there).
+    /// optional cut after a number of moves (the host died there), or a stop (an e-stop)
+    /// a fraction of the way through a move.
     struct Obedient {
         pose: PoseMm,
         moves: usize,
         cut_after: Option<usize>,
+        stop_in: Option<(usize, f64)>,
+        /// An e-stop arrives after this many moves (between two moves).
+        trip_after: Option<(usize, EstopLatch)>,
     }
 
     impl ArmDriver for Obedient {
@@ -391,8 +437,29 @@ mod tests {
                     message: "cut".into(),
                 });
             }
+            if let Some((m, t)) = self.stop_in.filter(|&(m, _)| m == self.moves) {
+                let a = self.pose;
+                self.pose = PoseMm {
+                    x_mm: a.x_mm + t * (pose.x_mm - a.x_mm),
+                    y_mm: a.y_mm + t * (pose.y_mm - a.y_mm),
+                    z_mm: a.z_mm + t * (pose.z_mm - a.z_mm),
+                    yaw_deg: a.yaw_deg + t * (pose.yaw_deg - a.yaw_deg),
+                };
+                self.stop_in = None;
+                self.moves = m + 1;
+                return Ok(Reached {
+                    pose: self.pose,
+                    duration_s: 0.05,
+                    stopped: true,
+                });
+            }
             self.moves += 1;
             self.pose = *pose;
+            if let Some((m, latch)) = &self.trip_after
+                && *m == self.moves
+            {
+                latch.trip();
+            }
             Ok(Reached {
                 pose: *pose,
                 duration_s: 0.1,
@@ -414,12 +481,15 @@ mod tests {
                 pose: geom.photo_pose,
                 moves: 0,
                 cut_after,
+                stop_in: None,
+                trip_after: None,
             },
             geom,
             arm: ArmSection::default(),
             hand: HandSpec::uniform(3, [40.0, 120.0], [35.0, 125.0], 45.0).unwrap(),
             motor_mm_s: 10.0,
             record: RecordFile(dir.join("arm-record.json")),
+            estop: EstopLatch::default(),
         }
     }
 
@@ -502,7 +572,7 @@ mod tests {
     }
 
     #[test]
-    fn an_interrupted_press_is_reconciled_from_the_pose() {
+    fn an_interrupted_press_is_measured_where_it_stopped_and_pressed_again_from_there() {
         let dir = tempfile::tempdir().unwrap();
         let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
         let press = Instruction::Press { finger: 1 };
@@ -510,22 +580,215 @@ mod tests {
         let mut a = actor(dir.path(), Some(1));
         let p = a.execute(&req(7, exec_command::INSTRUCTION, press, &q, 0)).unwrap();
         assert_eq!(p.status, exec_status::FAULT);
-        // the controller still refuses: the interrupted motion cannot be finished
-        let m = a.execute(&req(7, exec_command::MEASURE, press, &q, 0)).unwrap();
-        assert_eq!(m.status, exec_status::FAULT);
-        assert!(m.detail.to_string().contains("stopped after move 1"), "{}", m.detail);
-        // it obeys again: the rest of the plan runs from where the arm stopped, once
+        // measured: where it stopped, nothing moves (measured again: the same)
         a.driver.cut_after = None;
-        let m = a.execute(&req(7, exec_command::MEASURE, press, &q, 0)).unwrap();
-        assert_eq!((m.status, m.pressed), (exec_status::DONE, 1), "{}", m.detail);
-        assert!(m.detail.to_string().starts_with("executed"), "{}", m.detail);
-        let moves = a.driver.moves;
-        let m = a.execute(&req(7, exec_command::MEASURE, press, &q, 0)).unwrap();
-        assert_eq!((m.pressed, m.detail.to_string().as_str()), (1, "executed"));
-        assert_eq!(a.driver.moves, moves, "measured again: nothing moves");
-        // a request the arm never planned: not executed, the belief stands
+        for _ in 0..2 {
+            let m = a.execute(&req(7, exec_command::MEASURE, press, &q, 0)).unwrap();
+            assert_eq!((m.status, m.pressed), (exec_status::DONE, 0), "{}", m.detail);
+            assert_eq!(m.detail.to_string(), "not executed: stopped after move 1 of 4");
+            assert_eq!(m.measured.to_config(), q);
+            assert_eq!(a.driver.moves, 1, "a measurement moves nothing");
+        }
+        // the replan's press, planned from there, is carried out
+        let p = a.execute(&req(8, exec_command::INSTRUCTION, press, &q, 0)).unwrap();
+        assert_eq!((p.status, p.pressed), (exec_status::DONE, 1), "{}", p.detail);
         let m = a.execute(&req(8, exec_command::MEASURE, press, &q, 0)).unwrap();
+        assert_eq!((m.pressed, m.detail.to_string().as_str()), (1, "executed"));
+        // a request the arm never planned: not executed, the belief stands
+        let m = a.execute(&req(9, exec_command::MEASURE, press, &q, 0)).unwrap();
         assert_eq!(m.measured.to_config(), q);
         assert!(m.detail.to_string().starts_with("not executed"), "{}", m.detail);
+    }
+
+    /// An e-stop inside any move of a press, a rotate or a release: the measurement
+    /// (which moves nothing) gives the hand where the arm stopped, the angle a rotate
+    /// reached and which knob is pushed in; the procedure replanned from there (the
+    /// interrupted instruction again, or after a press that got in, the rest) ends where
+    /// the uninterrupted one does, and a knob left near its face is backed off first.
+    #[test]
+    fn an_estop_inside_any_move_is_measured_and_the_rest_carried_out_from_there() {
+        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let rot = Instruction::Rotate {
+            finger: 2,
+            to_deg: 200.0,
+        };
+        let episode = [
+            Instruction::Press { finger: 2 },
+            rot,
+            Instruction::Release { finger: 2 },
+        ];
+        let mut backed_off = 0;
+        for (which, &ins) in episode.iter().enumerate() {
+            for m in 0..8 {
+                for t in [0.3, 0.97] {
+                    let dir = tempfile::tempdir().unwrap();
+                    let mut a = actor(dir.path(), None);
+                    // the instructions before `which`, uninterrupted
+                    let (mut belief, mut pressed) = (q.clone(), 0u32);
+                    let mut seq = 1;
+                    for &before in &episode[..which] {
+                        let r = a
+                            .execute(&req(seq, exec_command::INSTRUCTION, before, &belief, pressed))
+                            .unwrap();
+                        assert_eq!(r.status, exec_status::DONE, "{}", r.detail);
+                        (belief, pressed) = (r.measured.to_config(), r.pressed);
+                        seq += 1;
+                    }
+                    let moves_before = a.driver.moves;
+                    a.driver.stop_in = Some((moves_before + m, t));
+                    let r = a
+                        .execute(&req(seq, exec_command::INSTRUCTION, ins, &belief, pressed))
+                        .unwrap();
+                    if a.driver.stop_in.is_some() {
+                        assert_eq!(r.status, exec_status::DONE, "{}", r.detail);
+                        continue; // the instruction has fewer moves
+                    }
+                    assert_eq!(r.status, exec_status::FAULT, "stopped short: {}", r.detail);
+                    let stopped_at = a.driver.pose;
+                    let moves = a.driver.moves;
+                    let mm = a
+                        .execute(&req(seq, exec_command::MEASURE, ins, &belief, pressed))
+                        .unwrap();
+                    assert_eq!(mm.status, exec_status::DONE, "{ins:?} move {m} at {t}: {}", mm.detail);
+                    assert_eq!(
+                        (a.driver.moves, a.driver.pose),
+                        (moves, stopped_at),
+                        "measuring moved the arm"
+                    );
+                    let detail = mm.detail.to_string();
+                    assert!(
+                        detail.starts_with("not executed: stopped ") || detail == "executed",
+                        "{detail}"
+                    );
+                    (belief, pressed) = (mm.measured.to_config(), mm.pressed);
+                    if matches!(ins, Instruction::Rotate { .. }) {
+                        let th = belief.theta_deg[2];
+                        assert!((200.0..=240.0).contains(&th), "the rotate reached {th}");
+                        assert_eq!(pressed, 2);
+                    }
+                    // the rest, replanned from the measured state as the journal would
+                    let rest: Vec<Instruction> = match (pressed, which) {
+                        (0, 0) => episode.to_vec(),
+                        (0, _) => vec![], // released: only the rotate's angle may be short
+                        (_, _) if belief.theta_deg[2] != 200.0 => vec![rot, Instruction::Release { finger: 2 }],
+                        _ => vec![Instruction::Release { finger: 2 }],
+                    };
+                    for (k, &next) in rest.iter().enumerate() {
+                        seq += 1;
+                        let r = a
+                            .execute(&req(seq, exec_command::INSTRUCTION, next, &belief, pressed))
+                            .unwrap();
+                        assert_eq!(
+                            r.status,
+                            exec_status::DONE,
+                            "{next:?} after {ins:?} stopped in move {m} at {t}: {}",
+                            r.detail
+                        );
+                        (belief, pressed) = (r.measured.to_config(), r.pressed);
+                        let first = a.record.last().filter(|_| k == 0).map(|r| r.plan.steps[0].kind.clone());
+                        if let Some(crate::plan::StepKind::Move { label, .. }) = first {
+                            backed_off += usize::from(label == crate::plan::Label::BackOff);
+                        }
+                    }
+                    assert_eq!(
+                        (pressed, belief.theta_deg[2]),
+                        (0, 200.0),
+                        "{ins:?} stopped in move {m} at {t}"
+                    );
+                }
+            }
+        }
+        assert!(backed_off > 0, "no case left a knob near its face");
+    }
+
+    /// A grasp phase halted inside any of its moves (an e-stop) and sent again goes on
+    /// from where the arm stopped and ends at the phase's last pose.
+    #[test]
+    fn a_grasp_phase_halted_inside_a_move_resumes_from_there() {
+        use cell_bus::messages::{GraspMsg, grasp_phase};
+        use iceoryx2_bb_container::vector::Vector;
+        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let mut g = GraspMsg {
+            phase: grasp_phase::APPROACH,
+            centre_mm: [500.0, 0.0],
+            yaw_deg: 10.0,
+            object_height_mm: 80.0,
+            close_mm: 10.0,
+            target: ConfigMsg::try_from(&q).unwrap(),
+            ..GraspMsg::default()
+        };
+        for v in [[470.0, -30.0], [530.0, -30.0], [530.0, 30.0], [470.0, 30.0]] {
+            assert!(g.outline_mm.push(v).is_ok());
+        }
+        let grasp = |command| ExecuteRequest {
+            seq: 5,
+            job: 1,
+            command,
+            believed: ConfigMsg::try_from(&q).unwrap(),
+            grasp: g.clone(),
+            ..ExecuteRequest::default()
+        };
+        // uninterrupted: where the approach ends
+        let dir = tempfile::tempdir().unwrap();
+        let mut a = actor(dir.path(), None);
+        let whole = a.execute(&grasp(exec_command::GRASP)).unwrap();
+        assert_eq!(whole.status, exec_status::DONE, "{}", whole.detail);
+        let (end, moves) = (a.driver.pose, a.driver.moves);
+        assert!(moves >= 2, "{moves} moves");
+        for m in 0..moves {
+            let dir = tempfile::tempdir().unwrap();
+            let mut a = actor(dir.path(), None);
+            a.driver.stop_in = Some((m, 0.5));
+            let r = a.execute(&grasp(exec_command::GRASP)).unwrap();
+            assert_eq!(r.status, exec_status::FAULT, "halted in move {m}: {}", r.detail);
+            let r = a.execute(&grasp(exec_command::GRASP_RESUME)).unwrap();
+            assert_eq!(
+                r.status,
+                exec_status::DONE,
+                "resumed after move {m} was halted: {}",
+                r.detail
+            );
+            assert_eq!(a.driver.pose, end);
+            assert_eq!(
+                a.driver.moves,
+                moves + 1,
+                "the halted move's rest, then the others once"
+            );
+        }
+    }
+
+    /// The e-stop's latch: a request sent before an e-stop moves nothing, and an e-stop
+    /// arriving between two moves (where the controller's `stop` has no move to cut)
+    /// keeps the next from starting; a request sent after it (after the resume) runs.
+    #[test]
+    fn no_move_of_a_request_sent_before_an_estop_starts() {
+        let dir = tempfile::tempdir().unwrap();
+        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let press = Instruction::Press { finger: 1 };
+        let mut a = actor(dir.path(), None);
+        // sent, then the e-stop, then taken
+        let sent = req(1, exec_command::INSTRUCTION, press, &q, 0).stamped();
+        std::thread::sleep(std::time::Duration::from_millis(1));
+        a.estop.trip();
+        let r = a.execute(&sent).unwrap();
+        assert_eq!(r.status, exec_status::HALTED, "{}", r.detail);
+        assert_eq!(a.driver.moves, 0);
+        // the e-stop between the first and second moves
+        let latch = EstopLatch::default();
+        let mut a = actor(dir.path(), None);
+        a.estop = latch.clone();
+        a.driver.trip_after = Some((1, latch));
+        let sent = req(2, exec_command::INSTRUCTION, press, &q, 0).stamped();
+        let r = a.execute(&sent).unwrap();
+        assert_eq!(r.status, exec_status::HALTED, "{}", r.detail);
+        assert_eq!(a.driver.moves, 1, "the second move did not start");
+        let m = a.execute(&req(2, exec_command::MEASURE, press, &q, 0)).unwrap();
+        assert_eq!(m.detail.to_string(), "not executed: stopped after move 1 of 4");
+        // after the resume: a request sent now runs
+        std::thread::sleep(std::time::Duration::from_millis(1));
+        let r = a
+            .execute(&req(3, exec_command::INSTRUCTION, press, &q, 0).stamped())
+            .unwrap();
+        assert_eq!((r.status, r.pressed), (exec_status::DONE, 1), "{}", r.detail);
     }
 }

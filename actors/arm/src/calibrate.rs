@@ -131,7 +131,7 @@ pub fn calibrate(
             if let StepKind::Move { label, .. } = s.kind {
                 match label {
                     Label::Contact | Label::Press => press += s.duration_s,
-                    Label::Release | Label::Retreat => release += s.duration_s,
+                    Label::Release | Label::Retreat | Label::BackOff => release += s.duration_s,
                     Label::Transit | Label::Turn | Label::Approach => switch += s.duration_s,
                     Label::Rotate => {
                         rot_s += s.duration_s;

@@ -75,6 +75,9 @@ pub enum DriverError {
         /// Why.
         message: String,
     },
+    /// Not sent: an e-stop came after the request this move belongs to.
+    #[error("e-stopped: the move was not started")]
+    Halted,
 }
 
 /// The persisted, strictly increasing sequence number.

@@ -14,7 +14,8 @@
 //! * [`motion`]: the motion model (every modelled duration); [`calibrate`]: the planner's
 //!   `[time_model]` derived from it.
 //! * [`protocol`], [`driver`], [`execute`]: the controller's JSON-lines protocol
-//!   (`PROTOCOL.md`), its TCP driver with persisted sequence numbers, and plan execution.
+//!   (`PROTOCOL.md`), its TCP driver with persisted sequence numbers, and plan execution;
+//!   [`locate`]: where a pose lies on a plan (an interrupted instruction reconciled).
 //! * [`sim`]: the simulated arm, a server of the same protocol for `cellctl world`.
 //! * [`convert`]: the one place where plain `f64`, nalgebra and parry's glam types meet.
 //!
@@ -43,6 +44,7 @@ pub mod convert;
 pub mod driver;
 pub mod execute;
 pub mod grasp;
+pub mod locate;
 pub mod motion;
 pub mod plan;
 pub mod protocol;

@@ -8,8 +8,9 @@
 
 use anyhow::{Context, Result, anyhow};
 use arm::actor::{ArmActor, RecordFile};
-use arm::driver::TcpDriver;
+use arm::driver::{Stopper, TcpDriver};
 use cell_bus::Endpoint;
+use cell_bus::actor::EstopLatch;
 use cell_bus::actor::{ActorArgs, serve};
 use cell_bus::messages::{ExecuteAck, ExecuteRequest};
 use shared::{CellConfig, HandFile};
@@ -17,6 +18,24 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 fn run() -> Result<()> {
+    // the e-stop signal, blocked before any thread starts; its thread gets the latch and
+    // the controller's stopper once they exist (a signal before that stops nothing yet)
+    let (estop_thread, work) = std::sync::mpsc::channel::<(EstopLatch, Stopper)>();
+    let mut armed: Option<(EstopLatch, Stopper)> = None;
+    cell_bus::actor::on_signal(cell_bus::actor::ARM_ESTOP_SIGNAL, move || {
+        if let Ok(w) = work.try_recv() {
+            armed = Some(w);
+        }
+        let Some((latch, stopper)) = &armed else {
+            eprintln!("arm-actor: e-stop before the controller was identified: nothing moves yet");
+            return;
+        };
+        latch.trip();
+        match stopper.stop() {
+            Ok(()) => eprintln!("arm-actor: e-stop: the arm controller stopped"),
+            Err(e) => eprintln!("arm-actor: e-stop: {e}"),
+        }
+    })?;
     let Some(args) = ActorArgs::parse_with(
         "arm-actor",
         "arm",
@@ -43,18 +62,16 @@ fn run() -> Result<()> {
     }
     let driver = TcpDriver::connect(addr, &cell.cell_geometry, &seq_file)
         .with_context(|| format!("identifying the arm controller at {addr}"))?;
-    // e-stop (`cellctl estop` → the cell → SIGUSR1): the controller's `stop` on a
-    // connection of its own cuts the running move short, while this thread waits for it
+    // E-stop (`cellctl estop` → the cell → `ARM_ESTOP_SIGNAL`): first the latch (no
+    // further move of a request sent before now starts), then the controller's `stop` on
+    // a connection of its own (the move running ends short) while the main thread waits
+    // for that move. The signal was blocked first thing in `main`: no thread misses it.
     let stopper = driver.stopper();
-    let mut signals = signal_hook::iterator::Signals::new([signal_hook::consts::SIGUSR1])?;
-    std::thread::spawn(move || {
-        for _ in signals.forever() {
-            match stopper.stop() {
-                Ok(()) => eprintln!("arm-actor: e-stop: the arm controller stopped"),
-                Err(e) => eprintln!("arm-actor: e-stop: {e}"),
-            }
-        }
-    });
+    let estop = EstopLatch::from_env().map_err(|e| anyhow!(e))?;
+    let latch = estop.clone();
+    estop_thread
+        .send((latch, stopper))
+        .expect("the e-stop thread waits for its work");
     let mut actor = ArmActor {
         geom: cell.cell_geometry.clone(),
         arm: cell.arm,
@@ -66,6 +83,7 @@ fn run() -> Result<()> {
             "arm.record.json",
             Path::new(&seq_file).with_extension("record.json"),
         )),
+        estop,
     };
     let bus = Endpoint::new(&cell.cell, &args.actor)?;
     let input = bus.input::<ExecuteRequest>()?;

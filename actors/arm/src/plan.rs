@@ -25,6 +25,12 @@
 //! inside `arm.yaw_deg`, nearest the current yaw. The knobs' plane is as low as the face,
 //! the table (fingertips `min_gap` above it) and `arm.z_mm` allow.
 //!
+//! A plan that starts with a knob squarely closer to a press face than the approach
+//! distance (an instruction interrupted between contact and release, reconciled where the
+//! arm stopped: [`crate::locate`]) first backs that knob straight off the face, along its
+//! normal, to the approach distance (`back_off`, press speed): the reverse of the path
+//! that brought it there.
+//!
 //! Every move is checked (workspace, then [`crate::collision::check_sweep`]) while it
 //! is planned; a face on which any move fails is abandoned with its reason and the next
 //! one is tried. When none works the procedure fails with every face's reason: nothing
@@ -55,6 +61,9 @@ pub enum Label {
     Transit,
     /// Turning the wrist at the standoff pose, to present another finger.
     Turn,
+    /// A knob left near a face by an interrupted motion, backed straight off it to the
+    /// approach distance (the first move of a plan that starts there).
+    BackOff,
     /// Standoff to approach pose.
     Approach,
     /// Knob to the face.
@@ -423,6 +432,13 @@ impl<'a> Cell<'a> {
             carried: None,
         };
         let mut out = Vec::new();
+        if !procedure.is_empty() {
+            self.push_back_off(&mut st, &mut out, Some(0))
+                .map_err(|reason| PlanError::Blocked {
+                    what: "backing a knob off its face".into(),
+                    reason,
+                })?;
+        }
         let mut i = 0;
         while i < procedure.len() {
             match procedure[i] {
@@ -623,13 +639,86 @@ impl<'a> Cell<'a> {
         v.into_iter().map(|(_, i)| i).collect()
     }
 
-    fn site(&self, face: usize, pose: &PoseMm) -> Result<Site, String> {
+    /// Face `face`'s unit tangent (from `from_mm` to `to_mm`), free-side normal and length.
+    fn face_frame(&self, face: usize) -> ([f64; 2], [f64; 2], f64) {
         let f = &self.geom.faces[face];
-        let g = &self.arm.hand;
         let (a, b) = (f.from_mm, f.to_mm);
         let len = (b[0] - a[0]).hypot(b[1] - a[1]);
         let t = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
-        let n = [-t[1], t[0]];
+        (t, [-t[1], t[0]], len)
+    }
+
+    /// With nothing held, back the knob nearest a press face straight off it when it is
+    /// closer than `approach_mm` (see the module doc). A knob meets a face squarely when
+    /// its axis `u` is along the inward normal (`-u·n > 0.9999`) and meets the face inside
+    /// its segment, at the knob's heights; its tip's gap is then `c·n / (-u·n) - knob_mm`
+    /// (negative: pushed in), with `c·n` the centre's distance from the face's line. The
+    /// centre moves by `(knob_mm + approach_mm - c·n) n`, yaw and height kept.
+    pub(crate) fn push_back_off(
+        &self,
+        st: &mut State,
+        out: &mut Vec<Step>,
+        instruction: Option<usize>,
+    ) -> Result<(), String> {
+        if st.pressed.is_some() {
+            return Ok(());
+        }
+        let g = &self.arm.hand;
+        let c = [st.pose.x_mm, st.pose.y_mm];
+        let mut nearest: Option<(f64, usize, usize, f64)> = None; // (gap, digit, face, c·n)
+        for (fi, f) in self.geom.faces.iter().enumerate() {
+            let kz = [st.pose.z_mm - g.knob_radius_mm, st.pose.z_mm + g.knob_radius_mm];
+            if !f.press || kz[1] <= f.z_mm[0] || kz[0] >= f.z_mm[1] {
+                continue;
+            }
+            let (t, n, len) = self.face_frame(fi);
+            let dist_c = (c[0] - f.from_mm[0]) * n[0] + (c[1] - f.from_mm[1]) * n[1];
+            for (k, th) in st.hand.theta_deg.iter().enumerate() {
+                let a = (st.pose.yaw_deg + th).to_radians();
+                let u = [a.cos(), a.sin()];
+                let along = -(u[0] * n[0] + u[1] * n[1]);
+                if along < 0.9999 || dist_c <= 0.0 {
+                    continue;
+                }
+                let hit = [c[0] + u[0] * dist_c / along, c[1] + u[1] * dist_c / along];
+                let s = (hit[0] - f.from_mm[0]) * t[0] + (hit[1] - f.from_mm[1]) * t[1];
+                if !(0.0..=len).contains(&s) {
+                    continue;
+                }
+                let gap = dist_c / along - g.knob_mm;
+                if gap < self.arm.approach_mm - 1e-6 && nearest.is_none_or(|x| gap < x.0) {
+                    nearest = Some((gap, k, fi, dist_c));
+                }
+            }
+        }
+        let Some((_, k, fi, dist_c)) = nearest else {
+            return Ok(());
+        };
+        let (_, n, _) = self.face_frame(fi);
+        let out_by = g.knob_mm + self.arm.approach_mm - dist_c;
+        let to = PoseMm {
+            x_mm: st.pose.x_mm + out_by * n[0],
+            y_mm: st.pose.y_mm + out_by * n[1],
+            ..st.pose
+        };
+        self.push_move(
+            st,
+            out,
+            to,
+            Label::BackOff,
+            Speed::Press,
+            Some((k, fi)),
+            None,
+            instruction,
+            None,
+        )
+    }
+
+    fn site(&self, face: usize, pose: &PoseMm) -> Result<Site, String> {
+        let f = &self.geom.faces[face];
+        let g = &self.arm.hand;
+        let a = f.from_mm;
+        let (t, n, len) = self.face_frame(face);
         let margin = (self.arm.hand_extent_mm() + self.arm.min_gap_mm).min(len / 2.0);
         let s = ((pose.x_mm - a[0]) * t[0] + (pose.y_mm - a[1]) * t[1]).clamp(margin, len - margin);
         let p = [a[0] + s * t[0], a[1] + s * t[1]];

@@ -9,6 +9,8 @@
 //! configuration). After a move it derives the hand's contacts from geometry
 //! ([`crate::validate::knob_depths`]): a finger knob pushed in by the press depth is
 //! pressed ([`HandContact::press`]); the pressed knob no longer pushed in is released;
+//! a knob may touch a face when it is held, or squarely at it at the move's end (a
+//! contact) or start (backing off);
 //! a wrist turn with the centre fixed while a knob is held turns the body about the
 //! held finger ([`HandContact::turn_body`]), which may stop against a neighbour.
 
@@ -428,13 +430,18 @@ fn execute_move(s: &Shared, to: &PoseMm, speed: Speed) -> Result<(f64, bool), St
     let fixed_centre =
         (to.x_mm - from.x_mm).abs() < 1e-6 && (to.y_mm - from.y_mm).abs() < 1e-6 && (to.z_mm - from.z_mm).abs() < 1e-6;
     let rotate = held_face.is_some() && fixed_centre && (to.yaw_deg - from.yaw_deg).abs() > 1e-9;
-    // the knob allowed on a face: the held one, or one squarely at a face at the end
-    let touch = held_face.map(|(k, f, _)| (k, f)).or_else(|| {
-        knob_depths(&cell, to, &hand.theta_deg)
+    // the knob allowed on a face: the held one, or one squarely at a face at the end (a
+    // contact), or else at the start (backing off it)
+    let at_face = |p: &PoseMm| {
+        knob_depths(&cell, p, &hand.theta_deg)
             .into_iter()
             .find(|&(k, _, d)| k > 0 && d > -o.arm.min_gap_mm)
             .map(|(k, f, _)| (k, f))
-    });
+    };
+    let touch = held_face
+        .map(|(k, f, _)| (k, f))
+        .or_else(|| at_face(to))
+        .or_else(|| at_face(&from));
     collision::check_sweep(
         &o.arm,
         &o.geom,

@@ -11,7 +11,9 @@
 //! * no part closer than `min_gap - 0.5 mm` (the sampling's allowance) to a face whose
 //!   height range overlaps the part's, except the knob of the finger being pressed in the
 //!   current episode against a press face, which may be pushed in by no more than the
-//!   press depth;
+//!   press depth, and the knobs square at a face when a back-off move starts, which
+//!   may stay near it as long as the move goes straight off that face and pushes none of
+//!   them in deeper;
 //! * the knobs pushed in by at least the press depth (the fingers disengaged) are exactly
 //!   the finger pressed at that point of the procedure; at a press, finger `j`'s axis is
 //!   along the face's inward normal and its knob's axis meets the face inside the segment;
@@ -237,6 +239,30 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
                 .zip(&hand.d_mm)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
+        // a back-off: the centre moves along the normal of the face nearest a square knob,
+        // away from it, yaw and height kept; the knobs square at that face at its start may
+        // stay closer than min_gap to it as long as none is pushed in deeper than it was
+        let backing: Vec<(usize, usize, f64)> = if label == Some(Label::BackOff) {
+            let square0 = knob_depths(cell, &pose, &hand.theta_deg);
+            let Some(&(_, f, _)) = square0.iter().max_by(|a, b| a.2.total_cmp(&b.2)) else {
+                return fail(si, "a back-off with no knob at a face".into());
+            };
+            let nf = normal(cell, f);
+            let (dx, dy) = (to.x_mm - pose.x_mm, to.y_mm - pose.y_mm);
+            if (dx * nf[1] - dy * nf[0]).abs() > 1e-6
+                || dx * nf[0] + dy * nf[1] <= 0.0
+                || to.yaw_deg != pose.yaw_deg
+                || to.z_mm != pose.z_mm
+            {
+                return fail(
+                    si,
+                    format!("a back-off that is not straight off face {}", cell.geom.faces[f].name),
+                );
+            }
+            square0.into_iter().filter(|&(_, ff, _)| ff == f).collect()
+        } else {
+            Vec::new()
+        };
         let n = (travel / SAMPLE_TOL_MM).ceil().max(1.0) as usize;
         for s in 0..=n {
             let t = s as f64 / n as f64;
@@ -269,6 +295,16 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
                     let held_square = square.iter().any(|&(kk, ff, _)| kk == k && ff == f);
                     if kind == Kind::Knob && Some(k) == episode_finger && held_square {
                         continue; // its depth is checked below
+                    }
+                    let backs_out = backing.iter().any(|&(kk, ff, d0)| {
+                        kk == k
+                            && ff == f
+                            && square
+                                .iter()
+                                .any(|&(k2, f2, d)| k2 == k && f2 == f && d <= d0 + DEPTH_TOL_MM)
+                    });
+                    if kind == Kind::Knob && backs_out {
+                        continue; // backing straight out: no deeper than it started
                     }
                     if dist < arm.min_gap_mm - SAMPLE_TOL_MM {
                         return fail(

@@ -117,6 +117,118 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(24),
+        ..ProptestConfig::default()
+    })]
+
+    /// A procedure's plan halted anywhere inside one of its moves (an e-stop): the pose
+    /// is located on the plan ([`arm::locate`]) with the hand's state there, and the rest
+    /// of the procedure planned from that pose and state passes the validator and ends
+    /// at the target (a knob left near its face backs off first); inside a rotate, the
+    /// rotate planned again from there reaches its angle.
+    #[test]
+    fn a_plan_halted_inside_any_move_is_replanned_from_there_and_validates(
+        n in 2usize..=4,
+        ws in prop::collection::vec(0.05f64..1.0, 4),
+        wt in prop::collection::vec(0.05f64..1.0, 4),
+        ds in prop::collection::vec(0.0f64..1.0, 4),
+        dt in prop::collection::vec(0.0f64..1.0, 4),
+        alpha in -180.0f64..180.0,
+        dist in 520.0f64..750.0,
+        with_base in any::<bool>(),
+        start_angle in -150.0f64..150.0,
+        start_r in 0.0f64..1.0,
+        pick in 0.0f64..1.0,
+        t in 0.02f64..0.98,
+    ) {
+        let spec = hand(n);
+        let d = |u: &[f64]| (0..n).map(|k| { let l = spec.limits(k); l.lo_mm + u[k] * (l.hi_mm - l.lo_mm) }).collect::<Vec<_>>();
+        let start = HandConfig::new(angles(n, &ws), d(&ds));
+        let target = HandConfig::new(angles(n, &wt), d(&dt));
+        let procedure = try_planned(n, &start, &target);
+        prop_assume!(procedure.is_some(), "the planner found no procedure (its own limits)");
+        let procedure = procedure.unwrap();
+        let mut faces = vec![wall(alpha, dist)];
+        if with_base {
+            faces.extend(base_box());
+        }
+        let geom = CellGeometry { faces, ..CellGeometry::default() };
+        let arm = ArmSection::default();
+        let cell = Cell { geom: &geom, arm: &arm, hand: &spec };
+        let r = 300.0 + start_r * (dist - 530.0);
+        let (s, c) = (alpha + start_angle).to_radians().sin_cos();
+        let pose = PoseMm { x_mm: r * c, y_mm: r * s, z_mm: 450.0, yaw_deg: 0.0 };
+        let plan = cell.plan_procedure(&pose, &start, &procedure, 10.0).unwrap();
+        let moves: Vec<usize> = (0..plan.steps.len()).filter(|&i| matches!(plan.steps[i].kind, StepKind::Move { .. })).collect();
+        prop_assume!(!moves.is_empty(), "a procedure of motor turns only");
+        let k = moves[((pick * moves.len() as f64) as usize).min(moves.len() - 1)];
+        let a = if k == 0 { plan.start } else { plan.steps[k - 1].pose };
+        let b = plan.steps[k].pose;
+        let cut = PoseMm {
+            x_mm: a.x_mm + t * (b.x_mm - a.x_mm),
+            y_mm: a.y_mm + t * (b.y_mm - a.y_mm),
+            z_mm: a.z_mm + t * (b.z_mm - a.z_mm),
+            yaw_deg: a.yaw_deg + t * (b.yaw_deg - a.yaw_deg),
+        };
+        let trace = shared::simulate(&spec, &start, &procedure, None).unwrap();
+        let i = plan.steps[k].instruction.expect("an adjustment step");
+        // the arm actor records (and locates on) one instruction's plan at a time
+        let first = (0..plan.steps.len()).find(|&s| plan.steps[s].instruction == Some(i)).unwrap();
+        let own: Vec<_> = plan.steps.iter().filter(|s| s.instruction == Some(i)).cloned().collect();
+        let sub = arm::plan::MotionPlan {
+            start: if first == 0 { plan.start } else { plan.steps[first - 1].pose },
+            start_hand: if first == 0 { plan.start_hand.clone() } else { plan.steps[first - 1].hand.clone() },
+            duration_s: own.iter().map(|s| s.duration_s).sum(),
+            steps: own,
+        };
+        let pressed_before = if first == 0 { None } else { plan.steps[first - 1].pressed };
+        let at = arm::locate::locate(&cell, &sub, pressed_before, &cut, arm::actor::POSE_TOL).expect("on the plan");
+        let near = |p: &PoseMm| {
+            let tol = arm::actor::POSE_TOL;
+            (p.x_mm - cut.x_mm).abs() < tol && (p.y_mm - cut.y_mm).abs() < tol
+                && (p.z_mm - cut.z_mm).abs() < tol && (p.yaw_deg - cut.yaw_deg).abs() < tol
+        };
+        match at.place {
+            arm::locate::Place::Inside { step, fraction } => {
+                prop_assert_eq!(step, k - first);
+                prop_assert!((fraction - t).abs() < 1e-6, "{} for {}", fraction, t);
+            }
+            // a short move: the cut is within the tolerance of one of its ends
+            other => prop_assert!(near(&a) || near(&b), "{:?} for a cut inside move {}", other, k),
+        }
+        match (at.pressed, procedure[i]) {
+            (Some(j), Instruction::Rotate { finger, to_deg }) => {
+                prop_assert_eq!(j, finger);
+                let p = cell.plan_held(&cut, &at.hand, j, &procedure[i], 10.0).unwrap();
+                prop_assert!((p.end_hand().theta_deg[j] - to_deg).abs() < 1e-9);
+            }
+            // the very end of the press (within the tolerance): pressed
+            (Some(j), Instruction::Press { finger }) if near(&b) => prop_assert_eq!(j, finger),
+            (Some(j), other) => prop_assert!(false, "finger {} pressed inside {:?}", j, other),
+            (None, ins) => {
+                // not pressed: before the press of the episode, or released already
+                let from = match ins {
+                    Instruction::Press { .. } => i,
+                    Instruction::Release { .. } => i + 1,
+                    other => return Err(TestCaseError::fail(format!("nothing pressed inside {other:?}"))),
+                };
+                let before = if from == 0 { &start } else { &trace[from - 1] };
+                let (dd, dth) = at.hand.max_difference(before);
+                prop_assert!(dd < 1e-9 && dth < 1e-9, "located {:?}, the procedure has {:?}", at.hand, before);
+                let rest = &procedure[from..];
+                if !rest.is_empty() {
+                    let p = cell.plan_procedure(&cut, &at.hand, rest, 10.0).unwrap();
+                    validate_plan(&cell, &p, rest).unwrap();
+                    let (dd, dth) = p.end_hand().max_difference(&target);
+                    prop_assert!(dd < 1e-6 && dth < 1e-6);
+                }
+            }
+        }
+    }
+}
+
 fn three_finger_case() -> (HandSpec, HandConfig, Vec<Instruction>) {
     let spec = hand(3);
     let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);

@@ -382,3 +382,196 @@ fn a_time_scale_out_of_range_is_refused_naming_it() {
         );
     }
 }
+
+/// An e-stop (the controller's `stop`, as `arm-actor` sends it on SIGUSR1) at several
+/// moments of a press, a rotate and a release carried out by the arm actor through the
+/// simulated arm: the measurement afterwards moves nothing and gives the world's hand as
+/// it is (a rotate's partial angle, the knob pushed in or not), and the episode replanned
+/// from there as the journal would ends at its target.
+#[test]
+fn an_estop_inside_a_move_is_measured_as_the_world_has_it_and_the_episode_completes() {
+    use arm::actor::{ArmActor, RecordFile};
+    use cell_bus::messages::{ConfigMsg, ExecuteRequest, exec_command, exec_status};
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    let rot = Instruction::Rotate {
+        finger: 2,
+        to_deg: 200.0,
+    };
+    let episode = [
+        Instruction::Press { finger: 2 },
+        rot,
+        Instruction::Release { finger: 2 },
+    ];
+    let mut cut = 0;
+    for which in 0..episode.len() {
+        for delay_ms in [20, 80, 250] {
+            let w = world(&start, 16.0);
+            let driver = TcpDriver::connect(&w.sim.addr().to_string(), &w.geom, &w.seq_file).unwrap();
+            let stopper = driver.stopper();
+            let estop = cell_bus::actor::EstopLatch::default();
+            let mut actor = ArmActor {
+                geom: w.geom.clone(),
+                arm: w.arm,
+                hand: w.spec.clone(),
+                motor_mm_s: 10.0,
+                driver,
+                record: RecordFile(w.seq_file.with_extension("record.json")),
+                estop: estop.clone(),
+            };
+            let req = |seq: u64, command: u32, ins: Instruction, q: &HandConfig, pressed: u32| {
+                ExecuteRequest {
+                    seq,
+                    job: 1,
+                    step: seq as u32,
+                    instruction: ins.into(),
+                    command,
+                    believed: ConfigMsg::try_from(q).unwrap(),
+                    pressed,
+                    ..ExecuteRequest::default()
+                }
+                .stamped()
+            };
+            let (mut q, mut pressed, mut seq) = (start.clone(), 0u32, 0u64);
+            for &ins in &episode[..which] {
+                seq += 1;
+                let a = actor
+                    .execute(&req(seq, exec_command::INSTRUCTION, ins, &q, pressed))
+                    .unwrap();
+                assert_eq!(a.status, exec_status::DONE, "{}", a.detail);
+                (q, pressed) = (a.measured.to_config(), a.pressed);
+            }
+            seq += 1;
+            let ins = episode[which];
+            let a = std::thread::scope(|s| {
+                s.spawn(|| {
+                    std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+                    // as `arm-actor` on SIGUSR1: the latch, then the controller's stop
+                    estop.trip();
+                    stopper.stop().unwrap();
+                });
+                actor
+                    .execute(&req(seq, exec_command::INSTRUCTION, ins, &q, pressed))
+                    .unwrap()
+            });
+            if a.status != exec_status::DONE {
+                cut += 1;
+                let moves = w.sim.stats().moves;
+                let pose = w.sim.pose();
+                let m = actor
+                    .execute(&req(seq, exec_command::MEASURE, ins, &q, pressed))
+                    .unwrap();
+                assert_eq!(
+                    m.status,
+                    exec_status::DONE,
+                    "{ins:?} stopped at {delay_ms} ms: {}",
+                    m.detail
+                );
+                assert_eq!(
+                    (w.sim.stats().moves, w.sim.pose()),
+                    (moves, pose),
+                    "measuring moved the arm"
+                );
+                let (truth, held) = w.hand.lock().unwrap().truth();
+                let (dd, dt) = m.measured.to_config().max_difference(&truth);
+                assert!(
+                    dd < 1e-9 && dt < 1e-6,
+                    "{ins:?} at {delay_ms} ms: measured {:?}, the world {truth:?}",
+                    m.measured.to_config()
+                );
+                assert_eq!(
+                    m.pressed as usize,
+                    held.unwrap_or(0),
+                    "{ins:?} at {delay_ms} ms: {}",
+                    m.detail
+                );
+                (q, pressed) = (m.measured.to_config(), m.pressed);
+            } else {
+                (q, pressed) = (a.measured.to_config(), a.pressed);
+            }
+            // the rest, as the journal replans it from the measured state
+            let mut rest = Vec::new();
+            if pressed == 0 && which == 0 {
+                rest.push(episode[0]);
+            }
+            if pressed != 0 || which == 0 {
+                if q.theta_deg[2] != 200.0 || which == 0 {
+                    rest.push(rot);
+                }
+                rest.push(Instruction::Release { finger: 2 });
+            }
+            for ins in rest {
+                seq += 1;
+                let a = actor
+                    .execute(&req(seq, exec_command::INSTRUCTION, ins, &q, pressed))
+                    .unwrap();
+                assert_eq!(
+                    a.status,
+                    exec_status::DONE,
+                    "{ins:?} after a stop at {delay_ms} ms: {}",
+                    a.detail
+                );
+                (q, pressed) = (a.measured.to_config(), a.pressed);
+            }
+            let (truth, held) = w.hand.lock().unwrap().truth();
+            assert_eq!((held, pressed), (None, 0));
+            assert_eq!(truth.theta_deg[2], 200.0);
+            let (dd, dt) = q.max_difference(&truth);
+            assert!(dd < 1e-9 && dt < 1e-6, "believed {q:?}, the world {truth:?}");
+        }
+    }
+    assert!(cut >= 3, "only {cut} of 9 runs were cut short");
+}
+
+/// A knob left touching its face (a press halted at its contact pose): the arm actor's
+/// next press backs it straight off the face first, and the simulated arm, which allows a
+/// knob squarely at a face at a move's start, carries it out.
+#[test]
+fn a_press_from_a_knob_touching_its_face_backs_off_first() {
+    use arm::actor::{ArmActor, RecordFile};
+    use arm::plan::{Label, StepKind};
+    use cell_bus::messages::{ConfigMsg, ExecuteRequest, exec_command, exec_status};
+    let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+    let w = world(&start, 2000.0);
+    let cell = Cell {
+        geom: &w.geom,
+        arm: &w.arm,
+        hand: &w.spec,
+    };
+    let press = Instruction::Press { finger: 2 };
+    let plan = cell.plan_procedure(&w.geom.photo_pose, &start, &[press], 10.0).unwrap();
+    let mut driver = TcpDriver::connect(&w.sim.addr().to_string(), &w.geom, &w.seq_file).unwrap();
+    for s in &plan.steps {
+        let StepKind::Move { label, speed, .. } = s.kind else {
+            continue;
+        };
+        driver.move_to(&s.pose, speed).unwrap();
+        if label == Label::Contact {
+            break;
+        }
+    }
+    assert_eq!(w.hand.lock().unwrap().truth().1, None, "touching, not pressed");
+    let mut actor = ArmActor {
+        geom: w.geom.clone(),
+        arm: w.arm,
+        hand: w.spec.clone(),
+        motor_mm_s: 10.0,
+        driver,
+        record: RecordFile(w.seq_file.with_extension("record.json")),
+        estop: cell_bus::actor::EstopLatch::default(),
+    };
+    let a = actor
+        .execute(&ExecuteRequest {
+            seq: 1,
+            job: 1,
+            step: 1,
+            instruction: press.into(),
+            command: exec_command::INSTRUCTION,
+            believed: ConfigMsg::try_from(&start).unwrap(),
+            ..ExecuteRequest::default()
+        })
+        .unwrap();
+    assert_eq!((a.status, a.pressed), (exec_status::DONE, 2), "{}", a.detail);
+    assert_eq!(w.hand.lock().unwrap().truth().1, Some(2));
+    let first = std::fs::read_to_string(w.seq_file.with_extension("record.json")).unwrap();
+    assert!(first.contains("\"back_off\""), "{first}");
+}

@@ -22,6 +22,7 @@ use crate::Belief;
 use crate::driver::{Driver, DriverError};
 use crate::homing::{self, ArmOps, HomingOptions};
 use crate::memory::HandMemory;
+use cell_bus::actor::EstopLatch;
 use cell_bus::messages::{ConfigMsg, ExecuteAck, ExecuteRequest, exec_command, exec_status, text};
 use serde::{Deserialize, Serialize};
 use shared::{HandConfig, Instruction};
@@ -88,6 +89,9 @@ pub struct HandActor<M: HandMemory, L: StepLog, A: ArmOps> {
     /// the driver's memory persisted ([`Driver::boot_matched`]), or the hand has been
     /// homed since. A reset hand refuses turns until it is homed.
     pub trusted: bool,
+    /// The e-stop latch ([`EstopLatch::from_env`]: the hand actor is killed at an e-stop,
+    /// and its successor must not carry out a motion sent before it).
+    pub estop: EstopLatch,
 }
 
 fn with_measured(mut a: ExecuteAck, q: Option<HandConfig>, pressed: Option<usize>) -> ExecuteAck {
@@ -160,7 +164,16 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
     }
 
     fn answer(&mut self, req: &ExecuteRequest) -> ExecuteAck {
-        let ack = ExecuteAck::for_request(req);
+        let mut ack = ExecuteAck::for_request(req);
+        let motion = matches!(
+            req.command,
+            exec_command::INSTRUCTION | exec_command::HOME | exec_command::GRASP | exec_command::GRASP_RESUME
+        );
+        if motion && self.estop.halts(req.sent_ns) {
+            ack.status = exec_status::HALTED;
+            ack.detail = text("an e-stop came after this request was sent: nothing moved");
+            return ack;
+        }
         match req.command {
             exec_command::HOME => self.home(req, ack),
             exec_command::MEASURE => self.measure(req, ack),

@@ -34,6 +34,7 @@ fn run() -> Result<()> {
             steps_beside(&cfg.hand.memory_file),
         )),
         arm: socket.exists().then_some(WorldSocketArm(socket)),
+        estop: cell_bus::actor::EstopLatch::from_env().map_err(|e| anyhow!(e))?,
     };
     let bus = Endpoint::new(&cfg.cell, &args.actor)?;
     let input = bus.input::<ExecuteRequest>()?;

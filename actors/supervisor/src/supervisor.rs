@@ -152,6 +152,9 @@ pub struct Supervisor {
     slots: Vec<Slot>,
     tx: Sender<(usize, u64, String)>,
     rx: Receiver<(usize, u64, String)>,
+    /// When the last e-stop halted the motions ([`cell_bus::actor::monotonic_ns`]),
+    /// handed to every actor spawned after it ([`cell_bus::actor::ESTOP_ENV`]).
+    estop_ns: Option<u64>,
 }
 
 fn resolve(decl: &ActorDecl, dir: &Path) -> Result<PathBuf, SupervisorError> {
@@ -202,6 +205,7 @@ impl Supervisor {
             slots,
             tx,
             rx,
+            estop_ns: None,
         })
     }
 
@@ -226,6 +230,11 @@ impl Supervisor {
             .envs(self.options.env.iter().map(|(k, v)| (k, v)))
             .stdin(Stdio::null())
             .stdout(Stdio::piped());
+        if let Some(ns) = self.estop_ns {
+            // the successor of an actor killed (or restarted) since an e-stop does not carry
+            // out a motion sent before it, which it finds in the service's history
+            cmd.env(cell_bus::actor::ESTOP_ENV, ns.to_string());
+        }
         let mut child = cmd.spawn().map_err(|source| SupervisorError::Spawn {
             actor: slot.decl.name.clone(),
             program: slot.program.clone(),
@@ -377,23 +386,26 @@ impl Supervisor {
         killed
     }
 
-    /// E-stop: halt every motion at once. The arm actors get SIGUSR1 (they send the
-    /// controller's `stop`, which cuts the running move short); the hand actors are
+    /// E-stop: halt every motion at once. The arm actors get
+    /// [`cell_bus::actor::ARM_ESTOP_SIGNAL`] (SIGUSR2: they trip their e-stop latch and
+    /// send the controller's `stop`, which cuts the running move short); the hand actors are
     /// SIGKILLed: the serial line falls silent and the firmware's watchdog stops the
     /// motor within `[hand] watchdog_ms` (the motor is driven by the Arduino, which only
-    /// the hand actor talks to). The restart policy brings the hand actor back; what
-    /// was under way is reconciled when the operator resumes. Returns what was done,
-    /// per actor.
+    /// the hand actor talks to). The restart policy brings the hand actor back, told the
+    /// e-stop's time ([`cell_bus::actor::ESTOP_ENV`]) so that a turn sent before it and
+    /// not yet taken is not carried out; what was under way is reconciled. Returns what
+    /// was done, per actor.
     pub fn halt_motion(&mut self) -> Vec<String> {
-        use nix::sys::signal::{Signal, kill};
+        use nix::sys::signal::kill;
         use shared::cell_graph::ActorKind;
+        self.estop_ns = Some(cell_bus::actor::monotonic_ns());
         let mut done = Vec::new();
         for s in &mut self.slots {
             let Some(c) = &mut s.child else { continue };
             let pid = nix::unistd::Pid::from_raw(c.id() as i32);
             match s.decl.kind {
                 ActorKind::Arm => {
-                    let r = kill(pid, Signal::SIGUSR1);
+                    let r = kill(pid, cell_bus::actor::ARM_ESTOP_SIGNAL);
                     done.push(format!("{}: stop sent ({r:?})", s.decl.name));
                 }
                 ActorKind::Hand => {

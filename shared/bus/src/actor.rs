@@ -70,6 +70,85 @@ impl ActorArgs {
     }
 }
 
+/// `CLOCK_MONOTONIC` now, in nanoseconds: one clock for every process of the machine,
+/// never set back, so that a time one process stamps and another reads compare (what
+/// [`EstopLatch`] needs; `Instant` cannot cross a process).
+pub fn monotonic_ns() -> u64 {
+    let t = nix::time::clock_gettime(nix::time::ClockId::CLOCK_MONOTONIC).expect("CLOCK_MONOTONIC is always there");
+    t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64
+}
+
+/// The signal the supervisor sends an arm actor at an e-stop (`Supervisor::halt_motion`),
+/// taken by [`on_signal`].
+pub const ARM_ESTOP_SIGNAL: nix::sys::signal::Signal = nix::sys::signal::Signal::SIGUSR1;
+
+/// Run `f` in a thread of its own each time `signal` is delivered to the process, with no
+/// signal handler: the signal is blocked in the calling thread (and so in every thread
+/// started after it, which inherit the mask) and taken by `sigwait`. Call it first in
+/// `main`, before any thread starts. A handler would not do: iceoryx2's signal handler,
+/// installed lazily by its WaitSet ([`serve`]), replaces every handler of SIGUSR1 and of
+/// the other signals it captures, whenever they were installed (an arm actor's e-stop
+/// signal once never reached its thread, and the arm went on moving).
+pub fn on_signal(signal: nix::sys::signal::Signal, mut f: impl FnMut() + Send + 'static) -> nix::Result<()> {
+    use nix::sys::signal::{SigSet, SigmaskHow, pthread_sigmask};
+    let mut set = SigSet::empty();
+    set.add(signal);
+    pthread_sigmask(SigmaskHow::SIG_BLOCK, Some(&set), None)?;
+    std::thread::spawn(move || {
+        while set.wait().is_ok() {
+            f();
+        }
+    });
+    Ok(())
+}
+
+/// A device actor's e-stop latch. The signal of an e-stop ([`EstopLatch::trip`], from
+/// the actor's signal thread) halts the motion under way *and* every motion request sent
+/// before it (stamped by the sequencer, `ExecuteRequest::sent_ns`), whether the actor had
+/// taken it, was planning it or was between two of its moves: a controller's `stop`
+/// cuts only the move running, so the next move would otherwise start. A request sent
+/// after the e-stop (after `cellctl resume`: the cell sends no motion while e-stopped)
+/// is carried out.
+#[derive(Debug, Clone, Default)]
+pub struct EstopLatch(std::sync::Arc<std::sync::atomic::AtomicU64>);
+
+/// The environment variable through which the supervisor hands every actor it spawns
+/// after an e-stop the e-stop's time ([`monotonic_ns`]): [`EstopLatch::from_env`].
+pub const ESTOP_ENV: &str = "HANDCELL_ESTOP_NS";
+
+impl EstopLatch {
+    /// A latch tripped at the time [`ESTOP_ENV`] gives (the actor is the successor of one
+    /// killed or restarted since an e-stop, and the service's history may hand it a motion
+    /// sent before it), else untripped. A value that is not a number is an error naming it.
+    pub fn from_env() -> Result<Self, String> {
+        let latch = Self::default();
+        if let Some(v) = std::env::var_os(ESTOP_ENV) {
+            let ns: u64 = v
+                .to_str()
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(|| format!("{ESTOP_ENV} = {v:?}: not a time in nanoseconds"))?;
+            latch.trip_at(ns);
+        }
+        Ok(latch)
+    }
+
+    /// An e-stop arrived now.
+    pub fn trip(&self) {
+        self.trip_at(monotonic_ns());
+    }
+
+    /// An e-stop arrived at `ns` ([`monotonic_ns`]).
+    pub fn trip_at(&self, ns: u64) {
+        self.0.fetch_max(ns, std::sync::atomic::Ordering::SeqCst);
+    }
+
+    /// Whether a motion sent at `sent_ns` ([`monotonic_ns`]; 0: unknown, halted by any
+    /// e-stop) must not move, an e-stop having come after it was sent.
+    pub fn halts(&self, sent_ns: u64) -> bool {
+        self.0.load(std::sync::atomic::Ordering::SeqCst) > sent_ns
+    }
+}
+
 /// The environment variable through which the cell hands every actor its state
 /// directory (the journal's folder; `cellctl run` sets it via `supervisor::Options::env`).
 pub const STATE_ENV: &str = "HANDCELL_STATE";
@@ -187,8 +266,7 @@ pub fn serve<E: std::fmt::Display>(
         let r = waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, tick)
             .map_err(|e| ws_err(&e))?;
-        // SIGTERM/SIGINT end the actor; any other signal (the arm's e-stop, SIGUSR1) only
-        // interrupts the wait
+        // SIGTERM/SIGINT end the actor; any other signal only interrupts the wait
         if matches!(r, WaitSetRunResult::TerminationRequest) {
             return Ok(());
         }

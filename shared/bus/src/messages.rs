@@ -392,11 +392,23 @@ pub struct ExecuteRequest {
     pub believed: ConfigMsg,
     /// The finger the journal believes pressed before it (0: none).
     pub pressed: u32,
-    /// The grasp motion's phase ([`exec_command::GRASP`], [`exec_command::CLOSE`]).
+    /// The grasp motion's phase ([`exec_command::GRASP`], [`grasp_phase::CLOSE`]).
     pub grasp: GraspMsg,
+    /// When the sequencer sent it, `CLOCK_MONOTONIC` ns ([`crate::actor::monotonic_ns`];
+    /// 0: not stamped): a motion sent before an e-stop is never carried out
+    /// ([`crate::actor::EstopLatch`]).
+    pub sent_ns: u64,
 }
 
 impl ExecuteRequest {
+    /// This request stamped with the time it is sent ([`ExecuteRequest::sent_ns`]).
+    pub fn stamped(self) -> Self {
+        Self {
+            sent_ns: crate::actor::monotonic_ns(),
+            ..self
+        }
+    }
+
     /// Whether this request was already taken by a device actor whose record of the last
     /// motion it began carries number `last`: the history an iceoryx2 service hands a
     /// restarted receiver again. A motion (an instruction, a grasp phase, a homing) runs
@@ -458,7 +470,7 @@ pub mod exec_command {
     pub const HOME: u32 = 1;
     /// Measure and report, moving nothing (reconciliation after a crash).
     pub const MEASURE: u32 = 2;
-    /// A phase of the grasp motion ([`ExecuteRequest::grasp`]): the arm's phases go to
+    /// A phase of the grasp motion ([`super::ExecuteRequest::grasp`]): the arm's phases go to
     /// the arm, the hand's to the hand.
     pub const GRASP: u32 = 3;
     /// A phase of the grasp motion interrupted (a crash, an e-stop) and sent again under

@@ -6,6 +6,7 @@
 
 mod common;
 
+use cell_bus::actor::EstopLatch;
 use cell_bus::messages::{ConfigMsg, ExecuteRequest, exec_command, exec_status};
 use common::{WorldArm, rig, spec};
 use hand::actor::{HandActor, MemStepLog, StepLog, StepRecord};
@@ -38,6 +39,7 @@ fn home_turn_and_measure_through_the_actor() {
         drv,
         log: MemStepLog::default(),
         arm: Some(WorldArm(&r.world)),
+        estop: EstopLatch::default(),
     };
     // a fresh memory: the boot id is new, the journal's belief is not trusted
     let turn = Instruction::Turn { delta_mm: -5.0 };
@@ -88,6 +90,21 @@ fn home_turn_and_measure_through_the_actor() {
         .unwrap();
     assert_eq!(p.status, exec_status::REFUSED);
     assert!(near(&r.world.truth().to_config(), &expected));
+    // a turn sent before an e-stop that the actor (a killed one's successor, told the
+    // e-stop's time) takes after it: halted, nothing moves, and not recorded as taken
+    let sent = req(14, exec_command::INSTRUCTION, up, &m).stamped();
+    actor.estop.trip_at(sent.sent_ns + 1);
+    let h = actor.execute(&sent).unwrap();
+    assert_eq!(h.status, exec_status::HALTED, "{}", h.detail);
+    assert!(near(&r.world.truth().to_config(), &expected));
+    let c = actor.execute(&req(14, exec_command::MEASURE, up, &m)).unwrap();
+    assert_eq!(c.detail.to_string(), "not executed");
+    // one sent after it (after the resume) is carried out
+    std::thread::sleep(std::time::Duration::from_millis(1));
+    let a = actor
+        .execute(&req(15, exec_command::INSTRUCTION, up, &m).stamped())
+        .unwrap();
+    assert_eq!(a.status, exec_status::DONE, "{}", a.detail);
 }
 
 #[test]
@@ -113,6 +130,7 @@ fn a_turn_interrupted_part_way_is_reconciled_from_the_encoder() {
         drv,
         log,
         arm: None::<WorldArm<'_>>,
+        estop: EstopLatch::default(),
     };
     let c = actor
         .execute(&req(

@@ -14,18 +14,24 @@ fn main() -> std::process::ExitCode {
     cell_bus::actor::exit_code("hand", run())
 }
 
-fn run() -> anyhow::Result<()> {
-    const USAGE: &str = "usage: hand --config CELL.toml";
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let config = match args.iter().map(String::as_str).collect::<Vec<_>>()[..] {
-        ["--config", p] => PathBuf::from(p),
-        ["--help" | "-h"] => {
-            println!("{USAGE}: open the hand's port, identify its firmware and print the encoder and buttons");
-            return Ok(());
-        }
+const USAGE: &str = "usage: hand --config CELL.toml";
+
+/// The config path from the arguments (without the program name); `None`: `--help`.
+fn parse(args: &[String]) -> anyhow::Result<Option<PathBuf>> {
+    Ok(match args.iter().map(String::as_str).collect::<Vec<_>>()[..] {
+        ["--config", p] => Some(PathBuf::from(p)),
+        ["--help" | "-h"] => None,
         [] => anyhow::bail!("--config CELL.toml is required ({USAGE})"),
         ["--config"] => anyhow::bail!("--config needs a file ({USAGE})"),
         _ => anyhow::bail!("unexpected arguments {args:?} ({USAGE})"),
+    })
+}
+
+fn run() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(config) = parse(&args)? else {
+        println!("{USAGE}: open the hand's port, identify its firmware and print the encoder and buttons");
+        return Ok(());
     };
     let cfg = CellConfig::load(&config)?;
     let spec = HandFile::load(&cfg.hand.hand_file)?.to_spec()?;
@@ -53,4 +59,33 @@ fn run() -> anyhow::Result<()> {
     let (lo, hi) = drv.read_buttons()?;
     println!("encoder {enc} counts; buttons lo {lo:#06b} hi {hi:#06b}");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(a: &[&str]) -> Vec<String> {
+        a.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn the_config_is_required_and_anything_else_refused_with_the_usage() {
+        assert_eq!(
+            parse(&args(&["--config", "c.toml"])).unwrap(),
+            Some(PathBuf::from("c.toml"))
+        );
+        assert_eq!(parse(&args(&["--help"])).unwrap(), None);
+        assert_eq!(parse(&args(&["-h"])).unwrap(), None);
+        for (bad, says) in [
+            (&[][..], "--config CELL.toml is required"),
+            (&["--config"][..], "--config needs a file"),
+            (&["--config", "a", "b"][..], "unexpected arguments"),
+            (&["c.toml"][..], "unexpected arguments"),
+            (&["--port", "/dev/ttyUSB0"][..], "unexpected arguments"),
+        ] {
+            let e = parse(&args(bad)).unwrap_err().to_string();
+            assert!(e.contains(says) && e.contains(USAGE), "{bad:?}: {e}");
+        }
+    }
 }
