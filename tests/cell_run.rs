@@ -303,6 +303,26 @@ fn an_actor_hung_while_idle_is_found_by_its_missing_heartbeat() {
     assert_journal_lists(&state, "actor_hung");
 }
 
+/// `cellctl WHAT --state STATE` (estop, resume), which must succeed.
+fn operator(what: &str, state: &std::path::Path) {
+    let out = Command::new(common::cellctl())
+        .args([what, "--state"])
+        .arg(state)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "cellctl {what}: {out:?}");
+}
+
+/// The number of homings the journal at `state` records.
+fn homings(state: &std::path::Path) -> usize {
+    journal_store::ReadView::open(state)
+        .unwrap()
+        .records
+        .iter()
+        .filter(|r| matches!(r.event, shared::journal::Event::HomingStarted { .. }))
+        .count()
+}
+
 /// `cellctl estop` while the cell adjusts: the e-stop is journaled, the arm stops
 /// through its controller, the hand actor is killed (the firmware's watchdog stops the
 /// motor) and restarted, and no instruction starts until `cellctl resume`; then the job
@@ -313,14 +333,7 @@ fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
     let rig = common::rig(&["011_banana"], 25.0, 30.0);
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
-    let ctl = |what: &str| {
-        let out = Command::new(common::cellctl())
-            .args([what, "--state"])
-            .arg(&state)
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "cellctl {what}: {out:?}");
-    };
+    let ctl = |what: &str| operator(what, &state);
     // wait for the third instruction to begin, then e-stop
     until_steps_begun(&mut cell, 3, Duration::from_secs(300));
     ctl("estop");
@@ -371,12 +384,7 @@ fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
     // the hand was not lost: the step under way (an arm move halted inside, or a turn the
     // watchdog stopped) is measured where it stopped, so the only homing is the fresh
     // journal's
-    let homings = view
-        .records
-        .iter()
-        .filter(|r| matches!(r.event, shared::journal::Event::HomingStarted { .. }))
-        .count();
-    assert_eq!(homings, 1, "an e-stop lost the hand's configuration");
+    assert_eq!(homings(&state), 1, "an e-stop lost the hand's configuration");
 }
 
 /// `cellctl estop` as the arm begins a press (world and arm at time scale 5, so the
@@ -389,14 +397,7 @@ fn an_estop_inside_an_arm_move_is_measured_where_the_arm_stopped_and_the_job_com
     let rig = common::rig(&["011_banana"], 5.0, 60.0);
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
-    let ctl = |what: &str| {
-        let out = Command::new(common::cellctl())
-            .args([what, "--state"])
-            .arg(&state)
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "cellctl {what}: {out:?}");
-    };
+    let ctl = |what: &str| operator(what, &state);
     until_progress(&mut cell, Duration::from_secs(300), |_, w| {
         (w.starts_with("adjust step ") && w.contains("Press")).then_some(())
     });
@@ -417,13 +418,7 @@ fn an_estop_inside_an_arm_move_is_measured_where_the_arm_stopped_and_the_job_com
     assert!(st.success(), "cellctl run after the resume:\n{out}");
     let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert_eq!(jobs[&1].reconciled, 1, "{jobs:?}");
-    let view = journal_store::ReadView::open(&state).unwrap();
-    let homings = view
-        .records
-        .iter()
-        .filter(|r| matches!(r.event, shared::journal::Event::HomingStarted { .. }))
-        .count();
-    assert_eq!(homings, 1, "the e-stop lost the hand's configuration:\n{out}");
+    assert_eq!(homings(&state), 1, "the e-stop lost the hand's configuration:\n{out}");
 }
 
 /// Started by hand as their doc comments show, with a `--config` given relative to the

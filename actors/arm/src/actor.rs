@@ -602,11 +602,11 @@ mod tests {
 
     /// An e-stop inside any move of a press, a rotate or a release: the measurement
     /// (which moves nothing) gives the hand where the arm stopped, the angle a rotate
-    /// reached and which knob is pushed in; the procedure replanned from there (the
-    /// interrupted instruction again, or after a press that got in, the rest) ends where
-    /// the uninterrupted one does, and a knob left near its face is backed off first.
+    /// reached and which knob is pushed in, and the replan's first instruction runs from
+    /// there (a knob left near its face backed off first). The whole replan against the
+    /// simulated arm's physics: `tests/sim.rs`.
     #[test]
-    fn an_estop_inside_any_move_is_measured_and_the_rest_carried_out_from_there() {
+    fn an_estop_inside_any_move_is_measured_and_the_replan_starts_from_there() {
         let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
         let rot = Instruction::Rotate {
             finger: 2,
@@ -666,14 +666,15 @@ mod tests {
                         assert!((200.0..=240.0).contains(&th), "the rotate reached {th}");
                         assert_eq!(pressed, 2);
                     }
-                    // the rest, replanned from the measured state as the journal would
-                    let rest: Vec<Instruction> = match (pressed, which) {
-                        (0, 0) => episode.to_vec(),
-                        (0, _) => vec![], // released: only the rotate's angle may be short
-                        (_, _) if belief.theta_deg[2] != 200.0 => vec![rot, Instruction::Release { finger: 2 }],
-                        _ => vec![Instruction::Release { finger: 2 }],
+                    // the first instruction of the replan (the planner releases a finger
+                    // still held first; a press that did not get in is pressed again) runs
+                    // from where the arm stopped, a press backing a knob off its face first
+                    let next = match (pressed, which) {
+                        (0, 0) => Some(Instruction::Press { finger: 2 }),
+                        (0, _) => None,
+                        (j, _) => Some(Instruction::Release { finger: j as usize }),
                     };
-                    for (k, &next) in rest.iter().enumerate() {
+                    if let Some(next) = next {
                         seq += 1;
                         let r = a
                             .execute(&req(seq, exec_command::INSTRUCTION, next, &belief, pressed))
@@ -684,17 +685,11 @@ mod tests {
                             "{next:?} after {ins:?} stopped in move {m} at {t}: {}",
                             r.detail
                         );
-                        (belief, pressed) = (r.measured.to_config(), r.pressed);
-                        let first = a.record.last().filter(|_| k == 0).map(|r| r.plan.steps[0].kind.clone());
+                        let first = a.record.last().map(|r| r.plan.steps[0].kind.clone());
                         if let Some(crate::plan::StepKind::Move { label, .. }) = first {
                             backed_off += usize::from(label == crate::plan::Label::BackOff);
                         }
                     }
-                    assert_eq!(
-                        (pressed, belief.theta_deg[2]),
-                        (0, 200.0),
-                        "{ins:?} stopped in move {m} at {t}"
-                    );
                 }
             }
         }

@@ -66,6 +66,89 @@ fn planned(n: usize, start: &HandConfig, target: &HandConfig) -> Vec<Instruction
     try_planned(n, start, target).expect("the planner finds a procedure")
 }
 
+/// The draws of a random procedure in a random cell.
+#[derive(Debug, Clone)]
+struct Params {
+    n: usize,
+    ws: Vec<f64>,
+    wt: Vec<f64>,
+    ds: Vec<f64>,
+    dt: Vec<f64>,
+    alpha: f64,
+    dist: f64,
+    with_base: bool,
+    start_angle: f64,
+    start_r: f64,
+}
+
+prop_compose! {
+    fn params()(
+        n in 2usize..=4,
+        ws in prop::collection::vec(0.05f64..1.0, 4),
+        wt in prop::collection::vec(0.05f64..1.0, 4),
+        ds in prop::collection::vec(0.0f64..1.0, 4),
+        dt in prop::collection::vec(0.0f64..1.0, 4),
+        alpha in -180.0f64..180.0,
+        dist in 520.0f64..750.0,
+        with_base in any::<bool>(),
+        start_angle in -150.0f64..150.0,
+        start_r in 0.0f64..1.0,
+    ) -> Params {
+        Params { n, ws, wt, ds, dt, alpha, dist, with_base, start_angle, start_r }
+    }
+}
+
+/// A random procedure (start and target configurations, the planner's procedure between
+/// them) in a random cell (a wall at `dist` whose normal points at the base from
+/// `alpha`, with or without the base's box), and a start pose of the arm anywhere on the
+/// free side, often behind the base from the wall.
+struct Case {
+    spec: HandSpec,
+    start: HandConfig,
+    target: HandConfig,
+    procedure: Vec<Instruction>,
+    geom: CellGeometry,
+    pose: PoseMm,
+}
+
+/// The case `p` draws; `None` when the planner finds no procedure (its own limits).
+fn case(p: &Params) -> Option<Case> {
+    let (n, spec) = (p.n, hand(p.n));
+    let d = |u: &[f64]| {
+        (0..n)
+            .map(|k| {
+                let l = spec.limits(k);
+                l.lo_mm + u[k] * (l.hi_mm - l.lo_mm)
+            })
+            .collect::<Vec<_>>()
+    };
+    let start = HandConfig::new(angles(n, &p.ws), d(&p.ds));
+    let target = HandConfig::new(angles(n, &p.wt), d(&p.dt));
+    let procedure = try_planned(n, &start, &target)?;
+    let mut faces = vec![wall(p.alpha, p.dist)];
+    if p.with_base {
+        faces.extend(base_box());
+    }
+    let r = 300.0 + p.start_r * (p.dist - 530.0);
+    let (s, c) = (p.alpha + p.start_angle).to_radians().sin_cos();
+    Some(Case {
+        spec,
+        start,
+        target,
+        procedure,
+        geom: CellGeometry {
+            faces,
+            ..CellGeometry::default()
+        },
+        pose: PoseMm {
+            x_mm: r * c,
+            y_mm: r * s,
+            z_mm: 450.0,
+            yaw_deg: 0.0,
+        },
+    })
+}
+
 proptest! {
     // 24 cases by default; PROPTEST_CASES=N for a longer run
     #![proptest_config(ProptestConfig {
@@ -77,36 +160,12 @@ proptest! {
     /// pose and sweep clear, the pressed knob at the press depth, the rotation keeping
     /// it on the face, the hand at the procedure's configurations.
     #[test]
-    fn random_procedures_in_random_cells_validate(
-        n in 2usize..=4,
-        ws in prop::collection::vec(0.05f64..1.0, 4),
-        wt in prop::collection::vec(0.05f64..1.0, 4),
-        ds in prop::collection::vec(0.0f64..1.0, 4),
-        dt in prop::collection::vec(0.0f64..1.0, 4),
-        alpha in -180.0f64..180.0,
-        dist in 520.0f64..750.0,
-        with_base in any::<bool>(),
-        start_angle in -150.0f64..150.0,
-        start_r in 0.0f64..1.0,
-    ) {
-        let spec = hand(n);
-        let d = |u: &[f64]| (0..n).map(|k| { let l = spec.limits(k); l.lo_mm + u[k] * (l.hi_mm - l.lo_mm) }).collect::<Vec<_>>();
-        let start = HandConfig::new(angles(n, &ws), d(&ds));
-        let target = HandConfig::new(angles(n, &wt), d(&dt));
-        let procedure = try_planned(n, &start, &target);
-        prop_assume!(procedure.is_some(), "the planner found no procedure (its own limits)");
-        let procedure = procedure.unwrap();
-        let mut faces = vec![wall(alpha, dist)];
-        if with_base {
-            faces.extend(base_box());
-        }
-        let geom = CellGeometry { faces, ..CellGeometry::default() };
+    fn random_procedures_in_random_cells_validate(p in params()) {
+        let c = case(&p);
+        prop_assume!(c.is_some(), "the planner found no procedure (its own limits)");
+        let Case { spec, start, target, procedure, geom, pose } = c.unwrap();
         let arm = ArmSection::default();
         let cell = Cell { geom: &geom, arm: &arm, hand: &spec };
-        // the arm starts anywhere on the free side, often behind the base from the wall
-        let r = 300.0 + start_r * (dist - 530.0);
-        let (s, c) = (alpha + start_angle).to_radians().sin_cos();
-        let pose = PoseMm { x_mm: r * c, y_mm: r * s, z_mm: 450.0, yaw_deg: 0.0 };
         let plan = cell.plan_procedure(&pose, &start, &procedure, 10.0).unwrap();
         validate_plan(&cell, &plan, &procedure).unwrap();
         let (dd, dth) = plan.end_hand().max_difference(&target);
@@ -115,13 +174,6 @@ proptest! {
         let press_moves = plan.steps.iter().filter(|s| matches!(s.kind, StepKind::Move { label: arm::plan::Label::Press, .. })).count();
         prop_assert_eq!(presses, press_moves);
     }
-}
-
-proptest! {
-    #![proptest_config(ProptestConfig {
-        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(24),
-        ..ProptestConfig::default()
-    })]
 
     /// A procedure's plan halted anywhere inside one of its moves (an e-stop): the pose
     /// is located on the plan ([`arm::locate`]) with the hand's state there, and the rest
@@ -130,36 +182,15 @@ proptest! {
     /// rotate planned again from there reaches its angle.
     #[test]
     fn a_plan_halted_inside_any_move_is_replanned_from_there_and_validates(
-        n in 2usize..=4,
-        ws in prop::collection::vec(0.05f64..1.0, 4),
-        wt in prop::collection::vec(0.05f64..1.0, 4),
-        ds in prop::collection::vec(0.0f64..1.0, 4),
-        dt in prop::collection::vec(0.0f64..1.0, 4),
-        alpha in -180.0f64..180.0,
-        dist in 520.0f64..750.0,
-        with_base in any::<bool>(),
-        start_angle in -150.0f64..150.0,
-        start_r in 0.0f64..1.0,
+        p in params(),
         pick in 0.0f64..1.0,
         t in 0.02f64..0.98,
     ) {
-        let spec = hand(n);
-        let d = |u: &[f64]| (0..n).map(|k| { let l = spec.limits(k); l.lo_mm + u[k] * (l.hi_mm - l.lo_mm) }).collect::<Vec<_>>();
-        let start = HandConfig::new(angles(n, &ws), d(&ds));
-        let target = HandConfig::new(angles(n, &wt), d(&dt));
-        let procedure = try_planned(n, &start, &target);
-        prop_assume!(procedure.is_some(), "the planner found no procedure (its own limits)");
-        let procedure = procedure.unwrap();
-        let mut faces = vec![wall(alpha, dist)];
-        if with_base {
-            faces.extend(base_box());
-        }
-        let geom = CellGeometry { faces, ..CellGeometry::default() };
+        let c = case(&p);
+        prop_assume!(c.is_some(), "the planner found no procedure (its own limits)");
+        let Case { spec, start, target, procedure, geom, pose } = c.unwrap();
         let arm = ArmSection::default();
         let cell = Cell { geom: &geom, arm: &arm, hand: &spec };
-        let r = 300.0 + start_r * (dist - 530.0);
-        let (s, c) = (alpha + start_angle).to_radians().sin_cos();
-        let pose = PoseMm { x_mm: r * c, y_mm: r * s, z_mm: 450.0, yaw_deg: 0.0 };
         let plan = cell.plan_procedure(&pose, &start, &procedure, 10.0).unwrap();
         let moves: Vec<usize> = (0..plan.steps.len()).filter(|&i| matches!(plan.steps[i].kind, StepKind::Move { .. })).collect();
         prop_assume!(!moves.is_empty(), "a procedure of motor turns only");

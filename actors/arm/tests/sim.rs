@@ -383,6 +383,19 @@ fn a_time_scale_out_of_range_is_refused_naming_it() {
     }
 }
 
+/// The arm actor on the world's simulated arm, its record beside the sequence file.
+fn arm_actor(w: &World, driver: TcpDriver, estop: cell_bus::actor::EstopLatch) -> arm::actor::ArmActor<TcpDriver> {
+    arm::actor::ArmActor {
+        geom: w.geom.clone(),
+        arm: w.arm,
+        hand: w.spec.clone(),
+        motor_mm_s: 10.0,
+        driver,
+        record: arm::actor::RecordFile(w.seq_file.with_extension("record.json")),
+        estop,
+    }
+}
+
 /// An e-stop (the controller's `stop`, as `arm-actor` sends it on SIGUSR1) at several
 /// moments of a press, a rotate and a release carried out by the arm actor through the
 /// simulated arm: the measurement afterwards moves nothing and gives the world's hand as
@@ -390,7 +403,6 @@ fn a_time_scale_out_of_range_is_refused_naming_it() {
 /// from there as the journal would ends at its target.
 #[test]
 fn an_estop_inside_a_move_is_measured_as_the_world_has_it_and_the_episode_completes() {
-    use arm::actor::{ArmActor, RecordFile};
     use cell_bus::messages::{ConfigMsg, ExecuteRequest, exec_command, exec_status};
     let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
     let rot = Instruction::Rotate {
@@ -402,6 +414,7 @@ fn an_estop_inside_a_move_is_measured_as_the_world_has_it_and_the_episode_comple
         rot,
         Instruction::Release { finger: 2 },
     ];
+    let target = HandConfig::new(vec![0.0, 120.0, 200.0], start.d_mm.clone());
     let mut cut = 0;
     for which in 0..episode.len() {
         for delay_ms in [20, 80, 250] {
@@ -409,15 +422,7 @@ fn an_estop_inside_a_move_is_measured_as_the_world_has_it_and_the_episode_comple
             let driver = TcpDriver::connect(&w.sim.addr().to_string(), &w.geom, &w.seq_file).unwrap();
             let stopper = driver.stopper();
             let estop = cell_bus::actor::EstopLatch::default();
-            let mut actor = ArmActor {
-                geom: w.geom.clone(),
-                arm: w.arm,
-                hand: w.spec.clone(),
-                motor_mm_s: 10.0,
-                driver,
-                record: RecordFile(w.seq_file.with_extension("record.json")),
-                estop: estop.clone(),
-            };
+            let mut actor = arm_actor(&w, driver, estop.clone());
             let req = |seq: u64, command: u32, ins: Instruction, q: &HandConfig, pressed: u32| {
                 ExecuteRequest {
                     seq,
@@ -488,17 +493,22 @@ fn an_estop_inside_a_move_is_measured_as_the_world_has_it_and_the_episode_comple
             } else {
                 (q, pressed) = (a.measured.to_config(), a.pressed);
             }
-            // the rest, as the journal replans it from the measured state
-            let mut rest = Vec::new();
-            if pressed == 0 && which == 0 {
-                rest.push(episode[0]);
-            }
-            if pressed != 0 || which == 0 {
-                if q.theta_deg[2] != 200.0 || which == 0 {
-                    rest.push(rot);
-                }
-                rest.push(Instruction::Release { finger: 2 });
-            }
+            // the rest, as the journal has it replanned from the measured state
+            let replan = planner::actor::answer(
+                &w.spec,
+                &planner::PlanOptions::default(),
+                &cell_bus::messages::PlanRequest {
+                    method: cell_bus::messages::method::PAPER,
+                    pressed,
+                    start: ConfigMsg::try_from(&q).unwrap(),
+                    target: ConfigMsg::try_from(&target).unwrap(),
+                    ..Default::default()
+                },
+            );
+            assert_eq!(replan.status, cell_bus::messages::plan_status::OK, "{}", replan.error);
+            // the extensions are the target's: the replan turns no motor
+            let rest = replan.to_instructions().unwrap();
+            assert!(!rest.iter().any(|i| matches!(i, Instruction::Turn { .. })), "{rest:?}");
             for ins in rest {
                 seq += 1;
                 let a = actor
@@ -514,7 +524,8 @@ fn an_estop_inside_a_move_is_measured_as_the_world_has_it_and_the_episode_comple
             }
             let (truth, held) = w.hand.lock().unwrap().truth();
             assert_eq!((held, pressed), (None, 0));
-            assert_eq!(truth.theta_deg[2], 200.0);
+            let (dd, dt) = truth.max_difference(&target);
+            assert!(dd < 1e-9 && dt < 1e-6, "the world {truth:?}, the target {target:?}");
             let (dd, dt) = q.max_difference(&truth);
             assert!(dd < 1e-9 && dt < 1e-6, "believed {q:?}, the world {truth:?}");
         }
@@ -527,7 +538,6 @@ fn an_estop_inside_a_move_is_measured_as_the_world_has_it_and_the_episode_comple
 /// knob squarely at a face at a move's start, carries it out.
 #[test]
 fn a_press_from_a_knob_touching_its_face_backs_off_first() {
-    use arm::actor::{ArmActor, RecordFile};
     use arm::plan::{Label, StepKind};
     use cell_bus::messages::{ConfigMsg, ExecuteRequest, exec_command, exec_status};
     let start = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
@@ -550,15 +560,7 @@ fn a_press_from_a_knob_touching_its_face_backs_off_first() {
         }
     }
     assert_eq!(w.hand.lock().unwrap().truth().1, None, "touching, not pressed");
-    let mut actor = ArmActor {
-        geom: w.geom.clone(),
-        arm: w.arm,
-        hand: w.spec.clone(),
-        motor_mm_s: 10.0,
-        driver,
-        record: RecordFile(w.seq_file.with_extension("record.json")),
-        estop: cell_bus::actor::EstopLatch::default(),
-    };
+    let mut actor = arm_actor(&w, driver, cell_bus::actor::EstopLatch::default());
     let a = actor
         .execute(&ExecuteRequest {
             seq: 1,
