@@ -13,6 +13,10 @@
 //! [`locate`] takes the latest place along the path within `tol` in every coordinate:
 //! after step `i` (its pose), inside move `i` at a fraction `t` (the least-squares
 //! `t = (p − a)·(b − a) / |b − a|²`, then every coordinate checked), or at the start.
+//! The path of one instruction's plan (what the arm actor records) never passes the same
+//! pose twice: a press goes in along the face's normal, a release comes out. A whole
+//! episode's plan does (the release retraces the contact move when no rotate turned the
+//! wrist between), so it is located one instruction at a time.
 //!
 //! # The hand inside a move
 //! An arm move changes no extension. It changes an angle only while a knob is held (a
