@@ -108,10 +108,8 @@ struct Halting<'a, D> {
 
 impl<D: ArmDriver> ArmDriver for Halting<'_, D> {
     fn move_to(&mut self, pose: &PoseMm, speed: crate::motion::Speed) -> Result<crate::driver::Reached, DriverError> {
-        if self.estop.halts(self.sent_ns) {
-            return Err(DriverError::Halted);
-        }
-        self.driver.move_to(pose, speed)
+        let (estop, sent_ns) = (self.estop, self.sent_ns);
+        self.driver.move_unless(pose, speed, &|| estop.halts(sent_ns))
     }
     fn pose(&mut self) -> Result<PoseMm, DriverError> {
         self.driver.pose()
@@ -130,17 +128,9 @@ fn finish(mut a: ExecuteAck, q: &HandConfig, pressed: Option<usize>) -> ExecuteA
     a
 }
 
-/// The status of an execution that failed: halted when the e-stop's latch kept a move
-/// from starting, a fault otherwise.
-fn failed(e: &crate::execute::ExecError) -> u32 {
-    match e {
-        crate::execute::ExecError::Driver {
-            source: DriverError::Halted,
-            ..
-        } => exec_status::HALTED,
-        _ => exec_status::FAULT,
-    }
-}
+/// How long [`ArmActor`] waits for a move it did not send (a crashed predecessor's, which
+/// the controller finishes) to end before it reads the pose, seconds.
+pub const SETTLE_S: f64 = 120.0;
 
 fn fail(mut a: ExecuteAck, status: u32, why: String) -> ExecuteAck {
     a.status = status;
@@ -154,6 +144,33 @@ impl<D: ArmDriver> ArmActor<D> {
             geom: &self.geom,
             arm: &self.arm,
             hand: &self.hand,
+        }
+    }
+
+    /// The arm's pose once no move runs: after a crash the controller finishes the move
+    /// the dead actor began, and a pose read inside it would be taken for where it stopped.
+    fn settled_pose(&mut self) -> Result<PoseMm, String> {
+        let t0 = std::time::Instant::now();
+        loop {
+            let (pose, moving) = self.driver.pose_moving().map_err(|e| e.to_string())?;
+            if !moving {
+                return Ok(pose);
+            }
+            if t0.elapsed().as_secs_f64() > SETTLE_S {
+                return Err(format!("the arm is still moving after {SETTLE_S} s, at {pose:?}"));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+    }
+
+    /// The status of a request whose execution failed: halted when an e-stop came after
+    /// it was sent (its move cut short by the controller's stop, or the next one kept from
+    /// starting), a fault otherwise.
+    fn failed(&self, req: &ExecuteRequest) -> u32 {
+        if self.estop.halts(req.sent_ns) {
+            exec_status::HALTED
+        } else {
+            exec_status::FAULT
         }
     }
 
@@ -207,9 +224,9 @@ impl<D: ArmDriver> ArmActor<D> {
             Ok(i) => i,
             Err(e) => return fail(ack, exec_status::REFUSED, e.to_string()),
         };
-        let pose = match self.driver.pose() {
+        let pose = match self.settled_pose() {
             Ok(p) => p,
-            Err(e) => return fail(ack, exec_status::FAULT, e.to_string()),
+            Err(e) => return fail(ack, exec_status::FAULT, e),
         };
         let plan = match (ins, pressed) {
             (Instruction::Press { .. }, None) => self.cell().plan_procedure(&pose, &q, &[ins], self.motor_mm_s),
@@ -244,7 +261,7 @@ impl<D: ArmDriver> ArmActor<D> {
                 let last = plan.steps.last();
                 finish(ack, plan.end_hand(), last.map_or(pressed, |s| s.pressed))
             }
-            Err(e) => fail(ack, failed(&e), e.to_string()),
+            Err(e) => fail(ack, self.failed(req), e.to_string()),
         }
     }
 
@@ -264,9 +281,9 @@ impl<D: ArmDriver> ArmActor<D> {
             grasp_phase::RETREAT => &[S::Retreat],
             p => return fail(ack, exec_status::REFUSED, format!("grasp phase {p} is the hand's")),
         };
-        let pose = match self.driver.pose() {
+        let pose = match self.settled_pose() {
             Ok(p) => p,
-            Err(e) => return fail(ack, exec_status::FAULT, e.to_string()),
+            Err(e) => return fail(ack, exec_status::FAULT, e),
         };
         let centre_yaw = [g.centre_mm[0], g.centre_mm[1], g.yaw_deg];
         let plan = match self.record.grasp(req.job, centre_yaw) {
@@ -366,7 +383,7 @@ impl<D: ArmDriver> ArmActor<D> {
                 ));
                 a
             }
-            Err(e) => fail(ack, failed(&e), e.to_string()),
+            Err(e) => fail(ack, self.failed(req), e.to_string()),
         }
     }
 
@@ -378,9 +395,9 @@ impl<D: ArmDriver> ArmActor<D> {
         q: &HandConfig,
         pressed: Option<usize>,
     ) -> ExecuteAck {
-        let pose = match self.driver.pose() {
+        let pose = match self.settled_pose() {
             Ok(p) => p,
-            Err(e) => return fail(ack, exec_status::FAULT, e.to_string()),
+            Err(e) => return fail(ack, exec_status::FAULT, e),
         };
         let Some(r) = self.record.last().filter(|r| r.seq == req.seq) else {
             ack.detail = text("not executed (no motion planned for it)");
@@ -427,6 +444,8 @@ mod tests {
         stop_in: Option<(usize, f64)>,
         /// An e-stop arrives after this many moves (between two moves).
         trip_after: Option<(usize, EstopLatch)>,
+        /// A move a crashed predecessor began, still running for this many pose reads.
+        finishing: Option<(PoseMm, usize)>,
     }
 
     impl ArmDriver for Obedient {
@@ -438,13 +457,7 @@ mod tests {
                 });
             }
             if let Some((m, t)) = self.stop_in.filter(|&(m, _)| m == self.moves) {
-                let a = self.pose;
-                self.pose = PoseMm {
-                    x_mm: a.x_mm + t * (pose.x_mm - a.x_mm),
-                    y_mm: a.y_mm + t * (pose.y_mm - a.y_mm),
-                    z_mm: a.z_mm + t * (pose.z_mm - a.z_mm),
-                    yaw_deg: a.yaw_deg + t * (pose.yaw_deg - a.yaw_deg),
-                };
+                self.pose = crate::locate::lerp(&self.pose, pose, t);
                 self.stop_in = None;
                 self.moves = m + 1;
                 return Ok(Reached {
@@ -472,6 +485,19 @@ mod tests {
         fn stop(&mut self) -> Result<PoseMm, DriverError> {
             Ok(self.pose)
         }
+        fn pose_moving(&mut self) -> Result<(PoseMm, bool), DriverError> {
+            match self.finishing.take() {
+                Some((to, reads)) if reads > 0 => {
+                    self.finishing = Some((to, reads - 1));
+                    Ok((self.pose, true))
+                }
+                Some((to, _)) => {
+                    self.pose = to;
+                    Ok((to, false))
+                }
+                None => Ok((self.pose, false)),
+            }
+        }
     }
 
     fn actor(dir: &std::path::Path, cut_after: Option<usize>) -> ArmActor<Obedient> {
@@ -483,6 +509,7 @@ mod tests {
                 cut_after,
                 stop_in: None,
                 trip_after: None,
+                finishing: None,
             },
             geom,
             arm: ArmSection::default(),
@@ -589,6 +616,11 @@ mod tests {
             assert_eq!(m.measured.to_config(), q);
             assert_eq!(a.driver.moves, 1, "a measurement moves nothing");
         }
+        // the controller still finishing the dead actor's second move: measured once it ends
+        let rec = a.record.last().unwrap();
+        a.driver.finishing = Some((rec.plan.steps[1].pose, 3));
+        let m = a.execute(&req(7, exec_command::MEASURE, press, &q, 0)).unwrap();
+        assert_eq!(m.detail.to_string(), "not executed: stopped after move 2 of 4");
         // the replan's press, planned from there, is carried out
         let p = a.execute(&req(8, exec_command::INSTRUCTION, press, &q, 0)).unwrap();
         assert_eq!((p.status, p.pressed), (exec_status::DONE, 1), "{}", p.detail);
@@ -698,31 +730,77 @@ mod tests {
 
     /// A grasp phase halted inside any of its moves (an e-stop) and sent again goes on
     /// from where the arm stopped and ends at the phase's last pose.
-    #[test]
-    fn a_grasp_phase_halted_inside_a_move_resumes_from_there() {
+    /// The approach of a grasp of a 60 mm square at (500, 0), the hand at `q`.
+    fn approach(seq: u64, command: u32, q: &HandConfig) -> ExecuteRequest {
         use cell_bus::messages::{GraspMsg, grasp_phase};
         use iceoryx2_bb_container::vector::Vector;
-        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
         let mut g = GraspMsg {
             phase: grasp_phase::APPROACH,
             centre_mm: [500.0, 0.0],
             yaw_deg: 10.0,
             object_height_mm: 80.0,
             close_mm: 10.0,
-            target: ConfigMsg::try_from(&q).unwrap(),
+            target: ConfigMsg::try_from(q).unwrap(),
             ..GraspMsg::default()
         };
         for v in [[470.0, -30.0], [530.0, -30.0], [530.0, 30.0], [470.0, 30.0]] {
             assert!(g.outline_mm.push(v).is_ok());
         }
-        let grasp = |command| ExecuteRequest {
-            seq: 5,
+        ExecuteRequest {
+            seq,
             job: 1,
             command,
-            believed: ConfigMsg::try_from(&q).unwrap(),
-            grasp: g.clone(),
+            believed: ConfigMsg::try_from(q).unwrap(),
+            grasp: g,
             ..ExecuteRequest::default()
-        };
+        }
+    }
+
+    /// The last release of a procedure halted inside its release move leaves the knob
+    /// near its face with nothing pressed, and the replan is empty: the grasp's approach
+    /// backs the knob straight off first.
+    #[test]
+    fn a_grasp_after_a_release_halted_near_the_face_backs_off_first() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut a = actor(dir.path(), None);
+        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let p = a
+            .execute(&req(
+                1,
+                exec_command::INSTRUCTION,
+                Instruction::Press { finger: 2 },
+                &q,
+                0,
+            ))
+            .unwrap();
+        assert_eq!(p.status, exec_status::DONE, "{}", p.detail);
+        let release = Instruction::Release { finger: 2 };
+        a.driver.stop_in = Some((a.driver.moves, 0.3));
+        let r = a.execute(&req(2, exec_command::INSTRUCTION, release, &q, 2)).unwrap();
+        assert_eq!(r.status, exec_status::FAULT, "{}", r.detail);
+        let m = a.execute(&req(2, exec_command::MEASURE, release, &q, 2)).unwrap();
+        assert_eq!((m.status, m.pressed), (exec_status::DONE, 0), "{}", m.detail);
+        assert!(m.detail.to_string().contains("% into move 1 of"), "{}", m.detail);
+        let g = a.execute(&approach(3, exec_command::GRASP, &q)).unwrap();
+        assert_eq!(g.status, exec_status::DONE, "{}", g.detail);
+        let plan = a.record.grasp(1, [500.0, 0.0, 10.0]).unwrap().plan;
+        assert!(
+            matches!(
+                plan.steps[0].kind,
+                crate::plan::StepKind::Move {
+                    label: crate::plan::Label::BackOff,
+                    ..
+                }
+            ),
+            "{:?}",
+            plan.steps[0].kind
+        );
+    }
+
+    #[test]
+    fn a_grasp_phase_halted_inside_a_move_resumes_from_there() {
+        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let grasp = |command| approach(5, command, &q);
         // uninterrupted: where the approach ends
         let dir = tempfile::tempdir().unwrap();
         let mut a = actor(dir.path(), None);

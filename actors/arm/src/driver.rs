@@ -26,6 +26,22 @@ pub trait ArmDriver {
     fn pose(&mut self) -> Result<PoseMm, DriverError>;
     /// Stop where it is; the pose (table frame).
     fn stop(&mut self) -> Result<PoseMm, DriverError>;
+    /// The current pose and whether a move is running (one a crashed predecessor began,
+    /// which the controller finishes). A controller that cannot tell says `false`.
+    fn pose_moving(&mut self) -> Result<(PoseMm, bool), DriverError> {
+        Ok((self.pose()?, false))
+    }
+    /// [`ArmDriver::move_to`], unless `halted()` says no (then [`DriverError::Halted`]
+    /// and nothing is sent). A driver that numbers its requests decides and numbers the
+    /// move in one step, so that a `stop` sent from another thread after `halted()` turned
+    /// true carries a higher number than any move it let through: the controller then
+    /// cuts that move, or refuses it as stale if the stop came first.
+    fn move_unless(&mut self, pose: &PoseMm, speed: Speed, halted: &dyn Fn() -> bool) -> Result<Reached, DriverError> {
+        if halted() {
+            return Err(DriverError::Halted);
+        }
+        self.move_to(pose, speed)
+    }
 }
 
 /// The end of a move.
@@ -214,7 +230,19 @@ impl TcpDriver {
     /// Send `cmd` with a fresh sequence number; on a broken connection reconnect once
     /// and resend the same line (the controller replays its reply if it had it).
     fn request(&mut self, cmd: Command) -> Result<Reply, DriverError> {
-        let seq = self.seq.lock().expect("seq store").next(0)?;
+        self.request_unless(cmd, &|| false)
+    }
+
+    /// [`TcpDriver::request`], unless `halted()` says no when its number is taken (under
+    /// the store's lock, which [`Stopper::stop`] takes too).
+    fn request_unless(&mut self, cmd: Command, halted: &dyn Fn() -> bool) -> Result<Reply, DriverError> {
+        let seq = {
+            let mut store = self.seq.lock().expect("seq store");
+            if halted() {
+                return Err(DriverError::Halted);
+            }
+            store.next(0)?
+        };
         let timeout = if matches!(cmd, Command::Move { .. }) {
             self.move_timeout
         } else {
@@ -312,13 +340,7 @@ impl Stopper {
 
 impl ArmDriver for TcpDriver {
     fn move_to(&mut self, pose: &PoseMm, speed: Speed) -> Result<Reached, DriverError> {
-        let base = workspace::to_base(&self.geom, pose);
-        let r = self.request(Command::Move { pose: base, speed })?;
-        Ok(Reached {
-            pose: self.table_pose(&r, r.seq)?,
-            duration_s: r.duration_s.unwrap_or(0.0),
-            stopped: r.stopped,
-        })
+        self.move_unless(pose, speed, &|| false)
     }
 
     fn pose(&mut self) -> Result<PoseMm, DriverError> {
@@ -329,6 +351,21 @@ impl ArmDriver for TcpDriver {
     fn stop(&mut self) -> Result<PoseMm, DriverError> {
         let r = self.request(Command::Stop {})?;
         self.table_pose(&r, r.seq)
+    }
+
+    fn pose_moving(&mut self) -> Result<(PoseMm, bool), DriverError> {
+        let r = self.request(Command::Pose {})?;
+        Ok((self.table_pose(&r, r.seq)?, r.moving))
+    }
+
+    fn move_unless(&mut self, pose: &PoseMm, speed: Speed, halted: &dyn Fn() -> bool) -> Result<Reached, DriverError> {
+        let base = workspace::to_base(&self.geom, pose);
+        let r = self.request_unless(Command::Move { pose: base, speed }, halted)?;
+        Ok(Reached {
+            pose: self.table_pose(&r, r.seq)?,
+            duration_s: r.duration_s.unwrap_or(0.0),
+            stopped: r.stopped,
+        })
     }
 }
 

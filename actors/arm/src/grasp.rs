@@ -179,13 +179,17 @@ impl Cell<'_> {
                 .map_err(err(step))
         };
         // from wherever the adjustment left the arm (a face's standoff, low beside the
-        // walls), straight up to the rest pose's height first: the transit across then
+        // walls; or a knob still near its face, a release halted by an e-stop: backed off
+        // first), straight up to the rest pose's height first: the transit across then
         // clears the walls and the base
+        self.push_back_off(&mut st, &mut out, None, Some(GraspStep::Approach))
+            .map_err(err(GraspStep::Approach))?;
+        let off = st.pose;
         let up = PoseMm {
-            z_mm: from.z_mm.max(self.geom.photo_pose.z_mm),
-            ..*from
+            z_mm: off.z_mm.max(self.geom.photo_pose.z_mm),
+            ..off
         };
-        if up.z_mm > from.z_mm + 1e-9 {
+        if up.z_mm > off.z_mm + 1e-9 {
             travel(&mut st, &mut out, up, GraspStep::Approach)?;
         }
         self.push_transit(&mut st, &mut out, at(z_above), None, Some(GraspStep::Approach))

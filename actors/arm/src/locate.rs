@@ -13,10 +13,12 @@
 //! [`locate`] takes the latest place along the path within `tol` in every coordinate:
 //! after step `i` (its pose), inside move `i` at a fraction `t` (the least-squares
 //! `t = (p − a)·(b − a) / |b − a|²`, then every coordinate checked), or at the start.
-//! The path of one instruction's plan (what the arm actor records) never passes the same
-//! pose twice: a press goes in along the face's normal, a release comes out. A whole
-//! episode's plan does (the release retraces the contact move when no rotate turned the
-//! wrist between), so it is located one instruction at a time.
+//! A path may pass the same pose twice: a whole episode's release retraces its contact
+//! move when no rotate turned the wrist between, and a press that starts by backing a
+//! knob off its face comes back along the same line. The state at such a pose is the same
+//! either way (nothing pressed, the same angles), only the move reported may be the later
+//! one; the arm actor locates one instruction's plan at a time, where a press cannot
+//! retrace a release.
 //!
 //! # The hand inside a move
 //! An arm move changes no extension. It changes an angle only while a knob is held (a
@@ -77,6 +79,17 @@ impl Located {
             Place::After(i) => i + 1,
             Place::Inside { step, .. } => step,
         }
+    }
+}
+
+/// The pose a fraction `t` of the way along the straight move from `a` to `b`, height and
+/// yaw interpolated with the position (the protocol's moves).
+pub fn lerp(a: &PoseMm, b: &PoseMm, t: f64) -> PoseMm {
+    PoseMm {
+        x_mm: a.x_mm + t * (b.x_mm - a.x_mm),
+        y_mm: a.y_mm + t * (b.y_mm - a.y_mm),
+        z_mm: a.z_mm + t * (b.z_mm - a.z_mm),
+        yaw_deg: a.yaw_deg + t * (b.yaw_deg - a.yaw_deg),
     }
 }
 
@@ -239,12 +252,7 @@ mod tests {
                 (&plan.steps[i - 1].hand, plan.steps[i - 1].pressed)
             };
             for t in [0.1, 0.5, 0.9] {
-                let p = PoseMm {
-                    x_mm: a.x_mm + t * (s.pose.x_mm - a.x_mm),
-                    y_mm: a.y_mm + t * (s.pose.y_mm - a.y_mm),
-                    z_mm: a.z_mm + t * (s.pose.z_mm - a.z_mm),
-                    yaw_deg: a.yaw_deg + t * (s.pose.yaw_deg - a.yaw_deg),
-                };
+                let p = lerp(&a, &s.pose, t);
                 let l = locate(&cell, &plan, None, &p, tol).unwrap();
                 let Place::Inside { step, fraction } = l.place else {
                     panic!("{label:?} at {t}: {:?}", l.place)

@@ -18,24 +18,27 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 fn run() -> Result<()> {
-    // the e-stop signal, blocked before any thread starts; its thread gets the latch and
-    // the controller's stopper once they exist (a signal before that stops nothing yet)
-    let (estop_thread, work) = std::sync::mpsc::channel::<(EstopLatch, Stopper)>();
-    let mut armed: Option<(EstopLatch, Stopper)> = None;
+    // The e-stop signal, blocked before any thread starts. Its thread trips the latch at
+    // once (no move of a request sent before now starts), then sends the controller's
+    // `stop` on a connection of its own (the move running ends short), once the
+    // controller has been identified; a signal before that is stopped right after.
+    let estop = EstopLatch::from_env().map_err(|e| anyhow!(e))?;
+    let latch = estop.clone();
+    let (give_stopper, stopper_given) = std::sync::mpsc::channel::<Stopper>();
+    let mut stopper: Option<Stopper> = None;
     cell_bus::actor::on_signal(cell_bus::actor::ARM_ESTOP_SIGNAL, move || {
-        if let Ok(w) = work.try_recv() {
-            armed = Some(w);
-        }
-        let Some((latch, stopper)) = &armed else {
-            eprintln!("arm-actor: e-stop before the controller was identified: nothing moves yet");
-            return;
-        };
         latch.trip();
-        match stopper.stop() {
-            Ok(()) => eprintln!("arm-actor: e-stop: the arm controller stopped"),
-            Err(e) => eprintln!("arm-actor: e-stop: {e}"),
+        if stopper.is_none() {
+            stopper = stopper_given.try_recv().ok();
         }
-    })?;
+        match stopper.as_ref().map(Stopper::stop) {
+            Some(Ok(())) => eprintln!("arm-actor: e-stop: the arm controller stopped"),
+            Some(Err(e)) => eprintln!("arm-actor: e-stop: {e}"),
+            None => eprintln!("arm-actor: e-stop while identifying the controller: latched, stopped once identified"),
+        }
+    })
+    .map_err(|e| anyhow!(e))?;
+    let tripped_before = estop.last_ns();
     let Some(args) = ActorArgs::parse_with(
         "arm-actor",
         "arm",
@@ -62,16 +65,17 @@ fn run() -> Result<()> {
     }
     let driver = TcpDriver::connect(addr, &cell.cell_geometry, &seq_file)
         .with_context(|| format!("identifying the arm controller at {addr}"))?;
-    // E-stop (`cellctl estop` → the cell → `ARM_ESTOP_SIGNAL`): first the latch (no
-    // further move of a request sent before now starts), then the controller's `stop` on
-    // a connection of its own (the move running ends short) while the main thread waits
-    // for that move. The signal was blocked first thing in `main`: no thread misses it.
     let stopper = driver.stopper();
-    let estop = EstopLatch::from_env().map_err(|e| anyhow!(e))?;
-    let latch = estop.clone();
-    estop_thread
-        .send((latch, stopper))
-        .expect("the e-stop thread waits for its work");
+    give_stopper
+        .send(stopper.clone())
+        .expect("the e-stop thread lives as long as the process");
+    if estop.last_ns() > tripped_before {
+        // an e-stop came while the controller was being identified
+        match stopper.stop() {
+            Ok(()) => eprintln!("arm-actor: e-stop: the arm controller stopped"),
+            Err(e) => eprintln!("arm-actor: e-stop: {e}"),
+        }
+    }
     let mut actor = ArmActor {
         geom: cell.cell_geometry.clone(),
         arm: cell.arm,

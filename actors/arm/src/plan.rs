@@ -433,7 +433,7 @@ impl<'a> Cell<'a> {
         };
         let mut out = Vec::new();
         if !procedure.is_empty() {
-            self.push_back_off(&mut st, &mut out, Some(0))
+            self.push_back_off(&mut st, &mut out, Some(0), None)
                 .map_err(|reason| PlanError::Blocked {
                     what: "backing a knob off its face".into(),
                     reason,
@@ -651,7 +651,7 @@ impl<'a> Cell<'a> {
     /// With nothing held, back the knob nearest a press face straight off it when it is
     /// closer than `approach_mm` (see the module doc). A knob meets a face squarely when
     /// its axis `u` is along the inward normal (`-u·n > 0.9999`) and meets the face inside
-    /// its segment, at the knob's heights; its tip's gap is then `c·n / (-u·n) - knob_mm`
+    /// its segment, the knob within the face's heights; its tip's gap is then `c·n / (-u·n) - knob_mm`
     /// (negative: pushed in), with `c·n` the centre's distance from the face's line. The
     /// centre moves by `(knob_mm + approach_mm - c·n) n`, yaw and height kept.
     pub(crate) fn push_back_off(
@@ -659,6 +659,7 @@ impl<'a> Cell<'a> {
         st: &mut State,
         out: &mut Vec<Step>,
         instruction: Option<usize>,
+        grasp: Option<GraspStep>,
     ) -> Result<(), String> {
         if st.pressed.is_some() {
             return Ok(());
@@ -668,8 +669,8 @@ impl<'a> Cell<'a> {
         let mut nearest: Option<(f64, usize, usize, f64)> = None; // (gap, digit, face, c·n)
         for (fi, f) in self.geom.faces.iter().enumerate() {
             let kz = [st.pose.z_mm - g.knob_radius_mm, st.pose.z_mm + g.knob_radius_mm];
-            if !f.press || kz[1] <= f.z_mm[0] || kz[0] >= f.z_mm[1] {
-                continue;
+            if !f.press || kz[0] < f.z_mm[0] || kz[1] > f.z_mm[1] {
+                continue; // a knob meets a press face only within its heights
             }
             let (t, n, len) = self.face_frame(fi);
             let dist_c = (c[0] - f.from_mm[0]) * n[0] + (c[1] - f.from_mm[1]) * n[1];
@@ -710,7 +711,7 @@ impl<'a> Cell<'a> {
             Some((k, fi)),
             None,
             instruction,
-            None,
+            grasp,
         )
     }
 

@@ -10,7 +10,7 @@
 //! ([`crate::validate::knob_depths`]): a finger knob pushed in by the press depth is
 //! pressed ([`HandContact::press`]); the pressed knob no longer pushed in is released;
 //! a knob may touch a face when it is held, or squarely at it at the move's end (a
-//! contact) or start (backing off);
+//! contact) or at its start when the move goes straight off the face (backing off);
 //! a wrist turn with the centre fixed while a knob is held turns the body about the
 //! held finger ([`HandContact::turn_body`]), which may stop against a neighbour.
 
@@ -18,7 +18,7 @@ use crate::collision::{self, Sweep};
 use crate::motion::{self, Speed};
 use crate::plan::Cell;
 use crate::protocol::{Command, Reply, Request};
-use crate::validate::{DEPTH_TOL_MM, knob_depths};
+use crate::validate::{DEPTH_TOL_MM, face_normal, knob_depths};
 use crate::workspace;
 use shared::{ArmSection, CellGeometry, HandConfig, HandSpec, PoseMm};
 use std::collections::VecDeque;
@@ -430,18 +430,28 @@ fn execute_move(s: &Shared, to: &PoseMm, speed: Speed) -> Result<(f64, bool), St
     let fixed_centre =
         (to.x_mm - from.x_mm).abs() < 1e-6 && (to.y_mm - from.y_mm).abs() < 1e-6 && (to.z_mm - from.z_mm).abs() < 1e-6;
     let rotate = held_face.is_some() && fixed_centre && (to.yaw_deg - from.yaw_deg).abs() > 1e-9;
-    // the knob allowed on a face: the held one, or one squarely at a face at the end (a
-    // contact), or else at the start (backing off it)
+    // the knob allowed on a face: the held one, or the deepest one squarely at a face at
+    // the end (a contact), or else at the start when the move goes straight off that face,
+    // yaw and height kept (a back-off)
     let at_face = |p: &PoseMm| {
         knob_depths(&cell, p, &hand.theta_deg)
             .into_iter()
-            .find(|&(k, _, d)| k > 0 && d > -o.arm.min_gap_mm)
+            .filter(|&(k, _, d)| k > 0 && d > -o.arm.min_gap_mm)
+            .max_by(|a, b| a.2.total_cmp(&b.2))
             .map(|(k, f, _)| (k, f))
+    };
+    let straight_off = |&(_, f): &(usize, usize)| {
+        let n = face_normal(&cell, f);
+        let (dx, dy) = (to.x_mm - from.x_mm, to.y_mm - from.y_mm);
+        (dx * n[1] - dy * n[0]).abs() < 1e-6
+            && dx * n[0] + dy * n[1] > 0.0
+            && to.yaw_deg == from.yaw_deg
+            && to.z_mm == from.z_mm
     };
     let touch = held_face
         .map(|(k, f, _)| (k, f))
         .or_else(|| at_face(to))
-        .or_else(|| at_face(&from));
+        .or_else(|| at_face(&from).filter(straight_off));
     collision::check_sweep(
         &o.arm,
         &o.geom,

@@ -142,7 +142,7 @@ fn lerp(a: &PoseMm, b: &PoseMm, t: f64) -> PoseMm {
 }
 
 /// Outward normal (free side) of face `f`.
-fn normal(cell: &Cell<'_>, f: usize) -> [f64; 2] {
+pub fn face_normal(cell: &Cell<'_>, f: usize) -> [f64; 2] {
     let face = &cell.geom.faces[f];
     let (dx, dy) = (face.to_mm[0] - face.from_mm[0], face.to_mm[1] - face.from_mm[1]);
     let l = dx.hypot(dy);
@@ -162,7 +162,7 @@ pub fn knob_depths(cell: &Cell<'_>, pose: &PoseMm, theta_deg: &[f64]) -> Vec<(us
         if !face.press || kz[0] < face.z_mm[0] || kz[1] > face.z_mm[1] {
             continue;
         }
-        let n = normal(cell, f);
+        let n = face_normal(cell, f);
         let dist_c = (c[0] - face.from_mm[0]) * n[0] + (c[1] - face.from_mm[1]) * n[1];
         for (k, &th) in theta_deg.iter().enumerate() {
             let u = rot(pose.yaw_deg + th, [1.0, 0.0]);
@@ -243,11 +243,14 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
         // away from it, yaw and height kept; the knobs square at that face at its start may
         // stay closer than min_gap to it as long as none is pushed in deeper than it was
         let backing: Vec<(usize, usize, f64)> = if label == Some(Label::BackOff) {
+            if si > 0 || before_pressed.is_some() {
+                return fail(si, "a back-off that is not the first move, with nothing held".into());
+            }
             let square0 = knob_depths(cell, &pose, &hand.theta_deg);
             let Some(&(_, f, _)) = square0.iter().max_by(|a, b| a.2.total_cmp(&b.2)) else {
                 return fail(si, "a back-off with no knob at a face".into());
             };
-            let nf = normal(cell, f);
+            let nf = face_normal(cell, f);
             let (dx, dy) = (to.x_mm - pose.x_mm, to.y_mm - pose.y_mm);
             if (dx * nf[1] - dy * nf[0]).abs() > 1e-6
                 || dx * nf[0] + dy * nf[1] <= 0.0
@@ -396,7 +399,7 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
             let j = episode_finger.unwrap_or(usize::MAX);
             let dir = to.yaw_deg + step.hand.theta_deg[j];
             let square = knob_depths(cell, &to, &step.hand.theta_deg).iter().any(|&(k, f, _)| {
-                let n = normal(cell, f);
+                let n = face_normal(cell, f);
                 let u = rot(dir, [1.0, 0.0]);
                 k == j && (u[0] * n[0] + u[1] * n[1] + 1.0).abs() < 1e-6
             });

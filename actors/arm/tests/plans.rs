@@ -197,12 +197,7 @@ proptest! {
         let k = moves[((pick * moves.len() as f64) as usize).min(moves.len() - 1)];
         let a = if k == 0 { plan.start } else { plan.steps[k - 1].pose };
         let b = plan.steps[k].pose;
-        let cut = PoseMm {
-            x_mm: a.x_mm + t * (b.x_mm - a.x_mm),
-            y_mm: a.y_mm + t * (b.y_mm - a.y_mm),
-            z_mm: a.z_mm + t * (b.z_mm - a.z_mm),
-            yaw_deg: a.yaw_deg + t * (b.yaw_deg - a.yaw_deg),
-        };
+        let cut = arm::locate::lerp(&a, &b, t);
         let trace = shared::simulate(&spec, &start, &procedure, None).unwrap();
         let i = plan.steps[k].instruction.expect("an adjustment step");
         // the arm actor records (and locates on) one instruction's plan at a time

@@ -415,7 +415,7 @@ fn an_estop_inside_a_move_is_measured_as_the_world_has_it_and_the_episode_comple
         Instruction::Release { finger: 2 },
     ];
     let target = HandConfig::new(vec![0.0, 120.0, 200.0], start.d_mm.clone());
-    let mut cut = 0;
+    let (mut cut, mut inside) = (0, 0);
     for which in 0..episode.len() {
         for delay_ms in [20, 80, 250] {
             let w = world(&start, 16.0);
@@ -489,6 +489,7 @@ fn an_estop_inside_a_move_is_measured_as_the_world_has_it_and_the_episode_comple
                     "{ins:?} at {delay_ms} ms: {}",
                     m.detail
                 );
+                inside += usize::from(m.detail.to_string().contains("% into move"));
                 (q, pressed) = (m.measured.to_config(), m.pressed);
             } else {
                 (q, pressed) = (a.measured.to_config(), a.pressed);
@@ -531,6 +532,7 @@ fn an_estop_inside_a_move_is_measured_as_the_world_has_it_and_the_episode_comple
         }
     }
     assert!(cut >= 3, "only {cut} of 9 runs were cut short");
+    assert!(inside >= 1, "no run was halted inside a move ({cut} cut)");
 }
 
 /// A knob left touching its face (a press halted at its contact pose): the arm actor's

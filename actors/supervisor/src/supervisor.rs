@@ -387,7 +387,7 @@ impl Supervisor {
     }
 
     /// E-stop: halt every motion at once. The arm actors get
-    /// [`cell_bus::actor::ARM_ESTOP_SIGNAL`] (SIGUSR2: they trip their e-stop latch and
+    /// [`cell_bus::actor::ARM_ESTOP_SIGNAL`] (SIGUSR1: they trip their e-stop latch and
     /// send the controller's `stop`, which cuts the running move short); the hand actors are
     /// SIGKILLed: the serial line falls silent and the firmware's watchdog stops the
     /// motor within `[hand] watchdog_ms` (the motor is driven by the Arduino, which only

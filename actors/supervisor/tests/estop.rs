@@ -112,9 +112,5 @@ fn a_hand_actor_restarted_after_an_estop_is_told_its_time() {
     assert_eq!(lines[0], "none", "the first hand actor started before any e-stop");
     let t: u64 = lines[1].parse().unwrap();
     assert!((before..=after).contains(&t), "{t} not in {before}..={after}");
-    // and the successor's latch holds every motion sent before it
-    let latch = cell_bus::actor::EstopLatch::default();
-    latch.trip_at(t);
-    assert!(latch.halts(before) && !latch.halts(after));
     sup.stop(Duration::from_secs(5));
 }

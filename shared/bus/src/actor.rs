@@ -89,11 +89,19 @@ pub const ARM_ESTOP_SIGNAL: nix::sys::signal::Signal = nix::sys::signal::Signal:
 /// installed lazily by its WaitSet ([`serve`]), replaces every handler of SIGUSR1 and of
 /// the other signals it captures, whenever they were installed (an arm actor's e-stop
 /// signal once never reached its thread, and the arm went on moving).
-pub fn on_signal(signal: nix::sys::signal::Signal, mut f: impl FnMut() + Send + 'static) -> nix::Result<()> {
+pub fn on_signal(signal: nix::sys::signal::Signal, mut f: impl FnMut() + Send + 'static) -> Result<(), String> {
     use nix::sys::signal::{SigSet, SigmaskHow, pthread_sigmask};
+    // a thread started before would leave the signal unblocked there, and the kernel
+    // could hand it to that thread (its default action ends the process)
+    let threads = std::fs::read_dir("/proc/self/task").map(Iterator::count).unwrap_or(1);
+    if threads > 1 {
+        return Err(format!(
+            "on_signal({signal}) called with {threads} threads running: it must come first in main"
+        ));
+    }
     let mut set = SigSet::empty();
     set.add(signal);
-    pthread_sigmask(SigmaskHow::SIG_BLOCK, Some(&set), None)?;
+    pthread_sigmask(SigmaskHow::SIG_BLOCK, Some(&set), None).map_err(|e| format!("blocking {signal}: {e}"))?;
     std::thread::spawn(move || {
         while set.wait().is_ok() {
             f();
@@ -142,10 +150,16 @@ impl EstopLatch {
         self.0.fetch_max(ns, std::sync::atomic::Ordering::SeqCst);
     }
 
-    /// Whether a motion sent at `sent_ns` ([`monotonic_ns`]; 0: unknown, halted by any
-    /// e-stop) must not move, an e-stop having come after it was sent.
+    /// When the last e-stop arrived ([`monotonic_ns`]; 0: none).
+    pub fn last_ns(&self) -> u64 {
+        self.0.load(std::sync::atomic::Ordering::SeqCst)
+    }
+
+    /// Whether a motion sent at `sent_ns` ([`monotonic_ns`]; 0: not stamped, halted by any
+    /// e-stop) must not move: an e-stop came at or after the time it was sent.
     pub fn halts(&self, sent_ns: u64) -> bool {
-        self.0.load(std::sync::atomic::Ordering::SeqCst) > sent_ns
+        let last = self.last_ns();
+        last != 0 && last >= sent_ns
     }
 }
 
