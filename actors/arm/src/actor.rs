@@ -334,14 +334,7 @@ impl<D: ArmDriver> ArmActor<D> {
         // the first move still to do: after the last pose of the phase the arm is at, or the
         // move it was halted inside (an e-stop: the rest of that move is part of the move
         // checked when the grasp was planned)
-        let phase = MotionPlan {
-            start: a.checked_sub(1).map_or(plan.start, |i| plan.steps[i].pose),
-            start_hand: a
-                .checked_sub(1)
-                .map_or(plan.start_hand.clone(), |i| plan.steps[i].hand.clone()),
-            steps: plan.steps[a..=b].to_vec(),
-            duration_s: 0.0,
-        };
+        let phase = plan.slice(a, b);
         let Some(at) = locate(&self.cell(), &phase, None, &pose, POSE_TOL) else {
             return fail(
                 ack,

@@ -165,6 +165,20 @@ impl MotionPlan {
         self.steps.last().map_or(&self.start_hand, |s| &s.hand)
     }
 
+    /// Steps `first..=last` as a plan of their own, starting where step `first - 1` left
+    /// the arm and the hand (or where this plan starts). `first` may be `last + 1`: an
+    /// empty plan at that point.
+    pub fn slice(&self, first: usize, last: usize) -> MotionPlan {
+        let before = first.checked_sub(1).map(|i| &self.steps[i]);
+        let steps = self.steps[first..=last].to_vec();
+        MotionPlan {
+            start: before.map_or(self.start, |s| s.pose),
+            start_hand: before.map_or_else(|| self.start_hand.clone(), |s| s.hand.clone()),
+            duration_s: steps.iter().map(|s| s.duration_s).sum(),
+            steps,
+        }
+    }
+
     /// Modelled duration of the arm's moves alone (motor turns left out), seconds.
     pub fn arm_duration_s(&self) -> f64 {
         self.steps
@@ -947,6 +961,39 @@ mod tests {
         // not held against a face: refused, naming the finger
         let e = cell.plan_held(&geom.photo_pose, &q, 2, &rotate, 10.0).unwrap_err();
         assert!(e.to_string().contains("finger 2"), "{e}");
+    }
+
+    #[test]
+    fn a_slice_starts_where_the_step_before_left_the_arm_and_the_hand() {
+        let (geom, arm, hand) = (CellGeometry::default(), ArmSection::default(), hand3());
+        let cell = Cell {
+            geom: &geom,
+            arm: &arm,
+            hand: &hand,
+        };
+        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let procedure = [
+            Press { finger: 2 },
+            Rotate {
+                finger: 2,
+                to_deg: 200.0,
+            },
+            Release { finger: 2 },
+        ];
+        let plan = cell.plan_procedure(&geom.photo_pose, &q, &procedure, 10.0).unwrap();
+        let n = plan.steps.len();
+        assert_eq!(plan.slice(0, n - 1), plan);
+        let tail = plan.slice(2, n - 1);
+        assert_eq!(
+            (tail.start, &tail.start_hand),
+            (plan.steps[1].pose, &plan.steps[1].hand)
+        );
+        assert_eq!(tail.steps, plan.steps[2..]);
+        let sum: f64 = plan.steps[2..].iter().map(|s| s.duration_s).sum();
+        assert!((tail.duration_s - sum).abs() < 1e-12);
+        let empty = plan.slice(n, n - 1);
+        assert!(empty.steps.is_empty());
+        assert_eq!(empty.start, plan.end_pose());
     }
 
     #[test]

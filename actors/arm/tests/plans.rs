@@ -202,13 +202,8 @@ proptest! {
         let i = plan.steps[k].instruction.expect("an adjustment step");
         // the arm actor records (and locates on) one instruction's plan at a time
         let first = (0..plan.steps.len()).find(|&s| plan.steps[s].instruction == Some(i)).unwrap();
-        let own: Vec<_> = plan.steps.iter().filter(|s| s.instruction == Some(i)).cloned().collect();
-        let sub = arm::plan::MotionPlan {
-            start: if first == 0 { plan.start } else { plan.steps[first - 1].pose },
-            start_hand: if first == 0 { plan.start_hand.clone() } else { plan.steps[first - 1].hand.clone() },
-            duration_s: own.iter().map(|s| s.duration_s).sum(),
-            steps: own,
-        };
+        let last = (0..plan.steps.len()).rfind(|&s| plan.steps[s].instruction == Some(i)).unwrap();
+        let sub = plan.slice(first, last);
         let pressed_before = if first == 0 { None } else { plan.steps[first - 1].pressed };
         let at = arm::locate::locate(&cell, &sub, pressed_before, &cut, arm::actor::POSE_TOL).expect("on the plan");
         let near = |p: &PoseMm| {

@@ -129,8 +129,13 @@ impl EstopLatch {
     /// killed or restarted since an e-stop, and the service's history may hand it a motion
     /// sent before it), else untripped. A value that is not a number is an error naming it.
     pub fn from_env() -> Result<Self, String> {
+        Self::from_value(std::env::var_os(ESTOP_ENV))
+    }
+
+    /// [`EstopLatch::from_env`] on the variable's value.
+    fn from_value(v: Option<std::ffi::OsString>) -> Result<Self, String> {
         let latch = Self::default();
-        if let Some(v) = std::env::var_os(ESTOP_ENV) {
+        if let Some(v) = v {
             let ns: u64 = v
                 .to_str()
                 .and_then(|v| v.parse().ok())
@@ -342,6 +347,35 @@ pub fn error_text(e: &anyhow::Error) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_estop_latch_halts_what_was_sent_before_it_and_reads_the_supervisors_time() {
+        let latch = EstopLatch::default();
+        assert!(!latch.halts(0) && !latch.halts(5), "untripped: nothing halted");
+        latch.trip_at(100);
+        assert!(latch.halts(0) && latch.halts(99) && latch.halts(100));
+        assert!(!latch.halts(101), "sent after the e-stop");
+        latch.trip_at(50);
+        assert_eq!(latch.last_ns(), 100, "an older time does not move it back");
+        assert_eq!(EstopLatch::from_value(None).unwrap().last_ns(), 0);
+        assert_eq!(EstopLatch::from_value(Some("12345".into())).unwrap().last_ns(), 12345);
+        for bad in ["", "soon", "-3", "1.5"] {
+            let e = EstopLatch::from_value(Some(bad.into())).unwrap_err();
+            assert!(
+                e.contains(ESTOP_ENV) && e.contains("not a time in nanoseconds"),
+                "{bad}: {e}"
+            );
+        }
+        let (a, b) = (monotonic_ns(), monotonic_ns());
+        assert!(0 < a && a <= b);
+    }
+
+    #[test]
+    fn on_signal_refuses_to_run_once_other_threads_exist() {
+        // the test harness runs this on a thread of its own: there are at least two
+        let e = on_signal(nix::sys::signal::Signal::SIGUSR2, || {}).unwrap_err();
+        assert!(e.contains("must come first in main"), "{e}");
+    }
 
     #[test]
     fn an_error_chain_says_each_thing_once() {
