@@ -3,7 +3,9 @@
 //! bridge to the real one, or the simulated arm), identifies it (`hello`), and only then
 //! prints `ready <actor>`. Each `execute_request` (press, rotate, release) is planned
 //! from the arm's measured pose, executed, and acknowledged with the hand's
-//! configuration afterwards. Exits 0 on SIGTERM or SIGINT. The logic is
+//! configuration afterwards. SIGUSR1 is the e-stop (the supervisor's, on `cellctl
+//! estop`): the move running is stopped and no move of a request sent before it starts
+//! (docs/arm.md, "Interrupted motions"). Exits 0 on SIGTERM or SIGINT. The logic is
 //! [`arm::actor::ArmActor`].
 
 use anyhow::{Context, Result, anyhow};
