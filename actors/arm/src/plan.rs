@@ -964,39 +964,6 @@ mod tests {
     }
 
     #[test]
-    fn a_slice_starts_where_the_step_before_left_the_arm_and_the_hand() {
-        let (geom, arm, hand) = (CellGeometry::default(), ArmSection::default(), hand3());
-        let cell = Cell {
-            geom: &geom,
-            arm: &arm,
-            hand: &hand,
-        };
-        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
-        let procedure = [
-            Press { finger: 2 },
-            Rotate {
-                finger: 2,
-                to_deg: 200.0,
-            },
-            Release { finger: 2 },
-        ];
-        let plan = cell.plan_procedure(&geom.photo_pose, &q, &procedure, 10.0).unwrap();
-        let n = plan.steps.len();
-        assert_eq!(plan.slice(0, n - 1), plan);
-        let tail = plan.slice(2, n - 1);
-        assert_eq!(
-            (tail.start, &tail.start_hand),
-            (plan.steps[1].pose, &plan.steps[1].hand)
-        );
-        assert_eq!(tail.steps, plan.steps[2..]);
-        let sum: f64 = plan.steps[2..].iter().map(|s| s.duration_s).sum();
-        assert!((tail.duration_s - sum).abs() < 1e-12);
-        let empty = plan.slice(n, n - 1);
-        assert!(empty.steps.is_empty());
-        assert_eq!(empty.start, plan.end_pose());
-    }
-
-    #[test]
     fn a_press_rotate_release_episode_on_the_default_cell() {
         let (geom, arm, hand) = (CellGeometry::default(), ArmSection::default(), hand3());
         let cell = Cell {
@@ -1038,6 +1005,19 @@ mod tests {
         assert_eq!(cell.standoff_mm(), arm.hand.knob_mm + arm.approach_mm);
         assert_eq!(plan.end_hand().theta_deg, vec![0.0, 100.0, 200.0]);
         assert_eq!(plan.end_hand().d_mm, vec![70.0, 60.0, 90.0]);
+        // a slice starts where the step before left the arm and the hand
+        let n = plan.steps.len();
+        assert_eq!(plan.slice(0, n - 1), plan);
+        let tail = plan.slice(5, n - 1);
+        assert_eq!(
+            (tail.start, &tail.start_hand),
+            (plan.steps[4].pose, &plan.steps[4].hand)
+        );
+        assert_eq!(tail.steps, plan.steps[5..]);
+        let sum: f64 = plan.steps[5..].iter().map(|s| s.duration_s).sum();
+        assert!((tail.duration_s - sum).abs() < 1e-12);
+        let empty = plan.slice(n, n - 1);
+        assert!(empty.steps.is_empty() && empty.start == plan.end_pose());
         // the nearest usable face of the photo pose (500, 0) is the base's east side
         let press = &plan.steps[3];
         assert!((press.pose.x_mm - (120.0 + 146.0)).abs() < 1e-9, "{:?}", press.pose);
