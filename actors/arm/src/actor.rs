@@ -197,16 +197,8 @@ impl<D: ArmDriver> ArmActor<D> {
             return fail(ack, exec_status::REFUSED, why);
         }
         let pressed = (req.pressed != 0).then_some(req.pressed as usize);
-        let motion = matches!(
-            req.command,
-            exec_command::INSTRUCTION | exec_command::GRASP | exec_command::GRASP_RESUME
-        );
-        if motion && self.estop.halts(req.sent_ns) {
-            return fail(
-                ack,
-                exec_status::HALTED,
-                "an e-stop came after this request was sent: nothing moved".into(),
-            );
+        if self.estop.refuses(req) {
+            return fail(ack, exec_status::HALTED, cell_bus::actor::HALTED_BEFORE.into());
         }
         match req.command {
             exec_command::INSTRUCTION => {}

@@ -680,7 +680,7 @@ impl<'a> Cell<'a> {
         }
         let g = &self.arm.hand;
         let c = [st.pose.x_mm, st.pose.y_mm];
-        let mut nearest: Option<(f64, usize, usize, f64)> = None; // (gap, digit, face, c·n)
+        let mut nearest: Option<(f64, usize, usize, [f64; 2], f64)> = None; // (gap, digit, face, n, c·n)
         for (fi, f) in self.geom.faces.iter().enumerate() {
             let kz = [st.pose.z_mm - g.knob_radius_mm, st.pose.z_mm + g.knob_radius_mm];
             if !f.press || kz[0] < f.z_mm[0] || kz[1] > f.z_mm[1] {
@@ -702,14 +702,13 @@ impl<'a> Cell<'a> {
                 }
                 let gap = dist_c / along - g.knob_mm;
                 if gap < self.arm.approach_mm - 1e-6 && nearest.is_none_or(|x| gap < x.0) {
-                    nearest = Some((gap, k, fi, dist_c));
+                    nearest = Some((gap, k, fi, n, dist_c));
                 }
             }
         }
-        let Some((_, k, fi, dist_c)) = nearest else {
+        let Some((_, k, fi, n, dist_c)) = nearest else {
             return Ok(());
         };
-        let (_, n, _) = self.face_frame(fi);
         let out_by = g.knob_mm + self.arm.approach_mm - dist_c;
         let to = PoseMm {
             x_mm: st.pose.x_mm + out_by * n[0],

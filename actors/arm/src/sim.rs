@@ -18,7 +18,7 @@ use crate::collision::{self, Sweep};
 use crate::motion::{self, Speed};
 use crate::plan::Cell;
 use crate::protocol::{Command, Reply, Request};
-use crate::validate::{DEPTH_TOL_MM, face_normal, knob_depths};
+use crate::validate::{DEPTH_TOL_MM, backs_straight_off, knob_depths};
 use crate::workspace;
 use shared::{ArmSection, CellGeometry, HandConfig, HandSpec, PoseMm};
 use std::collections::VecDeque;
@@ -440,14 +440,7 @@ fn execute_move(s: &Shared, to: &PoseMm, speed: Speed) -> Result<(f64, bool), St
             .max_by(|a, b| a.2.total_cmp(&b.2))
             .map(|(k, f, _)| (k, f))
     };
-    let straight_off = |&(_, f): &(usize, usize)| {
-        let n = face_normal(&cell, f);
-        let (dx, dy) = (to.x_mm - from.x_mm, to.y_mm - from.y_mm);
-        (dx * n[1] - dy * n[0]).abs() < 1e-6
-            && dx * n[0] + dy * n[1] > 0.0
-            && to.yaw_deg == from.yaw_deg
-            && to.z_mm == from.z_mm
-    };
+    let straight_off = |&(_, f): &(usize, usize)| backs_straight_off(&cell, f, &from, to);
     let touch = held_face
         .map(|(k, f, _)| (k, f))
         .or_else(|| at_face(to))

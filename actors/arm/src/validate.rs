@@ -142,11 +142,24 @@ fn lerp(a: &PoseMm, b: &PoseMm, t: f64) -> PoseMm {
 }
 
 /// Outward normal (free side) of face `f`.
-pub fn face_normal(cell: &Cell<'_>, f: usize) -> [f64; 2] {
+fn face_normal(cell: &Cell<'_>, f: usize) -> [f64; 2] {
     let face = &cell.geom.faces[f];
     let (dx, dy) = (face.to_mm[0] - face.from_mm[0], face.to_mm[1] - face.from_mm[1]);
     let l = dx.hypot(dy);
     [-dy / l, dx / l]
+}
+
+/// Whether the move `from → to` backs straight off face `f`: the centre moves along the
+/// face's outward normal, away from it, with yaw and height kept (the validator's rule
+/// for a back-off, and the simulated arm's for letting a knob touch the face at a move's
+/// start).
+pub fn backs_straight_off(cell: &Cell<'_>, f: usize, from: &PoseMm, to: &PoseMm) -> bool {
+    let n = face_normal(cell, f);
+    let (dx, dy) = (to.x_mm - from.x_mm, to.y_mm - from.y_mm);
+    (dx * n[1] - dy * n[0]).abs() <= 1e-6
+        && dx * n[0] + dy * n[1] > 0.0
+        && to.yaw_deg == from.yaw_deg
+        && to.z_mm == from.z_mm
 }
 
 /// Every knob that faces a press face squarely (axis within 0.8° of the inward normal,
@@ -250,13 +263,7 @@ pub fn validate_plan(cell: &Cell<'_>, plan: &MotionPlan, procedure: &[Instructio
             let Some(&(_, f, _)) = square0.iter().max_by(|a, b| a.2.total_cmp(&b.2)) else {
                 return fail(si, "a back-off with no knob at a face".into());
             };
-            let nf = face_normal(cell, f);
-            let (dx, dy) = (to.x_mm - pose.x_mm, to.y_mm - pose.y_mm);
-            if (dx * nf[1] - dy * nf[0]).abs() > 1e-6
-                || dx * nf[0] + dy * nf[1] <= 0.0
-                || to.yaw_deg != pose.yaw_deg
-                || to.z_mm != pose.z_mm
-            {
+            if !backs_straight_off(cell, f, &pose, &to) {
                 return fail(
                     si,
                     format!("a back-off that is not straight off face {}", cell.geom.faces[f].name),

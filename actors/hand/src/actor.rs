@@ -165,13 +165,9 @@ impl<M: HandMemory, L: StepLog, A: ArmOps> HandActor<M, L, A> {
 
     fn answer(&mut self, req: &ExecuteRequest) -> ExecuteAck {
         let mut ack = ExecuteAck::for_request(req);
-        let motion = matches!(
-            req.command,
-            exec_command::INSTRUCTION | exec_command::HOME | exec_command::GRASP | exec_command::GRASP_RESUME
-        );
-        if motion && self.estop.halts(req.sent_ns) {
+        if self.estop.refuses(req) {
             ack.status = exec_status::HALTED;
-            ack.detail = text("an e-stop came after this request was sent: nothing moved");
+            ack.detail = text(cell_bus::actor::HALTED_BEFORE);
             return ack;
         }
         match req.command {

@@ -538,7 +538,7 @@ impl<S: Supervision> Sequencer<S> {
                     },
                     ..ExecuteRequest::default()
                 };
-                self.ports.hand_req.send(req.stamped())?;
+                self.ports.hand_req.send(req)?;
                 match self.wait(
                     |p| &p.hand_ack,
                     |a| a.answers(seq, exec_command::HOME),
@@ -736,7 +736,7 @@ impl<S: Supervision> Sequencer<S> {
                     &believed,
                     pressed,
                 )?;
-                out(&self.ports).send(req.stamped())?;
+                out(&self.ports).send(req)?;
                 let timeout = self.opts.deadlines.of_step(&believed.theta_deg, &instruction);
                 // not stoppable: an instruction is never cut in half by a stop
                 match self.wait(ack, |a| a.answers(seq, exec_command::INSTRUCTION), false, timeout)? {
@@ -768,7 +768,7 @@ impl<S: Supervision> Sequencer<S> {
                 // node is handed) carry the same number: they must not pass for the answer
                 while ack(&self.ports).take()?.is_some() {}
                 let req = step_request(seq, job, step, instruction, exec_command::MEASURE, &believed, pressed)?;
-                out(&self.ports).send(req.stamped())?;
+                out(&self.ports).send(req)?;
                 match self.wait_measured(ack, seq)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
                         let executed = a.detail.as_bytes_const() == b"executed";
@@ -897,7 +897,7 @@ impl<S: Supervision> Sequencer<S> {
         while ack(&self.ports).take()?.is_some() {}
         if resume && hand {
             // the hand may have moved part of the way: measure it first
-            out(&self.ports).send(request(exec_command::MEASURE, &believed)?.stamped())?;
+            out(&self.ports).send(request(exec_command::MEASURE, &believed)?)?;
             match self.wait_measured(ack, seq)? {
                 Ok(a) if a.status == exec_status::DONE && a.has_measured => believed = a.measured.to_config(),
                 Ok(a) => {
@@ -920,7 +920,7 @@ impl<S: Supervision> Sequencer<S> {
         } else {
             exec_command::GRASP
         };
-        out(&self.ports).send(request(command, &believed)?.stamped())?;
+        out(&self.ports).send(request(command, &believed)?)?;
         match self.wait(ack, |a| a.answers(seq, command), false, self.opts.answer_timeout)? {
             Ok(a) if a.status == exec_status::DONE => {
                 let measured = a.has_measured.then(|| a.measured.to_config());

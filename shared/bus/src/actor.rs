@@ -120,6 +120,9 @@ pub fn on_signal(signal: nix::sys::signal::Signal, mut f: impl FnMut() + Send + 
 #[derive(Debug, Clone, Default)]
 pub struct EstopLatch(std::sync::Arc<std::sync::atomic::AtomicU64>);
 
+/// The detail of a motion request [`EstopLatch::refuses`]: nothing moved.
+pub const HALTED_BEFORE: &str = "an e-stop came after this request was sent: nothing moved";
+
 /// The environment variable through which the supervisor hands every actor it spawns
 /// after an e-stop the e-stop's time ([`monotonic_ns`]): [`EstopLatch::from_env`].
 pub const ESTOP_ENV: &str = "HANDCELL_ESTOP_NS";
@@ -158,6 +161,14 @@ impl EstopLatch {
     /// When the last e-stop arrived ([`monotonic_ns`]; 0: none).
     pub fn last_ns(&self) -> u64 {
         self.0.load(std::sync::atomic::Ordering::SeqCst)
+    }
+
+    /// Whether `req` is a motion ([`ExecuteRequest::is_motion`]) that must not move, sent
+    /// before an e-stop: answered [`HALTED_BEFORE`] by a device actor before anything else.
+    ///
+    /// [`ExecuteRequest::is_motion`]: crate::messages::ExecuteRequest::is_motion
+    pub fn refuses(&self, req: &crate::messages::ExecuteRequest) -> bool {
+        req.is_motion() && self.halts(req.sent_ns)
     }
 
     /// Whether a motion sent at `sent_ns` ([`monotonic_ns`]; 0: not stamped, halted by any

@@ -32,6 +32,11 @@ pub const MAX_FRAME_BYTES: usize = 640 * 480 * 3;
 pub trait CellMessage: ZeroCopySend + core::fmt::Debug + Default + 'static {
     /// Which [`MessageType`] it is.
     const TYPE: MessageType;
+
+    /// Called by [`crate::Output::send`] on every message just before it is published:
+    /// what carries its send time stamps it here, so no sender can forget (an
+    /// [`ExecuteRequest`]'s `sent_ns`).
+    fn sending(&mut self) {}
 }
 
 /// Text for a message (truncated at a character boundary to [`TEXT_LEN`] bytes).
@@ -394,19 +399,28 @@ pub struct ExecuteRequest {
     pub pressed: u32,
     /// The grasp motion's phase ([`exec_command::GRASP`], [`grasp_phase::CLOSE`]).
     pub grasp: GraspMsg,
-    /// When the sequencer sent it, `CLOCK_MONOTONIC` ns ([`crate::actor::monotonic_ns`];
-    /// 0: not stamped): a motion sent before an e-stop is never carried out
-    /// ([`crate::actor::EstopLatch`]).
+    /// When it was sent, `CLOCK_MONOTONIC` ns ([`crate::actor::monotonic_ns`], stamped by
+    /// [`crate::Output::send`]; 0: not stamped): a motion sent before an e-stop is never
+    /// carried out ([`crate::actor::EstopLatch`]).
     pub sent_ns: u64,
 }
 
 impl ExecuteRequest {
-    /// This request stamped with the time it is sent ([`ExecuteRequest::sent_ns`]).
-    pub fn stamped(self) -> Self {
-        Self {
-            sent_ns: crate::actor::monotonic_ns(),
-            ..self
-        }
+    /// This request stamped with the time now, as [`crate::Output::send`] stamps every
+    /// request it publishes ([`ExecuteRequest::sent_ns`]): for a request handed to an
+    /// actor without the bus.
+    pub fn stamped(mut self) -> Self {
+        self.sending();
+        self
+    }
+
+    /// Whether it asks a device to move (an instruction, a homing, a grasp phase), as
+    /// opposed to a measurement.
+    pub fn is_motion(&self) -> bool {
+        matches!(
+            self.command,
+            exec_command::INSTRUCTION | exec_command::HOME | exec_command::GRASP | exec_command::GRASP_RESUME
+        )
     }
 
     /// Whether this request was already taken by a device actor whose record of the last
@@ -566,6 +580,14 @@ macro_rules! catalogue {
     };
 }
 
+impl CellMessage for ExecuteRequest {
+    const TYPE: MessageType = MessageType::ExecuteRequest;
+
+    fn sending(&mut self) {
+        self.sent_ns = crate::actor::monotonic_ns();
+    }
+}
+
 catalogue! {
     ObserveRequest => ObserveRequest,
     FrameHeader => Frame,
@@ -573,7 +595,6 @@ catalogue! {
     GraspChoice => GraspChoice,
     PlanRequest => PlanRequest,
     Procedure => Procedure,
-    ExecuteRequest => ExecuteRequest,
     ExecuteAck => ExecuteAck,
     MeasuredConfig => MeasuredConfig,
 }

@@ -327,8 +327,9 @@ fn bus_err(actor: &str, what: &'static str, service: &str, e: impl std::fmt::Dis
 }
 
 impl<M: CellMessage> Output<M> {
-    /// Publish `m`, then wake the listeners.
-    pub fn send(&self, m: M) -> Result<(), BusError> {
+    /// Publish `m` (stamped by [`CellMessage::sending`]), then wake the listeners.
+    pub fn send(&self, mut m: M) -> Result<(), BusError> {
+        m.sending();
         let sample = self
             .publisher
             .loan_uninit()

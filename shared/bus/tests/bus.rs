@@ -270,3 +270,55 @@ fn a_motion_is_a_redelivery_at_or_below_the_record_a_resume_or_a_measurement_nev
     assert!(!r(exec_command::GRASP_RESUME, 7).is_redelivery(7) && r(exec_command::GRASP_RESUME, 6).is_redelivery(7));
     assert!(!r(exec_command::MEASURE, 1).is_redelivery(7));
 }
+
+/// Every execute_request published is stamped with its send time by the port itself
+/// (`CellMessage::sending`), whatever the sender set: the e-stop latch's comparison needs
+/// every one stamped, and no sender can forget.
+#[test]
+fn an_execute_request_is_stamped_with_its_send_time_by_the_port() {
+    let cell = unique("bus-stamp");
+    let text = format!(
+        r#"
+name = "{cell}"
+[[actors]]
+name = "arm"
+kind = "arm"
+program = "arm-actor"
+[[services]]
+name = "arm/execute"
+type = "execute_request"
+[[services]]
+name = "arm/ack"
+type = "execute_ack"
+[[connections]]
+from = "sequencer"
+to = "arm"
+service = "arm/execute"
+[[connections]]
+from = "arm"
+to = "sequencer"
+service = "arm/ack"
+"#
+    );
+    let g: CellGraph = toml::from_str(&text).unwrap();
+    g.check().unwrap();
+    let seq = Endpoint::new(&g, "sequencer").unwrap();
+    let arm = Endpoint::new(&g, "arm").unwrap();
+    let out = seq.output::<ExecuteRequest>().unwrap();
+    let input = arm.input::<ExecuteRequest>().unwrap();
+    let before = cell_bus::actor::monotonic_ns();
+    out.send(ExecuteRequest {
+        seq: 3,
+        sent_ns: 0,
+        ..ExecuteRequest::default()
+    })
+    .unwrap();
+    let after = cell_bus::actor::monotonic_ns();
+    let got = input.take().unwrap().expect("delivered");
+    assert_eq!(got.seq, 3);
+    assert!(
+        (before..=after).contains(&got.sent_ns),
+        "{} not in {before}..={after}",
+        got.sent_ns
+    );
+}
