@@ -422,6 +422,64 @@ fn an_estop_inside_an_arm_move_is_measured_where_the_arm_stopped_and_the_job_com
     assert_eq!(homings(&state), 1, "the e-stop lost the hand's configuration:\n{out}");
 }
 
+/// `cellctl estop` just after the arm actor crashed in the middle of a move, its restart
+/// pending (a 3 s backoff): no actor can take the e-stop's signal, and the controller
+/// would finish the dead actor's move. The supervisor runs `arm-actor --halt`, which stops
+/// it: the move is cut short, the restarted arm actor measures the hand inside it, and after
+/// `cellctl resume` the job completes with no homing.
+#[test]
+fn an_estop_while_the_arm_actor_is_dead_stops_the_move_it_began() {
+    let rig = common::rig(&["011_banana"], 2.0, 60.0);
+    // the arm actor's own restart policy: slow, so that the e-stop finds it dead
+    let config = std::fs::read_to_string(rig.config()).unwrap();
+    let slow = config.replacen(
+        "name = \"arm\"\n",
+        "name = \"arm\"\nrestart = { policy = \"on-failure\", max_restarts = 5, window_s = 60.0, \
+         backoff_initial_ms = 3000, backoff_max_ms = 3000 }\n",
+        1,
+    );
+    assert_ne!(slow, config, "the rig's config declares the arm actor");
+    std::fs::write(rig.config(), slow).unwrap();
+    let state = rig.state("state");
+    let mut cell = rig.cell(&state).unwrap();
+    let ctl = |what: &str| operator(what, &state);
+    until_progress(&mut cell, Duration::from_secs(300), |_, w| {
+        (w.starts_with("adjust step ") && w.contains("Press")).then_some(())
+    });
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    while !rig.arm.moving() {
+        assert!(std::time::Instant::now() < deadline, "the press never moved the arm");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let stopped_before = rig.arm.stats().stopped;
+    assert!(cell.kill_actor("arm").is_some(), "no arm actor to kill");
+    ctl("estop");
+    let reconciled = until_progress(&mut cell, Duration::from_secs(30), |_, w| {
+        (w.starts_with("step ") && w.contains(": measured ")).then(|| w.to_string())
+    });
+    assert_eq!(
+        rig.arm.stats().stopped,
+        stopped_before + 1,
+        "the controller finished the dead actor's move:\n{}",
+        cell.output()
+    );
+    assert!(
+        reconciled.contains("% into move "),
+        "not measured inside the move: {reconciled}\n{}",
+        cell.output()
+    );
+    ctl("resume");
+    let (st, out) = cell.wait(Duration::from_secs(300)).unwrap();
+    assert!(st.success(), "cellctl run after the resume:\n{out}");
+    assert!(
+        out.contains("arm: not running, arm-actor --halt: done (arm-actor: halted: "),
+        "{out}"
+    );
+    let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
+    assert_eq!(jobs[&1].reconciled, 1, "{jobs:?}");
+    assert_eq!(homings(&state), 1, "the e-stop lost the hand's configuration:\n{out}");
+}
+
 /// Started by hand as their doc comments show, with a `--config` given relative to the
 /// working directory and in a folder of its own, the actors that read the hand file find it
 /// where the loaded config names it (resolved once, against the config's folder), and open

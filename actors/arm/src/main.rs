@@ -7,10 +7,14 @@
 //! estop`): the move running is stopped and no move of a request sent before it starts
 //! (docs/arm.md, "Interrupted motions"). Exits 0 on SIGTERM or SIGINT. The logic is
 //! [`arm::actor::ArmActor`].
+//!
+//! With `--halt` it only identifies the controller, sends it `stop` and exits (0 once the
+//! controller has acknowledged): the supervisor's e-stop of an arm actor that is not
+//! running, whose last move the controller would otherwise finish.
 
 use anyhow::{Context, Result, anyhow};
 use arm::actor::{ArmActor, RecordFile};
-use arm::driver::{Stopper, TcpDriver};
+use arm::driver::{ArmDriver, Stopper, TcpDriver};
 use cell_bus::Endpoint;
 use cell_bus::actor::EstopLatch;
 use cell_bus::actor::{ActorArgs, serve};
@@ -45,6 +49,7 @@ fn run() -> Result<()> {
         "arm-actor",
         "arm",
         &["controller", "seq-file"],
+        &[cell_bus::actor::HALT_FLAG],
         std::env::args().skip(1),
     )
     .map_err(|e| anyhow!(e))?
@@ -52,10 +57,6 @@ fn run() -> Result<()> {
         return Ok(());
     };
     let cell = CellConfig::load(&args.config)?;
-    let hand_path = &cell.cell.hand;
-    let hand = HandFile::load(hand_path)
-        .and_then(|f| f.to_spec())
-        .with_context(|| format!("the hand file {}", hand_path.display()))?;
     let addr = args.options.get("controller").map_or("127.0.0.1:7301", String::as_str);
     let seq_file = PathBuf::from(
         args.options
@@ -65,8 +66,22 @@ fn run() -> Result<()> {
     if let Some(d) = seq_file.parent() {
         std::fs::create_dir_all(d).with_context(|| format!("{}", d.display()))?;
     }
-    let driver = TcpDriver::connect(addr, &cell.cell_geometry, &seq_file)
+    let mut driver = TcpDriver::connect(addr, &cell.cell_geometry, &seq_file)
         .with_context(|| format!("identifying the arm controller at {addr}"))?;
+    if args.flags.contains(cell_bus::actor::HALT_FLAG) {
+        let p = driver
+            .stop()
+            .with_context(|| format!("stopping the arm controller at {addr}"))?;
+        eprintln!(
+            "arm-actor: halted: the arm controller at {addr} stopped at x {:.1} y {:.1} z {:.1} mm, yaw {:.1} deg",
+            p.x_mm, p.y_mm, p.z_mm, p.yaw_deg
+        );
+        return Ok(());
+    }
+    let hand_path = &cell.cell.hand;
+    let hand = HandFile::load(hand_path)
+        .and_then(|f| f.to_spec())
+        .with_context(|| format!("the hand file {}", hand_path.display()))?;
     let stopper = driver.stopper();
     give_stopper
         .send(stopper.clone())

@@ -67,6 +67,8 @@ pub struct SimArmOptions {
 pub struct SimStats {
     /// Moves executed.
     pub moves: u64,
+    /// Of them, moves cut short by a `stop`.
+    pub stopped: u64,
     /// Modelled seconds of motion executed.
     pub motion_s: f64,
     /// Requests refused.
@@ -199,6 +201,11 @@ impl SimArm {
     /// The arm's true pose (table frame).
     pub fn pose(&self) -> PoseMm {
         self.shared.state.lock().expect("sim state").pose
+    }
+
+    /// Whether a move is running.
+    pub fn moving(&self) -> bool {
+        self.shared.state.lock().expect("sim state").moving
     }
 
     /// Counters.
@@ -355,6 +362,7 @@ fn handle(s: &Shared, text: &str) -> Reply {
     let reply = match result {
         Ok((duration_s, stopped)) => {
             st.stats.moves += 1;
+            st.stats.stopped += u64::from(stopped);
             st.stats.motion_s += duration_s;
             Reply {
                 seq: req.seq,

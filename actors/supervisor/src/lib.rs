@@ -22,4 +22,4 @@ mod supervisor;
 
 pub use policy::{Decision, Exit, Tracker};
 pub use stale::{ABANDONED_MARK, Cleaned, clean_stale_resources};
-pub use supervisor::{ActorState, Notice, Options, Supervisor, SupervisorError};
+pub use supervisor::{ActorState, HALT_TIMEOUT, Notice, Options, Supervisor, SupervisorError};

@@ -157,6 +157,64 @@ pub struct Supervisor {
     estop_ns: Option<u64>,
 }
 
+/// How long [`Supervisor::halt_motion`] waits for a device actor's one-shot halt
+/// ([`cell_bus::actor::HALT_FLAG`]) before it kills it: the arm driver's reply timeout
+/// (2 s) after a connection, with room for the connection itself.
+pub const HALT_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// Run `cmd` to its end, up to `timeout` (then it is killed): `"done"`, or why not, with
+/// the last line of its standard error, where it says what it did or why it failed.
+fn run_once(mut cmd: Command, timeout: Duration) -> String {
+    let mut child = match cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+    {
+        Ok(c) => c,
+        Err(e) => return format!("cannot spawn: {e}"),
+    };
+    let stderr = child.stderr.take().expect("piped");
+    let said = std::thread::spawn(move || {
+        BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+            .filter(|l| !l.trim().is_empty())
+            .last()
+    });
+    let deadline = Instant::now() + timeout;
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(st)) => break Some(st),
+            Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(2)),
+            _ => {
+                let _ = child.kill();
+                let _ = child.wait();
+                break None;
+            }
+        }
+    };
+    let said = said.join().ok().flatten().map_or(String::new(), |l| format!(" ({l})"));
+    match status {
+        Some(st) if st.success() => format!("done{said}"),
+        Some(st) => format!("failed, {st}{said}"),
+        None => format!("killed after {timeout:?}{said}"),
+    }
+}
+
+/// Whether process `pid`'s main thread blocks `signal` (its `SigBlk` in `/proc`): an
+/// actor that takes it with `cell_bus::actor::on_signal` blocks it from the first lines of
+/// its `main`; before that, the signal's default action would end the process.
+fn blocks_signal(pid: nix::unistd::Pid, signal: nix::sys::signal::Signal) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()
+        .and_then(|t| {
+            let hex = t.lines().find_map(|l| l.strip_prefix("SigBlk:"))?.trim();
+            u64::from_str_radix(hex, 16).ok()
+        })
+        .is_some_and(|mask| mask & (1 << (signal as i32 - 1)) != 0)
+}
+
 fn resolve(decl: &ActorDecl, dir: &Path) -> Result<PathBuf, SupervisorError> {
     let p = Path::new(&decl.program);
     let candidate = if p.components().count() > 1 || p.is_absolute() {
@@ -388,27 +446,64 @@ impl Supervisor {
 
     /// E-stop: halt every motion at once. The arm actors get
     /// [`cell_bus::actor::ARM_ESTOP_SIGNAL`] (SIGUSR1: they trip their e-stop latch and
-    /// send the controller's `stop`, which cuts the running move short); the hand actors are
+    /// send the controller's `stop`, which cuts the running move short). An arm actor that
+    /// is not running (it died and awaits its restart, or is dead and not yet reaped) cannot
+    /// take a signal, and the controller finishes the move it began: its program is run
+    /// once with [`cell_bus::actor::HALT_FLAG`] instead, which sends the `stop` and exits
+    /// (waited for up to [`HALT_TIMEOUT`]). So is it for a successor just spawned that does
+    /// not block the signal yet (it would die of it, stopping nothing), after it is killed.
+    /// No arm actor runs meanwhile, so the one-shot and the successor never number
+    /// requests side by side. The hand actors are
     /// SIGKILLed: the serial line falls silent and the firmware's watchdog stops the
     /// motor within `[hand] watchdog_ms` (the motor is driven by the Arduino, which only
-    /// the hand actor talks to). The restart policy brings the hand actor back, told the
-    /// e-stop's time ([`cell_bus::actor::ESTOP_ENV`]) so that a turn sent before it and
+    /// the hand actor talks to). The restart policy brings the actors back, told the
+    /// e-stop's time ([`cell_bus::actor::ESTOP_ENV`]) so that a motion sent before it and
     /// not yet taken is not carried out; what was under way is reconciled. Returns what
     /// was done, per actor.
     pub fn halt_motion(&mut self) -> Vec<String> {
         use nix::sys::signal::kill;
         use shared::cell_graph::ActorKind;
-        self.estop_ns = Some(cell_bus::actor::monotonic_ns());
+        let estop_ns = cell_bus::actor::monotonic_ns();
+        self.estop_ns = Some(estop_ns);
         let mut done = Vec::new();
         for s in &mut self.slots {
-            let Some(c) = &mut s.child else { continue };
-            let pid = nix::unistd::Pid::from_raw(c.id() as i32);
-            match s.decl.kind {
-                ActorKind::Arm => {
-                    let r = kill(pid, cell_bus::actor::ARM_ESTOP_SIGNAL);
-                    done.push(format!("{}: stop sent ({r:?})", s.decl.name));
+            // `try_wait` reaps a dead child; `poll` then finds the cached status
+            let running = s.child.as_mut().is_some_and(|c| matches!(c.try_wait(), Ok(None)));
+            let alive = s.child.as_mut().filter(|_| running);
+            match (s.decl.kind, alive) {
+                (ActorKind::Arm, alive) => {
+                    let mut why = "not running";
+                    if let Some(c) = alive {
+                        let pid = nix::unistd::Pid::from_raw(c.id() as i32);
+                        if blocks_signal(pid, cell_bus::actor::ARM_ESTOP_SIGNAL) {
+                            let r = kill(pid, cell_bus::actor::ARM_ESTOP_SIGNAL);
+                            done.push(format!("{}: stop sent ({r:?})", s.decl.name));
+                            continue;
+                        }
+                        // not yet past the first lines of its `main` (or not one of ours):
+                        // the signal's default action would end it and stop nothing
+                        let _ = c.kill();
+                        let _ = c.wait();
+                        why = "not taking the e-stop signal yet, killed";
+                    }
+                    let mut cmd = Command::new(&s.program);
+                    cmd.args(&s.decl.args)
+                        .arg("--config")
+                        .arg(&self.options.config_path)
+                        .arg("--actor")
+                        .arg(&s.decl.name)
+                        .arg(format!("--{}", cell_bus::actor::HALT_FLAG))
+                        .envs(self.options.env.iter().map(|(k, v)| (k, v)))
+                        .env(cell_bus::actor::ESTOP_ENV, estop_ns.to_string());
+                    done.push(format!(
+                        "{}: {why}, {} --{}: {}",
+                        s.decl.name,
+                        s.program.file_name().unwrap_or_default().to_string_lossy(),
+                        cell_bus::actor::HALT_FLAG,
+                        run_once(cmd, HALT_TIMEOUT)
+                    ));
                 }
-                ActorKind::Hand => {
+                (ActorKind::Hand, Some(c)) => {
                     let _ = c.kill();
                     done.push(format!(
                         "{}: killed, the firmware's watchdog stops the motor",

@@ -1,13 +1,18 @@
-//! The e-stop's time handed to the actors spawned after it: the supervisor kills the hand
-//! actor at an e-stop (`halt_motion`), restarts it by the policy, and the successor finds
-//! `HANDCELL_ESTOP_NS` in its environment (its `EstopLatch::from_env` then refuses a
-//! motion sent before the e-stop). The actor here is a shell script that writes what it
-//! finds and says it is ready.
+//! The supervisor's e-stop (`halt_motion`) of device actors that are shell scripts writing
+//! what they find:
+//!
+//! * it kills the hand actor, restarts it by the policy, and the successor finds
+//!   `HANDCELL_ESTOP_NS` in its environment (its `EstopLatch::from_env` then refuses a
+//!   motion sent before the e-stop);
+//! * an arm actor that is not running (dead, its restart pending) has its program run
+//!   once with `--halt`, which stops the controller.
 
 use std::time::{Duration, Instant};
 use supervisor::{Notice, Options, Supervisor};
 
-fn cell_toml(cell: &str, program: &str) -> String {
+/// A cell of one device actor `kind` (`hand` or `arm`) run by `program`, restarted after
+/// `backoff_ms`.
+fn cell_toml(cell: &str, kind: &str, program: &str, backoff_ms: u64) -> String {
     format!(
         r#"
 [cell]
@@ -18,70 +23,62 @@ hand = "hand.toml"
 policy = "on-failure"
 max_restarts = 3
 window_s = 60.0
-backoff_initial_ms = 50
-backoff_max_ms = 200
+backoff_initial_ms = {backoff_ms}
+backoff_max_ms = {backoff_ms}
 
 [[cell.actors]]
-name = "hand"
-kind = "hand"
+name = "{kind}"
+kind = "{kind}"
 program = "{program}"
 
 [[cell.services]]
-name = "hand/execute"
+name = "{kind}/execute"
 type = "execute_request"
 
 [[cell.services]]
-name = "hand/ack"
+name = "{kind}/ack"
 type = "execute_ack"
-
-[[cell.services]]
-name = "hand/measured"
-type = "measured_config"
 
 [[cell.connections]]
 from = "sequencer"
-to = "hand"
-service = "hand/execute"
+to = "{kind}"
+service = "{kind}/execute"
 
 [[cell.connections]]
-from = "hand"
+from = "{kind}"
 to = "sequencer"
-service = "hand/ack"
-
-[[cell.connections]]
-from = "hand"
-to = "sequencer"
-service = "hand/measured"
-"#
+service = "{kind}/ack"
+{measured}"#,
+        // the hand also reports its measured configuration; the arm publishes acks only
+        measured = if kind == "hand" {
+            "\n[[cell.services]]\nname = \"hand/measured\"\ntype = \"measured_config\"\n\n\
+             [[cell.connections]]\nfrom = \"hand\"\nto = \"sequencer\"\nservice = \"hand/measured\"\n"
+        } else {
+            ""
+        }
     )
 }
 
-#[test]
-fn a_hand_actor_restarted_after_an_estop_is_told_its_time() {
+/// A supervisor of that cell in `dir`, whose actor is the shell script `script`, not started.
+fn supervisor(dir: &std::path::Path, kind: &str, script: &str, backoff_ms: u64) -> Supervisor {
     use std::os::unix::fs::PermissionsExt;
-    let dir = tempfile::tempdir().unwrap();
-    let seen = dir.path().join("seen");
-    let script = dir.path().join("fake-hand");
+    let program = dir.join(format!("fake-{kind}"));
+    std::fs::write(&program, script).unwrap();
+    std::fs::set_permissions(&program, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let cell = format!("estop-{kind}-{}", std::process::id());
+    let path = dir.join("cell.toml");
     std::fs::write(
-        &script,
-        format!(
-            "#!/bin/sh\necho \"${{{}:-none}}\" >> '{}'\necho \"ready $4\"\nexec sleep 60\n",
-            cell_bus::actor::ESTOP_ENV,
-            seen.display()
-        ),
+        &path,
+        cell_toml(&cell, kind, &program.display().to_string(), backoff_ms),
     )
     .unwrap();
-    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
-    let cell = format!("estop-it-{}", std::process::id());
-    let path = dir.path().join("cell.toml");
-    std::fs::write(&path, cell_toml(&cell, &script.display().to_string())).unwrap();
     std::fs::write(
-        dir.path().join("hand.toml"),
+        dir.join("hand.toml"),
         "digits = 2\nthumb_mm = [0.0, 200.0]\nfinger_mm = [20.0, 180.0]\ngamma_deg = 45.0\nfingertip_radius_mm = 8.0\n",
     )
     .unwrap();
     let config = shared::CellConfig::load(&path).unwrap();
-    let mut sup = Supervisor::new(
+    Supervisor::new(
         &config.cell,
         Options {
             config_path: path,
@@ -89,20 +86,37 @@ fn a_hand_actor_restarted_after_an_estop_is_told_its_time() {
             env: vec![],
         },
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// Poll `sup` until a notice `want` accepts, up to 20 s.
+fn until(sup: &mut Supervisor, want: impl Fn(&Notice) -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut notices = Vec::new();
+    while !notices.iter().any(&want) {
+        assert!(Instant::now() < deadline, "not seen: {notices:?}");
+        notices.extend(sup.poll());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn a_hand_actor_restarted_after_an_estop_is_told_its_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let seen = dir.path().join("seen");
+    let script = format!(
+        "#!/bin/sh\necho \"${{{}:-none}}\" >> '{}'\necho \"ready $4\"\nexec sleep 60\n",
+        cell_bus::actor::ESTOP_ENV,
+        seen.display()
+    );
+    let mut sup = supervisor(dir.path(), "hand", &script, 50);
     sup.start().unwrap();
     sup.wait_ready(Duration::from_secs(20)).unwrap();
     let before = cell_bus::actor::monotonic_ns();
     let done = sup.halt_motion();
     let after = cell_bus::actor::monotonic_ns();
     assert!(done.iter().any(|d| d.starts_with("hand: killed")), "{done:?}");
-    let deadline = Instant::now() + Duration::from_secs(20);
-    let mut notices = Vec::new();
-    while !notices.iter().any(|n| matches!(n, Notice::Ready { .. })) {
-        assert!(Instant::now() < deadline, "no restart: {notices:?}");
-        notices.extend(sup.poll());
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    until(&mut sup, |n| matches!(n, Notice::Ready { .. }));
     let lines: Vec<String> = std::fs::read_to_string(&seen)
         .unwrap()
         .lines()
@@ -112,5 +126,83 @@ fn a_hand_actor_restarted_after_an_estop_is_told_its_time() {
     assert_eq!(lines[0], "none", "the first hand actor started before any e-stop");
     let t: u64 = lines[1].parse().unwrap();
     assert!((before..=after).contains(&t), "{t} not in {before}..={after}");
+    sup.stop(Duration::from_secs(5));
+}
+
+/// An arm actor that crashed mid-move cannot take the e-stop's signal, and the controller
+/// would finish its move: the supervisor runs the arm's program once with `--halt` (here
+/// the script writes its arguments and e-stop time, and says what it stopped), and reports
+/// what it said. One that fails is reported as failed.
+#[test]
+fn an_arm_actor_not_running_at_an_estop_has_its_program_halt_the_controller() {
+    let dir = tempfile::tempdir().unwrap();
+    let seen = dir.path().join("seen");
+    let fail = dir.path().join("fail");
+    // serves 300 ms, then crashes; the restart waits 30 s
+    let script = format!(
+        "#!/bin/sh\ncase \"$*\" in *--halt*) echo \"$* ${{{}:-none}}\" >> '{}'; \
+         if [ -e '{}' ]; then echo 'no controller' >&2; exit 1; fi; \
+         echo 'arm-actor: halted: the arm controller stopped' >&2; exit 0;; esac\n\
+         echo \"ready $4\"\nsleep 0.3\nexit 3\n",
+        cell_bus::actor::ESTOP_ENV,
+        seen.display(),
+        fail.display()
+    );
+    let mut sup = supervisor(dir.path(), "arm", &script, 30_000);
+    sup.start().unwrap();
+    sup.wait_ready(Duration::from_secs(20)).unwrap();
+    until(&mut sup, |n| matches!(n, Notice::Restarting { .. }));
+    let before = cell_bus::actor::monotonic_ns();
+    let done = sup.halt_motion();
+    let after = cell_bus::actor::monotonic_ns();
+    assert_eq!(done.len(), 1, "{done:?}");
+    assert!(
+        done[0] == "arm: not running, fake-arm --halt: done (arm-actor: halted: the arm controller stopped)",
+        "{done:?}"
+    );
+    let lines: Vec<String> = std::fs::read_to_string(&seen)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect();
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    let (args, t) = lines[0].rsplit_once(' ').unwrap();
+    assert!(
+        args.starts_with("--config ") && args.ends_with(" --actor arm --halt"),
+        "{args}"
+    );
+    let t: u64 = t.parse().unwrap();
+    assert!((before..=after).contains(&t), "{t} not in {before}..={after}");
+    std::fs::write(&fail, "").unwrap();
+    let done = sup.halt_motion();
+    assert!(
+        done[0] == "arm: not running, fake-arm --halt: failed, exit status: 1 (no controller)",
+        "{done:?}"
+    );
+    sup.stop(Duration::from_secs(5));
+}
+
+/// An arm actor that runs but does not block the e-stop signal (a successor not yet past
+/// the first lines of its `main`; here a shell script) would die of it and stop nothing:
+/// the supervisor kills it and runs its program once with `--halt`.
+#[test]
+fn an_arm_actor_not_taking_the_estop_signal_yet_is_killed_and_its_program_halts_the_controller() {
+    let dir = tempfile::tempdir().unwrap();
+    let seen = dir.path().join("seen");
+    let script = format!(
+        "#!/bin/sh\ncase \"$*\" in *--halt*) echo halt >> '{}'; echo 'stopped' >&2; exit 0;; esac\n\
+         echo \"ready $4\"\nexec sleep 60\n",
+        seen.display()
+    );
+    let mut sup = supervisor(dir.path(), "arm", &script, 30_000);
+    sup.start().unwrap();
+    sup.wait_ready(Duration::from_secs(20)).unwrap();
+    let done = sup.halt_motion();
+    assert_eq!(
+        done,
+        ["arm: not taking the e-stop signal yet, killed, fake-arm --halt: done (stopped)"]
+    );
+    assert_eq!(std::fs::read_to_string(&seen).unwrap(), "halt\n");
+    until(&mut sup, |n| matches!(n, Notice::Died { .. }));
     sup.stop(Duration::from_secs(5));
 }

@@ -22,6 +22,8 @@ pub struct ActorArgs {
     pub actor: String,
     /// The actor's own `--key value` options (from `[[cell.actors]] args`).
     pub options: std::collections::BTreeMap<String, String>,
+    /// The actor's own `--flag`s that were given (without the dashes).
+    pub flags: std::collections::BTreeSet<String>,
 }
 
 impl ActorArgs {
@@ -32,20 +34,27 @@ impl ActorArgs {
         default_actor: &str,
         args: impl IntoIterator<Item = String>,
     ) -> Result<Option<Self>, String> {
-        Self::parse_with(program, default_actor, &[], args)
+        Self::parse_with(program, default_actor, &[], &[], args)
     }
 
     /// [`ActorArgs::parse`], also taking the `--key value` options named in `allowed`
-    /// (without the dashes) into [`ActorArgs::options`].
+    /// into [`ActorArgs::options`] and the `--flag`s named in `flags` into
+    /// [`ActorArgs::flags`] (both without the dashes).
     pub fn parse_with(
         program: &str,
         default_actor: &str,
         allowed: &[&str],
+        flags: &[&str],
         args: impl IntoIterator<Item = String>,
     ) -> Result<Option<Self>, String> {
-        let extra: String = allowed.iter().map(|k| format!(" [--{k} VALUE]")).collect();
+        let extra: String = allowed
+            .iter()
+            .map(|k| format!(" [--{k} VALUE]"))
+            .chain(flags.iter().map(|f| format!(" [--{f}]")))
+            .collect();
         let usage = format!("usage: {program} --config CELL.toml [--actor NAME]{extra}");
-        let (mut config, mut actor, mut options) = (None, None, std::collections::BTreeMap::new());
+        let (mut config, mut actor) = (None, None);
+        let (mut options, mut given) = (std::collections::BTreeMap::new(), std::collections::BTreeSet::new());
         let mut it = args.into_iter();
         while let Some(a) = it.next() {
             match a.as_str() {
@@ -54,6 +63,9 @@ impl ActorArgs {
                 k if k.strip_prefix("--").is_some_and(|k| allowed.contains(&k)) => {
                     let v = it.next().ok_or(format!("{k} needs a value"))?;
                     options.insert(k[2..].to_string(), v);
+                }
+                k if k.strip_prefix("--").is_some_and(|k| flags.contains(&k)) => {
+                    given.insert(k[2..].to_string());
                 }
                 "--help" | "-h" => {
                     println!("{usage}");
@@ -66,6 +78,7 @@ impl ActorArgs {
             config: config.ok_or(format!("--config CELL.toml is required ({usage})"))?,
             actor: actor.unwrap_or_else(|| default_actor.to_string()),
             options,
+            flags: given,
         }))
     }
 }
@@ -77,6 +90,12 @@ pub fn monotonic_ns() -> u64 {
     let t = nix::time::clock_gettime(nix::time::ClockId::CLOCK_MONOTONIC).expect("CLOCK_MONOTONIC is always there");
     t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64
 }
+
+/// The flag (`--halt`) that turns a device actor's program into a one-shot that halts its
+/// device and exits, without serving: `Supervisor::halt_motion` runs the arm actor's
+/// program so at an e-stop that finds no arm actor running (it crashed and is being
+/// restarted), since the controller finishes a move a dead actor began.
+pub const HALT_FLAG: &str = "halt";
 
 /// The signal the supervisor sends an arm actor at an e-stop (`Supervisor::halt_motion`),
 /// taken by [`on_signal`].
@@ -430,11 +449,19 @@ mod tests {
             "x",
             "arm",
             &["controller"],
+            &[HALT_FLAG],
             args(&["--controller", "h:1", "--config", "c"]),
         )
         .unwrap()
         .unwrap();
         assert_eq!(a.options["controller"], "h:1");
+        assert!(a.flags.is_empty());
+        let a = ActorArgs::parse_with("x", "arm", &[], &[HALT_FLAG], args(&["--config", "c", "--halt"]))
+            .unwrap()
+            .unwrap();
+        assert!(a.flags.contains(HALT_FLAG), "{a:?}");
+        let e = ActorArgs::parse("x", "camera", args(&["--config", "c", "--halt"])).unwrap_err();
+        assert!(e.contains("\"--halt\""), "an actor that takes no flag refuses it: {e}");
         let e = ActorArgs::parse("x", "camera", args(&["--bogus"])).unwrap_err();
         assert!(e.contains("\"--bogus\""), "{e}");
         let e = ActorArgs::parse("x", "camera", args(&[])).unwrap_err();

@@ -80,7 +80,8 @@ pub struct Rig {
     /// The actors' names in the graph's order.
     pub actors: Vec<String>,
     _control: ControlServer,
-    _arm: SimArm,
+    /// The simulated arm controller the arm actor drives.
+    pub arm: SimArm,
 }
 
 fn path_value(p: &Path) -> toml_edit::Item {
@@ -220,7 +221,7 @@ impl Rig {
             opts,
             world,
             _control: control,
-            _arm: arm,
+            arm,
         })
     }
 
