@@ -182,23 +182,28 @@ fn run_once(mut cmd: Command, timeout: Duration) -> String {
             .filter(|l| !l.trim().is_empty())
             .last()
     });
-    let deadline = Instant::now() + timeout;
-    let status = loop {
+    let (status, killed) = wait_or_kill(&mut child, Instant::now() + timeout);
+    let said = said.join().ok().flatten().map_or(String::new(), |l| format!(" ({l})"));
+    match status {
+        _ if killed => format!("killed after {timeout:?}{said}"),
+        Some(st) if st.success() => format!("done{said}"),
+        Some(st) => format!("failed, {st}{said}"),
+        None => format!("failed, its status unknown{said}"),
+    }
+}
+
+/// Wait for `child` to exit until `deadline`, then kill it: its status, and whether it had
+/// to be killed.
+fn wait_or_kill(child: &mut Child, deadline: Instant) -> (Option<std::process::ExitStatus>, bool) {
+    loop {
         match child.try_wait() {
-            Ok(Some(st)) => break Some(st),
+            Ok(Some(st)) => return (Some(st), false),
             Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(2)),
             _ => {
                 let _ = child.kill();
-                let _ = child.wait();
-                break None;
+                return (child.wait().ok(), true);
             }
         }
-    };
-    let said = said.join().ok().flatten().map_or(String::new(), |l| format!(" ({l})"));
-    match status {
-        Some(st) if st.success() => format!("done{said}"),
-        Some(st) => format!("failed, {st}{said}"),
-        None => format!("killed after {timeout:?}{said}"),
     }
 }
 
@@ -532,16 +537,7 @@ impl Supervisor {
         let mut exits = Vec::new();
         for s in &mut self.slots {
             let Some(mut c) = s.child.take() else { continue };
-            let status = loop {
-                match c.try_wait() {
-                    Ok(Some(st)) => break Some(st),
-                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(5)),
-                    _ => {
-                        let _ = c.kill();
-                        break c.wait().ok();
-                    }
-                }
-            };
+            let (status, _) = wait_or_kill(&mut c, deadline);
             s.state = ActorState::Dead;
             exits.push((s.decl.name.clone(), status.map_or(Exit::Code(-1), Exit::from_status)));
         }
