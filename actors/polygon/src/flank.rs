@@ -65,8 +65,12 @@
 //! cube lost 0.0011–0.0019 IoU.
 
 /// Largest angle between the mean outward normal around a point (over [`MEDIAN_POINTS`]) and the
-/// direction towards the light at which the point counts as lit.
-pub const LIT_CONE_DEG: f64 = 78.0;
+/// direction towards the light at which the point counts as lit. The light is estimated as one
+/// of 16 directions, 22.5° apart: at 78° a stretch of the bleach bottle's lower flank, its
+/// contour turned to 80–82° for six points, was taken as unlit, kept at its half-contrast edge
+/// between neighbours moved to the ramp's foot (a notch, 4.73 mm on its webcam YUYV frame, 2.95
+/// with 84°; nothing but the bleach bottle moves, docs/vision.md).
+pub const LIT_CONE_DEG: f64 = 84.0;
 
 /// How far inside the edge (pixels) the object's plateau is looked for.
 pub const INSIDE_PX: f64 = 5.0;
