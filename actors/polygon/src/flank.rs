@@ -9,8 +9,12 @@
 //! Along the outward normal `n` of each contour point `p`, the brightness `s(t)` of `p + t·n`
 //! is sampled every half pixel from −[`INSIDE_PX`] to +[`OUTSIDE_PX`]. Walking out from `t = 0`
 //! while `s` does not rise by more than half the table's spread `σ`, the lowest sample is the
-//! floor `s_f`. The point moves to the ramp's foot — the first sample within `σ` of the floor —
-//! when
+//! floor `s_f`. The point moves to the ramp's foot — the first sample within `σ` of the floor,
+//! or, past half the fall, the first where the ramp flattens (it falls by less than `σ/2` over
+//! the next pixel: a soft shadow beside the object deepening slowly outward puts the lowest
+//! sample far out; on the bleach bottle's lower side the foot was 4 px past the truth, 7.5 px
+//! out for 3.2, IoU +0.0005 on its rendering and up to +0.0014 on its variants, nothing else
+//! moving) — when
 //!
 //! * the floor is below the table (`s_f < 1 − 1.5σ`: a contact line, not the table itself),
 //! * the fall from the object's plateau (the brightest sample of `t ≤ −1.5`) is at least `6σ`,
@@ -271,7 +275,11 @@ fn foot_of_ramp(
             return None;
         }
     }
-    let knee = profile[IN..=best].iter().position(|&s| s <= floor + sigma)?;
+    // The foot: the first sample within σ of the floor, or, past half the fall, where the ramp
+    // flattens (it falls by less than σ/2 over the next pixel).
+    let flat = |k: usize| k + 2 <= best && profile[k] - profile[k + 2] < 0.5 * sigma;
+    let knee =
+        (IN..=best).position(|k| profile[k] <= floor + sigma || (profile[k] <= floor + 0.5 * fall && flat(k)))?;
     Some(knee as f64 * STEP)
 }
 
@@ -341,6 +349,22 @@ mod tests {
         // Facing away from the light, nothing moves.
         let away = extend_flanks(&square(), &s, Some([-1.0, 0.0]), 0.025);
         assert_eq!(right_edge(&away), 70.0);
+    }
+
+    #[test]
+    fn a_lit_flank_ramp_ahead_of_a_slow_darkening_stops_where_it_flattens() {
+        // The ramp of the first test down to 0.9 at x = 75, then the table beside the object
+        // darkening on slowly, 0.01 a pixel, less than σ/2 (a soft shadow deepening outward:
+        // the bleach bottle's lower side): the lowest point lies at the walk's end (0.85 at
+        // x = 80), within σ of it only from x = 77.5, but the ramp flattens at its foot, where
+        // the edge goes.
+        let s = right_side(|d| match d {
+            d if d < -4.0 => 1.4,
+            d if d < 5.0 => (1.4 - 0.5 * (d + 4.0) / 9.0) as f32,
+            d => (0.9 - 0.01 * (d - 5.0)) as f32,
+        });
+        let x = right_edge(&extend_flanks(&square(), &s, Some([1.0, 0.0]), 0.025));
+        assert!((74.0..=75.5).contains(&x), "edge at {x}");
     }
 
     #[test]
