@@ -414,6 +414,11 @@ fn an_estop_inside_an_arm_move_is_measured_where_the_arm_stopped_and_the_job_com
         "the press was not halted: {reconciled}\n{}",
         cell.output()
     );
+    assert!(
+        cell.output().contains("arm: stop sent (Ok(()))"),
+        "the running arm actor was not signalled:\n{}",
+        cell.output()
+    );
     ctl("resume");
     let (st, out) = cell.wait(Duration::from_secs(300)).unwrap();
     assert!(st.success(), "cellctl run after the resume:\n{out}");
@@ -429,7 +434,8 @@ fn an_estop_inside_an_arm_move_is_measured_where_the_arm_stopped_and_the_job_com
 /// `cellctl resume` the job completes with no homing.
 #[test]
 fn an_estop_while_the_arm_actor_is_dead_stops_the_move_it_began() {
-    let rig = common::rig(&["011_banana"], 2.0, 60.0);
+    // real time: the move must outlast `cellctl estop` and the one-shot's start on a busy machine
+    let rig = common::rig(&["011_banana"], 1.0, 60.0);
     // the arm actor's own restart policy: slow, so that the e-stop finds it dead
     let config = std::fs::read_to_string(rig.config()).unwrap();
     let slow = config.replacen(

@@ -8,9 +8,10 @@
 //! (docs/arm.md, "Interrupted motions"). Exits 0 on SIGTERM or SIGINT. The logic is
 //! [`arm::actor::ArmActor`].
 //!
-//! With `--halt` it only identifies the controller, sends it `stop` and exits (0 once the
-//! controller has acknowledged): the supervisor's e-stop of an arm actor that is not
-//! running, whose last move the controller would otherwise finish.
+//! With `--halt` it only identifies the controller, sends it `stop`, prints where the arm
+//! came to rest (waiting up to a second for it) and exits, 0 once the controller has
+//! acknowledged the stop: the supervisor's e-stop of an arm actor that is not running,
+//! whose last move the controller would otherwise finish.
 
 use anyhow::{Context, Result, anyhow};
 use arm::actor::{ArmActor, RecordFile};
@@ -29,6 +30,8 @@ fn run() -> Result<()> {
     // `stop` on a connection of its own (the move running ends short), once the
     // controller has been identified; a signal before that is stopped right after.
     let estop = EstopLatch::from_env().map_err(|e| anyhow!(e))?;
+    // read before the signal can come: a signal right after `on_signal` must count as new
+    let tripped_before = estop.last_ns();
     let latch = estop.clone();
     let (give_stopper, stopper_given) = std::sync::mpsc::channel::<Stopper>();
     let mut stopper: Option<Stopper> = None;
@@ -44,7 +47,6 @@ fn run() -> Result<()> {
         }
     })
     .map_err(|e| anyhow!(e))?;
-    let tripped_before = estop.last_ns();
     let Some(args) = ActorArgs::parse_with(
         "arm-actor",
         "arm",
@@ -69,12 +71,25 @@ fn run() -> Result<()> {
     let mut driver = TcpDriver::connect(addr, &cell.cell_geometry, &seq_file)
         .with_context(|| format!("identifying the arm controller at {addr}"))?;
     if args.flags.contains(cell_bus::actor::HALT_FLAG) {
-        let p = driver
+        driver
             .stop()
             .with_context(|| format!("stopping the arm controller at {addr}"))?;
+        // the stop's reply comes at once; where the arm came to rest, once it has
+        let deadline = std::time::Instant::now() + Duration::from_secs(1);
+        let (p, moving) = loop {
+            let (p, moving) = driver.pose_moving()?;
+            if !moving || std::time::Instant::now() > deadline {
+                break (p, moving);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
         eprintln!(
-            "arm-actor: halted: the arm controller at {addr} stopped at x {:.1} y {:.1} z {:.1} mm, yaw {:.1} deg",
-            p.x_mm, p.y_mm, p.z_mm, p.yaw_deg
+            "arm-actor: halted: the arm controller at {addr} stopped{} at x {:.1} y {:.1} z {:.1} mm, yaw {:.1} deg",
+            if moving { ", still moving after 1 s," } else { "" },
+            p.x_mm,
+            p.y_mm,
+            p.z_mm,
+            p.yaw_deg
         );
         return Ok(());
     }

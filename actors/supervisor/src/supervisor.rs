@@ -158,9 +158,10 @@ pub struct Supervisor {
 }
 
 /// How long [`Supervisor::halt_motion`] waits for a device actor's one-shot halt
-/// ([`cell_bus::actor::HALT_FLAG`]) before it kills it: the arm driver's reply timeout
-/// (2 s) after a connection, with room for the connection itself.
-pub const HALT_TIMEOUT: Duration = Duration::from_secs(5);
+/// ([`cell_bus::actor::HALT_FLAG`]) before it kills it. The arm's one-shot connects, then
+/// sends `hello` and `stop`, each answered within the driver's reply timeout (2 s) and
+/// retried once on a new connection; on a working controller it takes milliseconds.
+pub const HALT_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// Run `cmd` to its end, up to `timeout` (then it is killed): `"done"`, or why not, with
 /// the last line of its standard error, where it says what it did or why it failed.
@@ -207,17 +208,23 @@ fn wait_or_kill(child: &mut Child, deadline: Instant) -> (Option<std::process::E
     }
 }
 
-/// Whether process `pid`'s main thread blocks `signal` (its `SigBlk` in `/proc`): an
-/// actor that takes it with `cell_bus::actor::on_signal` blocks it from the first lines of
-/// its `main`; before that, the signal's default action would end the process.
-fn blocks_signal(pid: nix::unistd::Pid, signal: nix::sys::signal::Signal) -> bool {
-    std::fs::read_to_string(format!("/proc/{pid}/status"))
-        .ok()
-        .and_then(|t| {
-            let hex = t.lines().find_map(|l| l.strip_prefix("SigBlk:"))?.trim();
-            u64::from_str_radix(hex, 16).ok()
-        })
-        .is_some_and(|mask| mask & (1 << (signal as i32 - 1)) != 0)
+/// Whether process `pid` will take `signal` as an actor of ours does: alive (not a zombie,
+/// no SIGKILL pending: one killed as hung may not have exited yet) and its main thread
+/// blocking the signal (its `SigBlk` in `/proc`). An actor that takes it with
+/// `cell_bus::actor::on_signal` blocks it from the first lines of its `main`; before that,
+/// the signal's default action would end the process.
+fn takes_signal(pid: nix::unistd::Pid, signal: nix::sys::signal::Signal) -> bool {
+    let Ok(status) = std::fs::read_to_string(format!("/proc/{pid}/status")) else {
+        return false;
+    };
+    let field = |name: &str| status.lines().find_map(|l| l.strip_prefix(name)).map(str::trim);
+    let mask = |name: &str| field(name).and_then(|h| u64::from_str_radix(h, 16).ok());
+    let bit = |s: nix::sys::signal::Signal| 1u64 << (s as i32 - 1);
+    let kill = bit(nix::sys::signal::Signal::SIGKILL);
+    let dying = field("State:").is_none_or(|st| st.starts_with('Z') || st.starts_with('X'))
+        || mask("SigPnd:").is_none_or(|m| m & kill != 0)
+        || mask("ShdPnd:").is_none_or(|m| m & kill != 0);
+    !dying && mask("SigBlk:").is_some_and(|m| m & bit(signal) != 0)
 }
 
 fn resolve(decl: &ActorDecl, dir: &Path) -> Result<PathBuf, SupervisorError> {
@@ -282,22 +289,29 @@ impl Supervisor {
         Ok(cleaned)
     }
 
-    fn spawn(&mut self, i: usize) -> Result<u32, SupervisorError> {
-        let slot = &mut self.slots[i];
+    /// The command that runs actor `i`'s program: its `args`, `--config`, `--actor`, the
+    /// extra environment and, after an e-stop, the e-stop's time.
+    fn command(&self, i: usize) -> Command {
+        let slot = &self.slots[i];
         let mut cmd = Command::new(&slot.program);
         cmd.args(&slot.decl.args)
             .arg("--config")
             .arg(&self.options.config_path)
             .arg("--actor")
             .arg(&slot.decl.name)
-            .envs(self.options.env.iter().map(|(k, v)| (k, v)))
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped());
+            .envs(self.options.env.iter().map(|(k, v)| (k, v)));
         if let Some(ns) = self.estop_ns {
             // the successor of an actor killed (or restarted) since an e-stop does not carry
             // out a motion sent before it, which it finds in the service's history
             cmd.env(cell_bus::actor::ESTOP_ENV, ns.to_string());
         }
+        cmd
+    }
+
+    fn spawn(&mut self, i: usize) -> Result<u32, SupervisorError> {
+        let mut cmd = self.command(i);
+        cmd.stdin(Stdio::null()).stdout(Stdio::piped());
+        let slot = &mut self.slots[i];
         let mut child = cmd.spawn().map_err(|source| SupervisorError::Spawn {
             actor: slot.decl.name.clone(),
             program: slot.program.clone(),
@@ -456,9 +470,10 @@ impl Supervisor {
     /// take a signal, and the controller finishes the move it began: its program is run
     /// once with [`cell_bus::actor::HALT_FLAG`] instead, which sends the `stop` and exits
     /// (waited for up to [`HALT_TIMEOUT`]). So is it for a successor just spawned that does
-    /// not block the signal yet (it would die of it, stopping nothing), after it is killed.
-    /// No arm actor runs meanwhile, so the one-shot and the successor never number
-    /// requests side by side. The hand actors are
+    /// not block the signal yet (it would die of it, stopping nothing), or one dying, after
+    /// it is killed. The one-shots run after every signal and kill has been sent. No arm
+    /// actor runs meanwhile, so a one-shot and a successor never number requests side by
+    /// side. The hand actors are
     /// SIGKILLed: the serial line falls silent and the firmware's watchdog stops the
     /// motor within `[hand] watchdog_ms` (the motor is driven by the Arduino, which only
     /// the hand actor talks to). The restart policy brings the actors back, told the
@@ -468,45 +483,29 @@ impl Supervisor {
     pub fn halt_motion(&mut self) -> Vec<String> {
         use nix::sys::signal::kill;
         use shared::cell_graph::ActorKind;
-        let estop_ns = cell_bus::actor::monotonic_ns();
-        self.estop_ns = Some(estop_ns);
+        self.estop_ns = Some(cell_bus::actor::monotonic_ns());
         let mut done = Vec::new();
-        for s in &mut self.slots {
+        // First every signal and kill (the hand's motor must not wait for an arm's one-shot),
+        // then the one-shots, one after the other.
+        let mut one_shots = Vec::new();
+        for (i, s) in self.slots.iter_mut().enumerate() {
             // `try_wait` reaps a dead child; `poll` then finds the cached status
             let running = s.child.as_mut().is_some_and(|c| matches!(c.try_wait(), Ok(None)));
             let alive = s.child.as_mut().filter(|_| running);
             match (s.decl.kind, alive) {
-                (ActorKind::Arm, alive) => {
-                    let mut why = "not running";
-                    if let Some(c) = alive {
-                        let pid = nix::unistd::Pid::from_raw(c.id() as i32);
-                        if blocks_signal(pid, cell_bus::actor::ARM_ESTOP_SIGNAL) {
-                            let r = kill(pid, cell_bus::actor::ARM_ESTOP_SIGNAL);
-                            done.push(format!("{}: stop sent ({r:?})", s.decl.name));
-                            continue;
-                        }
-                        // not yet past the first lines of its `main` (or not one of ours):
-                        // the signal's default action would end it and stop nothing
+                (ActorKind::Arm, None) => one_shots.push((i, "not running")),
+                (ActorKind::Arm, Some(c)) => {
+                    let pid = nix::unistd::Pid::from_raw(c.id() as i32);
+                    if takes_signal(pid, cell_bus::actor::ARM_ESTOP_SIGNAL) {
+                        let r = kill(pid, cell_bus::actor::ARM_ESTOP_SIGNAL);
+                        done.push(format!("{}: stop sent ({r:?})", s.decl.name));
+                    } else {
+                        // not yet past the first lines of its `main` (the signal's default
+                        // action would end it and stop nothing), or already dying
                         let _ = c.kill();
                         let _ = c.wait();
-                        why = "not taking the e-stop signal yet, killed";
+                        one_shots.push((i, "not taking the e-stop signal, killed"));
                     }
-                    let mut cmd = Command::new(&s.program);
-                    cmd.args(&s.decl.args)
-                        .arg("--config")
-                        .arg(&self.options.config_path)
-                        .arg("--actor")
-                        .arg(&s.decl.name)
-                        .arg(format!("--{}", cell_bus::actor::HALT_FLAG))
-                        .envs(self.options.env.iter().map(|(k, v)| (k, v)))
-                        .env(cell_bus::actor::ESTOP_ENV, estop_ns.to_string());
-                    done.push(format!(
-                        "{}: {why}, {} --{}: {}",
-                        s.decl.name,
-                        s.program.file_name().unwrap_or_default().to_string_lossy(),
-                        cell_bus::actor::HALT_FLAG,
-                        run_once(cmd, HALT_TIMEOUT)
-                    ));
                 }
                 (ActorKind::Hand, Some(c)) => {
                     let _ = c.kill();
@@ -517,6 +516,18 @@ impl Supervisor {
                 }
                 _ => {}
             }
+        }
+        for (i, why) in one_shots {
+            let mut cmd = self.command(i);
+            cmd.arg(format!("--{}", cell_bus::actor::HALT_FLAG));
+            let s = &self.slots[i];
+            done.push(format!(
+                "{}: {why}, {} --{}: {}",
+                s.decl.name,
+                s.program.file_name().unwrap_or_default().to_string_lossy(),
+                cell_bus::actor::HALT_FLAG,
+                run_once(cmd, HALT_TIMEOUT)
+            ));
         }
         done
     }

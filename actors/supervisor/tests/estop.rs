@@ -10,68 +10,60 @@
 use std::time::{Duration, Instant};
 use supervisor::{Notice, Options, Supervisor};
 
-/// A cell of one device actor `kind` (`hand` or `arm`) run by `program`, restarted after
-/// `backoff_ms`.
-fn cell_toml(cell: &str, kind: &str, program: &str, backoff_ms: u64) -> String {
-    format!(
-        r#"
-[cell]
-name = "{cell}"
-hand = "hand.toml"
-
-[cell.restart]
-policy = "on-failure"
-max_restarts = 3
-window_s = 60.0
-backoff_initial_ms = {backoff_ms}
-backoff_max_ms = {backoff_ms}
-
-[[cell.actors]]
-name = "{kind}"
-kind = "{kind}"
-program = "{program}"
-
-[[cell.services]]
-name = "{kind}/execute"
-type = "execute_request"
-
-[[cell.services]]
-name = "{kind}/ack"
-type = "execute_ack"
-
-[[cell.connections]]
-from = "sequencer"
-to = "{kind}"
-service = "{kind}/execute"
-
-[[cell.connections]]
-from = "{kind}"
-to = "sequencer"
-service = "{kind}/ack"
-{measured}"#,
+/// A cell of the device actors `actors` (`(kind, program)`, kind `hand` or `arm`, each once,
+/// named by its kind), restarted after `backoff_ms`.
+fn cell_toml(cell: &str, actors: &[(&str, String)], backoff_ms: u64) -> String {
+    let mut t = format!(
+        "[cell]\nname = \"{cell}\"\nhand = \"hand.toml\"\n\n[cell.restart]\npolicy = \"on-failure\"\n\
+         max_restarts = 3\nwindow_s = 60.0\nbackoff_initial_ms = {backoff_ms}\nbackoff_max_ms = {backoff_ms}\n"
+    );
+    for (kind, program) in actors {
+        t += &format!("\n[[cell.actors]]\nname = \"{kind}\"\nkind = \"{kind}\"\nprogram = \"{program}\"\n");
         // the hand also reports its measured configuration; the arm publishes acks only
-        measured = if kind == "hand" {
-            "\n[[cell.services]]\nname = \"hand/measured\"\ntype = \"measured_config\"\n\n\
-             [[cell.connections]]\nfrom = \"hand\"\nto = \"sequencer\"\nservice = \"hand/measured\"\n"
-        } else {
-            ""
+        let services: &[(&str, &str, bool)] = match *kind {
+            "hand" => &[
+                ("execute", "execute_request", false),
+                ("ack", "execute_ack", true),
+                ("measured", "measured_config", true),
+            ],
+            _ => &[("execute", "execute_request", false), ("ack", "execute_ack", true)],
+        };
+        for (name, ty, from_actor) in services {
+            let (from, to) = if *from_actor {
+                (*kind, "sequencer")
+            } else {
+                ("sequencer", *kind)
+            };
+            t += &format!(
+                "\n[[cell.services]]\nname = \"{kind}/{name}\"\ntype = \"{ty}\"\n\n\
+                 [[cell.connections]]\nfrom = \"{from}\"\nto = \"{to}\"\nservice = \"{kind}/{name}\"\n"
+            );
         }
-    )
+    }
+    t
 }
 
-/// A supervisor of that cell in `dir`, whose actor is the shell script `script`, not started.
-fn supervisor(dir: &std::path::Path, kind: &str, script: &str, backoff_ms: u64) -> Supervisor {
+/// A supervisor, not started, of that cell in `dir`, whose actors `(kind, script)` are shell
+/// scripts (written to `dir/fake-KIND`).
+fn supervisor(dir: &std::path::Path, actors: &[(&str, &str)], backoff_ms: u64) -> Supervisor {
     use std::os::unix::fs::PermissionsExt;
-    let program = dir.join(format!("fake-{kind}"));
-    std::fs::write(&program, script).unwrap();
-    std::fs::set_permissions(&program, std::fs::Permissions::from_mode(0o755)).unwrap();
-    let cell = format!("estop-{kind}-{}", std::process::id());
+    let mut programs = Vec::new();
+    for (kind, script) in actors {
+        let program = dir.join(format!("fake-{kind}"));
+        std::fs::write(&program, script).unwrap();
+        std::fs::set_permissions(&program, std::fs::Permissions::from_mode(0o755)).unwrap();
+        programs.push((*kind, program.display().to_string()));
+    }
+    let tag: String = dir
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .chars()
+        .filter(char::is_ascii_alphanumeric)
+        .collect();
+    let cell = format!("estop-{tag}-{}", std::process::id());
     let path = dir.join("cell.toml");
-    std::fs::write(
-        &path,
-        cell_toml(&cell, kind, &program.display().to_string(), backoff_ms),
-    )
-    .unwrap();
+    std::fs::write(&path, cell_toml(&cell, &programs, backoff_ms)).unwrap();
     std::fs::write(
         dir.join("hand.toml"),
         "digits = 2\nthumb_mm = [0.0, 200.0]\nfinger_mm = [20.0, 180.0]\ngamma_deg = 45.0\nfingertip_radius_mm = 8.0\n",
@@ -109,7 +101,7 @@ fn a_hand_actor_restarted_after_an_estop_is_told_its_time() {
         cell_bus::actor::ESTOP_ENV,
         seen.display()
     );
-    let mut sup = supervisor(dir.path(), "hand", &script, 50);
+    let mut sup = supervisor(dir.path(), &[("hand", &script)], 50);
     sup.start().unwrap();
     sup.wait_ready(Duration::from_secs(20)).unwrap();
     let before = cell_bus::actor::monotonic_ns();
@@ -148,7 +140,7 @@ fn an_arm_actor_not_running_at_an_estop_has_its_program_halt_the_controller() {
         seen.display(),
         fail.display()
     );
-    let mut sup = supervisor(dir.path(), "arm", &script, 30_000);
+    let mut sup = supervisor(dir.path(), &[("arm", &script)], 30_000);
     sup.start().unwrap();
     sup.wait_ready(Duration::from_secs(20)).unwrap();
     until(&mut sup, |n| matches!(n, Notice::Restarting { .. }));
@@ -194,15 +186,54 @@ fn an_arm_actor_not_taking_the_estop_signal_yet_is_killed_and_its_program_halts_
          echo \"ready $4\"\nexec sleep 60\n",
         seen.display()
     );
-    let mut sup = supervisor(dir.path(), "arm", &script, 30_000);
+    let mut sup = supervisor(dir.path(), &[("arm", &script)], 30_000);
     sup.start().unwrap();
     sup.wait_ready(Duration::from_secs(20)).unwrap();
     let done = sup.halt_motion();
     assert_eq!(
         done,
-        ["arm: not taking the e-stop signal yet, killed, fake-arm --halt: done (stopped)"]
+        ["arm: not taking the e-stop signal, killed, fake-arm --halt: done (stopped)"]
     );
     assert_eq!(std::fs::read_to_string(&seen).unwrap(), "halt\n");
     until(&mut sup, |n| matches!(n, Notice::Died { .. }));
+    sup.stop(Duration::from_secs(5));
+}
+
+/// The hand's motor does not wait for an arm's one-shot: with the arm actor dead (declared
+/// first) and its `--halt` slow, the hand actor is already killed when the one-shot runs
+/// (the one-shot looks at the hand's process: gone or a zombie).
+#[test]
+fn every_signal_and_kill_comes_before_the_one_shots() {
+    let dir = tempfile::tempdir().unwrap();
+    let (seen, hand_pid) = (dir.path().join("seen"), dir.path().join("hand.pid"));
+    let arm = format!(
+        "#!/bin/sh\ncase \"$*\" in *--halt*) st=$(cut -d' ' -f3 /proc/$(cat '{}')/stat 2>/dev/null); \
+         echo \"hand ${{st:-gone}}\" >> '{}'; exit 0;; esac\necho \"ready $4\"\nsleep 0.3\nexit 3\n",
+        hand_pid.display(),
+        seen.display()
+    );
+    let hand = format!(
+        "#!/bin/sh\necho $$ > '{}'\necho \"ready $4\"\nexec sleep 60\n",
+        hand_pid.display()
+    );
+    let mut sup = supervisor(dir.path(), &[("arm", &arm), ("hand", &hand)], 30_000);
+    sup.start().unwrap();
+    sup.wait_ready(Duration::from_secs(20)).unwrap();
+    until(
+        &mut sup,
+        |n| matches!(n, Notice::Restarting { actor, .. } if actor == "arm"),
+    );
+    let done = sup.halt_motion();
+    assert_eq!(done.len(), 2, "{done:?}");
+    assert!(done[0].starts_with("hand: killed"), "{done:?}");
+    assert!(
+        done[1].starts_with("arm: not running, fake-arm --halt: done"),
+        "{done:?}"
+    );
+    let st = std::fs::read_to_string(&seen).unwrap();
+    assert!(
+        st == "hand Z\n" || st == "hand gone\n",
+        "the hand actor still ran: {st:?}"
+    );
     sup.stop(Duration::from_secs(5));
 }

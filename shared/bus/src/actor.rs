@@ -93,8 +93,9 @@ pub fn monotonic_ns() -> u64 {
 
 /// The flag (`--halt`) that turns a device actor's program into a one-shot that halts its
 /// device and exits, without serving: `Supervisor::halt_motion` runs the arm actor's
-/// program so at an e-stop that finds no arm actor running (it crashed and is being
-/// restarted), since the controller finishes a move a dead actor began.
+/// program so at an e-stop that finds no arm actor taking its signal (it crashed and awaits
+/// its restart, or was just spawned and does not block the signal yet, or is dying: the
+/// last two are killed first), since the controller finishes a move a dead actor began.
 pub const HALT_FLAG: &str = "halt";
 
 /// The signal the supervisor sends an arm actor at an e-stop (`Supervisor::halt_motion`),

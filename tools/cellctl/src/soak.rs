@@ -429,14 +429,18 @@ impl Cell {
         self.log.iter().map(|l| format!("{}\n", l.text)).collect()
     }
 
-    /// The pid of the cell's child process running actor `name` (`--actor NAME`).
+    /// The pid of the cell's child process running actor `name` (`--actor NAME`), not a
+    /// one-shot halt of it (`--halt`, run by the supervisor at an e-stop).
     pub fn actor_pid(&self, name: &str) -> Option<u32> {
         let me = self.pid()?;
         let needle = format!("\0--actor\0{name}\0");
+        let halt = format!("\0--{}\0", cell_bus::actor::HALT_FLAG);
         pids().into_iter().find(|&p| {
             proc_stat(p).is_some_and(|(st, ppid, _)| ppid == me && st != 'Z')
-                && std::fs::read(format!("/proc/{p}/cmdline"))
-                    .is_ok_and(|c| String::from_utf8_lossy(&c).contains(&needle))
+                && std::fs::read(format!("/proc/{p}/cmdline")).is_ok_and(|c| {
+                    let c = String::from_utf8_lossy(&c);
+                    c.contains(&needle) && !c.contains(&halt)
+                })
         })
     }
 
