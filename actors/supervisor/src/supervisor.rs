@@ -143,6 +143,9 @@ struct Slot {
     state: ActorState,
     tracker: Tracker,
     restart_at: Option<Instant>,
+    /// Killed by [`Supervisor::halt_motion`] (the e-stop's kill, not a fault): restarted at
+    /// once, whatever the restart policy, and not counted against its budget.
+    halted: bool,
 }
 
 /// The supervisor of one cell's actor processes. Dropping it kills and reaps them all.
@@ -266,6 +269,7 @@ impl Supervisor {
                 state: ActorState::Dead,
                 tracker: Tracker::new(cell.restart_of(decl)),
                 restart_at: None,
+                halted: false,
             });
         }
         let (tx, rx) = channel();
@@ -372,7 +376,12 @@ impl Supervisor {
                     exit,
                     cleaned,
                 });
-                match slot.tracker.on_exit(exit, now) {
+                let decision = if std::mem::take(&mut slot.halted) {
+                    Decision::Restart(Duration::ZERO)
+                } else {
+                    slot.tracker.on_exit(exit, now)
+                };
+                match decision {
                     Decision::Restart(after) => {
                         slot.state = ActorState::Restarting;
                         slot.restart_at = Some(now + after);
@@ -476,8 +485,8 @@ impl Supervisor {
     /// side. The hand actors are
     /// SIGKILLed: the serial line falls silent and the firmware's watchdog stops the
     /// motor within `[hand] watchdog_ms` (the motor is driven by the Arduino, which only
-    /// the hand actor talks to). The restart policy brings the actors back, told the
-    /// e-stop's time ([`cell_bus::actor::ESTOP_ENV`]) so that a motion sent before it and
+    /// the hand actor talks to). The actors it kills are restarted at once, whatever the
+    /// restart policy and outside its budget (an e-stop is no fault), told the e-stop's time ([`cell_bus::actor::ESTOP_ENV`]) so that a motion sent before it and
     /// not yet taken is not carried out; what was under way is reconciled. Returns what
     /// was done, per actor.
     pub fn halt_motion(&mut self) -> Vec<String> {
@@ -504,11 +513,13 @@ impl Supervisor {
                         // action would end it and stop nothing), or already dying
                         let _ = c.kill();
                         let _ = c.wait();
+                        s.halted = true;
                         one_shots.push((i, "not taking the e-stop signal, killed"));
                     }
                 }
                 (ActorKind::Hand, Some(c)) => {
                     let _ = c.kill();
+                    s.halted = true;
                     done.push(format!(
                         "{}: killed, the firmware's watchdog stops the motor",
                         s.decl.name

@@ -11,10 +11,10 @@ use std::time::{Duration, Instant};
 use supervisor::{Notice, Options, Supervisor};
 
 /// A cell of the device actors `actors` (`(kind, program)`, kind `hand` or `arm`, each once,
-/// named by its kind), restarted after `backoff_ms`.
-fn cell_toml(cell: &str, actors: &[(&str, String)], backoff_ms: u64) -> String {
+/// named by its kind), restarted by `policy` after `backoff_ms`.
+fn cell_toml(cell: &str, actors: &[(&str, String)], policy: &str, backoff_ms: u64) -> String {
     let mut t = format!(
-        "[cell]\nname = \"{cell}\"\nhand = \"hand.toml\"\n\n[cell.restart]\npolicy = \"on-failure\"\n\
+        "[cell]\nname = \"{cell}\"\nhand = \"hand.toml\"\n\n[cell.restart]\npolicy = \"{policy}\"\n\
          max_restarts = 3\nwindow_s = 60.0\nbackoff_initial_ms = {backoff_ms}\nbackoff_max_ms = {backoff_ms}\n"
     );
     for (kind, program) in actors {
@@ -43,9 +43,14 @@ fn cell_toml(cell: &str, actors: &[(&str, String)], backoff_ms: u64) -> String {
     t
 }
 
-/// A supervisor, not started, of that cell in `dir`, whose actors `(kind, script)` are shell
-/// scripts (written to `dir/fake-KIND`).
+/// A supervisor, not started, of that cell in `dir` (policy `on-failure`), whose actors
+/// `(kind, script)` are shell scripts (written to `dir/fake-KIND`).
 fn supervisor(dir: &std::path::Path, actors: &[(&str, &str)], backoff_ms: u64) -> Supervisor {
+    supervisor_with(dir, actors, "on-failure", backoff_ms)
+}
+
+/// [`supervisor`] with the restart `policy`.
+fn supervisor_with(dir: &std::path::Path, actors: &[(&str, &str)], policy: &str, backoff_ms: u64) -> Supervisor {
     use std::os::unix::fs::PermissionsExt;
     let mut programs = Vec::new();
     for (kind, script) in actors {
@@ -63,7 +68,7 @@ fn supervisor(dir: &std::path::Path, actors: &[(&str, &str)], backoff_ms: u64) -
         .collect();
     let cell = format!("estop-{tag}-{}", std::process::id());
     let path = dir.join("cell.toml");
-    std::fs::write(&path, cell_toml(&cell, &programs, backoff_ms)).unwrap();
+    std::fs::write(&path, cell_toml(&cell, &programs, policy, backoff_ms)).unwrap();
     std::fs::write(
         dir.join("hand.toml"),
         "digits = 2\nthumb_mm = [0.0, 200.0]\nfinger_mm = [20.0, 180.0]\ngamma_deg = 45.0\nfingertip_radius_mm = 8.0\n",
@@ -235,5 +240,25 @@ fn every_signal_and_kill_comes_before_the_one_shots() {
         st == "hand Z\n" || st == "hand gone\n",
         "the hand actor still ran: {st:?}"
     );
+    sup.stop(Duration::from_secs(5));
+}
+
+/// The e-stop's kill is no fault: a hand actor whose policy is never to restart is restarted
+/// after each of three e-stops, at once (the backoff is 30 s), and nothing is given up.
+#[test]
+fn an_actor_killed_by_an_estop_is_restarted_whatever_its_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = "#!/bin/sh\necho \"ready $4\"\nexec sleep 60\n";
+    let mut sup = supervisor_with(dir.path(), &[("hand", script)], "never", 30_000);
+    sup.start().unwrap();
+    sup.wait_ready(Duration::from_secs(20)).unwrap();
+    for _ in 0..3 {
+        let done = sup.halt_motion();
+        assert!(done[0].starts_with("hand: killed"), "{done:?}");
+        until(&mut sup, |n| matches!(n, Notice::Ready { .. }));
+    }
+    // a death of its own is still the policy's
+    let _ = sup.kill_hung(&["hand".to_string()]);
+    until(&mut sup, |n| matches!(n, Notice::Left { .. }));
     sup.stop(Duration::from_secs(5));
 }
