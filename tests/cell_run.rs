@@ -437,15 +437,12 @@ fn an_estop_while_the_arm_actor_is_dead_stops_the_move_it_began() {
     // real time: the move must outlast `cellctl estop` and the one-shot's start on a busy machine
     let rig = common::rig(&["011_banana"], 1.0, 60.0);
     // the arm actor's own restart policy: slow, so that the e-stop finds it dead
-    let config = std::fs::read_to_string(rig.config()).unwrap();
-    let slow = config.replacen(
+    edit_config(
+        &rig,
         "name = \"arm\"\n",
         "name = \"arm\"\nrestart = { policy = \"on-failure\", max_restarts = 5, window_s = 60.0, \
          backoff_initial_ms = 3000, backoff_max_ms = 3000 }\n",
-        1,
     );
-    assert_ne!(slow, config, "the rig's config declares the arm actor");
-    std::fs::write(rig.config(), slow).unwrap();
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
     let ctl = |what: &str| operator(what, &state);

@@ -35,7 +35,7 @@ fn run() -> Result<()> {
     let latch = estop.clone();
     let (give_stopper, stopper_given) = std::sync::mpsc::channel::<Stopper>();
     let mut stopper: Option<Stopper> = None;
-    cell_bus::actor::on_signal(cell_bus::actor::ARM_ESTOP_SIGNAL, move || {
+    cell_bus::actor::on_signal(&[cell_bus::actor::ARM_ESTOP_SIGNAL], move |_| {
         latch.trip();
         if stopper.is_none() {
             stopper = stopper_given.try_recv().ok();

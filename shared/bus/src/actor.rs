@@ -102,29 +102,37 @@ pub const HALT_FLAG: &str = "halt";
 /// taken by [`on_signal`].
 pub const ARM_ESTOP_SIGNAL: nix::sys::signal::Signal = nix::sys::signal::Signal::SIGUSR1;
 
-/// Run `f` in a thread of its own each time `signal` is delivered to the process, with no
-/// signal handler: the signal is blocked in the calling thread (and so in every thread
-/// started after it, which inherit the mask) and taken by `sigwait`. Call it first in
-/// `main`, before any thread starts. A handler would not do: iceoryx2's signal handler,
-/// installed lazily by its WaitSet ([`serve`]), replaces every handler of SIGUSR1 and of
-/// the other signals it captures, whenever they were installed (an arm actor's e-stop
-/// signal once never reached its thread, and the arm went on moving).
-pub fn on_signal(signal: nix::sys::signal::Signal, mut f: impl FnMut() + Send + 'static) -> Result<(), String> {
+/// Run `f` in a thread of its own each time one of `signals` is delivered to the process,
+/// with the signal, and no signal handler: the signals are blocked in the calling thread (and
+/// so in every thread started after it, which inherit the mask) and taken by `sigwait`. Call
+/// it first in `main`, before any thread starts, and once. A handler would not do:
+/// iceoryx2's signal handler, installed lazily by its WaitSet ([`serve`]), replaces every
+/// handler of SIGUSR1, SIGTERM, SIGINT and of the other signals it captures, whenever they
+/// were installed (an arm actor's e-stop signal once never reached its thread, and the arm
+/// went on moving). A signal that comes before the thread runs waits, blocked, instead of
+/// taking its default action. Processes spawned later start with an empty mask (std resets
+/// it), so the children's own signals are theirs.
+pub fn on_signal(
+    signals: &[nix::sys::signal::Signal],
+    mut f: impl FnMut(nix::sys::signal::Signal) + Send + 'static,
+) -> Result<(), String> {
     use nix::sys::signal::{SigSet, SigmaskHow, pthread_sigmask};
     // a thread started before would leave the signal unblocked there, and the kernel
     // could hand it to that thread (its default action ends the process)
     let threads = std::fs::read_dir("/proc/self/task").map(Iterator::count).unwrap_or(1);
     if threads > 1 {
         return Err(format!(
-            "on_signal({signal}) called with {threads} threads running: it must come first in main"
+            "on_signal({signals:?}) called with {threads} threads running: it must come first in main"
         ));
     }
     let mut set = SigSet::empty();
-    set.add(signal);
-    pthread_sigmask(SigmaskHow::SIG_BLOCK, Some(&set), None).map_err(|e| format!("blocking {signal}: {e}"))?;
+    for &s in signals {
+        set.add(s);
+    }
+    pthread_sigmask(SigmaskHow::SIG_BLOCK, Some(&set), None).map_err(|e| format!("blocking {signals:?}: {e}"))?;
     std::thread::spawn(move || {
-        while set.wait().is_ok() {
-            f();
+        while let Ok(s) = set.wait() {
+            f(s);
         }
     });
     Ok(())
@@ -404,7 +412,7 @@ mod tests {
     #[test]
     fn on_signal_refuses_to_run_once_other_threads_exist() {
         // the test harness runs this on a thread of its own: there are at least two
-        let e = on_signal(nix::sys::signal::Signal::SIGUSR2, || {}).unwrap_err();
+        let e = on_signal(&[nix::sys::signal::Signal::SIGUSR2], |_| {}).unwrap_err();
         assert!(e.contains("must come first in main"), "{e}");
     }
 

@@ -23,7 +23,7 @@ use shared::cell_graph::SEQUENCER;
 use shared::journal::Event;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use supervisor::{Options, Supervisor};
 
@@ -60,9 +60,9 @@ pub struct Args {
 /// The file holding the running cell's pid (for `cellctl stop`).
 pub const PID_FILE: &str = "cell.pid";
 /// The signal `cellctl estop` sends the running cell.
-pub const ESTOP_SIGNAL: i32 = signal_hook::consts::SIGUSR1;
+pub const ESTOP_SIGNAL: nix::sys::signal::Signal = nix::sys::signal::Signal::SIGUSR1;
 /// The signal `cellctl resume` sends the running cell.
-pub const RESUME_SIGNAL: i32 = signal_hook::consts::SIGUSR2;
+pub const RESUME_SIGNAL: nix::sys::signal::Signal = nix::sys::signal::Signal::SIGUSR2;
 /// The file holding the actors' states (for `cellctl status`).
 pub const ACTORS_FILE: &str = "actors.json";
 
@@ -115,6 +115,25 @@ fn print_reports(written: Vec<(u64, Result<PathBuf>)>) {
 
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
+    // The operator's signals, blocked before any thread starts (the journal's, the
+    // supervisor's) and taken by a thread of their own: a signal handler would be replaced by
+    // iceoryx2's, should a WaitSet ever be built in this process, and `cellctl estop` during
+    // the start-up would have killed the cell (the pid file is written before the loop).
+    let stop = Arc::new(AtomicBool::new(false));
+    let (estop, resume) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
+    {
+        use nix::sys::signal::Signal;
+        let (stop, estop, resume) = (stop.clone(), estop.clone(), resume.clone());
+        cell_bus::actor::on_signal(
+            &[Signal::SIGTERM, Signal::SIGINT, ESTOP_SIGNAL, RESUME_SIGNAL],
+            move |s| match s {
+                ESTOP_SIGNAL => estop.store(true, Ordering::SeqCst),
+                RESUME_SIGNAL => resume.store(true, Ordering::SeqCst),
+                _ => stop.store(true, Ordering::SeqCst),
+            },
+        )
+        .map_err(anyhow::Error::msg)?;
+    }
     let cfg = CellConfig::load(&args.config)?;
     let hand_path = &cfg.cell.hand;
     let hand = super::load_cell_hand(&cfg, hand_path, || format!("the hand file {}", hand_path.display()))?;
@@ -175,12 +194,6 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     std::fs::write(args.state.join(PID_FILE), std::process::id().to_string())?;
-    let stop = Arc::new(AtomicBool::new(false));
-    signal_hook::flag::register(signal_hook::consts::SIGTERM, stop.clone())?;
-    signal_hook::flag::register(signal_hook::consts::SIGINT, stop.clone())?;
-    let (estop, resume) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
-    signal_hook::flag::register(ESTOP_SIGNAL, estop.clone())?;
-    signal_hook::flag::register(RESUME_SIGNAL, resume.clone())?;
     // absolute as the cell read it (not canonical: a symlinked config's paths stay relative
     // to the link's folder, for the actors as for the checks above)
     let config_path = std::path::absolute(&args.config)?;

@@ -156,10 +156,9 @@ pub struct EstopArgs {
 
 /// Send `signal` to the running cell, or, with no cell running, journal `command`
 /// itself (the journal's fold refuses a resume with nothing to resume, naming it).
-fn operator(state: &Path, signal: i32, command: shared::journal::OperatorCommand) -> Result<()> {
+fn operator(state: &Path, sig: nix::sys::signal::Signal, command: shared::journal::OperatorCommand) -> Result<()> {
     use shared::journal::Event;
     if let Some(pid) = running_pid(state) {
-        let sig = nix::sys::signal::Signal::try_from(signal)?;
         nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), sig)
             .with_context(|| format!("signalling the cell (pid {pid})"))?;
         println!("sent {command:?} to the cell (pid {pid}); it journals it");

@@ -135,6 +135,16 @@ fn ask(config: &Path, req: &serde_json::Value) -> anyhow::Result<()> {
 }
 
 fn serve(args: &Args) -> anyhow::Result<()> {
+    // SIGINT/SIGTERM, blocked before the world's threads start (`cell_bus::actor::on_signal`)
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        cell_bus::actor::on_signal(
+            &[nix::sys::signal::Signal::SIGINT, nix::sys::signal::Signal::SIGTERM],
+            move |_| stop.store(true, Ordering::SeqCst),
+        )
+        .map_err(anyhow::Error::msg)?;
+    }
     let cfg = CellConfig::load(&args.config)?;
     let spec = HandFile::load(&cfg.hand.hand_file)?.to_spec()?;
     let start = HandConfig::new(cfg.world.start_theta_deg.clone(), cfg.world.start_d_mm.clone());
@@ -184,10 +194,6 @@ fn serve(args: &Args) -> anyhow::Result<()> {
     };
     let control =
         ControlServer::start(world.clone(), sock, ctx).with_context(|| format!("control socket {}", sock.display()))?;
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, stop.clone())?;
-    }
     eprintln!(
         "world: hand on {} ({} baud), arm controller on {}, control on {}, time scale {}, faults [{}], seed {}; SIGINT/SIGTERM stops",
         world.port().display(),
