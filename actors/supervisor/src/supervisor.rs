@@ -472,23 +472,26 @@ impl Supervisor {
         killed
     }
 
-    /// E-stop: halt every motion at once. The arm actors get
-    /// [`cell_bus::actor::ARM_ESTOP_SIGNAL`] (SIGUSR1: they trip their e-stop latch and
-    /// send the controller's `stop`, which cuts the running move short). An arm actor that
-    /// is not running (it died and awaits its restart, or is dead and not yet reaped) cannot
-    /// take a signal, and the controller finishes the move it began: its program is run
-    /// once with [`cell_bus::actor::HALT_FLAG`] instead, which sends the `stop` and exits
-    /// (waited for up to [`HALT_TIMEOUT`]). So is it for a successor just spawned that does
-    /// not block the signal yet (it would die of it, stopping nothing), or one dying, after
-    /// it is killed. The one-shots run after every signal and kill has been sent. No arm
-    /// actor runs meanwhile, so a one-shot and a successor never number requests side by
-    /// side. The hand actors are
-    /// SIGKILLed: the serial line falls silent and the firmware's watchdog stops the
-    /// motor within `[hand] watchdog_ms` (the motor is driven by the Arduino, which only
-    /// the hand actor talks to). The actors it kills are restarted at once, whatever the
-    /// restart policy and outside its budget (an e-stop is no fault), told the e-stop's time ([`cell_bus::actor::ESTOP_ENV`]) so that a motion sent before it and
-    /// not yet taken is not carried out; what was under way is reconciled. Returns what
-    /// was done, per actor.
+    /// E-stop: halt every motion at once.
+    ///
+    /// * The arm actors get [`cell_bus::actor::ARM_ESTOP_SIGNAL`] (SIGUSR1: they trip their
+    ///   e-stop latch and send the controller's `stop`, which cuts the running move short).
+    /// * An arm actor that is not running (it died and awaits its restart, or is dead and not
+    ///   yet reaped) cannot take a signal, and the controller finishes the move it began: its
+    ///   program is run once with [`cell_bus::actor::HALT_FLAG`] instead, which sends the
+    ///   `stop` and exits (waited for up to [`HALT_TIMEOUT`]). So is it for a successor just
+    ///   spawned that does not block the signal yet (it would die of it, stopping nothing), or
+    ///   one dying, after it is killed. The one-shots run after every signal and kill has been
+    ///   sent. No arm actor runs meanwhile, so a one-shot and a successor never number
+    ///   requests side by side.
+    /// * The hand actors are SIGKILLed: the serial line falls silent and the firmware's
+    ///   watchdog stops the motor within `[hand] watchdog_ms` (the motor is driven by the
+    ///   Arduino, which only the hand actor talks to).
+    ///
+    /// The actors it kills are restarted at once, whatever the restart policy and outside its
+    /// budget (an e-stop is no fault), told the e-stop's time ([`cell_bus::actor::ESTOP_ENV`])
+    /// so that a motion sent before it and not yet taken is not carried out; what was under
+    /// way is reconciled. Returns what was done, per actor.
     pub fn halt_motion(&mut self) -> Vec<String> {
         use nix::sys::signal::kill;
         use shared::cell_graph::ActorKind;
