@@ -71,6 +71,7 @@ fn setup() -> (tempfile::TempDir, CellConfig, Options) {
         config_path: path,
         program_dir: None,
         env: vec![("IOX2_LOG_LEVEL".into(), "Error".into())],
+        halt_restart_after: Duration::ZERO,
     };
     (dir, config, options)
 }

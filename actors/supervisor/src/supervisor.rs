@@ -133,6 +133,11 @@ pub struct Options {
     pub program_dir: Option<PathBuf>,
     /// Extra environment for the actors.
     pub env: Vec<(String, String)>,
+    /// How long an actor [`Supervisor::halt_motion`] killed stays down before its restart:
+    /// a hand actor's successor talks to the Arduino at once, and any byte feeds the
+    /// firmware's watchdog, which must first have stopped the motor (`cellctl run` gives
+    /// twice `[hand] watchdog_ms`).
+    pub halt_restart_after: Duration,
 }
 
 struct Slot {
@@ -304,6 +309,21 @@ impl Supervisor {
             .arg("--actor")
             .arg(&slot.decl.name)
             .envs(self.options.env.iter().map(|(k, v)| (k, v)));
+        // std keeps the parent's signal mask in the child, and `cellctl run` blocks its
+        // operator signals (`cell_bus::actor::on_signal`): an actor with SIGTERM blocked never
+        // ends on a stop (iceoryx2 never sees it) and one with SIGUSR1 blocked looks as if it
+        // took the e-stop's signal; every actor starts with none blocked.
+        // SAFETY: between fork and exec only `pthread_sigmask`, async-signal-safe, runs (no
+        // allocation, no lock). The workspace denies unsafe code; this is its one exception in
+        // the cell's processes, since std offers no safe way to set a child's signal mask.
+        #[allow(unsafe_code)]
+        unsafe {
+            use std::os::unix::process::CommandExt;
+            cmd.pre_exec(|| {
+                use nix::sys::signal::{SigSet, SigmaskHow, pthread_sigmask};
+                pthread_sigmask(SigmaskHow::SIG_SETMASK, Some(&SigSet::empty()), None).map_err(std::io::Error::from)
+            });
+        }
         if let Some(ns) = self.estop_ns {
             // the successor of an actor killed (or restarted) since an e-stop does not carry
             // out a motion sent before it, which it finds in the service's history
@@ -377,7 +397,7 @@ impl Supervisor {
                     cleaned,
                 });
                 let decision = if std::mem::take(&mut slot.halted) {
-                    Decision::Restart(Duration::ZERO)
+                    Decision::Restart(self.options.halt_restart_after)
                 } else {
                     slot.tracker.on_exit(exit, now)
                 };
@@ -488,8 +508,8 @@ impl Supervisor {
     ///   watchdog stops the motor within `[hand] watchdog_ms` (the motor is driven by the
     ///   Arduino, which only the hand actor talks to).
     ///
-    /// The actors it kills are restarted at once, whatever the restart policy and outside its
-    /// budget (an e-stop is no fault), told the e-stop's time ([`cell_bus::actor::ESTOP_ENV`])
+    /// The actors it kills are restarted after [`Options::halt_restart_after`], whatever the
+    /// restart policy and outside its budget (an e-stop is no fault), told the e-stop's time ([`cell_bus::actor::ESTOP_ENV`])
     /// so that a motion sent before it and not yet taken is not carried out; what was under
     /// way is reconciled. Returns what was done, per actor.
     pub fn halt_motion(&mut self) -> Vec<String> {

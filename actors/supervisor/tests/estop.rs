@@ -81,6 +81,7 @@ fn supervisor_with(dir: &std::path::Path, actors: &[(&str, &str)], policy: &str,
             config_path: path,
             program_dir: None,
             env: vec![],
+            halt_restart_after: Duration::from_millis(300),
         },
     )
     .unwrap()
@@ -244,7 +245,9 @@ fn every_signal_and_kill_comes_before_the_one_shots() {
 }
 
 /// The e-stop's kill is no fault: a hand actor whose policy is never to restart is restarted
-/// after each of three e-stops, at once (the backoff is 30 s), and nothing is given up.
+/// after each of three e-stops, after `halt_restart_after` (300 ms here: the firmware's
+/// watchdog must fire before the successor talks to the Arduino), not the policy's 30 s
+/// backoff, and nothing is given up.
 #[test]
 fn an_actor_killed_by_an_estop_is_restarted_whatever_its_policy() {
     let dir = tempfile::tempdir().unwrap();
@@ -253,12 +256,47 @@ fn an_actor_killed_by_an_estop_is_restarted_whatever_its_policy() {
     sup.start().unwrap();
     sup.wait_ready(Duration::from_secs(20)).unwrap();
     for _ in 0..3 {
+        let killed = Instant::now();
         let done = sup.halt_motion();
         assert!(done[0].starts_with("hand: killed"), "{done:?}");
+        until(&mut sup, |n| matches!(n, Notice::Restarted { .. }));
+        assert!(killed.elapsed() >= Duration::from_millis(300), "restarted too soon");
         until(&mut sup, |n| matches!(n, Notice::Ready { .. }));
     }
     // a death of its own is still the policy's
     let _ = sup.kill_hung(&["hand".to_string()]);
     until(&mut sup, |n| matches!(n, Notice::Left { .. }));
     sup.stop(Duration::from_secs(5));
+}
+
+/// The cell blocks its operator signals in its own threads (`cellctl run`'s `on_signal`), and
+/// std keeps a parent's signal mask in its children: the supervisor clears it, so an actor
+/// ends on the stop's SIGTERM (a blocked one was SIGKILLed after the grace) and does not look
+/// as if it took the e-stop's SIGUSR1. Here this test's thread blocks both.
+#[test]
+fn actors_start_with_no_signal_blocked_whatever_the_cell_blocks() {
+    use nix::sys::signal::{SigSet, SigmaskHow, Signal, pthread_sigmask};
+    let mut set = SigSet::empty();
+    set.add(Signal::SIGTERM);
+    set.add(Signal::SIGUSR1);
+    pthread_sigmask(SigmaskHow::SIG_BLOCK, Some(&set), None).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let seen = dir.path().join("seen");
+    // not a shell script: dash and bash clear the mask they start with, a program does not
+    let script = format!(
+        "#!/usr/bin/env python3\nimport sys, time\n\
+         blk = [l for l in open('/proc/self/status') if l.startswith('SigBlk:')]\n\
+         open('{}', 'a').write(blk[0])\nprint('ready', sys.argv[4], flush=True)\ntime.sleep(60)\n",
+        seen.display()
+    );
+    let mut sup = supervisor(dir.path(), &[("hand", &script)], 50);
+    sup.start().unwrap();
+    sup.wait_ready(Duration::from_secs(20)).unwrap();
+    let exits = sup.stop(Duration::from_secs(5));
+    assert_eq!(
+        exits,
+        [("hand".to_string(), supervisor::Exit::Signal(15))],
+        "the actor did not end on SIGTERM"
+    );
+    assert_eq!(std::fs::read_to_string(&seen).unwrap(), "SigBlk:\t0000000000000000\n");
 }

@@ -110,8 +110,8 @@ pub const ARM_ESTOP_SIGNAL: nix::sys::signal::Signal = nix::sys::signal::Signal:
 /// handler of SIGUSR1, SIGTERM, SIGINT and of the other signals it captures, whenever they
 /// were installed (an arm actor's e-stop signal once never reached its thread, and the arm
 /// went on moving). A signal that comes before the thread runs waits, blocked, instead of
-/// taking its default action. Processes spawned later start with an empty mask (std resets
-/// it), so the children's own signals are theirs.
+/// taking its default action. Processes spawned later inherit the mask (std keeps it): the
+/// supervisor clears it for the actors it spawns.
 pub fn on_signal(
     signals: &[nix::sys::signal::Signal],
     mut f: impl FnMut(nix::sys::signal::Signal) + Send + 'static,

@@ -213,6 +213,8 @@ pub fn run(args: Args) -> Result<()> {
                     std::fs::canonicalize(&args.state)?.display().to_string(),
                 ),
             ],
+            // the hand's successor must not feed the firmware's watchdog before it fires
+            halt_restart_after: Duration::from_millis(2 * cfg.hand.watchdog_ms),
         },
     )?;
     let cleaned = sup.start()?;
