@@ -150,16 +150,10 @@ impl<D: ArmDriver> ArmActor<D> {
     /// The arm's pose once no move runs: after a crash the controller finishes the move
     /// the dead actor began, and a pose read inside it would be taken for where it stopped.
     fn settled_pose(&mut self) -> Result<PoseMm, String> {
-        let t0 = std::time::Instant::now();
-        loop {
-            let (pose, moving) = self.driver.pose_moving().map_err(|e| e.to_string())?;
-            if !moving {
-                return Ok(pose);
-            }
-            if t0.elapsed().as_secs_f64() > SETTLE_S {
-                return Err(format!("the arm is still moving after {SETTLE_S} s, at {pose:?}"));
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
+        match self.driver.settled_pose(std::time::Duration::from_secs_f64(SETTLE_S)) {
+            Ok((pose, false)) => Ok(pose),
+            Ok((pose, true)) => Err(format!("the arm is still moving after {SETTLE_S} s, at {pose:?}")),
+            Err(e) => Err(e.to_string()),
         }
     }
 
@@ -505,6 +499,26 @@ mod tests {
         }
     }
 
+    /// The tests' hand: the default cell's three digits.
+    fn start() -> HandConfig {
+        HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0])
+    }
+
+    /// Request 1, a press of finger 2 from `q` with nothing pressed, carried out.
+    fn press_2(a: &mut ArmActor<Obedient>, q: &HandConfig) -> ExecuteAck {
+        let p = a
+            .execute(&req(
+                1,
+                exec_command::INSTRUCTION,
+                Instruction::Press { finger: 2 },
+                q,
+                0,
+            ))
+            .unwrap();
+        assert_eq!(p.status, exec_status::DONE, "{}", p.detail);
+        p
+    }
+
     fn req(seq: u64, command: u32, ins: Instruction, q: &HandConfig, pressed: u32) -> ExecuteRequest {
         ExecuteRequest {
             seq,
@@ -522,16 +536,8 @@ mod tests {
     fn press_rotate_release_one_at_a_time() {
         let dir = tempfile::tempdir().unwrap();
         let mut a = actor(dir.path(), None);
-        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
-        let p = a
-            .execute(&req(
-                1,
-                exec_command::INSTRUCTION,
-                Instruction::Press { finger: 2 },
-                &q,
-                0,
-            ))
-            .unwrap();
+        let q = start();
+        let p = press_2(&mut a, &q);
         assert_eq!((p.status, p.pressed), (exec_status::DONE, 2), "{}", p.detail);
         let rot = Instruction::Rotate {
             finger: 2,
@@ -586,7 +592,7 @@ mod tests {
     #[test]
     fn an_interrupted_press_is_measured_where_it_stopped_and_pressed_again_from_there() {
         let dir = tempfile::tempdir().unwrap();
-        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let q = start();
         let press = Instruction::Press { finger: 1 };
         // cut after the first move: the press did not happen
         let mut a = actor(dir.path(), Some(1));
@@ -624,7 +630,7 @@ mod tests {
     /// simulated arm's physics: `tests/sim.rs`.
     #[test]
     fn an_estop_inside_any_move_is_measured_and_the_replan_starts_from_there() {
-        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let q = start();
         let rot = Instruction::Rotate {
             finger: 2,
             to_deg: 200.0,
@@ -748,17 +754,8 @@ mod tests {
     fn a_grasp_after_a_release_halted_near_the_face_backs_off_first() {
         let dir = tempfile::tempdir().unwrap();
         let mut a = actor(dir.path(), None);
-        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
-        let p = a
-            .execute(&req(
-                1,
-                exec_command::INSTRUCTION,
-                Instruction::Press { finger: 2 },
-                &q,
-                0,
-            ))
-            .unwrap();
-        assert_eq!(p.status, exec_status::DONE, "{}", p.detail);
+        let q = start();
+        press_2(&mut a, &q);
         let release = Instruction::Release { finger: 2 };
         a.driver.stop_in = Some((a.driver.moves, 0.3));
         let r = a.execute(&req(2, exec_command::INSTRUCTION, release, &q, 2)).unwrap();
@@ -784,7 +781,7 @@ mod tests {
 
     #[test]
     fn a_grasp_phase_halted_inside_a_move_resumes_from_there() {
-        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let q = start();
         let grasp = |command| approach(5, command, &q);
         // uninterrupted: where the approach ends
         let dir = tempfile::tempdir().unwrap();
@@ -821,7 +818,7 @@ mod tests {
     #[test]
     fn no_move_of_a_request_sent_before_an_estop_starts() {
         let dir = tempfile::tempdir().unwrap();
-        let q = HandConfig::new(vec![0.0, 120.0, 240.0], vec![80.0, 70.0, 90.0]);
+        let q = start();
         let press = Instruction::Press { finger: 1 };
         let mut a = actor(dir.path(), None);
         // sent, then the e-stop, then taken

@@ -31,6 +31,19 @@ pub trait ArmDriver {
     fn pose_moving(&mut self) -> Result<(PoseMm, bool), DriverError> {
         Ok((self.pose()?, false))
     }
+    /// The pose once no move runs, waiting up to `within` for a running one to end (after a
+    /// crash the controller finishes the move the dead actor began; after a `stop` the arm
+    /// comes to rest): the pose and whether a move still ran when the wait ended.
+    fn settled_pose(&mut self, within: Duration) -> Result<(PoseMm, bool), DriverError> {
+        let t0 = std::time::Instant::now();
+        loop {
+            let (pose, moving) = self.pose_moving()?;
+            if !moving || t0.elapsed() > within {
+                return Ok((pose, moving));
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
     /// [`ArmDriver::move_to`], unless `halted()` says no (then [`DriverError::Halted`]
     /// and nothing is sent). A driver that numbers its requests decides and numbers the
     /// move in one step, so that a `stop` sent from another thread after `halted()` turned

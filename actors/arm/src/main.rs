@@ -40,9 +40,8 @@ fn run() -> Result<()> {
         if stopper.is_none() {
             stopper = stopper_given.try_recv().ok();
         }
-        match stopper.as_ref().map(Stopper::stop) {
-            Some(Ok(())) => eprintln!("arm-actor: e-stop: the arm controller stopped"),
-            Some(Err(e)) => eprintln!("arm-actor: e-stop: {e}"),
+        match &stopper {
+            Some(s) => stop_and_say(s),
             None => eprintln!("arm-actor: e-stop while identifying the controller: latched, stopped once identified"),
         }
     })
@@ -75,14 +74,7 @@ fn run() -> Result<()> {
             .stop()
             .with_context(|| format!("stopping the arm controller at {addr}"))?;
         // the stop's reply comes at once; where the arm came to rest, once it has
-        let deadline = std::time::Instant::now() + Duration::from_secs(1);
-        let (p, moving) = loop {
-            let (p, moving) = driver.pose_moving()?;
-            if !moving || std::time::Instant::now() > deadline {
-                break (p, moving);
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        };
+        let (p, moving) = driver.settled_pose(Duration::from_secs(1))?;
         eprintln!(
             "arm-actor: halted: the arm controller at {addr} stopped{} at x {:.1} y {:.1} z {:.1} mm, yaw {:.1} deg",
             if moving { ", still moving after 1 s," } else { "" },
@@ -103,10 +95,7 @@ fn run() -> Result<()> {
         .expect("the e-stop thread lives as long as the process");
     if estop.last_ns() > tripped_before {
         // an e-stop came while the controller was being identified
-        match stopper.stop() {
-            Ok(()) => eprintln!("arm-actor: e-stop: the arm controller stopped"),
-            Err(e) => eprintln!("arm-actor: e-stop: {e}"),
-        }
+        stop_and_say(&stopper);
     }
     let mut actor = ArmActor {
         geom: cell.cell_geometry.clone(),
@@ -128,6 +117,14 @@ fn run() -> Result<()> {
         cell_bus::actor::answer_each(&input, &output, |req| actor.execute(req))
     })?;
     Ok(())
+}
+
+/// The e-stop's `stop` to the controller, and what came of it on standard error.
+fn stop_and_say(stopper: &Stopper) {
+    match stopper.stop() {
+        Ok(()) => eprintln!("arm-actor: e-stop: the arm controller stopped"),
+        Err(e) => eprintln!("arm-actor: e-stop: {e}"),
+    }
 }
 
 fn main() -> std::process::ExitCode {

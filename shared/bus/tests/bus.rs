@@ -13,33 +13,41 @@ fn unique(prefix: &str) -> String {
     format!("{prefix}-{}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed))
 }
 
-fn planner_graph(cell: &str) -> CellGraph {
+/// A checked graph of the sequencer and one actor of `kind` (named and run as
+/// `KIND-actor` by its kind): the sequencer asks on `KIND/ASK` and the actor answers on
+/// `KIND/ANSWER`, each `(name, message type)`.
+fn actor_graph(cell: &str, kind: &str, ask: (&str, &str), answer: (&str, &str)) -> CellGraph {
+    let ((ask, ask_ty), (answer, answer_ty)) = (ask, answer);
     let text = format!(
         r#"
 name = "{cell}"
 [[actors]]
-name = "planner"
-kind = "planner"
-program = "planner-actor"
+name = "{kind}"
+kind = "{kind}"
+program = "{kind}-actor"
 [[services]]
-name = "planner/request"
-type = "plan_request"
+name = "{kind}/{ask}"
+type = "{ask_ty}"
 [[services]]
-name = "planner/procedure"
-type = "procedure"
+name = "{kind}/{answer}"
+type = "{answer_ty}"
 [[connections]]
 from = "sequencer"
-to = "planner"
-service = "planner/request"
+to = "{kind}"
+service = "{kind}/{ask}"
 [[connections]]
-from = "planner"
+from = "{kind}"
 to = "sequencer"
-service = "planner/procedure"
+service = "{kind}/{answer}"
 "#
     );
     let g: CellGraph = toml::from_str(&text).unwrap();
     g.check().unwrap();
     g
+}
+
+fn planner_graph(cell: &str) -> CellGraph {
+    actor_graph(cell, "planner", ("request", "plan_request"), ("procedure", "procedure"))
 }
 
 fn q(d: f64) -> HandConfig {
@@ -277,31 +285,7 @@ fn a_motion_is_a_redelivery_at_or_below_the_record_a_resume_or_a_measurement_nev
 #[test]
 fn an_execute_request_is_stamped_with_its_send_time_by_the_port() {
     let cell = unique("bus-stamp");
-    let text = format!(
-        r#"
-name = "{cell}"
-[[actors]]
-name = "arm"
-kind = "arm"
-program = "arm-actor"
-[[services]]
-name = "arm/execute"
-type = "execute_request"
-[[services]]
-name = "arm/ack"
-type = "execute_ack"
-[[connections]]
-from = "sequencer"
-to = "arm"
-service = "arm/execute"
-[[connections]]
-from = "arm"
-to = "sequencer"
-service = "arm/ack"
-"#
-    );
-    let g: CellGraph = toml::from_str(&text).unwrap();
-    g.check().unwrap();
+    let g = actor_graph(&cell, "arm", ("execute", "execute_request"), ("ack", "execute_ack"));
     let seq = Endpoint::new(&g, "sequencer").unwrap();
     let arm = Endpoint::new(&g, "arm").unwrap();
     let out = seq.output::<ExecuteRequest>().unwrap();
