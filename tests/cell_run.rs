@@ -483,6 +483,62 @@ fn an_estop_while_the_arm_actor_is_dead_stops_the_move_it_began() {
     assert_eq!(homings(&state), 1, "the e-stop lost the hand's configuration:\n{out}");
 }
 
+/// The `delta_mm` of an `adjust step k of n: Turn { delta_mm: X }` progress line.
+fn turn_delta_mm(what: &str) -> Option<f64> {
+    let rest = what.strip_prefix("adjust step ")?;
+    let (_, turn) = rest.split_once(": Turn { delta_mm: ")?;
+    turn.strip_suffix(" }")?.parse().ok()
+}
+
+/// `cellctl estop` while the motor turns (real time: a turn of 15 mm or more lasts 1.5 s at
+/// the fingertips' 10 mm/s): the hand actor is killed, nothing feeds the firmware's watchdog
+/// and it ends the turn short; the hand actor's successor starts only after that (twice
+/// `[hand] watchdog_ms`: a successor that opened the port at once would feed the watchdog and
+/// the motor would finish the turn while e-stopped). After `cellctl resume` the turn is
+/// reconciled where the watchdog stopped it and the job completes, with no homing.
+#[test]
+fn an_estop_inside_a_motor_turn_is_ended_by_the_firmware_watchdog_and_reconciled() {
+    let rig = common::rig(&["011_banana"], 1.0, 60.0);
+    let state = rig.state("state");
+    let mut cell = rig.cell(&state).unwrap();
+    let ctl = |what: &str| operator(what, &state);
+    let delta = until_progress(&mut cell, Duration::from_secs(300), |_, w| {
+        turn_delta_mm(w).filter(|d| d.abs() >= 15.0)
+    });
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    while !rig.world.turning() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the turn of {delta} mm never ran the motor"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let before = rig.world.stats().watchdog_stops;
+    ctl("estop");
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while rig.world.turning() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the motor still turns:\n{}",
+            cell.output()
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert_eq!(
+        rig.world.stats().watchdog_stops,
+        before + 1,
+        "the turn of {delta} mm was not ended by the firmware's watchdog:\n{}",
+        cell.output()
+    );
+    ctl("resume");
+    let (st, out) = cell.wait(Duration::from_secs(300)).unwrap();
+    assert!(st.success(), "cellctl run after the resume:\n{out}");
+    assert!(out.contains("reconcile step ") && out.contains("(Turn {"), "{out}");
+    let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
+    assert_eq!(jobs[&1].reconciled, 1, "{jobs:?}");
+    assert_eq!(homings(&state), 1, "the e-stop lost the hand's configuration:\n{out}");
+}
+
 /// Started by hand as their doc comments show, with a `--config` given relative to the
 /// working directory and in a folder of its own, the actors that read the hand file find it
 /// where the loaded config names it (resolved once, against the config's folder), and open

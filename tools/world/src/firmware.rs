@@ -138,6 +138,11 @@ impl Firmware {
         self.announce_boot = true;
     }
 
+    /// Whether a `TURN` runs.
+    pub fn turning(&self) -> bool {
+        self.turn.is_some()
+    }
+
     /// Whether the firmware is rebooting (bytes are not read).
     pub fn booting(&self, now: Instant) -> bool {
         self.booting_until.is_some_and(|t| now < t)

@@ -83,6 +83,8 @@ pub struct Stats {
     pub loose: u64,
     /// Turns that stalled.
     pub stalls: u64,
+    /// Turns the firmware's watchdog ended: the host fell silent while the motor ran.
+    pub watchdog_stops: u64,
 }
 
 struct Inner {
@@ -174,6 +176,11 @@ impl World {
     /// Fault and traffic counters.
     pub fn stats(&self) -> Stats {
         self.lock().stats
+    }
+
+    /// Whether the motor runs a `TURN` now.
+    pub fn turning(&self) -> bool {
+        self.lock().fw.turning()
     }
 
     /// The firmware's boot id.
@@ -465,5 +472,21 @@ fn advance(inner: &Arc<Mutex<Inner>>, out: &mut Vec<hand::protocol::FirmwareLine
         fw.reset(mech, rng.r#gen(), now);
         stats.resets += 1;
     }
-    out.extend(fw.advance(mech, faults.miss, rng, now));
+    let lines = fw.advance(mech, faults.miss, rng, now);
+    stats.watchdog_stops += lines
+        .iter()
+        .filter(|l| {
+            matches!(
+                l,
+                hand::protocol::FirmwareLine::Reply {
+                    answer: hand::protocol::Answer::Done {
+                        end: hand::protocol::TurnEnd::Watchdog,
+                        ..
+                    },
+                    ..
+                }
+            )
+        })
+        .count() as u64;
+    out.extend(lines);
 }
