@@ -323,6 +323,16 @@ fn homings(state: &std::path::Path) -> usize {
         .count()
 }
 
+/// The faults of `kind` the journal at `state` records.
+fn faults(state: &std::path::Path, kind: shared::journal::FaultKind) -> usize {
+    journal_store::ReadView::open(state)
+        .unwrap()
+        .records
+        .iter()
+        .filter(|r| matches!(&r.event, shared::journal::Event::Fault { fault, .. } if *fault == kind))
+        .count()
+}
+
 /// `cellctl estop` while the cell adjusts: the e-stop is journaled, the arm stops
 /// through its controller, the hand actor is killed (the firmware's watchdog stops the
 /// motor) and restarted, and no instruction starts until `cellctl resume`; then the job
@@ -537,6 +547,12 @@ fn an_estop_inside_a_motor_turn_is_ended_by_the_firmware_watchdog_and_reconciled
     let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert_eq!(jobs[&1].reconciled, 1, "{jobs:?}");
     assert_eq!(homings(&state), 1, "the e-stop lost the hand's configuration:\n{out}");
+    assert!(out.contains("died (Signal(9), killed by the e-stop)"), "{out}");
+    assert_eq!(
+        faults(&state, shared::journal::FaultKind::ActorDead),
+        0,
+        "the e-stop's kill of the hand actor journaled as a fault"
+    );
 }
 
 /// Started by hand as their doc comments show, with a `--config` given relative to the

@@ -255,9 +255,15 @@ impl<S: Supervision> Sequencer<S> {
         let mut died = false;
         for n in self.sup.poll() {
             match &n {
-                Notice::Died { actor, exit, cleaned } => {
+                Notice::Died {
+                    actor,
+                    exit,
+                    cleaned,
+                    halted,
+                } => {
                     died = true;
-                    eprintln!("cell: actor {actor} died ({exit:?}); {cleaned}");
+                    let by = if *halted { ", killed by the e-stop" } else { "" };
+                    eprintln!("cell: actor {actor} died ({exit:?}{by}); {cleaned}");
                     if let Some(fault) = n.event() {
                         self.append(fault)?;
                     }

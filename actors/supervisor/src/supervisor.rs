@@ -51,6 +51,9 @@ pub enum Notice {
         exit: Exit,
         /// What the cleaning removed.
         cleaned: Cleaned,
+        /// Killed by [`Supervisor::halt_motion`] (an e-stop), not a fault: restarted after
+        /// [`Options::halt_restart_after`], and not journaled (the operator's e-stop is).
+        halted: bool,
     },
     /// A restart is scheduled after `after`.
     Restarting {
@@ -391,12 +394,14 @@ impl Supervisor {
                 let cleaned = clean_stale_resources(&self.cell);
                 let slot = &mut self.slots[i];
                 let actor = slot.decl.name.clone();
+                let halted = std::mem::take(&mut slot.halted);
                 notices.push(Notice::Died {
                     actor: actor.clone(),
                     exit,
                     cleaned,
+                    halted,
                 });
-                let decision = if std::mem::take(&mut slot.halted) {
+                let decision = if halted {
                     Decision::Restart(self.options.halt_restart_after)
                 } else {
                     slot.tracker.on_exit(exit, now)
@@ -604,11 +609,15 @@ impl Drop for Supervisor {
 
 impl Notice {
     /// The journal event that records this notice, if it is a state change of the cell
-    /// (an actor's death or its giving up; readiness and restarts are not).
+    /// (an actor's death or its giving up; readiness and restarts are not, nor the kills of
+    /// an e-stop, which the operator's e-stop records).
     pub fn event(&self) -> Option<shared::journal::Event> {
         use shared::journal::{Event, FaultKind};
         let message = match self {
-            Notice::Died { actor, exit, cleaned } => {
+            Notice::Died { halted: true, .. } => return None,
+            Notice::Died {
+                actor, exit, cleaned, ..
+            } => {
                 format!("actor {actor} {exit}; {cleaned}")
             }
             Notice::GaveUp { actor, restarts } => {
@@ -633,16 +642,18 @@ mod tests {
     use shared::journal::{Event, FaultKind};
 
     #[test]
-    fn deaths_become_actor_dead_faults_and_readiness_does_not() {
-        let died = Notice::Died {
+    fn deaths_become_actor_dead_faults_and_readiness_and_estop_kills_do_not() {
+        let died = |halted| Notice::Died {
             actor: "planner".into(),
             exit: Exit::Signal(9),
             cleaned: Cleaned {
                 nodes: 1,
                 abandoned_services: vec![],
             },
+            halted,
         };
-        match died.event() {
+        assert_eq!(died(true).event(), None, "an e-stop's kill is no fault");
+        match died(false).event() {
             Some(Event::Fault {
                 fault: FaultKind::ActorDead,
                 message,
