@@ -555,6 +555,61 @@ fn an_estop_inside_a_motor_turn_is_ended_by_the_firmware_watchdog_and_reconciled
     );
 }
 
+/// While the actors start (here the planner never gets ready: its program only sleeps), the
+/// operator is answered at once, not after `--ready-timeout-s` (60 s): `cellctl estop` is
+/// journaled and halts the motions (an arm controller may still finish a move a crashed cell
+/// began), and `cellctl stop` ends the start-up, journaled, with every actor stopped.
+#[test]
+fn an_estop_and_a_stop_during_the_start_up_are_answered_at_once() {
+    use std::os::unix::fs::PermissionsExt;
+    let rig = common::rig(&["011_banana"], 25.0, 30.0);
+    let scripts = tempfile::tempdir().unwrap();
+    let never_ready = scripts.path().join("never-ready");
+    std::fs::write(&never_ready, "#!/bin/sh\nexec sleep 600\n").unwrap();
+    std::fs::set_permissions(&never_ready, std::fs::Permissions::from_mode(0o755)).unwrap();
+    edit_config(
+        &rig,
+        "program = \"planner-actor\"",
+        &format!("program = {:?}", never_ready.display().to_string()),
+    );
+    let state = rig.state("state");
+    let mut cell = rig.cell(&state).unwrap();
+    // the cell's pid file is written before the supervisor starts the actors
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    while !state.join("cell.pid").is_file() {
+        assert!(std::time::Instant::now() < deadline, "no cell.pid");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    operator("estop", &state);
+    let estop = until_progress(&mut cell, Duration::from_secs(15), |_, w| {
+        w.starts_with("E-STOP").then(|| w.to_string())
+    });
+    assert!(estop.contains("hand: killed"), "{estop}");
+    let asked = std::time::Instant::now();
+    operator("stop", &state);
+    let (st, out) = cell.wait(Duration::from_secs(30)).unwrap();
+    assert!(
+        asked.elapsed() < Duration::from_secs(20),
+        "the stop waited {:?}",
+        asked.elapsed()
+    );
+    assert!(st.success(), "{out}");
+    assert!(!out.contains("every actor is ready"), "{out}");
+    assert!(out.contains("stopped by the operator (journaled)"), "{out}");
+    let view = journal_store::ReadView::open(&state).unwrap();
+    let ops: Vec<String> = view
+        .records
+        .iter()
+        .filter_map(|r| match &r.event {
+            shared::journal::Event::Operator { command } => Some(format!("{command:?}")),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(ops, ["Estop", "Stop"]);
+    assert!(!state.join("cell.pid").exists(), "the pid file outlived the cell");
+}
+
 /// Started by hand as their doc comments show, with a `--config` given relative to the
 /// working directory and in a folder of its own, the actors that read the hand file find it
 /// where the loaded config names it (resolved once, against the config's folder), and open

@@ -28,6 +28,8 @@ pub trait Supervision {
     fn poll(&mut self) -> Vec<Notice>;
     /// Every actor's state.
     fn states(&self) -> Vec<(String, ActorState)>;
+    /// The actors not ready.
+    fn unready(&self) -> Vec<String>;
     /// E-stop: halt every motion at once; what was done, per actor.
     fn halt(&mut self) -> Vec<String>;
     /// Kill those of `actors` that run (hung: no answer within the deadline), to be
@@ -41,6 +43,9 @@ impl Supervision for Supervisor {
     }
     fn states(&self) -> Vec<(String, ActorState)> {
         Supervisor::states(self)
+    }
+    fn unready(&self) -> Vec<String> {
+        Supervisor::unready(self)
     }
     fn halt(&mut self) -> Vec<String> {
         self.halt_motion()
@@ -60,6 +65,9 @@ impl Supervision for Unsupervised {
     fn states(&self) -> Vec<(String, ActorState)> {
         Vec::new()
     }
+    fn unready(&self) -> Vec<String> {
+        Vec::new()
+    }
     fn halt(&mut self) -> Vec<String> {
         Vec::new()
     }
@@ -74,6 +82,8 @@ pub struct Options {
     pub hand: HandSpec,
     /// Planning method of the adjustment procedures ([`method`]).
     pub method: u32,
+    /// Longest wait for every actor to be ready at the start ([`Sequencer::run`]).
+    pub ready_timeout: Duration,
     /// Longest wait for one answer (a motion, a grasp search).
     pub answer_timeout: Duration,
     /// The shorter waits of an adjustment step (from the time model), a measurement and a
@@ -216,11 +226,14 @@ impl<S: Supervision> Sequencer<S> {
         &mut self.sup
     }
 
-    /// Carry out the journal's next actions until there is nothing left to do or a
-    /// stop was asked for; a stop is journaled (`operator stop`).
+    /// Once every actor is ready ([`Sequencer::await_ready`]: an e-stop meanwhile is
+    /// carried out, a stop ends the wait), carry out the journal's next actions until there
+    /// is nothing left to do or a stop was asked for; a stop is journaled (`operator stop`).
     pub fn run(&mut self) -> Result<()> {
-        self.report("every actor is ready");
-        while self.step()? {}
+        if self.await_ready()? {
+            self.report("every actor is ready");
+            while self.step()? {}
+        }
         if self.opts.stop.load(Ordering::Relaxed) {
             self.append(Event::Operator {
                 command: OperatorCommand::Stop,
@@ -228,6 +241,34 @@ impl<S: Supervision> Sequencer<S> {
             self.report("stopped by the operator (journaled)");
         }
         Ok(())
+    }
+
+    /// Wait up to [`Options::ready_timeout`] for every actor to be ready, supervising (a
+    /// death is journaled) and answering the operator meanwhile: an e-stop is journaled and
+    /// halts every motion at once (an arm controller may still run a move a crashed cell's
+    /// arm actor began; an arm actor not yet taking the e-stop's signal is killed and its
+    /// program halts the controller, [`Supervisor::halt_motion`]), a stop ends the wait.
+    /// Whether every actor is ready; after the wait, an error naming those that are not.
+    fn await_ready(&mut self) -> Result<bool> {
+        let deadline = Instant::now() + self.opts.ready_timeout;
+        loop {
+            self.supervise()?;
+            self.estop()?;
+            if self.opts.stop.load(Ordering::Relaxed) {
+                return Ok(false);
+            }
+            let waiting = self.sup.unready();
+            if waiting.is_empty() {
+                return Ok(true);
+            }
+            if Instant::now() >= deadline {
+                bail!(supervisor::SupervisorError::NotReady {
+                    actors: waiting,
+                    timeout: self.opts.ready_timeout,
+                });
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
     }
 
     /// Journal an event; its record number.

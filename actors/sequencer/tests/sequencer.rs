@@ -295,6 +295,7 @@ fn supervised_sequencer<S: Supervision>(
         Options {
             hand: hand(),
             method: method::EXACT,
+            ready_timeout: Duration::from_secs(20),
             answer_timeout: timeout,
             deadlines: sequencer::Deadlines::of_config(g, &shared::TimeModel::default()),
             stop: Arc::new(AtomicBool::new(false)),
@@ -541,6 +542,9 @@ impl Supervision for KillsHung {
         Vec::new()
     }
     fn states(&self) -> Vec<(String, supervisor::ActorState)> {
+        Vec::new()
+    }
+    fn unready(&self) -> Vec<String> {
         Vec::new()
     }
     fn halt(&mut self) -> Vec<String> {

@@ -446,12 +446,7 @@ impl Supervisor {
         let mut notices = Vec::new();
         loop {
             notices.extend(self.poll());
-            let waiting: Vec<String> = self
-                .slots
-                .iter()
-                .filter(|s| s.state != ActorState::Ready)
-                .map(|s| s.decl.name.clone())
-                .collect();
+            let waiting = self.unready();
             if waiting.is_empty() {
                 return Ok(notices);
             }
@@ -463,6 +458,15 @@ impl Supervisor {
             }
             std::thread::sleep(Duration::from_millis(10));
         }
+    }
+
+    /// The actors not ready (starting, restarting or dead), in declaration order.
+    pub fn unready(&self) -> Vec<String> {
+        self.slots
+            .iter()
+            .filter(|s| s.state != ActorState::Ready)
+            .map(|s| s.decl.name.clone())
+            .collect()
     }
 
     /// Every actor's state, in declaration order.

@@ -193,7 +193,7 @@ pub fn run(args: Args) -> Result<()> {
             serde_json::to_string(&s.next_action())?
         );
     }
-    std::fs::write(args.state.join(PID_FILE), std::process::id().to_string())?;
+    let _pid_file = PidFile::write(args.state.join(PID_FILE))?;
     // absolute as the cell read it (not canonical: a symlinked config's paths stay relative
     // to the link's folder, for the actors as for the checks above)
     let config_path = std::path::absolute(&args.config)?;
@@ -221,7 +221,8 @@ pub fn run(args: Args) -> Result<()> {
     if cleaned != supervisor::Cleaned::default() {
         eprintln!("cell: an earlier run's stale resources: {cleaned}");
     }
-    sup.wait_ready(Duration::from_secs_f64(args.ready_timeout_s))?;
+    // the ports open beside the actors' start (as the actors open theirs beside each other);
+    // the sequencer waits for them to be ready, an e-stop or a stop answered meanwhile
     let bus = Endpoint::new(&cfg.cell, SEQUENCER)?;
     let ports = Ports::open(&bus, &cfg.cell)?;
     // a report page per job as it ends (HTML, readable offline), its path printed
@@ -243,6 +244,7 @@ pub fn run(args: Args) -> Result<()> {
         sequencer::Options {
             hand,
             method,
+            ready_timeout: Duration::from_secs_f64(args.ready_timeout_s),
             answer_timeout: Duration::from_secs_f64(args.answer_timeout_s),
             deadlines: sequencer::Deadlines::of_config(&cfg.cell, &cfg.time_model),
             stop,
@@ -258,9 +260,25 @@ pub fn run(args: Args) -> Result<()> {
     print_reports(reports.borrow_mut().write_finished(seq.journal().state()));
     let exits = seq.supervision().stop(Duration::from_secs(3));
     seq.supervise().ok();
-    let _ = std::fs::remove_file(args.state.join(PID_FILE));
     result?;
     summary(seq.journal(), &cfg.time_model, &exits)
+}
+
+/// The running cell's pid file (`cellctl estop`, `stop`, `resume` and `status` find the cell
+/// by it), removed however `run` ends.
+struct PidFile(PathBuf);
+
+impl PidFile {
+    fn write(path: PathBuf) -> Result<Self> {
+        std::fs::write(&path, std::process::id().to_string()).with_context(|| format!("{}", path.display()))?;
+        Ok(Self(path))
+    }
+}
+
+impl Drop for PidFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
 }
 
 fn summary(journal: &JournalStore, time: &shared::TimeModel, exits: &[(String, supervisor::Exit)]) -> Result<()> {
