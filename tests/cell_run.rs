@@ -500,12 +500,13 @@ fn turn_delta_mm(what: &str) -> Option<f64> {
     turn.strip_suffix(" }")?.parse().ok()
 }
 
-/// `cellctl estop` while the motor turns (real time: a turn of 15 mm or more lasts 1.5 s at
+/// `cellctl estop` while the motor turns (real time: a turn of 30 mm or more lasts 3 s at
 /// the fingertips' 10 mm/s): the hand actor is killed, nothing feeds the firmware's watchdog
-/// and it ends the turn short; the hand actor's successor starts only after that (twice
-/// `[hand] watchdog_ms`: a successor that opened the port at once would feed the watchdog and
-/// the motor would finish the turn while e-stopped). After `cellctl resume` the turn is
-/// reconciled where the watchdog stopped it and the job completes, with no homing.
+/// and it ends the turn short; the hand actor's successor is not running yet when it does
+/// (it starts after twice `[hand] watchdog_ms`: a successor that opened the port at once would
+/// feed the watchdog and the motor would finish the turn while e-stopped). After `cellctl
+/// resume` the turn is reconciled where the watchdog stopped it and the job completes, with
+/// no homing.
 #[test]
 fn an_estop_inside_a_motor_turn_is_ended_by_the_firmware_watchdog_and_reconciled() {
     let rig = common::rig(&["011_banana"], 1.0, 60.0);
@@ -513,7 +514,7 @@ fn an_estop_inside_a_motor_turn_is_ended_by_the_firmware_watchdog_and_reconciled
     let mut cell = rig.cell(&state).unwrap();
     let ctl = |what: &str| operator(what, &state);
     let delta = until_progress(&mut cell, Duration::from_secs(300), |_, w| {
-        turn_delta_mm(w).filter(|d| d.abs() >= 15.0)
+        turn_delta_mm(w).filter(|d| d.abs() >= 30.0)
     });
     let deadline = std::time::Instant::now() + Duration::from_secs(30);
     while !rig.world.turning() {
@@ -532,8 +533,14 @@ fn an_estop_inside_a_motor_turn_is_ended_by_the_firmware_watchdog_and_reconciled
             "the motor still turns:\n{}",
             cell.output()
         );
-        std::thread::sleep(Duration::from_millis(5));
+        std::thread::sleep(Duration::from_millis(2));
     }
+    assert_eq!(
+        cell.actor_pid("hand"),
+        None,
+        "a hand actor ran when the motor stopped:\n{}",
+        cell.output()
+    );
     assert_eq!(
         rig.world.stats().watchdog_stops,
         before + 1,
@@ -607,6 +614,35 @@ fn an_estop_and_a_stop_during_the_start_up_are_answered_at_once() {
         })
         .collect();
     assert_eq!(ops, ["Estop", "Stop"]);
+    assert!(!state.join("cell.pid").exists(), "the pid file outlived the cell");
+}
+
+/// An actor that dies while the cell starts and that its restart policy leaves down (here the
+/// planner's program fails at once, `policy = "never"`) ends the start-up at once, with an
+/// error naming it and its death journaled, not after `--ready-timeout-s`.
+#[test]
+fn an_actor_down_for_good_during_the_start_up_ends_it_at_once() {
+    use std::os::unix::fs::PermissionsExt;
+    let rig = common::rig(&["011_banana"], 25.0, 30.0);
+    let scripts = tempfile::tempdir().unwrap();
+    let failing = scripts.path().join("failing");
+    std::fs::write(&failing, "#!/bin/sh\nexit 3\n").unwrap();
+    std::fs::set_permissions(&failing, std::fs::Permissions::from_mode(0o755)).unwrap();
+    edit_config(
+        &rig,
+        "program = \"planner-actor\"",
+        &format!(
+            "program = {:?}\nrestart = {{ policy = \"never\" }}",
+            failing.display().to_string()
+        ),
+    );
+    let state = rig.state("state");
+    let started = std::time::Instant::now();
+    let (st, out) = rig.cell(&state).unwrap().wait(Duration::from_secs(50)).unwrap();
+    assert!(started.elapsed() < Duration::from_secs(30), "{:?}", started.elapsed());
+    assert!(!st.success(), "{out}");
+    assert!(out.contains("actor(s) [\"planner\"] down"), "{out}");
+    assert_eq!(faults(&state, shared::journal::FaultKind::ActorDead), 1, "{out}");
     assert!(!state.join("cell.pid").exists(), "the pid file outlived the cell");
 }
 

@@ -29,5 +29,7 @@ pub mod summary;
 
 pub use deadline::Deadlines;
 pub use ports::Ports;
-pub use sequencer::{MAX_FAULTS_PER_JOB, MAX_HANGS_IN_A_ROW, Options, Progress, Sequencer, Supervision, Unsupervised};
+pub use sequencer::{
+    MAX_FAULTS_PER_JOB, MAX_HANGS_IN_A_ROW, OpenPorts, Options, Progress, Sequencer, Supervision, Unsupervised,
+};
 pub use summary::{JobSummary, job_summaries};

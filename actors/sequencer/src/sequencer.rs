@@ -167,12 +167,21 @@ enum Wait {
     Stopped,
 }
 
+/// How the sequencer opens its ports, once every actor is ready: the actors create the
+/// services they answer on, and an open beside a creation still under way fails when the
+/// creation takes more than iceoryx2's creation timeout (a loaded disk's fsync, or an actor
+/// killed in the middle, docs/cell.md), which would end the cell.
+pub type OpenPorts = Box<dyn FnOnce() -> Result<Ports>>;
+
 /// The sequencer: the journal, the actors' supervision and the ports. See the crate
 /// documentation.
 pub struct Sequencer<S: Supervision> {
     journal: JournalStore,
     sup: S,
-    ports: Ports,
+    /// Open once every actor is ready ([`Sequencer::open_ports`]).
+    ports: Option<Ports>,
+    /// How to open them, until they are.
+    open_ports: Option<OpenPorts>,
     opts: Options,
     next_id: u64,
     started: Instant,
@@ -190,14 +199,15 @@ impl<S: Supervision> Sequencer<S> {
     pub fn new(
         journal: JournalStore,
         sup: S,
-        ports: Ports,
+        open_ports: OpenPorts,
         opts: Options,
         progress: Box<dyn FnMut(&Progress<'_>)>,
     ) -> Self {
         Self {
             journal,
             sup,
-            ports,
+            ports: None,
+            open_ports: Some(open_ports),
             opts,
             // request ids of earlier runs must not match: start from the clock
             next_id: std::time::SystemTime::now()
@@ -248,14 +258,30 @@ impl<S: Supervision> Sequencer<S> {
     /// halts every motion at once (an arm controller may still run a move a crashed cell's
     /// arm actor began; an arm actor not yet taking the e-stop's signal is killed and its
     /// program halts the controller, [`Supervisor::halt_motion`]), a stop ends the wait.
-    /// Whether every actor is ready; after the wait, an error naming those that are not.
+    /// Whether every actor is ready; after the wait (from the last e-stop, if one came), or
+    /// as soon as an actor is down for good, an error naming them.
     fn await_ready(&mut self) -> Result<bool> {
-        let deadline = Instant::now() + self.opts.ready_timeout;
+        let mut deadline = Instant::now() + self.opts.ready_timeout;
         loop {
             self.supervise()?;
-            self.estop()?;
+            if self.estop()? {
+                // the actors it killed restart later: the wait starts again
+                deadline = Instant::now() + self.opts.ready_timeout;
+            }
             if self.opts.stop.load(Ordering::Relaxed) {
                 return Ok(false);
+            }
+            let down: Vec<String> = self
+                .sup
+                .states()
+                .into_iter()
+                .filter(|(_, s)| *s == ActorState::Dead)
+                .map(|(a, _)| a)
+                .collect();
+            if !down.is_empty() {
+                bail!(
+                    "the cell cannot start: actor(s) {down:?} down, not to be restarted (their restart policy, or a failed restart)"
+                );
             }
             let waiting = self.sup.unready();
             if waiting.is_empty() {
@@ -269,6 +295,19 @@ impl<S: Supervision> Sequencer<S> {
             }
             std::thread::sleep(Duration::from_millis(20));
         }
+    }
+
+    /// The ports, opened at the first step ([`Sequencer::open_ports`]).
+    fn ports(&self) -> &Ports {
+        self.ports.as_ref().expect("the ports are opened before the first step")
+    }
+
+    /// Open the ports if they are not yet (the first step, once every actor is ready).
+    fn open_ports(&mut self) -> Result<()> {
+        if let Some(open) = self.open_ports.take() {
+            self.ports = Some(open().context("opening the sequencer's ports")?);
+        }
+        Ok(())
     }
 
     /// Journal an event; its record number.
@@ -295,6 +334,10 @@ impl<S: Supervision> Sequencer<S> {
     pub fn supervise(&mut self) -> Result<bool> {
         let mut died = false;
         for n in self.sup.poll() {
+            // journaled first: a death, a give-up, a failed restart
+            if let Some(fault) = n.event() {
+                self.append(fault)?;
+            }
             match &n {
                 Notice::Died {
                     actor,
@@ -305,15 +348,16 @@ impl<S: Supervision> Sequencer<S> {
                     died = true;
                     let by = if *halted { ", killed by the e-stop" } else { "" };
                     eprintln!("cell: actor {actor} died ({exit:?}{by}); {cleaned}");
-                    if let Some(fault) = n.event() {
-                        self.append(fault)?;
-                    }
                 }
                 Notice::GaveUp { actor, restarts } => {
                     bail!("actor {actor} given up after {restarts} restarts within the window")
                 }
                 Notice::Restarted { actor, pid } => eprintln!("cell: actor {actor} restarted (pid {pid})"),
-                _ => {}
+                Notice::SpawnFailed { actor, error } => {
+                    eprintln!("cell: actor {actor} could not be restarted: {error}")
+                }
+                Notice::Left { actor } => eprintln!("cell: actor {actor} left down by its restart policy"),
+                Notice::Ready { .. } | Notice::Restarting { .. } => {}
             }
         }
         let states: serde_json::Map<String, serde_json::Value> = self
@@ -344,7 +388,7 @@ impl<S: Supervision> Sequencer<S> {
         let timeout = timeout.min(self.opts.answer_timeout);
         let deadline = Instant::now() + timeout;
         loop {
-            while let Some(m) = which(&self.ports).take()? {
+            while let Some(m) = which(self.ports()).take()? {
                 if accept(&m) {
                     self.hangs_in_a_row = 0;
                     return Ok(Ok(m));
@@ -352,7 +396,7 @@ impl<S: Supervision> Sequencer<S> {
             }
             // a restarted actor's input is connected only when a sender looks: a request
             // sent while it was down reaches it now (from the service's history)
-            self.ports.update_connections()?;
+            self.ports().update_connections()?;
             if self.estop()? {
                 // the motion under way was halted: its step stays in flight, reconciled on resume
                 return Ok(Err(Wait::Stopped));
@@ -361,16 +405,16 @@ impl<S: Supervision> Sequencer<S> {
                 return Ok(Err(Wait::Stopped));
             }
             if Instant::now() >= deadline {
-                return self.kill_hung(self.ports.answerers(which(&self.ports)).to_vec(), timeout);
+                return self.kill_hung(self.ports().answerers(which(self.ports())).to_vec(), timeout);
             }
-            let _ = which(&self.ports)
+            let _ = which(self.ports())
                 .listener()
                 .timed_wait(|_| {}, Duration::from_millis(100));
             if self.supervise()? {
                 // an actor died: its answer may never come; the caller goes on from the journal
                 return Ok(Err(Wait::Died));
             }
-            let waited_on = self.ports.answerers(which(&self.ports)).to_vec();
+            let waited_on = self.ports().answerers(which(self.ports())).to_vec();
             self.watch_heartbeats(&waited_on)?;
         }
     }
@@ -402,10 +446,10 @@ impl<S: Supervision> Sequencer<S> {
     /// from when it is ready.
     fn watch_heartbeats(&mut self, waited_on: &[String]) -> Result<()> {
         let now = Instant::now();
-        for actor in self.ports.heartbeats.drain()? {
+        for actor in self.ports().heartbeats.drain()? {
             self.last_beat.insert(actor, now);
         }
-        let timeout = self.ports.heartbeat_timeout;
+        let timeout = self.ports().heartbeat_timeout;
         let mut silent = Vec::new();
         for (actor, state) in self.sup.states() {
             let last = *self.last_beat.entry(actor.clone()).or_insert(now);
@@ -551,6 +595,7 @@ impl<S: Supervision> Sequencer<S> {
 
     /// One action; `Ok(false)` when there is nothing left to do (or a stop was asked).
     pub fn step(&mut self) -> Result<bool> {
+        self.open_ports()?;
         self.supervise()?;
         self.estop()?;
         if !self.state().estopped && self.opts.resume.swap(false, Ordering::Relaxed) {
@@ -585,7 +630,7 @@ impl<S: Supervision> Sequencer<S> {
                     },
                     ..ExecuteRequest::default()
                 };
-                self.ports.hand_req.send(req)?;
+                self.ports().hand_req.send(req)?;
                 match self.wait(
                     |p| &p.hand_ack,
                     |a| a.answers(seq, exec_command::HOME),
@@ -615,7 +660,7 @@ impl<S: Supervision> Sequencer<S> {
                 let object = self.state().job.as_ref().map(|j| j.object.clone()).unwrap_or_default();
                 self.report("observe");
                 let id = self.request_id();
-                self.ports.observe.send(ObserveRequest {
+                self.ports().observe.send(ObserveRequest {
                     request_id: id,
                     job,
                     object: text(&object),
@@ -666,7 +711,7 @@ impl<S: Supervision> Sequencer<S> {
                         );
                     }
                 }
-                self.ports.grasp_req.send(req)?;
+                self.ports().grasp_req.send(req)?;
                 let g = match self.wait_computed(|p| &p.grasp, |m| m.request_id == id)? {
                     Ok(g) => g,
                     Err(Wait::Stopped) => return Ok(false),
@@ -709,7 +754,7 @@ impl<S: Supervision> Sequencer<S> {
                     from
                 ));
                 let id = self.request_id();
-                self.ports.plan_req.send(PlanRequest {
+                self.ports().plan_req.send(PlanRequest {
                     request_id: id,
                     job,
                     method: self.opts.method,
@@ -783,7 +828,7 @@ impl<S: Supervision> Sequencer<S> {
                     &believed,
                     pressed,
                 )?;
-                out(&self.ports).send(req)?;
+                out(self.ports()).send(req)?;
                 let timeout = self.opts.deadlines.of_step(&believed.theta_deg, &instruction);
                 // not stoppable: an instruction is never cut in half by a stop
                 match self.wait(ack, |a| a.answers(seq, exec_command::INSTRUCTION), false, timeout)? {
@@ -813,9 +858,9 @@ impl<S: Supervision> Sequencer<S> {
                 let (out, ack) = self.device(&instruction);
                 // acknowledgements still queued (a halted move's, or the history a new
                 // node is handed) carry the same number: they must not pass for the answer
-                while ack(&self.ports).take()?.is_some() {}
+                while ack(self.ports()).take()?.is_some() {}
                 let req = step_request(seq, job, step, instruction, exec_command::MEASURE, &believed, pressed)?;
-                out(&self.ports).send(req)?;
+                out(self.ports()).send(req)?;
                 match self.wait_measured(ack, seq)? {
                     Ok(a) if a.status == exec_status::DONE && a.has_measured => {
                         let executed = a.detail.as_bytes_const() == b"executed";
@@ -941,10 +986,10 @@ impl<S: Supervision> Sequencer<S> {
                 ..ExecuteRequest::default()
             })
         };
-        while ack(&self.ports).take()?.is_some() {}
+        while ack(self.ports()).take()?.is_some() {}
         if resume && hand {
             // the hand may have moved part of the way: measure it first
-            out(&self.ports).send(request(exec_command::MEASURE, &believed)?)?;
+            out(self.ports()).send(request(exec_command::MEASURE, &believed)?)?;
             match self.wait_measured(ack, seq)? {
                 Ok(a) if a.status == exec_status::DONE && a.has_measured => believed = a.measured.to_config(),
                 Ok(a) => {
@@ -967,7 +1012,7 @@ impl<S: Supervision> Sequencer<S> {
         } else {
             exec_command::GRASP
         };
-        out(&self.ports).send(request(command, &believed)?)?;
+        out(self.ports()).send(request(command, &believed)?)?;
         match self.wait(ack, |a| a.answers(seq, command), false, self.opts.answer_timeout)? {
             Ok(a) if a.status == exec_status::DONE => {
                 let measured = a.has_measured.then(|| a.measured.to_config());

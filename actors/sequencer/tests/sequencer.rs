@@ -291,7 +291,7 @@ fn supervised_sequencer<S: Supervision>(
     Sequencer::new(
         journal,
         sup,
-        ports,
+        Box::new(move || Ok(ports)),
         Options {
             hand: hand(),
             method: method::EXACT,

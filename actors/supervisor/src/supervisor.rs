@@ -151,8 +151,9 @@ struct Slot {
     state: ActorState,
     tracker: Tracker,
     restart_at: Option<Instant>,
-    /// Killed by [`Supervisor::halt_motion`] (the e-stop's kill, not a fault): restarted at
-    /// once, whatever the restart policy, and not counted against its budget.
+    /// Killed by [`Supervisor::halt_motion`] (the e-stop's kill, not a fault): restarted after
+    /// [`Options::halt_restart_after`], whatever the restart policy, and not counted against
+    /// its budget.
     halted: bool,
 }
 

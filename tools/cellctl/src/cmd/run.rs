@@ -221,10 +221,13 @@ pub fn run(args: Args) -> Result<()> {
     if cleaned != supervisor::Cleaned::default() {
         eprintln!("cell: an earlier run's stale resources: {cleaned}");
     }
-    // the ports open beside the actors' start (as the actors open theirs beside each other);
-    // the sequencer waits for them to be ready, an e-stop or a stop answered meanwhile
-    let bus = Endpoint::new(&cfg.cell, SEQUENCER)?;
-    let ports = Ports::open(&bus, &cfg.cell)?;
+    // the sequencer waits for the actors to be ready, an e-stop or a stop answered meanwhile,
+    // then opens its ports on the services they created (the node lives as long as the run)
+    let bus = std::rc::Rc::new(Endpoint::new(&cfg.cell, SEQUENCER)?);
+    let open_ports: sequencer::OpenPorts = {
+        let (bus, graph) = (bus.clone(), cfg.cell.clone());
+        Box::new(move || Ports::open(&bus, &graph))
+    };
     // a report page per job as it ends (HTML, readable offline), its path printed
     let reports = std::rc::Rc::new(std::cell::RefCell::new(cellctl::report::JobReports::new(
         &args.config,
@@ -240,7 +243,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut seq = Sequencer::new(
         journal,
         sup,
-        ports,
+        open_ports,
         sequencer::Options {
             hand,
             method,
@@ -265,7 +268,9 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 /// The running cell's pid file (`cellctl estop`, `stop`, `resume` and `status` find the cell
-/// by it), removed however `run` ends.
+/// by it), removed however `run` ends, unless it names another process by then (the journal's
+/// lock is released before this guard drops, and a `run` waiting for it may have written its
+/// own).
 struct PidFile(PathBuf);
 
 impl PidFile {
@@ -277,7 +282,9 @@ impl PidFile {
 
 impl Drop for PidFile {
     fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
+        if std::fs::read_to_string(&self.0).is_ok_and(|p| p.trim() == std::process::id().to_string()) {
+            let _ = std::fs::remove_file(&self.0);
+        }
     }
 }
 
