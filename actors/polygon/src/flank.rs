@@ -89,7 +89,12 @@ pub const MIN_RAMP_PX: f64 = 3.0;
 pub const MEDIAN_POINTS: usize = 7;
 
 /// Off the lit side, how far beyond a ramp's floor (pixels) the brightness must rise again ...
-pub const LINE_PX: f64 = 1.5;
+/// (2 px since 2026-12-25: the sugar box's shaded corner under JPEG quality 90, its side face's
+/// line smeared by the codec's ringing, rises back by 2σ only 2 px beyond the floor, 3.18 →
+/// 2.40 mm; its rendering 2.60 → 2.52 mm; from 2 to 3 px the same, and nothing else crosses a
+/// target, the least else moving at 2 px: the bleach bottle's frames within 0.0004 IoU, the
+/// Rubik's cube's within 0.0021, docs/vision.md)
+pub const LINE_PX: f64 = 2.0;
 
 /// ... and by how much (units of the table's brightness spread) for the floor to be a line.
 pub const LINE_RISE_SIGMA: f32 = 2.0;
@@ -399,13 +404,25 @@ mod tests {
         // facing away from the light (the first test), and with no light trusted.
         let wide = ramp_to(0.9, 8.0);
         assert_eq!(right_edge(&extend_flanks(&square(), &wide, None, 0.025)), 70.0);
+        // A line whose rise back (0.04 a pixel) reaches 2σ only 2 px beyond its floor (a
+        // codec's ringing smears it), behind a fall with a step of 0.2 in it (no smooth fall,
+        // so no valley): a line still.
+        let smeared = right_side(|d| match d {
+            d if d < -4.0 => 1.4,
+            d if d < -3.0 => (1.4 - 0.2 * (d + 4.0)) as f32,
+            d if d < 5.0 => (1.2 - 0.3 * (d + 3.0) / 8.0) as f32,
+            d if d < 5.5 => 0.88,
+            d => (0.88 + 0.04 * (d - 5.5)).min(1.0) as f32,
+        });
+        let x = right_edge(&extend_flanks(&square(), &smeared, None, 0.025));
+        assert!((74.0..=75.5).contains(&x), "edge at {x}");
     }
 
     #[test]
     fn off_the_lit_side_a_smooth_fall_into_a_shadow_s_valley_moves_to_its_floor() {
         // The ramp down to 0.88 at x = 75, where a soft shadow is darkest (the contact), and
         // the shadow brightening away from it, 0.02 a pixel to 0.94: no narrow line (it rises
-        // by 0.03 within 1.5 px, the line asks 2σ = 0.05), but a valley, reached smoothly.
+        // by 0.04 within 2 px, the line asks 2σ = 0.05), but a valley, reached smoothly.
         let valley = right_side(|d| match d {
             d if d < -4.0 => 1.4,
             d if d < 5.0 => (1.4 - 0.52 * (d + 4.0) / 9.0) as f32,

@@ -236,7 +236,7 @@ impl<S: Supervision> Sequencer<S> {
         &mut self.sup
     }
 
-    /// Once every actor is ready ([`Sequencer::await_ready`]: an e-stop meanwhile is
+    /// Once every actor is ready (`await_ready`: an e-stop meanwhile is
     /// carried out, a stop ends the wait), carry out the journal's next actions until there
     /// is nothing left to do or a stop was asked for; a stop is journaled (`operator stop`).
     pub fn run(&mut self) -> Result<()> {
