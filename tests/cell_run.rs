@@ -323,6 +323,35 @@ fn homings(state: &std::path::Path) -> usize {
         .count()
 }
 
+/// The operator's commands the journal at `state` records, in order (`Estop`, `Resume`, …).
+fn operator_commands(state: &std::path::Path) -> Vec<String> {
+    journal_store::ReadView::open(state)
+        .unwrap()
+        .records
+        .iter()
+        .filter_map(|r| match &r.event {
+            shared::journal::Event::Operator { command } => Some(format!("{command:?}")),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Make the planner's program the shell script `body` (in the returned folder, which must live
+/// as long as the cell), with `extra` config lines after it.
+fn script_planner(rig: &cellctl::soak::Rig, body: &str, extra: &str) -> tempfile::TempDir {
+    use std::os::unix::fs::PermissionsExt;
+    let scripts = tempfile::tempdir().unwrap();
+    let program = scripts.path().join("planner");
+    std::fs::write(&program, format!("#!/bin/sh\n{body}\n")).unwrap();
+    std::fs::set_permissions(&program, std::fs::Permissions::from_mode(0o755)).unwrap();
+    edit_config(
+        rig,
+        "program = \"planner-actor\"",
+        &format!("program = {:?}{extra}", program.display().to_string()),
+    );
+    scripts
+}
+
 /// The faults of `kind` the journal at `state` records.
 fn faults(state: &std::path::Path, kind: shared::journal::FaultKind) -> usize {
     journal_store::ReadView::open(state)
@@ -381,16 +410,11 @@ fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
     assert!(st.success(), "cellctl run after the resume:\n{out}");
     let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert!(jobs[&1].started > 0, "{jobs:?}");
-    let view = journal_store::ReadView::open(&state).unwrap();
-    let ops: Vec<String> = view
-        .records
-        .iter()
-        .filter_map(|r| match &r.event {
-            shared::journal::Event::Operator { command } => Some(format!("{command:?}")),
-            _ => None,
-        })
-        .collect();
-    assert_eq!(ops, ["Estop", "Resume"], "the journal says what happened");
+    assert_eq!(
+        operator_commands(&state),
+        ["Estop", "Resume"],
+        "the journal says what happened"
+    );
     // the hand was not lost: the step under way (an arm move halted inside, or a turn the
     // watchdog stopped) is measured where it stopped, so the only homing is the fresh
     // journal's
@@ -568,17 +592,8 @@ fn an_estop_inside_a_motor_turn_is_ended_by_the_firmware_watchdog_and_reconciled
 /// began), and `cellctl stop` ends the start-up, journaled, with every actor stopped.
 #[test]
 fn an_estop_and_a_stop_during_the_start_up_are_answered_at_once() {
-    use std::os::unix::fs::PermissionsExt;
     let rig = common::rig(&["011_banana"], 25.0, 30.0);
-    let scripts = tempfile::tempdir().unwrap();
-    let never_ready = scripts.path().join("never-ready");
-    std::fs::write(&never_ready, "#!/bin/sh\nexec sleep 600\n").unwrap();
-    std::fs::set_permissions(&never_ready, std::fs::Permissions::from_mode(0o755)).unwrap();
-    edit_config(
-        &rig,
-        "program = \"planner-actor\"",
-        &format!("program = {:?}", never_ready.display().to_string()),
-    );
+    let _scripts = script_planner(&rig, "exec sleep 600", "");
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
     // the cell's pid file is written before the supervisor starts the actors
@@ -604,16 +619,7 @@ fn an_estop_and_a_stop_during_the_start_up_are_answered_at_once() {
     assert!(st.success(), "{out}");
     assert!(!out.contains("every actor is ready"), "{out}");
     assert!(out.contains("stopped by the operator (journaled)"), "{out}");
-    let view = journal_store::ReadView::open(&state).unwrap();
-    let ops: Vec<String> = view
-        .records
-        .iter()
-        .filter_map(|r| match &r.event {
-            shared::journal::Event::Operator { command } => Some(format!("{command:?}")),
-            _ => None,
-        })
-        .collect();
-    assert_eq!(ops, ["Estop", "Stop"]);
+    assert_eq!(operator_commands(&state), ["Estop", "Stop"]);
     assert!(!state.join("cell.pid").exists(), "the pid file outlived the cell");
 }
 
@@ -622,20 +628,8 @@ fn an_estop_and_a_stop_during_the_start_up_are_answered_at_once() {
 /// error naming it and its death journaled, not after `--ready-timeout-s`.
 #[test]
 fn an_actor_down_for_good_during_the_start_up_ends_it_at_once() {
-    use std::os::unix::fs::PermissionsExt;
     let rig = common::rig(&["011_banana"], 25.0, 30.0);
-    let scripts = tempfile::tempdir().unwrap();
-    let failing = scripts.path().join("failing");
-    std::fs::write(&failing, "#!/bin/sh\nexit 3\n").unwrap();
-    std::fs::set_permissions(&failing, std::fs::Permissions::from_mode(0o755)).unwrap();
-    edit_config(
-        &rig,
-        "program = \"planner-actor\"",
-        &format!(
-            "program = {:?}\nrestart = {{ policy = \"never\" }}",
-            failing.display().to_string()
-        ),
-    );
+    let _scripts = script_planner(&rig, "exit 3", "\nrestart = { policy = \"never\" }");
     let state = rig.state("state");
     let started = std::time::Instant::now();
     let (st, out) = rig.cell(&state).unwrap().wait(Duration::from_secs(50)).unwrap();
