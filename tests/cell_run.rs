@@ -323,6 +323,18 @@ fn homings(state: &std::path::Path) -> usize {
         .count()
 }
 
+/// Whether `cond` holds within `timeout`, polled every millisecond.
+fn holds_within(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
+    let deadline = std::time::Instant::now() + timeout;
+    while !cond() {
+        if std::time::Instant::now() >= deadline {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    true
+}
+
 /// The operator's commands the journal at `state` records, in order (`Estop`, `Resume`, …).
 fn operator_commands(state: &std::path::Path) -> Vec<String> {
     journal_store::ReadView::open(state)
@@ -376,14 +388,9 @@ fn an_estop_halts_the_cell_until_resume_and_the_job_then_completes() {
     // wait for the third instruction to begin, then e-stop
     until_steps_begun(&mut cell, 3, Duration::from_secs(300));
     ctl("estop");
-    let deadline = std::time::Instant::now() + Duration::from_secs(30);
-    let mut estopped = false;
-    while !estopped {
-        assert!(std::time::Instant::now() < deadline, "no e-stop:\n{}", cell.output());
-        if let Next::Line(l) = cell.next(Duration::from_secs(30)).unwrap() {
-            estopped = l.progress().is_some_and(|(_, w)| w.starts_with("E-STOP"));
-        }
-    }
+    until_progress(&mut cell, Duration::from_secs(30), |_, w| {
+        w.starts_with("E-STOP").then_some(())
+    });
     // e-stopped: for two seconds nothing may start (the step under way is only measured)
     let quiet = std::time::Instant::now() + Duration::from_secs(2);
     while std::time::Instant::now() < quiet {
@@ -483,11 +490,10 @@ fn an_estop_while_the_arm_actor_is_dead_stops_the_move_it_began() {
     until_progress(&mut cell, Duration::from_secs(300), |_, w| {
         (w.starts_with("adjust step ") && w.contains("Press")).then_some(())
     });
-    let deadline = std::time::Instant::now() + Duration::from_secs(30);
-    while !rig.arm.moving() {
-        assert!(std::time::Instant::now() < deadline, "the press never moved the arm");
-        std::thread::sleep(Duration::from_millis(1));
-    }
+    assert!(
+        holds_within(Duration::from_secs(30), || rig.arm.moving()),
+        "the press never moved the arm"
+    );
     let stopped_before = rig.arm.stats().stopped;
     assert!(cell.kill_actor("arm").is_some(), "no arm actor to kill");
     ctl("estop");
@@ -540,25 +546,17 @@ fn an_estop_inside_a_motor_turn_is_ended_by_the_firmware_watchdog_and_reconciled
     let delta = until_progress(&mut cell, Duration::from_secs(300), |_, w| {
         turn_delta_mm(w).filter(|d| d.abs() >= 30.0)
     });
-    let deadline = std::time::Instant::now() + Duration::from_secs(30);
-    while !rig.world.turning() {
-        assert!(
-            std::time::Instant::now() < deadline,
-            "the turn of {delta} mm never ran the motor"
-        );
-        std::thread::sleep(Duration::from_millis(1));
-    }
+    assert!(
+        holds_within(Duration::from_secs(30), || rig.world.turning()),
+        "the turn of {delta} mm never ran the motor"
+    );
     let before = rig.world.stats().watchdog_stops;
     ctl("estop");
-    let deadline = std::time::Instant::now() + Duration::from_secs(10);
-    while rig.world.turning() {
-        assert!(
-            std::time::Instant::now() < deadline,
-            "the motor still turns:\n{}",
-            cell.output()
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    assert!(
+        holds_within(Duration::from_secs(10), || !rig.world.turning()),
+        "the motor still turns:\n{}",
+        cell.output()
+    );
     assert_eq!(
         cell.actor_pid("hand"),
         None,
@@ -597,11 +595,10 @@ fn an_estop_and_a_stop_during_the_start_up_are_answered_at_once() {
     let state = rig.state("state");
     let mut cell = rig.cell(&state).unwrap();
     // the cell's pid file is written before the supervisor starts the actors
-    let deadline = std::time::Instant::now() + Duration::from_secs(30);
-    while !state.join("cell.pid").is_file() {
-        assert!(std::time::Instant::now() < deadline, "no cell.pid");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    assert!(
+        holds_within(Duration::from_secs(30), || state.join("cell.pid").is_file()),
+        "no cell.pid"
+    );
     std::thread::sleep(Duration::from_millis(500));
     operator("estop", &state);
     let estop = until_progress(&mut cell, Duration::from_secs(15), |_, w| {

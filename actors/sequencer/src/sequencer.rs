@@ -28,8 +28,6 @@ pub trait Supervision {
     fn poll(&mut self) -> Vec<Notice>;
     /// Every actor's state.
     fn states(&self) -> Vec<(String, ActorState)>;
-    /// The actors not ready.
-    fn unready(&self) -> Vec<String>;
     /// E-stop: halt every motion at once; what was done, per actor.
     fn halt(&mut self) -> Vec<String>;
     /// Kill those of `actors` that run (hung: no answer within the deadline), to be
@@ -43,9 +41,6 @@ impl Supervision for Supervisor {
     }
     fn states(&self) -> Vec<(String, ActorState)> {
         Supervisor::states(self)
-    }
-    fn unready(&self) -> Vec<String> {
-        Supervisor::unready(self)
     }
     fn halt(&mut self) -> Vec<String> {
         self.halt_motion()
@@ -63,9 +58,6 @@ impl Supervision for Unsupervised {
         Vec::new()
     }
     fn states(&self) -> Vec<(String, ActorState)> {
-        Vec::new()
-    }
-    fn unready(&self) -> Vec<String> {
         Vec::new()
     }
     fn halt(&mut self) -> Vec<String> {
@@ -190,6 +182,8 @@ pub struct Sequencer<S: Supervision> {
     hangs_in_a_row: u32,
     /// When each ready actor last sent its heartbeat (or became ready).
     last_beat: std::collections::HashMap<String, Instant>,
+    /// The actors' states last written to [`Options::actors_file`] (JSON).
+    actors_written: String,
     progress: Box<dyn FnMut(&Progress<'_>)>,
 }
 
@@ -217,6 +211,7 @@ impl<S: Supervision> Sequencer<S> {
             job_faults: 0,
             hangs_in_a_row: 0,
             last_beat: Default::default(),
+            actors_written: String::new(),
             progress,
         }
     }
@@ -271,19 +266,21 @@ impl<S: Supervision> Sequencer<S> {
             if self.opts.stop.load(Ordering::Relaxed) {
                 return Ok(false);
             }
-            let down: Vec<String> = self
-                .sup
-                .states()
-                .into_iter()
-                .filter(|(_, s)| *s == ActorState::Dead)
-                .map(|(a, _)| a)
-                .collect();
+            let states = self.sup.states();
+            let named = |want: fn(ActorState) -> bool| -> Vec<String> {
+                states
+                    .iter()
+                    .filter(|(_, s)| want(*s))
+                    .map(|(a, _)| a.clone())
+                    .collect()
+            };
+            let down = named(|s| s == ActorState::Dead);
             if !down.is_empty() {
                 bail!(
                     "the cell cannot start: actor(s) {down:?} down, not to be restarted (their restart policy, or a failed restart)"
                 );
             }
-            let waiting = self.sup.unready();
+            let waiting = named(|s| s != ActorState::Ready);
             if waiting.is_empty() {
                 return Ok(true);
             }
@@ -366,10 +363,14 @@ impl<S: Supervision> Sequencer<S> {
             .into_iter()
             .map(|(a, s)| (a, s.as_str().into()))
             .collect();
-        if let Some(path) = &self.opts.actors_file {
+        let states = serde_json::Value::Object(states).to_string();
+        if let Some(path) = &self.opts.actors_file
+            && states != self.actors_written
+        {
+            // written when they change (the waits supervise every 20 to 100 ms)
             let tmp = path.with_extension("tmp");
-            if std::fs::write(&tmp, serde_json::Value::Object(states).to_string()).is_ok() {
-                let _ = std::fs::rename(&tmp, path);
+            if std::fs::write(&tmp, &states).is_ok() && std::fs::rename(&tmp, path).is_ok() {
+                self.actors_written = states;
             }
         }
         Ok(died)

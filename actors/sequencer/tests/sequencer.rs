@@ -544,9 +544,6 @@ impl Supervision for KillsHung {
     fn states(&self) -> Vec<(String, supervisor::ActorState)> {
         Vec::new()
     }
-    fn unready(&self) -> Vec<String> {
-        Vec::new()
-    }
     fn halt(&mut self) -> Vec<String> {
         Vec::new()
     }

@@ -447,7 +447,12 @@ impl Supervisor {
         let mut notices = Vec::new();
         loop {
             notices.extend(self.poll());
-            let waiting = self.unready();
+            let waiting: Vec<String> = self
+                .slots
+                .iter()
+                .filter(|s| s.state != ActorState::Ready)
+                .map(|s| s.decl.name.clone())
+                .collect();
             if waiting.is_empty() {
                 return Ok(notices);
             }
@@ -459,15 +464,6 @@ impl Supervisor {
             }
             std::thread::sleep(Duration::from_millis(10));
         }
-    }
-
-    /// The actors not ready (starting, restarting or dead), in declaration order.
-    pub fn unready(&self) -> Vec<String> {
-        self.slots
-            .iter()
-            .filter(|s| s.state != ActorState::Ready)
-            .map(|s| s.decl.name.clone())
-            .collect()
     }
 
     /// Every actor's state, in declaration order.

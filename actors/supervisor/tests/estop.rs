@@ -87,6 +87,15 @@ fn supervisor_with(dir: &std::path::Path, actors: &[(&str, &str)], policy: &str,
     .unwrap()
 }
 
+/// The lines a script wrote to `path`.
+fn lines_of(path: &std::path::Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
 /// Poll `sup` until a notice `want` accepts, up to 20 s.
 fn until(sup: &mut Supervisor, want: impl Fn(&Notice) -> bool) {
     let deadline = Instant::now() + Duration::from_secs(20);
@@ -115,11 +124,7 @@ fn a_hand_actor_restarted_after_an_estop_is_told_its_time() {
     let after = cell_bus::actor::monotonic_ns();
     assert!(done.iter().any(|d| d.starts_with("hand: killed")), "{done:?}");
     until(&mut sup, |n| matches!(n, Notice::Ready { .. }));
-    let lines: Vec<String> = std::fs::read_to_string(&seen)
-        .unwrap()
-        .lines()
-        .map(str::to_string)
-        .collect();
+    let lines = lines_of(&seen);
     assert_eq!(lines.len(), 2, "{lines:?}");
     assert_eq!(lines[0], "none", "the first hand actor started before any e-stop");
     let t: u64 = lines[1].parse().unwrap();
@@ -158,11 +163,7 @@ fn an_arm_actor_not_running_at_an_estop_has_its_program_halt_the_controller() {
         done[0] == "arm: not running, fake-arm --halt: done (arm-actor: halted: the arm controller stopped)",
         "{done:?}"
     );
-    let lines: Vec<String> = std::fs::read_to_string(&seen)
-        .unwrap()
-        .lines()
-        .map(str::to_string)
-        .collect();
+    let lines = lines_of(&seen);
     assert_eq!(lines.len(), 1, "{lines:?}");
     let (args, t) = lines[0].rsplit_once(' ').unwrap();
     assert!(
