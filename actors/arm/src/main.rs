@@ -73,16 +73,21 @@ fn run() -> Result<()> {
         driver
             .stop()
             .with_context(|| format!("stopping the arm controller at {addr}"))?;
-        // the stop's reply comes at once; where the arm came to rest, once it has
-        let (p, moving) = driver.settled_pose(Duration::from_secs(1))?;
-        eprintln!(
-            "arm-actor: halted: the arm controller at {addr} stopped{} at x {:.1} y {:.1} z {:.1} mm, yaw {:.1} deg",
-            if moving { ", still moving after 1 s," } else { "" },
-            p.x_mm,
-            p.y_mm,
-            p.z_mm,
-            p.yaw_deg
-        );
+        // the stop's reply comes at once; where the arm came to rest, once it has. The
+        // stop is acknowledged: a failed pose read is said, and the halt still succeeded.
+        match driver.settled_pose(Duration::from_secs(1)) {
+            Ok((p, moving)) => eprintln!(
+                "arm-actor: halted: the arm controller at {addr} stopped{} at x {:.1} y {:.1} z {:.1} mm, yaw {:.1} deg",
+                if moving { ", still moving after 1 s," } else { "" },
+                p.x_mm,
+                p.y_mm,
+                p.z_mm,
+                p.yaw_deg
+            ),
+            Err(e) => eprintln!(
+                "arm-actor: halted: the arm controller at {addr} stopped; where the arm came to rest is unknown ({e:#})"
+            ),
+        }
         return Ok(());
     }
     let hand_path = &cell.cell.hand;

@@ -275,6 +275,53 @@ fn the_arm_binary_talks_to_the_simulated_arm() {
     assert!((w.sim.pose().y_mm - 120.0).abs() < 1e-9);
 }
 
+/// `arm-actor --halt` once the controller has acknowledged the `stop` exits 0, even when
+/// where the arm came to rest cannot be read: the supervisor must not report a stopped arm
+/// as a failed halt. The controller here acknowledges `hello` and `stop` and refuses
+/// every `pose`.
+#[test]
+fn a_halt_acknowledged_by_the_controller_succeeds_when_the_pose_cannot_be_read() {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    std::thread::spawn(move || {
+        for conn in listener.incoming() {
+            let Ok(s) = conn else { return };
+            std::thread::spawn(move || {
+                let mut w = s.try_clone().unwrap();
+                let pose = r#"{"x_mm":500.0,"y_mm":0.0,"z_mm":450.0,"yaw_deg":0.0}"#;
+                for line in BufReader::new(s).lines() {
+                    let Ok(line) = line else { return };
+                    let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+                    let seq = v["seq"].as_u64().unwrap();
+                    let reply = match v["cmd"].as_str().unwrap() {
+                        "pose" => {
+                            format!(r#"{{"seq":{seq},"ok":false,"last_seq":{seq},"error":"encoder read failed"}}"#)
+                        }
+                        _ => format!(r#"{{"seq":{seq},"ok":true,"pose":{pose},"last_seq":{seq}}}"#),
+                    };
+                    if w.write_all(format!("{reply}\n").as_bytes()).is_err() {
+                        return;
+                    }
+                }
+            });
+        }
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_arm-actor"))
+        .args(["--config", config, "--actor", "arm", "--controller", &addr, "--halt"])
+        .args(["--seq-file", dir.path().join("arm.seq").to_str().unwrap()])
+        .env_remove(cell_bus::actor::ESTOP_ENV)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{text}");
+    assert!(
+        text.contains("stopped; where the arm came to rest is unknown") && text.contains("encoder read failed"),
+        "{text}"
+    );
+}
+
 /// A proxy that drops its first client connection right after passing a `move` on,
 /// before the reply: the driver must reconnect and resend, and the arm move once.
 fn dropping_proxy(target: String) -> String {
