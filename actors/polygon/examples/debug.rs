@@ -9,12 +9,14 @@ use polygon::{Bgr, Features, Polygonizer, TableModel, dataset};
 use std::path::PathBuf;
 
 fn main() -> anyhow::Result<()> {
-    let dir = PathBuf::from(std::env::args().nth(1).unwrap());
-    let name = std::env::args().nth(2).unwrap();
+    let (Some(dir), Some(name)) = (std::env::args().nth(1), std::env::args().nth(2)) else {
+        anyhow::bail!("usage: debug DIR NAME (DIR holds an objects.json)");
+    };
+    let dir = PathBuf::from(dir);
     let gt = dataset::load(&dir)?
         .into_iter()
         .find(|g| g.name.contains(&name))
-        .unwrap();
+        .ok_or_else(|| anyhow::anyhow!("no image named like {name:?} in {}", dir.display()))?;
     let mut img = camera::read_image(&gt.image)?;
     let full = Bgr::from_mat(&img)?;
     let block_coded = polygon::codec::is_block_coded(&full.data, full.width);

@@ -5,7 +5,9 @@ use polygon::Bgr;
 use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {
-    let path = std::env::args().nth(1).unwrap();
+    let path = std::env::args().nth(1).ok_or_else(|| {
+        anyhow::anyhow!("usage: stages IMAGE [RUNS] (from the repository's root: config/camera.toml)")
+    })?;
     let runs: usize = std::env::args().nth(2).map_or(Ok(200), |r| r.parse())?;
     anyhow::ensure!(runs > 0, "RUNS must be at least 1");
     let img = Bgr::from_mat(&camera::read_image(path.as_ref())?)?;
