@@ -168,6 +168,22 @@ impl Endpoint {
             .map_err(|e| self.err("event service", service, e))
     }
 
+    /// The publish-subscribe service named `service` (full name), opened or created with
+    /// the cell's buffer, history and safe overflow.
+    fn publish_subscribe<M: CellMessage>(
+        &self,
+        service: &str,
+    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>, BusError> {
+        self.node
+            .service_builder(&self.service_name(service)?)
+            .publish_subscribe::<M>()
+            .history_size(HISTORY)
+            .subscriber_max_buffer_size(BUFFER)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| self.err("publish-subscribe service", service, e))
+    }
+
     /// Open the publisher of every output service of type `M` (usually one).
     pub fn outputs<M: CellMessage>(&self) -> Result<Vec<Output<M>>, BusError> {
         self.port(M::TYPE, false)?
@@ -183,15 +199,7 @@ impl Endpoint {
 
     /// A publisher on the service named `service` (full name, `<cell>/…`).
     pub fn output_on<M: CellMessage>(&self, service: &str) -> Result<Output<M>, BusError> {
-        let svc = self
-            .node
-            .service_builder(&self.service_name(service)?)
-            .publish_subscribe::<M>()
-            .history_size(HISTORY)
-            .subscriber_max_buffer_size(BUFFER)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| self.err("publish-subscribe service", service, e))?;
+        let svc = self.publish_subscribe::<M>(service)?;
         let publisher = svc
             .publisher_builder()
             .create()
@@ -217,15 +225,7 @@ impl Endpoint {
 
     /// A subscriber on the service named `service` (full name).
     pub fn input_on<M: CellMessage>(&self, service: &str) -> Result<Input<M>, BusError> {
-        let svc = self
-            .node
-            .service_builder(&self.service_name(service)?)
-            .publish_subscribe::<M>()
-            .history_size(HISTORY)
-            .subscriber_max_buffer_size(BUFFER)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| self.err("publish-subscribe service", service, e))?;
+        let svc = self.publish_subscribe::<M>(service)?;
         let subscriber = svc
             .subscriber_builder()
             .create()

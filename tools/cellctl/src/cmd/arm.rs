@@ -3,8 +3,6 @@
 use anyhow::{Context, Result};
 use arm::plan::{Cell, StepKind};
 use clap::Args as ClapArgs;
-use planner::{Method, ProblemFile};
-use std::path::PathBuf;
 
 /// Plan the adjustment procedure of a PROBLEM.json, then the arm's motions against the
 /// cell's faces (press, rotate, release, transitions), collision-checked with parry2d
@@ -14,15 +12,8 @@ use std::path::PathBuf;
     after_help = "Examples:\n  cellctl arm config/examples/arm-3.json\n  cellctl arm config/examples/arm-3.json --json"
 )]
 pub struct Args {
-    /// PROBLEM.json: {"hand": {...}, "start": {...}, "target": {...}}.
-    problem: PathBuf,
-    /// Planner method: paper, exact, time.
-    #[arg(long, default_value = "exact")]
-    method: Method,
-    /// Cell configuration ([cell_geometry], [arm], [time_model], which a `time_model` in
-    /// PROBLEM.json overrides, as for `cellctl plan`); embedded defaults when omitted.
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    problem: super::plan::ProblemArgs,
     /// Print the motion plan as JSON.
     #[arg(long)]
     json: bool,
@@ -30,11 +21,12 @@ pub struct Args {
 
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
-    let cfg = super::load_cell_config(args.config.as_deref())?;
-    let file = ProblemFile::load(&args.problem)?;
-    let options = file.options(&cfg);
-    let problem = file.problem();
-    let plan = planner::plan(&problem, args.method, &options).with_context(|| format!("{}", args.problem.display()))?;
+    let super::plan::Planned {
+        cell: cfg,
+        options,
+        problem,
+        plan,
+    } = args.problem.plan()?;
     let cell = Cell {
         geom: &cfg.cell_geometry,
         arm: &cfg.arm,

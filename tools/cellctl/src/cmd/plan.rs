@@ -11,26 +11,62 @@ use std::path::PathBuf;
     after_help = "Examples:\n  cellctl plan config/examples/problem-3d.json\n  cellctl plan config/examples/problem-3d.json --method paper --json"
 )]
 pub struct Args {
-    /// PROBLEM.json: {"hand": {...}, "start": {"theta_deg": [...], "d_mm": [...]}, "target": {...}}.
-    problem: PathBuf,
-    /// paper (the report's Algorithm 1 and policy), exact (fewest moves), time (least modelled time).
-    #[arg(long, default_value = "exact")]
-    method: Method,
-    /// Cell configuration (time model, exact_budget_ms); embedded defaults when omitted.
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    problem: ProblemArgs,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
 }
 
+/// The problem and the planner's choices, as `cellctl plan` and `cellctl arm` take them.
+#[derive(ClapArgs)]
+pub struct ProblemArgs {
+    /// PROBLEM.json: {"hand": {...}, "start": {"theta_deg": [...], "d_mm": [...]}, "target": {...}}.
+    problem: PathBuf,
+    /// paper (the report's Algorithm 1 and policy), exact (fewest moves), time (least modelled time).
+    #[arg(long, default_value = "exact")]
+    method: Method,
+    /// Cell configuration ([time_model], which a `time_model` in PROBLEM.json overrides;
+    /// [planner] exact_budget_ms; for `cellctl arm` also [cell_geometry] and [arm]);
+    /// embedded defaults when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+/// A problem planned: the cell configuration, the options the plan was made with, the
+/// problem and its plan.
+pub struct Planned {
+    /// The cell configuration (`--config`, or the embedded one).
+    pub cell: shared::CellConfig,
+    /// The planner's options (the problem file's time model over the config's).
+    pub options: planner::PlanOptions,
+    /// The problem file's problem.
+    pub problem: planner::Problem,
+    /// Its plan.
+    pub plan: planner::Plan,
+}
+
+impl ProblemArgs {
+    /// Load the configuration and the problem file, and plan.
+    pub fn plan(&self) -> Result<Planned> {
+        let cell = super::load_cell_config(self.config.as_deref())?;
+        let file = ProblemFile::load(&self.problem)?;
+        let options = file.options(&cell);
+        let problem = file.problem();
+        let plan =
+            planner::plan(&problem, self.method, &options).with_context(|| format!("{}", self.problem.display()))?;
+        Ok(Planned {
+            cell,
+            options,
+            problem,
+            plan,
+        })
+    }
+}
+
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
-    let cell = super::load_cell_config(args.config.as_deref())?;
-    let file = ProblemFile::load(&args.problem)?;
-    let options = file.options(&cell);
-    let problem = file.problem();
-    let plan = planner::plan(&problem, args.method, &options).with_context(|| format!("{}", args.problem.display()))?;
+    let Planned { problem, plan, .. } = args.problem.plan()?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
         return Ok(());
