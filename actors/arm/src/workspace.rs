@@ -56,28 +56,25 @@ pub enum WorkspaceError {
 
 /// A table-frame pose expressed in the robot base frame.
 pub fn to_base(geom: &CellGeometry, p: &PoseMm) -> PoseMm {
-    let b = &geom.base;
-    let base = convert::iso(&PoseMm {
-        x_mm: b.x_mm,
-        y_mm: b.y_mm,
-        z_mm: 0.0,
-        yaw_deg: b.yaw_deg,
-    });
-    let m = base.inverse() * convert::iso(p);
-    convert::pose_from_iso(&m, p.z_mm, p.yaw_deg - b.yaw_deg)
+    let m = base_in_table(geom).inverse() * convert::iso(p);
+    convert::pose_from_iso(&m, p.z_mm, p.yaw_deg - geom.base.yaw_deg)
 }
 
 /// A base-frame pose expressed in the table frame.
 pub fn to_table(geom: &CellGeometry, p: &PoseMm) -> PoseMm {
+    let m = base_in_table(geom) * convert::iso(p);
+    convert::pose_from_iso(&m, p.z_mm, p.yaw_deg + geom.base.yaw_deg)
+}
+
+/// The robot base's planar pose in the table frame (`[cell_geometry].base`).
+fn base_in_table(geom: &CellGeometry) -> nalgebra::Isometry2<f64> {
     let b = &geom.base;
-    let base = convert::iso(&PoseMm {
+    convert::iso(&PoseMm {
         x_mm: b.x_mm,
         y_mm: b.y_mm,
         z_mm: 0.0,
         yaw_deg: b.yaw_deg,
-    });
-    let m = base * convert::iso(p);
-    convert::pose_from_iso(&m, p.z_mm, p.yaw_deg + b.yaw_deg)
+    })
 }
 
 /// Whether a table-frame pose is inside the workspace.
