@@ -164,6 +164,14 @@ fn operator(state: &Path, sig: nix::sys::signal::Signal, command: shared::journa
         println!("sent {command:?} to the cell (pid {pid}); it journals it");
         return Ok(());
     }
+    // A mistyped state directory must not take the command: the e-stop would be journaled
+    // in a new journal nobody reads while the cell goes on moving.
+    if !state.join("db").is_file() {
+        bail!(
+            "no cell runs on {} and it holds no journal: {command:?} not carried out (is it the state directory `cellctl run --state` was given?)",
+            state.display()
+        );
+    }
     let (mut journal, _) = journal_store::JournalStore::open(state, journal_store::OpenOptions::default())
         .with_context(|| format!("no cell runs on {}; opening its journal", state.display()))?;
     let r = journal
