@@ -436,3 +436,50 @@ fn a_measurement_between_steps_forces_a_replan_and_is_refused_in_flight() {
     });
     assert_eq!(r.s.job.as_ref().unwrap().plans, 2);
 }
+
+#[test]
+fn a_truncation_of_the_journal_makes_the_hand_unknown_homed_then_replanned() {
+    let mut r = to_adjust();
+    r.ok(Event::InstructionStarted {
+        job: 1,
+        step: 1,
+        instruction: PLAN[0],
+    })
+    .ok(Event::InstructionDone {
+        job: 1,
+        step: 1,
+        measured: cfg(50.0),
+    });
+    assert_eq!(r.s.hand.pressed, Some(1));
+    // what came after step 1 was lost and truncated away: the hand may have moved since
+    r.ok(Event::JournalTruncated {
+        last_good_seq: r.s.last_seq,
+        first_bad_seq: r.s.last_seq + 1,
+        dropped: 3,
+        reason: "bad checksum".into(),
+    });
+    assert_eq!((r.s.hand.config.clone(), r.s.hand.pressed), (None, None));
+    r.s.hand.boot_id = Some(7); // as a hand identified (this run's records name none)
+    assert!(
+        matches!(r.s.next_action(), NextAction::Home { reason } if reason.contains("truncation")),
+        "{:?}",
+        r.s.next_action()
+    );
+    assert!(matches!(
+        r.err(Event::InstructionStarted {
+            job: 1,
+            step: 2,
+            instruction: PLAN[1]
+        }),
+        TransitionError::HandUnknown { .. }
+    ));
+    r.ok(Event::HomingStarted {
+        reason: "truncated".into(),
+    })
+    .ok(Event::HomingDone { measured: cfg(60.0) });
+    assert!(
+        matches!(r.s.next_action(), NextAction::Plan { ref from, replan: true, .. } if *from == cfg(60.0)),
+        "{:?}",
+        r.s.next_action()
+    );
+}

@@ -180,7 +180,7 @@ impl CellState {
             } else if self.last_seq == 0 || self.hand.boot_id.is_none() {
                 "the journal knows nothing about the hand"
             } else {
-                "the hand's configuration was lost (reset or fault)"
+                "the hand's configuration was lost (reset, fault or a truncation of the journal)"
             };
             return NextAction::Home { reason };
         };

@@ -755,7 +755,14 @@ impl CellState {
                 }
                 self.finished.insert(*job, Outcome::Failed(reason.clone()));
             }
-            Event::JournalTruncated { .. } => self.truncations += 1,
+            Event::JournalTruncated { .. } => {
+                // The records dropped may have moved the hand: what the journal kept is no
+                // longer vouched for, and only homing establishes the configuration again.
+                self.truncations += 1;
+                self.hand.config = None;
+                self.hand.pressed = None;
+                self.belief_replaced();
+            }
         }
         Ok(())
     }
