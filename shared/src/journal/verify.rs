@@ -37,6 +37,18 @@ pub enum CorruptionKind {
         /// The number found.
         found: u64,
     },
+    /// The journal holds records and its tip file (journal-store's `tip`, created with the
+    /// journal and durable before its first record) is missing: nothing witnesses how many
+    /// records were acknowledged, and a `db` file cut short or put back from an older copy
+    /// cannot be told from a whole one. The records themselves all verify.
+    #[error(
+        "the tip file is missing: the journal holds {records} records that verify, but nothing witnesses how many \
+         were acknowledged (a db file cut short or put back from an older copy would look the same)"
+    )]
+    TipMissing {
+        /// Records the journal holds.
+        records: u64,
+    },
     /// Records acknowledged are not stored: the journal's tip file (journal-store's
     /// `tip`) witnesses record `tip`, and the journal ends before it. sled recovers its log
     /// only up to the first stretch that does not verify: a damaged or replaced `db` file.

@@ -93,8 +93,8 @@ pub enum StoreError {
     /// [`crate::tip`]) cannot be read: how far the journal must reach is unknown.
     #[error(
         "journal tip file {path}: {problem}; the journal's length cannot be vouched for, so it is not opened \
-         (if its records are known to be complete, remove this file: the next open witnesses the journal as it \
-         stands)"
+         (if its records are known to be complete, remove this file and repair the journal explicitly, `cellctl \
+         journal DIR truncate`: nothing is dropped, and the journal is witnessed from there)"
     )]
     TipUnreadable {
         /// The tip file.

@@ -146,6 +146,11 @@ impl Tip {
             .and_then(|f| f.sync_data())
             .map_err(StoreError::io(&tmp))?;
         std::fs::rename(&tmp, &path).map_err(StoreError::io(&path))?;
+        // The rename durable too, before any record is appended: a journal with records and
+        // no tip has then lost it (`CorruptionKind::TipMissing`), never a power cut.
+        File::open(dir)
+            .and_then(|d| d.sync_all())
+            .map_err(StoreError::io(dir))?;
         Self::open(dir, 1)
     }
 

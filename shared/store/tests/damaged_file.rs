@@ -126,7 +126,7 @@ fn another_journals_tip_is_a_mismatch_at_its_record() {
 }
 
 #[test]
-fn an_unreadable_tip_is_refused_naming_the_file_and_a_missing_one_is_recreated() {
+fn an_unreadable_tip_is_refused_naming_the_file_and_a_missing_one_until_an_explicit_repair() {
     let dir = tempfile::tempdir().unwrap();
     build(dir.path(), 7);
     let tip = dir.path().join(TIP_FILE);
@@ -145,11 +145,28 @@ fn an_unreadable_tip_is_refused_naming_the_file_and_a_missing_one_is_recreated()
     }
     std::fs::write(&tip, &good).unwrap();
     assert_eq!(JournalStore::open(dir.path(), fast()).unwrap().1.records, N);
-    // Without a tip (a journal from before it): opened as it stands and witnessed from there.
+    // Without a tip: its length is vouched for by nothing. Refused untouched, read as
+    // corrupt, and taken only by an explicit repair, which drops nothing and witnesses it
+    // from there (its marker makes the hand unknown: the cell homes it).
     std::fs::remove_file(&tip).unwrap();
-    let (mut j, report) = JournalStore::open(dir.path(), fast()).unwrap();
+    let before = files(dir.path());
+    let refused = JournalStore::open(dir.path(), fast()).err().expect("refused");
+    assert!(
+        matches!(&refused, StoreError::Corrupt { finding: Finding::Corrupt(c), .. }
+            if c.kind == CorruptionKind::TipMissing { records: N } && c.last_good == N),
+        "{refused}"
+    );
+    assert!(refused.to_string().contains("the tip file is missing"), "{refused}");
+    assert_eq!(files(dir.path()), before, "the refused open changed the files");
+    let view = ReadView::open(dir.path()).unwrap();
+    assert_eq!(view.records.len() as u64, N);
+    assert!(view.finding.as_ref().is_some_and(|f| f.last_good() == N));
+    let (mut j, report) = JournalStore::open(dir.path(), truncating()).unwrap();
     assert_eq!(report.records, N);
+    let truncation = report.truncation.expect("a marker");
+    assert_eq!((truncation.dropped, truncation.marker_seq), (0, N + 1));
     assert!(tip.is_file());
+    assert_eq!(j.state().hand.config, None);
     j.append(Event::Operator {
         command: OperatorCommand::Stop,
     })
