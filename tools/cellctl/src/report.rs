@@ -104,9 +104,12 @@ pub struct JobData {
     pub final_hand: Option<HandConfig>,
     /// The job's records: its `job_accepted`, then everything from `job_started` to its end.
     pub excerpt: Vec<Record>,
+    /// Why the journal does not verify, when it does not: the page then shows its good
+    /// records only, and says so first.
+    pub journal_error: Option<String>,
 }
 
-/// Read job `job` off a verified journal's `records`; durations from `time_model`.
+/// Read job `job` off a journal's good `records`; durations from `time_model`.
 pub fn job_data(records: &[Record], job: u64, time_model: &TimeModel) -> Result<JobData> {
     let mut d = JobData {
         job,
@@ -122,6 +125,7 @@ pub fn job_data(records: &[Record], job: u64, time_model: &TimeModel) -> Result<
         plans: Vec::new(),
         final_hand: None,
         excerpt: Vec::new(),
+        journal_error: None,
     };
     let mut state = CellState::default();
     let mut accepted = false;
@@ -454,6 +458,14 @@ pub fn render(d: &JobData, figures: &Figures) -> String {
         esc(&title),
         esc(&title)
     );
+    if let Some(e) = &d.journal_error {
+        let _ = writeln!(
+            h,
+            "<p style=\"color:#b00;font-weight:bold\">JOURNAL DOES NOT VERIFY: {}. This page shows its good records \
+             only: the outcome and the timeline may end early.</p>",
+            esc(e)
+        );
+    }
     // Summary.
     h.push_str("<table>\n");
     let mut row = |k: &str, v: String| {
@@ -757,8 +769,9 @@ pub fn write_job_report(
     let cell = CellConfig::load(config)?;
     let view = journal_store::ReadView::open(state_dir)
         .with_context(|| format!("reading the journal in {}", state_dir.display()))?;
-    let d =
+    let mut d =
         job_data(&view.records, job, &cell.time_model).with_context(|| format!("journal {}", state_dir.display()))?;
+    d.journal_error = view.finding.as_ref().map(|f| f.to_string());
     let figures = figures(&cell, &d, objects_dir);
     let html = render(&d, &figures);
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;

@@ -281,4 +281,31 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("no job 9"), "{err}");
+
+    // A journal that does not verify (its tip file lost): the page of its good records says
+    // so first, and the command fails naming the problem.
+    std::fs::remove_file(state.join(journal_store::TIP_FILE)).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .current_dir(&repo)
+        .args(["report", "--config"])
+        .arg(&config)
+        .arg("--state")
+        .arg(&state)
+        .arg("--objects")
+        .arg(&objects)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success(),
+        "a journal that does not verify was reported as good"
+    );
+    assert!(
+        err.contains("the tip file is missing") && err.contains("good records only"),
+        "{err}"
+    );
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.contains("JOURNAL DOES NOT VERIFY: "), "the page does not say so");
 }

@@ -39,11 +39,11 @@ pub fn run(args: Args) -> Result<()> {
     let cfg = shared::CellConfig::load(&args.config)?;
     let objects = camera::actor::objects_dir(&cfg.camera, args.objects.clone());
     let out = args.out.clone().unwrap_or_else(|| args.state.join("reports"));
+    let view =
+        ReadView::open(&args.state).with_context(|| format!("reading the journal in {}", args.state.display()))?;
     let jobs = match args.job {
         Some(j) => vec![j],
         None => {
-            let view = ReadView::open(&args.state)
-                .with_context(|| format!("reading the journal in {}", args.state.display()))?;
             let jobs = cellctl::report::started_jobs(&view.records);
             if jobs.is_empty() {
                 bail!("{}: no job has started yet", args.state.display());
@@ -55,6 +55,15 @@ pub fn run(args: Args) -> Result<()> {
         let path = cellctl::report::write_job_report(&args.config, &args.state, job, &objects, &out)
             .with_context(|| format!("the report of job {job}"))?;
         println!("{}", path.display());
+    }
+    // The pages are written (what the good records say helps find what went wrong), and
+    // say first that the journal does not verify; the command fails all the same.
+    if let Some(f) = &view.finding {
+        bail!(
+            "journal {}: {f}; the pages show its good records only ({} stored entries from there on are left out)",
+            args.state.display(),
+            view.bad_entries
+        );
     }
     Ok(())
 }
