@@ -137,6 +137,34 @@ fn verify_says_where_a_corrupted_journal_breaks() {
     assert!(text(&o).contains("journal_truncated"));
 }
 
+/// `cellctl status --json` on a journal that cannot be read at all (no `db`, an unreadable
+/// tip) still prints its one JSON object, every field null but why, and fails.
+#[test]
+fn status_json_of_an_unreadable_journal_is_still_one_object() {
+    let dir = tempfile::tempdir().unwrap();
+    {
+        let mut j = store(dir.path());
+        j.append(Event::Operator {
+            command: OperatorCommand::Stop,
+        })
+        .unwrap();
+    }
+    std::fs::write(dir.path().join(journal_store::TIP_FILE), b"garbage").unwrap();
+    let empty = tempfile::tempdir().unwrap();
+    for (state, why) in [(dir.path(), "tip file"), (empty.path(), "no `db` file")] {
+        let o = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+            .args(["status", "--json", "--state"])
+            .arg(state)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{state:?}");
+        let v: serde_json::Value = serde_json::from_str(&text(&o)).unwrap_or_else(|e| panic!("{e}: {o:?}"));
+        assert!(v["journal_error"].as_str().is_some_and(|e| e.contains(why)), "{v}");
+        assert!(v["state"].is_null() && v["hand"].is_null(), "{v}");
+        assert_eq!(v["actors"], serde_json::json!({}));
+    }
+}
+
 /// Kills the child on drop, so a failing test never leaves `tail -f` running.
 struct KillOnDrop(Child);
 

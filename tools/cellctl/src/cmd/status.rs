@@ -59,17 +59,32 @@ pub fn status_json(state: &Path, view: &ReadView) -> Result<serde_json::Value> {
         )),
         None => serde_json::Value::Null,
     };
-    let running = running_pid(state).is_some();
-    let actors: serde_json::Value = if running {
-        std::fs::read_to_string(state.join(ACTORS_FILE))
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .unwrap_or_else(|| serde_json::json!({}))
-    } else {
-        serde_json::json!({})
-    };
-    v["actors"] = actors;
+    v["actors"] = actors_json(state);
     Ok(v)
+}
+
+/// The status JSON of a journal that cannot be read at all (no `db`, an unreadable tip,
+/// sled refusing its files): the keys of [`status_json`], each `null` but `actors`, and
+/// `journal_error` the error `e`.
+fn unreadable_json(state: &Path, e: &anyhow::Error) -> Result<serde_json::Value> {
+    let mut v = serde_json::to_value(shared::journal::CellState::new().status())?;
+    if let Some(fields) = v.as_object_mut() {
+        fields.values_mut().for_each(|x| *x = serde_json::Value::Null);
+    }
+    v["journal_error"] = serde_json::json!(cell_bus::actor::error_text(e));
+    v["actors"] = actors_json(state);
+    Ok(v)
+}
+
+/// The actors' states the running cell last wrote; `{}` with no cell running.
+fn actors_json(state: &Path) -> serde_json::Value {
+    if running_pid(state).is_none() {
+        return serde_json::json!({});
+    }
+    std::fs::read_to_string(state.join(ACTORS_FILE))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_else(|| serde_json::json!({}))
 }
 
 /// A hand configuration of the status JSON (`{"theta_deg", "d_mm", "pressed"?}`) as the
@@ -111,7 +126,16 @@ mod tests {
 /// Run `status`.
 pub fn run(args: Args) -> Result<()> {
     // One verified copy of the journal for the whole report (each open copies and checks it).
-    let view = ReadView::open(&args.state).with_context(|| format!("journal {}", args.state.display()))?;
+    let view = match ReadView::open(&args.state).with_context(|| format!("journal {}", args.state.display())) {
+        Ok(view) => view,
+        Err(e) if args.json => {
+            // A monitor reads one JSON object whatever the journal's state: here every field
+            // unknown, and why in journal_error.
+            println!("{}", unreadable_json(&args.state, &e)?);
+            return Err(e);
+        }
+        Err(e) => return Err(e),
+    };
     let v = status_json(&args.state, &view)?;
     let corrupt = v["journal_error"]
         .as_str()
