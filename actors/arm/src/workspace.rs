@@ -100,6 +100,29 @@ pub fn check_pose(arm: &ArmSection, geom: &CellGeometry, p: &PoseMm) -> Result<(
     Ok(())
 }
 
+/// The cell's fixed poses inside the workspace, before anything moves: the photo pose,
+/// the drop-off, and the drop-off raised by `arm.lift_mm` (where the grasp motion retreats
+/// to). The error names the key and the limit.
+pub fn check_fixed_poses(arm: &ArmSection, geom: &CellGeometry) -> Result<(), String> {
+    let retreat = PoseMm {
+        z_mm: geom.drop_off.z_mm + arm.lift_mm,
+        ..geom.drop_off
+    };
+    for (key, p) in [
+        ("cell_geometry.photo_pose", &geom.photo_pose),
+        ("cell_geometry.drop_off", &geom.drop_off),
+        ("cell_geometry.drop_off raised by arm.lift_mm", &retreat),
+    ] {
+        check_pose(arm, geom, p).map_err(|e| {
+            format!(
+                "{key} (x {:.1} y {:.1} z {:.1} mm, yaw {:.1} deg) is outside the arm's workspace: {e}",
+                p.x_mm, p.y_mm, p.z_mm, p.yaw_deg
+            )
+        })?;
+    }
+    Ok(())
+}
+
 /// Whether the straight move `a -> b` stays inside the workspace.
 pub fn check_move(arm: &ArmSection, geom: &CellGeometry, a: &PoseMm, b: &PoseMm) -> Result<(), WorkspaceError> {
     check_pose(arm, geom, a)?;
@@ -118,6 +141,33 @@ pub fn check_move(arm: &ArmSection, geom: &CellGeometry, a: &PoseMm, b: &PoseMm)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fixed_poses_are_checked_naming_the_key() {
+        let (arm, geom) = (ArmSection::default(), CellGeometry::default());
+        check_fixed_poses(&arm, &geom).unwrap();
+        let far = CellGeometry {
+            drop_off: PoseMm {
+                y_mm: 5500.0,
+                ..geom.drop_off
+            },
+            ..geom.clone()
+        };
+        let e = check_fixed_poses(&arm, &far).unwrap_err();
+        assert!(
+            e.starts_with("cell_geometry.drop_off (x") && e.contains("arm.reach_mm"),
+            "{e}"
+        );
+        let high = CellGeometry {
+            drop_off: PoseMm {
+                z_mm: arm.z_mm[1] - arm.lift_mm / 2.0,
+                ..geom.drop_off
+            },
+            ..geom.clone()
+        };
+        let e = check_fixed_poses(&arm, &high).unwrap_err();
+        assert!(e.contains("raised by arm.lift_mm") && e.contains("arm.z_mm"), "{e}");
+    }
 
     #[test]
     fn frames_round_trip_and_limits_are_named() {

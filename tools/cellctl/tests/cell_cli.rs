@@ -191,3 +191,18 @@ fn a_missing_or_invalid_camera_calibration_is_refused_naming_its_key() {
         "{err}"
     );
 }
+
+#[test]
+fn a_drop_off_out_of_the_arm_s_reach_is_refused_naming_its_key() {
+    let (_dir, path) = cell_folder();
+    let key = "drop_off = { x_mm = 0.0, y_mm = 550.0,";
+    assert!(SHIPPED_CELL.contains(key));
+    let err = refused(
+        &path,
+        &SHIPPED_CELL.replace(key, "drop_off = { x_mm = 0.0, y_mm = 5500.0,"),
+    );
+    assert!(
+        err.contains("cell_geometry.drop_off (x 0.0 y 5500.0") && err.contains("outside arm.reach_mm"),
+        "{err}"
+    );
+}

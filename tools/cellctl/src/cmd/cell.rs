@@ -26,7 +26,8 @@ pub struct Args {
 /// The files a cell started on `path` reads before anything moves: the hand files, loaded and
 /// validated as the cell does (`[cell] hand` for the actors, `[hand] hand_file` for the hand
 /// driver; relative to the config's folder), and against what the config repeats of them
-/// ([`CellConfig::check_hand_file`]); and the camera calibration ([`super::check_calibration`]).
+/// ([`CellConfig::check_hand_file`]); the camera calibration ([`super::check_calibration`]); and
+/// the arm's fixed poses ([`super::check_arm_poses`]).
 /// A missing or invalid one is named with its key.
 fn check_files(path: &Path, cfg: &CellConfig) -> Result<()> {
     for (key, file) in [
@@ -35,7 +36,8 @@ fn check_files(path: &Path, cfg: &CellConfig) -> Result<()> {
     ] {
         super::load_cell_hand(cfg, file, || format!("{}: {key} = {file:?}", path.display()))?;
     }
-    super::check_calibration(cfg).with_context(|| path.display().to_string())
+    super::check_calibration(cfg).with_context(|| path.display().to_string())?;
+    super::check_arm_poses(cfg).with_context(|| path.display().to_string())
 }
 
 fn ports(ps: Vec<Port>) -> Vec<serde_json::Value> {

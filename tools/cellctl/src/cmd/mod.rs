@@ -62,6 +62,13 @@ pub fn check_calibration(cfg: &CellConfig) -> Result<()> {
     Ok(())
 }
 
+/// The arm's fixed poses of the config (photo pose, drop-off) inside its workspace
+/// ([`::arm::workspace::check_fixed_poses`]): a drop-off out of reach is named before anything
+/// starts, not after a job has reconfigured the hand.
+pub fn check_arm_poses(cfg: &CellConfig) -> Result<()> {
+    ::arm::workspace::check_fixed_poses(&cfg.arm, &cfg.cell_geometry).map_err(anyhow::Error::msg)
+}
+
 /// Load `--config`, or the embedded defaults.
 pub fn load_cell_config(path: Option<&Path>) -> Result<CellConfig> {
     Ok(match path {

@@ -138,6 +138,7 @@ pub fn run(args: Args) -> Result<()> {
     let hand_path = &cfg.cell.hand;
     let hand = super::load_cell_hand(&cfg, hand_path, || format!("the hand file {}", hand_path.display()))?;
     super::check_calibration(&cfg).with_context(|| args.config.display().to_string())?;
+    super::check_arm_poses(&cfg).with_context(|| args.config.display().to_string())?;
     let method = match args.method.as_str() {
         "paper" => method::PAPER,
         "exact" => method::EXACT,
