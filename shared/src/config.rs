@@ -53,6 +53,15 @@ pub enum ConfigError {
         /// Upper limit.
         hi: f64,
     },
+    /// A finger's angle outside `[0°, 360°)`: angles are measured counter-clockwise from the
+    /// thumb, once round.
+    #[error("theta_deg[{digit}] = {value}: a finger's angle lies in [0°, 360°), counter-clockwise from the thumb")]
+    Angle {
+        /// Digit index, as given.
+        digit: usize,
+        /// Value given.
+        value: f64,
+    },
     /// Two neighbouring digits closer than gamma (the thumb counts at 0° and 360°).
     #[error(
         "digits {a} and {b} are {gap:.3}° apart, less than gamma = {gamma}° (theta_deg must increase counter-clockwise from the thumb)"
@@ -123,9 +132,7 @@ impl HandConfig {
                 return Err(ConfigError::NotFinite { field, digit, value });
             }
         }
-        if self.theta_deg[0].abs() > ANGLE_TOL_DEG {
-            return Err(ConfigError::Thumb(self.theta_deg[0]));
-        }
+        self.check_angle_range()?;
         let gamma = hand.gamma_deg();
         for a in 0..n {
             let b = (a + 1) % n;
@@ -136,6 +143,27 @@ impl HandConfig {
             }
         }
         Ok(())
+    }
+
+    /// The thumb at 0° and every finite finger angle in `[0°, 360°)` (no order asked; a
+    /// non-finite one is [`ConfigError::NotFinite`]'s): what holds of a configuration before
+    /// its fingers are put in order.
+    pub fn check_angle_range(&self) -> Result<(), ConfigError> {
+        if let Some(&t) = self.theta_deg.first()
+            && t.abs() > ANGLE_TOL_DEG
+        {
+            return Err(ConfigError::Thumb(t));
+        }
+        match self
+            .theta_deg
+            .iter()
+            .enumerate()
+            .skip(1)
+            .find(|(_, t)| t.is_finite() && !(0.0..360.0).contains(*t))
+        {
+            Some((digit, &value)) => Err(ConfigError::Angle { digit, value }),
+            None => Ok(()),
+        }
     }
 
     /// Largest difference to `other` in extensions (mm) and angles (degrees).

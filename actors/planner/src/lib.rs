@@ -284,6 +284,8 @@ pub fn lower_bound(problem: &Problem, options: &PlanOptions) -> Result<time::Bou
 fn planned_target(problem: &Problem, options: &PlanOptions) -> Result<HandConfig, PlanError> {
     let hand = &problem.hand;
     problem.start.validate(hand).map_err(PlanError::Start)?;
+    // named as given, before the fingers are put in order
+    problem.target.check_angle_range().map_err(PlanError::Target)?;
     let target = orientation::order_target(&problem.target);
     target.validate(hand).map_err(PlanError::Target)?;
     Ok(snap_target(hand, &problem.start, &target, options.snap_mm))

@@ -38,3 +38,27 @@ fn an_out_of_order_target_is_read_counter_clockwise_and_said_so() {
     // The same placements, the same plan.
     assert_eq!(rest, given);
 }
+
+#[test]
+fn a_target_angle_outside_one_turn_is_named_as_given() {
+    let shipped = include_str!("../../../config/examples/problem-3d.json");
+    let bad = shipped.replace(
+        r#""target": {"theta_deg": [0, 180, 270]"#,
+        r#""target": {"theta_deg": [0, 180, -90]"#,
+    );
+    assert_ne!(bad, shipped);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("problem.json");
+    std::fs::write(&path, bad).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args(["plan", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    // not "digits 0 and 1 are -90° apart", of the fingers put in order
+    assert!(
+        err.contains("theta_deg[2] = -90: a finger's angle lies in [0°, 360°)"),
+        "{err}"
+    );
+}
