@@ -19,12 +19,12 @@ pub struct Args {
     /// The cell configuration to read and rewrite.
     #[arg(long)]
     config: PathBuf,
-    /// The hand (digits, limits, gamma).
-    #[arg(long, default_value = "config/hand.toml")]
-    hand: PathBuf,
-    /// Random procedures to derive the model from.
-    #[arg(long, default_value_t = 40)]
-    samples: usize,
+    /// The hand (digits, limits, gamma); default: the config's `[cell] hand`.
+    #[arg(long)]
+    hand: Option<PathBuf>,
+    /// Random procedures to derive the model from (at least 1).
+    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u32).range(1..))]
+    samples: u32,
     /// Seed of the random procedures.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -36,11 +36,12 @@ pub struct Args {
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let cfg = CellConfig::load(&args.config)?;
-    let spec = super::load_cell_hand(&cfg, &args.hand, || {
-        format!("{} with {}", args.hand.display(), args.config.display())
+    let hand = args.hand.clone().unwrap_or_else(|| cfg.cell.hand.clone());
+    let spec = super::load_cell_hand(&cfg, &hand, || {
+        format!("{} with {}", hand.display(), args.config.display())
     })?;
     let options = planner::PlanOptions::from_config(&cfg);
-    let samples = sample_procedures(&spec, args.samples, args.seed, &options);
+    let samples = sample_procedures(&spec, args.samples as usize, args.seed, &options);
     if samples.is_empty() {
         bail!(
             "the planner found no procedure for any of the {} random problems",
