@@ -115,6 +115,8 @@ fn a_fresh_cell_homes_then_runs_a_job_to_the_target() {
     let jobs = check_finished(&rig, &state, &BTreeMap::new()).unwrap();
     assert!(jobs[&1].started > 0);
     assert_eq!(jobs[&1].reconciled, 0);
+    // the frame's size, as the camera sent it (the bundled 320x240 rendering)
+    assert_journal_lists(&state, r#""height_px":240,"job":1,"width_px":320"#);
     // `cellctl status --json`: the issue's shape, read from the journal
     let out = Command::new(common::cellctl())
         .args(["status", "--json", "--state"])

@@ -54,6 +54,8 @@ impl Outliner {
             request_id: h.request_id,
             job: h.job,
             frame_id: h.frame_id,
+            frame_width_px: h.width_px,
+            frame_height_px: h.height_px,
             ..PolygonMsg::default()
         };
         let source = h.source.to_string();
@@ -142,6 +144,8 @@ mod tests {
             let p = outliner().answer(&h, &px);
             assert_eq!(p.status, status::OK, "{name}: {}", p.error);
             assert_eq!((p.request_id, p.job, p.frame_id), (3, 1, h.frame_id));
+            assert!(h.width_px > 0 && h.height_px > 0, "{name}");
+            assert_eq!((p.frame_width_px, p.frame_height_px), (h.width_px, h.height_px));
             assert!(p.vertices_mm.len() >= 3, "{name}");
             assert_eq!(
                 outliner().calibration_for(&format!("{name}.png")),

@@ -681,8 +681,8 @@ impl<S: Supervision> Sequencer<S> {
                     self.append(Event::FrameUsed {
                         job,
                         frame: format!("{object}.png (frame {})", p.frame_id),
-                        width_px: 0,
-                        height_px: 0,
+                        width_px: p.frame_width_px,
+                        height_px: p.frame_height_px,
                     })?;
                 }
                 if p.status != 0 {

@@ -247,6 +247,10 @@ pub struct PolygonMsg {
     pub job: u64,
     /// The frame it was made from.
     pub frame_id: u64,
+    /// That frame's width, pixels (0 when the camera sent none).
+    pub frame_width_px: u32,
+    /// That frame's height, pixels.
+    pub frame_height_px: u32,
     /// 0: ok, 1: no object found, 2: failed (see `error`).
     pub status: u32,
     /// Vertices `[x_mm, y_mm]`, counter-clockwise.
