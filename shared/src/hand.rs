@@ -45,6 +45,12 @@ pub enum HandError {
         /// Upper end given.
         hi: f64,
     },
+    /// Both `limits_mm` and `thumb_mm` / `finger_mm`: two sets of limits.
+    #[error(
+        "hand: limits_mm and thumb_mm / finger_mm are both given; give the limits one way (limits_mm per digit, or \
+         thumb_mm and finger_mm)"
+    )]
+    Contradictory,
     /// `limits_mm` has the wrong number of entries.
     #[error("hand.limits_mm has {got} entries, expected one per digit ({digits})")]
     LimitsCount {
@@ -156,7 +162,8 @@ fn check_interval(field: &str, [lo, hi]: [f64; 2]) -> Result<(), HandError> {
 }
 
 /// The hand as written in `config/hand.toml` or in the `hand` object of a planner
-/// problem (JSON). `limits_mm`, when present, replaces `thumb_mm` and `finger_mm`.
+/// problem (JSON): the limits either per digit (`limits_mm`) or as `thumb_mm` and
+/// `finger_mm`, never both.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HandFile {
@@ -192,6 +199,7 @@ impl HandFile {
             return Err(HandError::FingertipRadius(r));
         }
         match &self.limits_mm {
+            Some(_) if self.thumb_mm.is_some() || self.finger_mm.is_some() => Err(HandError::Contradictory),
             Some(list) => {
                 if !(1..=8).contains(&self.digits) {
                     return Err(HandError::Digits(self.digits));
@@ -256,11 +264,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn limits_mm_replace_thumb_and_finger() {
-        let f: HandFile = serde_json::from_str(
-            r#"{"digits": 2, "thumb_mm": [1, 2], "finger_mm": [3, 4], "limits_mm": [[0, 200], [20, 180]]}"#,
-        )
-        .unwrap();
+    fn limits_mm_or_thumb_and_finger_never_both() {
+        let f: HandFile = serde_json::from_str(r#"{"digits": 2, "limits_mm": [[0, 200], [20, 180]]}"#).unwrap();
         let s = f.to_spec().unwrap();
         assert_eq!(
             s.limits(1),
@@ -270,6 +275,12 @@ mod tests {
             }
         );
         assert_eq!(s.gamma_deg(), 45.0);
+        let both: HandFile = serde_json::from_str(
+            r#"{"digits": 2, "thumb_mm": [1, 2], "finger_mm": [3, 4], "limits_mm": [[0, 200], [20, 180]]}"#,
+        )
+        .unwrap();
+        let e = both.to_spec().unwrap_err().to_string();
+        assert!(e.contains("limits_mm and thumb_mm / finger_mm are both given"), "{e}");
     }
 
     #[test]
