@@ -73,7 +73,7 @@ impl fmt::Display for Cleaned {
 pub fn clean_stale_resources(cell: &CellGraph) -> Cleaned {
     let prefix = format!("{}.", cell.name);
     let mut nodes = 0;
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+    let _ = Node::<ipc::Service>::list(cell_bus::ports::iceoryx2_config(), |state| {
         if let NodeState::Dead(view) = state {
             let ours = view
                 .details()
@@ -121,7 +121,7 @@ impl ServiceFiles {
 /// of `pattern`, on this host's global iceoryx2 config (for diagnostics and for tests that
 /// make the state a killed creator leaves).
 pub fn static_config_file(full_name: &str, pattern: MessagingPattern) -> Option<PathBuf> {
-    ServiceFiles::of(Config::global_config(), full_name, pattern).map(|s| s.static_config)
+    ServiceFiles::of(cell_bus::ports::iceoryx2_config(), full_name, pattern).map(|s| s.static_config)
 }
 
 /// Make the state a creator killed mid-creation leaves, for fault-injection tests: the
@@ -198,7 +198,7 @@ fn tagged_by_a_living_node(node_dir: &Path, not_dead: &HashSet<String>, tag: &st
 /// created (see the module's documentation for the rule and why it is safe); returns
 /// the services' full names.
 pub fn remove_abandoned_creations(cell: &CellGraph) -> Vec<String> {
-    let config = Config::global_config();
+    let config = cell_bus::ports::iceoryx2_config();
     let candidates: Vec<ServiceFiles> = cell_services(config, cell)
         .into_iter()
         .filter(|s| being_created(&s.static_config))
@@ -263,7 +263,7 @@ mod tests {
             .publish_subscribe::<u64>()
             .create()
             .unwrap();
-        let config = Config::global_config();
+        let config = cell_bus::ports::iceoryx2_config();
         let files = ServiceFiles::of(config, &name, MessagingPattern::PublishSubscribe).unwrap();
         assert!(files.static_config.is_file(), "{}", files.static_config.display());
         assert!(!being_created(&files.static_config));
@@ -302,7 +302,7 @@ mod tests {
     fn a_creation_in_progress_is_kept() {
         let graph = cell(&unique("alive"));
         let name = graph.service_name("hand/measured");
-        let config = Config::global_config();
+        let config = cell_bus::ports::iceoryx2_config();
         let files = ServiceFiles::of(config, &name, MessagingPattern::PublishSubscribe).unwrap();
         let creator = NodeBuilder::new().create::<ipc::Service>().unwrap();
         make_half_created(&name).unwrap();

@@ -26,6 +26,21 @@ pub const BUFFER: usize = 16;
 /// Samples a late subscriber receives on connecting.
 pub const HISTORY: usize = 4;
 
+/// iceoryx2's global configuration, its defaults (the cell ships no `iceoryx2.toml`). Its
+/// first load warns on standard error, in every process, that no config file was found: that
+/// load runs here with iceoryx2's log level at `Error`, which is then set back to iceoryx2's
+/// default (`Info`) or `IOX2_LOG_LEVEL`'s. Every process of the cell takes the configuration
+/// through this function before it makes a node.
+pub fn iceoryx2_config() -> &'static iceoryx2::config::Config {
+    static LOADED: std::sync::OnceLock<&'static iceoryx2::config::Config> = std::sync::OnceLock::new();
+    LOADED.get_or_init(|| {
+        set_log_level(LogLevel::Error);
+        let config = iceoryx2::config::Config::global_config();
+        set_log_level_from_env_or(LogLevel::Info);
+        config
+    })
+}
+
 /// A bus operation that failed; names the actor and the service.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -105,6 +120,7 @@ impl Endpoint {
         };
         let node_name = NodeName::new(&name).map_err(|e| err(format!("{e:?}")))?;
         let node = NodeBuilder::new()
+            .config(iceoryx2_config())
             .name(&node_name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
