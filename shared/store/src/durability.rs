@@ -67,7 +67,7 @@ fn sync_path(path: &Path, data_only: bool) -> Result<(), StoreError> {
 impl Syncer {
     /// Open sled's `db` file in `dir`; the first [`Syncer::sync`] syncs everything.
     pub(crate) fn new(dir: &Path) -> Result<Self, StoreError> {
-        let db_path = dir.join("db");
+        let db_path = dir.join(crate::DB_FILE);
         let db = File::open(&db_path).map_err(StoreError::io(&db_path))?;
         Ok(Self {
             dir: dir.to_path_buf(),
@@ -79,7 +79,9 @@ impl Syncer {
 
     /// Make everything sled has flushed durable (call after sled's flush).
     pub(crate) fn sync(&mut self) -> Result<(), StoreError> {
-        self.db.sync_data().map_err(StoreError::io(&self.dir.join("db")))?;
+        self.db
+            .sync_data()
+            .map_err(StoreError::io(&self.dir.join(crate::DB_FILE)))?;
         let blob_dir = self.dir.join("blobs");
         let blobs = names(&blob_dir)?;
         if blobs != self.blobs {

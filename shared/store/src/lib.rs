@@ -44,7 +44,7 @@ pub use read_view::ReadView;
 pub use scan::Finding;
 pub use shared::journal::CellState;
 pub use store::{
-    JournalStore, LOCK_FILE, LOCK_WAIT, OpenOptions, OpenReport, QUARANTINE_TREE, Quarantined, RECORDS_TREE, Recovery,
-    Truncation, open_sled,
+    DB_FILE, JournalStore, LOCK_FILE, LOCK_WAIT, OpenOptions, OpenReport, QUARANTINE_TREE, Quarantined, RECORDS_TREE,
+    Recovery, Truncation, holds_journal, open_sled,
 };
 pub use tip::{TIP_FILE, Unreadable};

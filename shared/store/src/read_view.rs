@@ -10,7 +10,7 @@
 use crate::StoreError;
 use crate::scan::{Finding, Scan, scan};
 use crate::store::RECORDS_TREE;
-use shared::journal::{CellState, Corruption, CorruptionKind, Record};
+use shared::journal::{CellState, Record};
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
@@ -66,7 +66,7 @@ fn copy_dir(from: &Path, to: &Path, skip_snapshots: bool) -> Result<(), StoreErr
 /// the copy leaves sled's snapshot files out: sled then recovers from its log alone (a
 /// snapshot that points past a damaged log makes sled refuse the whole directory).
 pub(crate) fn scan_copy(dir: &Path, skip_snapshots: bool, each: impl FnMut(&Record)) -> Result<Scan, StoreError> {
-    if !dir.join("db").is_file() {
+    if !crate::holds_journal(dir) {
         return Err(StoreError::Io {
             path: dir.to_path_buf(),
             source: std::io::Error::new(std::io::ErrorKind::NotFound, "no sled journal here (no `db` file)"),
@@ -84,18 +84,7 @@ pub(crate) fn scan_copy(dir: &Path, skip_snapshots: bool, each: impl FnMut(&Reco
     let sled_err = |source| StoreError::sled(dir, source);
     let db = sled::Config::new().path(&copy).open().map_err(sled_err)?;
     let tree = db.open_tree(RECORDS_TREE).map_err(sled_err)?;
-    let mut out = scan(dir, &tree, tip.map(|(_, m)| m), each)?;
-    if tip.is_none() && out.finding.is_none() && out.records > 0 {
-        // The tip is created with the journal, durable before its first record: a journal
-        // with records and no tip has lost it, and its length is vouched for by nothing.
-        let last = out.state.last_seq;
-        out.finding = Some(Finding::Corrupt(Corruption {
-            seq: last + 1,
-            last_good: last,
-            kind: CorruptionKind::TipMissing { records: out.records },
-        }));
-    }
-    Ok(out)
+    scan(dir, &tree, tip.map(|(_, m)| m), each)
 }
 
 impl ReadView {

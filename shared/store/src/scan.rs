@@ -68,7 +68,10 @@ pub(crate) struct Scan {
 /// Verify and fold every entry of `tree`; `each` sees every good record. With `tip` (the
 /// journal's tip file, [`crate::tip`]), the journal must also reach it: the record at its
 /// sequence number must carry its checksum, and a journal that ends before it is corrupt
-/// from the first missing record on.
+/// from the first missing record on. Without one, the journal must hold no record: the tip
+/// is created with the journal, durable before its first record, so a journal with records
+/// and no tip has lost it, and its length is vouched for by nothing
+/// ([`CorruptionKind::TipMissing`], after its last record).
 pub(crate) fn scan(
     dir: &Path,
     tree: &sled::Tree,
@@ -119,6 +122,14 @@ pub(crate) fn scan(
                 out.bad_keys.push(k);
             }
         }
+    }
+    if tip.is_none() && out.finding.is_none() && out.records > 0 {
+        let last = out.state.last_seq;
+        out.finding = Some(Finding::Corrupt(Corruption {
+            seq: last + 1,
+            last_good: last,
+            kind: CorruptionKind::TipMissing { records: out.records },
+        }));
     }
     if let Some(t) = tip.filter(|t| out.finding.is_none() && t.seq > out.state.last_seq) {
         let first = out.state.last_seq + 1;

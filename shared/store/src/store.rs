@@ -93,6 +93,15 @@ fn now_unix_ms() -> u64 {
 /// Name of the journal directory's lock file.
 pub const LOCK_FILE: &str = "lock";
 
+/// sled's data file in a journal directory: the journal exists once it does.
+pub const DB_FILE: &str = "db";
+
+/// Whether `dir` holds a journal (sled's [`DB_FILE`]): what [`JournalStore::open`] would
+/// otherwise create, and what a reader needs.
+pub fn holds_journal(dir: &Path) -> bool {
+    dir.join(DB_FILE).is_file()
+}
+
 /// Take the exclusive lock of the journal directory `dir` (created if missing), waiting up to
 /// [`LOCK_WAIT`]; held by the open file returned.
 fn lock_dir(dir: &Path) -> Result<std::fs::File, StoreError> {
@@ -139,7 +148,7 @@ fn set_snapshots_aside(dir: &Path) -> Result<Vec<PathBuf>, StoreError> {
 /// Copy sled's `db` file of `dir`, byte for byte and synced, to `db.damaged-<marker_seq>`
 /// beside it; the copy's path.
 fn keep_damaged_db(dir: &Path, marker_seq: u64) -> Result<PathBuf, StoreError> {
-    let from = dir.join("db");
+    let from = dir.join(DB_FILE);
     let to = dir.join(format!("db.damaged-{marker_seq}"));
     let io = StoreError::io;
     std::fs::copy(&from, &to).map_err(io(&from))?;
@@ -180,7 +189,7 @@ impl JournalStore {
         // copy's fold is the journal's.
         let mut kept = None;
         let mut set_aside = Vec::new();
-        let checked = if dir.join("db").is_file() {
+        let checked = if holds_journal(dir) {
             let checked = match crate::read_view::scan_copy(dir, false, |_| {}) {
                 // sled refuses the directory: a snapshot pointing past a damaged log. An
                 // explicit repair tries the log alone and, if sled reads it, sets the

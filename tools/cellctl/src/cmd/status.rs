@@ -190,7 +190,7 @@ fn operator(state: &Path, sig: nix::sys::signal::Signal, command: shared::journa
     }
     // A mistyped state directory must not take the command: the e-stop would be journaled
     // in a new journal nobody reads while the cell goes on moving.
-    if !state.join("db").is_file() {
+    if !journal_store::holds_journal(state) {
         bail!(
             "no cell runs on {} and it holds no journal: {command:?} not carried out (is it the state directory `cellctl run --state` was given?)",
             state.display()
