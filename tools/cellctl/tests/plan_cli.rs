@@ -3,7 +3,9 @@
 
 use std::process::Command;
 
-fn plan(problem: &str) -> (bool, String) {
+/// `cellctl plan` on `problem` (the text of a PROBLEM.json): whether it succeeded, its
+/// standard output and its standard error.
+fn plan(problem: &str) -> (bool, String, String) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("problem.json");
     std::fs::write(&path, problem).unwrap();
@@ -11,20 +13,21 @@ fn plan(problem: &str) -> (bool, String) {
         .args(["plan", path.to_str().unwrap()])
         .output()
         .unwrap();
-    (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned())
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    (o.status.success(), text(&o.stdout), text(&o.stderr))
 }
 
 #[test]
 fn an_out_of_order_target_is_read_counter_clockwise_and_said_so() {
     let shipped = include_str!("../../../config/examples/problem-3d.json");
-    let (ok, given) = plan(shipped);
+    let (ok, given, _) = plan(shipped);
     assert!(ok && !given.contains("note:"), "{given}");
     let swapped = shipped.replace(
         r#""target": {"theta_deg": [0, 180, 270], "d_mm": [6, 90, 81]}"#,
         r#""target": {"theta_deg": [0, 270, 180], "d_mm": [6, 81, 90]}"#,
     );
     assert_ne!(swapped, shipped);
-    let (ok, out) = plan(&swapped);
+    let (ok, out, _) = plan(&swapped);
     assert!(ok, "{out}");
     let (note, rest) = out.split_once('\n').unwrap();
     assert!(
@@ -47,15 +50,8 @@ fn a_target_angle_outside_one_turn_is_named_as_given() {
         r#""target": {"theta_deg": [0, 180, -90]"#,
     );
     assert_ne!(bad, shipped);
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("problem.json");
-    std::fs::write(&path, bad).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_cellctl"))
-        .args(["plan", path.to_str().unwrap()])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success());
+    let (ok, _, err) = plan(&bad);
+    assert!(!ok);
     // not "digits 0 and 1 are -90° apart", of the fingers put in order
     assert!(
         err.contains("theta_deg[2] = -90: a finger's angle lies in [0°, 360°)"),

@@ -182,18 +182,23 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
         }
     }
     let out = dir.path().join("reports");
-    let o = Command::new(env!("CARGO_BIN_EXE_cellctl"))
-        .current_dir(&repo)
-        .args(["report", "--config"])
-        .arg(&config)
-        .arg("--state")
-        .arg(&state)
-        .arg("--objects")
-        .arg(&objects)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    // `cellctl report` on the journal, with `extra` flags
+    let report = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_cellctl"))
+            .current_dir(&repo)
+            .args(["report", "--config"])
+            .arg(&config)
+            .arg("--state")
+            .arg(&state)
+            .arg("--objects")
+            .arg(&objects)
+            .arg("--out")
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = report(&[]);
     assert!(o.status.success(), "{o:?}");
     let stdout = String::from_utf8_lossy(&o.stdout);
     let printed: Vec<&str> = stdout.lines().collect();
@@ -268,16 +273,7 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
     );
 
     // A job the journal does not have: an error naming it.
-    let o = Command::new(env!("CARGO_BIN_EXE_cellctl"))
-        .current_dir(&repo)
-        .args(["report", "--config"])
-        .arg(&config)
-        .arg("--state")
-        .arg(&state)
-        .args(["--job", "9", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = report(&["--job", "9"]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("no job 9"), "{err}");
@@ -285,18 +281,7 @@ fn report_page_of_a_job_with_a_crash_and_a_replan() {
     // A journal that does not verify (its tip file lost): the page of its good records says
     // so first, and the command fails naming the problem.
     std::fs::remove_file(state.join(journal_store::TIP_FILE)).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_cellctl"))
-        .current_dir(&repo)
-        .args(["report", "--config"])
-        .arg(&config)
-        .arg("--state")
-        .arg(&state)
-        .arg("--objects")
-        .arg(&objects)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = report(&[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
         !o.status.success(),
